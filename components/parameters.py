@@ -1,0 +1,43 @@
+"""Parameter values shared by several components, each with its unit and source.
+
+Defaults are the as-wired thesis scripts (spec section 2.1): they reproduce the thesis figures.
+The physically consistent SI set (spec Q1 fix) lives in ``ssp/quadcopter_si.ssv``; the values it
+changes are derived here (``B_SI``, ``MASS``) so that the number is written once.
+
+g = 9.81 m/s^2 is a parameter, as in the thesis scripts (spec 1.2, Q28), not a constant.
+"""
+
+from __future__ import annotations
+
+# --- vehicle (spec 2.1) ---------------------------------------------------------------
+G = 9.81                 # m/s2, gravity in every source script (spec 1.2)
+WEIGHT = 0.284           # kg, vehicle mass read from a scale (spec 2.1 `weight`)
+M_AS_WIRED = WEIGHT / G  # 0.0289500509683996, `m = weight/g` as the scripts use it (spec 1.2, Q1)
+IXX = 7.5e-3             # kg.m2 (spec 2.1)
+IYY = 7.5e-3             # kg.m2 (spec 2.1)
+IZZ = 1.3e-2             # kg.m2 (spec 2.1)
+JR = 6.5e-7              # kg.m2, rotor inertia, also the motor's J (spec 2.1)
+B_THRUST = 1.144e-8      # kgf/(rad/s)^2 as wired (spec 1.2, Q1)
+D_DRAG = 9.94e-10        # N.m/(rad/s)^2 (spec 2.1)
+ARM = 0.23               # m, rotor axis to centre (spec 2.1; 0.1 in the Roll and Yaw scripts, Q22)
+ARM_ROLL_YAW = 0.1       # m, the Roll and Yaw basic scripts (spec 2.1, Q22)
+AIR_DRAG_THESIS = 0.1    # kg/s, thesis Table 2.3 (the scripts use 0, Q23)
+
+# --- SI set (spec Q1 fix) -------------------------------------------------------------
+B_SI = G * B_THRUST      # N/(rad/s)^2
+MASS = WEIGHT            # kg
+
+# --- motor (spec 2.1, Table 2.9) ------------------------------------------------------
+B_M = 2.415e-6           # N.m.s/rad, viscous damping
+R_MOTOR = 0.117          # Ohm
+L_MOTOR = 0.001 * R_MOTOR  # H, `L = 0.001*R` = 1.17e-4
+KEMF = 0.00255           # V.s/rad
+KT = 0.00255             # N.m/A (= Kemf in every script but MotorDynamics.m)
+KT_LOG_MEDIAN = 0.0023657  # N.m/A, the thrust-stand log median MotorDynamics.m uses (Q19)
+V_MOTOR_MAX = 12.0       # V, the fixed supply of the vectorized motor (spec 3.5.2)
+
+# --- battery (spec 2.1, 3.6) ----------------------------------------------------------
+CAPACITY_AH = 0.7        # A.h, `Amps = C/1000` with C = 700 mAh
+PEAK_C = 120.0           # 1/h, burst discharge rating `PD`
+CONT_C = 60.0            # 1/h, continuous rating `CD` (plot-only block parameter)
+COUNTER_PERIOD = 1e-3    # s, the coulomb counter's Rate Transition (spec 3.6(a))

@@ -1,0 +1,217 @@
+"""Rigid-body quadcopter plant: mixer, translational and rotational dynamics, 12 integrators.
+
+Equations (spec 3.1 to 3.4, with the as-wired units of spec 1.2)
+----------------------------------------------------------------
+Mixer (:func:`components.mixer.mix`): OC-A for the 'x' configuration, the thesis '+' form
+otherwise; with ``z_up`` the OC-C sign flip of U2 and U3 (``Model_with_Battery_X``, spec 4.4)::
+
+    (U1, U2, U3, U4, Wr) = mix(b, d, l, w1, w2, w3, w4)
+
+Translational dynamics, variant T-A (NED, Z down; spec 3.2)::
+
+    X_ddot = (U1/m)*( sin(phi)*sin(psi) - cos(phi)*cos(psi)*sin(theta) ) - (Ax/m)*X_dot
+    Y_ddot = (U1/m)*( sin(phi)*cos(psi) + cos(phi)*sin(psi)*sin(theta) ) - (Ay/m)*Y_dot
+    Z_ddot = g - (U1/m)*cos(theta)*cos(phi)                              - (Ay/m)*Z_dot
+
+(the Z drag uses Ay as wired, Q2; ``drag_z_uses_Az`` uses Az). Variant T-C (``z_up``, Z up, no
+drag)::
+
+    X_ddot = (U1/m)*(  sin(phi)*sin(psi) + cos(phi)*cos(psi)*sin(theta) )
+    Y_ddot = (U1/m)*( -sin(phi)*cos(psi) + cos(phi)*sin(psi)*sin(theta) )
+    Z_ddot = -g + (U1/m)*cos(theta)*cos(phi)
+
+Rotational dynamics (spec 3.3), with ``s_g = +1`` as wired and ``s_g = -1`` for the textbook
+(vectorized-plant) gyroscopic signs (``gyro_textbook``, Q3)::
+
+    phi_ddot   = ( theta_dot*psi_dot*(Iyy - Izz) + s_g*Jr*theta_dot*Wr + l*U2 ) / Ixx
+    theta_ddot = ( phi_dot*psi_dot*(Izz - Ixx)   - s_g*Jr*phi_dot*Wr   + l*U3 ) / Iyy
+    psi_ddot   = ( phi_dot*theta_dot*(Ixx - Iyy)                       + U4   ) / Izz
+
+Integrators (spec 1.3, 3.4): every state starts at 0. phi and theta are wrapped to [-pi, pi);
+psi only with ``wrap_psi`` (Q5). The position Z is limited to Z <= 0 (NED; Z >= 0 with
+``z_up``): while Z sits on the ground and Z_dot pushes outward, Z' = 0. Z_dot itself is not
+limited (the ground-contact windup of Q6, as wired); ``limit_z_dot`` stops that windup: on the
+ground Z_dot' = 0 while the acceleration pushes into the ground and Z_dot is not already moving
+away from it, and an impact velocity into the ground is zeroed.
+
+Outputs: the states and accelerations (computed from the state and the current inputs: direct
+feedthrough from omega_i), then U1..U4. The reported z_ddot is the derivative of the Z_dot state
+as integrated (with ``limit_z_dot`` it is 0 while the windup is suppressed).
+
+Stepping: classical RK4 with ``max_substep`` = 1 ms (spec 10.1's table is met to better than
+1e-7 relative at h = 1 ms; the plant has no stiff dynamics).
+
+Defaults: the as-wired thesis scripts (spec 2.1): m = weight/g, b in kgf/(rad/s)^2, l = 0.23 m
+(0.1 in the Roll and Yaw basic scripts, Q22), drag 0 (Q23).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from . import parameters as P
+from .base import Model, Port
+from .frames import wrap
+from .mixer import CONFIG_X, CONFIGURATIONS, flip_roll_pitch, mix
+from .units import choice, si, switch
+
+__all__ = ["PlantParams", "Plant", "STATE_NAMES"]
+
+# state indices (order of Plant.state_names)
+IX, IY, IZ, IXD, IYD, IZD, IPHI, ITH, IPSI, IPHID, ITHD, IPSID = range(12)
+
+STATE_NAMES = ("state_x", "state_y", "state_z", "state_x_dot", "state_y_dot", "state_z_dot",
+               "state_phi", "state_theta", "state_psi", "state_phi_dot", "state_theta_dot",
+               "state_psi_dot")
+GROUND = 0.0  # m, the ground level Z = 0 (spec 1.1)
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Plant parameters (spec 2.1; switches of spec 9)."""
+
+    Ixx: float = si(P.IXX, "kg.m2", "moment of inertia about X", positive=True, source="2.1")
+    Iyy: float = si(P.IYY, "kg.m2", "moment of inertia about Y", positive=True, source="2.1")
+    Izz: float = si(P.IZZ, "kg.m2", "moment of inertia about Z", positive=True, source="2.1")
+    Jr: float = si(P.JR, "kg.m2", "rotor inertia (gyroscopic term)", nonnegative=True,
+                   source="2.1")
+    b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient (as wired, Q1)",
+                  positive=True, source="1.2, 2.1")
+    d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag (yaw torque) coefficient", nonnegative=True,
+                  source="2.1")
+    l: float = si(P.ARM, "m", "rotor axis to centre distance", positive=True,
+                  source="2.1, Q22")
+    g: float = si(P.G, "m/s2", "gravity", positive=True, source="1.2, Q28")
+    m: float = si(P.M_AS_WIRED, "kg", "mass as used, weight/g as wired (Q1)", positive=True,
+                  source="1.2")
+    Ax: float = si(0.0, "kg/s", "linear air drag along X", nonnegative=True, source="2.1, Q23")
+    Ay: float = si(0.0, "kg/s", "linear air drag along Y (also Z as wired, Q2)",
+                   nonnegative=True, source="2.1, Q2")
+    Az: float = si(0.0, "kg/s", "linear air drag along Z (used with drag_z_uses_Az)",
+                   nonnegative=True, source="2.1, Q2")
+    configuration: int = choice(CONFIG_X, "rotor configuration", CONFIGURATIONS,
+                                source="3.1, 4.7")
+    z_up: bool = switch(False, "Model_with_Battery_X variant: OC-C mixer, T-C accelerations, "
+                        "Z up and Z >= 0", source="3.1, 3.2, 4.4, Q7")
+    wrap_psi: bool = switch(False, "wrap psi to [-pi, pi) (the thesis text; Model_with_Battery_X)",
+                            source="3.4, Q5")
+    drag_z_uses_Az: bool = switch(False, "Z drag uses Az instead of Ay (Q2 fix)", source="Q2")
+    limit_z_dot: bool = switch(False, "no Z_dot windup on the ground (Q6 fix)", source="Q6")
+    gyro_textbook: bool = switch(False, "textbook gyroscopic signs (-Jr in roll, +Jr in pitch)",
+                                 source="3.3, Q3")
+
+
+def _port(name: str, unit: str, text: str) -> Port:
+    return Port(name, unit, text)
+
+
+class Plant(Model):
+    """Quadcopter rigid-body plant (spec 3.1 to 3.4; instance ``plant``)."""
+
+    Params = PlantParams
+    inputs = tuple(_port(f"omega_{i}", "rad/s", f"rotor {i} speed") for i in range(1, 5))
+    outputs = (
+        _port("x", "m", "position X (north)"),
+        _port("y", "m", "position Y (east)"),
+        _port("z", "m", "position Z (down; up with z_up)"),
+        _port("x_dot", "m/s", "velocity X"),
+        _port("y_dot", "m/s", "velocity Y"),
+        _port("z_dot", "m/s", "velocity Z"),
+        _port("x_ddot", "m/s2", "acceleration X"),
+        _port("y_ddot", "m/s2", "acceleration Y"),
+        _port("z_ddot", "m/s2", "acceleration Z"),
+        _port("phi", "rad", "roll angle"),
+        _port("theta", "rad", "pitch angle"),
+        _port("psi", "rad", "yaw angle"),
+        _port("phi_dot", "rad/s", "roll rate"),
+        _port("theta_dot", "rad/s", "pitch rate"),
+        _port("psi_dot", "rad/s", "yaw rate"),
+        _port("U1", "kgf", "total thrust (as wired, Q1)"),
+        _port("U2", "kgf", "roll input (torque l*U2)"),
+        _port("U3", "kgf", "pitch input (torque l*U3)"),
+        _port("U4", "N.m", "yaw torque"),
+    )
+    state_names = STATE_NAMES
+    state_units = ("m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s",
+                   "rad/s")
+    max_substep = 1e-3
+
+    # ---- equations ---------------------------------------------------------------------
+    def _rates(self, x: Sequence[float], u: Sequence[float]) -> tuple:
+        """(dx as a list, U1, U2, U3, U4): the whole right-hand side, written once."""
+        p = self.p
+        U = mix(p.b, p.d, p.l, u[0], u[1], u[2], u[3], p.configuration)
+        if p.z_up:
+            U = flip_roll_pitch(U)
+        U1, U2, U3, U4, Wr = U
+        xd, yd, zd = x[IXD], x[IYD], x[IZD]
+        phi, th, psi = x[IPHI], x[ITH], x[IPSI]
+        phid, thd, psid = x[IPHID], x[ITHD], x[IPSID]
+        sf, cf = math.sin(phi), math.cos(phi)
+        st, ct = math.sin(th), math.cos(th)
+        sp, cp = math.sin(psi), math.cos(psi)
+        m = p.m
+        a = U1 / m  # specific thrust, m/s2 (kgf*g/kg as wired, spec 1.2)
+        z = x[IZ]
+        if p.z_up:
+            # T-C (spec 3.2): Z up, no drag
+            xdd = a * (sf * sp + cf * cp * st)
+            ydd = a * (-sf * cp + cf * sp * st)
+            zdd = -p.g + a * ct * cf
+            on_ground = z <= GROUND
+            outward = -1.0  # leaving the admissible set means moving down (Z_dot < 0)
+        else:
+            # T-A (spec 3.2): NED, linear drag (Z uses Ay as wired, Q2)
+            az = p.Az if p.drag_z_uses_Az else p.Ay
+            xdd = a * (sf * sp - cf * cp * st) - (p.Ax / m) * xd
+            ydd = a * (sf * cp + cf * sp * st) - (p.Ay / m) * yd
+            zdd = p.g - a * ct * cf - (az / m) * zd
+            on_ground = z >= GROUND
+            outward = 1.0   # moving down (Z_dot > 0) pushes into the ground
+        # Z integrator limit (spec 1.3): on the ground with Z_dot pushing outward, Z' = 0
+        z_rate = 0.0 if (on_ground and zd * outward > 0.0) else zd
+        # Q6 fix: no windup of Z_dot while resting on the ground
+        if p.limit_z_dot and on_ground and zdd * outward > 0.0 and zd * outward >= 0.0:
+            zdd = 0.0
+        # rotational dynamics (spec 3.3), gyroscopic sign per Q3
+        jr = -p.Jr if p.gyro_textbook else p.Jr
+        l = p.l
+        phidd = (thd * psid * (p.Iyy - p.Izz) + jr * thd * Wr + l * U2) / p.Ixx
+        thdd = (phid * psid * (p.Izz - p.Ixx) - jr * phid * Wr + l * U3) / p.Iyy
+        psidd = (phid * thd * (p.Ixx - p.Iyy) + U4) / p.Izz
+        dx = [xd, yd, z_rate, xdd, ydd, zdd, phid, thd, psid, phidd, thdd, psidd]
+        return dx, U1, U2, U3, U4
+
+    def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
+        """State derivatives (spec 3.2, 3.3, with the limits of 3.4)."""
+        return self._rates(x, u)[0]
+
+    def constrain(self, x: list) -> list:
+        """Ground limit on Z, wrapping of phi, theta (and psi with ``wrap_psi``); spec 3.4."""
+        p = self.p
+        z = x[IZ]
+        if p.z_up:
+            if z < GROUND:
+                x[IZ] = GROUND
+                z = GROUND
+            if p.limit_z_dot and z <= GROUND and x[IZD] < 0.0:
+                x[IZD] = 0.0  # Q6 fix: an impact velocity is absorbed by the ground
+        else:
+            if z > GROUND:
+                x[IZ] = GROUND
+                z = GROUND
+            if p.limit_z_dot and z >= GROUND and x[IZD] > 0.0:
+                x[IZD] = 0.0
+        x[IPHI] = wrap(x[IPHI])
+        x[ITH] = wrap(x[ITH])
+        if p.wrap_psi:
+            x[IPSI] = wrap(x[IPSI])
+        return x
+
+    def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
+        """Outputs in the order of :attr:`outputs` (accelerations with direct feedthrough)."""
+        dx, U1, U2, U3, U4 = self._rates(x, u)
+        return (x[IX], x[IY], x[IZ], x[IXD], x[IYD], x[IZD], dx[IXD], dx[IYD], dx[IZD],
+                x[IPHI], x[ITH], x[IPSI], x[IPHID], x[ITHD], x[IPSID], U1, U2, U3, U4)

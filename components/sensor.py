@@ -1,0 +1,411 @@
+"""IMU: world-to-body rotation, accelerometer and gyro channels, complementary filter (spec 3.8,
+4.5, 4.6, 6).
+
+IMU angles (spec 3.8): integrals of the plant's true Euler rates, phi_i and theta_i wrapped to
+[-pi, pi), psi_i not wrapped, all starting at 0 (``angles_from_plant`` uses the plant's phi,
+theta, psi inputs instead). They serve only the frame rotation ``a_body = inverse(M) a_world``:
+
+    rotation 1, W-1 (closed loop, un-biased Sensors):  a_body = R_WB(phi, theta, psi)^T a_world
+    rotation 2, W-2 (biased Sensors):                  a_body = (Rx(phi) Ry(theta) Rz(psi))^T a_world
+    rotation 3, W-3 (vectorized IMU):                  a_body = Rx(phi) Ry(theta) Rz(psi) a_world
+
+(the three agree at zero angles). Channels (spec 3.8, 4.5), j = x, y, z and phi, theta, psi::
+
+    accel_j = Accel_bias + n_j + LP(a_body_j) [- <J>_dot_dot_bias]
+    gyro_j  = Gyro_bias  + n_j + LP(rate_j)   [- <J>_dot_bias]
+    accel_z additionally [- Grav_bias] as wired (Q9: gravity removed twice; reads -9.81 at rest),
+            or [+ Grav_bias] with ``fix_gravity`` (reads +9.81 at rest, as the thesis describes)
+
+where the bracketed terms apply with ``subtract`` (the un-biased model of 4.5). ``LP`` is the lag
+``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity
+otherwise (the closed loop comments it through). ``n_j`` is Gaussian noise with variance
+``noise_variance``, drawn every ``noise_period`` and held (spec 1.3 Random Number) with ``noise``,
+0 otherwise. Channel j's generator is ``numpy.random.default_rng(seed_j + seed)`` with the spec's
+seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6.
+
+Sample-and-hold timing. ``update`` runs at the start of each interval (base.Model.step): at
+``t_k = k*noise_period`` it makes sample k the held value for [t_k, t_k+1) and draws sample k+1
+ahead. The output at an instant t_k whose update has not run yet (the end of a step) shows
+sample k, so the output at ``t = k*noise_period`` is the sample drawn for that instant, as a
+Simulink log at 1 ms reads it; the integrals over [t_k, t_k+1) see sample k.
+
+``z_ddot_ned`` is the plant's NED z_ddot passed through (``z_pass_through``, as wired, Q8), or
+the accel_z channel. ``x_sensor`` and ``y_sensor`` are double integrals of accel_x and accel_y
+(the "sensor position" of 4.6).
+
+Complementary filter (spec 6), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per axis::
+
+    phi_acc   = atan2(v_y, v_z),      theta_acc = atan2(-v_x, v_z)     (nose up gives theta > 0)
+    phi_cf'   = (phi_acc   + T*gyro_phi   - phi_cf)/T
+    theta_cf' = (theta_acc + T*gyro_theta - theta_cf)/T
+
+with v the accelerometer channels (the spec's law; at rest the model's accelerometer reads the
+body-frame (0, 0, g)). With ``cf_specific_force``, v = R^T (0, 0, g) - accel (the gravity
+direction a real accelerometer senses: in flight the model's accelerometer reads the kinematic
+acceleration, about 0 in hover). Since a_body = R^T (0, 0, g) at rest, phi_acc = phi and
+theta_acc = atan(tan(theta)/cos(phi)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from . import parameters as P
+from .base import Model, Port
+from .frames import Rx, Ry, Rz, wrap
+from .units import ParameterError, choice, si, switch
+
+__all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_procedure",
+           "CHANNEL_SEEDS", "BIAS_NAMES"]
+
+ROTATIONS = {1: "W-1: R_WB^T (Rz Ry Rx, closed loop)", 2: "W-2: (Rx Ry Rz)^T (biased Sensors)",
+             3: "W-3: Rx Ry Rz (vectorized IMU)"}
+CHANNEL_SEEDS = (1, 2, 3, 4, 5, 6)  # accel x, y, z, gyro phi, theta, psi (spec 3.8)
+BIAS_NAMES = ("X_dot_dot_bias", "Y_dot_dot_bias", "Z_dot_dot_bias", "Phi_dot_bias",
+              "Theta_dot_bias", "Psi_dot_bias")
+LAG_POLE = 200.0          # 1/s, the 200/(s+200) lag (spec 3.8)
+NOISE_VARIANCE = 1e-4     # (unit of the channel)^2, sigma 0.01 (spec 3.8)
+NOISE_PERIOD = 1e-3       # s (spec 3.8)
+CF_T = 2.0                # s, complementary filter, cut-off 0.5 rad/s (spec 6)
+LAG_STEP_PRODUCT = 0.2    # max h*lag_pole for the RK4 sub-step (1 ms at 200/s)
+SAMPLE_TOL = 1e-9         # fraction of the period, as base.Model
+# biased model of the bias procedure (spec 4.5 step 1)
+PROC_GYRO_BIAS = 0.6      # rad/s
+PROC_ACCEL_BIAS = 1.0     # m/s2
+PROC_ROTATION = 2         # W-2
+
+# continuous states
+(S_PHI, S_TH, S_PSI, S_LAX, S_LAY, S_LAZ, S_LGP, S_LGT, S_LGS, S_CFPHI, S_CFTH, S_VX, S_X, S_VY,
+ S_Y) = range(15)
+STATE_NAMES = ("state_phi_imu", "state_theta_imu", "state_psi_imu", "state_lag_accel_x",
+               "state_lag_accel_y", "state_lag_accel_z", "state_lag_gyro_phi",
+               "state_lag_gyro_theta", "state_lag_gyro_psi", "state_phi_cf", "state_theta_cf",
+               "state_vx_sensor", "state_x_sensor", "state_vy_sensor", "state_y_sensor")
+STATE_UNITS = ("rad", "rad", "rad", "m/s2", "m/s2", "m/s2", "rad/s", "rad/s", "rad/s", "rad",
+               "rad", "m/s", "m", "m/s", "m")
+# discrete states: last committed sample, held noise (6), next noise sample (6)
+D_K = 0
+D_CUR = 1
+D_NEXT = 7
+DISCRETE_NAMES = (("last_sample",) + tuple(f"noise_{c}" for c in ("ax", "ay", "az", "gp", "gt",
+                                                                     "gs"))
+                  + tuple(f"noise_next_{c}" for c in ("ax", "ay", "az", "gp", "gt", "gs")))
+
+
+def _w1_transpose(phi: float, theta: float, psi: float, a: Sequence[float]
+                  ) -> tuple[float, float, float]:
+    """``R_WB(phi, theta, psi)^T @ a`` in scalar arithmetic (the hot path of the closed loop:
+    about 6 times faster than the numpy product). Entries of R_WB as written out in spec 3.8;
+    tests/components/test_sensor.py checks it against :func:`components.frames.R_WB`."""
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    sp, cp = math.sin(psi), math.cos(psi)
+    a0, a1, a2 = a[0], a[1], a[2]
+    # columns of R_WB = rows of its transpose
+    return (cp * ct * a0 + sp * ct * a1 - st * a2,
+            (-sp * cf + cp * st * sf) * a0 + (cp * cf + st * sp * sf) * a1 + ct * sf * a2,
+            (sp * sf + cp * st * cf) * a0 + (-cp * sf + st * sp * cf) * a1 + ct * cf * a2)
+
+
+def world_to_body(rotation: int, phi: float, theta: float, psi: float,
+                  a: Sequence[float]) -> tuple[float, float, float]:
+    """Rotate a world (NED) vector into the IMU body frame, variant W-1, W-2 or W-3 (spec 3.8).
+
+    Parameters
+    ----------
+    rotation : int
+        1 (W-1), 2 (W-2) or 3 (W-3)
+    phi, theta, psi : float
+        IMU angles, rad
+    a : sequence of 3 float
+        world-frame vector (m/s2 for the accelerations)
+
+    Returns
+    -------
+    tuple of 3 float
+        body-frame vector
+
+    Raises
+    ------
+    ValueError
+        for an unknown rotation variant
+    """
+    if phi == 0.0 and theta == 0.0 and psi == 0.0:
+        # every variant is the identity at zero angles (cos 0 = 1, sin 0 = 0 exactly)
+        return float(a[0]), float(a[1]), float(a[2])
+    if rotation == 1:
+        return _w1_transpose(phi, theta, psi, a)
+    v: npt.NDArray[np.float64] = np.array(a, dtype=float)
+    if rotation == 2:
+        r = (Rx(phi) @ Ry(theta) @ Rz(psi)).T @ v
+    elif rotation == 3:
+        r = Rx(phi) @ Ry(theta) @ Rz(psi) @ v
+    else:
+        raise ValueError(f"world_to_body: unknown rotation {rotation!r}; expected {ROTATIONS}")
+    return float(r[0]), float(r[1]), float(r[2])
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """IMU parameters (spec 3.8, 4.5, 6; switches of Q8, Q9, Q10)."""
+
+    rotation: int = choice(1, "world-to-body rotation variant", ROTATIONS, source="3.8, Q10")
+    noise: bool = switch(False, "Gaussian noise on (commented out in the closed loop)",
+                         source="3.8")
+    lag: bool = switch(False, "lag_pole/(s+lag_pole) on each channel (commented through in the "
+                       "closed loop)", source="3.8")
+    lag_pole: float = si(LAG_POLE, "1/s", "lag pole", positive=True, source="3.8")
+    noise_variance: float = si(NOISE_VARIANCE, "1", "noise variance (unit of the channel "
+                               "squared)", nonnegative=True, source="3.8")
+    noise_period: float = si(NOISE_PERIOD, "s", "noise sample period", positive=True,
+                             source="3.8")
+    seed: int = choice(0, "added to the channel seeds 1..6 (seed_j + seed)", {}, source="3.8")
+    Accel_bias: float = si(0.0, "m/s2", "accelerometer bias added (1 in the Sensors script)",
+                           source="2.1, 4.5")
+    Gyro_bias: float = si(0.0, "rad/s", "gyro bias added (0.6 in the Sensors script)",
+                          source="2.1, 4.5")
+    subtract: bool = switch(False, "un-biased model: subtract the *_bias terms and Grav_bias",
+                            source="4.5")
+    X_dot_dot_bias: float = si(0.0, "m/s2", "accel X bias to subtract", source="4.5")
+    Y_dot_dot_bias: float = si(0.0, "m/s2", "accel Y bias to subtract", source="4.5")
+    Z_dot_dot_bias: float = si(0.0, "m/s2", "accel Z bias to subtract", source="4.5")
+    Phi_dot_bias: float = si(0.0, "rad/s", "gyro roll-rate bias to subtract", source="4.5")
+    Theta_dot_bias: float = si(0.0, "rad/s", "gyro pitch-rate bias to subtract", source="4.5")
+    Psi_dot_bias: float = si(0.0, "rad/s", "gyro yaw-rate bias to subtract", source="4.5")
+    Grav_bias: float = si(P.G, "m/s2", "gravity to subtract from accel Z", source="2.1, 4.5")
+    fix_gravity: bool = switch(False, "with subtract: add Grav_bias back instead of removing "
+                               "gravity twice (Q9 fix)", source="Q9")
+    z_pass_through: bool = switch(True, "z_ddot_ned is the plant's NED z_ddot (as wired, Q8); "
+                                  "False: the accel_z channel", source="4.6, Q8")
+    angles_from_plant: bool = switch(False, "rotate with the plant's phi, theta, psi instead of "
+                                     "the IMU's integrated angles", source="3.8, Q8")
+    cf_T: float = si(CF_T, "s", "complementary filter time constant (1/cut-off)",
+                     positive=True, source="6")
+    cf_specific_force: bool = switch(False, "complementary filter on R^T(0,0,g) - accel (the "
+                                     "sensed gravity) instead of the accel channels",
+                                     source="6")
+    g: float = si(P.G, "m/s2", "gravity (cf_specific_force only)", positive=True,
+                  source="1.2")
+
+
+class Sensor(Model):
+    """IMU (instance ``imu``; spec 3.8, 4.5, 4.6, 6)."""
+
+    Params = SensorParams
+    inputs = (
+        Port("x_ddot", "m/s2", "plant acceleration X (NED)"),
+        Port("y_ddot", "m/s2", "plant acceleration Y (NED)"),
+        Port("z_ddot", "m/s2", "plant acceleration Z (NED)"),
+        Port("phi_dot", "rad/s", "plant roll rate"),
+        Port("theta_dot", "rad/s", "plant pitch rate"),
+        Port("psi_dot", "rad/s", "plant yaw rate"),
+        Port("phi", "rad", "plant roll angle"),
+        Port("theta", "rad", "plant pitch angle"),
+        Port("psi", "rad", "plant yaw angle"),
+    )
+    outputs = (
+        Port("accel_x", "m/s2", "accelerometer X (body)"),
+        Port("accel_y", "m/s2", "accelerometer Y (body)"),
+        Port("accel_z", "m/s2", "accelerometer Z (body)"),
+        Port("gyro_phi_dot", "rad/s", "gyro roll rate"),
+        Port("gyro_theta_dot", "rad/s", "gyro pitch rate"),
+        Port("gyro_psi_dot", "rad/s", "gyro yaw rate"),
+        Port("z_ddot_ned", "m/s2", "vertical acceleration to the altitude loop (Q8)"),
+        Port("phi_cf", "rad", "complementary-filter roll"),
+        Port("theta_cf", "rad", "complementary-filter pitch"),
+        Port("x_sensor", "m", "double integral of accel_x"),
+        Port("y_sensor", "m", "double integral of accel_y"),
+    )
+    state_names = STATE_NAMES
+    state_units = STATE_UNITS
+    discrete_names = DISCRETE_NAMES
+    max_substep = 1e-3
+
+    def __init__(self, params: Any = None, name: str = "imu") -> None:
+        super().__init__(params, name)
+
+    @property  # type: ignore[override]
+    def sample_period(self) -> float | None:
+        """Noise sample period, s (None when the noise is off: no sampled part)."""
+        return self.p.noise_period if self.p.noise else None
+
+    def validate_params(self, p: Any) -> None:
+        """The seed must give non-negative generator seeds."""
+        if int(p.seed) < 0:
+            raise ParameterError(f"{self.name}: parameter seed = {p.seed!r} must be >= 0")
+
+    def substep_for(self, p: Any) -> float:
+        """RK4 sub-step: at most 1 ms, and h*lag_pole <= 0.2 with the lag on."""
+        if p.lag:
+            return min(self.max_substep, LAG_STEP_PRODUCT / p.lag_pole)
+        return self.max_substep
+
+    def reset(self, t0: float = 0.0) -> None:
+        """Initial state; new generators (seed_j + seed) and the first noise sample drawn."""
+        super().reset(t0)
+        p = self.p
+        self.rngs = [np.random.default_rng(s + int(p.seed)) for s in CHANNEL_SEEDS]
+        self.d[D_K] = float(self._next_sample - 1)
+        if p.noise:
+            self.d[D_NEXT:D_NEXT + 6] = self._draw()
+
+    def _draw(self) -> list[float]:
+        """One noise sample per channel, N(0, noise_variance)."""
+        sigma = math.sqrt(self.p.noise_variance)
+        return [sigma * float(rng.standard_normal()) for rng in self.rngs]
+
+    # ---- the channels (written once) -----------------------------------------------------
+    def _angles(self, x: Sequence[float], u: Sequence[float]) -> tuple[float, float, float]:
+        """The angles the rotation uses: the IMU's integrals, or the plant's."""
+        if self.p.angles_from_plant:
+            return u[6], u[7], u[8]
+        return x[S_PHI], x[S_TH], x[S_PSI]
+
+    def _channels(self, x: Sequence[float], noise: Sequence[float], u: Sequence[float]
+                  ) -> tuple[tuple[float, ...], tuple[float, float, float]]:
+        """(six channels, the rotation's angles)."""
+        p = self.p
+        phi, th, psi = self._angles(x, u)
+        if p.lag:
+            raw: Sequence[float] = (x[S_LAX], x[S_LAY], x[S_LAZ], x[S_LGP], x[S_LGT], x[S_LGS])
+        else:
+            a_b = world_to_body(p.rotation, phi, th, psi, (u[0], u[1], u[2]))
+            raw = (a_b[0], a_b[1], a_b[2], u[3], u[4], u[5])
+        ab, gb = p.Accel_bias, p.Gyro_bias
+        ax = ab + noise[0] + raw[0]
+        ay = ab + noise[1] + raw[1]
+        az = ab + noise[2] + raw[2]
+        gp = gb + noise[3] + raw[3]
+        gt = gb + noise[4] + raw[4]
+        gs = gb + noise[5] + raw[5]
+        if p.subtract:
+            ax -= p.X_dot_dot_bias
+            ay -= p.Y_dot_dot_bias
+            az -= p.Z_dot_dot_bias
+            az = az + p.Grav_bias if p.fix_gravity else az - p.Grav_bias
+            gp -= p.Phi_dot_bias
+            gt -= p.Theta_dot_bias
+            gs -= p.Psi_dot_bias
+        return (ax, ay, az, gp, gt, gs), (phi, th, psi)
+
+    def _cf_rates(self, x: Sequence[float], ch: Sequence[float],
+                  angles: tuple[float, float, float]) -> tuple[float, float]:
+        """Complementary-filter derivatives (spec 6)."""
+        p = self.p
+        vx, vy, vz = ch[0], ch[1], ch[2]
+        if p.cf_specific_force:
+            gx, gy, gz = world_to_body(p.rotation, angles[0], angles[1], angles[2],
+                                       (0.0, 0.0, p.g))
+            vx, vy, vz = gx - vx, gy - vy, gz - vz
+        T = p.cf_T
+        phi_acc = math.atan2(vy, vz)
+        th_acc = math.atan2(-vx, vz)
+        return ((phi_acc + T * ch[3] - x[S_CFPHI]) / T, (th_acc + T * ch[4] - x[S_CFTH]) / T)
+
+    # ---- model functions ------------------------------------------------------------------
+    def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
+        """IMU angles, lags, complementary filter and the sensor-position double integrals."""
+        p = self.p
+        ch, angles = self._channels(x, d[D_CUR:D_CUR + 6], u)
+        if p.lag:
+            k = p.lag_pole
+            phi, th, psi = angles
+            a_b = world_to_body(p.rotation, phi, th, psi, (u[0], u[1], u[2]))
+            lag = [k * (a_b[0] - x[S_LAX]), k * (a_b[1] - x[S_LAY]), k * (a_b[2] - x[S_LAZ]),
+                   k * (u[3] - x[S_LGP]), k * (u[4] - x[S_LGT]), k * (u[5] - x[S_LGS])]
+        else:
+            lag = [0.0] * 6
+        dcf_phi, dcf_th = self._cf_rates(x, ch, angles)
+        return ([u[3], u[4], u[5]] + lag
+                + [dcf_phi, dcf_th, ch[0], x[S_VX], ch[1], x[S_VY]])
+
+    def constrain(self, x: list) -> list:
+        """Wrap the IMU's phi and theta to [-pi, pi) (psi is not wrapped; spec 3.8)."""
+        x[S_PHI] = wrap(x[S_PHI])
+        x[S_TH] = wrap(x[S_TH])
+        return x
+
+    def update(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
+        """Sample instant: hold the pre-drawn sample, draw the next one."""
+        d = list(d)
+        d[D_CUR:D_CUR + 6] = d[D_NEXT:D_NEXT + 6]
+        d[D_NEXT:D_NEXT + 6] = self._draw()
+        d[D_K] += 1.0
+        return d
+
+    def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
+        """Channels (with the noise sample of the instant ``t``), z_ddot_ned, CF, positions."""
+        Ts = self.sample_period
+        if Ts is not None and t >= (d[D_K] + 1.0) * Ts - SAMPLE_TOL * Ts:
+            noise = d[D_NEXT:D_NEXT + 6]  # the instant's sample, not yet committed
+        else:
+            noise = d[D_CUR:D_CUR + 6]
+        ch, _ = self._channels(x, noise, u)
+        z_out = u[2] if self.p.z_pass_through else ch[2]
+        return ch + (z_out, x[S_CFPHI], x[S_CFTH], x[S_X], x[S_Y])
+
+
+def record_at_rest(model: Sensor, duration: float, h: float = 1e-3, g: float = P.G
+                   ) -> npt.NDArray[np.float64]:
+    """Run a sensor at rest (accelerations (0, 0, g), rates and angles 0; the Sensors plant of
+    spec 4.5) and record the six channels at t = k*h, k = 0 .. round(duration/h).
+
+    Parameters
+    ----------
+    model : Sensor
+        the sensor, reset to t = 0 here
+    duration : float
+        run length, s
+    h : float
+        step and logging period, s
+    g : float
+        gravity, m/s2
+
+    Returns
+    -------
+    numpy.ndarray
+        channels accel x, y, z (m/s2), gyro phi, theta, psi (rad/s); shape (N, 6),
+        N = round(duration/h) + 1 (the sample at t = 0 included)
+    """
+    n = int(round(duration / h))
+    model.reset(0.0)
+    model.set_inputs((0.0, 0.0, g, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    out = np.empty((n + 1, 6))
+    for k in range(n):
+        out[k] = model.current_output()[:6]
+        model.step(k * h, h)
+    out[n] = model.current_output()[:6]
+    return out
+
+
+def bias_procedure(duration: float = 50.0, h: float = 1e-3, seed: int = 0) -> dict[str, float]:
+    """The script's bias initialisation (spec 4.5 steps 1 to 3): run the biased model (W-2,
+    Gyro_bias 0.6 rad/s, Accel_bias 1 m/s2, noise and lag on) at rest and average every logged
+    sample, including t = 0.
+
+    Parameters
+    ----------
+    duration : float
+        run length, s (50 s: 50 001 samples)
+    h : float
+        logging period, s
+    seed : int
+        added to the channel seeds 1..6
+
+    Returns
+    -------
+    dict
+        ``X_dot_dot_bias``, ``Y_dot_dot_bias``, ``Z_dot_dot_bias`` (m/s2), ``Phi_dot_bias``,
+        ``Theta_dot_bias``, ``Psi_dot_bias`` (rad/s): the :class:`SensorParams` fields of the
+        un-biased model
+    """
+    params = SensorParams(rotation=PROC_ROTATION, noise=True, lag=True, seed=seed,
+                          Gyro_bias=PROC_GYRO_BIAS, Accel_bias=PROC_ACCEL_BIAS)
+    samples = record_at_rest(Sensor(params), duration, h)
+    means = samples.mean(axis=0)
+    return {name: float(v) for name, v in zip(BIAS_NAMES, means)}

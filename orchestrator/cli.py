@@ -1,0 +1,367 @@
+"""The ``quadsim`` command line (DESIGN.md section 5).
+
+::
+
+    quadsim build [--out DIR]            build every FMU (default: fmus/)
+    quadsim scenarios                    list the scenarios, one line each
+    quadsim run [SCENARIO] [options]     run a scenario (default: closed_loop)
+    quadsim validate [DIR]               check the FMUs and the SSDs; exit status = problems
+
+plus the optional subcommands that ``analysis.cli.register(subparsers)`` and
+``orchestrator.sweep.register(subparsers)`` add when those modules provide them.
+
+Each subcommand is an ``add_arguments(parser)`` function and a handler bound with
+``parser.set_defaults(execute=...)``. Heavy modules (fmpy, the scenarios, the API) are imported
+inside the handlers, so ``quadsim --help`` is fast. Logging goes to stderr; progress too (a
+percentage updated in place on a terminal, a few lines otherwise). A failure prints one line,
+``quadsim: error: <message>``, and exits 1 (2 for a malformed command line, as argparse does).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from pathlib import Path
+from typing import Any, Callable, Sequence, TextIO
+
+__all__ = ["main", "build_parser", "parse_set", "parse_value", "UsageError", "Progress"]
+
+logger = logging.getLogger("quadsim")
+
+PROG = "quadsim"
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+#: largest exit status (``validate`` caps its problem count here so it never wraps to 0)
+MAX_EXIT_STATUS = 255
+#: progress lines written when stderr is not a terminal (at 25, 50, 75, 100 %)
+PLAIN_PROGRESS_STEPS = 4
+ROOT = Path(__file__).resolve().parent.parent
+SSP_DIR = ROOT / "ssp"
+
+
+class UsageError(ValueError):
+    """A malformed command-line value (exit status 2)."""
+
+
+# --------------------------------------------------------------------------------------------
+# small parsers
+# --------------------------------------------------------------------------------------------
+def parse_value(text: str) -> bool | int | float:
+    """``true``/``false`` -> bool, an integer literal -> int, else a finite float."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(low)
+    except ValueError:
+        pass
+    value = float(low)  # ValueError for junk
+    if not math.isfinite(value):
+        raise ValueError(f"{text!r} is not finite")
+    return value
+
+
+def parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    """``["plant.Ixx=0.01", ...]`` -> ``{"plant.Ixx": 0.01}``.
+
+    Raises
+    ------
+    UsageError
+        an item without ``=``, a name that is not ``instance.variable``, or a bad value
+    """
+    out: dict[str, Any] = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        inst, dot, var = name.partition(".")
+        if not sep or not dot or not inst or not var or not value.strip():
+            raise UsageError(f"--set {item!r}: expected INSTANCE.VARIABLE=VALUE "
+                             "(e.g. plant.Ixx=0.0075)")
+        try:
+            out[name] = parse_value(value)
+        except ValueError as exc:
+            raise UsageError(f"--set {item!r}: {value.strip()!r} is not a number or "
+                             f"true/false ({exc})") from exc
+    return out
+
+
+class Progress:
+    """Progress reporter: ``Progress()(fraction)``.
+
+    On a terminal, one line ``<label>: 42%`` rewritten in place; otherwise a line at each
+    quarter. Nothing when ``quiet``.
+    """
+
+    def __init__(self, label: str = "run", stream: TextIO | None = None,
+                 quiet: bool = False) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.quiet = quiet
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._last = -1
+
+    def __call__(self, fraction: float) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            pct = int(100 * fraction)
+            if pct != self._last:
+                self._last = pct
+                end = "\n" if fraction >= 1.0 else ""
+                self.stream.write(f"\r{self.label}: {pct:3d}%{end}")
+                self.stream.flush()
+            return
+        quarter = int(PLAIN_PROGRESS_STEPS * fraction)
+        if quarter > self._last and quarter > 0:
+            self._last = quarter
+            self.stream.write(f"{self.label}: {100 * quarter // PLAIN_PROGRESS_STEPS}%\n")
+            self.stream.flush()
+
+
+# --------------------------------------------------------------------------------------------
+# build
+# --------------------------------------------------------------------------------------------
+def add_build_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim build [--out DIR]``."""
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="output folder (default: fmus/)")
+    parser.set_defaults(execute=run_build)
+
+
+def run_build(args: argparse.Namespace) -> int:
+    from fmus.build import FMU_DIR, build_all
+
+    out = args.out if args.out is not None else FMU_DIR
+    for path in build_all(out):
+        logger.info("built %s", path)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
+# scenarios
+# --------------------------------------------------------------------------------------------
+def add_scenarios_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim scenarios``."""
+    parser.set_defaults(execute=run_scenarios)
+
+
+def run_scenarios(args: argparse.Namespace) -> int:
+    from orchestrator.scenarios import SCENARIOS
+
+    width = max((len(n) for n in SCENARIOS), default=0)
+    for name, sc in SCENARIOS.items():
+        description = getattr(sc, "description", "")
+        figures = getattr(sc, "figures", None) or getattr(sc, "thesis_figures", None)
+        if isinstance(figures, (list, tuple)):
+            figures = ", ".join(str(f) for f in figures)
+        tail = f" [{figures}]" if figures else ""
+        sys.stdout.write(f"{name:<{width}}  {description}{tail}\n")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
+# run
+# --------------------------------------------------------------------------------------------
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim run [SCENARIO] [options]``."""
+    parser.add_argument("scenario", nargs="?", default="closed_loop",
+                        help="scenario name (see 'quadsim scenarios'; default: closed_loop)")
+    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
+                        help="stop time, s (default: the scenario's)")
+    parser.add_argument("--step-size", type=float, default=None, metavar="H",
+                        help="macro step, s (default: the SSD's, 1e-3)")
+    parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
+                        help="exchange scheme (default: jacobi)")
+    parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
+                        help="parameter set applied over the scenario's")
+    parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                        dest="set_values", help="override one parameter or start value "
+                        "(repeatable)")
+    parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
+                        help="results CSV")
+    parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
+                        help="folder for the scenario's plots")
+    parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
+    parser.add_argument("--in-process", action="store_true",
+                        help="run the adapter classes in-process instead of the FMUs")
+    parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
+                        help="folder of the built FMUs (default: fmus/)")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.set_defaults(execute=run_run)
+
+
+def run_run(args: argparse.Namespace) -> int:
+    overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
+    from orchestrator.api import simulate
+
+    kwargs: dict[str, Any] = {
+        "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
+        "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": args.output,
+        "plots": None if args.no_plots else args.plots,
+        "progress": False if args.quiet else Progress(args.scenario),
+    }
+    if args.step_size is not None:
+        kwargs["step_size"] = args.step_size
+    if args.algorithm is not None:
+        kwargs["algorithm"] = args.algorithm
+    data = simulate(args.scenario, **kwargs)
+    n = len(data) if hasattr(data, "__len__") else 0
+    logger.info("%s: %d rows%s", args.scenario, n,
+                f", written to {args.output}" if args.output else "")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
+# validate
+# --------------------------------------------------------------------------------------------
+def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim validate [DIR]``."""
+    parser.add_argument("dir", nargs="?", type=Path, default=None, metavar="DIR",
+                        help="folder with the .fmu files (default: fmus/); the SSDs of ssp/ "
+                        "and of DIR are checked against them")
+    parser.set_defaults(execute=run_validate)
+
+
+def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path]) -> list[str]:
+    """Every problem of the FMUs in ``fmu_dir`` and the .ssd files in ``ssd_dirs``.
+
+    FMUs are checked with ``fmpy.validation.validate_fmu``; each SSD with
+    :func:`orchestrator.system.read_ssd` and :func:`orchestrator.system.check`, with an FMU of
+    ``fmu_dir`` of the same file name standing in for the one the SSD refers to.
+    """
+    from fmpy.validation import validate_fmu
+
+    from orchestrator.errors import SspError
+    from orchestrator.system import check, model_description_of, read_ssd
+
+    problems: list[str] = []
+    fmus = sorted(fmu_dir.glob("*.fmu"))
+    if not fmus:
+        problems.append(f"{fmu_dir}: no .fmu files (run 'quadsim build')")
+    for fmu in fmus:
+        try:
+            found = validate_fmu(str(fmu))
+        except Exception as exc:  # fmpy raises plain Exception for unreadable archives
+            found = [str(exc)]
+        problems.extend(f"{fmu.name}: {' '.join(str(p).split())}" for p in found)
+    by_name = {f.name: f for f in fmus}
+    seen: set[Path] = set()
+    for folder in ssd_dirs:
+        for ssd in sorted(folder.glob("*.ssd")):
+            if ssd.resolve() in seen:
+                continue
+            seen.add(ssd.resolve())
+            try:
+                system = read_ssd(ssd)
+                mds = {}
+                for comp in system.components.values():
+                    local = by_name.get(Path(comp.source_uri).name)
+                    if local is not None:
+                        mds[comp.name] = model_description_of(local)
+                problems.extend(check(system, mds, check_files=not mds,
+                                      raise_on_error=False))
+            except SspError as exc:
+                problems.append(str(exc))
+    return problems
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    from fmus.build import FMU_DIR
+
+    fmu_dir = args.dir if args.dir is not None else FMU_DIR
+    problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
+    for p in problems:
+        sys.stdout.write(p + "\n")
+    logger.info("%d problem(s)", len(problems))
+    return min(len(problems), MAX_EXIT_STATUS)
+
+
+# --------------------------------------------------------------------------------------------
+# parser and main
+# --------------------------------------------------------------------------------------------
+COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], str]] = {
+    "build": (add_build_arguments, "build every FMU"),
+    "scenarios": (add_scenarios_arguments, "list the scenarios"),
+    "run": (add_run_arguments, "run a scenario"),
+    "validate": (add_validate_arguments, "check the FMUs and the SSDs"),
+}
+#: modules that may add subcommands with ``register(subparsers)``
+OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand (optional ones if their module has
+    ``register``)."""
+    import importlib
+
+    parser = argparse.ArgumentParser(prog=PROG, description="Quadcopter co-simulation (FMI 2.0 "
+                                     "FMUs, SSP system, fmpy master)")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more log output (-vv: debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (add, text) in COMMANDS.items():
+        add(sub.add_parser(name, help=text, description=text))
+    for module in OPTIONAL_COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name is not None and module.startswith(exc.name):
+                continue  # the module is not there (yet)
+            logger.warning("subcommands of %s unavailable: %s", module, exc)
+            continue
+        except Exception as exc:  # a broken optional module must not break the CLI
+            logger.warning("subcommands of %s unavailable: %s", module, exc)
+            continue
+        register = getattr(mod, "register", None)
+        if register is not None:
+            register(sub)
+    return parser
+
+
+def _configure_logging(verbosity: int, quiet: bool) -> None:
+    level = logging.DEBUG if verbosity >= 2 else logging.INFO if verbosity == 1 or not quiet \
+        else logging.WARNING
+    root = logging.getLogger()
+    if not any(getattr(h, "_quadsim", False) for h in root.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        handler._quadsim = True  # type: ignore[attr-defined]
+        root.addHandler(handler)
+    root.setLevel(level)
+
+
+def _error(message: str) -> None:
+    sys.stderr.write(f"{PROG}: error: {' '.join(str(message).split())}\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``quadsim`` console script; returns the exit status."""
+    from components.units import ParameterError
+    from orchestrator.errors import SimulationError, SlaveError, SspError
+
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its message
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    if getattr(args, "execute", None) is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    _configure_logging(args.verbose, getattr(args, "quiet", False))
+    try:
+        return int(args.execute(args) or EXIT_OK)
+    except UsageError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except (SspError, SimulationError, SlaveError, ParameterError, ValueError, KeyError,
+            OSError) as exc:
+        text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        _error(text)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

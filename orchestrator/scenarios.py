@@ -1,0 +1,215 @@
+"""The thesis scenarios: which system, which parameters, which inputs, which plots.
+
+Each :class:`Scenario` names a system of ``orchestrator.sspgen.SYSTEMS`` (its ``ssp/<system>.ssd``),
+optional extra parameter sets (``.ssv`` in ``ssp/``), parameter and start-value overrides keyed
+``"instance.variable"``, scheduled input changes (``events``: the signal-builder and From-Workspace
+blocks of the thesis models that are not FMUs), the stop time, and the plots to write.
+``quadsim scenarios`` lists them; ``quadsim run NAME`` runs one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from components import parameters as P
+
+Events = Callable[[], list[tuple[float, str, float]]]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One runnable scenario.
+
+    Attributes
+    ----------
+    name : str
+        command-line name
+    description : str
+        one line, with the spec section
+    figures : str
+        the thesis figures it reproduces
+    system : str
+        key of ``sspgen.SYSTEMS`` (file ``ssp/<system>.ssd``)
+    parameter_sets : tuple of str
+        extra ``.ssv`` files in ``ssp/`` applied after the system's own binding
+    overrides : dict
+        ``"instance.variable" -> value`` for parameters and input start values
+    stop_time : float
+        s
+    events : callable or None
+        returns ``[(t, "instance.input", value), ...]``: inputs set at the step starting at t
+    plots : tuple of str
+        plot kinds of ``orchestrator.plots``
+    post : str or None
+        name of a follow-up procedure in ``orchestrator.api`` (e.g. the bias procedure)
+    """
+
+    name: str
+    description: str
+    figures: str
+    system: str
+    stop_time: float
+    overrides: dict[str, Any] = field(default_factory=dict)
+    parameter_sets: tuple[str, ...] = ()
+    events: Events | None = None
+    plots: tuple[str, ...] = ()
+    post: str | None = None
+
+
+def _basic(case: str, speeds: tuple[float, float, float, float], arm: float, fig: str
+           ) -> Scenario:
+    ov: dict[str, Any] = {f"plant.omega_{i}": w for i, w in zip((1, 2, 3, 4), speeds)}
+    ov["plant.l"] = arm
+    return Scenario(
+        name=f"basic_{case}", system="plant", stop_time=30.0, overrides=ov, plots=("plant",),
+        description=f"Basic open-loop {case} model, constant rotor speeds {speeds} rad/s, "
+                    f"l = {arm} m (spec 4.1, 10.1)", figures=fig)
+
+
+def _motor_pi_events() -> list[tuple[float, str, float]]:
+    # Loop 3 of Motor_Dynamics.slx: the command steps from 1000 to 500 rad/s at t = 2 s (spec 4.2)
+    return [(2.0, "motor.omega_cmd", 500.0)]
+
+
+def _battery_replay_events() -> list[tuple[float, str, float]]:
+    """Battery_Motor.slx (spec 4.3): the motor command and the battery's current replay the
+    thrust-stand log, one logged row per 10 ms of simulated time, starting at row 3."""
+    from analysis.identify import read_log, default_log_path
+    log = read_log(default_log_path())
+    peak = int(log["current"][: len(log["current"])].argmax())  # 0-based row of the max current
+    rpm = log["rpm"][: peak + 1]
+    cur = log["current"][: peak + 1]
+    events = []
+    n = len(rpm) - 2  # the vector has elements 2..N of the row vector (spec 4.3)
+    k = 0
+    while True:
+        t = k * 0.01
+        idx = int(math.floor(1 + 100 * t + 1e-9)) + 2  # 1-based into the script's vectors
+        if idx > n + 1 or t > 50.0:
+            break
+        events.append((t, "motor.omega_cmd", float(rpm[idx - 1]) * 2 * math.pi / 60))
+        events.append((t, "battery.current_1", float(cur[idx - 1])))
+        k += 1
+    return events
+
+
+def _chirp_events() -> list[tuple[float, str, float]]:
+    """Complementary-filter chirp (spec 6, thesis Fig 3.13): a roll chirp from 0.05 to 5 rad/s
+    over 60 s, amplitude 0.2 rad; the IMU sees the gravity vector rotated by the roll."""
+    out = []
+    amp, w0, w1, dur = 0.2, 0.05, 5.0, 60.0
+    rate = (w1 - w0) / dur
+    for k in range(int(dur / 0.001) + 1):
+        t = k * 0.001
+        phase = w0 * t + 0.5 * rate * t * t
+        phi = amp * math.sin(phase)
+        phi_dot = amp * math.cos(phase) * (w0 + rate * t)
+        # the IMU integrates the true rate into its own roll angle and rotates the plant's
+        # acceleration (0, 0, g) at rest into the body frame: a_by/a_bz = tan(phi) (spec 3.8)
+        out.append((t, "imu.phi_dot", phi_dot))
+        out.append((t, "imu.phi", phi))
+    return out
+
+
+SCENARIOS: dict[str, Scenario] = {}
+
+
+def _add(s: Scenario) -> None:
+    SCENARIOS[s.name] = s
+
+
+_FLIGHT_PLOTS = ("flight",)
+
+_add(Scenario(
+    name="closed_loop", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
+    description="Closed loop X_config with the 'Input Signals' profile (spec 4.6, 10.4): the default",
+    figures="Figs 4.11-4.19"))
+_add(Scenario(
+    name="circle", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
+    overrides={"pilot.profile": 1},
+    description="Closed loop X_config flying the 'Circle' profile (spec 5.4)", figures="Fig 4.30"))
+_add(Scenario(
+    name="closed_loop_si", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
+    parameter_sets=("quadcopter_si.ssv",),
+    description="Default flight with the physically consistent SI set (spec Q1 fix, 0.1 kg/s drag)",
+    figures="Figs 4.11-4.19 (SI variant)"))
+_add(Scenario(
+    name="discrete", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
+    overrides={"controller.mode": 1, "controller.Ki_theta": 0.1, "pilot.profile": 1},
+    description="Digital controller: 1 ms incremental roll/pitch/yaw PIDs, Circle profile "
+                "(spec 4.9, Q12 pitch Ki = 0.1)", figures="Fig 5.5"))
+_add(Scenario(
+    name="optimal_pid", system="ideal_loop", stop_time=5.0, plots=("altitude",),
+    overrides={"pilot.profile": 7, "pilot.z_const": -1.0, "controller.Kp_z": 0.6003,
+               "controller.Ki_z": 0.6642, "controller.Kd_z": 0.1963},
+    description="Optimal-PID plant (no motors, no battery) at the (Q, R) = (1, 10) optimum of "
+                "spec 10.6 (spec 4.7); `quadsim tune` finds the gains", figures="Figs 4.23-4.25"))
+_add(Scenario(
+    name="stick", system="stick", stop_time=20.0, plots=("commands",),
+    overrides={"controller.mode": 2, "pilot.throttle": 0.25},
+    description="Real-world stick controller, throttle 0.25, as wired: -1955.58 rad/s on every "
+                "rotor (spec 4.10, 10.7, Q13/Q14)", figures="RW_Simulink_Controller scope"))
+_add(Scenario(
+    name="stick_corrected", system="stick", stop_time=20.0, plots=("commands",),
+    overrides={"controller.mode": 2, "pilot.throttle": 0.25, "controller.rw_corrected": True},
+    description="Real-world stick controller with the Q13/Q14 corrections: +1955.58 rad/s "
+                "(spec 4.10, 10.7)", figures="RW_Simulink_Controller scope (corrected)"))
+_add(_basic("thrust", (2500.0, 2500.0, 2500.0, 2500.0), P.ARM, "Fig 2.31"))
+_add(_basic("roll", (2500.1, 2500.0, 2500.0, 2500.1), P.ARM_ROLL_YAW, "Fig 2.32"))
+_add(_basic("pitch", (2500.0, 2500.0, 2500.1, 2500.1), P.ARM, "Fig 2.33"))
+_add(_basic("yaw", (2525.0, 2500.0, 2525.0, 2500.0), P.ARM_ROLL_YAW, "Fig 2.34"))
+_add(Scenario(
+    name="motor_open_loop", system="motor", stop_time=0.2, plots=("motor",),
+    overrides={"motor.loop": 1, "motor.v_cmd": 1.0, "motor.Kt": P.KT_LOG_MEDIAN},
+    description="Open-loop motor, 1 V step, Kt = 0.0023657 (spec 4.2 loop 1, 10.2)",
+    figures="Fig 2.39"))
+_add(Scenario(
+    name="motor_speed_loop", system="motor", stop_time=0.05, plots=("motor",),
+    overrides={"motor.supply": 2, "motor.omega_cmd": 1000.0, "motor.Kt": P.KT_LOG_MEDIAN,
+               "motor.current_clamp": False},
+    description="Motor in unity speed feedback, 1000 rad/s step, no voltage limit: the i >= 0 "
+                "limit dominates (spec 4.2 loop 2, 10.2)", figures="Fig 2.48"))
+_add(Scenario(
+    name="motor_pi_loop", system="motor", stop_time=4.0, plots=("motor",),
+    overrides={"motor.supply": 1, "motor.Ki_w": 0.1, "motor.omega_cmd": 1000.0,
+               "motor.Kt": P.KT_LOG_MEDIAN, "motor.current_clamp": False},
+    events=_motor_pi_events,
+    description="PI speed loop with the 12 V limit, 1000 -> 500 rad/s at 2 s (spec 4.2 loop 3, "
+                "10.2)", figures="Fig 2.48 (PI)"))
+_add(Scenario(
+    name="battery_replay", system="motor_battery", stop_time=50.0, plots=("battery_replay",),
+    overrides={"battery.running_mean": False},
+    events=_battery_replay_events,
+    description="Battery_Motor replay of the thrust-stand log: motor command and battery "
+                "current from the log (spec 4.3, 10.3)", figures="Fig 2.58"))
+_add(Scenario(
+    name="propulsion_open_loop", system="propulsion", stop_time=400.0, plots=("propulsion",),
+    overrides={**{f"motor{i}.omega_cmd": 2000.0 for i in range(1, 5)},
+               "plant.z_up": True, "plant.wrap_psi": True, "battery.E_full": 11.75,
+               "battery.E_exp": 11.75, "battery.R_b": 0.08},
+    description="Model_with_Battery_X as saved: Z-up, 2000 rad/s on every rotor, below hover: "
+                "it never lifts off; the battery runs out at 333.5 s (spec 4.4, Q7, Q26)",
+    figures="Fig 2.60 (as saved)"))
+_add(Scenario(
+    name="hover_drain", system="quadcopter", stop_time=300.0, plots=_FLIGHT_PLOTS,
+    overrides={"pilot.profile": 7, "pilot.z_const": -1.0},
+    description="Closed-loop hover at 1 m until the battery's coulomb counter runs out "
+                "(267 s at 9.44 A) and the vehicle drops (thesis Fig 2.60, spec 10.3)",
+    figures="Fig 2.60"))
+_add(Scenario(
+    name="sensors", system="imu", stop_time=50.0, plots=("imu",),
+    overrides={"imu.z_ddot": P.G, "imu.noise": True, "imu.lag": True, "imu.rotation": 2,
+               "imu.Gyro_bias": 0.6, "imu.Accel_bias": 1.0},
+    post="bias_procedure",
+    description="IMU biased, then un-biased with the two-run bias procedure (spec 4.5, 10.5, Q9)",
+    figures="Figs 3.5-3.9"))
+_add(Scenario(
+    name="cf_chirp", system="imu", stop_time=60.0, plots=("cf",),
+    overrides={"imu.z_ddot": P.G},
+    events=_chirp_events,
+    description="Complementary filter (0.5 rad/s) on a roll chirp: accelerometer below the "
+                "cut-off, gyro above (spec 6)", figures="Fig 3.13"))
+
+DEFAULT = "closed_loop"

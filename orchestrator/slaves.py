@@ -1,0 +1,484 @@
+"""The two transports of a component: an FMU through fmpy, or its adapter class in-process.
+
+:class:`FmuSlave` is the whole fmpy boundary. The model description is read once per file and
+the FMU extracted once per (path, modification time) into a temporary directory removed at
+interpreter exit. The instance is created with ``loggingOn=True`` and a logger callback that
+keeps the FMU's recent messages, so an error can quote what the FMU said. Value references are
+looked up once by name; the exchange calls the raw ``fmi2SetReal``/``fmi2GetReal``/
+``fmi2DoStep`` C functions with value-reference arrays and buffer pointers prepared once
+(:meth:`FmuSlave.bind_inputs`, :meth:`FmuSlave.bind_outputs`), so a macro step allocates nothing.
+
+:class:`LocalSlave` creates the same pythonfmu adapter class in this process, as the pythonfmu
+tests do (``Slave(instance_name=...)``), and calls the methods the pythonfmu C wrapper calls:
+``setup_experiment``, ``enter/exit_initialization_mode``, ``set_real``/``get_real`` (and the
+Integer/Boolean ones) with the same value references, ``do_step``. The values passed are the
+same Python floats the wrapper would pass, so the trajectories are bit-identical to the FMU
+path; only the transport differs.
+
+Both implement :class:`orchestrator.master.Slave`; errors are :class:`SlaveError` naming the
+instance, the FMU file (or adapter class) and the variable or FMI call.
+"""
+
+from __future__ import annotations
+
+import atexit
+import collections
+import ctypes
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import SlaveError
+from .system import model_description_of
+
+__all__ = ["FmuSlave", "LocalSlave", "clear_extraction_cache"]
+
+logger = logging.getLogger(__name__)
+
+#: how many of an FMU's most recent log messages are kept for error reports
+KEPT_MESSAGES = 50
+#: FMI 2.0 status codes (fmi2Functions.h)
+FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL, FMI2_PENDING = range(6)
+STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_LOG_LEVELS = {FMI2_OK: logging.DEBUG, FMI2_WARNING: logging.WARNING}
+
+_extract_root: str | None = None
+_extracted: dict[tuple[str, float], str] = {}
+
+
+def _cleanup_extractions() -> None:
+    global _extract_root
+    if _extract_root is not None:
+        shutil.rmtree(_extract_root, ignore_errors=True)
+        _extract_root = None
+    _extracted.clear()
+
+
+atexit.register(_cleanup_extractions)
+
+
+def clear_extraction_cache() -> None:
+    """Remove every extracted FMU (call only when no FmuSlave is alive)."""
+    _cleanup_extractions()
+
+
+def _unzipped(path: Path) -> str:
+    """Folder holding the extracted FMU, extracted once per (path, mtime)."""
+    global _extract_root
+    from fmpy import extract
+
+    key = (str(path.resolve()), path.stat().st_mtime)
+    folder = _extracted.get(key)
+    if folder is None or not os.path.isdir(folder):
+        if _extract_root is None:
+            _extract_root = tempfile.mkdtemp(prefix="quadsim_fmus_")
+        folder = tempfile.mkdtemp(prefix=path.stem + "_", dir=_extract_root)
+        extract(str(path), unzipdir=folder)
+        _extracted[key] = folder
+    return folder
+
+
+class FmuSlave:
+    """One instance of an FMI 2.0 co-simulation FMU, through fmpy.
+
+    Parameters
+    ----------
+    fmu_path : path-like
+        the .fmu file
+    instance_name : str
+        instance name (``motor1``, ...)
+    logging_on : bool
+        ``loggingOn`` of ``fmi2Instantiate`` (messages go to :mod:`logging` and are kept for
+        error reports)
+    visible : bool
+        ``visible`` of ``fmi2Instantiate``
+
+    Attributes
+    ----------
+    output_names : list[str]
+        the FMU's variables with causality ``output``
+    messages : collections.deque of str
+        the most recent log messages of the FMU
+    """
+
+    def __init__(self, fmu_path: str | os.PathLike, instance_name: str, *,
+                 logging_on: bool = True, visible: bool = False) -> None:
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
+                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+
+        self.fmu_path = Path(fmu_path)
+        self.instance_name = instance_name
+        self.messages: collections.deque[str] = collections.deque(maxlen=KEPT_MESSAGES)
+        self._fmu: Any = None
+        self._initialized = False
+        self._terminated = False
+        self._freed = False
+        if not self.fmu_path.is_file():
+            raise SlaveError(instance_name, f"FMU file {self.fmu_path} not found")
+        try:
+            md = model_description_of(self.fmu_path)
+        except Exception as exc:  # fmpy raises plain Exception for unreadable FMUs
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: cannot read model "
+                             f"description: {exc}") from exc
+        if md.coSimulation is None:
+            raise SlaveError(instance_name, f"{self.fmu_path.name} has no co-simulation "
+                             "interface")
+        self.model_description = md
+        self._vars = {v.name: v for v in md.modelVariables}
+        self.output_names = [v.name for v in md.modelVariables if v.causality == "output"]
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception as exc:  # the proxy formats variadic messages; optional
+            logger.debug("fmpy logger proxy unavailable: %s", exc)
+        self._callbacks = callbacks  # keep the ctypes callbacks alive
+        try:
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=_unzipped(self.fmu_path),
+                            modelIdentifier=md.coSimulation.modelIdentifier,
+                            instanceName=instance_name)
+            fmu.instantiate(visible=visible, callbacks=callbacks, loggingOn=logging_on)
+        except Exception as exc:
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: instantiation failed: "
+                             f"{exc}", self.messages) from exc
+        self._fmu = fmu
+        self._c = fmu.component
+        f = fmu._functions  # the ctypes functions fmpy loaded, with argtypes set
+        self._set_real = f["fmi2SetReal"]
+        self._get_real = f["fmi2GetReal"]
+        self._do_step = f["fmi2DoStep"]
+
+    # ---- helpers -----------------------------------------------------------------------
+    def _log_message(self, env: Any, instance: bytes | None, status: int,
+                     category: bytes | None, message: bytes | None) -> None:
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        self.messages.append(f"[{STATUS_LABELS[status] if 0 <= status < 6 else status}] {text}")
+        logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s [%s]: %s",
+                   self.instance_name, cat, text)
+
+    def _fail(self, call: str, status: int, detail: str = "") -> None:
+        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+        extra = f" ({detail})" if detail else ""
+        raise SlaveError(self.instance_name, f"{self.fmu_path.name}: {call} returned "
+                         f"{label}{extra}", self.messages)
+
+    def _variable(self, name: str) -> Any:
+        var = self._vars.get(name)
+        if var is None:
+            raise SlaveError(self.instance_name, f"{self.fmu_path.name} has no variable "
+                             f"'{name}'")
+        return var
+
+    def _vrs(self, names: Sequence[str], kind: str = "Real") -> Any:
+        vrs = []
+        for n in names:
+            var = self._variable(n)
+            if var.type != kind:
+                raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable '{n}' "
+                                 f"is {var.type}, expected {kind}")
+            vrs.append(var.valueReference)
+        return (ctypes.c_uint * len(vrs))(*vrs)
+
+    def _call(self, call: str, fn: Callable[..., Any], *args: Any) -> None:
+        try:
+            fn(*args)
+        except Exception as exc:  # fmpy's FMICallException carries the status
+            status = getattr(exc, "status", FMI2_ERROR)
+            self._fail(call, status)
+
+    # ---- Slave protocol ----------------------------------------------------------------
+    def setup_experiment(self, t0: float) -> None:
+        self._call("fmi2SetupExperiment", self._fmu.setupExperiment, None, t0)
+
+    def enter_initialization_mode(self) -> None:
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        """Set parameters/start values by name; Real, Integer, Boolean and String."""
+        groups: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            var = self._variable(name)
+            vr, vals = groups.setdefault(var.type, ([], []))
+            vr.append(var.valueReference)
+            try:
+                if var.type == "Real":
+                    vals.append(float(value))
+                elif var.type == "Integer":
+                    if float(value) != int(value):
+                        raise ValueError("not an integer")
+                    vals.append(int(value))
+                elif var.type == "Boolean":
+                    vals.append(bool(value))
+                else:
+                    vals.append(str(value))
+            except (TypeError, ValueError) as exc:
+                raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable "
+                                 f"'{name}' ({var.type}) cannot take {value!r}") from exc
+        setters = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
+                   "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}
+        for kind, (vr, vals) in groups.items():
+            self._call(f"fmi2Set{kind}", setters[kind], vr, vals)
+
+    def exit_initialization_mode(self) -> None:
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        self._initialized = True
+
+    def set_inputs(self, names: Sequence[str], values: Sequence[float]) -> None:
+        vrs = self._vrs(names)
+        buf = (ctypes.c_double * len(vrs))(*values)
+        status = self._set_real(self._c, vrs, len(vrs), buf)
+        if status > FMI2_WARNING:
+            self._fail("fmi2SetReal", status, ", ".join(names))
+
+    def get_outputs(self, names: Sequence[str]) -> list[float]:
+        vrs = self._vrs(names)
+        buf = (ctypes.c_double * len(vrs))()
+        status = self._get_real(self._c, vrs, len(vrs), buf)
+        if status > FMI2_WARNING:
+            self._fail("fmi2GetReal", status, ", ".join(names))
+        return list(buf)
+
+    def get_values(self, names: Sequence[str]) -> dict[str, Any]:
+        """Current values of any variables (Real, Integer, Boolean), by name."""
+        out: dict[str, Any] = {}
+        for n in names:
+            var = self._variable(n)
+            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
+                      "Boolean": self._fmu.getBoolean}[var.type]
+            out[n] = getter([var.valueReference])[0]
+        return out
+
+    def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+        """A callable that sends ``buf`` (float64, contiguous) to the Real inputs ``names``."""
+        vrs = self._vrs(names)
+        n = len(vrs)
+        ptr = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        fn, c, fail = self._set_real, self._c, self._fail
+        label = ", ".join(names)
+
+        def apply() -> None:
+            status = fn(c, vrs, n, ptr)
+            if status > FMI2_WARNING:
+                fail("fmi2SetReal", status, label)
+        apply._keep = (buf, vrs)  # type: ignore[attr-defined]  # keep memory alive
+        return apply
+
+    def bind_outputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+        """A callable that reads the Real outputs ``names`` into ``buf`` (float64 view)."""
+        if not buf.flags.c_contiguous:
+            raise ValueError("output buffer must be contiguous")
+        vrs = self._vrs(names)
+        n = len(vrs)
+        ptr = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        fn, c, fail = self._get_real, self._c, self._fail
+        label = ", ".join(names)
+
+        def fetch() -> None:
+            status = fn(c, vrs, n, ptr)
+            if status > FMI2_WARNING:
+                fail("fmi2GetReal", status, label)
+        fetch._keep = (buf, vrs)  # type: ignore[attr-defined]
+        return fetch
+
+    def do_step(self, t: float, h: float) -> None:
+        status = self._do_step(self._c, t, h, 1)
+        if status > FMI2_WARNING:
+            self._fail("fmi2DoStep", status, f"t={t:.9g} s, h={h:g} s")
+
+    def get_state(self) -> Any:
+        """FMU state handle (``fmi2GetFMUstate``)."""
+        return self._fmu.getFMUstate()
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state from :meth:`get_state` (``fmi2SetFMUstate``)."""
+        self._fmu.setFMUstate(state)
+
+    def terminate(self) -> None:
+        if self._fmu is None or self._terminated or not self._initialized:
+            return
+        self._terminated = True
+        self._call("fmi2Terminate", self._fmu.terminate)
+
+    def free(self) -> None:
+        if self._fmu is None or self._freed:
+            return
+        self._freed = True
+        self._fmu.freeInstance()
+
+
+class LocalSlave:
+    """A pythonfmu adapter class run in this process, with the FMU's value references.
+
+    Parameters
+    ----------
+    adapter_class : type
+        a ``pythonfmu.Fmi2Slave`` subclass (``fmus.motor_fmu.Motor``, ...)
+    instance_name : str
+        instance name
+    resources : str or path-like, optional
+        the ``resources`` argument of the adapter (the FMU's resources folder)
+    **kwargs
+        further keyword arguments of the adapter's ``__init__``
+    """
+
+    def __init__(self, adapter_class: type, instance_name: str,
+                 resources: str | os.PathLike | None = None, **kwargs: Any) -> None:
+        from pythonfmu.variables import Boolean, Integer, Real, String
+
+        self.instance_name = instance_name
+        self.adapter_class = adapter_class
+        self._label = adapter_class.__name__
+        try:
+            self.slave = adapter_class(instance_name=instance_name,
+                                       resources=None if resources is None else str(resources),
+                                       visible=False, **kwargs)
+        except Exception as exc:
+            raise SlaveError(instance_name, f"{self._label}: creating the adapter failed: "
+                             f"{type(exc).__name__}: {exc}") from exc
+        self._types = {Real: "Real", Integer: "Integer", Boolean: "Boolean", String: "String"}
+        self._vars: dict[str, tuple[int, str]] = {}
+        for vr, var in self.slave.vars.items():
+            kind = next((k for t, k in self._types.items() if isinstance(var, t)), "?")
+            self._vars[var.name] = (vr, kind)
+        self.output_names = [v.name for v in self.slave.vars.values()
+                             if getattr(v.causality, "name", v.causality) == "output"]
+        self._initialized = False
+        self._terminated = False
+
+    def _messages(self) -> list[str]:
+        queue = getattr(self.slave, "log_queue", [])
+        out = [getattr(m, "msg", str(m)) for m in queue]
+        queue.clear()
+        return out
+
+    def _wrap(self, call: str, exc: BaseException) -> SlaveError:
+        if isinstance(exc, SlaveError):
+            return exc
+        return SlaveError(self.instance_name, f"{self._label}: {call} raised "
+                          f"{type(exc).__name__}: {exc}", self._messages())
+
+    def _guard(self, call: str, fn: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return fn(*args)
+        except Exception as exc:
+            raise self._wrap(call, exc) from exc
+
+    def _vr(self, name: str, kind: str | None = None) -> tuple[int, str]:
+        entry = self._vars.get(name)
+        if entry is None:
+            raise SlaveError(self.instance_name, f"{self._label} has no variable '{name}'")
+        if kind is not None and entry[1] != kind:
+            raise SlaveError(self.instance_name, f"{self._label}: variable '{name}' is "
+                             f"{entry[1]}, expected {kind}")
+        return entry
+
+    def _vrs(self, names: Sequence[str]) -> list[int]:
+        return [self._vr(n, "Real")[0] for n in names]
+
+    def setup_experiment(self, t0: float) -> None:
+        self._guard("setup_experiment", self.slave.setup_experiment, t0, None, None)
+
+    def enter_initialization_mode(self) -> None:
+        self._guard("enter_initialization_mode", self.slave.enter_initialization_mode)
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        for name, value in values.items():
+            vr, kind = self._vr(name)
+            try:
+                if kind == "Real":
+                    self._guard("set_real", self.slave.set_real, [vr], [float(value)])
+                elif kind == "Integer":
+                    if float(value) != int(value):
+                        raise ValueError("not an integer")
+                    self._guard("set_integer", self.slave.set_integer, [vr], [int(value)])
+                elif kind == "Boolean":
+                    self._guard("set_boolean", self.slave.set_boolean, [vr], [bool(value)])
+                else:
+                    self._guard("set_string", self.slave.set_string, [vr], [str(value)])
+            except (TypeError, ValueError) as exc:
+                raise SlaveError(self.instance_name, f"{self._label}: variable '{name}' "
+                                 f"({kind}) cannot take {value!r}") from exc
+
+    def exit_initialization_mode(self) -> None:
+        self._guard("exit_initialization_mode", self.slave.exit_initialization_mode)
+        self._initialized = True
+
+    def set_inputs(self, names: Sequence[str], values: Sequence[float]) -> None:
+        self._guard("set_real", self.slave.set_real, self._vrs(names),
+                    [float(v) for v in values])
+
+    def get_outputs(self, names: Sequence[str]) -> list[float]:
+        return self._guard("get_real", self.slave.get_real, self._vrs(names))
+
+    def get_values(self, names: Sequence[str]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for n in names:
+            vr, kind = self._vr(n)
+            getter = {"Real": self.slave.get_real, "Integer": self.slave.get_integer,
+                      "Boolean": self.slave.get_boolean, "String": self.slave.get_string}[kind]
+            out[n] = getter([vr])[0]
+        return out
+
+    def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+        vrs = self._vrs(names)
+        set_real, tolist, wrap = self.slave.set_real, buf.tolist, self._wrap
+
+        def apply() -> None:
+            try:
+                set_real(vrs, tolist())
+            except Exception as exc:
+                raise wrap("set_real", exc) from exc
+        return apply
+
+    def bind_outputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+        vrs = self._vrs(names)
+        get_real, wrap = self.slave.get_real, self._wrap
+
+        def fetch() -> None:
+            try:
+                buf[:] = get_real(vrs)
+            except Exception as exc:
+                raise wrap("get_real", exc) from exc
+        return fetch
+
+    def do_step(self, t: float, h: float) -> None:
+        try:
+            ok = self.slave.do_step(t, h)
+        except Exception as exc:
+            raise SlaveError(self.instance_name, f"{self._label}: do_step(t={t:.9g} s, "
+                             f"h={h:g} s) raised {type(exc).__name__}: {exc}",
+                             self._messages()) from exc
+        if ok is False:
+            raise SlaveError(self.instance_name, f"{self._label}: do_step(t={t:.9g} s, "
+                             f"h={h:g} s) failed", self._messages())
+
+    def get_state(self) -> Any:
+        return self.slave._get_fmu_state()
+
+    def set_state(self, state: Any) -> None:
+        self.slave._set_fmu_state(state)
+
+    def terminate(self) -> None:
+        if self._terminated or not self._initialized:
+            return
+        self._terminated = True
+        self._guard("terminate", self.slave.terminate)
+        for msg in self._messages():
+            logger.debug("%s: %s", self.instance_name, msg)
+
+    def free(self) -> None:
+        for msg in self._messages():
+            logger.debug("%s: %s", self.instance_name, msg)

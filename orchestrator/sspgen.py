@@ -1,0 +1,321 @@
+"""Writing the project's SSP files from the component metadata (one source of wiring).
+
+The system structures in ``ssp/`` are generated, not hand-edited: each :class:`SystemSpec` below
+lists its instances and connections, and the connectors with their types and units are taken
+from the components' ``inputs``/``outputs`` ports (``components.base.Port``), so a unit is
+declared once, in the component. ``python -m orchestrator.sspgen`` rewrites the files; a test
+checks the committed files are up to date.
+
+Conventions of the written files
+--------------------------------
+- SSP 1.0 (``version="1.0"``), prefixes ``ssd``/``ssc``/``ssv`` (libcosim's parser matches these
+  literal prefixes, so they are kept even though the project's own reader works by namespace);
+- FMUs by relative path (``../fmus/<Name>.fmu``, where ``quadsim build`` puts them);
+- a ``DefaultExperiment`` with the OSP ``FixedStepAlgorithm`` annotation (libcosim needs one to
+  choose its master algorithm) and per-component ``osp:StepSizeHint`` where a component runs
+  slower than the base step;
+- units declared once in ``ssd:Units`` and referenced by every Real connector.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import quoteattr
+
+SSP_DIR = Path(__file__).resolve().parent.parent / "ssp"
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+
+#: FMU name -> (component module, Model class name)
+COMPONENTS = {
+    "Pilot": ("components.pilot", "Pilot"),
+    "Controller": ("components.controller", "Controller"),
+    "Motor": ("components.motor", "Motor"),
+    "Battery": ("components.battery", "Battery"),
+    "Plant": ("components.plant", "Plant"),
+    "Sensor": ("components.sensor", "Sensor"),
+}
+
+#: SI base-unit exponents of every unit string used by the components (FMI/SSP BaseUnit)
+BASE_UNITS: dict[str, dict[str, float]] = {
+    "1": {},
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
+    "s": {"s": 1}, "1/s": {"s": -1}, "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "A": {"A": 1},
+    "A.s": {"A": 1, "s": 1}, "A.h": {"A": 1, "s": 1}, "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
+    "kgf": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
+}
+#: factors to the SI base units (A.h = 3600 A.s; kgf = 9.80665 N by definition)
+UNIT_FACTORS = {"A.h": 3600.0, "kgf": 9.80665}
+
+
+def model_class(fmu: str) -> Any:
+    module, cls = COMPONENTS[fmu]
+    return getattr(importlib.import_module(module), cls)
+
+
+@dataclass
+class SystemSpec:
+    """One system: instances (name -> FMU name), connections (``"a.x" -> "b.y"``), the
+    default experiment and optional per-instance step-size hints (s)."""
+
+    name: str
+    description: str
+    instances: dict[str, str]
+    connections: list[tuple[str, str]]
+    stop_time: float = 150.0
+    step_size: float = 1e-3
+    step_hints: dict[str, float] = field(default_factory=dict)
+    parameter_set: str | None = None  # system-level .ssv binding (file name in ssp/)
+
+
+def _rotor(i: int) -> list[tuple[str, str]]:
+    m = f"motor{i}"
+    return [(f"{m}.omega", f"plant.omega_{i}"), (f"{m}.current", f"battery.current_{i}"),
+            ("battery.v_batt", f"{m}.v_batt"), ("battery.i_avail", f"{m}.i_avail")]
+
+
+_PLANT_TO_IMU = [(f"plant.{v}", f"imu.{v}") for v in (
+    "x_ddot", "y_ddot", "z_ddot", "phi_dot", "theta_dot", "psi_dot", "phi", "theta", "psi")]
+_IMU_TO_CONTROLLER = [
+    ("imu.z_ddot_ned", "controller.z_ddot_meas"),
+    ("imu.gyro_phi_dot", "controller.phi_dot_meas"),
+    ("imu.gyro_theta_dot", "controller.theta_dot_meas"),
+    ("imu.gyro_psi_dot", "controller.psi_dot_meas"),
+    ("imu.phi_cf", "controller.phi_meas"),
+    ("imu.theta_cf", "controller.theta_meas"),
+]
+_PILOT_TO_CONTROLLER = [(f"pilot.{v}", f"controller.{v}") for v in (
+    "z_ref", "phi_ref", "theta_ref", "psi_dot_ref", "throttle", "stick_roll", "stick_pitch",
+    "stick_yaw")]
+
+SYSTEMS: dict[str, SystemSpec] = {}
+
+
+def _register(spec: SystemSpec) -> SystemSpec:
+    SYSTEMS[spec.name] = spec
+    return spec
+
+
+_register(SystemSpec(
+    name="quadcopter",
+    description="Closed loop of the thesis's Controller_Plant X_config model (spec 4.6): "
+                "pilot -> controller -> motors -> plant -> imu -> controller, motors <-> battery",
+    instances={"pilot": "Pilot", "controller": "Controller", "motor1": "Motor", "motor2": "Motor",
+               "motor3": "Motor", "motor4": "Motor", "battery": "Battery", "plant": "Plant",
+               "imu": "Sensor"},
+    connections=_PILOT_TO_CONTROLLER
+    + [(f"controller.omega_cmd_{i}", f"motor{i}.omega_cmd") for i in range(1, 5)]
+    + [c for i in range(1, 5) for c in _rotor(i)] + _PLANT_TO_IMU + _IMU_TO_CONTROLLER,
+    parameter_set="quadcopter_thesis.ssv",
+))
+_register(SystemSpec(
+    name="ideal_loop",
+    description="Closed loop without motors and battery (Optimal_PID model, spec 4.7): the "
+                "controller's speed commands drive the plant's rotors directly (OC-A)",
+    instances={"pilot": "Pilot", "controller": "Controller", "plant": "Plant", "imu": "Sensor"},
+    connections=_PILOT_TO_CONTROLLER
+    + [(f"controller.omega_cmd_{i}", f"plant.omega_{i}") for i in range(1, 5)]
+    + _PLANT_TO_IMU + _IMU_TO_CONTROLLER,
+    stop_time=5.0,
+))
+_register(SystemSpec(
+    name="propulsion",
+    description="Plant with four motors and the battery, open loop (spec 4.4): constant speed "
+                "commands set as the motors' omega_cmd start values",
+    instances={"motor1": "Motor", "motor2": "Motor", "motor3": "Motor", "motor4": "Motor",
+               "battery": "Battery", "plant": "Plant"},
+    connections=[c for i in range(1, 5) for c in _rotor(i)],
+    stop_time=400.0,
+))
+_register(SystemSpec(
+    name="plant", description="The rigid-body plant alone, rotor speeds held at their start "
+                              "values (basic models, spec 4.1)",
+    instances={"plant": "Plant"}, connections=[], stop_time=30.0))
+_register(SystemSpec(
+    name="motor", description="One motor alone (Motor_Model, spec 4.2)",
+    instances={"motor": "Motor"}, connections=[], stop_time=0.2))
+_register(SystemSpec(
+    name="motor_battery",
+    description="One motor fed by the battery (Battery_Motor replay, spec 4.3)",
+    instances={"motor": "Motor", "battery": "Battery"},
+    connections=[("battery.v_batt", "motor.v_batt"), ("battery.i_avail", "motor.i_avail")],
+    stop_time=50.0))
+_register(SystemSpec(
+    name="imu", description="The IMU alone, at rest (Sensors models, spec 4.5)",
+    instances={"imu": "Sensor"}, connections=[], stop_time=50.0))
+_register(SystemSpec(
+    name="stick", description="Real-world stick controller without a plant (spec 4.10)",
+    instances={"pilot": "Pilot", "controller": "Controller"},
+    connections=_PILOT_TO_CONTROLLER, stop_time=20.0))
+
+
+def _units_of(specs_classes: list[Any]) -> list[str]:
+    units: set[str] = set()
+    for cls in specs_classes:
+        for port in (*cls.inputs, *cls.outputs):
+            if port.unit:
+                units.add(port.unit)
+        for f in dataclasses.fields(cls.Params):
+            if f.metadata.get("kind", "real") == "real" and f.metadata.get("unit"):
+                units.add(f.metadata["unit"])
+    return sorted(units)
+
+
+def unit_xml(unit: str, indent: str) -> str:
+    exps = BASE_UNITS.get(unit)
+    attrs = ""
+    if exps is not None:
+        attrs = "".join(f' {k}="{v:g}"' for k, v in exps.items())
+        if unit in UNIT_FACTORS:
+            attrs += f' factor="{UNIT_FACTORS[unit]!r}"'
+    return f'{indent}<ssc:Unit name={quoteattr(unit)}><ssc:BaseUnit{attrs}/></ssc:Unit>\n'
+
+
+def render_ssd(spec: SystemSpec) -> str:
+    """The .ssd text of one system."""
+    classes = {fmu: model_class(fmu) for fmu in set(spec.instances.values())}
+    out = ['<?xml version="1.0" encoding="UTF-8"?>\n',
+           '<!-- Generated by orchestrator/sspgen.py from the component metadata: do not edit. -->\n',
+           f'<ssd:SystemStructureDescription xmlns:ssd="{NS["ssd"]}" xmlns:ssc="{NS["ssc"]}"'
+           f' xmlns:ssv="{NS["ssv"]}" xmlns:osp="{NS["osp"]}" version="1.0"'
+           f' name={quoteattr(spec.name)} generationTool="quadsim">\n',
+           f'  <ssd:System name={quoteattr(spec.name)} description={quoteattr(spec.description)}>\n']
+    if spec.parameter_set:
+        out.append('    <ssd:ParameterBindings>\n'
+                   f'      <ssd:ParameterBinding source={quoteattr(spec.parameter_set)}/>\n'
+                   '    </ssd:ParameterBindings>\n')
+    out.append('    <ssd:Elements>\n')
+    for inst, fmu in spec.instances.items():
+        cls = classes[fmu]
+        out.append(f'      <ssd:Component name={quoteattr(inst)} type="application/x-fmu-sharedlibrary"'
+                   f' source="../fmus/{fmu}.fmu">\n        <ssd:Connectors>\n')
+        for kind, ports in (("input", cls.inputs), ("output", cls.outputs)):
+            for port in ports:
+                unit = f' unit={quoteattr(port.unit)}' if port.unit else ""
+                out.append(f'          <ssd:Connector name={quoteattr(port.name)} kind="{kind}">'
+                           f'<ssc:Real{unit}/></ssd:Connector>\n')
+        out.append('        </ssd:Connectors>\n')
+        if inst in spec.step_hints:
+            out.append('        <ssd:Annotations>\n'
+                       '          <ssc:Annotation type="com.opensimulationplatform">'
+                       f'<osp:StepSizeHint value="{spec.step_hints[inst]!r}"/></ssc:Annotation>\n'
+                       '        </ssd:Annotations>\n')
+        out.append('      </ssd:Component>\n')
+    out.append('    </ssd:Elements>\n')
+    if spec.connections:
+        out.append('    <ssd:Connections>\n')
+        for start, end in spec.connections:
+            se, sc = start.split(".", 1)
+            ee, ec = end.split(".", 1)
+            out.append(f'      <ssd:Connection startElement={quoteattr(se)} startConnector={quoteattr(sc)}'
+                       f' endElement={quoteattr(ee)} endConnector={quoteattr(ec)}/>\n')
+        out.append('    </ssd:Connections>\n')
+    out.append('  </ssd:System>\n  <ssd:Units>\n')
+    for unit in _units_of(list(classes.values())):
+        out.append(unit_xml(unit, "    "))
+    out.append('  </ssd:Units>\n')
+    out.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{spec.stop_time!r}">\n'
+               '    <ssd:Annotations>\n'
+               '      <ssc:Annotation type="com.opensimulationplatform">\n'
+               '        <osp:Algorithm>'
+               f'<osp:FixedStepAlgorithm baseStepSize="{spec.step_size!r}"/></osp:Algorithm>\n'
+               '      </ssc:Annotation>\n'
+               '    </ssd:Annotations>\n'
+               '  </ssd:DefaultExperiment>\n'
+               '</ssd:SystemStructureDescription>\n')
+    return "".join(out)
+
+
+def render_ssv(name: str, values: dict[str, Any], units: dict[str, str],
+               description: str = "") -> str:
+    """An .ssv parameter set; ``values`` keyed ``"instance.variable"``."""
+    out = ['<?xml version="1.0" encoding="UTF-8"?>\n',
+           '<!-- Generated by orchestrator/sspgen.py: do not edit. -->\n',
+           f'<ssv:ParameterSet xmlns:ssv="{NS["ssv"]}" xmlns:ssc="{NS["ssc"]}" version="1.0"'
+           f' name={quoteattr(name)} description={quoteattr(description)}>\n  <ssv:Parameters>\n']
+    for key, value in values.items():
+        if isinstance(value, bool):
+            body = f'<ssv:Boolean value="{str(value).lower()}"/>'
+        elif isinstance(value, int):
+            body = f'<ssv:Integer value="{value}"/>'
+        else:
+            unit = units.get(key, "")
+            unit_attr = f' unit={quoteattr(unit)}' if unit else ""
+            body = f'<ssv:Real value="{float(value)!r}"{unit_attr}/>'
+        out.append(f'    <ssv:Parameter name={quoteattr(key)}>{body}</ssv:Parameter>\n')
+    out.append('  </ssv:Parameters>\n</ssv:ParameterSet>\n')
+    return "".join(out)
+
+
+def parameter_values(spec: SystemSpec, changes: dict[str, Any] | None = None
+                     ) -> tuple[dict[str, Any], dict[str, str]]:
+    """Every physical Real parameter of every instance at its default (thesis) value, with
+    ``changes`` applied; returns (values, units)."""
+    values: dict[str, Any] = {}
+    units: dict[str, str] = {}
+    for inst, fmu in spec.instances.items():
+        cls = model_class(fmu)
+        for f in dataclasses.fields(cls.Params):
+            if f.metadata.get("kind", "real") != "real":
+                continue
+            key = f"{inst}.{f.name}"
+            values[key] = f.default
+            units[key] = f.metadata.get("unit", "")
+    for key, value in (changes or {}).items():
+        if key not in values:
+            raise KeyError(f"parameter set change {key!r} names no Real parameter of {spec.name}")
+        values[key] = value
+    return values, units
+
+
+def si_changes() -> dict[str, Any]:
+    """The spec's Q1 fix: b in N/(rad/s)^2 (plant and controller), m = 0.284 kg, and the
+    thesis's 0.1 kg/s air drag (Table 2.3)."""
+    from components import parameters as P
+    return {"plant.b": P.B_SI, "controller.b": P.B_SI, "plant.m": P.MASS,
+            "plant.Ax": P.AIR_DRAG_THESIS, "plant.Ay": P.AIR_DRAG_THESIS,
+            "plant.Az": P.AIR_DRAG_THESIS}
+
+
+def files() -> dict[str, str]:
+    """Every generated file name (in ssp/) with its text."""
+    out = {f"{name}.ssd": render_ssd(spec) for name, spec in SYSTEMS.items()}
+    quad = SYSTEMS["quadcopter"]
+    values, units = parameter_values(quad)
+    out["quadcopter_thesis.ssv"] = render_ssv(
+        "thesis", values, units, "As-wired thesis scripts (spec 2.1): reproduces the thesis figures")
+    values, units = parameter_values(quad, si_changes())
+    out["quadcopter_si.ssv"] = render_ssv(
+        "si", values, units, "Physically consistent SI set (spec Q1 fix): b in N/(rad/s)^2, "
+        "m = 0.284 kg, air drag 0.1 kg/s (thesis Table 2.3)")
+    return out
+
+
+def write_all(directory: Path = SSP_DIR) -> list[Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in files().items():
+        path = directory / name
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+        written.append(path)
+    return written
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import logging
+    logging.basicConfig(level=logging.INFO)
+    for p in write_all():
+        logging.getLogger(__name__).info("wrote %s", p)

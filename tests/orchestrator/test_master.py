@@ -1,0 +1,277 @@
+"""The master with fake slaves: exchange order, time without drift, decimation, failures.
+
+Fake slaves (pure Python, the Slave protocol only):
+* ``Integrator``: x(t+h) = x(t) + h*u (explicit Euler, exact for the held input), y = x;
+* ``Gain``: y = K*u with direct feedthrough (y follows the latest input).
+
+Loop integ.y -> gain.u, gain.y -> integ.u with K = -1, h = 0.1, x0 = 1:
+* Gauss-Seidel, order [integ, gain]: x_{k+1} = (1 + h K) x_k -> x_k = 0.9**k, gain.y_k = -x_k;
+* Jacobi: x_{k+1} = x_k + h K x_{k-1} (one step delay), with x_{-1} = x_0 from the initial
+  exchange: x = 1, 0.9, 0.8, 0.71, 0.63, ...
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.errors import SimulationError
+from orchestrator.master import Master, gauss_seidel_order
+
+
+class Fake:
+    """Common bookkeeping: the calls, in order."""
+
+    def __init__(self, name: str, log: list | None = None) -> None:
+        self.instance_name = name
+        self.calls: list[str] = []
+        self.log = log if log is not None else []
+        self.values: dict[str, float] = {}
+
+    def _note(self, what: str) -> None:
+        self.calls.append(what)
+        self.log.append((self.instance_name, what))
+
+    def setup_experiment(self, t0):
+        self._note("setup")
+
+    def enter_initialization_mode(self):
+        self._note("enter")
+
+    def set_values(self, values):
+        self._note("values")
+        self.values.update(values)
+
+    def exit_initialization_mode(self):
+        self._note("exit")
+
+    def terminate(self):
+        self._note("terminate")
+
+    def free(self):
+        self._note("free")
+
+
+class Integrator(Fake):
+    output_names = ("y",)
+
+    def __init__(self, name, x0=0.0, log=None):
+        super().__init__(name, log)
+        self.x = x0
+        self.u = 0.0
+        self.steps: list[tuple[float, float]] = []
+
+    def exit_initialization_mode(self):
+        super().exit_initialization_mode()
+        self.x = self.values.get("x0", self.x)
+        self.u = self.values.get("u", self.u)
+
+    def set_inputs(self, names, values):
+        assert list(names) == ["u"]
+        self.u = values[0]
+
+    def get_outputs(self, names):
+        return [self.x for _ in names]
+
+    def do_step(self, t, h):
+        self.steps.append((t, h))
+        self.x = self.x + h * self.u
+
+
+class Gain(Fake):
+    output_names = ("y",)
+
+    def __init__(self, name, K, log=None):
+        super().__init__(name, log)
+        self.K = K
+        self.u = 0.0
+
+    def set_inputs(self, names, values):
+        self.u = values[0]
+
+    def get_outputs(self, names):
+        return [self.K * self.u]
+
+    def do_step(self, t, h):
+        pass
+
+
+LOOP = [("integ", "y", "gain", "u"), ("gain", "y", "integ", "u")]
+H = 0.1
+N = 6
+
+
+def run_loop(algorithm, order=None):
+    integ, gain = Integrator("integ", x0=1.0), Gain("gain", K=-1.0)
+    m = Master([integ, gain], LOOP, H, algorithm=algorithm, order=order)
+    return m.run(N * H)
+
+
+def test_gauss_seidel_matches_closed_form():
+    res = run_loop("gauss-seidel", order=["integ", "gain"])
+    k = np.arange(N + 1)
+    # the same float operations as x*(1 + hK) up to rounding: 1e-15 covers 6 roundings
+    np.testing.assert_allclose(res["integ.y"], 0.9 ** k, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(res["gain.y"], -(0.9 ** k), rtol=1e-14, atol=0)
+
+
+def test_gauss_seidel_other_order_delays_gain_output():
+    res = run_loop("gauss-seidel", order=["gain", "integ"])
+    k = np.arange(N + 1)
+    # x is the same (gain is pure feedthrough) but gain.y at t_k is -x_{k-1} (-x0 at k=0)
+    np.testing.assert_allclose(res["integ.y"], 0.9 ** k, rtol=1e-14)
+    expected_gain = -np.concatenate([[1.0], 0.9 ** k[:-1]])
+    np.testing.assert_allclose(res["gain.y"], expected_gain, rtol=1e-14)
+
+
+def test_jacobi_matches_hand_computed_sequence():
+    res = run_loop("jacobi")
+    x = [1.0, 1.0]  # x_{-1} = x_0 thanks to the initial exchange
+    for _ in range(N):
+        x.append(x[-1] + H * -1.0 * x[-2])
+    # hand recurrence with identical operations: equal to rounding of each product
+    np.testing.assert_allclose(res["integ.y"], x[1:], rtol=1e-14)
+    np.testing.assert_allclose(res["integ.y"][:4], [1.0, 0.9, 0.8, 0.71], rtol=1e-14)
+    # Jacobi gain output at t_{k+1} is -x_k (the input it read at the step start)
+    np.testing.assert_allclose(res["gain.y"][1:], -np.array(x[1:-1]), rtol=1e-14)
+    assert res["gain.y"][0] == -1.0  # initial exchange: gain saw x0 before the first step
+
+
+def test_call_order_and_cleanup():
+    log: list = []
+    a, b = Integrator("a", log=log), Gain("b", 2.0, log=log)
+    Master([a, b], [("a", "y", "b", "u")], 0.5, start_values={"a.x0": 3.0}).run(1.0)
+    assert a.calls == ["setup", "enter", "values", "exit", "terminate", "free"]
+    assert b.calls == ["setup", "enter", "exit", "terminate", "free"]
+    # every slave is initialised before any slave leaves initialisation
+    assert log.index(("b", "enter")) < log.index(("a", "exit"))
+
+
+def test_initial_exchange_feeds_t0_outputs():
+    # a chain a -> b -> c of gains behind an integrator with x0 = 2: after the initial
+    # exchange, each input holds its source's t0 output, so the recorded t0 row is exact
+    a = Integrator("a", x0=2.0)
+    b, c = Gain("b", 3.0), Gain("c", 5.0)
+    m = Master([c, b, a], [("a", "y", "b", "u"), ("b", "y", "c", "u")], 1.0)
+    assert m.order == ["a", "b", "c"]  # topological, whatever the list order
+    res = m.run(1.0)
+    assert res["b.y"][0] == 6.0 and res["c.y"][0] == 30.0  # exact small-integer products
+
+
+def test_topological_order_breaks_cycles_by_list_position():
+    edges = [("a", "b"), ("b", "c"), ("c", "a"), ("d", "a")]
+    # d is free first; then a (its cycle predecessor c is not placed) comes next only
+    # because it is free after d? no: a still waits for c, so the cycle is broken at the
+    # first unplaced name in list order, which is a
+    assert gauss_seidel_order(["a", "b", "c", "d"], edges) == ["d", "a", "b", "c"]
+    assert gauss_seidel_order(["c", "b", "a"], [("a", "b"), ("b", "c"), ("c", "a")]) == \
+        ["c", "a", "b"]
+
+
+class Clock(Fake):
+    """Stores every communication point in a preallocated array."""
+
+    def __init__(self, name, n):
+        super().__init__(name)
+        self.t = np.empty(n)
+        self.h = np.empty(n)
+        self.i = 0
+
+    def set_inputs(self, names, values):
+        pass
+
+    def get_outputs(self, names):
+        return []
+
+    def do_step(self, t, h):
+        self.t[self.i] = t
+        self.h[self.i] = h
+        self.i += 1
+
+
+def test_no_time_drift_after_a_million_steps():
+    n, h, t0 = 1_000_000, 1e-3, 0.5
+    clock = Clock("clock", n)
+    res = Master([clock], [], h, t0=t0, record=[], record_every=n).run(t0 + n * h)
+    expected = t0 + np.arange(n) * h  # t_k = t0 + k*h, the same two float operations
+    assert clock.i == n
+    assert np.array_equal(clock.t, expected)  # bit for bit: no accumulation
+    assert np.all(clock.h == h)
+    assert res.time[-1] == t0 + n * h
+    # the accumulation the master avoids drifts measurably by then (about 1e-10 s)
+    acc = np.cumsum(np.full(n - 1, h)) + t0
+    assert abs(acc[-1] - expected[-1]) > 1e-11
+
+
+def test_decimation_steps_every_fourth_macro_step():
+    slow = Integrator("slow")
+    fast = Gain("fast", 1.0)
+    m = Master([slow, fast], [("slow", "y", "fast", "u")], 1e-3,
+               decimation={"slow": 4}, start_values={"slow.u": 1.0})
+    res = m.run(0.010)
+    # stepped at k = 0, 4, 8 with h = 4 ms (t_k = k*1e-3 exactly)
+    assert slow.steps == [(0.0, 0.004), (4 * 1e-3, 0.004), (8 * 1e-3, 0.004)]
+    # its output is published at its own communication points t = 4, 8 ms and held between
+    # (x = 4e-3 * u exactly: 0.004*1.0 and 0.004 + 0.004 are exact-enough sums, 1e-15)
+    expected = [0, 0, 0, 0, 0.004, 0.004, 0.004, 0.004, 0.008, 0.008, 0.008]
+    np.testing.assert_allclose(res["slow.y"], expected, rtol=0, atol=1e-15)
+    # Jacobi: the feedthrough gain reads slow.y at the start of a step, so it lags one step
+    np.testing.assert_allclose(res["fast.y"][1:], expected[:-1], rtol=0, atol=1e-15)
+
+
+def test_decimation_must_be_integer():
+    with pytest.raises(ValueError, match="decimation"):
+        Master([Gain("g", 1.0)], [], 1e-3, decimation={"g": 2.5})
+
+
+class Failing(Gain):
+    def do_step(self, t, h):
+        if t >= 0.005 - 1e-12:
+            raise RuntimeError("rotor speed is NaN")
+
+
+def test_failure_keeps_partial_results_and_cleans_up():
+    a = Integrator("a", x0=1.0)
+    bad = Failing("bad", 1.0)
+    other = Gain("other", 2.0)
+    m = Master([a, bad, other], [("a", "y", "bad", "u"), ("bad", "y", "other", "u")], 1e-3,
+               start_values={"a.u": 1.0})
+    with pytest.raises(SimulationError) as info:
+        m.run(0.010)
+    err = info.value
+    assert err.component == "bad"
+    assert err.time == 5 * 1e-3
+    assert "rotor speed is NaN" in str(err) and "bad" in str(err)
+    # rows for t0 and the five completed steps, time exactly k*h
+    assert len(err.results) == 6
+    assert not err.results.complete
+    assert np.array_equal(err.results.time, np.arange(6) * 1e-3)
+    # a.y = t (u = 1, exact Euler); 1e-15 covers the rounding of five additions
+    np.testing.assert_allclose(err.results["a.y"], 1.0 + np.arange(6) * 1e-3, atol=1e-15)
+    for s in (a, bad, other):
+        assert s.calls[-2:] == ["terminate", "free"], s.instance_name
+
+
+def test_progress_is_called_at_most_about_a_hundred_times():
+    seen: list[float] = []
+    Master([Gain("g", 1.0)], [], 1e-3, progress=seen.append).run(1.234)
+    # 1234 steps reported every ceil(1234/100) = 13 steps: 94 calls, plus the final 1.0
+    assert len(seen) == 95
+    assert seen[-1] == 1.0 and all(b > a for a, b in zip(seen, seen[1:]))
+
+
+def test_record_every_and_last_row():
+    res = Master([Integrator("i", x0=0.0)], [], 0.25, start_values={"i.u": 1.0},
+                 record_every=3).run(2.0)
+    # rows at t0, steps 3 and 6, and the last step 8 (0.25 multiples are exact in binary)
+    assert list(res.time) == [0.0, 0.75, 1.5, 2.0]
+    assert list(res["i.y"]) == [0.0, 0.75, 1.5, 2.0]
+
+
+def test_stop_time_must_be_whole_steps():
+    with pytest.raises(ValueError, match="integer number"):
+        Master([Gain("g", 1.0)], [], 1e-3).n_steps(0.0105)
+    assert Master([Gain("g", 1.0)], [], 1e-3).n_steps(150.0) == 150_000
+    assert math.isclose(150_000 * 1e-3, 150.0)
