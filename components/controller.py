@@ -15,7 +15,8 @@ instead of phi_s, theta_s. Loops, D on the measurement (roll, pitch, altitude) a
     u_z   = Kp_z*(z_ref - z_s) + Ki_z*I_z - Kd_z*vz_s                  I_z'   = z_ref - z_s
     u_phi = Kp_phi*e_phi + Ki_phi*I_phi - Kd_phi*phi_dot_meas           e_phi  = phi_ref - phi_s
     u_th  = Kp_theta*e_th + Ki_theta*I_th - Kd_theta*theta_dot_meas     e_th   = theta_ref - theta_s
-    u_psi = Kp_psi*e_psi + Ki_psi*I_psi + Kd_psi*De_psi                 e_psi  = psi_dot_ref - psi_dot_meas
+    u_psi = Kp_psi*e_psi + Ki_psi*I_psi + Kd_psi*De_psi                 e_psi  = psi_dot_ref
+                                                                                 - psi_dot_meas
 
 The yaw D term (a Simulink Derivative with gain 0) is realised as the backward difference of the
 error sampled every ``Ts``: ``De_psi = (e_psi[k] - e_psi[k-1])/Ts``, held between samples.
@@ -98,6 +99,8 @@ STATE_UNITS = ("rad", "rad", "m/s", "m", "m.s", "rad.s", "rad.s", "rad")
 DISCRETE_NAMES = ("last_sample", "phi_next", "phi_k", "phi_km1", "theta_next", "theta_k",
                   "theta_km1", "e_phi_k", "e_theta_k", "e_psi_k", "e_psi_km1", "u_phi_k",
                   "u_theta_k", "u_psi_k")
+DISCRETE_UNITS = ("1", "rad", "rad", "rad", "rad", "rad", "rad", "rad", "rad", "rad/s", "rad/s",
+                  "kgf.m", "kgf.m", "N.m")
 # input indices
 (U_ZDD, U_PHID, U_THD, U_PSID, U_PHIM, U_THM, U_ZREF, U_PHIREF, U_THREF, U_PSIDREF, U_THR,
  U_SR, U_SP, U_SY) = range(14)
@@ -206,6 +209,13 @@ class Controller(Model):
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     discrete_names = DISCRETE_NAMES
+    discrete_units = DISCRETE_UNITS
+    # direct feedthrough (every mode): z_ddot_meas acts through the estimator states only
+    feedthrough = {
+        **dict.fromkeys(("omega_cmd_1", "omega_cmd_2", "omega_cmd_3", "omega_cmd_4"),
+                        tuple(port.name for port in inputs[1:])),
+        "thrust_cmd": ("phi_meas", "theta_meas", "z_ref", "throttle"),
+    }
     max_substep = 1e-3
 
     def __init__(self, params: Any = None, name: str = "controller") -> None:

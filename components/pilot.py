@@ -23,8 +23,10 @@ Profiles (parameter ``profile``): 0 "input_signals" (5.2, the X_config reference
 with the defaults this is the Optimal_PID reference of 4.7: Z_d = -1 m, the rest 0), 8 "step"
 (0 for t < ``t_step``, the constants from ``t_step`` on).
 
-The stick outputs (``throttle``, ``stick_roll``, ``stick_pitch``, ``stick_yaw``) are constants for
-the real-world controller (spec 4.10; its saved run uses throttle 0.25, every other input 0).
+The stick outputs (``throttle``, ``stick_roll``, ``stick_pitch``, ``stick_yaw``) are the constant
+parameters ``throttle_const``, ``stick_roll_const``, ``stick_pitch_const``, ``stick_yaw_const``
+(named apart from the outputs: FMU variable names are distinct) for the real-world controller
+(spec 4.10; its saved run uses throttle 0.25, every other input 0).
 
 The pilot has no state and no inputs: its outputs depend on time only.
 """
@@ -176,11 +178,11 @@ class PilotParams:
     psi_dot_const: float = si(0.0, "rad/s", "yaw-rate demand of the constant/step profiles")
     t_step: float = si(0.0, "s", "time of the step profile's jump (right-continuous)",
                        nonnegative=True)
-    throttle: float = si(0.0, "1", "throttle stick, 0..1 (the RW scenario uses 0.25)",
-                         source="4.10")
-    stick_roll: float = si(0.0, "1", "roll stick, -1..1", source="4.10")
-    stick_pitch: float = si(0.0, "1", "pitch stick, -1..1", source="4.10")
-    stick_yaw: float = si(0.0, "1", "yaw stick, -1..1", source="4.10")
+    throttle_const: float = si(0.0, "1", "throttle stick, 0..1 (the RW scenario uses 0.25)",
+                               source="4.10")
+    stick_roll_const: float = si(0.0, "1", "roll stick, -1..1", source="4.10")
+    stick_pitch_const: float = si(0.0, "1", "pitch stick, -1..1", source="4.10")
+    stick_yaw_const: float = si(0.0, "1", "yaw stick, -1..1", source="4.10")
 
 
 def reference(profile: int | str, t: float, params: PilotParams | None = None
@@ -242,5 +244,5 @@ class Pilot(Model):
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """References of the chosen profile at ``t``, then the stick constants."""
         p = self.p
-        return reference(p.profile, t, p) + (p.throttle, p.stick_roll, p.stick_pitch,
-                                             p.stick_yaw)
+        return reference(p.profile, t, p) + (p.throttle_const, p.stick_roll_const,
+                                             p.stick_pitch_const, p.stick_yaw_const)

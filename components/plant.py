@@ -34,8 +34,10 @@ limited (the ground-contact windup of Q6, as wired); ``limit_z_dot`` stops that 
 ground Z_dot' = 0 while the acceleration pushes into the ground and Z_dot is not already moving
 away from it, and an impact velocity into the ground is zeroed.
 
-Outputs: the states and accelerations (computed from the state and the current inputs: direct
-feedthrough from omega_i), then U1..U4. The reported z_ddot is the derivative of the Z_dot state
+Outputs: the states and accelerations, then U1..U4. At t0 (and with ``accel_output`` =
+instantaneous) the accelerations are the right-hand side at the current state and inputs (direct
+feedthrough from omega_i); after a step they are by default the step average (v(t+h) - v(t))/h,
+which the downstream dead-reckoning integrators need (see :meth:`Plant.step`). The reported z_ddot is the derivative of the Z_dot state
 as integrated (with ``limit_z_dot`` it is 0 while the windup is suppressed).
 
 Stepping: classical RK4 with ``max_substep`` = 1 ms (spec 10.1's table is met to better than
@@ -66,6 +68,8 @@ STATE_NAMES = ("state_x", "state_y", "state_z", "state_x_dot", "state_y_dot", "s
                "state_phi", "state_theta", "state_psi", "state_phi_dot", "state_theta_dot",
                "state_psi_dot")
 GROUND = 0.0  # m, the ground level Z = 0 (spec 1.1)
+ACCEL_STEP_AVERAGE = 0  # accelerations published as (v(t+h) - v(t))/h
+ACCEL_INSTANT = 1       # accelerations published as the right-hand side at t+h
 
 
 @dataclass(frozen=True)
@@ -101,6 +105,10 @@ class PlantParams:
     limit_z_dot: bool = switch(False, "no Z_dot windup on the ground (Q6 fix)", source="Q6")
     gyro_textbook: bool = switch(False, "textbook gyroscopic signs (-Jr in roll, +Jr in pitch)",
                                  source="3.3, Q3")
+    accel_output: int = choice(ACCEL_STEP_AVERAGE, "what the acceleration outputs carry after a "
+                               "step", {ACCEL_STEP_AVERAGE: "step average (velocity change / h)",
+                                        ACCEL_INSTANT: "instantaneous value at the step's end"},
+                               source="co-simulation coupling (README, spec 4.6)")
 
 
 def _port(name: str, unit: str, text: str) -> Port:
@@ -136,7 +144,28 @@ class Plant(Model):
     state_names = STATE_NAMES
     state_units = ("m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s",
                    "rad/s")
+    discrete_names = ("accel_avg_x", "accel_avg_y", "accel_avg_z", "accel_avg_valid")
+    discrete_units = ("m/s2", "m/s2", "m/s2", "1")
     max_substep = 1e-3
+
+    # ---- co-simulation coupling --------------------------------------------------------
+    def step(self, t: float, h: float) -> None:
+        """Advance one communication step; with ``accel_output`` = step average, remember the
+        mean acceleration over the step, (v(t+h) - v(t))/h.
+
+        Why: the controller's altitude estimator (spec 3.7) integrates the passed-through
+        Z_ddot twice with no correction, so any error in the integral of the exchanged
+        acceleration becomes a drift of the estimated altitude. A held instantaneous sample is a
+        rectangle rule (error ~ h/2 times the change of Z_ddot, 5 mm/s after the spin-up at
+        h = 1 ms); the step average makes the held input integrate to the plant's velocity
+        exactly, so the estimate only lags by the exchange delay.
+        """
+        x0 = self.x
+        vx, vy, vz = x0[IXD], x0[IYD], x0[IZD]
+        super().step(t, h)
+        if self.p.accel_output == ACCEL_STEP_AVERAGE and h > 0.0:
+            x = self.x
+            self.d = [(x[IXD] - vx) / h, (x[IYD] - vy) / h, (x[IZD] - vz) / h, 1.0]
 
     # ---- equations ---------------------------------------------------------------------
     def _rates(self, x: Sequence[float], u: Sequence[float]) -> tuple:
@@ -213,5 +242,9 @@ class Plant(Model):
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """Outputs in the order of :attr:`outputs` (accelerations with direct feedthrough)."""
         dx, U1, U2, U3, U4 = self._rates(x, u)
-        return (x[IX], x[IY], x[IZ], x[IXD], x[IYD], x[IZD], dx[IXD], dx[IYD], dx[IZD],
+        if d[3]:  # step average of the last step (accel_output = 0); at t0: instantaneous
+            axx, ayy, azz = d[0], d[1], d[2]
+        else:
+            axx, ayy, azz = dx[IXD], dx[IYD], dx[IZD]
+        return (x[IX], x[IY], x[IZ], x[IXD], x[IYD], x[IZD], axx, ayy, azz,
                 x[IPHI], x[ITH], x[IPSI], x[IPHID], x[ITHD], x[IPSID], U1, U2, U3, U4)

@@ -5,9 +5,9 @@ IMU angles (spec 3.8): integrals of the plant's true Euler rates, phi_i and thet
 [-pi, pi), psi_i not wrapped, all starting at 0 (``angles_from_plant`` uses the plant's phi,
 theta, psi inputs instead). They serve only the frame rotation ``a_body = inverse(M) a_world``:
 
-    rotation 1, W-1 (closed loop, un-biased Sensors):  a_body = R_WB(phi, theta, psi)^T a_world
-    rotation 2, W-2 (biased Sensors):                  a_body = (Rx(phi) Ry(theta) Rz(psi))^T a_world
-    rotation 3, W-3 (vectorized IMU):                  a_body = Rx(phi) Ry(theta) Rz(psi) a_world
+    rotation 1, W-1 (closed loop, un-biased Sensors):  a_body = R_WB(phi, theta, psi)^T a_W
+    rotation 2, W-2 (biased Sensors):                  a_body = (Rx(phi) Ry(theta) Rz(psi))^T a_W
+    rotation 3, W-3 (vectorized IMU):                  a_body = Rx(phi) Ry(theta) Rz(psi) a_W
 
 (the three agree at zero angles). Channels (spec 3.8, 4.5), j = x, y, z and phi, theta, psi::
 
@@ -224,6 +224,16 @@ class Sensor(Model):
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     discrete_names = DISCRETE_NAMES
+    discrete_units = ("1",) + (("m/s2",) * 3 + ("rad/s",) * 3) * 2
+    # direct feedthrough (lag off; a conservative superset with it on); the filter and the
+    # sensor positions are states
+    _ACC_IN = ("x_ddot", "y_ddot", "z_ddot", "phi", "theta", "psi")
+    feedthrough = {
+        "accel_x": _ACC_IN, "accel_y": _ACC_IN, "accel_z": _ACC_IN,
+        "gyro_phi_dot": ("phi_dot",), "gyro_theta_dot": ("theta_dot",),
+        "gyro_psi_dot": ("psi_dot",), "z_ddot_ned": _ACC_IN,
+        "phi_cf": (), "theta_cf": (), "x_sensor": (), "y_sensor": (),
+    }
     max_substep = 1e-3
 
     def __init__(self, params: Any = None, name: str = "imu") -> None:

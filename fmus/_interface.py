@@ -53,7 +53,7 @@ dependencies on the inputs (the model's optional ``feedthrough`` mapping, else e
 a conservative, always-correct declaration), and one ``<InitialUnknowns>`` entry per output.
 
 Several instances. pythonfmu 0.7's C wrapper over-releases the adapter module's dict once per
-``fmi2Instantiate`` (a second instance then crashed the process); :func:`_compensate_wrapper_decref`
+``fmi2Instantiate`` (a second instance then crashed the process); :func:`_hold_module_dict`
 balances it. Each ``fmi2Instantiate`` creates an independent Python object; the packed
 ``components``/``fmus`` packages are imported once per process (``sys.modules``), so two
 different FMUs, or four instances of one, share the same module objects and keep their state
@@ -63,6 +63,7 @@ in their own instances only. See ``fmus/build.py`` for the packaging.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 import pickle
@@ -81,7 +82,7 @@ from components.units import ParameterError, check_params, fields_of
 from ._units import base_unit
 
 __all__ = ["ComponentSlave", "FmuInputError", "GAIN_PREFIXES", "STATE_PREFIX",
-           "DISCRETE_PREFIX", "DEFAULT_STEP_SIZE", "variable_table"]
+           "DISCRETE_PREFIX", "DEFAULT_STEP_SIZE", "FMI_ENTRY_POINTS"]
 
 logger = logging.getLogger(__name__)
 
@@ -122,19 +123,21 @@ def _first_line(text: str | None) -> str | None:
     return None
 
 
-def _compensate_wrapper_decref(cls: type) -> None:
-    """Give back the reference pythonfmu 0.7's C wrapper takes from the adapter module's dict.
+def _hold_module_dict(module_name: str) -> None:
+    """Add one reference to the module dict that pythonfmu 0.7's C wrapper over-releases.
 
-    Its ``findClass`` (called by every ``fmi2Instantiate``) releases the *borrowed* result of
-    ``PyModule_GetDict`` once. An adapter module with no functions holds few references to its
-    dict, so the second instantiation in a process frees that dict and crashes (segmentation
-    fault on the second ``Motor`` instance). One ``Py_IncRef`` per wrapper-created instance
-    balances it (``fmi2Reset`` re-runs ``__init__`` without ``findClass``: a harmless extra
-    reference on a module dict that lives for the whole process anyway).
+    Its ``findClass`` (run by every ``fmi2Instantiate``) imports the adapter script, executes
+    the script's source again in the module's dict, then releases the *borrowed* result of
+    ``PyModule_GetDict`` once. An adapter module without functions holds a single reference to
+    its dict, so the first instantiation freed it and the second crashed the process
+    (segmentation fault). Called from ``__init_subclass__``, that is each time the adapter's
+    ``class`` statement runs: at the import and at every re-execution, i.e. once more per
+    ``fmi2Instantiate`` than the wrapper releases. The surplus reference is on a module dict
+    that lives as long as the process anyway.
     """
     import ctypes
 
-    module = sys.modules.get(cls.__module__)
+    module = sys.modules.get(module_name)
     if module is not None:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
 
@@ -158,10 +161,13 @@ class ComponentSlave(Fmi2Slave):
     license = LICENSE
     default_experiment = DefaultExperiment(start_time=0.0, step_size=DEFAULT_STEP_SIZE)
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _hold_module_dict(cls.__module__)
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        if "logger" in kwargs:  # created by pythonfmu's C wrapper, not in-process
-            _compensate_wrapper_decref(type(self))
+        self._wrapped = "logger" in kwargs  # created by pythonfmu's C wrapper (not in-process)
         mc = self.model_class
         if getattr(type(self), "description", None) is None:
             module = sys.modules.get(mc.__module__)
@@ -201,7 +207,7 @@ class ComponentSlave(Fmi2Slave):
             text = f.metadata.get("description") or f.name
             source = f.metadata.get("source")
             if source:
-                text = f"{text} ({source})"
+                text = f"{text} (spec {source})" if source[0].isdigit() else f"{text} ({source})"
             options = f.metadata.get("options")
             if options:
                 text += "; " + ", ".join(f"{k} = {v}" for k, v in options.items())
@@ -325,7 +331,25 @@ class ComponentSlave(Fmi2Slave):
     def _fail(self, exc: Exception) -> None:
         """Report ``exc`` and raise it (pythonfmu 0.7 returns fmi2Fatal to the importer)."""
         self._report(str(exc))
+        exc.fmu_reported = True  # type: ignore[attr-defined]
         raise exc
+
+    def _before_fatal(self, where: str, exc: BaseException) -> None:
+        """Called when an exception leaves an FMI entry point: report it (unless done) and,
+        under pythonfmu's C wrapper, add the references its error path takes away.
+
+        pythonfmu 0.7's ``handle_py_exception`` releases the instance, its class and its log
+        queue, and ``fmi2FreeInstance`` releases them a second time; the process then crashed
+        later. One extra reference on each makes both releases balanced, so an importer may
+        free the instance after the error (FMI allows no other call after fmi2Fatal).
+        """
+        if not getattr(exc, "fmu_reported", False):
+            self._report(f"{self.instance_name}: {where} failed: {type(exc).__name__}: {exc}")
+        if self._wrapped:
+            import ctypes
+
+            for obj in (self, type(self), self.log_queue):
+                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
     def _check(self, p: Any) -> None:
         try:
@@ -373,6 +397,7 @@ class ComponentSlave(Fmi2Slave):
         except Exception as exc:  # report whatever the model raised, then re-raise it
             self._report(f"{self.instance_name}: doStep(t={current_time!r}, h={step_size!r}) "
                          f"failed: {type(exc).__name__}: {exc}")
+            exc.fmu_reported = True  # type: ignore[attr-defined]
             raise
         self._y = None
         return True
@@ -411,11 +436,17 @@ class ComponentSlave(Fmi2Slave):
         return root
 
     def _add_units(self, root: Element) -> None:
+        """``unit`` (and an exactly round-tripping ``start``) on every Real, and the
+        ``<UnitDefinitions>`` of the units used."""
         variables = root.find("ModelVariables")
+        by_name = {v.name: v for v in self.vars.values()}
         for sv in variables.findall("ScalarVariable"):
             real = sv.find("Real")
             if real is not None:
                 real.set("unit", self._units[sv.get("name")])
+                if real.get("start") is not None:
+                    # pythonfmu writes 16 significant digits; repr round-trips exactly
+                    real.set("start", repr(float(by_name[sv.get("name")].start)))
         used = sorted(set(self._units.values()))
         if not used:
             return
@@ -467,17 +498,24 @@ class ComponentSlave(Fmi2Slave):
         return result
 
 
-def variable_table(slave_class: type[ComponentSlave]) -> list[dict[str, Any]]:
-    """One row per FMU variable of ``slave_class``: name, causality, variability, type, unit,
-    start, description (from an in-process instance; used by ``fmus.docs`` and the tests)."""
-    slave = slave_class(instance_name="table")
-    rows = []
-    for var in slave.vars.values():
-        start = None
-        if ScalarVariable.requires_start(var):
-            start = var.getter()
-        rows.append({"name": var.name, "causality": var.causality.name,
-                     "variability": var.variability.name if var.variability else None,
-                     "type": type(var).__name__, "unit": slave._units.get(var.name),
-                     "start": start, "description": var.description})
-    return rows
+FMI_ENTRY_POINTS = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode",
+                    "do_step", "terminate", "get_real", "get_integer", "get_boolean",
+                    "get_string", "set_real", "set_integer", "set_boolean", "set_string",
+                    "_get_fmu_state", "_set_fmu_state")
+"""Methods pythonfmu's C wrapper calls on an instance (its ``PySlaveInstance``)."""
+
+
+def _entry_point(method: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(method)
+    def call(self: ComponentSlave, *args: Any) -> Any:
+        try:
+            return method(self, *args)
+        except BaseException as exc:
+            self._before_fatal(method.__name__, exc)
+            raise
+    return call
+
+
+for _name in FMI_ENTRY_POINTS:
+    setattr(ComponentSlave, _name, _entry_point(getattr(ComponentSlave, _name)))
+del _name

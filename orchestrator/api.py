@@ -41,6 +41,12 @@ __all__ = ["simulate", "run_scenario", "ScenarioError", "SignalSource", "scenari
 
 logger = logging.getLogger(__name__)
 
+#: the default exchange: Gauss-Seidel in the system's causal order (sspgen.SystemSpec.order).
+#: With Jacobi, the thesis's dead-reckoned altitude estimator (spec 3.7) integrates the held
+#: initial acceleration (g, on the ground) over the two-step measurement delay, a velocity bias
+#: of 2*h*g that drifts the altitude by about 2 cm/s at h = 1 ms (README, "Co-simulation").
+DEFAULT_ALGORITHM = "gauss-seidel"
+
 #: where ``quadsim run`` writes by default (relative to the working directory)
 RESULTS_DIR = Path("results")
 
@@ -213,7 +219,7 @@ def _check_override_keys(values: Mapping[str, Any], known: Mapping[str, set[str]
 
 
 def simulate(scenario_name: str | None = None, *, stop_time: float | None = None,
-             step_size: float | None = None, algorithm: str = "jacobi",
+             step_size: float | None = None, algorithm: str = DEFAULT_ALGORITHM,
              params: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
              in_process: bool = False, fmu_dir: str | Path | None = None,
              output: str | Path | None = None, plots: str | Path | None = None,
@@ -321,7 +327,18 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         decimation = system.decimation(h)
         label = f"{sc.name} ({'in-process' if in_process else 'FMI'})"
         reporter = _Progress(label, t_stop) if progress is True else (progress or None)
+        from .sspgen import SYSTEMS
+        spec = SYSTEMS.get(sc.system) if ssd is None else None
+        order = None
+        if spec is not None and spec.order:
+            order = list(spec.order) + [s.instance_name for s in slaves
+                                        if s.instance_name not in spec.order]
+            order = ["signals"] + order if "signals" in order[-1:] else order
+            if "signals" in order:
+                order.remove("signals")
+                order.insert(0, "signals")
         master = Master(slaves, connections, h, algorithm=algorithm, decimation=decimation,
+                        order=order,
                         start_values={k: v for k, v in values.items()}, record=record,
                         record_every=record_every, progress=reporter)
     except BaseException:

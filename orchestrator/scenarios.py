@@ -148,12 +148,12 @@ _add(Scenario(
                 "spec 10.6 (spec 4.7); `quadsim tune` finds the gains", figures="Figs 4.23-4.25"))
 _add(Scenario(
     name="stick", system="stick", stop_time=20.0, plots=("commands",),
-    overrides={"controller.mode": 2, "pilot.throttle": 0.25},
+    overrides={"controller.mode": 2, "pilot.throttle_const": 0.25},
     description="Real-world stick controller, throttle 0.25, as wired: -1955.58 rad/s on every "
                 "rotor (spec 4.10, 10.7, Q13/Q14)", figures="RW_Simulink_Controller scope"))
 _add(Scenario(
     name="stick_corrected", system="stick", stop_time=20.0, plots=("commands",),
-    overrides={"controller.mode": 2, "pilot.throttle": 0.25, "controller.rw_corrected": True},
+    overrides={"controller.mode": 2, "pilot.throttle_const": 0.25, "controller.rw_corrected": True},
     description="Real-world stick controller with the Q13/Q14 corrections: +1955.58 rad/s "
                 "(spec 4.10, 10.7)", figures="RW_Simulink_Controller scope (corrected)"))
 _add(_basic("thrust", (2500.0, 2500.0, 2500.0, 2500.0), P.ARM, "Fig 2.31"))

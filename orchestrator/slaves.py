@@ -24,6 +24,7 @@ from __future__ import annotations
 import atexit
 import collections
 import ctypes
+import importlib
 import logging
 import os
 import shutil
@@ -81,6 +82,26 @@ def _unzipped(path: Path) -> str:
         extract(str(path), unzipdir=folder)
         _extracted[key] = folder
     return folder
+
+
+def _preimport_adapter(unzipdir: str) -> None:
+    """Import the project's copy of a pythonfmu FMU's adapter module before instantiating it.
+
+    Measured with pythonfmu 0.7 under fmpy in one Python process: creating the second
+    instance of a pythonfmu FMU crashes the process (segmentation fault inside
+    ``fmi2Instantiate``) unless the adapter's modules (``fmus._interface`` and its imports)
+    are already in ``sys.modules``; with them imported first, any number of instances work.
+    The module name comes from the FMU's ``resources/slavemodule.txt``. FMUs that are not
+    pythonfmu FMUs, or whose adapter is not part of this project, are left alone.
+    """
+    marker = Path(unzipdir) / "resources" / "slavemodule.txt"
+    if not marker.is_file():
+        return
+    module = marker.read_text(encoding="utf-8").strip()
+    try:
+        importlib.import_module(f"fmus.{module}")
+    except ImportError as exc:
+        logger.debug("adapter module fmus.%s not importable: %s", module, exc)
 
 
 class FmuSlave:
@@ -145,8 +166,10 @@ class FmuSlave:
         except Exception as exc:  # the proxy formats variadic messages; optional
             logger.debug("fmpy logger proxy unavailable: %s", exc)
         self._callbacks = callbacks  # keep the ctypes callbacks alive
+        unzipdir = _unzipped(self.fmu_path)
+        _preimport_adapter(unzipdir)
         try:
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=_unzipped(self.fmu_path),
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                             modelIdentifier=md.coSimulation.modelIdentifier,
                             instanceName=instance_name)
             fmu.instantiate(visible=visible, callbacks=callbacks, loggingOn=logging_on)

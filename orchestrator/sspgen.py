@@ -77,6 +77,8 @@ class SystemSpec:
     step_size: float = 1e-3
     step_hints: dict[str, float] = field(default_factory=dict)
     parameter_set: str | None = None  # system-level .ssv binding (file name in ssp/)
+    #: Gauss-Seidel order: the causal order of the thesis's signal flow (see below)
+    order: tuple[str, ...] = ()
 
 
 def _rotor(i: int) -> list[tuple[str, str]]:
@@ -118,6 +120,12 @@ _register(SystemSpec(
     + [(f"controller.omega_cmd_{i}", f"motor{i}.omega_cmd") for i in range(1, 5)]
     + [c for i in range(1, 5) for c in _rotor(i)] + _PLANT_TO_IMU + _IMU_TO_CONTROLLER,
     parameter_set="quadcopter_thesis.ssv",
+    # plant first (its outputs are states and step averages: nothing algebraic), then the
+    # measurement chain imu -> controller in the same step (the dead-reckoned altitude then
+    # integrates exactly the plant's velocity change), then the battery (it samples the
+    # currents at the start of the step, spec 3.6(a)), then the motors
+    order=("pilot", "plant", "imu", "controller", "battery", "motor1", "motor2", "motor3",
+           "motor4"),
 ))
 _register(SystemSpec(
     name="ideal_loop",
@@ -128,6 +136,7 @@ _register(SystemSpec(
     + [(f"controller.omega_cmd_{i}", f"plant.omega_{i}") for i in range(1, 5)]
     + _PLANT_TO_IMU + _IMU_TO_CONTROLLER,
     stop_time=5.0,
+    order=("pilot", "plant", "imu", "controller"),
 ))
 _register(SystemSpec(
     name="propulsion",
@@ -137,6 +146,7 @@ _register(SystemSpec(
                "battery": "Battery", "plant": "Plant"},
     connections=[c for i in range(1, 5) for c in _rotor(i)],
     stop_time=400.0,
+    order=("plant", "battery", "motor1", "motor2", "motor3", "motor4"),
 ))
 _register(SystemSpec(
     name="plant", description="The rigid-body plant alone, rotor speeds held at their start "

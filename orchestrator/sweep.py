@@ -31,7 +31,7 @@ of ``nominal``: ``value = nominal * (1 + X / 100)``. ``percent = p`` is ``low = 
 Expansion (:func:`expand`) is deterministic: the cartesian product of the grid axes (in the order
 written, last axis fastest), each point repeated ``n_samples`` times; run ``i`` gets the child
 ``numpy.random.SeedSequence(seed).spawn(N)[i]``; its generator draws the random parameters in the
-order written, and its integer seed (``run_seed``, < 2**31) is recorded. ``run_id`` is the first
+order written, and its integer seed (``run_seed``, < 2**30) is recorded. ``run_id`` is the first
 16 hex digits of the SHA-256 of the canonical JSON of everything that determines the result
 (scenario, stop time, step, algorithm, path, parameter values), so a rerun recognises finished
 runs whatever their order, and a changed spec gets new ids.
@@ -89,7 +89,8 @@ TABLE_PARQUET = "results.parquet"
 SUMMARY_PNG = "summary.png"
 FLUSH_INTERVAL = 2.0        # s, longest time between two table writes while runs complete
 RUN_ID_DIGITS = 16          # hex digits of SHA-256 kept as run_id (64 bits)
-SEED_BITS = 31              # run seeds fit a signed 32-bit FMI Integer (imu.seed)
+SEED_BITS = 30              # run seeds < 2**30: a signed 32-bit FMI Integer (imu.seed) with
+                            # headroom, since the sensor adds its channel offsets 1..6 (spec 3.8)
 PERCENT = 100.0             # relative draws are written in percent of the nominal value
 PROGRESS_FRACTION = 20      # default progress line every 1/20 of the runs
 MAX_PLOT_METRICS = 6        # rows of the summary plot
@@ -388,7 +389,7 @@ class Run:
     run_id : str
         stable hash of everything that determines the result
     seed : int
-        the run's integer seed (< 2**31), from ``SeedSequence(seed).spawn(N)[index]``
+        the run's integer seed (< 2**30), from ``SeedSequence(seed).spawn(N)[index]``
     values : dict
         ``"instance.variable"`` -> value: the overrides passed to the run function
     """

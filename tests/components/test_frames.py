@@ -1,4 +1,4 @@
-"""Frames: wrapping, ZYX rotation and the thesis Euler <-> quaternion conversions (spec 1.3, 3.8)."""
+"""Frames: wrapping, ZYX rotation, thesis Euler <-> quaternion conversions (spec 1.3, 3.8)."""
 
 from __future__ import annotations
 

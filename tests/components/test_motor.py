@@ -13,7 +13,10 @@ from components.motor import (LOOP_OPEN, SUPPLY_BATTERY, SUPPLY_FIXED, SUPPLY_UN
 from components.units import ParameterError
 
 H = 1e-3                # s, communication step
-KT_LOG = P.KT_LOG_MEDIAN  # 0.0023657 N.m/A, what MotorDynamics.m simulates (Q19)
+# N.m/A, the thrust-stand median MotorDynamics.m computes and simulates with (spec 7.2, Q19);
+# the spec's Kt = 0.0023657 values of 3.5.3 and 10.2 are computed with these full digits
+# (parameters.KT_LOG_MEDIAN is rounded to 0.0023657, which moves num and den by 1.4e-5)
+KT_LOG = 2.3657307239e-3
 V_BATT = 11.777         # V, the X_config battery at zero current (spec 3.6(b))
 I_AVAIL = 84.0          # A, PD*Amps (spec 3.6(a))
 TAU_COAST = P.JR / P.B_M  # s, 0.269151 (spec 2.2)
@@ -73,9 +76,8 @@ def test_open_loop_step_spec_10_2(kt: float, points: dict) -> None:
     # at 200 ms the slow pole (-91 rad/s) has decayed to 1e-8: the closed-form steady current
     i_ss = p.b_m / (p.R * p.b_m + p.Kt * p.Kemf)
     assert y[CURRENT] == pytest.approx(i_ss, rel=1e-6)
-    if kt == KT_LOG:
-        # the spec prints 0.382413 A; the closed form is 0.382418 A (a 1.3e-5 relative typo)
-        assert y[CURRENT] == pytest.approx(0.382413, rel=2e-5)
+    # spec 10.2 prints the steady current per volt: 0.382413 A / 0.355929 A (6 digits)
+    assert y[CURRENT] == pytest.approx(0.382413 if kt == KT_LOG else 0.355929, rel=5e-6)
 
 
 def test_loop2_unity_feedback_no_limit() -> None:
@@ -119,7 +121,9 @@ def _loop3(h_int: float, t_stop: float, fine_window=None) -> dict:
     out: dict = {"w_min": (math.inf, 0.0)}
     t, k = 0.0, 0
     while t < t_stop - 1e-12:
-        h = 1e-4 if (fine_window and fine_window[0] <= t < fine_window[1]) or t < 0.01 else H
+        # 10 us sampling around the sharp minimum, 0.1 ms during the start, 1 ms elsewhere
+        h = 1e-5 if (fine_window and fine_window[0] <= t < fine_window[1]) else (
+            1e-4 if t < 0.01 else H)
         if abs(t - 2.0) < 1e-9:
             m.set_inputs(_inputs(w_cmd=500.0))
         w0 = m.x[1]
@@ -142,7 +146,7 @@ def _loop3(h_int: float, t_stop: float, fine_window=None) -> dict:
 
 def test_loop3_pi_with_12V_limit() -> None:
     """h_int = 1e-5 s: converged to 1e-4 rad/s against h_int = 1e-6 s (measured)."""
-    r = _loop3(1e-5, 4.0, fine_window=(2.18, 2.20))
+    r = _loop3(1e-5, 4.0, fine_window=(2.188, 2.190))
     # spec 10.2 (printed digits; half a unit of the last digit as tolerance, plus 1e-3)
     assert r["t_1000"] == pytest.approx(3.9e-3, abs=0.05e-3)
     assert r[1.9] == pytest.approx(997.68, abs=0.006)
@@ -224,3 +228,16 @@ def test_parameter_constraints() -> None:
         Motor(MotorParams(h_int=2e-3))
     with pytest.raises(ParameterError):
         Motor(MotorParams(supply=5))
+
+
+def test_state_save_restore_is_exact() -> None:
+    # FMI get/setFMUstate relies on Model.get_state: a restored run repeats bit for bit
+    m = Motor(MotorParams(Ki_w=0.1))
+    m.set_inputs(_inputs(w_cmd=1500.0))
+    _advance(m, 0.0, 0.005, H)
+    saved = m.get_state()
+    _advance(m, 0.005, 0.010, H)
+    first = (list(m.x), m.current_output())
+    m.set_state(saved)
+    _advance(m, 0.005, 0.010, H)
+    assert (list(m.x), m.current_output()) == first

@@ -84,7 +84,7 @@ def test_constant_and_step() -> None:
 
 def test_model_outputs_follow_time() -> None:
     """The Model steps through time; outputs are the profile plus the stick constants."""
-    m = Pilot(PilotParams(profile=1, throttle=0.25))
+    m = Pilot(PilotParams(profile=1, throttle_const=0.25))
     assert m.name == "pilot"
     h = 1e-3
     for k in range(500):

@@ -10,7 +10,7 @@ from scipy.integrate import quad
 
 from components import mixer, parameters as P
 from components.frames import wrap
-from components.plant import Plant, PlantParams
+from components.plant import ACCEL_INSTANT, Plant, PlantParams
 from components.units import ParameterError
 
 H = 1e-3  # s, the communication step used by every stepping test
@@ -49,7 +49,8 @@ def _hover_speed(p: PlantParams) -> float:
 
 
 def test_hover_exact() -> None:
-    p = PlantParams()
+    # instantaneous accelerations: this test reads the right-hand side after changing inputs
+    p = PlantParams(accel_output=ACCEL_INSTANT)
     w = _hover_speed(p)
     assert w == pytest.approx(2491.2434, abs=5e-5)  # spec 2.2, printed to 4 decimals
     m = Plant(p)
@@ -71,7 +72,7 @@ def test_hover_exact() -> None:
 
 
 def test_free_fall_windup_rotors_off() -> None:
-    m = Plant()
+    m = Plant(PlantParams(accel_output=ACCEL_INSTANT))
     m.set_inputs((0.0,) * 4)
     res = _run(m, 2.0, snapshots=(1.0, 2.0))
     for t, y in res.items():
@@ -175,7 +176,7 @@ def test_plus_configuration_sanity() -> None:
 
 
 def test_z_up_variant_spec_4_4() -> None:
-    p = PlantParams(z_up=True, wrap_psi=True)
+    p = PlantParams(z_up=True, wrap_psi=True, accel_output=ACCEL_INSTANT)
     m = Plant(p)
     w_motor = 1994.69  # rad/s, the M-B steady speed at a 2000 rad/s command (spec 10.2)
     m.set_inputs((w_motor,) * 4)
@@ -222,6 +223,29 @@ def test_gyroscopic_signs_and_drag_switches() -> None:
         m = Plant(p)
         dx = m.derivatives(0.0, x, [], (0.0,) * 4)
         assert dx[5] == pytest.approx(p.g - coeff / p.m * 2.0, rel=1e-14)
+
+
+def test_step_average_acceleration_integrates_to_velocity() -> None:
+    # default coupling: after a step the acceleration outputs are (v(t+h) - v(t))/h, so a
+    # downstream integrator of the held value reproduces the velocity to rounding (1e-12);
+    # the instantaneous end-of-step value does not while the attitude changes within a step
+    h = 1e-3
+    speeds = (2600.0, 2400.0, 2400.0, 2600.0)  # a roll torque: phi and Y_ddot vary in a step
+    sums = {}
+    for mode in (0, ACCEL_INSTANT):
+        m = Plant(PlantParams(accel_output=mode))
+        assert m.current_output()[OUT["z_ddot"]] == P.G  # t0: instantaneous (rotors off)
+        m.set_inputs(speeds)
+        vy = 0.0
+        for k in range(300):
+            m.step(k * h, h)
+            vy += h * m.current_output()[OUT["y_ddot"]]
+        sums[mode] = (vy, m.current_output()[OUT["y_dot"]])
+    vy, y_dot = sums[0]
+    assert vy == pytest.approx(y_dot, abs=1e-12)
+    vy_inst, y_dot_inst = sums[ACCEL_INSTANT]
+    assert y_dot_inst == y_dot  # same dynamics, only the published acceleration differs
+    assert abs(vy_inst - y_dot) > 1e-4  # rectangle rule on a growing Y_ddot: O(h) error
 
 
 def test_parameter_constraints() -> None:

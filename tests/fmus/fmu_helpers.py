@@ -3,7 +3,6 @@ in-process adapter with the same calls, so that the two can be compared value by
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -64,18 +63,3 @@ class FmpyRunner:
     def close(self) -> None:
         self.slave.terminate()
         self.slave.freeInstance()
-
-
-def non_trivial_inputs(model_class, k: int) -> list[float]:
-    """Deterministic, time-varying input values for step ``k``: each input's start value plus
-    a small ramp and a square wave, so that every input path is exercised."""
-    values = []
-    for j, port in enumerate(model_class.inputs):
-        scale = abs(port.start) if port.start else 1.0
-        wave = 0.05 * scale * (1 if (k // (20 + 7 * j)) % 2 else -1) + 1e-3 * scale * k / 10.0
-        values.append(port.start + wave)
-    return values
-
-
-def param_names(model_class) -> list[str]:
-    return [f.name for f in dataclasses.fields(model_class.Params)]

@@ -21,7 +21,7 @@ H = 1e-3        # s, communication step (DESIGN.md 4)
 N_STEPS = 200   # 0.2 s of simulated time
 FMI2_FATAL = 4  # fmi2Status
 FMI2_ERROR = 3
-SENSOR_NOISE_ON: dict = {}  # TODO(sensor): the noise switch and seed
+SENSOR_NOISE_ON = {"noise": True, "seed": 12345, "lag": True}  # the RNG state matters
 
 # Base input values per FMU (a hovering-like operating point), perturbed over time below
 BASE_INPUTS = {
@@ -161,6 +161,13 @@ def test_fmu_state_save_restore(fmu_dir, name, params):
         fmu.close()
     assert first == second == third  # restored completely: identical to the last bit
     assert first[0] != first[-1]  # and the outputs did move
+    if name == "Sensor":  # the noise is on: a noise-free run from the same state differs
+        quiet = InProcess(cls, {k: v for k, v in params.items() if k != "noise"})
+        for k in range(90):
+            for var, value in base.items():
+                quiet.set(var, value * (1.0 + 1e-3 * k) if k >= 30 else value)
+            quiet.s.do_step(k * H, H)
+        assert quiet.get(outs) != first[-1]
 
 
 def test_nan_input_reported(fmu_dir):
@@ -177,7 +184,7 @@ def test_nan_input_reported(fmu_dir):
 
 @pytest.mark.parametrize("name, param, value", [
     ("Plant", "m", -0.1), ("Plant", "Ixx", 0.0), ("Motor", "Jr", 0.0), ("Motor", "R", -1.0),
-    ("Battery", "capacity", 0.0), ("Battery", "R_b", -0.1),
+    ("Battery", "Amps", 0.0), ("Battery", "R_b", -0.1),
 ])
 def test_bad_parameter_at_exit_initialization(fmu_dir, name, param, value):
     fmu = FmpyRunner(fmu_path(fmu_dir, name), "bad", params={param: value})

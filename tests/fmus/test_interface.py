@@ -63,7 +63,7 @@ def test_xml_variables():
         assert (sv.get("causality"), sv.get("variability")) == (causality, variability), name
         (child,) = list(sv)
         assert child.tag == typ and child.get("unit") == unit, name
-    # start values: defaults and Port.start, written with 16 significant digits
+    # start values: defaults and Port.start, written with repr (exact round trip)
     assert float(rows["mass"][0].get("start")) == 2.0
     assert float(rows["F_cmd"][0].get("start")) == 1.5
     assert rows["pos"][0].get("start") is None  # initial="calculated" has no start

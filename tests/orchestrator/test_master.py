@@ -162,9 +162,8 @@ def test_initial_exchange_feeds_t0_outputs():
 
 def test_topological_order_breaks_cycles_by_list_position():
     edges = [("a", "b"), ("b", "c"), ("c", "a"), ("d", "a")]
-    # d is free first; then a (its cycle predecessor c is not placed) comes next only
-    # because it is free after d? no: a still waits for c, so the cycle is broken at the
-    # first unplaced name in list order, which is a
+    # d has no predecessor, so it goes first; a, b, c form a cycle with nothing free, so the
+    # cycle is broken at the first unplaced name in list order (a), then b and c follow
     assert gauss_seidel_order(["a", "b", "c", "d"], edges) == ["d", "a", "b", "c"]
     assert gauss_seidel_order(["c", "b", "a"], [("a", "b"), ("b", "c"), ("c", "a")]) == \
         ["c", "a", "b"]

@@ -129,7 +129,7 @@ def test_determinism_of_draws_and_seeds():
     assert len({r.run_id for r in a}) == N_RUNS
     # run seeds are SeedSequence(seed).spawn(N)[i] as documented
     children = np.random.SeedSequence(SPEC["seed"]).spawn(N_RUNS)
-    expected = [int(c.generate_state(1, np.uint32)[0]) % 2**31 for c in children]
+    expected = [int(c.generate_state(1, np.uint32)[0]) % 2**sweep.SEED_BITS for c in children]
     assert [r.seed for r in a] == expected
     # the draw of run i is the first uniform of the generator on child i
     first = [float(np.random.default_rng(c).uniform(0.2, 0.8)) for c in children]
@@ -235,3 +235,33 @@ def test_ready_made_studies_parse(path):
     assert len(runs) == spec.n_runs and spec.n_runs >= 1
     # modest stop time, as the study comments promise
     assert spec.stop_time is not None and spec.stop_time <= 20.0
+
+
+# ---- the real in-process closed loop (orchestrator.api.simulate, the default run function) ----
+HOVER_CURRENT = 9.44      # A, total hover current of the default flight (spec 10.4)
+CAPACITY_AS = 0.7 * 3600  # A.s, the 700 mAh pack (spec 2.1)
+
+
+def test_real_closed_loop_sweep(client, tmp_path):
+    """4 runs of the default flight, 2 s each, through api.simulate on the 2 workers."""
+    stop = 2.0
+    spec = sweep.parse_spec({
+        "name": "real", "scenario": "closed_loop", "stop_time": stop, "in_process": True,
+        "parameters": {"controller.Kp_z": [4.0, 5.8], "controller.Kd_z": [1.0, 2.0]},
+        "windows": {"altitude": [0.0, stop]}})
+    res = sweep.run_sweep(spec, tmp_path, client=client, plot=False)
+    df = res.table
+    assert (res.n_executed, res.n_failed) == (4, 0), list(df["error"])
+    nominal = df[(df["controller.Kp_z"] == 5.8) & (df["controller.Kd_z"] == 2.0)].iloc[0]
+    # spec 10.4: Z = -1.017 m at 1 s with the X_config gains, so the peak overshoot of the
+    # climb is at least 1.7 % (1 % reproduction tolerance of spec 10.4 on the 0.017 m)
+    assert nominal["altitude_overshoot"] >= 1.7 * 0.99
+    # every run climbs, none touches down in 2 s, and with the roll ramp starting at 2 s the
+    # attitude stays level: symmetric rotors give zero roll/pitch up to rounding (1e-9 rad)
+    assert df["lifted_off"].all() and not df["ground_contact"].any() and not df["crashed"].any()
+    assert (df["max_tilt"] < 1e-9).all()
+    # SOC drop over 2 s: at least the hover draw 9.44 A * 2 s / 2520 A.s = 0.0075, and at most
+    # three times it (the spin-up draws more than hover, but stays below 3x within 2 s)
+    drop = 1 - df["final_soc"].to_numpy()
+    assert np.all(drop > 0.8 * HOVER_CURRENT * stop / CAPACITY_AS)
+    assert np.all(drop < 3 * HOVER_CURRENT * stop / CAPACITY_AS)
