@@ -36,7 +36,7 @@ from .scenarios import DEFAULT, SCENARIOS, Scenario
 from .sspgen import SSP_DIR
 from .system import System, check, read_ssd, read_ssv
 
-__all__ = ["simulate", "run_scenario", "ScenarioError", "SignalSource", "scenario",
+__all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource", "scenario",
            "default_output", "fmu_paths", "ensure_fmus"]
 
 logger = logging.getLogger(__name__)
@@ -218,6 +218,32 @@ def _check_override_keys(values: Mapping[str, Any], known: Mapping[str, set[str]
             raise ScenarioError(f"{where}: {key!r}: instance {inst!r} has no variable {var!r}")
 
 
+def collect_values(sc: Scenario, params: str | Path | None = None,
+                   overrides: Mapping[str, Any] | None = None,
+                   ssd: str | Path | None = None) -> tuple[System, dict[str, Any]]:
+    """The scenario's system and its parameter/start values, in the order of the module
+    docstring (later wins): SSD binding, scenario sets, scenario overrides, ``params``,
+    ``overrides``. Shared by :func:`simulate` and :mod:`orchestrator.truth`.
+
+    Returns
+    -------
+    system : System
+        the parsed ``.ssd`` (``ssd``, else the scenario's ``ssp/<system>.ssd``)
+    values : dict
+        ``"instance.variable" -> value``
+    """
+    ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
+    system = read_ssd(ssd_path)
+    values: dict[str, Any] = dict(system.parameters)
+    for name in sc.parameter_sets:
+        values.update(read_ssv(SSP_DIR / name))
+    values.update(sc.overrides)
+    if params is not None:
+        values.update(read_ssv(params))
+    values.update(overrides or {})
+    return system, values
+
+
 def simulate(scenario_name: str | None = None, *, stop_time: float | None = None,
              step_size: float | None = None, algorithm: str = DEFAULT_ALGORITHM,
              params: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
@@ -273,17 +299,9 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
 
     sc = scenario(scenario_name)
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
-    system = read_ssd(ssd_path)
+    system, values = collect_values(sc, params, overrides, ssd_path)
     h = float(step_size or system.step_size or 1e-3)
     t_stop = float(stop_time if stop_time is not None else sc.stop_time)
-
-    values: dict[str, Any] = dict(system.parameters)
-    for name in sc.parameter_sets:
-        values.update(read_ssv(SSP_DIR / name))
-    values.update(sc.overrides)
-    if params is not None:
-        values.update(read_ssv(params))
-    values.update(overrides or {})
 
     paths = fmu_paths(system, fmu_dir)
     if not in_process:

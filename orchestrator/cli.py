@@ -174,16 +174,20 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step-size", type=float, default=None, metavar="H",
                         help="macro step, s (default: the SSD's, 1e-3)")
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
-                        help="exchange scheme (default: jacobi)")
+                        help="exchange scheme (default: gauss-seidel in the system's causal "
+                        "order; see README)")
     parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
                         help="parameter set applied over the scenario's")
     parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                         dest="set_values", help="override one parameter or start value "
                         "(repeatable)")
     parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
-                        help="results CSV")
+                        help="results CSV (default: results/SCENARIO/SCENARIO.csv)")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
-                        help="folder for the scenario's plots")
+                        help="folder for the scenario's plots (default: the output's folder)")
+    parser.add_argument("--ssd", type=Path, default=None, metavar="FILE.ssd",
+                        help="run this system file instead of the scenario's (e.g. a copy of "
+                        "ssp/quadcopter.ssd with your own FMU)")
     parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
     parser.add_argument("--in-process", action="store_true",
                         help="run the adapter classes in-process instead of the FMUs")
@@ -195,22 +199,28 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_run(args: argparse.Namespace) -> int:
     overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
-    from orchestrator.api import simulate
+    from orchestrator.api import default_output, run_scenario, scenario
 
+    sc = scenario(args.scenario)  # unknown scenario: one-line error before anything runs
+    output = args.output if args.output is not None else default_output(sc.name)
+    plots = None if args.no_plots else (args.plots if args.plots is not None
+                                         else Path(output).parent)
     kwargs: dict[str, Any] = {
         "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
-        "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": args.output,
-        "plots": None if args.no_plots else args.plots,
-        "progress": False if args.quiet else Progress(args.scenario),
+        "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": output,
+        "plots": plots, "ssd": args.ssd,
+        "progress": False if args.quiet else Progress(sc.name),
     }
     if args.step_size is not None:
         kwargs["step_size"] = args.step_size
     if args.algorithm is not None:
         kwargs["algorithm"] = args.algorithm
-    data = simulate(args.scenario, **kwargs)
-    n = len(data) if hasattr(data, "__len__") else 0
-    logger.info("%s: %d rows%s", args.scenario, n,
-                f", written to {args.output}" if args.output else "")
+    results = run_scenario(sc.name, **kwargs)
+    for name, data in results.items():
+        logger.info("%s: %d rows up to t = %.6g s", name, len(data),
+                    float(data["time"][-1]) if len(data) else 0.0)
+    logger.info("results in %s%s", Path(output).parent,
+                "" if plots is None else f", plots in {plots}")
     return EXIT_OK
 
 

@@ -171,12 +171,36 @@ def plot_motor(data, outdir: Path, title: str) -> list[Path]:
 
 
 def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
-    """Battery_Motor replay (thesis Fig 2.58): simulated voltage and the replayed current."""
-    return _lines(data, outdir, title, "battery_replay", [
-        ("V_batt [V]", ["battery.v_batt"], 1.0),
-        ("current [A]", ["battery.i_total", "motor.current"], 1.0),
-        ("motor speed [rpm]", ["motor.omega"], RAD_S_TO_RPM),
-    ])
+    """Battery_Motor replay (thesis Fig 2.58): simulated against measured battery voltage, the
+    replayed current and the motor speed against the logged one."""
+    if not _has(data, "battery.v_batt", "battery.i_total"):
+        return []
+    from analysis.identify import read_log
+    from .scenarios import replay_rows
+
+    plt = _plt()
+    log = read_log()
+    t = data["time"]
+    rows = np.minimum(np.array(replay_rows(t)), len(log.voltage) - 1)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    axes[0].plot(t, log.voltage[rows], color="0.5", lw=1.0, label="measured (log)")
+    axes[0].plot(t, data["battery.v_batt"], color="tab:blue", lw=1.0, label="model")
+    rms = float(np.sqrt(np.mean((log.voltage[rows] - data["battery.v_batt"]) ** 2)))
+    axes[0].set_ylabel("V_batt [V]")
+    axes[0].set_title(f"{title}: rms(measured - model) = {rms:.4f} V")
+    axes[1].plot(t, data["battery.i_total"], lw=1.0, label="replayed log current")
+    if _has(data, "motor.current"):
+        axes[1].plot(t, data["motor.current"], lw=0.6, alpha=0.7, label="simulated motor current")
+    axes[1].set_ylabel("current [A]")
+    axes[2].plot(t, log.rpm[rows], color="0.5", lw=1.0, label="logged speed")
+    if _has(data, "motor.omega"):
+        axes[2].plot(t, data["motor.omega"] * RAD_S_TO_RPM, lw=0.8, label="simulated motor")
+    axes[2].set_ylabel("speed [rpm]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    return [_save(fig, outdir / "battery_replay.png")]
 
 
 def plot_propulsion(data, outdir: Path, title: str) -> list[Path]:
@@ -198,11 +222,33 @@ def plot_imu(data, outdir: Path, title: str) -> list[Path]:
 
 
 def plot_cf(data, outdir: Path, title: str) -> list[Path]:
-    """Complementary filter on a roll chirp (thesis Fig 3.13)."""
-    return _lines(data, outdir, title, "complementary_filter", [
-        ("roll [rad]", ["imu.phi", "imu.phi_cf"], 1.0),
-        ("roll rate [rad/s]", ["imu.phi_dot", "imu.gyro_phi_dot"], 1.0),
-    ])
+    """Complementary filter on a roll chirp (thesis Fig 3.13): the true roll, the
+    accelerometer angle atan2(a_by, a_bz) (noisy, right at low frequency), the integrated gyro
+    (smooth, drifting with the bias) and the filter's blend of the two."""
+    if not _has(data, "imu.phi", "imu.phi_cf", "imu.accel_y", "imu.accel_z",
+                "imu.gyro_phi_dot"):
+        return []
+    plt = _plt()
+    t = data["time"]
+    acc = np.arctan2(data["imu.accel_y"], data["imu.accel_z"])
+    gyro = np.concatenate(([0.0], np.cumsum(data["imu.gyro_phi_dot"][:-1] * np.diff(t))))
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    a1.plot(t, acc, lw=0.5, color="0.7", label="accelerometer angle")
+    a1.plot(t, gyro, lw=1.0, color="tab:orange", label="integrated gyro")
+    a1.plot(t, data["imu.phi_cf"], lw=1.0, color="tab:blue", label="complementary filter")
+    a1.plot(t, data["imu.phi"], "--", lw=0.8, color="k", label="true roll")
+    a1.set_ylabel("roll [rad]")
+    a1.grid(True, alpha=0.3)
+    a1.legend(fontsize=7, loc="upper left")
+    a1.set_title(title)
+    a2.plot(t, data["imu.phi_cf"] - data["imu.phi"], lw=0.8, label="filter error")
+    a2.plot(t, acc - data["imu.phi"], lw=0.4, color="0.7", label="accelerometer error")
+    a2.set_ylabel("error [rad]")
+    a2.set_xlabel("time [s] (chirp 0.05 -> 5 rad/s)")
+    a2.set_ylim(-0.1, 0.1)
+    a2.grid(True, alpha=0.3)
+    a2.legend(fontsize=7, loc="upper left")
+    return [_save(fig, outdir / "complementary_filter.png")]
 
 
 def plot_commands(data, outdir: Path, title: str) -> list[Path]:

@@ -73,25 +73,30 @@ def _motor_pi_events() -> list[tuple[float, str, float]]:
     return [(2.0, "motor.omega_cmd", 500.0)]
 
 
+def replay_rows(times) -> "list[int]":
+    """0-based rows of the thrust-stand log that Battery_Motor.slx replays at ``times`` (spec
+    4.3): a Ramp 1 + 100*t drives an Index Vector into elements 2..N of the row vector, so the
+    1-based row is fix(1 + 100*t) + 2: one logged row per 10 ms, starting at row 3."""
+    return [int(math.floor(1 + 100 * t + 1e-9)) + 2 - 1 for t in times]
+
+
+REPLAY_STOP = 50.0  # s, Battery_Motor.slx StopTime (spec 4.3)
+REPLAY_PERIOD = 0.01  # s, one log row per 10 ms of simulated time (spec 4.3)
+
+
 def _battery_replay_events() -> list[tuple[float, str, float]]:
     """Battery_Motor.slx (spec 4.3): the motor command and the battery's current replay the
-    thrust-stand log, one logged row per 10 ms of simulated time, starting at row 3."""
-    from analysis.identify import read_log, default_log_path
-    log = read_log(default_log_path())
-    peak = int(log["current"][: len(log["current"])].argmax())  # 0-based row of the max current
-    rpm = log["rpm"][: peak + 1]
-    cur = log["current"][: peak + 1]
+    thrust-stand log rows 1..5661 (up to the current peak)."""
+    from analysis.identify import read_log
+    log = read_log()
+    peak = int(log.current.argmax())  # 0-based row of the max current (1-based row 5661)
+    times = [k * REPLAY_PERIOD for k in range(int(round(REPLAY_STOP / REPLAY_PERIOD)) + 1)]
     events = []
-    n = len(rpm) - 2  # the vector has elements 2..N of the row vector (spec 4.3)
-    k = 0
-    while True:
-        t = k * 0.01
-        idx = int(math.floor(1 + 100 * t + 1e-9)) + 2  # 1-based into the script's vectors
-        if idx > n + 1 or t > 50.0:
+    for t, row in zip(times, replay_rows(times)):
+        if row > peak:
             break
-        events.append((t, "motor.omega_cmd", float(rpm[idx - 1]) * 2 * math.pi / 60))
-        events.append((t, "battery.current_1", float(cur[idx - 1])))
-        k += 1
+        events.append((t, "motor.omega_cmd", float(log.rpm[row]) * 2 * math.pi / 60))
+        events.append((t, "battery.current_1", float(log.current[row])))
     return events
 
 
@@ -207,7 +212,11 @@ _add(Scenario(
     figures="Figs 3.5-3.9"))
 _add(Scenario(
     name="cf_chirp", system="imu", stop_time=60.0, plots=("cf",),
-    overrides={"imu.z_ddot": P.G},
+    # imperfect sensors, so that the blend is visible: a gyro bias of 0.02 rad/s (the gyro
+    # integral drifts 1.2 rad in 60 s) and accelerometer noise of sigma 0.1 m/s2 (0.01 rad of
+    # noise on the accelerometer angle); seeded
+    overrides={"imu.z_ddot": P.G, "imu.noise": True, "imu.noise_variance": 0.01,
+               "imu.Gyro_bias": 0.02, "imu.seed": 0},
     events=_chirp_events,
     description="Complementary filter (0.5 rad/s) on a roll chirp: accelerometer below the "
                 "cut-off, gyro above (spec 6)", figures="Fig 3.13"))
