@@ -49,8 +49,9 @@ def _identify(args: argparse.Namespace) -> int:
     except I.IdentificationError as exc:
         logger.error("%s", exc)
         return 1
-    if args.ssv:
-        report([f"wrote {I.write_ssv(args.ssv, I.ssv_values(ident))}"])
+    ssv = Path(args.ssv) if args.ssv else _plots_dir(args, "identify") / "identified.ssv"
+    report([f"wrote {I.write_ssv(ssv, I.ssv_values(ident))} "
+            f"(use it with: quadsim run --params {ssv})"])
     return 0
 
 
@@ -67,6 +68,8 @@ def _tune(args: argparse.Namespace) -> int:
         cases = list(T.QR_CASES)
     else:
         cases = [(args.q, args.r)]
+    if args.scenario:
+        return _tune_scenario(args, cases, T)
     results = {}
     for Q, R in cases:
         res = T.tune_altitude(Q, R)
@@ -77,6 +80,35 @@ def _tune(args: argparse.Namespace) -> int:
                 f"{'' if res.success else ', tolerance NOT met'})"])
     _report_files(T.plot_response(results, _plots_dir(args, "tune")))
     return 0 if all(r.success for r in results.values()) else 1
+
+
+def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
+    """Tune any gains through the in-process co-simulation of a scenario (the fast path)."""
+    from orchestrator.api import simulate
+
+    names = [n.strip() for n in args.gains.split(",") if n.strip()]
+    x0 = [float(v) for v in args.x0.split(",")] if args.x0 else [1.0] * len(names)
+    if len(x0) != len(names):
+        logger.error("--x0 has %d values for %d gains", len(x0), len(names))
+        return 2
+    out_dir = _plots_dir(args, "tune")
+    ok = True
+    for Q, R in cases:
+        def run(scenario: str, overrides: Any = None, in_process: bool = True) -> Any:
+            return simulate(scenario, overrides=overrides, in_process=in_process,
+                            stop_time=args.stop_time)
+        res = T.tune(lambda x: T.closed_loop_cost(x, Q, R, simulate=run, scenario=args.scenario,
+                                                  gain_names=names), x0)
+        ok = ok and bool(res.success)
+        best = dict(zip(names, (float(v) for v in res.x)))
+        report([f"{args.scenario} (Q, R) = ({Q:g}, {R:g}): J(x0) = {res.fun0:.4f}, optimum "
+                + ", ".join(f"{k} = {v:.4f}" for k, v in best.items())
+                + f", J = {res.fun:.4f} ({res.nfev} runs)"])
+        stem = f"{args.scenario}_Q{Q:g}_R{R:g}"
+        simulate(args.scenario, overrides=best, in_process=True, stop_time=args.stop_time,
+                 output=out_dir / f"{stem}.csv", plots=out_dir / stem)
+        report([f"wrote {out_dir / stem}.csv and its plots in {out_dir / stem}"])
+    return 0 if ok else 1
 
 
 def _inertia(args: argparse.Namespace) -> int:
@@ -116,7 +148,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("csv", nargs="?", default=None, metavar="CSV",
                    help="thrust-stand CSV (default: the packaged ravvenlabs log)")
     p.add_argument("--ssv", metavar="FILE", default=None,
-                   help="write the identified values as an SSP parameter set")
+                   help="where to write the identified values as an SSP parameter set "
+                   "(default: identified.ssv in the plots folder)")
     _add(subparsers, "motor-analysis", "motor transfer functions, ARX identification, Bode and "
          "pole-zero plots (spec 3.5, 4.2)", _motor)
     p = _add(subparsers, "tune", "optimal PI-D of the altitude loop by Nelder-Mead (spec 4.7)",
@@ -125,6 +158,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--r", type=float, default=10.0, help="thrust weight R (default 10)")
     p.add_argument("--all", action="store_true",
                    help="the thesis's three cases (1, 1), (2, 1), (1, 10)")
+    p.add_argument("--scenario", default=None, metavar="NAME",
+                   help="tune through the in-process co-simulation of this scenario (e.g. "
+                   "optimal_pid, closed_loop) instead of the 1-D model of spec 10.6")
+    p.add_argument("--gains", default="controller.Kp_z,controller.Ki_z,controller.Kd_z",
+                   metavar="A,B,C", help="the instance.variable parameters to tune (with "
+                   "--scenario; default: the altitude PI-D)")
+    p.add_argument("--x0", default=None, metavar="A,B,C",
+                   help="start point (default: 1 for every gain, as OptPID.m)")
+    p.add_argument("--stop-time", type=float, default=None, metavar="S",
+                   help="horizon of each run (default: the scenario's)")
     _add(subparsers, "inertia", "moment-of-inertia estimate from component geometry", _inertia,
          plots=False)
     _add(subparsers, "propeller", "propeller momentum-theory analysis (Figs A.6-A.8)",

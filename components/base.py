@@ -59,16 +59,52 @@ class Port:
 def rk4(f, t: float, x: Vector, h: float, constrain=None) -> Vector:
     """One classical Runge-Kutta step of ``x' = f(t, x)`` over ``h``; ``constrain`` projects
     the result (limits, wrapping)."""
-    n = len(x)
-    k1 = f(t, x)
-    x2 = [x[j] + 0.5 * h * k1[j] for j in range(n)]
-    k2 = f(t + 0.5 * h, x2)
-    x3 = [x[j] + 0.5 * h * k2[j] for j in range(n)]
-    k3 = f(t + 0.5 * h, x3)
-    x4 = [x[j] + h * k3[j] for j in range(n)]
-    k4 = f(t + h, x4)
+    return _rk4_model(lambda tt, xx, _d, _u: f(tt, xx), t, x, None, None, h, constrain)
+
+
+def _rk4_model(deriv, t: float, x: Vector, d: Any, u: Any, h: float, constrain=None) -> Vector:
+    """One RK4 step of ``x' = deriv(t, x, d, u)`` (the :meth:`Model.derivatives` signature).
+
+    The arithmetic is, operation for operation, the one of the textbook form
+    ``x + h/6*(k1 + 2*k2 + 2*k3 + k4)`` with stage points ``x + (h/2)*k``: the results are
+    bitwise those of the list-comprehension version this replaced. States of length <= 4 take
+    unrolled paths (no per-stage list comprehension), longer ones ``zip`` comprehensions.
+    """
+    hh = 0.5 * h
+    th = t + hh
     h6 = h / 6.0
-    xn = [x[j] + h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]) for j in range(n)]
+    n = len(x)
+    k1 = deriv(t, x, d, u)
+    if n == 3:
+        x0, x1, x2 = x
+        a0, a1, a2 = k1
+        b0, b1, b2 = deriv(th, [x0 + hh * a0, x1 + hh * a1, x2 + hh * a2], d, u)
+        c0, c1, c2 = deriv(th, [x0 + hh * b0, x1 + hh * b1, x2 + hh * b2], d, u)
+        e0, e1, e2 = deriv(t + h, [x0 + h * c0, x1 + h * c1, x2 + h * c2], d, u)
+        xn = [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0),
+              x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + e1),
+              x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + e2)]
+    elif n == 2:
+        x0, x1 = x
+        a0, a1 = k1
+        b0, b1 = deriv(th, [x0 + hh * a0, x1 + hh * a1], d, u)
+        c0, c1 = deriv(th, [x0 + hh * b0, x1 + hh * b1], d, u)
+        e0, e1 = deriv(t + h, [x0 + h * c0, x1 + h * c1], d, u)
+        xn = [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0),
+              x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + e1)]
+    elif n == 1:
+        x0 = x[0]
+        a0 = k1[0]
+        b0 = deriv(th, [x0 + hh * a0], d, u)[0]
+        c0 = deriv(th, [x0 + hh * b0], d, u)[0]
+        e0 = deriv(t + h, [x0 + h * c0], d, u)[0]
+        xn = [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0)]
+    else:
+        k2 = deriv(th, [a + hh * b for a, b in zip(x, k1)], d, u)
+        k3 = deriv(th, [a + hh * b for a, b in zip(x, k2)], d, u)
+        k4 = deriv(t + h, [a + h * b for a, b in zip(x, k3)], d, u)
+        xn = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+              for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
     return constrain(xn) if constrain is not None else xn
 
 
@@ -158,51 +194,61 @@ class Model:
         """Outputs at the current time, state and inputs."""
         return self.output(self.t, self.x, self.d, self.u)
 
+    def integrate(self, t: float, x: Vector, d: Vector, u: Sequence[float],
+                  span: float) -> Vector:
+        """Continuous state after ``span`` seconds from ``(t, x)`` with ``d`` and ``u`` held.
+
+        The default: ``n = ceil(span/substep_for(p))`` equal RK4 sub-steps, each followed by
+        :meth:`constrain`. A model may override this with an exact solution of the same
+        ``derivatives`` on the sub-intervals where it applies (the motor's linear regions,
+        ``components.motor``), falling back to :meth:`rk4_substeps` elsewhere; the stepping
+        itself (segments, sample instants, zero-order hold) stays in :meth:`step`.
+        """
+        n = int(math.ceil(span / self.substep_for(self.p) - 1e-9))
+        if n < 1:
+            n = 1
+        return self.rk4_substeps(t, x, d, u, n, span / n)
+
+    def rk4_substeps(self, t: float, x: Vector, d: Vector, u: Sequence[float], n: int,
+                     hs: float) -> Vector:
+        """``n`` RK4 sub-steps of ``hs`` from ``(t, x)``; sub-step j starts at ``t + j*hs``."""
+        deriv = self.derivatives
+        constrain = self.constrain
+        for j in range(n):
+            x = _rk4_model(deriv, t + j * hs, x, d, u, hs, constrain)
+        return x
+
     def step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h`` with the inputs held (zero-order hold)."""
         u = self.u
         d = self.d
         x = self.x
-        hmax = self.substep_for(self.p)
         t_end = t + h
         has_x = bool(self.state_names)
-
-        def f(tt, xx, _d=None):
-            return self.derivatives(tt, xx, dref[0], u)
-
-        dref = [d]
-        segments: list[tuple[float, float, bool]] = []  # (start, end, sample at start)
-        if self.sample_period is None:
-            segments.append((t, t_end, False))
-        else:
-            Ts = self.sample_period
-            k = self._next_sample
-            start = t
-            while True:
-                ts = k * Ts
-                if ts > t_end - 1e-9 * Ts:
-                    break
-                if ts > start + 1e-9 * Ts:
-                    segments.append((start, ts, False))
-                    start = ts
-                segments.append((ts, ts, True))
-                k += 1
-            if t_end > start + 1e-12:
-                segments.append((start, t_end, False))
-            self._next_sample = k
-        for a, b, is_sample in segments:
-            if is_sample:
-                dref[0] = self.update(a, x, dref[0], u)
-                continue
-            if not has_x:
-                continue
-            span = b - a
-            n = max(1, int(math.ceil(span / hmax - 1e-9)))
-            hs = span / n
-            for j in range(n):
-                x = rk4(f, a + j * hs, x, hs, self.constrain)
+        Ts = self.sample_period
+        if Ts is None:
+            if has_x:
+                self.x = self.integrate(t, x, d, u, t_end - t)
+            self.t = t_end
+            return
+        k = self._next_sample
+        start = t
+        tol = 1e-9 * Ts
+        while True:
+            ts = k * Ts
+            if ts > t_end - tol:
+                break
+            if ts > start + tol:  # integrate up to the sample instant
+                if has_x:
+                    x = self.integrate(start, x, d, u, ts - start)
+                start = ts
+            d = self.update(ts, x, d, u)  # the sample at ts, before integrating from there
+            k += 1
+        if t_end > start + 1e-12 and has_x:
+            x = self.integrate(start, x, d, u, t_end - start)
+        self._next_sample = k
         self.x = x
-        self.d = dref[0]
+        self.d = d
         self.t = t_end
 
     # ---- state save / restore (FMI get/setFMUstate) -----------------------------------

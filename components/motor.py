@@ -32,21 +32,44 @@ so RK4 needs h*wn well below 2.8. The internal step ``h_int`` (default 5e-5 s, 2
 sub-steps per 1 ms communication step) meets every point of spec 10.2 to the tolerances its
 tests state, except the loop-2 transient, which needs h_int = 1e-6 s to place the 0.565 ms peak.
 
+Exact linear stepping (``exact_linear``, default on). Between constraint switches the motor is
+linear time-invariant with the inputs held: in the speed loop with ``0 < V_c < V_up`` (the
+"interior"), or with the voltage pinned at a constant (``V_c >= V_up``, or open loop), and with
+``0 < i < i_avail``, ``w > 0``, the states obey ``x' = A x + B u`` (x = (i, w, e_int),
+u = (w_cmd, V)). :meth:`Motor.integrate` then uses the exact update
+``x(t+h) = Phi(h) x(t) + Gamma(h) u`` (``expm`` of the augmented matrix ``[[A, B], [0, 0]] h``,
+computed once per parameter set, regime and step length):
+
+1. the whole span at once when the Lyapunov ellipsoid ``(x - x_ss)' P (x - x_ss) <= q0``
+   (``A'P + PA <= 0``, so the ellipsoid holds the trajectory for all later times) lies inside
+   the regime: ``c'x_ss -/+ sqrt(q0 c'P^-1 c)`` within the bounds of each checked quantity
+   c'x (V_c, i, w); this is a guarantee, not a sample;
+2. otherwise sub-step by sub-step (the ``h_int`` grid), exact when the regime holds strictly at
+   the start and at the end of the sub-step, else one RK4 sub-step there (spec 3.5.4), which
+   also handles the limits i = 0, w = 0 and the current clamp.
+
+With ``exact_linear = False`` every sub-step is RK4 (the reference path). The two agree to the
+RK4 truncation error (tests/components/test_motor.py states the measured level).
+
 Defaults: the thesis scripts (spec 2.1), Kt = Kemf = 0.00255 (MotorDynamics.m uses
 Kt = 0.0023657, Q19).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Sequence
+
+import numpy as np
+import scipy.linalg
 
 from . import parameters as P
 from .base import Model, Port
 from .units import ParameterError, choice, si, switch
 
-__all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain",
-           "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY", "SUPPLY_FIXED", "SUPPLY_UNLIMITED"]
+__all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices",
+           "REGIME_INTERIOR", "REGIME_FIXED_V", "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY", "SUPPLY_FIXED", "SUPPLY_UNLIMITED"]
 
 LOOP_SPEED = 0        # proportional (or PI) speed loop, spec 3.5.1 / 4.2 loop 3
 LOOP_OPEN = 1         # applied voltage = v_cmd, spec 3.5.3
@@ -56,6 +79,11 @@ SUPPLY_UNLIMITED = 2  # no voltage limit, Motor_Model loop 2
 V_BATT_START = 11.777  # V, E0 - R_b*0 of the X_config battery (spec 3.6(b)): the input's start
 I_AVAIL_START = P.PEAK_C * P.CAPACITY_AH  # A, PD*Amps = 84 (spec 3.6(a))
 H_INT_DEFAULT = 5e-5  # s, internal RK4 step (spec 3.5.4: <= 1e-4, 5e-5 better)
+REGIME_INTERIOR = 0   # speed loop with 0 < V_c < V_up: V = V_c (linear feedback)
+REGIME_FIXED_V = 1    # V a constant input: V_up (speed loop, V_c >= V_up) or clamped v_cmd
+STEP_KEY_DIGITS = 12  # significant digits of a step length keying the cached Phi(h)
+MAX_CACHED_STEPS = 4096  # cached step lengths per parameter set before the cache is reset
+LYAPUNOV_TOL = 1e-12  # relative: A'P + PA may exceed 0 by this much of ||P A|| (rounding)
 
 
 @dataclass(frozen=True)
@@ -84,6 +112,8 @@ class MotorParams:
     current_clamp: bool = switch(True, "clamp the current to [0, i_avail] (M-B); off: >= 0 only",
                                  source="3.5.1, 3.5.2")
     h_int: float = si(H_INT_DEFAULT, "s", "internal RK4 step", positive=True, source="3.5.4")
+    exact_linear: bool = switch(True, "exact (matrix-exponential) steps where the motor is "
+                                "linear; off: RK4 sub-steps only", source="3.5.4")
 
 
 def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
@@ -108,6 +138,257 @@ def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
 def dc_gain(p: MotorParams) -> float:
     """Steady speed per volt, ``Kt/(R*b_m + Kt*Kemf)`` in (rad/s)/V (spec 2.2, 10.2)."""
     return p.Kt / (p.R * p.b_m + p.Kt * p.Kemf)
+
+
+def lti_matrices(p: MotorParams, regime: int) -> tuple[np.ndarray, np.ndarray]:
+    """``A`` (3x3) and ``B`` (3x2) of ``x' = A x + B u`` in a linear regime (module docstring).
+
+    Parameters
+    ----------
+    p : MotorParams
+        motor parameters
+    regime : int
+        :data:`REGIME_INTERIOR` (speed loop, V = V_c) or :data:`REGIME_FIXED_V` (V an input)
+
+    Returns
+    -------
+    A, B : numpy.ndarray
+        x = (i [A], w [rad/s], e_int [rad]), u = (w_cmd [rad/s], V [V]); the same
+        equations as :meth:`Motor.derivatives` with every clamp and limit inactive
+    """
+    open_loop = p.loop == LOOP_OPEN
+    integrates = p.Ki_w != 0.0 and not open_loop  # de_int/dt = w_cmd - w
+    s = 1.0 if integrates else 0.0
+    A = np.zeros((3, 3))
+    B = np.zeros((3, 2))
+    A[0, 0] = -p.R / p.L
+    A[1, 0] = p.Kt / p.Jr
+    A[1, 1] = -p.b_m / p.Jr
+    A[2, 1] = -s
+    B[2, 0] = s
+    if regime == REGIME_INTERIOR:
+        A[0, 1] = -(p.Kp_w + p.Kemf) / p.L
+        A[0, 2] = p.Ki_w / p.L
+        B[0, 0] = p.Kp_w / p.L
+    else:
+        A[0, 1] = -p.Kemf / p.L
+        B[0, 1] = 1.0 / p.L
+    return A, B
+
+
+def _discretise(A: np.ndarray, B: np.ndarray, h: float) -> tuple[tuple, tuple]:
+    """``Phi = expm(A h)`` and ``Gamma = int_0^h expm(A s) ds B`` as row-major float tuples."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = scipy.linalg.expm(M * h)
+    return (tuple(float(v) for v in E[:n, :n].ravel()),
+            tuple(float(v) for v in E[:n, n:].ravel()))
+
+
+def _ellipsoid(p: MotorParams, regime: int) -> tuple | None:
+    """Data of the whole-span check in ``regime`` (module docstring, item 1), or None.
+
+    Returns ``(S, e_dynamic, P, g_v, g_i, g_w)`` flattened: ``S`` (3x2, row-major) maps
+    ``u`` to the equilibrium ``x_ss``; ``P`` (upper triangle p00 p01 p02 p11 p12 p22) with
+    ``A'P + PA <= 0`` on the dynamic block (i, w) or (i, w, e_int); ``g_c = sqrt(c'P^-1 c)``
+    for c = V_c, i, w. None when the block is not Hurwitz or e_int integrates without feeding
+    back (V_c would drift: the speed loop saturated with Ki_w > 0).
+    """
+    A, B = lti_matrices(p, regime)
+    open_loop = p.loop == LOOP_OPEN
+    integrates = p.Ki_w != 0.0 and not open_loop
+    if integrates and regime == REGIME_FIXED_V:
+        return None
+    m = 3 if integrates else 2
+    Ad, Bd = A[:m, :m], B[:m, :]
+    if np.max(np.linalg.eigvals(Ad).real) >= 0.0:
+        return None
+    if m == 2 and Ad[0, 1] < 0.0 < Ad[1, 0]:
+        # no cross term: d/dt(x'Px) = 2*(a00 p0 i^2 + a11 p1 w^2) <= 0 (the loop's "energy")
+        P = np.diag([Ad[1, 0], -Ad[0, 1]])
+    else:
+        scale = np.diag(1.0 / np.maximum(np.abs(np.diag(Ad)), 1.0))
+        P = scipy.linalg.solve_continuous_lyapunov(Ad.T, -scale)
+        P = 0.5 * (P + P.T)
+    lyap = Ad.T @ P + P @ Ad
+    if (np.min(np.linalg.eigvalsh(P)) <= 0.0
+            or np.max(np.linalg.eigvalsh(lyap)) > LYAPUNOV_TOL * np.linalg.norm(P @ Ad)):
+        return None
+    S = np.zeros((3, 2))
+    S[:m, :] = -np.linalg.solve(Ad, Bd)
+    Pi = np.linalg.inv(P)
+    c_v = np.array([0.0, -p.Kp_w, p.Ki_w])[:m]
+    gains = [math.sqrt(float(c @ Pi @ c)) for c in (c_v, np.eye(m)[0], np.eye(m)[1])]
+    P3 = np.zeros((3, 3))
+    P3[:m, :m] = P
+    upper = (P3[0, 0], P3[0, 1], P3[0, 2], P3[1, 1], P3[1, 2], P3[2, 2])
+    return (tuple(float(v) for v in S.ravel()) + (integrates,)
+            + tuple(float(v) for v in upper) + tuple(gains))
+
+
+class _Linear:
+    """The exact-update data of one parameter set: discretisations cached per (regime, h).
+
+    Shared, not copied, by :meth:`Model.get_state` (its content is a function of ``p``)."""
+
+    def __init__(self, p: MotorParams) -> None:
+        self.p = p
+        self.kp = p.Kp_w
+        self.ki = p.Ki_w
+        self.open_loop = p.loop == LOOP_OPEN
+        self.supply = p.supply
+        self.limited = p.supply != SUPPLY_UNLIMITED
+        self.v_max = p.v_max
+        self.clamp = p.current_clamp
+        self.matrices = (lti_matrices(p, REGIME_INTERIOR), lti_matrices(p, REGIME_FIXED_V))
+        self.ellipsoids = (_ellipsoid(p, REGIME_INTERIOR), _ellipsoid(p, REGIME_FIXED_V))
+        self.cache: dict[tuple[int, float], tuple[tuple, tuple]] = {}
+        self.integrates = p.Ki_w != 0.0 and not self.open_loop
+        self.kemf = p.Kemf
+        self.b_over_j = p.b_m / p.Jr
+        self.decay: dict[float, float] = {}
+
+    def __deepcopy__(self, memo: dict) -> "_Linear":
+        return self
+
+    def discrete(self, regime: int, h: float) -> tuple[tuple, tuple]:
+        """``(Phi, Gamma)`` of ``regime`` over ``h``. Spans such as ``(t + h) - t`` differ from
+        ``h`` by rounding; they share the matrices of ``h`` rounded to
+        :data:`STEP_KEY_DIGITS` significant digits (a relative change of 1e-12 in the step)."""
+        key = (regime, h)
+        found = self.cache.get(key)
+        if found is None:
+            if len(self.cache) > MAX_CACHED_STEPS:
+                self.cache.clear()
+            hq = float(f"{h:.{STEP_KEY_DIGITS}e}")
+            found = self.cache.get((regime, hq))
+            if found is None:
+                found = self.cache[(regime, hq)] = _discretise(*self.matrices[regime], hq)
+            self.cache[key] = found
+        return found
+
+    def coast(self, x: list, u: Sequence[float], h: float) -> list | None:
+        """Exact state after ``h`` with the current on its limit ``i = 0`` (the drive cannot
+        push current: ``V < Kemf*w``), ``w`` decaying as ``exp(-b_m t/Jr)``; None unless the
+        integral is inactive and ``V < Kemf*w`` holds at both ends (V_c - Kemf*w rises
+        monotonically as w falls, so the ends decide)."""
+        i, w, e = x
+        if i > 0.0 or w <= 0.0 or self.integrates:
+            return None
+        decay = self.decay.get(h)
+        if decay is None:
+            if len(self.decay) > MAX_CACHED_STEPS:
+                self.decay.clear()
+            decay = self.decay[h] = math.exp(-self.b_over_j * h)
+        w1 = w * decay
+        if self.drive(w, e, u) >= self.kemf * w or self.drive(w1, e, u) >= self.kemf * w1:
+            return None
+        return [i, w1, e]
+
+    def drive(self, w: float, e: float, u: Sequence[float]) -> float:
+        """Applied voltage V at speed ``w`` (the clamp of :meth:`Motor._drive`)."""
+        v = u[3] if self.open_loop else self.kp * (u[0] - w) + self.ki * e
+        if self.limited:
+            up = u[1] if self.supply == SUPPLY_BATTERY else self.v_max
+            v = 0.0 if v < 0.0 else (up if v > up else v)
+        return v
+
+    def regime(self, x: Sequence[float], u: Sequence[float]) -> tuple[int, float, float]:
+        """(regime or -1, the fixed voltage V, the upper voltage limit V_up) at ``x``."""
+        supply = self.supply
+        v_up = u[1] if supply == SUPPLY_BATTERY else (self.v_max if self.limited else math.inf)
+        if self.open_loop:
+            v = u[3]
+            if self.limited:
+                v = 0.0 if v < 0.0 else (v_up if v > v_up else v)
+            return REGIME_FIXED_V, v, v_up
+        vc = self.kp * (u[0] - x[1]) + self.ki * x[2]
+        if vc >= v_up:
+            return REGIME_FIXED_V, v_up, v_up
+        if vc > 0.0 or not self.limited:
+            return REGIME_INTERIOR, 0.0, v_up
+        return -1, 0.0, v_up
+
+    def whole(self, x: list, u: Sequence[float], span: float) -> list | None:
+        """Exact state after ``span`` if the ellipsoid check proves the regime holds; else None."""
+        regime, vf, v_up = self.regime(x, u)
+        if regime < 0:
+            return None
+        ell = self.ellipsoids[regime]
+        if ell is None:
+            return None
+        (s00, s01, s10, s11, s20, s21, e_dyn, p00, p01, p02, p11, p12, p22,
+         g_v, g_i, g_w) = ell
+        wc = u[0]
+        i, w, e = x
+        iss = s00 * wc + s01 * vf
+        wss = s10 * wc + s11 * vf
+        d0 = i - iss
+        d1 = w - wss
+        if e_dyn:
+            ess = s20 * wc + s21 * vf
+            d2 = e - ess
+        else:
+            ess = e
+            d2 = 0.0
+        q = (p00 * d0 * d0 + p11 * d1 * d1 + p22 * d2 * d2
+             + 2.0 * (p01 * d0 * d1 + p02 * d0 * d2 + p12 * d1 * d2))
+        r = math.sqrt(q) if q > 0.0 else 0.0
+        ri = g_i * r
+        if iss - ri <= 0.0 or (self.clamp and iss + ri >= u[2]) or wss - g_w * r <= 0.0:
+            return None
+        if not self.open_loop:
+            vss = self.kp * (wc - wss) + self.ki * ess
+            rv = g_v * r
+            if regime == REGIME_INTERIOR:
+                if self.limited and (vss - rv <= 0.0 or vss + rv >= v_up):
+                    return None
+            elif vss - rv < v_up:
+                return None
+        f = self.discrete(regime, span)[0]
+        return [iss + f[0] * d0 + f[1] * d1 + f[2] * d2,
+                wss + f[3] * d0 + f[4] * d1 + f[5] * d2,
+                ess + f[6] * d0 + f[7] * d1 + f[8] * d2]
+
+    def substep(self, x: list, u: Sequence[float], h: float) -> list | None:
+        """Exact state after ``h`` if the regime holds strictly at both ends; else None."""
+        i, w, e = x
+        if i <= 0.0 or w <= 0.0 or (self.clamp and i >= u[2]):
+            return None
+        regime, vf, v_up = self.regime(x, u)
+        if regime < 0:
+            return None
+        f, g = self.discrete(regime, h)
+        wc = u[0]
+        i1 = f[0] * i + f[1] * w + f[2] * e + g[0] * wc + g[1] * vf
+        w1 = f[3] * i + f[4] * w + f[5] * e + g[2] * wc + g[3] * vf
+        e1 = f[6] * i + f[7] * w + f[8] * e + g[4] * wc + g[5] * vf
+        if i1 <= 0.0 or w1 <= 0.0 or (self.clamp and i1 >= u[2]):
+            return None
+        if not self.open_loop:
+            vc = self.kp * (wc - w1) + self.ki * e1
+            if regime == REGIME_INTERIOR:
+                if self.limited and (vc <= 0.0 or vc >= v_up):
+                    return None
+            elif vc < v_up:
+                return None
+        return [i1, w1, e1]
+
+
+_LINEAR: dict[MotorParams, _Linear] = {}
+MAX_CACHED_PARAMS = 256  # parameter sets kept by _linear_of (sweeps create many)
+
+
+def _linear_of(p: MotorParams) -> _Linear:
+    """The shared :class:`_Linear` of ``p`` (the four motors of a flight use one)."""
+    lin = _LINEAR.get(p)
+    if lin is None:
+        if len(_LINEAR) >= MAX_CACHED_PARAMS:
+            _LINEAR.clear()
+        lin = _LINEAR[p] = _Linear(p)
+    return lin
 
 
 class Motor(Model):
@@ -144,11 +425,16 @@ class Motor(Model):
         return p.h_int
 
     def reset(self, t0: float = 0.0) -> None:
-        p = self.p
-        # constants of the hot loop, computed once (the parameters are frozen)
+        self._constants(self.p)
+        self._lin: _Linear | None = None  # built at the first exact step
+        super().reset(t0)
+
+    def _constants(self, p: MotorParams) -> None:
+        """Constants of the hot loop, computed once per parameter set (the parameters are
+        frozen; a tunable gain set after initialisation replaces ``p``)."""
         self._c = (1.0 / p.L, p.Kemf, p.R, 1.0 / p.Jr, p.Kt, p.b_m, p.loop == LOOP_OPEN,
                    p.Kp_w, p.Ki_w, p.Ki_w != 0.0, p.supply, p.v_max, p.current_clamp)
-        super().reset(t0)
+        self._c_p = p
 
     def _drive(self, i: float, w: float, e: float, u: Sequence[float]) -> tuple[float, float]:
         """Applied voltage V (V) and reported current i_out (A): spec 3.5.1/3.5.2."""
@@ -171,9 +457,23 @@ class Motor(Model):
 
     def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
         """(di/dt, dw/dt, de_int/dt) with the >= 0 integrator limits of spec 1.3."""
-        inv_l, kemf, r, inv_j, kt, b_m, open_loop, _, _, has_int, _, _, _ = self._c
+        (inv_l, kemf, r, inv_j, kt, b_m, open_loop, kp, ki, has_int, supply, v_max,
+         clamp) = self._c
         i, w, e = x
-        v, i_out = self._drive(i, w, e, u)
+        # the drive of _drive, inlined (this is the RK4 hot path)
+        if open_loop:
+            v = u[3]
+        else:
+            v = kp * (u[0] - w) + ki * e
+        if supply != SUPPLY_UNLIMITED:
+            up = u[1] if supply == SUPPLY_BATTERY else v_max
+            if v < 0.0:
+                v = 0.0
+            if v > up:
+                v = up
+        i_out = i if i > 0.0 else 0.0
+        if clamp and i_out > u[2]:
+            i_out = u[2]
         di = (v - kemf * w - r * i_out) * inv_l
         if i <= 0.0 and di < 0.0:
             di = 0.0
@@ -182,6 +482,30 @@ class Motor(Model):
             dw = 0.0
         de = (u[0] - w) if (has_int and not open_loop) else 0.0
         return [di, dw, de]
+
+    def integrate(self, t: float, x: list, d: list, u: Sequence[float], span: float) -> list:
+        """Exact steps where the motor is linear, RK4 sub-steps elsewhere (module docstring)."""
+        p = self.p
+        if self._c_p is not p:
+            self._constants(p)
+        if not p.exact_linear:
+            return super().integrate(t, x, d, u, span)
+        lin = self._lin
+        if lin is None or lin.p is not p:
+            lin = self._lin = _linear_of(p)
+        x_end = lin.whole(x, u, span) if x[0] > 0.0 else lin.coast(x, u, span)
+        if x_end is not None:
+            return x_end
+        n = int(math.ceil(span / p.h_int - 1e-9))
+        if n < 1:
+            n = 1
+        hs = span / n
+        substep = lin.substep
+        coast = lin.coast
+        for j in range(n):
+            xn = substep(x, u, hs) if x[0] > 0.0 else coast(x, u, hs)
+            x = xn if xn is not None else self.rk4_substeps(t + j * hs, x, d, u, 1, hs)
+        return x
 
     def constrain(self, x: list) -> list:
         """i >= 0 and w >= 0 (integrator limits)."""

@@ -85,14 +85,16 @@ def fmu_paths(system: System, fmu_dir: str | Path | None = None) -> dict[str, Pa
     return out
 
 
-def ensure_fmus(paths: Mapping[str, Path]) -> None:
-    """Build the project's own FMUs that are missing (a first ``quadsim run`` needs no
-    separate ``quadsim build``); a missing FMU that is not one of ours is an error."""
+def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
+    """Build the project's own FMUs that are missing from ``build_dir`` (default: ``fmus/``),
+    so that a first ``quadsim run`` needs no separate ``quadsim build``; any other missing FMU
+    file is an error naming the component and the file."""
     from fmus.build import FMUS, build_one
 
+    build_dir = Path(build_dir or _fmu_dir_default()).resolve()
     missing = sorted({p for p in paths.values() if not p.is_file()})
     for path in missing:
-        if path.stem not in FMUS:
+        if path.stem not in FMUS or path.resolve().parent != build_dir:
             inst = next(i for i, p in paths.items() if p == path)
             raise SspError(f"component {inst}: FMU file {path} not found")
         logger.info("building missing FMU %s", path)
@@ -305,7 +307,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
 
     paths = fmu_paths(system, fmu_dir)
     if not in_process:
-        ensure_fmus(paths)
+        ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
     descriptions: dict[str, Any] = {}
     slaves: list[Any] = []
     try:

@@ -299,7 +299,7 @@ COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], str]] = {
     "validate": (add_validate_arguments, "check the FMUs and the SSDs"),
 }
 #: modules that may add subcommands with ``register(subparsers)``
-OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep")
+OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep", "orchestrator.truth")
 
 
 def build_parser() -> argparse.ArgumentParser:

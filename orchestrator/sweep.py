@@ -595,6 +595,11 @@ def make_client(scheduler: str | None = None, n_workers: int | None = None):
         each task is a CPU-bound Python co-simulation
     """
     from dask.distributed import Client, LocalCluster
+    if not logger.isEnabledFor(logging.DEBUG):
+        # the scheduler's and workers' life-cycle messages drown the sweep's own progress
+        for name in ("distributed", "distributed.scheduler", "distributed.nanny",
+                     "distributed.core", "distributed.worker", "distributed.http"):
+            logging.getLogger(name).setLevel(logging.WARNING)
     if scheduler:
         return Client(scheduler)
     n = n_workers or os.cpu_count() or 1
