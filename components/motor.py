@@ -427,6 +427,7 @@ class Motor(Model):
     def reset(self, t0: float = 0.0) -> None:
         self._constants(self.p)
         self._lin: _Linear | None = None  # built at the first exact step
+        self._lin_p: MotorParams | None = None  # the parameters self._lin was looked up for
         super().reset(t0)
 
     def _constants(self, p: MotorParams) -> None:
@@ -491,8 +492,9 @@ class Motor(Model):
         if not p.exact_linear:
             return super().integrate(t, x, d, u, span)
         lin = self._lin
-        if lin is None or lin.p is not p:
+        if self._lin_p is not p:
             lin = self._lin = _linear_of(p)
+            self._lin_p = p
         x_end = lin.whole(x, u, span) if x[0] > 0.0 else lin.coast(x, u, span)
         if x_end is not None:
             return x_end

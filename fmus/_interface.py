@@ -33,6 +33,11 @@ Call sequence (FMI 2.0 standard, section 4.2.4) and what each call does here:
 - ``fmi2GetReal`` on outputs: ``Model.output`` at the current time, state and inputs, so an
   output read after an input was set reflects the new input (direct feedthrough); the result
   is cached until an input, a parameter, the state or the time changes;
+- ``fmi2SetReal`` on inputs / ``fmi2GetReal`` on outputs (the exchange of every macro step)
+  take a fast path: :meth:`ComponentSlave.set_real`/:meth:`ComponentSlave.get_real` map the
+  value-reference list, memoised per list, to buffer indices once, instead of pythonfmu's
+  per-variable lookup, type check and getter call; the values and checks are the same, other
+  variables (parameters, states) go through pythonfmu's per-variable path;
 - ``fmi2Get/SetFMUstate``: the complete ``Model.get_state()`` (integrator states, held samples,
   random generators, sample counters), the input buffer and the parameters; serialisable
   (pickle).
@@ -94,6 +99,7 @@ STATE_PREFIX = "state."
 DISCRETE_PREFIX = "discrete."
 DIMENSIONLESS = "1"
 DEFAULT_STEP_SIZE = 1e-3  # s, the thesis logging and digital-controller period (DESIGN.md 4)
+MAX_VR_PLANS = 64  # memoised value-reference lists per instance (get and set, each)
 AUTHOR = "quadsim contributors; models after N. Ferry, RIT MSc thesis (2017)"
 LICENSE = "BSD-3-Clause"
 
@@ -187,6 +193,12 @@ class ComponentSlave(Fmi2Slave):
         self._register_parameters()
         self._register_ports()
         self._register_states()
+        # value reference -> index tables of the fast get_real/set_real paths
+        names = {v.name: vr for vr, v in self.vars.items()}
+        self._output_vr = {names[n]: j for j, n in enumerate(self._output_names)}
+        self._input_vr = {names[n]: j for j, n in enumerate(self._input_names)}
+        self._get_plans: dict[tuple, list[int] | None] = {}
+        self._set_plans: dict[tuple, list[int] | None] = {}
 
     # ---- registration ------------------------------------------------------------------
     def _add(self, var: ScalarVariable, unit: str | None = None) -> None:
@@ -316,11 +328,60 @@ class ComponentSlave(Fmi2Slave):
             return getattr(self.model, attr)[j]
         return get
 
+    # ---- fast value access (the exchange calls of every macro step) ----------------------
+    @staticmethod
+    def _plan(cache: dict, vrs: Any, table: dict[int, int]) -> list[int] | None:
+        """Indices of ``vrs`` in ``table`` (outputs or inputs), None if one is not there;
+        memoised per value-reference tuple (an importer repeats the same lists)."""
+        key = tuple(vrs)
+        try:
+            return cache[key]
+        except KeyError:
+            pass
+        idx = [table.get(vr) for vr in key]
+        plan = None if None in idx else idx
+        if len(cache) < MAX_VR_PLANS:
+            cache[key] = plan
+        return plan
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """``fmi2GetReal``: outputs from the cached output tuple by precomputed index; any
+        other variable through pythonfmu's per-variable getters (same values)."""
+        idx = self._plan(self._get_plans, vrs, self._output_vr)
+        if idx is None:
+            return super().get_real(vrs)
+        y = self._y
+        if y is None:
+            y = self._y = self._compute_outputs()
+        return [y[j] for j in idx]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """``fmi2SetReal``: inputs into the input buffer by precomputed index (the checks of
+        the per-variable setter: finite values; outputs recomputed only if a value
+        changed); any other variable through pythonfmu's per-variable setters."""
+        idx = self._plan(self._set_plans, vrs, self._input_vr)
+        if idx is None:
+            super().set_real(vrs, values)
+            return
+        u = self._u
+        changed = False
+        for j, value in zip(idx, values):
+            value = float(value)
+            if value != u[j]:  # NaN always differs, so it is always checked
+                if not math.isfinite(value):
+                    self._fail(FmuInputError(
+                        f"{self.instance_name}: input {self._input_names[j]} = {value!r} "
+                        "is not a finite number"))
+                u[j] = value
+                changed = True
+        if changed:
+            self._y = None
+
     # ---- model calls -------------------------------------------------------------------
     def _compute_outputs(self) -> tuple:
         m = self.model
         m.set_inputs(self._u)
-        return tuple(m.output(m.t, m.x, m.d, m.u))
+        return tuple([float(v) for v in m.output(m.t, m.x, m.d, m.u)])
 
     def _report(self, message: str) -> None:
         """Send ``message`` to the importer's logger callback (status fmi2Error) and to the

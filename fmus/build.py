@@ -30,7 +30,8 @@ import time
 from pathlib import Path
 from typing import Iterable, Sequence
 
-__all__ = ["FMUS", "FMU_DIR", "PROJECT_DIRS", "build_one", "build_all", "validate_all", "main"]
+__all__ = ["FMUS", "FMU_DIR", "PROJECT_DIRS", "build_one", "build_all", "validate_all",
+           "stale_sources", "main"]
 
 logger = logging.getLogger(__name__)
 
@@ -128,6 +129,39 @@ def build_all(out_dir: Path | str = FMU_DIR, names: Iterable[str] | None = None)
     logger.info("built %d FMUs into %s in %.2f s", len(paths), out_dir,
                 time.perf_counter() - start)
     return paths
+
+
+def stale_sources(fmu_path: Path | str, project_dirs: Sequence[Path] = PROJECT_DIRS
+                  ) -> list[str]:
+    """The packed project sources of an FMU that differ from (or are missing in) this checkout.
+
+    An FMU built from older sources may declare other variables than the adapter code that a
+    Python process already imported (every pythonfmu FMU in one process shares the first
+    imported ``components``/``fmus`` packages), so importers must rebuild it. Returns the
+    ``resources/``-relative names that differ; empty when the FMU is current.
+    """
+    import zipfile
+
+    current: dict[str, bytes] = {}
+    for d in project_dirs:
+        for f in sorted(Path(d).rglob("*.py")):
+            if "__pycache__" in f.parts:
+                continue
+            current[f"{d.name}/{f.relative_to(d).as_posix()}"] = f.read_bytes()
+    with zipfile.ZipFile(fmu_path) as z:
+        packed = {n[len("resources/"):]: n for n in z.namelist()
+                  if n.startswith("resources/") and n.endswith(".py")}
+        differ = []
+        for name, data in current.items():
+            if name not in packed:
+                # the adapter script itself sits at the top of resources/, not under fmus/
+                top = Path(name).name
+                if top in packed and z.read(packed[top]) == data:
+                    continue
+                differ.append(name)
+            elif z.read(packed[name]) != data:
+                differ.append(name)
+    return differ
 
 
 def validate_all(fmu_dir: Path | str = FMU_DIR,

@@ -92,13 +92,26 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
     from fmus.build import FMUS, build_one
 
     build_dir = Path(build_dir or _fmu_dir_default()).resolve()
-    missing = sorted({p for p in paths.values() if not p.is_file()})
-    for path in missing:
-        if path.stem not in FMUS or path.resolve().parent != build_dir:
-            inst = next(i for i, p in paths.items() if p == path)
-            raise SspError(f"component {inst}: FMU file {path} not found")
-        logger.info("building missing FMU %s", path)
-        build_one(path.stem, path.parent)
+    from fmus.build import stale_sources
+
+    for path in sorted(set(paths.values())):
+        ours = path.stem in FMUS and path.resolve().parent == build_dir
+        if not path.is_file():
+            if not ours:
+                inst = next(i for i, p in paths.items() if p == path)
+                raise SspError(f"component {inst}: FMU file {path} not found")
+            logger.info("building missing FMU %s", path)
+            build_one(path.stem, path.parent)
+        elif path.stem in FMUS:
+            stale = stale_sources(path)
+            if stale and ours:
+                logger.info("rebuilding %s: built from other sources (%s)", path,
+                            ", ".join(stale[:3]) + (" ..." if len(stale) > 3 else ""))
+                build_one(path.stem, path.parent)
+            elif stale:
+                logger.warning("%s was built from other sources than this checkout (%s): "
+                               "rebuild it with `quadsim build --out %s`", path,
+                               ", ".join(stale[:3]), path.parent)
 
 
 def _adapter_class(fmu_name: str) -> type:

@@ -12,18 +12,20 @@ absolute FMU paths into the session's ``fmu_dir`` and an absolute parameter bind
 
 from __future__ import annotations
 
+import io
 import logging
 import os
 import shutil
 import subprocess
 import sys
+from contextlib import redirect_stderr
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.results import INCOMPLETE_MARK, read_csv
+from orchestrator.results import read_csv
 
 pytestmark = pytest.mark.integration
 
@@ -275,9 +277,6 @@ def plant_failure(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory
     starts at 2 s; the first nonzero roll torque gives an infinite rate and the plant's doStep
     raises (ValueError: math domain error) at t = 2.001 s."""
     out = tmp_path_factory.mktemp("plant_failure") / "out.csv"
-    import io
-    from contextlib import redirect_stderr
-
     buf = io.StringIO()
     with redirect_stderr(buf):
         status = main(["run", "--set", "plant.Ixx=5e-324", "--fmu-dir", str(fmu_dir),

@@ -10,6 +10,7 @@ replays.
 from __future__ import annotations
 
 import logging
+import math
 from pathlib import Path
 
 import numpy as np
@@ -123,9 +124,11 @@ def test_motor_speed_loop_coast(fmu_dir: Path) -> None:
     1455.13), the default 5e-5 s overshoots to 1751.9 and coasts from there (1460.3)."""
     r = simulate("motor_speed_loop", fmu_dir=fmu_dir, overrides={"motor.h_int": 1e-6})
     assert _at(r, "motor.omega", 0.05) == pytest.approx(1455.1, rel=1e-3)
-    # the overshoot peak of spec 10.2 (1748.5 rad/s), seen at 1 ms samples after the peak at
-    # 0.565 ms: the sampled max is on the coast, below the peak by at most 0.5 % (tau = 0.269 s)
-    assert 1748.5 * (1 - 5e-3) <= float(np.max(r["motor.omega"])) <= 1748.5
+    # the overshoot peak of spec 10.2 (1748.5 rad/s at 0.565 ms) is sampled at 1 ms, after
+    # 0.435 ms of coast with tau = Jr/b_m = 0.26915 s: 1748.5*exp(-0.435e-3/0.26915) = 1745.68
+    # (measured 1745.69); 2e-4 covers the peak's 5 printed digits (3e-5) and its timing
+    coast = 1748.5 * math.exp(-(1e-3 - 0.565e-3) / 0.26915)
+    assert float(np.max(r["motor.omega"])) == pytest.approx(coast, rel=2e-4)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,96 @@
+"""Motor exact linear stepping (``MotorParams.exact_linear``, components/motor.py docstring)
+against the RK4 reference path, on an input sequence like the closed loop's."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import components.motor as motor_module
+from components.motor import (LOOP_OPEN, REGIME_FIXED_V, REGIME_INTERIOR, SUPPLY_FIXED, Motor,
+                              MotorParams, lti_matrices)
+
+H = 1e-3              # s, communication step
+SEED = 20171101       # the random command sequence
+HOVER = 2500.0        # rad/s, hover speed of the closed loop (measured, X_config)
+V_BATT = 10.7         # V, battery voltage in hover (measured)
+I_AVAIL = 84.0        # A, PD*Amps (spec 3.6(a))
+N_STEPS = 600         # 0.6 s
+
+
+def _sequence(rng: np.random.Generator) -> list[tuple[float, float, float, float]]:
+    """Piecewise-constant inputs per 1 ms: a random walk around hover (the controller's
+    1 ms updates: median 0.06, 90th percentile 2.7, largest 11 rad/s in the closed loop), +-600 rad/s jumps every
+    100 ms (voltage clamps at 0 and at v_batt, coasting at i = 0), a current-limit window."""
+    out = []
+    wc = HOVER
+    for k in range(N_STEPS):
+        wc += rng.normal(0.0, 5.0 if rng.random() < 0.1 else 0.2)
+        if k % 100 == 50:
+            wc += 600.0 if (k // 100) % 2 else -600.0
+        i_avail = 2.0 if 300 <= k < 330 else I_AVAIL
+        out.append((wc, V_BATT + rng.normal(0.0, 0.01), i_avail, 0.0))
+    return out
+
+
+def _run(p: MotorParams, inputs) -> np.ndarray:
+    m = Motor(p)
+    rows = []
+    for k, u in enumerate(inputs):
+        m.set_inputs(u)
+        m.step(k * H, H)
+        rows.append(m.current_output())
+    return np.array(rows)
+
+
+def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(monkeypatch) -> None:
+    inputs = _sequence(np.random.default_rng(SEED))
+    used = {"whole": 0, "substep": 0, "coast": 0}
+    for name in used:
+        original = getattr(motor_module._Linear, name)
+
+        def counted(self, x, u, h, _o=original, _n=name):
+            r = _o(self, x, u, h)
+            used[_n] += r is not None
+            return r
+        monkeypatch.setattr(motor_module._Linear, name, counted)
+    exact = _run(MotorParams(), inputs)
+    rk4 = _run(MotorParams(exact_linear=False), inputs)
+    fine = _run(MotorParams(exact_linear=False, h_int=5e-6), inputs)
+    # every exact path is exercised: whole 1 ms steps, exact sub-steps and coasting
+    assert used["whole"] > N_STEPS // 3 and used["substep"] > 0 and used["coast"] > 0
+    d_exact = np.max(np.abs(exact - rk4), axis=0)
+    d_rk4 = np.max(np.abs(rk4 - fine), axis=0)
+    # measured (seeded): omega 8.7e-4 rad/s (3e-7 of 3100 rad/s), current 1.1e-3 A; RK4's
+    # own error against h_int = 5e-6 s is 0.25 rad/s and 0.32 A, ~300x larger: the exact
+    # path moves the result by far less than the RK4 truncation error it removes
+    assert d_exact[0] < 5e-3 and d_exact[1] < 5e-3
+    assert np.all(d_exact[:2] < 0.02 * d_rk4[:2])
+
+
+@pytest.mark.parametrize("regime", [REGIME_INTERIOR, REGIME_FIXED_V])
+def test_exact_step_is_the_linear_solution(regime: int) -> None:
+    # one whole 1 ms step inside a linear region equals expm of the spec 3.5.1 matrices
+    import scipy.linalg
+
+    p = MotorParams(loop=LOOP_OPEN, supply=SUPPLY_FIXED) if regime == REGIME_FIXED_V \
+        else MotorParams()
+    m = Motor(p)
+    u = (HOVER, V_BATT, I_AVAIL, 6.0)
+    A, B = lti_matrices(p, regime)
+    v = np.array([HOVER, 6.0])
+    x_ss = np.zeros(3)
+    x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ v)  # Ki_w = 0: e_int stays 0
+    x0 = x_ss + np.array([0.05, -1.0, 0.0])  # a small step away: stays in the region
+    m.x = list(x0)
+    m.set_inputs(u)
+    m.step(0.0, H)
+    M = np.zeros((5, 5))
+    M[:3, :3], M[:3, 3:] = A, B
+    E = scipy.linalg.expm(M * H)
+    ref = E[:3, :3] @ x0 + E[:3, 3:] @ v
+    # the same expm, applied as x_ss + Phi (x - x_ss): rounding level
+    assert m.x == pytest.approx(list(ref), rel=1e-12, abs=1e-12)
+    assert math.isfinite(m.current_output()[2])
