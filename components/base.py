@@ -59,7 +59,14 @@ class Port:
 def rk4(f, t: float, x: Vector, h: float, constrain=None) -> Vector:
     """One classical Runge-Kutta step of ``x' = f(t, x)`` over ``h``; ``constrain`` projects
     the result (limits, wrapping)."""
-    return _rk4_model(lambda tt, xx, _d, _u: f(tt, xx), t, x, None, None, h, constrain)
+    hh = 0.5 * h
+    k1 = f(t, x)
+    k2 = f(t + hh, [a + hh * b for a, b in zip(x, k1)])
+    k3 = f(t + hh, [a + hh * b for a, b in zip(x, k2)])
+    k4 = f(t + h, [a + h * b for a, b in zip(x, k3)])
+    h6 = h / 6.0
+    xn = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    return constrain(xn) if constrain is not None else xn
 
 
 def _rk4_model(deriv, t: float, x: Vector, d: Any, u: Any, h: float, constrain=None) -> Vector:

@@ -355,7 +355,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         if record is None:
             record = [f"{s.instance_name}.{v}" for s in slaves if s.instance_name != "signals"
                       for v in s.output_names]
-            extra = set(scheduled) | {k for k in values if k in _unconnected_inputs(slaves, driven)}
+            unconnected = _unconnected_inputs(slaves, driven)
+            extra = set(scheduled) | {k for k in values if k in unconnected}
             record += [k for k in sorted(extra) if k not in record]
         decimation = system.decimation(h)
         label = f"{sc.name} ({'in-process' if in_process else 'FMI'})"

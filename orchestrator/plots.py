@@ -110,6 +110,17 @@ def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
         a2.set_xlabel("time [s]")
         a2.grid(True, alpha=0.3)
         out.append(_save(fig, outdir / "battery.png"))
+    if _has(data, "imu.phi_cf", "imu.theta_cf", "plant.phi", "plant.theta"):
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True)
+        for ax, axis in ((a1, "phi"), (a2, "theta")):
+            ax.plot(t, data[f"plant.{axis}"], lw=1.0, label="plant")
+            ax.plot(t, data[f"imu.{axis}_cf"], "--", lw=0.8, label="complementary filter")
+            ax.set_ylabel(f"{axis} [rad]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+        a1.set_title(f"{title}: attitude estimate (complementary filter, 0.5 rad/s)")
+        a2.set_xlabel("time [s]")
+        out.append(_save(fig, outdir / "attitude_estimate.png"))
     if _has(data, "imu.x_sensor", "imu.y_sensor", "plant.x", "plant.y"):
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True)
         for ax, axis in ((a1, "x"), (a2, "y")):

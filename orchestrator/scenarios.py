@@ -126,23 +126,35 @@ def _add(s: Scenario) -> None:
 
 
 _FLIGHT_PLOTS = ("flight",)
+#: the complementary filter (spec 6, reconstructed) is fed the specific force a real
+#: accelerometer senses (gravity minus the kinematic acceleration, in the body frame); with the
+#: as-wired IMU channel alone its angles are meaningless in hover, where that channel reads ~0.
+#: It only changes the imu.phi_cf/theta_cf outputs; the controller uses them only with
+#: controller.use_cf_attitude.
+_CF = {"imu.cf_specific_force": True}
 
 _add(Scenario(
-    name="closed_loop", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
+    name="closed_loop", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS, overrides=_CF,
     description="Closed loop X_config with the 'Input Signals' profile (spec 4.6, 10.4): the default",
     figures="Figs 4.11-4.19"))
 _add(Scenario(
     name="circle", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
-    overrides={"pilot.profile": 1},
+    overrides={"pilot.profile": 1, **_CF},
     description="Closed loop X_config flying the 'Circle' profile (spec 5.4)", figures="Fig 4.30"))
 _add(Scenario(
+    name="closed_loop_cf", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
+    overrides={**_CF, "controller.use_cf_attitude": True, "imu.noise": True, "imu.seed": 0},
+    description="Default flight with the controller's attitude from the complementary filter "
+                "(0.5 rad/s) on noisy sensors instead of the integrated gyro (thesis 3.3, spec 6)",
+    figures="thesis section 3.3 (no figure)"))
+_add(Scenario(
     name="closed_loop_si", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
-    parameter_sets=("quadcopter_si.ssv",),
+    parameter_sets=("quadcopter_si.ssv",), overrides=_CF,
     description="Default flight with the physically consistent SI set (spec Q1 fix, 0.1 kg/s drag)",
     figures="Figs 4.11-4.19 (SI variant)"))
 _add(Scenario(
     name="discrete", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
-    overrides={"controller.mode": 1, "controller.Ki_theta": 0.1, "pilot.profile": 1},
+    overrides={"controller.mode": 1, "controller.Ki_theta": 0.1, "pilot.profile": 1, **_CF},
     description="Digital controller: 1 ms incremental roll/pitch/yaw PIDs, Circle profile "
                 "(spec 4.9, Q12 pitch Ki = 0.1)", figures="Fig 5.5"))
 _add(Scenario(
@@ -199,7 +211,7 @@ _add(Scenario(
     figures="Fig 2.60 (as saved)"))
 _add(Scenario(
     name="hover_drain", system="quadcopter", stop_time=300.0, plots=_FLIGHT_PLOTS,
-    overrides={"pilot.profile": 7, "pilot.z_const": -1.0},
+    overrides={"pilot.profile": 7, "pilot.z_const": -1.0, **_CF},
     description="Closed-loop hover at 1 m until the battery's coulomb counter runs out "
                 "(267 s at 9.44 A) and the vehicle drops (thesis Fig 2.60, spec 10.3)",
     figures="Fig 2.60"))

@@ -29,6 +29,7 @@ import logging
 import os
 import shutil
 import tempfile
+import weakref
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -84,6 +85,57 @@ def _unzipped(path: Path) -> str:
     return folder
 
 
+def coerce(kind: str, value: Any) -> Any:
+    """``value`` as an FMI ``kind`` (Real, Integer, Boolean, String), refusing lossy
+    conversions: a Boolean takes True/False, 0/1 or "true"/"false"; an Integer takes an
+    integral number but not a Boolean; a Real takes any finite or infinite number but not a
+    Boolean."""
+    if kind == "Boolean":
+        if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+            return value.strip().lower() == "true"
+        if isinstance(value, bool) or (isinstance(value, (int, float)) and value in (0, 1)):
+            return bool(value)
+        raise ValueError("not a Boolean (true/false)")
+    if isinstance(value, bool):
+        raise ValueError(f"a Boolean is not {'an' if kind == 'Integer' else 'a'} {kind}")
+    if kind == "Integer":
+        if float(value) != int(value):
+            raise ValueError("not an integer")
+        return int(value)
+    if kind == "Real":
+        return float(value)
+    return str(value)
+
+
+#: instance name -> FmuSlave, for the one process-wide logger callback (see _dispatch_log)
+_BY_INSTANCE: "weakref.WeakValueDictionary[str, Any]" = weakref.WeakValueDictionary()
+_LOGGER_CALLBACK: Any = None
+
+
+def _dispatch_log(env: Any, instance: bytes | None, status: int, category: bytes | None,
+                  message: bytes | None) -> None:
+    """Route an FMU's log message to the FmuSlave of its instance name.
+
+    fmpy's native logger proxy (which formats the variadic message) keeps a single Python
+    callback for the whole process, the last one registered; so every FmuSlave registers this
+    same dispatcher and the instance name picks the receiver."""
+    name = instance.decode("utf-8", "replace") if instance else ""
+    slave = _BY_INSTANCE.get(name)
+    if slave is not None:
+        slave._log_message(env, instance, status, category, message)
+    else:
+        text = message.decode("utf-8", "replace") if message else ""
+        logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s: %s", name or "?", text)
+
+
+def _logger_callback() -> Any:
+    global _LOGGER_CALLBACK
+    if _LOGGER_CALLBACK is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+        _LOGGER_CALLBACK = fmi2CallbackLoggerTYPE(_dispatch_log)  # kept alive for the process
+    return _LOGGER_CALLBACK
+
+
 def _preimport_adapter(unzipdir: str) -> None:
     """Import the project's copy of a pythonfmu FMU's adapter module before instantiating it.
 
@@ -130,8 +182,7 @@ class FmuSlave:
     def __init__(self, fmu_path: str | os.PathLike, instance_name: str, *,
                  logging_on: bool = True, visible: bool = False) -> None:
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
+                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions)
         from fmpy import calloc, free
 
         self.fmu_path = Path(fmu_path)
@@ -156,7 +207,8 @@ class FmuSlave:
         self.output_names = [v.name for v in md.modelVariables if v.causality == "output"]
 
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
+        callbacks.logger = _logger_callback()
+        _BY_INSTANCE[instance_name] = self
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -237,16 +289,7 @@ class FmuSlave:
             vr, vals = groups.setdefault(var.type, ([], []))
             vr.append(var.valueReference)
             try:
-                if var.type == "Real":
-                    vals.append(float(value))
-                elif var.type == "Integer":
-                    if float(value) != int(value):
-                        raise ValueError("not an integer")
-                    vals.append(int(value))
-                elif var.type == "Boolean":
-                    vals.append(bool(value))
-                else:
-                    vals.append(str(value))
+                vals.append(coerce(var.type, value))
             except (TypeError, ValueError) as exc:
                 raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable "
                                  f"'{name}' ({var.type}) cannot take {value!r}") from exc
@@ -421,16 +464,10 @@ class LocalSlave:
         for name, value in values.items():
             vr, kind = self._vr(name)
             try:
-                if kind == "Real":
-                    self._guard("set_real", self.slave.set_real, [vr], [float(value)])
-                elif kind == "Integer":
-                    if float(value) != int(value):
-                        raise ValueError("not an integer")
-                    self._guard("set_integer", self.slave.set_integer, [vr], [int(value)])
-                elif kind == "Boolean":
-                    self._guard("set_boolean", self.slave.set_boolean, [vr], [bool(value)])
-                else:
-                    self._guard("set_string", self.slave.set_string, [vr], [str(value)])
+                v = coerce(kind, value)
+                setter = {"Real": "set_real", "Integer": "set_integer", "Boolean": "set_boolean"
+                          }.get(kind, "set_string")
+                self._guard(setter, getattr(self.slave, setter), [vr], [v])
             except (TypeError, ValueError) as exc:
                 raise SlaveError(self.instance_name, f"{self._label}: variable '{name}' "
                                  f"({kind}) cannot take {value!r}") from exc

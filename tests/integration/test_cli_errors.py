@@ -229,8 +229,6 @@ def test_malformed_set(item: str, fmu_dir: Path, tmp_path: Path,
         assert len(read_csv(incomplete)["time"]) <= 1
 
 
-@pytest.mark.xfail(strict=True, reason="orchestrator/slaves.py FmuSlave.set_values converts any "
-                   "value to a Boolean with bool(): --set imu.noise=2 is accepted as true")
 def test_set_non_boolean_number_into_boolean(fmu_dir: Path, tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out.csv"
@@ -302,10 +300,6 @@ def test_fmu_failure_mid_run_keeps_results_up_to_then(plant_failure) -> None:
     assert float(t[-1]) == pytest.approx(2.001, abs=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="orchestrator/slaves.py FmuSlave: every FMU's log "
-                   "messages reach the last-instantiated FmuSlave's callback (fmpy's logger "
-                   "proxy keeps one process-wide logger), so the plant's own message is "
-                   "missing from its SimulationError")
 def test_fmu_failure_mid_run_reports_the_fmus_own_message(plant_failure) -> None:
     _status, message, _out = plant_failure
     assert "math domain error" in message

@@ -54,7 +54,13 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
         shutil.copy(f, ssp / f.name)
     (tmp_path / "fmus").symlink_to(fmu_dir, target_is_directory=True)
     cosim = libcosim_run(ssp / "quadcopter.ssd", STOP_TIME, CHECKED)
-    ours = simulate("closed_loop", stop_time=STOP_TIME, algorithm="jacobi", fmu_dir=fmu_dir)
+    # the SSD alone (what libcosim runs): undo the closed_loop scenario's one override, which
+    # feeds the complementary filter the specific force (orchestrator/scenarios.py, _CF)
+    from orchestrator.scenarios import SCENARIOS
+    undo = {k: not v for k, v in SCENARIOS["closed_loop"].overrides.items()}
+    assert undo == {"imu.cf_specific_force": False}
+    ours = simulate("closed_loop", stop_time=STOP_TIME, algorithm="jacobi", fmu_dir=fmu_dir,
+                    overrides=undo)
     assert ours["motor1.omega"][-1] > 1000.0  # the loop spun up: not an idle comparison
     for key in CHECKED:
         a, b = cosim[key], float(ours[key][-1])

@@ -1,0 +1,22 @@
+"""The README's generated sections (scenario table, FMU variables) match the code."""
+
+from __future__ import annotations
+
+from orchestrator import docs
+
+
+def test_readme_generated_sections_are_up_to_date() -> None:
+    text = docs.README.read_text(encoding="utf-8")
+    # regenerate with `python -m orchestrator.docs` after changing a scenario or an FMU
+    assert docs.render(text) == text
+
+
+def test_readme_names_every_scenario_and_fmu() -> None:
+    from fmus.build import FMUS
+    from orchestrator.scenarios import SCENARIOS
+
+    text = docs.README.read_text(encoding="utf-8")
+    for name in SCENARIOS:
+        assert f"`{name}`" in text, name
+    for name in FMUS:
+        assert f"`{name}.fmu`" in text, name
