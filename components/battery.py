@@ -171,6 +171,13 @@ class Battery(Model):
         Port("i_mean", "A", "running mean of the 1 ms current samples"),
         Port("remaining", "A.s", "counter charge left, Cap - S_k (before the clamp)"),
     )
+    #: output -> inputs it depends on directly (spec 3.6): the voltage and the summed current
+    #: follow the input; i_avail uses the previous total S_{k-1} (Q18), so it does not
+    feedthrough = {
+        **dict.fromkeys(("v_batt", "i_total", "i_mean"),
+                        ("current_1", "current_2", "current_3", "current_4")),
+        **dict.fromkeys(("i_avail", "soc", "remaining"), ()),
+    }
     state_names = ("it", "i_star")
     state_units = ("A.h", "A")
     discrete_names = ("S", "S_prev", "n_samples")

@@ -410,6 +410,10 @@ class Motor(Model):
         Port("current", "A", "current drawn (after the clamp)"),
         Port("voltage", "V", "applied voltage"),
     )
+    #: output -> inputs it depends on directly (spec 3.5.1): the speed is a state, the current is
+    #: clamped by i_avail, the applied voltage is the clamped speed error
+    feedthrough = {"omega": (), "current": ("i_avail",),
+                   "voltage": ("omega_cmd", "v_batt", "v_cmd")}
     state_names = ("i", "w", "e_int")
     state_units = ("A", "rad/s", "rad")
     max_substep = H_INT_DEFAULT
@@ -458,23 +462,10 @@ class Motor(Model):
 
     def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
         """(di/dt, dw/dt, de_int/dt) with the >= 0 integrator limits of spec 1.3."""
-        (inv_l, kemf, r, inv_j, kt, b_m, open_loop, kp, ki, has_int, supply, v_max,
-         clamp) = self._c
+        (inv_l, kemf, r, inv_j, kt, b_m, open_loop, _kp, _ki, has_int, _supply, _v_max,
+         _clamp) = self._c
         i, w, e = x
-        # the drive of _drive, inlined (this is the RK4 hot path)
-        if open_loop:
-            v = u[3]
-        else:
-            v = kp * (u[0] - w) + ki * e
-        if supply != SUPPLY_UNLIMITED:
-            up = u[1] if supply == SUPPLY_BATTERY else v_max
-            if v < 0.0:
-                v = 0.0
-            if v > up:
-                v = up
-        i_out = i if i > 0.0 else 0.0
-        if clamp and i_out > u[2]:
-            i_out = u[2]
+        v, i_out = self._drive(i, w, e, u)
         di = (v - kemf * w - r * i_out) * inv_l
         if i <= 0.0 and di < 0.0:
             di = 0.0

@@ -234,6 +234,7 @@ class Pilot(Model):
         Port("stick_pitch", "1", "pitch stick, -1..1"),
         Port("stick_yaw", "1", "yaw stick, -1..1"),
     )
+    feedthrough: dict = {}  # no inputs
     state_names = ()
     state_units = ()
     sample_period = None

@@ -144,6 +144,14 @@ class Plant(Model):
     state_names = STATE_NAMES
     state_units = ("m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s",
                    "rad/s")
+    #: output -> the inputs it depends on directly (the FMU's ModelStructure, the ground truth's
+    #: evaluation order): the states do not, the accelerations and the mixer outputs do
+    feedthrough = {
+        **dict.fromkeys(("x", "y", "z", "x_dot", "y_dot", "z_dot", "phi", "theta", "psi",
+                         "phi_dot", "theta_dot", "psi_dot"), ()),
+        **dict.fromkeys(("x_ddot", "y_ddot", "z_ddot", "U1", "U2", "U3", "U4"),
+                        ("omega_1", "omega_2", "omega_3", "omega_4")),
+    }
     discrete_names = ("accel_avg_x", "accel_avg_y", "accel_avg_z", "accel_avg_valid")
     discrete_units = ("m/s2", "m/s2", "m/s2", "1")
     max_substep = 1e-3

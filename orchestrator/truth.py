@@ -31,9 +31,9 @@ component updates at ``t_k`` from the values exchanged at ``t_k``), then the int
 Dependency order and cycles
 ---------------------------
 Nodes are output ports ``(instance, output)``. An output depends on the outputs connected to the
-inputs it feeds through: the model's ``feedthrough`` class attribute where it declares one
-(controller, sensor), else :data:`FEEDTHROUGH` below (plant, motor, battery, pilot; checked
-against the models by ``tests/integration/test_truth.py``), else every input. The ports are
+inputs it feeds through: the model's ``feedthrough`` class attribute (every project component
+declares one; checked against the models by ``tests/integration/test_truth.py``), else every
+input (an unknown component: conservative). The ports are
 sorted topologically (Kahn; ties by SSD instance order, then port order). A true algebraic cycle
 is broken deterministically: when no port is free, the first remaining port in that order is
 placed, reading the previous stage's values of its unplaced dependencies (logged as a warning).
@@ -74,7 +74,7 @@ import numpy as np
 from .results import Results
 from .system import System
 
-__all__ = ["DEFAULT_STEP", "FEEDTHROUGH", "GroundTruth", "ground_truth", "feedthrough_of",
+__all__ = ["DEFAULT_STEP", "GroundTruth", "ground_truth", "feedthrough_of",
            "register", "TruthError"]
 
 logger = logging.getLogger(__name__)
@@ -86,20 +86,6 @@ TIME_TOL = 1e-9
 #: seeded permutations of the instance order tried for the shortest output schedule
 SCHEDULE_TRIALS = 100
 SCHEDULE_SEED = 0
-#: model class name -> output -> the inputs it feeds through (for models that do not declare
-#: ``feedthrough`` themselves); read from their ``output`` functions: spec 3.1-3.6
-FEEDTHROUGH: dict[str, dict[str, tuple[str, ...]]] = {
-    "Plant": {**dict.fromkeys(("x", "y", "z", "x_dot", "y_dot", "z_dot", "phi", "theta", "psi",
-                               "phi_dot", "theta_dot", "psi_dot"), ()),
-              **dict.fromkeys(("x_ddot", "y_ddot", "z_ddot", "U1", "U2", "U3", "U4"),
-                              ("omega_1", "omega_2", "omega_3", "omega_4"))},
-    "Motor": {"omega": (), "current": ("i_avail",),
-              "voltage": ("omega_cmd", "v_batt", "v_cmd")},
-    "Battery": {**dict.fromkeys(("v_batt", "i_total", "i_mean"),
-                                ("current_1", "current_2", "current_3", "current_4")),
-                **dict.fromkeys(("i_avail", "soc", "remaining"), ())},
-    "Pilot": {},
-}
 
 
 class TruthError(ValueError):
@@ -108,11 +94,11 @@ class TruthError(ValueError):
 
 def feedthrough_of(cls: type) -> dict[str, tuple[str, ...]]:
     """Inputs each output of ``cls`` depends on directly: its ``feedthrough`` attribute, else
-    :data:`FEEDTHROUGH`, else every input (conservative)."""
+    every input (conservative)."""
     inputs = tuple(p.name for p in cls.inputs)
     declared = getattr(cls, "feedthrough", None)
     if declared is None:
-        declared = FEEDTHROUGH.get(cls.__name__, {})
+        return {p.name: inputs for p in cls.outputs}
     return {p.name: tuple(n for n in inputs if n in declared.get(p.name, inputs))
             for p in cls.outputs}
 

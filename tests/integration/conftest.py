@@ -3,6 +3,7 @@ into a temporary folder (``fmus.build.build_all``), shared by every integration 
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import pytest
@@ -16,3 +17,15 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("integration_fmus")
     build_all(out)
     return out
+
+
+@pytest.fixture(autouse=True)
+def _drop_cli_log_handler():
+    """``main`` installs a root stderr handler bound to this test's captured stream; remove it
+    afterwards so later tests do not write to a closed stream."""
+    root = logging.getLogger()
+    level = root.level
+    yield
+    for h in [h for h in root.handlers if getattr(h, "_quadsim", False)]:
+        root.removeHandler(h)
+    root.setLevel(level)

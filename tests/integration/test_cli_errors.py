@@ -40,16 +40,6 @@ ERROR_PREFIX = "quadsim: error: "
 STEP = 1e-3
 
 
-@pytest.fixture(autouse=True)
-def _drop_cli_log_handler():
-    """``main`` installs a root stderr handler bound to this test's captured stream; remove it
-    afterwards so later tests do not write to a closed stream."""
-    root = logging.getLogger()
-    level = root.level
-    yield
-    for h in [h for h in root.handlers if getattr(h, "_quadsim", False)]:
-        root.removeHandler(h)
-    root.setLevel(level)
 
 
 def _ssd_text(fmu_dir: Path) -> str:

@@ -14,7 +14,6 @@ Checks (issue 3, item 6):
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
@@ -37,16 +36,6 @@ FLIGHT_PLOTS = ("tracking.png", "motor_rpm.png", "trajectory.png", "battery.png"
                 "sensor_position.png")
 
 
-@pytest.fixture(autouse=True)
-def _drop_cli_log_handler():
-    """``main`` installs a root stderr handler bound to this test's captured stream; remove it
-    afterwards so later tests do not write to a closed stream."""
-    root = logging.getLogger()
-    level = root.level
-    yield
-    for h in [h for h in root.handlers if getattr(h, "_quadsim", False)]:
-        root.removeHandler(h)
-    root.setLevel(level)
 
 
 def _at(r: np.ndarray, column: str, t: float) -> float:

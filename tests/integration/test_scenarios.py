@@ -9,7 +9,6 @@ replays.
 
 from __future__ import annotations
 
-import logging
 import math
 from pathlib import Path
 
@@ -26,16 +25,6 @@ SHORT_STOP = 1.0
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.fixture(autouse=True)
-def _drop_cli_log_handler():
-    """``main`` installs a root stderr handler bound to this test's captured stream; remove it
-    afterwards so later tests do not write to a closed stream."""
-    root = logging.getLogger()
-    level = root.level
-    yield
-    for h in [h for h in root.handlers if getattr(h, "_quadsim", False)]:
-        root.removeHandler(h)
-    root.setLevel(level)
 
 
 def _at(r: np.ndarray, column: str, t: float) -> float:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.truth import FEEDTHROUGH, GroundTruth, feedthrough_of, ground_truth
+from orchestrator.truth import GroundTruth, feedthrough_of, ground_truth
 
 pytestmark = pytest.mark.integration
 
@@ -115,7 +115,8 @@ def test_output_schedule_resolves_the_closed_loop() -> None:
     assert calls[-1].startswith("motor")
 
 
-@pytest.mark.parametrize("class_name", sorted(FEEDTHROUGH))
+@pytest.mark.parametrize("class_name", ["Plant", "Motor", "Battery", "Pilot", "Controller",
+                                        "Sensor"])
 def test_feedthrough_table_is_complete(class_name: str) -> None:
     """An output the table says does not feed through an input must not change when that input
     changes, at seeded random states and inputs (the model's own output function decides)."""
