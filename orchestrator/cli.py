@@ -193,6 +193,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run the adapter classes in-process instead of the FMUs")
     parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
                         help="folder of the built FMUs (default: fmus/)")
+    parser.add_argument("--record-every", type=int, default=1, metavar="N",
+                        help="keep every N-th macro step in the results (default 1: every 1 ms;"
+                        " the 150 s flight is then about 165 MB of CSV)")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(execute=run_run)
 
@@ -208,7 +211,7 @@ def run_run(args: argparse.Namespace) -> int:
     kwargs: dict[str, Any] = {
         "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
         "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": output,
-        "plots": plots, "ssd": args.ssd,
+        "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
         "progress": False if args.quiet else Progress(sc.name),
     }
     if args.step_size is not None:

@@ -84,7 +84,8 @@ def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
         ax.legend(fontsize=8)
         out.append(_save(fig, outdir / "motor_rpm.png"))
     if _has(data, "plant.x", "plant.y", "plant.z"):
-        fig = plt.figure(figsize=(11, 5))
+        fig = plt.figure(figsize=(13, 5.5))
+        fig.subplots_adjust(wspace=0.4)
         ax3 = fig.add_subplot(1, 2, 1, projection="3d")
         ax3.plot(data["plant.x"], data["plant.y"], -data["plant.z"], lw=0.9)
         ax3.set_xlabel("X north [m]")
