@@ -102,10 +102,18 @@ def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
         out.append(_save(fig, outdir / "trajectory.png"))
     if _has(data, "battery.v_batt", "battery.soc"):
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True)
-        a1.plot(t, data["battery.v_batt"], lw=1.0)
+        v = data["battery.v_batt"]
+        a1.plot(t, v, lw=1.0)
         a1.set_ylabel("V_batt [V]")
         a1.grid(True, alpha=0.3)
         a1.set_title(f"{title}: battery")
+        settled = v[t >= min(1.0, float(t[-1]))]
+        if len(settled) and float(v.min()) < float(settled.min()) - 1.0:
+            # the spin-up transient (four motors at the current clamp) would flatten the plot
+            a1.set_ylim(float(settled.min()) - 0.3, float(max(v.max(), settled.max())) + 0.1)
+            k = int(np.argmin(v))
+            a1.annotate(f"spin-up minimum {v[k]:.2f} V at {1e3 * t[k]:.0f} ms (off scale)",
+                        xy=(0.02, 0.08), xycoords="axes fraction", fontsize=8)
         a2.plot(t, 100.0 * data["battery.soc"], lw=1.0, color="tab:green")
         a2.set_ylabel("SOC [%]")
         a2.set_xlabel("time [s]")
@@ -130,7 +138,9 @@ def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
             ax.set_ylabel(f"{axis.upper()} [m]")
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=8)
-        a1.set_title(f"{title}: sensor vs plant position")
+        a1.set_title(f"{title}: sensor vs plant position\n(double integral of the body-frame "
+                     "accelerometer, as the thesis logs it: it parts from the plant once yaw "
+                     "turns the body)", fontsize=9)
         a2.set_xlabel("time [s]")
         out.append(_save(fig, outdir / "sensor_position.png"))
     return out
