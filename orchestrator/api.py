@@ -30,8 +30,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .errors import SimulationError, SlaveError, SspError
-from .results import Results
+from .errors import SimulationError, SspError
 from .scenarios import DEFAULT, SCENARIOS, Scenario
 from .sspgen import SSP_DIR
 from .system import System, check, read_ssd, read_ssv

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import logging
 
-import pytest
 
 from analysis import cli
 
