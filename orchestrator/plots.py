@@ -119,31 +119,38 @@ def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
         a2.set_xlabel("time [s]")
         a2.grid(True, alpha=0.3)
         out.append(_save(fig, outdir / "battery.png"))
-    if _has(data, "imu.phi_cf", "imu.theta_cf", "plant.phi", "plant.theta"):
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True)
-        for ax, axis in ((a1, "phi"), (a2, "theta")):
-            ax.plot(t, data[f"plant.{axis}"], lw=1.0, label="plant")
-            ax.plot(t, data[f"imu.{axis}_cf"], "--", lw=0.8, label="complementary filter")
-            ax.set_ylabel(f"{axis} [rad]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-        a1.set_title(f"{title}: attitude estimate (complementary filter, 0.5 rad/s)")
-        a2.set_xlabel("time [s]")
-        out.append(_save(fig, outdir / "attitude_estimate.png"))
-    if _has(data, "imu.x_sensor", "imu.y_sensor", "plant.x", "plant.y"):
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True)
-        for ax, axis in ((a1, "x"), (a2, "y")):
-            ax.plot(t, data[f"plant.{axis}"], lw=1.0, label="plant")
-            ax.plot(t, data[f"imu.{axis}_sensor"], "--", lw=1.0, label="sensor (double integral)")
-            ax.set_ylabel(f"{axis.upper()} [m]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-        a1.set_title(f"{title}: sensor vs plant position\n(double integral of the body-frame "
-                     "accelerometer, as the thesis logs it: it parts from the plant once yaw "
-                     "turns the body)", fontsize=9)
-        a2.set_xlabel("time [s]")
-        out.append(_save(fig, outdir / "sensor_position.png"))
+    out += _plant_vs_estimate(
+        data, outdir / "attitude_estimate.png",
+        f"{title}: attitude estimate (complementary filter, 0.5 rad/s)",
+        [("plant.phi", "imu.phi_cf", "phi [rad]"), ("plant.theta", "imu.theta_cf", "theta [rad]")],
+        "complementary filter")
+    out += _plant_vs_estimate(
+        data, outdir / "sensor_position.png",
+        f"{title}: sensor vs plant position\n(double integral of the body-frame accelerometer, "
+        "as the thesis logs it: it parts from the plant once yaw turns the body)",
+        [("plant.x", "imu.x_sensor", "X [m]"), ("plant.y", "imu.y_sensor", "Y [m]")],
+        "sensor (double integral)")
     return out
+
+
+def _plant_vs_estimate(data, path: Path, title: str, panels: list[tuple[str, str, str]],
+                       label: str) -> list[Path]:
+    """Stacked panels of a plant signal and its estimate: (plant column, estimate, ylabel)."""
+    if not all(_has(data, a, b) for a, b, _ in panels):
+        return []
+    plt = _plt()
+    t = data["time"]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.25 * len(panels)), sharex=True,
+                             squeeze=False)
+    for ax, (actual, estimate, ylabel) in zip(axes[:, 0], panels):
+        ax.plot(t, data[actual], lw=1.0, label="plant")
+        ax.plot(t, data[estimate], "--", lw=0.9, label=label)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0, 0].set_title(title, fontsize=9 if "\n" in title else None)
+    axes[-1, 0].set_xlabel("time [s]")
+    return [_save(fig, path)]
 
 
 def plot_altitude(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
