@@ -148,6 +148,7 @@ class SignalSource:
         self._values = [[x for _, x in sorted(v, key=lambda e: e[0])]
                         for v in by_target.values()]
         self._initial = [float(initial.get(t, 0.0)) for t in self.targets]
+        self._index = {n: i for i, n in enumerate(self.output_names)}
         self._now = self._initial[:]
         self.t = 0.0
 
@@ -176,7 +177,7 @@ class SignalSource:
         pass
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
-        index = {n: i for i, n in enumerate(self.output_names)}
+        index = self._index
         return [self._now[index[n]] for n in names]
 
     def do_step(self, t: float, h: float) -> None:
