@@ -34,10 +34,11 @@ limited (the ground-contact windup of Q6, as wired); ``limit_z_dot`` stops that 
 ground Z_dot' = 0 while the acceleration pushes into the ground and Z_dot is not already moving
 away from it, and an impact velocity into the ground is zeroed.
 
-Outputs: the states and accelerations, then U1..U4. At t0 (and with ``accel_output`` =
-instantaneous) the accelerations are the right-hand side at the current state and inputs (direct
-feedthrough from omega_i); after a step they are by default the step average (v(t+h) - v(t))/h,
-which the downstream dead-reckoning integrators need (see :meth:`Plant.step`). The reported z_ddot is the derivative of the Z_dot state
+Outputs: the states and accelerations, then U1..U4. By default (``accel_output`` = step average)
+the accelerations after a step are the step average (v(t+h) - v(t))/h, and 0 at t0 (the vehicle
+rests before the start), which the downstream dead-reckoning integrators need (see
+:meth:`Plant.step`); with ``accel_output`` = instantaneous they are the right-hand side at the
+current state and inputs (direct feedthrough from omega_i). The reported z_ddot is the derivative of the Z_dot state
 as integrated (with ``limit_z_dot`` it is 0 while the windup is suppressed).
 
 Stepping: classical RK4 with ``max_substep`` = 1 ms (spec 10.1's table is met to better than
@@ -157,6 +158,16 @@ class Plant(Model):
     max_substep = 1e-3
 
     # ---- co-simulation coupling --------------------------------------------------------
+    def initial_discrete(self) -> list:
+        """The published step-average acceleration at t0: the vehicle rests before the start
+        (every velocity is 0 for t < t0), so the mean over the step before t0 is 0. This keeps a
+        downstream dead-reckoning integrator that reads the t0 value over an exchange delay
+        (Jacobi, libcosim) from integrating g for the delay (spec 3.7's altitude estimator)."""
+        if self.p.accel_output == ACCEL_STEP_AVERAGE:
+            return [0.0, 0.0, 0.0, 1.0]
+        return [0.0, 0.0, 0.0, 0.0]
+
+
     def step(self, t: float, h: float) -> None:
         """Advance one communication step; with ``accel_output`` = step average, remember the
         mean acceleration over the step, (v(t+h) - v(t))/h.
@@ -250,7 +261,7 @@ class Plant(Model):
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """Outputs in the order of :attr:`outputs` (accelerations with direct feedthrough)."""
         dx, U1, U2, U3, U4 = self._rates(x, u)
-        if d[3]:  # step average of the last step (accel_output = 0); at t0: instantaneous
+        if d[3]:  # step average of the last step (accel_output = 0; 0 at t0: at rest before)
             axx, ayy, azz = d[0], d[1], d[2]
         else:
             axx, ayy, azz = dx[IXD], dx[IYD], dx[IZD]

@@ -40,10 +40,10 @@ __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "Signa
 
 logger = logging.getLogger(__name__)
 
-#: the default exchange: Gauss-Seidel in the system's causal order (sspgen.SystemSpec.order).
-#: With Jacobi, the thesis's dead-reckoned altitude estimator (spec 3.7) integrates the held
-#: initial acceleration (g, on the ground) over the two-step measurement delay, a velocity bias
-#: of 2*h*g that drifts the altitude by about 2 cm/s at h = 1 ms (README, "Co-simulation").
+#: the default exchange: Gauss-Seidel in the system's causal order (sspgen.SystemSpec.order):
+#: the thesis's dead-reckoned altitude estimator (spec 3.7) then integrates the plant's
+#: acceleration of the same step, with no exchange delay; ten times more accurate in the altitude
+#: than Jacobi at 1 ms (README, "How the co-simulation is coupled"; benchmarks/error_study.py).
 DEFAULT_ALGORITHM = "gauss-seidel"
 
 #: where ``quadsim run`` writes by default (relative to the working directory)

@@ -241,6 +241,11 @@ class GroundTruth:
         for name in self.names:
             cls = classes[name]
             p = dataclasses.replace(cls.Params(), **params[name])
+            if any(f.name == "accel_output" for f in dataclasses.fields(p)):
+                # the plant's step-average acceleration is a co-simulation coupling device of
+                # Plant.step; the monolithic system uses its instantaneous right-hand side
+                from components.plant import ACCEL_INSTANT
+                p = dataclasses.replace(p, accel_output=ACCEL_INSTANT)
             model = cls(p, name=name)
             model.reset(self.t0)
             src = []

@@ -101,9 +101,9 @@ def test_spec_10_1_table(case: str) -> None:
     p = PlantParams(l=l)
     m = Plant(p)
     m.set_inputs(w)
-    y0 = m.current_output()
-    # Z_ddot(0) printed to 6 significant digits
-    assert y0[OUT["z_ddot"]] == pytest.approx(zdd0, rel=RTOL_PRINTED)
+    # Z_ddot(0), printed to 6 significant digits: the right-hand side at t0
+    zdd = m.derivatives(0.0, m.x, m.d, m.u)[5]
+    assert zdd == pytest.approx(zdd0, rel=RTOL_PRINTED)
     res = _run(m, 30.0, snapshots=(10.0, 30.0))
     names = ("x", "y", "z", "phi", "theta", "psi")
     for t, expected in table.items():
@@ -234,7 +234,8 @@ def test_step_average_acceleration_integrates_to_velocity() -> None:
     sums = {}
     for mode in (0, ACCEL_INSTANT):
         m = Plant(PlantParams(accel_output=mode))
-        assert m.current_output()[OUT["z_ddot"]] == P.G  # t0: instantaneous (rotors off)
+        # t0: at rest before the start (step average 0) / the right-hand side, rotors off
+        assert m.current_output()[OUT["z_ddot"]] == (0.0 if mode == 0 else P.G)
         m.set_inputs(speeds)
         vy = 0.0
         for k in range(300):

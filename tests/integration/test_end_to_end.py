@@ -129,10 +129,13 @@ def test_basic_scenarios_match_spec_10_1(case: str, fmu_dir: Path) -> None:
         else:
             assert got == pytest.approx(expected, rel=SPEC_10_1_RTOL), f"{case}: plant.{name}"
     u1, z_ddot0 = BASIC_INITIAL[case]
-    # the first recorded row (t = 0, after the initial exchange) carries the exact
-    # closed-form thrust and acceleration; printed to 6-8 digits -> 1e-5 relative
+    # the first recorded row (t = 0, after the initial exchange) carries the exact closed-form
+    # thrust; the acceleration outputs are step averages, 0 at t0 (at rest before the start),
+    # and the first step's average is Z_ddot(0): the angles move by < 1e-7 rad in 1 ms, so
+    # the average equals the closed form to far better than its printed 6 digits (1e-5)
     assert float(r["plant.U1"][0]) == pytest.approx(u1, rel=SPEC_10_1_RTOL)
-    assert float(r["plant.z_ddot"][0]) == pytest.approx(z_ddot0, rel=SPEC_10_1_RTOL)
+    assert float(r["plant.z_ddot"][0]) == 0.0
+    assert float(r["plant.z_ddot"][1]) == pytest.approx(z_ddot0, rel=SPEC_10_1_RTOL)
 
 
 # --------------------------------------------------------------------------------------------
