@@ -16,12 +16,9 @@ Run: ``python benchmarks/bench_speed.py [--horizon 5] [--truth-horizon 0.5]``.
 from __future__ import annotations
 
 import argparse
-import cProfile
-import io
 import json
 import os
 import platform
-import pstats
 import resource
 import shutil
 import subprocess
@@ -121,15 +118,11 @@ def run_child(kind: str, horizon: float, fmu_dir: str) -> dict:
 
 
 def profile_in_process(horizon: float) -> str:
-    from orchestrator.api import simulate
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from profile_closed_loop import profile_top
 
-    prof = cProfile.Profile()
-    prof.enable()
-    simulate("closed_loop", stop_time=horizon, step_size=STEP, in_process=True)
-    prof.disable()
-    buf = io.StringIO()
-    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(PROFILE_ROWS)
-    return buf.getvalue()
+    return profile_top(horizon, True, "gauss-seidel", PROFILE_ROWS, sort="tottime",
+                       step_size=STEP)
 
 
 def main(argv: list[str] | None = None) -> int:

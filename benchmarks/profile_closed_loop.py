@@ -116,14 +116,16 @@ def real_time_factor(stop_time: float, in_process: bool, algorithm: str,
     return stop_time / best
 
 
-def profile_top(stop_time: float, in_process: bool, algorithm: str, top: int) -> str:
-    """The cProfile table (cumulative time) of one run."""
+def profile_top(stop_time: float, in_process: bool, algorithm: str, top: int,
+                sort: str = "cumulative", **kwargs) -> str:
+    """The cProfile table of one closed-loop run, sorted by ``sort`` (pstats key)."""
     prof = cProfile.Profile()
     prof.enable()
-    simulate("closed_loop", stop_time=stop_time, in_process=in_process, algorithm=algorithm)
+    simulate("closed_loop", stop_time=stop_time, in_process=in_process, algorithm=algorithm,
+             **kwargs)
     prof.disable()
     out = io.StringIO()
-    pstats.Stats(prof, stream=out).sort_stats("cumulative").print_stats(top)
+    pstats.Stats(prof, stream=out).sort_stats(sort).print_stats(top)
     return out.getvalue()
 
 

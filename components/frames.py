@@ -37,8 +37,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["wrap", "Rx", "Ry", "Rz", "R_WB", "euler_to_quaternion", "quaternion_to_euler",
-           "quaternion_to_rotation"]
+__all__ = ["wrap", "Rx", "Ry", "Rz", "R_WB", "world_to_body_zyx", "euler_to_quaternion",
+           "quaternion_to_euler", "quaternion_to_rotation"]
 
 TWO_PI = 2.0 * math.pi
 Matrix3 = npt.NDArray[np.float64]
@@ -96,6 +96,22 @@ def R_WB(phi: float, theta: float, psi: float) -> Matrix3:
         rotation matrix, shape (3, 3); ``v_W = R_WB @ v_B``
     """
     return Rz(psi) @ Ry(theta) @ Rx(phi)
+
+
+def world_to_body_zyx(phi: float, theta: float, psi: float,
+                      v: "tuple[float, float, float] | list[float]") -> tuple[float, float, float]:
+    """``R_WB(phi, theta, psi).T @ v`` in scalar arithmetic: a world (NED) vector in the body
+    frame (spec 3.8 W-1, the matrix written out there). About 6 times faster than the numpy
+    product for one vector, which matters in the IMU's per-step path; tests check it against
+    :func:`R_WB` to 1e-14."""
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    sp, cp = math.sin(psi), math.cos(psi)
+    a0, a1, a2 = v[0], v[1], v[2]
+    # columns of R_WB = rows of its transpose
+    return (cp * ct * a0 + sp * ct * a1 - st * a2,
+            (-sp * cf + cp * st * sf) * a0 + (cp * cf + st * sp * sf) * a1 + ct * sf * a2,
+            (sp * sf + cp * st * cf) * a0 + (-cp * sf + st * sp * cf) * a1 + ct * cf * a2)
 
 
 def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:

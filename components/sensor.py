@@ -57,7 +57,7 @@ import numpy.typing as npt
 
 from . import parameters as P
 from .base import Model, Port
-from .frames import Rx, Ry, Rz, wrap
+from .frames import Rx, Ry, Rz, world_to_body_zyx, wrap
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_procedure",
@@ -97,21 +97,6 @@ DISCRETE_NAMES = (("last_sample",) + tuple(f"noise_{c}" for c in ("ax", "ay", "a
                   + tuple(f"noise_next_{c}" for c in ("ax", "ay", "az", "gp", "gt", "gs")))
 
 
-def _w1_transpose(phi: float, theta: float, psi: float, a: Sequence[float]
-                  ) -> tuple[float, float, float]:
-    """``R_WB(phi, theta, psi)^T @ a`` in scalar arithmetic (the hot path of the closed loop:
-    about 6 times faster than the numpy product). Entries of R_WB as written out in spec 3.8;
-    tests/components/test_sensor.py checks it against :func:`components.frames.R_WB`."""
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(psi), math.cos(psi)
-    a0, a1, a2 = a[0], a[1], a[2]
-    # columns of R_WB = rows of its transpose
-    return (cp * ct * a0 + sp * ct * a1 - st * a2,
-            (-sp * cf + cp * st * sf) * a0 + (cp * cf + st * sp * sf) * a1 + ct * sf * a2,
-            (sp * sf + cp * st * cf) * a0 + (-cp * sf + st * sp * cf) * a1 + ct * cf * a2)
-
-
 def world_to_body(rotation: int, phi: float, theta: float, psi: float,
                   a: Sequence[float]) -> tuple[float, float, float]:
     """Rotate a world (NED) vector into the IMU body frame, variant W-1, W-2 or W-3 (spec 3.8).
@@ -139,7 +124,7 @@ def world_to_body(rotation: int, phi: float, theta: float, psi: float,
         # every variant is the identity at zero angles (cos 0 = 1, sin 0 = 0 exactly)
         return float(a[0]), float(a[1]), float(a[2])
     if rotation == 1:
-        return _w1_transpose(phi, theta, psi, a)
+        return world_to_body_zyx(phi, theta, psi, a)
     v: npt.NDArray[np.float64] = np.array(a, dtype=float)
     if rotation == 2:
         r = (Rx(phi) @ Ry(theta) @ Rz(psi)).T @ v

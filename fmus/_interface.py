@@ -253,24 +253,18 @@ class ComponentSlave(Fmi2Slave):
 
     def _register_states(self) -> None:
         mc = self.model_class
-        units = tuple(mc.state_units) + (DIMENSIONLESS,) * (len(mc.state_names)
-                                                            - len(mc.state_units))
-        for j, name in enumerate(mc.state_names):
-            self._add(Real(self._local_name(STATE_PREFIX, name), causality=Fmi2Causality.local,
-                           variability=Fmi2Variability.continuous,
-                           initial=Fmi2Initial.calculated,
-                           description=f"continuous state {name}",
-                           getter=self._state_getter("x", j)),
-                      units[j])
-        dunits = tuple(getattr(mc, "discrete_units", ()))
-        dunits += (DIMENSIONLESS,) * (len(mc.discrete_names) - len(dunits))
-        for j, name in enumerate(mc.discrete_names):
-            self._add(Real(self._local_name(DISCRETE_PREFIX, name), causality=Fmi2Causality.local,
-                           variability=Fmi2Variability.discrete,
-                           initial=Fmi2Initial.calculated,
-                           description=f"discrete state {name}",
-                           getter=self._state_getter("d", j)),
-                      dunits[j])
+        for names, units, prefix, attr, variability, kind in (
+                (mc.state_names, tuple(mc.state_units), STATE_PREFIX, "x",
+                 Fmi2Variability.continuous, "continuous"),
+                (mc.discrete_names, tuple(getattr(mc, "discrete_units", ())), DISCRETE_PREFIX,
+                 "d", Fmi2Variability.discrete, "discrete")):
+            units += (DIMENSIONLESS,) * (len(names) - len(units))
+            for j, name in enumerate(names):
+                self._add(Real(self._local_name(prefix, name), causality=Fmi2Causality.local,
+                               variability=variability, initial=Fmi2Initial.calculated,
+                               description=f"{kind} state {name}",
+                               getter=self._state_getter(attr, j)),
+                          units[j])
 
     # ---- getters / setters (closures over one index or name) -----------------------------
     def _param_getter(self, name: str) -> Callable[[], Any]:
