@@ -156,31 +156,15 @@ def report_lines() -> list[str]:
 
 def plot_all(out_dir: str | Path) -> list[Path]:
     """Bode plots of each loop transfer and closed loop. Returns the files written."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .motor_freq import bode_plot
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     w = np.logspace(-2, 3, 500)
     files: list[Path] = []
     for name, lp in loops().items():
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for label, sys in (("loop L = C G", lp.loop), ("closed loop", lp.closed)):
-            resp = control.frequency_response(sys, w)
-            H = np.asarray(resp.complex).ravel()
-            ax1.semilogx(w, 20 * np.log10(np.abs(H)), label=label)
-            ax2.semilogx(w, np.degrees(np.unwrap(np.angle(H))), label=label)
-        gm, pm, _, wcp = margins(lp)
-        ax1.set_title(f"{name} loop at hover: phase margin {pm:.1f} deg at {wcp:.3g} rad/s")
-        ax1.set_ylabel("magnitude [dB]")
-        ax1.grid(True, which="both", alpha=0.3)
-        ax1.legend()
-        ax2.set_ylabel("phase [deg]")
-        ax2.set_xlabel("frequency [rad/s]")
-        ax2.grid(True, which="both", alpha=0.3)
-        fig.tight_layout()
-        files.append(out / f"bode_{name}.png")
-        fig.savefig(files[-1], dpi=120)
-        plt.close(fig)
+        _gm, pm, _, wcp = margins(lp)
+        files.append(bode_plot({"loop L = C G": lp.loop, "closed loop": lp.closed}, w,
+                               f"{name} loop at hover: phase margin {pm:.1f} deg at "
+                               f"{wcp:.3g} rad/s", out / f"bode_{name}.png"))
     return files

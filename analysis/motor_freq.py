@@ -206,6 +206,32 @@ def report_lines(Kt_values: tuple[float, ...] = (P.KT, KT_LOG)) -> list[str]:
     return lines
 
 
+def bode_plot(systems: dict, w: npt.ArrayLike, title: str, path: str | Path) -> Path:
+    """Write a Bode plot (magnitude in dB, unwrapped phase in deg) of ``systems`` (label ->
+    python-control system) over the frequencies ``w`` (rad/s) to ``path``; returns it."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for label, sys in systems.items():
+        H = np.asarray(control.frequency_response(sys, w).complex).ravel()
+        ax1.semilogx(w, 20 * np.log10(np.abs(H)), label=label)
+        ax2.semilogx(w, np.degrees(np.unwrap(np.angle(H))), label=label)
+    ax1.set_ylabel("magnitude [dB]")
+    ax1.set_title(title)
+    ax1.grid(True, which="both", alpha=0.3)
+    ax1.legend()
+    ax2.set_ylabel("phase [deg]")
+    ax2.set_xlabel("frequency [rad/s]")
+    ax2.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def plot_all(out_dir: str | Path, Kt: float = KT_LOG) -> list[Path]:
     """Bode and pole-zero plots, open and closed loop (thesis Figs 2.41-2.43, 2.47), and the
     step against tf1. Returns the files written."""
@@ -224,23 +250,7 @@ def plot_all(out_dir: str | Path, Kt: float = KT_LOG) -> list[Path]:
     files: list[Path] = []
 
     def bode(sys_map: dict, title: str, name: str) -> None:
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for label, sys in sys_map.items():
-            resp = control.frequency_response(sys, w)
-            mag = np.abs(resp.complex).ravel()
-            ax1.semilogx(w, 20 * np.log10(mag), label=label)
-            ax2.semilogx(w, np.degrees(np.unwrap(np.angle(resp.complex).ravel())), label=label)
-        ax1.set_ylabel("magnitude [dB]")
-        ax1.set_title(title)
-        ax1.grid(True, which="both", alpha=0.3)
-        ax1.legend()
-        ax2.set_ylabel("phase [deg]")
-        ax2.set_xlabel("frequency [rad/s]")
-        ax2.grid(True, which="both", alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=120)
-        plt.close(fig)
-        files.append(out / name)
+        files.append(bode_plot(sys_map, w, title, out / name))
 
     def pzmap(sys_map: dict, title: str, name: str) -> None:
         fig, ax = plt.subplots(figsize=(7, 5))
