@@ -97,24 +97,16 @@ def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
     return result
 
 
-CHILD_ATTEMPTS = 3  # a pythonfmu child occasionally aborts at interpreter exit (SIGABRT)
-
-
 def run_child(kind: str, horizon: float, fmu_dir: str) -> dict:
-    """Run one measurement in a fresh interpreter; its JSON line is printed before exit, so
-    an abort during interpreter teardown does not lose it (retried if the line is missing)."""
-    for attempt in range(CHILD_ATTEMPTS):
-        out = subprocess.run([sys.executable, __file__, "--measure", kind, "--horizon",
-                              str(horizon), "--fmu-dir", fmu_dir], capture_output=True,
-                             text=True, cwd=ROOT)
-        lines = [ln for ln in out.stdout.strip().splitlines() if ln.startswith("{")]
-        if lines:
-            result = json.loads(lines[-1])
-            result["exit_status"] = out.returncode
-            return result
-        sys.stderr.write(f"{kind}: child exited {out.returncode} without a result "
-                         f"(attempt {attempt + 1}): {out.stderr.strip()[-500:]}\n")
-    raise RuntimeError(f"measurement {kind} failed {CHILD_ATTEMPTS} times")
+    """Run one measurement in a fresh interpreter and read the JSON line it prints."""
+    out = subprocess.run([sys.executable, __file__, "--measure", kind, "--horizon",
+                          str(horizon), "--fmu-dir", fmu_dir], capture_output=True,
+                         text=True, cwd=ROOT)
+    lines = [ln for ln in out.stdout.strip().splitlines() if ln.startswith("{")]
+    if out.returncode != 0 or not lines:
+        raise RuntimeError(f"measurement {kind}: child exited {out.returncode}: "
+                           f"{out.stderr.strip()[-800:]}")
+    return json.loads(lines[-1])
 
 
 def profile_in_process(horizon: float) -> str:

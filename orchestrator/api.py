@@ -310,7 +310,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         a component failed mid-run (``.results`` holds the rows up to then)
     """
     from .master import Master
-    from .slaves import FmuSlave, LocalSlave
+    from .slaves import FmuSlave, LocalSlave, read_description
 
     sc = scenario(scenario_name)
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
@@ -321,7 +321,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     paths = fmu_paths(system, fmu_dir)
     if not in_process:
         ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
-    descriptions: dict[str, Any] = {}
+    if not in_process:
+        # every connection checked against the model descriptions before any FMU is loaded
+        check(system, {name: read_description(paths[name], name) for name in system.components},
+              check_files=False)
     slaves: list[Any] = []
     try:
         for name, comp in system.components.items():
@@ -329,9 +332,6 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
                 slaves.append(LocalSlave(_adapter_class(comp.source.stem), name))
             else:
                 slaves.append(FmuSlave(paths[name], name))
-                descriptions[name] = slaves[-1].model_description
-        if descriptions:
-            check(system, descriptions, check_files=False)
         known = {s.instance_name: set(s._vars) for s in slaves}
         _check_override_keys(values, known, f"{ssd_path.name} (scenario {sc.name})")
 

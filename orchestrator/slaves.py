@@ -35,6 +35,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from . import pythonfmu_exit
 from .errors import SlaveError
 from .system import model_description_of
 
@@ -136,7 +137,7 @@ def _logger_callback() -> Any:
     return _LOGGER_CALLBACK
 
 
-def _preimport_adapter(unzipdir: str) -> None:
+def _preimport_adapter(unzipdir: str) -> bool:
     """Import the project's copy of a pythonfmu FMU's adapter module before instantiating it.
 
     Measured with pythonfmu 0.7 under fmpy in one Python process: creating the second
@@ -145,15 +146,33 @@ def _preimport_adapter(unzipdir: str) -> None:
     are already in ``sys.modules``; with them imported first, any number of instances work.
     The module name comes from the FMU's ``resources/slavemodule.txt``. FMUs that are not
     pythonfmu FMUs, or whose adapter is not part of this project, are left alone.
+    Returns True for a pythonfmu FMU (it has the marker file).
     """
     marker = Path(unzipdir) / "resources" / "slavemodule.txt"
     if not marker.is_file():
-        return
+        return False
     module = marker.read_text(encoding="utf-8").strip()
     try:
         importlib.import_module(f"fmus.{module}")
     except ImportError as exc:
         logger.debug("adapter module fmus.%s not importable: %s", module, exc)
+    return True
+
+
+def read_description(fmu_path: str | os.PathLike, instance_name: str) -> Any:
+    """The model description of a co-simulation FMU, or :class:`SlaveError` naming the
+    instance and the file (missing, unreadable, or without a co-simulation interface)."""
+    path = Path(fmu_path)
+    if not path.is_file():
+        raise SlaveError(instance_name, f"FMU file {path} not found")
+    try:
+        md = model_description_of(path)
+    except Exception as exc:  # fmpy raises plain Exception for unreadable FMUs
+        raise SlaveError(instance_name, f"{path.name}: cannot read model description: "
+                         f"{exc}") from exc
+    if md.coSimulation is None:
+        raise SlaveError(instance_name, f"{path.name} has no co-simulation interface")
+    return md
 
 
 class FmuSlave:
@@ -192,16 +211,8 @@ class FmuSlave:
         self._initialized = False
         self._terminated = False
         self._freed = False
-        if not self.fmu_path.is_file():
-            raise SlaveError(instance_name, f"FMU file {self.fmu_path} not found")
-        try:
-            md = model_description_of(self.fmu_path)
-        except Exception as exc:  # fmpy raises plain Exception for unreadable FMUs
-            raise SlaveError(instance_name, f"{self.fmu_path.name}: cannot read model "
-                             f"description: {exc}") from exc
-        if md.coSimulation is None:
-            raise SlaveError(instance_name, f"{self.fmu_path.name} has no co-simulation "
-                             "interface")
+        self._pythonfmu = False
+        md = read_description(self.fmu_path, instance_name)
         self.model_description = md
         self._vars = {v.name: v for v in md.modelVariables}
         self.output_names = [v.name for v in md.modelVariables if v.causality == "output"]
@@ -219,7 +230,7 @@ class FmuSlave:
             logger.debug("fmpy logger proxy unavailable: %s", exc)
         self._callbacks = callbacks  # keep the ctypes callbacks alive
         unzipdir = _unzipped(self.fmu_path)
-        _preimport_adapter(unzipdir)
+        self._pythonfmu = _preimport_adapter(unzipdir)
         try:
             fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                             modelIdentifier=md.coSimulation.modelIdentifier,
@@ -382,7 +393,11 @@ class FmuSlave:
         if self._fmu is None or self._freed:
             return
         self._freed = True
-        self._fmu.freeInstance()
+        fmu = self._fmu
+        fmu.fmi2FreeInstance(fmu.component)
+        if self._pythonfmu:
+            pythonfmu_exit.release(fmu.dll)  # see orchestrator.pythonfmu_exit
+        fmu.freeLibrary()
 
 
 class LocalSlave:
