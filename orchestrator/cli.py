@@ -186,8 +186,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
                         help="folder for the scenario's plots (default: the output's folder)")
     parser.add_argument("--ssd", type=Path, default=None, metavar="FILE.ssd",
-                        help="run this system file instead of the scenario's (e.g. a copy of "
-                        "ssp/quadcopter.ssd with your own FMU)")
+                        help="run this system file (.ssd, or an .ssp archive) instead of the "
+                        "scenario's (e.g. a copy of ssp/quadcopter.ssd with your own FMU)")
     parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
     parser.add_argument("--in-process", action="store_true",
                         help="run the adapter classes in-process instead of the FMUs")
@@ -293,6 +293,41 @@ def run_validate(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# export-ssp
+# --------------------------------------------------------------------------------------------
+def add_export_ssp_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim export-ssp [--ssd FILE] [--fmu-dir DIR] [--params FILE.ssv] [--out FILE]``."""
+    parser.add_argument("--ssd", type=Path, default=None, metavar="FILE",
+                        help="the system to pack (default: ssp/quadcopter.ssd)")
+    parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
+                        help="take the FMUs from DIR (by file name) instead of the SSD's paths; "
+                        "the project's FMUs are built there first when missing or stale")
+    parser.add_argument("--params", type=Path, action="append", default=[], metavar="FILE.ssv",
+                        help="also bind this parameter set to the system (repeatable; later "
+                        "ones take precedence)")
+    parser.add_argument("--out", type=Path, default=None, metavar="FILE.ssp",
+                        help="the archive to write (default: results/<system>.ssp)")
+    parser.add_argument("--quiet", action="store_true", help="only warnings and errors")
+    parser.set_defaults(execute=run_export_ssp)
+
+
+def run_export_ssp(args: argparse.Namespace) -> int:
+    from orchestrator.api import ensure_fmus, fmu_paths
+    from orchestrator.ssparchive import write_ssp
+    from orchestrator.system import read_ssd
+
+    ssd = args.ssd if args.ssd is not None else SSP_DIR / "quadcopter.ssd"
+    system = read_ssd(ssd)
+    paths = fmu_paths(system, args.fmu_dir)
+    ensure_fmus(paths, args.fmu_dir)
+    out = args.out if args.out is not None else Path("results") / f"{ssd.stem}.ssp"
+    path = write_ssp(out, ssd, paths, args.params)
+    logger.info("wrote %s (%d components, %.1f MiB)", path, len(system.components),
+                path.stat().st_size / 2**20)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
 # parser and main
 # --------------------------------------------------------------------------------------------
 COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], str]] = {
@@ -300,6 +335,8 @@ COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], str]] = {
     "scenarios": (add_scenarios_arguments, "list the scenarios"),
     "run": (add_run_arguments, "run a scenario"),
     "validate": (add_validate_arguments, "check the FMUs and the SSDs"),
+    "export-ssp": (add_export_ssp_arguments, "pack the system and its FMUs into one .ssp "
+                   "archive for other SSP tools"),
 }
 #: modules that may add subcommands with ``register(subparsers)``
 OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep", "orchestrator.truth")

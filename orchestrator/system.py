@@ -253,14 +253,16 @@ def _schema(name: str) -> etree.XMLSchema:
     return etree.XMLSchema(etree.parse(str(folder / name)))
 
 
-def _parse(path: Path, schema: str | None) -> etree._Element:
-    """Parse ``path``; validate against ``schema`` if given. Errors -> one-line SspError."""
+def _parse(path: Path, schema: str | None, label: str | None = None) -> etree._Element:
+    """Parse ``path``; validate against ``schema`` if given. Errors -> one-line SspError
+    naming ``label`` (default: the file name)."""
+    label = label or path.name
     try:
         tree = etree.parse(str(path))
     except OSError as exc:
-        raise SspError(f"{path.name}: cannot read file: {exc}") from exc
+        raise SspError(f"{label}: cannot read file: {exc}") from exc
     except etree.XMLSyntaxError as exc:
-        raise SspError(f"{path.name}: not well-formed XML: {exc.msg}") from exc
+        raise SspError(f"{label}: not well-formed XML: {exc.msg}") from exc
     root = tree.getroot()
     if schema is not None:
         xsd = _schema(schema)
@@ -268,7 +270,7 @@ def _parse(path: Path, schema: str | None) -> etree._Element:
             err = xsd.error_log.last_error
             n = len(xsd.error_log)
             more = f" (and {n - 1} more)" if n > 1 else ""
-            raise SspError(f"{path.name}: line {err.line}: does not conform to the SSP 1.0 "
+            raise SspError(f"{label}: line {err.line}: does not conform to the SSP 1.0 "
                            f"schema {schema}: {err.message}{more}")
     return root
 
@@ -419,7 +421,8 @@ def read_ssd(path: str | os.PathLike, validate: bool = True) -> System:
     Parameters
     ----------
     path : path-like
-        the .ssd file (an unpacked SSP: FMU and .ssv sources resolve relative to its folder)
+        the .ssd file (an unpacked SSP: FMU and .ssv sources resolve relative to its folder),
+        or an SSP archive (``.ssp``, unpacked by :func:`orchestrator.ssparchive.extract_ssp`)
     validate : bool
         check against ``SystemStructureDescription.xsd`` (and the .ssv schema) first
 
@@ -435,7 +438,12 @@ def read_ssd(path: str | os.PathLike, validate: bool = True) -> System:
     """
     path = Path(path)
     fname = path.name
-    root = _parse(path, SSD_SCHEMA if validate else None)
+    if path.suffix.lower() == ".ssp":
+        from .ssparchive import ARCHIVE_SSD, extract_ssp
+
+        fname = f"{path.name}/{ARCHIVE_SSD}"
+        path = extract_ssp(path)
+    root = _parse(path, SSD_SCHEMA if validate else None, fname)
     if root.tag != _q("ssd", "SystemStructureDescription"):
         raise SspError(f"{fname}: root element is {root.tag}, expected "
                        f"ssd:SystemStructureDescription in namespace {NS['ssd']}")

@@ -1,0 +1,176 @@
+"""The system as one SSP archive (``.ssp``): what other SSP tools import.
+
+An SSP 1.0 archive is a ZIP file with the system structure at its root as
+``SystemStructure.ssd`` and the files it references beside it; here the FMUs and the parameter
+sets go to ``resources/`` and the SSD's ``source`` attributes are rewritten to point there
+(everything else, the OSP annotations libcosim needs included, is kept as written).
+:func:`write_ssp` makes one from an SSD and its FMUs; :func:`extract_ssp` unpacks one for
+:func:`orchestrator.system.read_ssd`, so ``quadsim run --ssd quadcopter.ssp`` runs an archive
+as it runs the loose files.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path, PurePosixPath
+from typing import Mapping, Sequence
+
+from lxml import etree
+
+from .errors import SspError
+
+__all__ = ["ARCHIVE_SSD", "RESOURCES", "write_ssp", "extract_ssp"]
+
+#: the system structure's name inside an archive (SSP 1.0, section 5)
+ARCHIVE_SSD = "SystemStructure.ssd"
+#: the archive folder the FMUs and parameter sets are stored in
+RESOURCES = "resources"
+
+_SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+_extracted: dict[tuple[str, float, int], Path] = {}
+_root: str | None = None
+
+
+def _cleanup() -> None:
+    global _root
+    if _root is not None:
+        shutil.rmtree(_root, ignore_errors=True)
+        _root = None
+    _extracted.clear()
+
+
+atexit.register(_cleanup)
+
+
+def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
+              fmus: Mapping[str, str | os.PathLike], params: Sequence[str | os.PathLike] = ()
+              ) -> Path:
+    """Write the SSP archive ``out`` for the system file ``ssd``.
+
+    Parameters
+    ----------
+    out : path-like
+        the ``.ssp`` file to write (replaced atomically: a failure leaves no partial archive)
+    ssd : path-like
+        the system structure; its parameter-set sources resolve relative to its folder
+    fmus : mapping
+        component name -> FMU file, for every component of ``ssd``
+    params : sequence of path-like
+        further ``.ssv`` files, bound to the whole system after the SSD's own bindings (later
+        bindings take precedence)
+
+    Returns
+    -------
+    Path of the archive
+
+    Raises
+    ------
+    SspError
+        an FMU or parameter file missing, a component without an FMU, two different files
+        that would share a name in ``resources/``
+    """
+    from .system import read_ssd
+
+    ssd = Path(ssd)
+    out = Path(out)
+    read_ssd(ssd)  # the loose system must be sound before it is packed
+    tree = etree.parse(str(ssd))
+    root = tree.getroot()
+    base = ssd.resolve().parent
+    members: dict[str, Path] = {}  # archive name -> file
+
+    def add(path: Path, what: str) -> str:
+        path = path.resolve()
+        if not path.is_file():
+            raise SspError(f"{ssd.name}: {what}: file {path} not found")
+        name = f"{RESOURCES}/{path.name}"
+        if name in members and members[name] != path:
+            raise SspError(f"{ssd.name}: {what}: {path} and {members[name]} would both be "
+                           f"stored as {name}")
+        members[name] = path
+        return name
+
+    q = f"{{{_SSD_NS}}}"
+    for comp in root.iter(f"{q}Component"):
+        name = comp.get("name")
+        if name not in fmus:
+            raise SspError(f"{ssd.name}: Component {name}: no FMU given")
+        comp.set("source", add(Path(fmus[name]), f"Component {name}"))
+    for binding in root.iter(f"{q}ParameterBinding"):
+        source = binding.get("source")
+        if source is not None:
+            binding.set("source", add(base / source, f"ParameterBinding {source}"))
+    if params:
+        system = root.find(f"{q}System")
+        bindings = system.find(f"{q}ParameterBindings")
+        if bindings is None:
+            bindings = etree.Element(f"{q}ParameterBindings")
+            # schema order of a System: Connectors, ElementGeometry, ParameterBindings, ...
+            anchor = system.find(f"{q}ElementGeometry")
+            if anchor is None:
+                anchor = system.find(f"{q}Connectors")
+            if anchor is not None:
+                anchor.addnext(bindings)
+            else:
+                system.insert(0, bindings)
+        for extra in params:
+            etree.SubElement(bindings, f"{q}ParameterBinding",
+                             source=add(Path(extra), f"parameter set {extra}"))
+    xml = etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp, "w") as zf:
+            zf.writestr(ARCHIVE_SSD, xml, compress_type=zipfile.ZIP_DEFLATED)
+            for name, path in sorted(members.items()):
+                # FMUs are ZIP files already: stored as they are
+                method = zipfile.ZIP_STORED if path.suffix == ".fmu" else zipfile.ZIP_DEFLATED
+                zf.write(path, name, compress_type=method)
+        read_ssd(extract_ssp(tmp, label=out.name))  # what was written reads back
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out
+
+
+def extract_ssp(archive: str | os.PathLike, label: str | None = None) -> Path:
+    """Unpack an SSP archive (once per file version) and return its ``SystemStructure.ssd``.
+
+    The folder is temporary and removed at interpreter exit. Members with absolute paths or
+    ``..`` are refused, as is an archive without ``SystemStructure.ssd``."""
+    global _root
+    archive = Path(archive)
+    label = label or archive.name
+    try:
+        st = archive.stat()
+    except OSError as exc:
+        raise SspError(f"{label}: cannot read file: {exc}") from exc
+    key = (str(archive.resolve()), st.st_mtime, st.st_size)
+    folder = _extracted.get(key)
+    if folder is not None and (folder / ARCHIVE_SSD).is_file():
+        return folder / ARCHIVE_SSD
+    try:
+        with zipfile.ZipFile(archive) as zf:
+            names = zf.namelist()
+            for name in names:
+                p = PurePosixPath(name)
+                if p.is_absolute() or ".." in p.parts or "\\" in name:
+                    raise SspError(f"{label}: member '{name}' points outside the archive")
+            if ARCHIVE_SSD not in names:
+                raise SspError(f"{label}: no {ARCHIVE_SSD} at the archive's root (SSP 1.0 "
+                               "archive layout)")
+            if _root is None:
+                _root = tempfile.mkdtemp(prefix="quadsim_ssp_")
+            folder = Path(tempfile.mkdtemp(prefix=archive.stem + "_", dir=_root))
+            zf.extractall(folder)
+    except zipfile.BadZipFile as exc:
+        raise SspError(f"{label}: not an SSP archive (ZIP): {exc}") from exc
+    _extracted[key] = folder
+    return folder / ARCHIVE_SSD

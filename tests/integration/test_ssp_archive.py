@@ -1,0 +1,140 @@
+"""``quadsim export-ssp``: the system as one SSP archive, read by three tools.
+
+The archive is checked by what reads it: fmpy's own SSP reader (``fmpy.ssp.ssd.read_ssd``,
+with its XSD validation), libcosim (``CosimExecution.from_ssp_file`` on the ``.ssp`` file,
+compared with our Jacobi run as in test_libcosim_ssd), and our master, whose run of the
+archive must equal its run of the loose files bit for bit (same FMU bytes, same parameters).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.api import simulate
+from orchestrator.cli import EXIT_FAILURE, EXIT_OK, main
+from orchestrator.errors import SspError
+from orchestrator.sspgen import SSP_DIR
+from orchestrator.ssparchive import ARCHIVE_SSD, extract_ssp, write_ssp
+from orchestrator.system import read_ssd
+
+from test_libcosim_ssd import CHECKED, libcosim_run
+
+pytestmark = pytest.mark.integration
+
+SSD = SSP_DIR / "quadcopter.ssd"
+FMU_NAMES = ("Battery", "Controller", "Motor", "Pilot", "Plant", "Sensor")
+
+
+@pytest.fixture(scope="module")
+def archive(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("ssp") / "quadcopter.ssp"
+    status = main(["export-ssp", "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet"])
+    assert status == EXIT_OK
+    return out
+
+
+def test_archive_layout_and_contents(archive: Path, fmu_dir: Path) -> None:
+    with zipfile.ZipFile(archive) as zf:
+        names = set(zf.namelist())
+        assert names == {ARCHIVE_SSD, "resources/quadcopter_thesis.ssv",
+                         *(f"resources/{n}.fmu" for n in FMU_NAMES)}
+        for n in FMU_NAMES:  # stored unchanged
+            assert zf.read(f"resources/{n}.fmu") == (fmu_dir / f"{n}.fmu").read_bytes()
+        assert zf.read("resources/quadcopter_thesis.ssv") == \
+            (SSP_DIR / "quadcopter_thesis.ssv").read_bytes()
+    packed, loose = read_ssd(archive), read_ssd(SSD)
+    assert {c.name: c.source_uri for c in packed.components.values()} == {
+        c.name: f"resources/{c.source.name}" for c in loose.components.values()}
+    assert packed.connections == loose.connections
+    assert packed.parameters == loose.parameters
+    assert packed.step_size == loose.step_size == 1e-3
+
+
+def test_fmpy_reads_the_archive(archive: Path) -> None:
+    from fmpy.ssp.ssd import read_ssd as fmpy_read_ssd
+
+    ssd = fmpy_read_ssd(str(archive), validate=True)
+    loose = read_ssd(SSD)
+    assert [e.name for e in ssd.system.elements] == list(loose.components)
+    assert {e.name: e.source for e in ssd.system.elements} == {
+        c.name: f"resources/{c.source.name}" for c in loose.components.values()}
+    assert len(ssd.system.connections) == len(loose.connections)
+
+
+def test_running_the_archive_equals_running_the_files(archive: Path, fmu_dir: Path) -> None:
+    loose = simulate("closed_loop", stop_time=0.4, algorithm="jacobi", fmu_dir=fmu_dir)
+    packed = simulate("closed_loop", stop_time=0.4, algorithm="jacobi", ssd=archive)
+    assert packed.dtype.names == loose.dtype.names
+    assert float(loose["motor1.omega"][-1]) > 1000.0  # the loop spun up
+    for name in loose.dtype.names:
+        np.testing.assert_array_equal(packed[name], loose[name], err_msg=name)
+
+
+def test_libcosim_runs_the_archive(archive: Path, fmu_dir: Path) -> None:
+    stop = 0.3
+    cosim = libcosim_run(archive, stop, CHECKED)
+    # the SSD alone: the closed_loop scenario's one override undone (test_libcosim_ssd)
+    ours = simulate("closed_loop", stop_time=stop, algorithm="jacobi", fmu_dir=fmu_dir,
+                    overrides={"imu.cf_specific_force": False})
+    for key in CHECKED:
+        a, b = cosim[key], float(ours[key][-1])
+        assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), (key, a, b)
+
+
+def test_extra_parameter_set_is_bound_last(fmu_dir: Path, tmp_path: Path) -> None:
+    si = SSP_DIR / "quadcopter_si.ssv"
+    out = write_ssp(tmp_path / "si.ssp", SSD, {n: fmu_dir / c.source.name for n, c in
+                                                read_ssd(SSD).components.items()}, [si])
+    packed = read_ssd(out)
+    from orchestrator.system import read_ssv
+
+    expected = {**read_ssd(SSD).parameters, **read_ssv(si)}
+    assert packed.parameters == expected
+    assert packed.parameters["plant.Ax"] != read_ssd(SSD).parameters.get("plant.Ax")
+
+
+def test_missing_fmu_leaves_no_archive(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "x.ssp"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    fmus = {n: empty / c.source.name for n, c in read_ssd(SSD).components.items()}
+    with pytest.raises(SspError, match=r"quadcopter\.ssd: Component pilot: file .*Pilot\.fmu "
+                                       r"not found"):
+        write_ssp(out, SSD, fmus)
+    assert list(tmp_path.glob("x.ssp*")) == [] and list(tmp_path.glob(".x.ssp*")) == []
+
+
+def test_broken_archives_are_named_in_one_line(tmp_path: Path) -> None:
+    not_zip = tmp_path / "a.ssp"
+    not_zip.write_text("hello")
+    with pytest.raises(SspError, match=r"^a\.ssp: not an SSP archive"):
+        read_ssd(not_zip)
+    no_ssd = tmp_path / "b.ssp"
+    with zipfile.ZipFile(no_ssd, "w") as zf:
+        zf.writestr("resources/x.txt", "x")
+    with pytest.raises(SspError, match=r"^b\.ssp: no SystemStructure\.ssd"):
+        read_ssd(no_ssd)
+    evil = tmp_path / "c.ssp"
+    with zipfile.ZipFile(evil, "w") as zf:
+        zf.writestr(ARCHIVE_SSD, "<x/>")
+        zf.writestr("../escape.txt", "x")
+    with pytest.raises(SspError, match=r"^c\.ssp: member '\.\./escape\.txt' points outside"):
+        extract_ssp(evil)
+    assert not (tmp_path.parent / "escape.txt").exists()
+    bad_xml = tmp_path / "d.ssp"
+    with zipfile.ZipFile(bad_xml, "w") as zf:
+        zf.writestr(ARCHIVE_SSD, "<unclosed")
+    with pytest.raises(SspError, match=r"^d\.ssp/SystemStructure\.ssd: not well-formed XML"):
+        read_ssd(bad_xml)
+
+
+def test_cli_reports_a_missing_ssd(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    status = main(["export-ssp", "--ssd", str(tmp_path / "none.ssd"), "--out",
+                   str(tmp_path / "o.ssp"), "--quiet"])
+    assert status == EXIT_FAILURE
+    err = capsys.readouterr().err
+    assert "none.ssd" in err and not (tmp_path / "o.ssp").exists()
