@@ -35,8 +35,8 @@ from .scenarios import DEFAULT, SCENARIOS, Scenario
 from .sspgen import SSP_DIR
 from .system import System, check, read_ssd, read_ssv
 
-__all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource", "scenario",
-           "default_output", "fmu_paths", "ensure_fmus"]
+__all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
+           "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components"]
 
 logger = logging.getLogger(__name__)
 
@@ -233,6 +233,40 @@ def _check_override_keys(values: Mapping[str, Any], known: Mapping[str, set[str]
             raise ScenarioError(f"{where}: {key!r}: instance {inst!r} has no variable {var!r}")
 
 
+def foreign_components(descriptions: Mapping[str, Any]) -> set[str]:
+    """Components whose FMU is not one of the project's (``modelName`` not in
+    :data:`fmus.build.FMUS`): a user's replacement."""
+    from fmus.build import FMUS
+
+    return {inst for inst, md in descriptions.items() if md.modelName not in FMUS}
+
+
+def _drop_foreign_set_values(values: Mapping[str, Any], descriptions: Mapping[str, Any],
+                             explicit: set[str], paths: Mapping[str, Path]) -> dict[str, Any]:
+    """``values`` without the parameter-set values meant for a project FMU that a swapped-in
+    FMU does not have.
+
+    A component whose FMU is not one of the project's (its ``modelName`` is not a name of
+    :data:`fmus.build.FMUS`) is a user's replacement: the thesis parameter set still binds
+    ``battery.Q`` and the like to it. Those values (from the SSD's bindings, the scenario and
+    ``params``) are skipped with one warning per component naming them; an explicit override
+    (``--set``) of a variable the FMU lacks stays an error, as does any unknown name on the
+    project's own FMUs."""
+    out = dict(values)
+    for inst in sorted(foreign_components(descriptions)):
+        md = descriptions[inst]
+        have = {v.name for v in md.modelVariables}
+        foreign = sorted(k for k in values if k.partition(".")[0] == inst and k not in explicit
+                         and k.partition(".")[2] not in have)
+        for key in foreign:
+            del out[key]
+        if foreign:
+            logger.warning("%s (%s, model %s): %d parameter-set value(s) for variables it does "
+                           "not have were skipped: %s", inst, paths[inst].name, md.modelName,
+                           len(foreign), ", ".join(k.partition(".")[2] for k in foreign))
+    return out
+
+
 def collect_values(sc: Scenario, params: str | Path | None = None,
                    overrides: Mapping[str, Any] | None = None,
                    ssd: str | Path | None = None) -> tuple[System, dict[str, Any]]:
@@ -321,10 +355,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     paths = fmu_paths(system, fmu_dir)
     if not in_process:
         ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
-    if not in_process:
         # every connection checked against the model descriptions before any FMU is loaded
-        check(system, {name: read_description(paths[name], name) for name in system.components},
-              check_files=False)
+        descriptions = {name: read_description(paths[name], name) for name in system.components}
+        check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
+        values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
     slaves: list[Any] = []
     try:
         for name, comp in system.components.items():

@@ -247,6 +247,7 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path]) -> list[str]:
     """
     from fmpy.validation import validate_fmu
 
+    from orchestrator.api import foreign_components
     from orchestrator.errors import SspError
     from orchestrator.system import check, model_description_of, read_ssd
 
@@ -274,8 +275,12 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path]) -> list[str]:
                     local = by_name.get(Path(comp.source_uri).name)
                     if local is not None:
                         mds[comp.name] = model_description_of(local)
+                known = dict(mds) if mds else {
+                    c.name: model_description_of(c.source)
+                    for c in system.components.values() if c.source.is_file()}
                 problems.extend(check(system, mds, check_files=not mds,
-                                      raise_on_error=False))
+                                      raise_on_error=False,
+                                      foreign=foreign_components(known)))
             except SspError as exc:
                 problems.append(str(exc))
     return problems

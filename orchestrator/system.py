@@ -553,7 +553,8 @@ def model_description_of(fmu: str | os.PathLike) -> Any:
 
 
 def check(system: System, model_descriptions: Mapping[str, Any] | None = None, *,
-          check_files: bool = True, raise_on_error: bool = True) -> list[str]:
+          check_files: bool = True, raise_on_error: bool = True,
+          foreign: Iterable[str] = ()) -> list[str]:
     """Check a system against its FMUs.
 
     Parameters
@@ -567,6 +568,10 @@ def check(system: System, model_descriptions: Mapping[str, Any] | None = None, *
         report FMU files that do not exist
     raise_on_error : bool
         raise :class:`SspError` with the first problem (and the count of the others)
+    foreign : iterable of str
+        components whose FMU replaces the one the bound parameter sets were written for: a
+        bound value for a variable such an FMU does not have is not a problem (the caller
+        skips it; see ``orchestrator.api``)
 
     Returns
     -------
@@ -574,6 +579,7 @@ def check(system: System, model_descriptions: Mapping[str, Any] | None = None, *
         one line per problem, ``"<file>: <element>: <what>"``; empty if the system is sound
     """
     fname = system.filename
+    foreign = set(foreign)
     problems: list[str] = []
     given = dict(model_descriptions or {})
     variables: dict[str, dict[str, Variable] | None] = {}
@@ -672,7 +678,7 @@ def check(system: System, model_descriptions: Mapping[str, Any] | None = None, *
                             "(names are instance.variable)")
             continue
         vars_ = variables.get(inst)
-        if vars_ is not None and var_name not in vars_:
+        if vars_ is not None and var_name not in vars_ and inst not in foreign:
             problems.append(f"{fname}: Parameter '{key}': unknown variable '{var_name}' of "
                             f"component '{inst}' ({Path(system.components[inst].source_uri).name})")
 
