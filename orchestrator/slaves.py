@@ -21,14 +21,11 @@ instance, the FMU file (or adapter class) and the variable or FMI call.
 
 from __future__ import annotations
 
-import atexit
 import collections
 import ctypes
 import importlib
 import logging
 import os
-import shutil
-import tempfile
 import weakref
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -37,6 +34,7 @@ import numpy as np
 
 from . import pythonfmu_exit
 from .errors import SlaveError
+from .extraction import ExtractionCache
 from .system import model_description_of
 
 __all__ = ["FmuSlave", "LocalSlave", "clear_extraction_cache"]
@@ -50,40 +48,20 @@ FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL, FMI2_PENDING = rang
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
 _LOG_LEVELS = {FMI2_OK: logging.DEBUG, FMI2_WARNING: logging.WARNING}
 
-_extract_root: str | None = None
-_extracted: dict[tuple[str, float], str] = {}
-
-
-def _cleanup_extractions() -> None:
-    global _extract_root
-    if _extract_root is not None:
-        shutil.rmtree(_extract_root, ignore_errors=True)
-        _extract_root = None
-    _extracted.clear()
-
-
-atexit.register(_cleanup_extractions)
+_fmu_folders = ExtractionCache("quadsim_fmus_")
 
 
 def clear_extraction_cache() -> None:
     """Remove every extracted FMU (call only when no FmuSlave is alive)."""
-    _cleanup_extractions()
+    _fmu_folders.clear()
 
 
 def _unzipped(path: Path) -> str:
-    """Folder holding the extracted FMU, extracted once per (path, mtime)."""
-    global _extract_root
+    """Folder holding the extracted FMU, extracted once per file version."""
     from fmpy import extract
 
-    key = (str(path.resolve()), path.stat().st_mtime)
-    folder = _extracted.get(key)
-    if folder is None or not os.path.isdir(folder):
-        if _extract_root is None:
-            _extract_root = tempfile.mkdtemp(prefix="quadsim_fmus_")
-        folder = tempfile.mkdtemp(prefix=path.stem + "_", dir=_extract_root)
-        extract(str(path), unzipdir=folder)
-        _extracted[key] = folder
-    return folder
+    return str(_fmu_folders.folder(path, lambda fmu, folder: extract(str(fmu),
+                                                                     unzipdir=str(folder))))
 
 
 def coerce(kind: str, value: Any) -> Any:

@@ -11,9 +11,7 @@ as it runs the loose files.
 
 from __future__ import annotations
 
-import atexit
 import os
-import shutil
 import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
@@ -22,6 +20,7 @@ from typing import Mapping, Sequence
 from lxml import etree
 
 from .errors import SspError
+from .extraction import ExtractionCache
 
 __all__ = ["ARCHIVE_SSD", "RESOURCES", "write_ssp", "extract_ssp"]
 
@@ -31,19 +30,7 @@ ARCHIVE_SSD = "SystemStructure.ssd"
 RESOURCES = "resources"
 
 _SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-_extracted: dict[tuple[str, float, int], Path] = {}
-_root: str | None = None
-
-
-def _cleanup() -> None:
-    global _root
-    if _root is not None:
-        shutil.rmtree(_root, ignore_errors=True)
-        _root = None
-    _extracted.clear()
-
-
-atexit.register(_cleanup)
+_archives = ExtractionCache("quadsim_ssp_")
 
 
 def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
@@ -145,32 +132,24 @@ def extract_ssp(archive: str | os.PathLike, label: str | None = None) -> Path:
 
     The folder is temporary and removed at interpreter exit. Members with absolute paths or
     ``..`` are refused, as is an archive without ``SystemStructure.ssd``."""
-    global _root
     archive = Path(archive)
     label = label or archive.name
-    try:
-        st = archive.stat()
-    except OSError as exc:
-        raise SspError(f"{label}: cannot read file: {exc}") from exc
-    key = (str(archive.resolve()), st.st_mtime, st.st_size)
-    folder = _extracted.get(key)
-    if folder is not None and (folder / ARCHIVE_SSD).is_file():
-        return folder / ARCHIVE_SSD
-    try:
-        with zipfile.ZipFile(archive) as zf:
-            names = zf.namelist()
-            for name in names:
-                p = PurePosixPath(name)
-                if p.is_absolute() or ".." in p.parts or "\\" in name:
-                    raise SspError(f"{label}: member '{name}' points outside the archive")
-            if ARCHIVE_SSD not in names:
-                raise SspError(f"{label}: no {ARCHIVE_SSD} at the archive's root (SSP 1.0 "
-                               "archive layout)")
-            if _root is None:
-                _root = tempfile.mkdtemp(prefix="quadsim_ssp_")
-            folder = Path(tempfile.mkdtemp(prefix=archive.stem + "_", dir=_root))
-            zf.extractall(folder)
-    except zipfile.BadZipFile as exc:
-        raise SspError(f"{label}: not an SSP archive (ZIP): {exc}") from exc
-    _extracted[key] = folder
-    return folder / ARCHIVE_SSD
+    if not archive.is_file():
+        raise SspError(f"{label}: cannot read file: no such file")
+
+    def unpack(path: Path, folder: Path) -> None:
+        try:
+            with zipfile.ZipFile(path) as zf:
+                names = zf.namelist()
+                for name in names:
+                    p = PurePosixPath(name)
+                    if p.is_absolute() or ".." in p.parts or "\\" in name:
+                        raise SspError(f"{label}: member '{name}' points outside the archive")
+                if ARCHIVE_SSD not in names:
+                    raise SspError(f"{label}: no {ARCHIVE_SSD} at the archive's root (SSP 1.0 "
+                                   "archive layout)")
+                zf.extractall(folder)
+        except zipfile.BadZipFile as exc:
+            raise SspError(f"{label}: not an SSP archive (ZIP): {exc}") from exc
+
+    return _archives.folder(archive, unpack) / ARCHIVE_SSD
