@@ -4,7 +4,7 @@ The thesis appendix with the author's derivation is lost (spec section 11); this
 standard rigid-body formulas (any dynamics text, e.g. Meriam & Kraige, *Engineering Mechanics:
 Dynamics*, table of mass moments of inertia). About each primitive's own centre:
 
-    solid cylinder (radius r, height h, axis e_z):  I_zz = m r^2/2,  I_xx = I_yy = m (3 r^2 + h^2)/12
+    solid cylinder (radius r, height h, axis e_z): I_zz = m r^2/2, I_xx = I_yy = m (3 r^2 + h^2)/12
     cuboid (sides a, b, c along x, y, z):            I_xx = m (b^2 + c^2)/12 (and cyclically)
     thin rod (length L, unit axis n):                I = m L^2/12 * (E - n n^T)
     point mass:                                      I = 0

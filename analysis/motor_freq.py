@@ -186,7 +186,8 @@ def report_lines(Kt_values: tuple[float, ...] = (P.KT, KT_LOG)) -> list[str]:
     for Kt in Kt_values:
         p = motor_params(Kt)
         G = ode_tf(p)
-        num = np.asarray(G.num[0][0]); den = np.asarray(G.den[0][0])
+        num = np.asarray(G.num[0][0])
+        den = np.asarray(G.den[0][0])
         lines.append(f"ODE (Kt = {Kt:g}): w/V = {num[-1]:.6g}/(s^2 + {den[1]:.6g} s + "
                      f"{den[2]:.6g}), DC gain {float(G.dcgain()):.6g} (rad/s)/V, "
                      f"poles {np.round(_poles(G).real, 2).tolist()}")

@@ -167,8 +167,8 @@ def main(argv: list[str] | None = None) -> int:
             "", f"libcosim vs our Jacobi run, final plant.z: |difference| = {dz:.3g} m"]
     sys.stdout.write("\n".join(out) + "\n")
     if fmi < TARGET_FMI_RTF or inproc < TARGET_IN_PROCESS_RTF or ratio < TARGET_FMI_OVER_LIBCOSIM:
-        sys.stdout.write(f"\nTarget missed: cProfile of the in-process path ({min(1.0, args.horizon):g}"
-                         " s, sorted by own time):\n\n")
+        sys.stdout.write("\nTarget missed: cProfile of the in-process path "
+                         f"({min(1.0, args.horizon):g} s, sorted by own time):\n\n")
         sys.stdout.write(profile_in_process(min(1.0, args.horizon)))
     return 0
 

@@ -33,7 +33,8 @@ R_MOTOR = 0.117          # Ohm
 L_MOTOR = 0.001 * R_MOTOR  # H, `L = 0.001*R` = 1.17e-4
 KEMF = 0.00255           # V.s/rad
 KT = 0.00255             # N.m/A (= Kemf in every script but MotorDynamics.m)
-KT_LOG_MEDIAN = 2.3657307239e-3  # N.m/A, the thrust-stand log median (spec 7.2) MotorDynamics.m uses (Q19)
+# N.m/A, the thrust-stand log median (spec 7.2) that MotorDynamics.m uses (Q19)
+KT_LOG_MEDIAN = 2.3657307239e-3
 V_MOTOR_MAX = 12.0       # V, the fixed supply of the vectorized motor (spec 3.5.2)
 
 # --- battery (spec 2.1, 3.6) ----------------------------------------------------------

@@ -75,7 +75,8 @@ def check_params(params: Any, owner: str = "") -> None:
         kind = f.metadata.get("kind", "real")
         if kind == "real":
             if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ParameterError(f"{prefix}parameter {f.name} = {value!r} is not a finite number")
+                raise ParameterError(f"{prefix}parameter {f.name} = {value!r} is not a finite "
+                                     "number")
             if f.metadata.get("positive") and not value > 0:
                 raise ParameterError(f"{prefix}parameter {f.name} = {value!r} must be > 0")
             if f.metadata.get("nonnegative") and not value >= 0:

@@ -187,7 +187,8 @@ def validate_all(fmu_dir: Path | str = FMU_DIR,
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Build (and validate) the FMUs; exit status = number of validation problems."""
-    parser = argparse.ArgumentParser(prog="python -m fmus.build", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m fmus.build",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("out", nargs="?", default=str(FMU_DIR), help="output folder")
     parser.add_argument("--only", nargs="*", choices=list(FMUS), help="build only these")
     args = parser.parse_args(argv)

@@ -135,7 +135,8 @@ _CF = {"imu.cf_specific_force": True}
 
 _add(Scenario(
     name="closed_loop", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS, overrides=_CF,
-    description="Closed loop X_config with the 'Input Signals' profile (spec 4.6, 10.4): the default",
+    description="Closed loop X_config with the 'Input Signals' profile (spec 4.6, 10.4): "
+                "the default",
     figures="Figs 4.11-4.19"))
 _add(Scenario(
     name="circle", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,

@@ -22,8 +22,9 @@ N_STEPS = 600         # 0.6 s
 
 def _sequence(rng: np.random.Generator) -> list[tuple[float, float, float, float]]:
     """Piecewise-constant inputs per 1 ms: a random walk around hover (the controller's
-    1 ms updates: median 0.06, 90th percentile 2.7, largest 11 rad/s in the closed loop), +-600 rad/s jumps every
-    100 ms (voltage clamps at 0 and at v_batt, coasting at i = 0), a current-limit window."""
+    1 ms updates: median 0.06, 90th percentile 2.7, largest 11 rad/s in the closed loop),
+    +-600 rad/s jumps every 100 ms (voltage clamps at 0 and at v_batt, coasting at i = 0), a
+    current-limit window."""
     out = []
     wc = HOVER
     for k in range(N_STEPS):

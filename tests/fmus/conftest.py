@@ -30,5 +30,6 @@ def fmu_dir(tmp_path_factory) -> Path:
 def fmu_path(fmu_dir: Path, name: str) -> Path:
     path = fmu_dir / f"{name}.fmu"
     if not path.is_file():
-        raise AssertionError(f"{name}.fmu was not built: {(fmu_dir / 'build_errors.txt').read_text()}")
+        errors = (fmu_dir / "build_errors.txt").read_text()
+        raise AssertionError(f"{name}.fmu was not built: {errors}")
     return path

@@ -35,7 +35,8 @@ class Toy(Model):
     """Mass-damper with a speed loop and sampled noise (test model)."""
 
     Params = ToyParams
-    inputs = (Port("F_cmd", "N", "force command", 1.5), Port("v_ref", "m/s", "speed set-point", 0.25))
+    inputs = (Port("F_cmd", "N", "force command", 1.5),
+              Port("v_ref", "m/s", "speed set-point", 0.25))
     outputs = (Port("pos", "m", "position"), Port("vel", "m/s", "speed"),
                Port("force", "N", "applied force"))
     state_names = ("x", "v")

@@ -95,7 +95,8 @@ def test_not_settled_and_not_risen_are_nan():
 def test_max_tilt_exact_and_small_angle():
     a = 0.3
     # pure roll: the tilt is |phi| exactly
-    assert metrics.max_tilt(np.array([0.0, -a]), np.array([0.0, 0.0])) == pytest.approx(a, rel=1e-12)
+    tilt = metrics.max_tilt(np.array([0.0, -a]), np.array([0.0, 0.0]))
+    assert tilt == pytest.approx(a, rel=1e-12)
     # phi = theta = a: arccos(cos^2 a), the exact ZYX tilt
     assert metrics.max_tilt(np.array([a]), np.array([a])) == pytest.approx(
         math.acos(math.cos(a) ** 2), rel=1e-12)
