@@ -234,12 +234,15 @@ def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
     """``quadsim validate [DIR]``."""
     parser.add_argument("dir", nargs="?", type=Path, default=None, metavar="DIR",
                         help="folder with the .fmu files (default: fmus/); the SSDs of ssp/ "
-                        "and of DIR are checked against them")
+                        "and of DIR are checked against them. An .ssp archive instead checks "
+                        "the archive: its FMUs and its SystemStructure.ssd")
     parser.set_defaults(execute=run_validate)
 
 
-def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path]) -> list[str]:
-    """Every problem of the FMUs in ``fmu_dir`` and the .ssd files in ``ssd_dirs``.
+def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
+                      ssds: Sequence[Path] = ()) -> list[str]:
+    """Every problem of the FMUs in ``fmu_dir`` and the .ssd files in ``ssd_dirs`` (and the
+    system files or ``.ssp`` archives ``ssds``).
 
     FMUs are checked with ``fmpy.validation.validate_fmu``; each SSD with
     :func:`orchestrator.system.read_ssd` and :func:`orchestrator.system.check`, with an FMU of
@@ -263,26 +266,26 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path]) -> list[str]:
         problems.extend(f"{fmu.name}: {' '.join(str(p).split())}" for p in found)
     by_name = {f.name: f for f in fmus}
     seen: set[Path] = set()
-    for folder in ssd_dirs:
-        for ssd in sorted(folder.glob("*.ssd")):
-            if ssd.resolve() in seen:
-                continue
-            seen.add(ssd.resolve())
-            try:
-                system = read_ssd(ssd)
-                mds = {}
-                for comp in system.components.values():
-                    local = by_name.get(Path(comp.source_uri).name)
-                    if local is not None:
-                        mds[comp.name] = model_description_of(local)
-                known = dict(mds) if mds else {
-                    c.name: model_description_of(c.source)
-                    for c in system.components.values() if c.source.is_file()}
-                problems.extend(check(system, mds, check_files=not mds,
-                                      raise_on_error=False,
-                                      foreign=foreign_components(known)))
-            except SspError as exc:
-                problems.append(str(exc))
+    files = [ssd for folder in ssd_dirs for ssd in sorted(folder.glob("*.ssd"))] + list(ssds)
+    for ssd in files:
+        if ssd.resolve() in seen:
+            continue
+        seen.add(ssd.resolve())
+        try:
+            system = read_ssd(ssd)
+            mds = {}
+            for comp in system.components.values():
+                local = by_name.get(Path(comp.source_uri).name)
+                if local is not None:
+                    mds[comp.name] = model_description_of(local)
+            known = dict(mds) if mds else {
+                c.name: model_description_of(c.source)
+                for c in system.components.values() if c.source.is_file()}
+            problems.extend(check(system, mds, check_files=not mds,
+                                  raise_on_error=False,
+                                  foreign=foreign_components(known)))
+        except SspError as exc:
+            problems.append(str(exc))
     return problems
 
 
@@ -290,7 +293,13 @@ def run_validate(args: argparse.Namespace) -> int:
     from fmus.build import FMU_DIR
 
     fmu_dir = args.dir if args.dir is not None else FMU_DIR
-    problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
+    if fmu_dir.suffix.lower() == ".ssp" and not fmu_dir.is_dir():
+        from orchestrator.ssparchive import RESOURCES, extract_ssp
+
+        unpacked = extract_ssp(fmu_dir).parent
+        problems = validate_problems(unpacked / RESOURCES, [], [fmu_dir])
+    else:
+        problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
     for p in problems:
         sys.stdout.write(p + "\n")
     logger.info("%d problem(s)", len(problems))

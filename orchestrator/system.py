@@ -188,6 +188,9 @@ class System:
         macro step from the OSP ``FixedStepAlgorithm`` annotation, s
     parameter_sources : list[pathlib.Path]
         the .ssv files bound, in application order
+    label : str or None
+        how messages name the file (``archive.ssp/SystemStructure.ssd`` for an archive;
+        default: the file name)
     """
 
     name: str
@@ -200,11 +203,12 @@ class System:
     stop_time: float | None = None
     step_size: float | None = None
     parameter_sources: list[Path] = field(default_factory=list)
+    label: str | None = None
 
     @property
     def filename(self) -> str:
         """File name used as the prefix of every message."""
-        return self.path.name
+        return self.label or self.path.name
 
     def decimation(self, step_size: float) -> dict[str, int]:
         """Integer decimation factor of every component for macro step ``step_size``.
@@ -451,7 +455,7 @@ def read_ssd(path: str | os.PathLike, validate: bool = True) -> System:
     if xsys is None:
         raise SspError(f"{fname}: no ssd:System element")
     base = path.resolve().parent
-    system = System(name=xsys.get("name", root.get("name", path.stem)), path=path)
+    system = System(name=xsys.get("name", root.get("name", path.stem)), path=path, label=fname)
     system.connectors = _connectors(xsys, fname, f"System {system.name}")
 
     component_params: dict[str, Any] = {}

@@ -138,3 +138,25 @@ def test_cli_reports_a_missing_ssd(tmp_path: Path, capsys: pytest.CaptureFixture
     assert status == EXIT_FAILURE
     err = capsys.readouterr().err
     assert "none.ssd" in err and not (tmp_path / "o.ssp").exists()
+
+
+def test_validate_checks_an_archive(archive: Path, tmp_path: Path,
+                                    capsys: pytest.CaptureFixture) -> None:
+    assert main(["validate", str(archive)]) == 0
+    # the same archive with one connection from a length into a voltage input
+    broken = tmp_path / "broken.ssp"
+    with zipfile.ZipFile(archive) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == ARCHIVE_SSD:
+                anchor = b"    </ssd:Connections>"
+                assert data.count(anchor) == 1
+                data = data.replace(anchor, b'      <ssd:Connection startElement="plant" '
+                                    b'startConnector="x" endElement="motor1" '
+                                    b'endConnector="v_cmd"/>\n' + anchor)
+            dst.writestr(item, data)
+    capsys.readouterr()
+    assert main(["validate", str(broken)]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out == ["broken.ssp/SystemStructure.ssd: Connection plant.x -> motor1.v_cmd: "
+                   "unit 'm' != 'V'"]
