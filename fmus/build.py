@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import shutil
 import sys
 import tempfile
@@ -68,6 +69,12 @@ def _stage(dirs: Iterable[Path], into: Path) -> list[Path]:
     return staged
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PROJECT_DIRS,
                  name: str | None = None) -> Path:
     """Build the FMU of one adapter ``script`` into ``out_dir`` (``<name>.fmu``).
@@ -103,16 +110,32 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
             dup = d / script.name
             if dup.exists() and d.name == script.parent.name:
                 dup.unlink()
+        # built in the temporary folder, then moved into place in one rename: a process that
+        # reads the FMU meanwhile (a sweep worker, a second quadsim) sees the old file or the
+        # new one, never a partly written one
+        built_dir = Path(tmp) / "built"
+        built_dir.mkdir()
         try:
-            path = FmuBuilder.build_FMU(script, dest=dest, project_files=staged,
-                                        canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+            built = Path(FmuBuilder.build_FMU(
+                script, dest=built_dir / dest.name if name else built_dir,
+                project_files=staged, canGetAndSetFMUstate=True, canSerializeFMUstate=True))
         except Exception as exc:
             raise BuildError(f"building {name or script.stem} from {script} failed: "
                              f"{type(exc).__name__}: {exc}") from exc
         finally:
             if added and str(script.parent) in sys.path:
                 sys.path.remove(str(script.parent))
-    return Path(path)
+        path = out_dir / built.name
+        fd, partial = tempfile.mkstemp(prefix=f".{built.name}.", suffix=".partial", dir=out_dir)
+        os.close(fd)
+        try:
+            shutil.copyfile(built, partial)
+            os.chmod(partial, 0o666 & ~_umask())  # mkstemp made it private
+            os.replace(partial, path)
+        except BaseException:
+            Path(partial).unlink(missing_ok=True)
+            raise
+    return path
 
 
 def build_one(name: str, out_dir: Path | str = FMU_DIR) -> Path:

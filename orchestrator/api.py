@@ -36,7 +36,8 @@ from .sspgen import SSP_DIR
 from .system import System, check, read_ssd, read_ssv
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
-           "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components"]
+           "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",
+           "prepare_fmus"]
 
 logger = logging.getLogger(__name__)
 
@@ -111,6 +112,18 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
                 logger.warning("%s was built from other sources than this checkout (%s): "
                                "rebuild it with `quadsim build --out %s`", path,
                                ", ".join(stale[:3]), path.parent)
+
+
+def prepare_fmus(scenario_name: str | None = None, fmu_dir: str | Path | None = None,
+                 ssd: str | Path | None = None) -> dict[str, Path]:
+    """Build the project FMUs a scenario needs that are missing or stale, now; returns
+    instance -> FMU file. A sweep calls it once before its workers start, so that they do not
+    each rebuild the same files."""
+    sc = scenario(scenario_name)
+    system = read_ssd(Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd")
+    paths = fmu_paths(system, fmu_dir)
+    ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+    return paths
 
 
 def _adapter_class(fmu_name: str) -> type:

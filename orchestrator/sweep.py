@@ -452,12 +452,23 @@ class SimulateRun:
 
     step_size: float = 1e-3
     algorithm: str = "jacobi"
+    fmu_dir: str | None = None  # FMI path: the FMUs' folder (default: the project's fmus/)
+
+    def prepare(self, scenario: str, in_process: bool) -> None:
+        """Called once in the client before any run is submitted: build the scenario's
+        missing or stale FMUs here (workers that each rebuilt them would race on the files;
+        measured: "File is not a zip file" in half the runs of a 2-worker FMI sweep)."""
+        if not in_process:
+            from .api import prepare_fmus
+
+            prepare_fmus(scenario, self.fmu_dir)
 
     def __call__(self, scenario: str, overrides: dict, stop_time: float | None,
                  in_process: bool) -> np.ndarray:
         from .api import simulate  # imported in the worker: the FMU stack loads there
         return simulate(scenario, stop_time=stop_time, step_size=self.step_size,
-                        algorithm=self.algorithm, overrides=overrides, in_process=in_process)
+                        algorithm=self.algorithm, overrides=overrides, in_process=in_process,
+                        fmu_dir=self.fmu_dir)
 
 
 def _nan_metrics(names: Iterable[str]) -> dict[str, Any]:
@@ -675,6 +686,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     n_failed = 0
     elapsed = 0.0
     if pending:
+        prepare = getattr(fn, "prepare", None)
+        if prepare is not None:
+            prepare(spec.scenario, spec.in_process)
         own_client = client is None
         if own_client:
             client = make_client(scheduler, n_workers)

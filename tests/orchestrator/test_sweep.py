@@ -265,3 +265,26 @@ def test_real_closed_loop_sweep(client, tmp_path):
     drop = 1 - df["final_soc"].to_numpy()
     assert np.all(drop > 0.8 * HOVER_CURRENT * stop / CAPACITY_AS)
     assert np.all(drop < 3 * HOVER_CURRENT * stop / CAPACITY_AS)
+
+
+def test_fmi_sweep_builds_the_fmus_once_before_the_workers(client, tmp_path):
+    """The FMI path on 2 workers with no FMUs built yet: they are built once in the client
+    (workers that each built them raced on the files: "File is not a zip file"), and every
+    run's metrics equal the in-process run's exactly (the two paths are bit-identical)."""
+    fmus = tmp_path / "fmus"
+    fmus.mkdir()
+    table = {}
+    for in_process in (False, True):
+        spec = sweep.parse_spec({
+            "name": f"fmi{in_process}", "scenario": "closed_loop", "stop_time": 0.5,
+            "in_process": in_process, "parameters": {"controller.Kp_z": [4.0, 5.0, 6.0, 7.0]},
+            "windows": {"altitude": [0.0, 0.5]}, "metrics": ["altitude_iae", "final_soc"]})
+        run = sweep.SimulateRun(1e-3, "jacobi", fmu_dir=str(fmus))
+        res = sweep.run_sweep(spec, tmp_path / f"out{in_process}", client=client, run_fn=run,
+                              plot=False)
+        assert (res.n_executed, res.n_failed) == (4, 0), list(res.table["error"])
+        table[in_process] = res.table
+    assert sorted(p.name for p in fmus.iterdir()) == sorted(
+        f"{n}.fmu" for n in ("Battery", "Controller", "Motor", "Pilot", "Plant", "Sensor"))
+    for col in ("altitude_iae", "final_soc"):
+        np.testing.assert_array_equal(table[False][col], table[True][col])
