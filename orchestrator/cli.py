@@ -231,11 +231,15 @@ def run_run(args: argparse.Namespace) -> int:
 # validate
 # --------------------------------------------------------------------------------------------
 def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
-    """``quadsim validate [DIR]``."""
+    """``quadsim validate [DIR] [--ssd FILE]``."""
     parser.add_argument("dir", nargs="?", type=Path, default=None, metavar="DIR",
                         help="folder with the .fmu files (default: fmus/); the SSDs of ssp/ "
                         "and of DIR are checked against them. An .ssp archive instead checks "
                         "the archive: its FMUs and its SystemStructure.ssd")
+    parser.add_argument("--ssd", type=Path, action="append", default=[], metavar="FILE",
+                        help="check this system file (.ssd or .ssp) instead of the SSDs of ssp/ "
+                        "and DIR (repeatable); its FMUs are matched by file name in DIR when "
+                        "there, else taken from the file's own paths")
     parser.set_defaults(execute=run_validate)
 
 
@@ -244,9 +248,10 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
     """Every problem of the FMUs in ``fmu_dir`` and the .ssd files in ``ssd_dirs`` (and the
     system files or ``.ssp`` archives ``ssds``).
 
-    FMUs are checked with ``fmpy.validation.validate_fmu``; each SSD with
-    :func:`orchestrator.system.read_ssd` and :func:`orchestrator.system.check`, with an FMU of
-    ``fmu_dir`` of the same file name standing in for the one the SSD refers to.
+    FMUs are checked with ``fmpy.validation.validate_fmu`` (those of ``fmu_dir`` and those an
+    SSD refers to outside it); each SSD with :func:`orchestrator.system.read_ssd` and
+    :func:`orchestrator.system.check`, with an FMU of ``fmu_dir`` of the same file name
+    standing in for the one the SSD refers to.
     """
     from fmpy.validation import validate_fmu
 
@@ -258,34 +263,46 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
     fmus = sorted(fmu_dir.glob("*.fmu"))
     if not fmus:
         problems.append(f"{fmu_dir}: no .fmu files (run 'quadsim build')")
-    for fmu in fmus:
+    validated: set[Path] = set()
+
+    def validate(fmu: Path) -> None:
+        validated.add(fmu.resolve())
         try:
             found = validate_fmu(str(fmu))
         except Exception as exc:  # fmpy raises plain Exception for unreadable archives
             found = [str(exc)]
         problems.extend(f"{fmu.name}: {' '.join(str(p).split())}" for p in found)
+
+    for fmu in fmus:
+        validate(fmu)
     by_name = {f.name: f for f in fmus}
     seen: set[Path] = set()
+    logger.info("%s: %d FMU(s) validated with fmpy, %d problem(s)", fmu_dir, len(fmus),
+                len(problems))
     files = [ssd for folder in ssd_dirs for ssd in sorted(folder.glob("*.ssd"))] + list(ssds)
     for ssd in files:
         if ssd.resolve() in seen:
             continue
         seen.add(ssd.resolve())
+        before = len(problems)
         try:
             system = read_ssd(ssd)
-            mds = {}
+            mds = {}    # the FMUs of DIR standing in for the SSD's (matched by file name)
+            known = {}  # every description at hand, to tell a user's replacement FMU
             for comp in system.components.values():
                 local = by_name.get(Path(comp.source_uri).name)
                 if local is not None:
-                    mds[comp.name] = model_description_of(local)
-            known = dict(mds) if mds else {
-                c.name: model_description_of(c.source)
-                for c in system.components.values() if c.source.is_file()}
+                    mds[comp.name] = known[comp.name] = model_description_of(local)
+                elif comp.source.is_file():
+                    known[comp.name] = model_description_of(comp.source)
+                    if comp.source.resolve() not in validated:  # an FMU outside DIR
+                        validate(comp.source)
             problems.extend(check(system, mds, check_files=not mds,
                                   raise_on_error=False,
                                   foreign=foreign_components(known)))
         except SspError as exc:
             problems.append(str(exc))
+        logger.info("%s: %d problem(s)", ssd, len(problems) - before)
     return problems
 
 
@@ -298,6 +315,8 @@ def run_validate(args: argparse.Namespace) -> int:
 
         unpacked = extract_ssp(fmu_dir).parent
         problems = validate_problems(unpacked / RESOURCES, [], [fmu_dir])
+    elif args.ssd:
+        problems = validate_problems(fmu_dir, [], args.ssd)
     else:
         problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
     for p in problems:

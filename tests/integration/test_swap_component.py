@@ -119,3 +119,22 @@ def test_a_nan_parameter_is_refused_by_the_fmu(swapped_ssd: Path) -> None:
     assert info.value.component == "battery" and info.value.time == 0.0
     assert "fmi2SetReal returned error" in str(info.value)
     assert "E = nan refused: not a finite number" in str(info.value)
+
+
+def test_validate_checks_the_users_system(swapped_ssd: Path, fmu_dir: Path,
+                                          caplog: pytest.LogCaptureFixture) -> None:
+    """``quadsim validate --ssd``: the user's SSD (outside ssp/) and the FMU it brings, which
+    lives outside the FMU folder; the thesis set's battery values are no problem for it."""
+    with caplog.at_level(logging.INFO, logger="quadsim"):
+        assert main(["validate", str(fmu_dir), "--ssd", str(swapped_ssd)]) == 0
+    text = "\n".join(r.getMessage() for r in caplog.records)
+    assert f"{swapped_ssd}: 0 problem(s)" in text
+    broken = swapped_ssd.with_name("broken.ssd")
+    text = swapped_ssd.read_text()
+    wire = 'startConnector="v_batt" endElement="motor1" endConnector="v_batt"'
+    assert text.count(wire) == 1
+    broken.write_text(text.replace(wire, wire.replace('startConnector="v_batt"',
+                                                      'startConnector="soc"')))
+    caplog.clear()
+    assert main(["validate", str(fmu_dir), "--ssd", str(broken)]) == 1
+    assert "broken.ssd: 1 problem(s)" in "\n".join(r.getMessage() for r in caplog.records)
