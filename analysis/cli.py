@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -24,12 +25,16 @@ __all__ = ["register", "report"]
 logger = logging.getLogger("quadsim.analysis")
 
 RESULTS_DIR = Path("results")
+#: ``quadsim tune --scenario``: a progress line every this many co-simulations
+TUNE_PROGRESS_EVERY = 20
 
 
 def report(lines: Iterable[str]) -> None:
-    """Emit report lines through the ``quadsim.analysis`` logger at INFO."""
+    """Write the command's results (the numbers) to stdout, one line each, so that they can be
+    redirected; notices (files written, progress) go through the ``quadsim.analysis`` logger."""
     for line in lines:
-        logger.info("%s", line)
+        sys.stdout.write(f"{line}\n")
+    sys.stdout.flush()
 
 
 def _plots_dir(args: argparse.Namespace, command: str) -> Path:
@@ -37,7 +42,8 @@ def _plots_dir(args: argparse.Namespace, command: str) -> Path:
 
 
 def _report_files(files: Iterable[Path]) -> None:
-    report(f"wrote {f}" for f in files)
+    for f in files:
+        logger.info("wrote %s", f)
 
 
 def _identify(args: argparse.Namespace) -> int:
@@ -93,12 +99,26 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
         return 2
     out_dir = _plots_dir(args, "tune")
     ok = True
+    api_logger = logging.getLogger("orchestrator.api")
     for Q, R in cases:
+        runs = [0]
+
         def run(scenario: str, overrides: Any = None, in_process: bool = True) -> Any:
+            runs[0] += 1
+            if runs[0] % TUNE_PROGRESS_EVERY == 0:
+                logger.info("tune %s (Q, R) = (%g, %g): %d runs", scenario, Q, R, runs[0])
             return simulate(scenario, overrides=overrides, in_process=in_process,
                             stop_time=args.stop_time)
-        res = T.tune(lambda x: T.closed_loop_cost(x, Q, R, simulate=run, scenario=args.scenario,
-                                                  gain_names=names), x0)
+
+        level = api_logger.level
+        if getattr(args, "verbose", 0) < 2:  # one line per run only with -vv
+            api_logger.setLevel(logging.WARNING)
+        try:
+            res = T.tune(lambda x: T.closed_loop_cost(x, Q, R, simulate=run,
+                                                      scenario=args.scenario,
+                                                      gain_names=names), x0)
+        finally:
+            api_logger.setLevel(level)
         ok = ok and bool(res.success)
         best = dict(zip(names, (float(v) for v in res.x)))
         report([f"{args.scenario} (Q, R) = ({Q:g}, {R:g}): J(x0) = {res.fun0:.4f}, optimum "
@@ -107,7 +127,7 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
         stem = f"{args.scenario}_Q{Q:g}_R{R:g}"
         simulate(args.scenario, overrides=best, in_process=True, stop_time=args.stop_time,
                  output=out_dir / f"{stem}.csv", plots=out_dir / stem)
-        report([f"wrote {out_dir / stem}.csv and its plots in {out_dir / stem}"])
+        logger.info("wrote %s.csv and its plots in %s", out_dir / stem, out_dir / stem)
     return 0 if ok else 1
 
 

@@ -27,6 +27,7 @@ This reproduces spec 10.6: J(x0) = 46.608 and the three optima of the table.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -227,6 +228,10 @@ def closed_loop_cost(gains: Sequence[float], Q: float, R: float, *,
     """
     if simulate is None:
         return cost_1d(gains, Q, R)
+    if any(float(v) < 0.0 for v in gains):
+        # the controller refuses negative gains (spec 3.7): an infeasible trial point costs
+        # +inf, which Nelder-Mead ranks as its worst vertex and contracts away from
+        return math.inf
     values = dict(overrides or {})
     values.update({name: float(v) for name, v in zip(gain_names, gains)})
     res = simulate(scenario, overrides=values, in_process=True)

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import logging
-
 
 from analysis import cli
 
@@ -15,37 +13,41 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _run(argv, caplog):
+def _run(argv, capsys):
+    """Exit status and everything the command wrote (results on stdout, errors on stderr)."""
     args = _parser().parse_args(argv)
-    with caplog.at_level(logging.INFO, logger="quadsim.analysis"):
-        return args.execute(args), caplog.text
+    capsys.readouterr()
+    rc = args.execute(args)
+    out, err = capsys.readouterr()
+    return rc, out + err
 
 
-def test_identify(tmp_path, caplog):
+def test_identify(tmp_path, capsys):
     ssv = tmp_path / "id.ssv"
-    rc, text = _run(["identify", "--plots", str(tmp_path / "p"), "--ssv", str(ssv)], caplog)
+    rc, text = _run(["identify", "--plots", str(tmp_path / "p"), "--ssv", str(ssv)], capsys)
     assert rc == 0
     # the spec 7.2 Kt median and the 7.4 battery values, as printed
     assert "2.3657307239e-03" in text and "E = 11.7798 V" in text and "0.10612 Ohm" in text
     assert ssv.exists() and len(list((tmp_path / "p").glob("*.png"))) == 6
 
 
-def test_identify_bad_csv(tmp_path, caplog):
+def test_identify_bad_csv(tmp_path, capsys, caplog):
     bad = tmp_path / "bad.csv"
     bad.write_text("Time (s),Thrust (gf)\n0,1\n", encoding="utf-8")
-    rc, text = _run(["identify", str(bad), "--plots", str(tmp_path)], caplog)
+    rc, _ = _run(["identify", str(bad), "--plots", str(tmp_path)], capsys)
+    text = caplog.text  # the error goes through the logger (stderr under quadsim)
     # a clear error naming the file and the missing column, non-zero exit
     assert rc == 1 and "bad.csv" in text and "Torque" in text
 
 
-def test_other_commands(tmp_path, caplog):
-    rc, text = _run(["motor-analysis", "--plots", str(tmp_path / "m")], caplog)
+def test_other_commands(tmp_path, capsys):
+    rc, text = _run(["motor-analysis", "--plots", str(tmp_path / "m")], capsys)
     assert rc == 0 and "27.19 dB at 1000 rad/s" in text
-    rc, text = _run(["inertia"], caplog)
+    rc, text = _run(["inertia"], capsys)
     assert rc == 0 and "ratio" in text
-    rc, text = _run(["propeller", "--plots", str(tmp_path / "pr")], caplog)
+    rc, text = _run(["propeller", "--plots", str(tmp_path / "pr")], capsys)
     assert rc == 0 and "3.300 W" in text
-    rc, text = _run(["linearize", "--plots", str(tmp_path / "l")], caplog)
+    rc, text = _run(["linearize", "--plots", str(tmp_path / "l")], capsys)
     assert rc == 0 and "2491.2434" in text
 
 
@@ -55,8 +57,8 @@ def test_tune_parsing():
     assert _parser().parse_args(["tune", "--all"]).all
 
 
-def test_tune_runs(tmp_path, caplog):
-    rc, text = _run(["tune", "--plots", str(tmp_path)], caplog)
+def test_tune_runs(tmp_path, capsys):
+    rc, text = _run(["tune", "--plots", str(tmp_path)], capsys)
     # the (1, 10) case of spec 10.6, printed to 4 / 3 decimals
     assert rc == 0 and "J(x0) = 46.608" in text and "0.6003" in text and "J = 44.607" in text
     assert (tmp_path / "tune_Q1_R10.png").exists()

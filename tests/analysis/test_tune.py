@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -90,3 +92,12 @@ def test_plot_response(tmp_path):
     res = T.TuneResult(np.array([0.6, 0.66, 0.2]), 44.6, np.array(T.X0), 46.6, 1, 1, True)
     files = T.plot_response({(1.0, 10.0): res}, tmp_path)
     assert len(files) == 1 and files[0].stat().st_size > 1000
+
+
+def test_negative_trial_gains_cost_infinity_without_a_run():
+    """Nelder-Mead may step below zero; the controller refuses negative gains, so such a
+    trial point is infeasible (+inf) and no co-simulation is started for it."""
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("simulate called for an infeasible point")
+
+    assert T.closed_loop_cost([0.6, -1e-3, 0.2], 1.0, 10.0, simulate=must_not_run) == math.inf
