@@ -12,7 +12,6 @@ as it runs the loose files.
 from __future__ import annotations
 
 import os
-import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 from typing import Mapping, Sequence
@@ -110,8 +109,9 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
     xml = etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent)
-    os.close(fd)
+    # a name of this process's own beside the target (so the rename stays on one file system),
+    # created with the usual permissions (mkstemp's would be private)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.partial")
     try:
         with zipfile.ZipFile(tmp, "w") as zf:
             zf.writestr(ARCHIVE_SSD, xml, compress_type=zipfile.ZIP_DEFLATED)

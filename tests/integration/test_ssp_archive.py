@@ -8,6 +8,7 @@ archive must equal its run of the loose files bit for bit (same FMU bytes, same 
 
 from __future__ import annotations
 
+import os
 import zipfile
 from pathlib import Path
 
@@ -38,6 +39,9 @@ def archive(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_archive_layout_and_contents(archive: Path, fmu_dir: Path) -> None:
+    umask = os.umask(0)
+    os.umask(umask)
+    assert archive.stat().st_mode & 0o777 == 0o666 & ~umask  # shareable, not mkstemp's 0600
     with zipfile.ZipFile(archive) as zf:
         names = set(zf.namelist())
         assert names == {ARCHIVE_SSD, "resources/quadcopter_thesis.ssv",
