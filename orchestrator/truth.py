@@ -81,6 +81,8 @@ logger = logging.getLogger(__name__)
 
 #: default RK4 step of the ground truth, s (the motor rings at 5798 rad/s: h*wn = 0.058)
 DEFAULT_STEP = 1e-5
+#: s of wall time per RK4 step of the closed loop (measured: 1 s at 1e-5 s in 15.8 s, 2 cores)
+WALL_PER_STEP = 1.6e-4
 #: an instant within this fraction of the shortest period counts as that instant (base.Model)
 TIME_TOL = 1e-9
 #: seeded permutations of the instance order tried for the shortest output schedule
@@ -505,18 +507,25 @@ def register(subparsers: Any) -> None:
                         metavar="INSTANCE.VARIABLE=VALUE", help="override (repeatable)")
     parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
                         help="results CSV (default: results/SCENARIO/SCENARIO_truth.csv)")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(execute=_execute)
 
 
 def _execute(args: argparse.Namespace) -> int:
     from .api import RESULTS_DIR, scenario
-    from .cli import parse_set
+    from .cli import Progress, parse_set
 
     overrides = parse_set(args.set_values)
     sc = scenario(args.scenario)
     output = args.output if args.output is not None else \
         RESULTS_DIR / sc.name / f"{sc.name}_truth.csv"
+    t_stop = args.stop_time if args.stop_time is not None else sc.stop_time
+    n = int(round(t_stop / args.step))
+    logger.info("ground truth of %s: %d RK4 steps of %g s over %g s (measured on 2 cores: "
+                "about %.0f s of wall time per simulated second at this step)", sc.name, n,
+                args.step, t_stop, WALL_PER_STEP * (1.0 / args.step))
     ground_truth(sc.name, stop_time=args.stop_time, step=args.step,
                  record_step=args.record_step, params=args.params, overrides=overrides,
-                 output=output)
+                 output=output, progress=Progress(f"{sc.name} (ground truth)",
+                                                  quiet=args.quiet))
     return 0
