@@ -65,8 +65,11 @@ def scenario(name: str | None) -> Scenario:
                             + ", ".join(SCENARIOS)) from None
 
 
-def default_output(name: str) -> Path:
-    return RESULTS_DIR / name / f"{name}.csv"
+def default_output(name: str, ssd: str | Path | None = None) -> Path:
+    """``results/<scenario>/<scenario>.csv``; with a user's system file ``ssd``,
+    ``results/<scenario>_<ssd stem>/<scenario>.csv`` (the thesis flight's results stay)."""
+    folder = name if ssd is None else f"{name}_{Path(ssd).stem}"
+    return RESULTS_DIR / folder / f"{name}.csv"
 
 
 # --------------------------------------------------------------------------------------------

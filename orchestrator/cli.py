@@ -205,7 +205,7 @@ def run_run(args: argparse.Namespace) -> int:
     from orchestrator.api import default_output, run_scenario, scenario
 
     sc = scenario(args.scenario)  # unknown scenario: one-line error before anything runs
-    output = args.output if args.output is not None else default_output(sc.name)
+    output = args.output if args.output is not None else default_output(sc.name, args.ssd)
     plots = None if args.no_plots else (args.plots if args.plots is not None
                                          else Path(output).parent)
     kwargs: dict[str, Any] = {

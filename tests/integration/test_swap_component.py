@@ -138,3 +138,13 @@ def test_validate_checks_the_users_system(swapped_ssd: Path, fmu_dir: Path,
     caplog.clear()
     assert main(["validate", str(fmu_dir), "--ssd", str(broken)]) == 1
     assert "broken.ssd: 1 problem(s)" in "\n".join(r.getMessage() for r in caplog.records)
+
+
+def test_a_run_of_the_users_system_keeps_the_thesis_results(swapped_ssd: Path, tmp_path: Path,
+                                                            monkeypatch: pytest.MonkeyPatch
+                                                            ) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "closed_loop", "--ssd", str(swapped_ssd), "--stop-time", "0.05",
+                 "--no-plots", "--quiet"]) == 0
+    written = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.csv"))
+    assert written == ["results/closed_loop_my_system/closed_loop.csv"]
