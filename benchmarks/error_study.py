@@ -52,8 +52,12 @@ def on_grid(r: np.ndarray, column: str, h: float, n: int) -> np.ndarray:
 
 
 def order(hs: list[float], errors: list[float]) -> float:
-    """Slope of the least-squares line through (log h, log error)."""
+    """Slope of the least-squares line through (log h, log error); NaN with fewer than two
+    non-zero errors (a variable that has not moved yet within a short horizon, such as
+    ``plant.y`` before the roll doublet at 2 s, is exactly right at every step)."""
     ok = [(math.log(h), math.log(e)) for h, e in zip(hs, errors) if e > 0]
+    if len(ok) < 2:
+        return math.nan
     x, y = np.array(ok).T
     return float(np.polyfit(x, y, 1)[0])
 
@@ -96,8 +100,9 @@ def main(argv: list[str] | None = None) -> int:
             csv.append(f"{alg},{h!r}," + ",".join(f"{table[(alg, h, v)][0]!r},"
                                                   f"{table[(alg, h, v)][1]!r}" for v in VARIABLES))
         orders = [order(list(STEPS), [table[(alg, h, v)][0] for h in STEPS]) for v in VARIABLES]
-        lines.append(f"| {alg} | **order** (max) | " + " | ".join(f"{p:.2f}" for p in orders)
-                     + " |")
+        lines.append(f"| {alg} | **order** (max) | "
+                     + " | ".join("n/a (exact)" if math.isnan(p) else f"{p:.2f}"
+                                  for p in orders) + " |")
     text = "\n".join(lines)
     sys.stdout.write(text + "\n")
     (args.out / "error_study.md").write_text(text + "\n")
