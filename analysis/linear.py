@@ -143,14 +143,34 @@ def margins(loop: Loop) -> tuple[float, float, float, float]:
     return float(gm), float(pm), float(wcg), float(wcp)
 
 
+def gain_range(loop: Loop) -> tuple[float, float]:
+    """(lowest, highest) factor on the loop gain that keeps the closed loop stable, from every
+    phase crossover: a crossover margin below 1 bounds a gain *reduction* (the loops here are
+    conditionally stable: the plant's double integrator and the controller's integrator give
+    -270 deg at low frequency), one above 1 an increase; none means no bound that side."""
+    gms = np.atleast_1d(control.stability_margins(loop.loop, returnall=True)[0])
+    gms = [float(g) for g in gms if np.isfinite(g) and g > 0]
+    low = max((g for g in gms if g < 1.0), default=0.0)
+    high = min((g for g in gms if g > 1.0), default=math.inf)
+    return low, high
+
+
 def report_lines() -> list[str]:
     """The numbers ``quadsim linearize`` prints."""
     lines = [f"hover speed {hover_speed():.4f} rad/s"]
     for name, lp in loops().items():
-        gm, pm, _, wcp = margins(lp)
+        _gm, pm, _, wcp = margins(lp)
+        low, high = gain_range(lp)
+        if low == 0.0 and math.isinf(high):
+            gain = "stable for any loop-gain factor"
+        else:
+            gain = (f"stable for loop-gain factors from {low:.3g} to "
+                    + ("any increase" if math.isinf(high) else f"{high:.3g}")
+                    + (" (conditionally stable: too little gain destabilises it)"
+                       if low > 0 else ""))
         poles = np.sort_complex(np.asarray(control.poles(lp.closed)))
-        lines.append(f"{name}: phase margin {pm:.2f} deg at {wcp:.4g} rad/s, gain margin "
-                     f"{gm:.3g}; closed-loop poles {np.round(poles, 3).tolist()}")
+        lines.append(f"{name}: phase margin {pm:.2f} deg at {wcp:.4g} rad/s; {gain}; "
+                     f"closed-loop poles {np.round(poles, 3).tolist()}")
     return lines
 
 

@@ -52,6 +52,7 @@ STEP_DURATION = 0.5                # s, simulated step length used for the fit
 GAIN_FREQS = (1.0, 100.0, 1000.0)  # rad/s, the thesis's quoted frequencies (spec 4.2, 8)
 KT_LOG = 2.3657307239e-3           # N.m/A, the log median MotorDynamics.m simulates (spec 7.2, Q19)
 V_CMD = 3                          # index of the motor's v_cmd input (components.motor.Motor)
+ORIGIN_TOL = 1e-9                  # rad/s, a pole or zero this close to 0 is at the origin
 W_STATE = 1                        # index of the rotor-speed state w
 
 
@@ -207,6 +208,16 @@ def report_lines(Kt_values: tuple[float, ...] = (P.KT, KT_LOG)) -> list[str]:
     return lines
 
 
+def _phase_deg(sys: Any, H: npt.ArrayLike) -> np.ndarray:
+    """Unwrapped phase of the response ``H`` in degrees, on the branch that starts at the
+    low-frequency asymptote -90 deg per pole at the origin (+90 per zero there): a loop
+    with three integrators starts at -270 deg, not at the +90 of the principal value."""
+    phase = np.degrees(np.unwrap(np.angle(np.asarray(H))))
+    at_origin = (int(np.sum(np.abs(control.poles(sys)) < ORIGIN_TOL))
+                 - int(np.sum(np.abs(control.zeros(sys)) < ORIGIN_TOL)))
+    return phase + 360.0 * np.round((-90.0 * at_origin - phase[0]) / 360.0)
+
+
 def bode_plot(systems: dict, w: npt.ArrayLike, title: str, path: str | Path) -> Path:
     """Write a Bode plot (magnitude in dB, unwrapped phase in deg) of ``systems`` (label ->
     python-control system) over the frequencies ``w`` (rad/s) to ``path``; returns it."""
@@ -218,7 +229,7 @@ def bode_plot(systems: dict, w: npt.ArrayLike, title: str, path: str | Path) -> 
     for label, sys in systems.items():
         H = np.asarray(control.frequency_response(sys, w).complex).ravel()
         ax1.semilogx(w, 20 * np.log10(np.abs(H)), label=label)
-        ax2.semilogx(w, np.degrees(np.unwrap(np.angle(H))), label=label)
+        ax2.semilogx(w, _phase_deg(sys, H), label=label)
     ax1.set_ylabel("magnitude [dB]")
     ax1.set_title(title)
     ax1.grid(True, which="both", alpha=0.3)

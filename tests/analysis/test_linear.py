@@ -81,3 +81,34 @@ def test_margins():
 def test_plots(tmp_path):
     files = L.plot_all(tmp_path)
     assert len(files) == 4 and all(f.stat().st_size > 1000 for f in files)
+
+
+@pytest.mark.parametrize("name", ["altitude", "roll"])
+def test_gain_range_bounds_stability(name):
+    """The reported lower gain factor is where the closed loop loses stability: 1 % above it
+    every closed-loop pole is in the left half plane, 1 % below it one is not."""
+    import control
+
+    lp = L.loops()[name]
+    low, high = L.gain_range(lp)
+    assert 0.0 < low < 1.0 and high == float("inf")
+
+    def stable(k):
+        return bool(np.all(np.real(control.poles(control.feedback(k * lp.loop, 1))) < 0))
+
+    assert stable(1.0) and stable(1.01 * low) and stable(100.0)
+    assert not stable(0.99 * low)
+
+
+def test_bode_phase_starts_on_the_integrators_branch():
+    """-90 deg per pole at the origin at low frequency (the principal value would read +90
+    for three integrators); arctan closed form of 1/(s^3 (s + 1)) at 1e-3 rad/s."""
+    import control
+
+    from analysis.motor_freq import _phase_deg
+
+    sys = control.tf([1.0], [1.0, 1.0, 0.0, 0.0, 0.0])
+    w = np.array([1e-3, 1.0, 1e3])
+    H = np.asarray(control.frequency_response(sys, w).complex).ravel()
+    expected = -270.0 - np.degrees(np.arctan(w))
+    np.testing.assert_allclose(_phase_deg(sys, H), expected, atol=1e-9)
