@@ -767,19 +767,31 @@ def plot_summary(table, spec: SweepSpec, path: str | os.PathLike) -> Path:
                else np.zeros(len(ok), dtype=bool))
     for i, m in enumerate(shown):
         y = ok[m].to_numpy(dtype=float)
+        flying = y[~crashed & np.isfinite(y)]
+        # the axis spans the runs that did not crash (a crash's metrics, e.g. an overshoot of
+        # 10^4 %, would flatten the others); crashed runs are drawn at its edge as red x
+        lim = None
+        if crashed.any() and flying.size:
+            lo, hi = float(flying.min()), float(flying.max())
+            pad = max(0.1 * (hi - lo), 0.02 * max(abs(lo), abs(hi))) or 1.0
+            lim = (lo - pad, hi + pad)
         for j, p in enumerate(params):
             ax = axes[i][j]
             x = ok[p].to_numpy(dtype=float)
             ax.scatter(x[~crashed], y[~crashed], s=8, color="tab:blue")
             if crashed.any():
-                ax.scatter(x[crashed], y[crashed], s=8, color="tab:red", label="crashed")
+                yc = y[crashed] if lim is None else np.clip(y[crashed], *lim)
+                ax.scatter(x[crashed], yc, s=14, color="tab:red", marker="x", label="crashed")
+            if lim is not None:
+                ax.set_ylim(*lim)
+            ax.ticklabel_format(axis="y", useOffset=False)
             ax.set_xlabel(p, fontsize=8)
             ax.set_ylabel(m, fontsize=8)
         ax = axes[i][-1]
-        finite = y[np.isfinite(y)]
-        ax.hist(finite, bins=max(5, int(math.sqrt(finite.size))) if finite.size else 5,
+        ax.hist(flying, bins=max(5, int(math.sqrt(flying.size))) if flying.size else 5,
                 color="tab:gray")
-        ax.set_xlabel(m, fontsize=8)
+        ax.ticklabel_format(axis="x", useOffset=False)
+        ax.set_xlabel(m + (" (not crashed)" if crashed.any() else ""), fontsize=8)
         ax.set_ylabel("runs", fontsize=8)
     n_err = len(table) - len(ok)
     fig.suptitle(f"{spec.name}: {len(ok)} runs ({n_err} failed, {int(crashed.sum())} crashed)",
