@@ -1,6 +1,7 @@
-"""Speed of every path side by side (issue 4, item 4): FMI path (Jacobi, Gauss-Seidel), the
-in-process path, the ground truth and libcosim running ssp/quadcopter.ssd with the same FMUs;
-FMU build time; peak memory.
+"""Speed of every path side by side, in one run on this machine.
+
+The FMI path (Jacobi, Gauss-Seidel), the in-process path, the ground truth and libcosim running
+ssp/quadcopter.ssd with the same FMUs; FMU build time; peak memory.
 
 Each measurement runs in its own subprocess (``--measure KIND``), so the peak resident set
 (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of that child) belongs to one path only. The

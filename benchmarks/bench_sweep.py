@@ -1,4 +1,4 @@
-"""Sweep throughput on dask.distributed with 1 and 2 worker processes (issue 6).
+"""Sweep throughput on dask.distributed with 1 and 2 worker processes.
 
 The same small sweep (a grid on ``controller.Kp_z`` of the default closed-loop flight, in-process
 path, short stop time) is run on a fresh LocalCluster of 1 worker, then of 2 workers, each into
@@ -64,9 +64,12 @@ def measure(spec: sweep.SweepSpec, n_workers: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=DEFAULT_RUNS)
-    parser.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME)
-    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--runs", type=int, default=DEFAULT_RUNS,
+                        help=f"runs per cluster size (default {DEFAULT_RUNS})")
+    parser.add_argument("--stop-time", type=float, default=DEFAULT_STOP_TIME,
+                        help=f"simulated s per run (default {DEFAULT_STOP_TIME:g})")
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2],
+                        help="LocalCluster sizes to compare (default: 1 2)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
     logging.getLogger("orchestrator").setLevel(logging.WARNING)

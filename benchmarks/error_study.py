@@ -1,4 +1,4 @@
-"""Co-simulation error against the monolithic ground truth (issue 4, item 3).
+"""Co-simulation error against the monolithic ground truth, for five macro steps and both schemes.
 
 For the default scenario (closed_loop) the co-simulation is run with macro steps
 4, 2, 1, 0.5 and 0.25 ms, Jacobi and Gauss-Seidel, on the in-process path (bit-identical to the

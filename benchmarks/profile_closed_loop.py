@@ -1,4 +1,4 @@
-"""Where the time of a closed-loop co-simulation goes (issue 4: speed).
+"""Where the time of a closed-loop co-simulation goes, per component and per call.
 
 For the default closed loop (``orchestrator.api.simulate("closed_loop", ...)``, Jacobi by
 default, 1 ms macro step), in-process (``LocalSlave``) and through the FMUs (fmpy

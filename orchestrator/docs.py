@@ -45,7 +45,13 @@ def render(text: str) -> str:
     return text
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    argparse.ArgumentParser(prog="python -m orchestrator.docs",
+                            description="Regenerate the README's scenario and FMU tables "
+                            "(between their <!-- ...:begin/end --> markers) from the code."
+                            ).parse_args(argv)
     text = README.read_text(encoding="utf-8")
     new = render(text)
     if new != text:
