@@ -69,50 +69,57 @@ def rk4(f, t: float, x: Vector, h: float, constrain=None) -> Vector:
     return constrain(xn) if constrain is not None else xn
 
 
-def _rk4_model(deriv, t: float, x: Vector, d: Any, u: Any, h: float, constrain=None) -> Vector:
-    """One RK4 step of ``x' = deriv(t, x, d, u)`` (the :meth:`Model.derivatives` signature).
-
-    The arithmetic is, operation for operation, the one of the textbook form
-    ``x + h/6*(k1 + 2*k2 + 2*k3 + k4)`` with stage points ``x + (h/2)*k``: the results are
-    bitwise those of the list-comprehension version this replaced. States of length <= 4 take
-    unrolled paths (no per-stage list comprehension), longer ones ``zip`` comprehensions.
-    """
+# One RK4 step of x' = deriv(t, x, d, u) (the Model.derivatives signature) for a state of n
+# elements, written out element by element; {...} fields are filled by _rk4_step_for.
+_RK4_TEMPLATE = """\
+def rk4_{n}(deriv, t, x, d, u, h, constrain):
     hh = 0.5 * h
     th = t + hh
     h6 = h / 6.0
-    n = len(x)
-    k1 = deriv(t, x, d, u)
-    if n == 3:
-        x0, x1, x2 = x
-        a0, a1, a2 = k1
-        b0, b1, b2 = deriv(th, [x0 + hh * a0, x1 + hh * a1, x2 + hh * a2], d, u)
-        c0, c1, c2 = deriv(th, [x0 + hh * b0, x1 + hh * b1, x2 + hh * b2], d, u)
-        e0, e1, e2 = deriv(t + h, [x0 + h * c0, x1 + h * c1, x2 + h * c2], d, u)
-        xn = [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0),
-              x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + e1),
-              x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + e2)]
-    elif n == 2:
-        x0, x1 = x
-        a0, a1 = k1
-        b0, b1 = deriv(th, [x0 + hh * a0, x1 + hh * a1], d, u)
-        c0, c1 = deriv(th, [x0 + hh * b0, x1 + hh * b1], d, u)
-        e0, e1 = deriv(t + h, [x0 + h * c0, x1 + h * c1], d, u)
-        xn = [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0),
-              x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + e1)]
-    elif n == 1:
-        x0 = x[0]
-        a0 = k1[0]
-        b0 = deriv(th, [x0 + hh * a0], d, u)[0]
-        c0 = deriv(th, [x0 + hh * b0], d, u)[0]
-        e0 = deriv(t + h, [x0 + h * c0], d, u)[0]
-        xn = [x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0)]
-    else:
-        k2 = deriv(th, [a + hh * b for a, b in zip(x, k1)], d, u)
-        k3 = deriv(th, [a + hh * b for a, b in zip(x, k2)], d, u)
-        k4 = deriv(t + h, [a + h * b for a, b in zip(x, k3)], d, u)
-        xn = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-              for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    [{x}] = x
+    [{a}] = deriv(t, x, d, u)
+    [{b}] = deriv(th, [{x_hh_a}], d, u)
+    [{c}] = deriv(th, [{x_hh_b}], d, u)
+    [{e}] = deriv(t + h, [{x_h_c}], d, u)
+    xn = [{x_new}]
     return constrain(xn) if constrain is not None else xn
+"""
+
+_RK4_STEPS: dict[int, Any] = {}  # state length -> its generated RK4 step
+
+
+def _rk4_step_for(n: int):
+    """``step(deriv, t, x, d, u, h, constrain) -> x(t + h)``: one classical RK4 step of
+    ``x' = deriv(t, x, d, u)`` for states of length ``n``; ``constrain`` (or None) projects the
+    result (limits, wrapping).
+
+    The arithmetic is, operation for operation, the textbook form of :func:`rk4`: stage points
+    ``x_i + (h/2)*k_i`` (``x_i + h*k_i`` for the last stage) and the update
+    ``x_i + h/6*(k1_i + 2*k2_i + 2*k3_i + k4_i)``, evaluated left to right, so the results are
+    bitwise those of the list-comprehension form. Only the loop over the elements is written
+    out: the function is generated once per length from :data:`_RK4_TEMPLATE` (as
+    :mod:`dataclasses` generates its methods), because a list comprehension costs about 0.5 us
+    per stage for the 8 to 15 states of the plant, IMU and controller, several times the
+    unrolled arithmetic. ``deriv`` must return exactly ``n`` values.
+    """
+    step = _RK4_STEPS.get(n)
+    if step is None:
+        idx = range(n)
+
+        def names(prefix: str) -> str:
+            return ", ".join(f"{prefix}{i}" for i in idx)
+
+        source = _RK4_TEMPLATE.format(
+            n=n, x=names("x"), a=names("a"), b=names("b"), c=names("c"), e=names("e"),
+            x_hh_a=", ".join(f"x{i} + hh * a{i}" for i in idx),
+            x_hh_b=", ".join(f"x{i} + hh * b{i}" for i in idx),
+            x_h_c=", ".join(f"x{i} + h * c{i}" for i in idx),
+            x_new=", ".join(f"x{i} + h6 * (a{i} + 2.0 * b{i} + 2.0 * c{i} + e{i})" for i in idx))
+        namespace: dict[str, Any] = {}
+        # the source is the fixed template above, filled with generated names only
+        exec(compile(source, f"<rk4 step, {n} states>", "exec"), namespace)  # noqa: S102
+        step = _RK4_STEPS[n] = namespace[f"rk4_{n}"]
+    return step
 
 
 class Model:
@@ -218,11 +225,13 @@ class Model:
 
     def rk4_substeps(self, t: float, x: Vector, d: Vector, u: Sequence[float], n: int,
                      hs: float) -> Vector:
-        """``n`` RK4 sub-steps of ``hs`` from ``(t, x)``; sub-step j starts at ``t + j*hs``."""
+        """``n`` RK4 sub-steps of ``hs`` from ``(t, x)``; sub-step j starts at ``t + j*hs``
+        (each one :func:`_rk4_step_for`, followed by :meth:`constrain`)."""
         deriv = self.derivatives
         constrain = self.constrain
+        rk4_step = _rk4_step_for(len(x))
         for j in range(n):
-            x = _rk4_model(deriv, t + j * hs, x, d, u, hs, constrain)
+            x = rk4_step(deriv, t + j * hs, x, d, u, hs, constrain)
         return x
 
     def step(self, t: float, h: float) -> None:

@@ -72,7 +72,7 @@ from typing import Any, Sequence
 from . import parameters as P
 from .base import Model, Port
 from .frames import wrap
-from .mixer import invert, mixer_constants
+from .mixer import invert_with, mixer_constants
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["ControllerParams", "Controller", "pid_increment", "MODES", "CONTINUOUS", "DISCRETE",
@@ -335,11 +335,19 @@ class Controller(Model):
         d[D_K] += 1.0
         return d
 
+    _c_p: ControllerParams | None = None  # the parameter set the constants _c belong to
+
+    def _mixer_constants(self, p: ControllerParams) -> tuple[float, float, float]:
+        """:func:`mixer.mixer_constants` of ``p`` (4*b, 4*b*sin(pi/4)*l, 4*d), computed once per
+        parameter set (a tunable gain set after initialisation replaces ``p``)."""
+        self._c = mixer_constants(p.b, p.d, p.l)
+        self._c_p = p
+        return self._c
+
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """Speed commands (mixer inversion) and the saturated thrust term."""
         p = self.p
-        b = p.b
-        four_b = mixer_constants(b, p.d, p.l)[0]
+        four_b, k_pq, k_y = self._c if self._c_p is p else self._mixer_constants(p)
         if p.mode == DISCRETE:
             if self._pending(t, d):
                 phi_a, th_a, _, _, _, u_phi, u_th, u_psi = self._discrete_sample(d, u)
@@ -369,5 +377,5 @@ class Controller(Model):
             u_z_c = u_z / (math.cos(phi_a) * math.cos(th_a))  # tilt compensation
             thrust_cmd = u_z_c if u_z_c < 0.0 else 0.0          # Saturation [-inf, 0]
             T = thrust_cmd / (-four_b)
-        w = invert(b, p.d, p.l, T, u_phi, u_th, u_psi)
+        w = invert_with(k_pq, k_y, T, u_phi, u_th, u_psi)  # mixer.invert (spec 3.7)
         return (w[0], w[1], w[2], w[3], thrust_cmd)

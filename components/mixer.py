@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 
 __all__ = ["SIN_45", "CONFIG_X", "CONFIG_PLUS", "CONFIGURATIONS", "mix", "flip_roll_pitch",
-           "invert", "signed_sqrt", "mixer_constants"]
+           "invert", "invert_with", "signed_sqrt", "mixer_constants"]
 
 SIN_45 = math.sin(math.pi / 4.0)  # arm projection of the 'x' frame (spec 3.1)
 CONFIG_X = 0                      # 'x' configuration, OC-A signs (spec 3.1)
@@ -159,6 +159,20 @@ def invert(b: float, d: float, l: float, T: float, u_phi: float, u_th: float,
         speed commands w1_cmd .. w4_cmd, rad/s (negative where a square demand is negative)
     """
     _, k_pq, k_y = mixer_constants(b, d, l)
+    return invert_with(k_pq, k_y, T, u_phi, u_th, u_psi)
+
+
+def invert_with(k_pq: float, k_y: float, T: float, u_phi: float, u_th: float,
+                u_psi: float) -> tuple[float, float, float, float]:
+    """:func:`invert` with its divisors ``k_pq = 4*b*sin(pi/4)*l`` and ``k_y = 4*d``
+    (:func:`mixer_constants`) computed beforehand, once per parameter set (the controller's
+    per-step path).
+
+    Returns
+    -------
+    tuple of 4 float
+        speed commands w1_cmd .. w4_cmd, rad/s
+    """
     P = u_phi / k_pq
     Q = u_th / k_pq
     Y = u_psi / k_y

@@ -245,6 +245,8 @@ class _Linear:
         self.matrices = (lti_matrices(p, REGIME_INTERIOR), lti_matrices(p, REGIME_FIXED_V))
         self.ellipsoids = (_ellipsoid(p, REGIME_INTERIOR), _ellipsoid(p, REGIME_FIXED_V))
         self.cache: dict[tuple[int, float], tuple[tuple, tuple]] = {}
+        # per regime, the last (h, (Phi, Gamma)) returned by discrete()
+        self.last: list[tuple[float | None, Any]] = [(None, None), (None, None)]
         self.integrates = p.Ki_w != 0.0 and not self.open_loop
         self.kemf = p.Kemf
         self.b_over_j = p.b_m / p.Jr
@@ -257,6 +259,9 @@ class _Linear:
         """``(Phi, Gamma)`` of ``regime`` over ``h``. Spans such as ``(t + h) - t`` differ from
         ``h`` by rounding; they share the matrices of ``h`` rounded to
         :data:`STEP_KEY_DIGITS` significant digits (a relative change of 1e-12 in the step)."""
+        last_h, last = self.last[regime]
+        if h == last_h:  # the sub-steps of a span share one length: skip the look-up
+            return last
         key = (regime, h)
         found = self.cache.get(key)
         if found is None:
@@ -267,6 +272,7 @@ class _Linear:
             if found is None:
                 found = self.cache[(regime, hq)] = _discretise(*self.matrices[regime], hq)
             self.cache[key] = found
+        self.last[regime] = (h, found)
         return found
 
     def coast(self, x: list, u: Sequence[float], h: float) -> list | None:
@@ -347,10 +353,10 @@ class _Linear:
                     return None
             elif vss - rv < v_up:
                 return None
-        f = self.discrete(regime, span)[0]
-        return [iss + f[0] * d0 + f[1] * d1 + f[2] * d2,
-                wss + f[3] * d0 + f[4] * d1 + f[5] * d2,
-                ess + f[6] * d0 + f[7] * d1 + f[8] * d2]
+        f0, f1, f2, f3, f4, f5, f6, f7, f8 = self.discrete(regime, span)[0]
+        return [iss + f0 * d0 + f1 * d1 + f2 * d2,
+                wss + f3 * d0 + f4 * d1 + f5 * d2,
+                ess + f6 * d0 + f7 * d1 + f8 * d2]
 
     def substep(self, x: list, u: Sequence[float], h: float) -> list | None:
         """Exact state after ``h`` if the regime holds strictly at both ends; else None."""
@@ -360,11 +366,11 @@ class _Linear:
         regime, vf, v_up = self.regime(x, u)
         if regime < 0:
             return None
-        f, g = self.discrete(regime, h)
+        (f0, f1, f2, f3, f4, f5, f6, f7, f8), (g0, g1, g2, g3, g4, g5) = self.discrete(regime, h)
         wc = u[0]
-        i1 = f[0] * i + f[1] * w + f[2] * e + g[0] * wc + g[1] * vf
-        w1 = f[3] * i + f[4] * w + f[5] * e + g[2] * wc + g[3] * vf
-        e1 = f[6] * i + f[7] * w + f[8] * e + g[4] * wc + g[5] * vf
+        i1 = f0 * i + f1 * w + f2 * e + g0 * wc + g1 * vf
+        w1 = f3 * i + f4 * w + f5 * e + g2 * wc + g3 * vf
+        e1 = f6 * i + f7 * w + f8 * e + g4 * wc + g5 * vf
         if i1 <= 0.0 or w1 <= 0.0 or (self.clamp and i1 >= u[2]):
             return None
         if not self.open_loop:

@@ -166,6 +166,12 @@ def evaluate(times: Sequence[float], values: Sequence[float], t: float) -> float
     return values[i] + (t - t0) * (values[i + 1] - values[i]) / (t1 - t0)
 
 
+def _table_values(tables: tuple, t: float) -> tuple[float, float, float, float]:
+    """The four channels of a signal-builder profile (an entry of ``_TABLES``) at ``t``."""
+    (t0, v0), (t1, v1), (t2, v2), (t3, v3) = tables
+    return (evaluate(t0, v0, t), evaluate(t1, v1, t), evaluate(t2, v2, t), evaluate(t3, v3, t))
+
+
 @dataclass(frozen=True)
 class PilotParams:
     """Pilot parameters: profile choice, constant/step references, stick constants."""
@@ -210,7 +216,7 @@ def reference(profile: int | str, t: float, params: PilotParams | None = None
     """
     name = PROFILE_NAMES[profile] if isinstance(profile, int) else profile
     if name in _TABLES:
-        return tuple(evaluate(tv, vv, t) for tv, vv in _TABLES[name])  # type: ignore[return-value]
+        return _table_values(_TABLES[name], t)
     if name not in ("constant", "step"):
         raise KeyError(f"unknown pilot profile {profile!r}; expected one of {PROFILE_NAMES}")
     p = params if params is not None else PilotParams()
@@ -242,8 +248,21 @@ class Pilot(Model):
     def __init__(self, params: Any = None, name: str = "pilot") -> None:
         super().__init__(params, name)
 
+    _c_p: PilotParams | None = None  # the parameter set the constants _c belong to
+
+    def _constants(self, p: PilotParams) -> tuple:
+        """(the profile's tables or None for "constant"/"step", the stick outputs), looked up
+        once per parameter set."""
+        self._c = (_TABLES.get(PROFILE_NAMES.get(p.profile, "")),
+                   (p.throttle_const, p.stick_roll_const, p.stick_pitch_const,
+                    p.stick_yaw_const))
+        self._c_p = p
+        return self._c
+
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """References of the chosen profile at ``t``, then the stick constants."""
         p = self.p
-        return reference(p.profile, t, p) + (p.throttle_const, p.stick_roll_const,
-                                             p.stick_pitch_const, p.stick_yaw_const)
+        tables, sticks = self._c if self._c_p is p else self._constants(p)
+        if tables is not None:  # a signal-builder profile: reference() without the look-ups
+            return _table_values(tables, t) + sticks
+        return reference(p.profile, t, p) + sticks

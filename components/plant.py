@@ -187,48 +187,78 @@ class Plant(Model):
             self.d = [(x[IXD] - vx) / h, (x[IYD] - vy) / h, (x[IZD] - vz) / h, 1.0]
 
     # ---- equations ---------------------------------------------------------------------
-    def _rates(self, x: Sequence[float], u: Sequence[float]) -> tuple:
-        """(dx as a list, U1, U2, U3, U4): the whole right-hand side, written once."""
+    _c_p: PlantParams | None = None  # the parameter set the constants _c were computed for
+
+    def _constants(self, p: PlantParams) -> tuple:
+        """Parameter-derived constants of the right-hand side, computed once per parameter set
+        (the parameters are frozen; a tunable change replaces ``p``, and the check in
+        :meth:`_rates` recomputes them). Each is the very subexpression the equations would
+        form (``Ax/m``, ``Iyy - Izz``, ...), so the results are the same to the bit."""
+        az = p.Az if p.drag_z_uses_Az else p.Ay  # the Z drag uses Ay as wired (Q2)
+        m = p.m
+        self._c = (p.z_up, m, p.g, p.Ax / m, p.Ay / m, az / m, p.limit_z_dot,
+                   -p.Jr if p.gyro_textbook else p.Jr,  # gyroscopic sign (Q3)
+                   p.l, p.Iyy - p.Izz, p.Izz - p.Ixx, p.Ixx - p.Iyy, p.Ixx, p.Iyy, p.Izz)
+        self._c_p = p
+        return self._c
+
+    _mixed: tuple = (None, None, None)  # (inputs, parameters, mixer result) of the last mix
+
+    def _mixer(self, u: Sequence[float]) -> tuple:
+        """(U1, U2, U3, U4, Wr) from the rotor speeds (spec 3.1; OC-C sign flip with z_up).
+
+        The mixer depends on the inputs and the parameters only, and the inputs are held over a
+        step: the result is kept for the input object it was computed from (the same tuple in
+        the four RK4 stages of a step), so it is computed once per step. Only a tuple is kept
+        (immutable: the same object has the same values)."""
         p = self.p
+        u_last, p_last, U = self._mixed
+        if u is u_last and p is p_last:
+            return U
         U = mix(p.b, p.d, p.l, u[0], u[1], u[2], u[3], p.configuration)
         if p.z_up:
             U = flip_roll_pitch(U)
-        U1, U2, U3, U4, Wr = U
+        if type(u) is tuple:
+            self._mixed = (u, p, U)
+        return U
+
+    def _rates(self, x: Sequence[float], u: Sequence[float]) -> tuple:
+        """(dx as a list, U1, U2, U3, U4): the whole right-hand side, written once."""
+        p = self.p
+        (z_up, m, g, ax_m, ay_m, az_m, limit_z_dot, jr, l, Iyy_Izz, Izz_Ixx, Ixx_Iyy,
+         Ixx, Iyy, Izz) = self._c if self._c_p is p else self._constants(p)
+        U1, U2, U3, U4, Wr = self._mixer(u)
         xd, yd, zd = x[IXD], x[IYD], x[IZD]
         phi, th, psi = x[IPHI], x[ITH], x[IPSI]
         phid, thd, psid = x[IPHID], x[ITHD], x[IPSID]
         sf, cf = math.sin(phi), math.cos(phi)
         st, ct = math.sin(th), math.cos(th)
         sp, cp = math.sin(psi), math.cos(psi)
-        m = p.m
         a = U1 / m  # specific thrust, m/s2 (kgf*g/kg as wired, spec 1.2)
         z = x[IZ]
-        if p.z_up:
+        if z_up:
             # T-C (spec 3.2): Z up, no drag
             xdd = a * (sf * sp + cf * cp * st)
             ydd = a * (-sf * cp + cf * sp * st)
-            zdd = -p.g + a * ct * cf
+            zdd = -g + a * ct * cf
             on_ground = z <= GROUND
             outward = -1.0  # leaving the admissible set means moving down (Z_dot < 0)
         else:
-            # T-A (spec 3.2): NED, linear drag (Z uses Ay as wired, Q2)
-            az = p.Az if p.drag_z_uses_Az else p.Ay
-            xdd = a * (sf * sp - cf * cp * st) - (p.Ax / m) * xd
-            ydd = a * (sf * cp + cf * sp * st) - (p.Ay / m) * yd
-            zdd = p.g - a * ct * cf - (az / m) * zd
+            # T-A (spec 3.2): NED, linear drag (Z uses Ay as wired, Q2: az_m)
+            xdd = a * (sf * sp - cf * cp * st) - ax_m * xd
+            ydd = a * (sf * cp + cf * sp * st) - ay_m * yd
+            zdd = g - a * ct * cf - az_m * zd
             on_ground = z >= GROUND
             outward = 1.0   # moving down (Z_dot > 0) pushes into the ground
         # Z integrator limit (spec 1.3): on the ground with Z_dot pushing outward, Z' = 0
         z_rate = 0.0 if (on_ground and zd * outward > 0.0) else zd
         # Q6 fix: no windup of Z_dot while resting on the ground
-        if p.limit_z_dot and on_ground and zdd * outward > 0.0 and zd * outward >= 0.0:
+        if limit_z_dot and on_ground and zdd * outward > 0.0 and zd * outward >= 0.0:
             zdd = 0.0
-        # rotational dynamics (spec 3.3), gyroscopic sign per Q3
-        jr = -p.Jr if p.gyro_textbook else p.Jr
-        l = p.l
-        phidd = (thd * psid * (p.Iyy - p.Izz) + jr * thd * Wr + l * U2) / p.Ixx
-        thdd = (phid * psid * (p.Izz - p.Ixx) - jr * phid * Wr + l * U3) / p.Iyy
-        psidd = (phid * thd * (p.Ixx - p.Iyy) + U4) / p.Izz
+        # rotational dynamics (spec 3.3), gyroscopic sign per Q3 (jr)
+        phidd = (thd * psid * Iyy_Izz + jr * thd * Wr + l * U2) / Ixx
+        thdd = (phid * psid * Izz_Ixx - jr * phid * Wr + l * U3) / Iyy
+        psidd = (phid * thd * Ixx_Iyy + U4) / Izz
         dx = [xd, yd, z_rate, xdd, ydd, zdd, phid, thd, psid, phidd, thdd, psidd]
         return dx, U1, U2, U3, U4
 
@@ -260,10 +290,11 @@ class Plant(Model):
 
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """Outputs in the order of :attr:`outputs` (accelerations with direct feedthrough)."""
-        dx, U1, U2, U3, U4 = self._rates(x, u)
         if d[3]:  # step average of the last step (accel_output = 0; 0 at t0: at rest before)
+            U1, U2, U3, U4, _ = self._mixer(u)
             axx, ayy, azz = d[0], d[1], d[2]
         else:
+            dx, U1, U2, U3, U4 = self._rates(x, u)
             axx, ayy, azz = dx[IXD], dx[IYD], dx[IZD]
         return (x[IX], x[IY], x[IZ], x[IXD], x[IYD], x[IZD], axx, ayy, azz,
                 x[IPHI], x[ITH], x[IPSI], x[IPHID], x[ITHD], x[IPSID], U1, U2, U3, U4)

@@ -74,6 +74,7 @@ NOISE_PERIOD = 1e-3       # s (spec 3.8)
 CF_T = 2.0                # s, complementary filter, cut-off 0.5 rad/s (spec 6)
 LAG_STEP_PRODUCT = 0.2    # max h*lag_pole for the RK4 sub-step (1 ms at 200/s)
 SAMPLE_TOL = 1e-9         # fraction of the period, as base.Model
+NO_LAG = (0.0,) * 6       # the lag states' derivatives with the lag off
 # biased model of the bias procedure (spec 4.5 step 1)
 PROC_GYRO_BIAS = 0.6      # rad/s
 PROC_ACCEL_BIAS = 1.0     # m/s2
@@ -255,29 +256,27 @@ class Sensor(Model):
         return [sigma * float(rng.standard_normal()) for rng in self.rngs]
 
     # ---- the channels (written once) -----------------------------------------------------
-    def _angles(self, x: Sequence[float], u: Sequence[float]) -> tuple[float, float, float]:
-        """The angles the rotation uses: the IMU's integrals, or the plant's."""
-        if self.p.angles_from_plant:
-            return u[6], u[7], u[8]
-        return x[S_PHI], x[S_TH], x[S_PSI]
-
     def _channels(self, x: Sequence[float], noise: Sequence[float], u: Sequence[float]
                   ) -> tuple[tuple[float, ...], tuple[float, float, float]]:
-        """(six channels, the rotation's angles)."""
+        """(six channels, the rotation's angles: the IMU's integrals, or the plant's)."""
         p = self.p
-        phi, th, psi = self._angles(x, u)
-        if p.lag:
-            raw: Sequence[float] = (x[S_LAX], x[S_LAY], x[S_LAZ], x[S_LGP], x[S_LGT], x[S_LGS])
+        if p.angles_from_plant:
+            phi, th, psi = u[6], u[7], u[8]
         else:
-            a_b = world_to_body(p.rotation, phi, th, psi, (u[0], u[1], u[2]))
-            raw = (a_b[0], a_b[1], a_b[2], u[3], u[4], u[5])
+            phi, th, psi = x[S_PHI], x[S_TH], x[S_PSI]
+        if p.lag:
+            r0, r1, r2 = x[S_LAX], x[S_LAY], x[S_LAZ]
+            r3, r4, r5 = x[S_LGP], x[S_LGT], x[S_LGS]
+        else:
+            r0, r1, r2 = world_to_body(p.rotation, phi, th, psi, (u[0], u[1], u[2]))
+            r3, r4, r5 = u[3], u[4], u[5]
         ab, gb = p.Accel_bias, p.Gyro_bias
-        ax = ab + noise[0] + raw[0]
-        ay = ab + noise[1] + raw[1]
-        az = ab + noise[2] + raw[2]
-        gp = gb + noise[3] + raw[3]
-        gt = gb + noise[4] + raw[4]
-        gs = gb + noise[5] + raw[5]
+        ax = ab + noise[0] + r0
+        ay = ab + noise[1] + r1
+        az = ab + noise[2] + r2
+        gp = gb + noise[3] + r3
+        gt = gb + noise[4] + r4
+        gs = gb + noise[5] + r5
         if p.subtract:
             ax -= p.X_dot_dot_bias
             ay -= p.Y_dot_dot_bias
@@ -309,15 +308,14 @@ class Sensor(Model):
         ch, angles = self._channels(x, d[D_CUR:D_CUR + 6], u)
         if p.lag:
             k = p.lag_pole
-            phi, th, psi = angles
-            a_b = world_to_body(p.rotation, phi, th, psi, (u[0], u[1], u[2]))
-            lag = [k * (a_b[0] - x[S_LAX]), k * (a_b[1] - x[S_LAY]), k * (a_b[2] - x[S_LAZ]),
-                   k * (u[3] - x[S_LGP]), k * (u[4] - x[S_LGT]), k * (u[5] - x[S_LGS])]
+            a_b = world_to_body(p.rotation, angles[0], angles[1], angles[2], (u[0], u[1], u[2]))
+            lag: Sequence[float] = (
+                k * (a_b[0] - x[S_LAX]), k * (a_b[1] - x[S_LAY]), k * (a_b[2] - x[S_LAZ]),
+                k * (u[3] - x[S_LGP]), k * (u[4] - x[S_LGT]), k * (u[5] - x[S_LGS]))
         else:
-            lag = [0.0] * 6
+            lag = NO_LAG
         dcf_phi, dcf_th = self._cf_rates(x, ch, angles)
-        return ([u[3], u[4], u[5]] + lag
-                + [dcf_phi, dcf_th, ch[0], x[S_VX], ch[1], x[S_VY]])
+        return [u[3], u[4], u[5], *lag, dcf_phi, dcf_th, ch[0], x[S_VX], ch[1], x[S_VY]]
 
     def constrain(self, x: list) -> list:
         """Wrap the IMU's phi and theta to [-pi, pi) (psi is not wrapped; spec 3.8)."""

@@ -71,6 +71,7 @@ import dataclasses
 import functools
 import logging
 import math
+import operator
 import pickle
 import sys
 from typing import Any, Callable, ClassVar
@@ -197,7 +198,7 @@ class ComponentSlave(Fmi2Slave):
         names = {v.name: vr for vr, v in self.vars.items()}
         self._output_vr = {names[n]: j for j, n in enumerate(self._output_names)}
         self._input_vr = {names[n]: j for j, n in enumerate(self._input_names)}
-        self._get_plans: dict[tuple, list[int] | None] = {}
+        self._pickers: dict[tuple, Callable[[tuple], list[float]] | None] = {}
         self._set_plans: dict[tuple, list[int] | None] = {}
 
     # ---- registration ------------------------------------------------------------------
@@ -323,10 +324,12 @@ class ComponentSlave(Fmi2Slave):
         return get
 
     # ---- fast value access (the exchange calls of every macro step) ----------------------
+    # get_real, set_real and do_step run several times per macro step; their FMI entry-point
+    # guard (see _entry_point) is written inline, which saves the extra call of the wrapper.
     @staticmethod
     def _plan(cache: dict, vrs: Any, table: dict[int, int]) -> list[int] | None:
-        """Indices of ``vrs`` in ``table`` (outputs or inputs), None if one is not there;
-        memoised per value-reference tuple (an importer repeats the same lists)."""
+        """Indices of ``vrs`` in ``table`` (the inputs), None if one is not there; memoised
+        per value-reference tuple (an importer repeats the same lists)."""
         key = tuple(vrs)
         try:
             return cache[key]
@@ -338,44 +341,80 @@ class ComponentSlave(Fmi2Slave):
             cache[key] = plan
         return plan
 
+    def _output_picker(self, vrs: Any) -> Callable[[tuple], list[float]] | None:
+        """``pick(y) -> list``: the outputs ``vrs`` asks for, from the output tuple ``y`` (None
+        if ``vrs`` is not all outputs); memoised per value-reference tuple."""
+        key = tuple(vrs)
+        idx = [self._output_vr.get(vr) for vr in key]
+        if None in idx:
+            pick = None
+        elif idx == list(range(len(self._output_names))):
+            pick = list  # every output, in the model's order
+        elif len(idx) < 2:  # itemgetter needs two indices to return a tuple
+
+            def pick(y: tuple) -> list[float]:
+                return [y[j] for j in idx]
+        else:
+            getter = operator.itemgetter(*idx)
+
+            def pick(y: tuple) -> list[float]:
+                return list(getter(y))
+        if len(self._pickers) < MAX_VR_PLANS:
+            self._pickers[key] = pick
+        return pick
+
     def get_real(self, vrs: list[int]) -> list[float]:
         """``fmi2GetReal``: outputs from the cached output tuple by precomputed index; any
         other variable through pythonfmu's per-variable getters (same values)."""
-        idx = self._plan(self._get_plans, vrs, self._output_vr)
-        if idx is None:
-            return super().get_real(vrs)
-        y = self._y
-        if y is None:
-            y = self._y = self._compute_outputs()
-        return [y[j] for j in idx]
+        try:
+            try:
+                pick = self._pickers[tuple(vrs)]
+            except KeyError:
+                pick = self._output_picker(vrs)
+            if pick is None:
+                return super().get_real(vrs)
+            y = self._y
+            if y is None:
+                y = self._y = self._compute_outputs()
+            return pick(y)
+        except BaseException as exc:  # the entry-point guard (_entry_point), inline
+            self._before_fatal("get_real", exc)
+            raise
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         """``fmi2SetReal``: inputs into the input buffer by precomputed index (the checks of
         the per-variable setter: finite values; outputs recomputed only if a value
         changed); any other variable through pythonfmu's per-variable setters."""
-        idx = self._plan(self._set_plans, vrs, self._input_vr)
-        if idx is None:
-            super().set_real(vrs, values)
-            return
-        u = self._u
-        changed = False
-        for j, value in zip(idx, values):
-            value = float(value)
-            if value != u[j]:  # NaN always differs, so it is always checked
-                if not math.isfinite(value):
-                    self._fail(FmuInputError(
-                        f"{self.instance_name}: input {self._input_names[j]} = {value!r} "
-                        "is not a finite number"))
-                u[j] = value
-                changed = True
-        if changed:
-            self._y = None
+        try:
+            try:
+                idx = self._set_plans[tuple(vrs)]
+            except KeyError:
+                idx = self._plan(self._set_plans, vrs, self._input_vr)
+            if idx is None:
+                super().set_real(vrs, values)
+                return
+            u = self._u
+            changed = False
+            for j, value in zip(idx, values):
+                value = float(value)
+                if value != u[j]:  # NaN always differs, so it is always checked
+                    if not math.isfinite(value):
+                        self._fail(FmuInputError(
+                            f"{self.instance_name}: input {self._input_names[j]} = {value!r} "
+                            "is not a finite number"))
+                    u[j] = value
+                    changed = True
+            if changed:
+                self._y = None
+        except BaseException as exc:  # the entry-point guard (_entry_point), inline
+            self._before_fatal("set_real", exc)
+            raise
 
     # ---- model calls -------------------------------------------------------------------
     def _compute_outputs(self) -> tuple:
         m = self.model
         m.set_inputs(self._u)
-        return tuple([float(v) for v in m.output(m.t, m.x, m.d, m.u)])
+        return tuple(map(float, m.output(m.t, m.x, m.d, m.u)))
 
     def _report(self, message: str) -> None:
         """Send ``message`` to the importer's logger callback (status fmi2Error) and to the
@@ -445,17 +484,21 @@ class ComponentSlave(Fmi2Slave):
         self._initialized = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        m = self.model
-        m.set_inputs(self._u)
         try:
-            m.step(current_time, step_size)
-        except Exception as exc:  # report whatever the model raised, then re-raise it
-            self._report(f"{self.instance_name}: doStep(t={current_time!r}, h={step_size!r}) "
-                         f"failed: {type(exc).__name__}: {exc}")
-            exc.fmu_reported = True  # type: ignore[attr-defined]
+            m = self.model
+            m.set_inputs(self._u)
+            try:
+                m.step(current_time, step_size)
+            except Exception as exc:  # report whatever the model raised, then re-raise it
+                self._report(f"{self.instance_name}: doStep(t={current_time!r}, "
+                             f"h={step_size!r}) failed: {type(exc).__name__}: {exc}")
+                exc.fmu_reported = True  # type: ignore[attr-defined]
+                raise
+            self._y = None
+            return True
+        except BaseException as exc:  # the entry-point guard (_entry_point), inline
+            self._before_fatal("do_step", exc)
             raise
-        self._y = None
-        return True
 
     # ---- FMU state ---------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
@@ -559,6 +602,10 @@ FMI_ENTRY_POINTS = ("setup_experiment", "enter_initialization_mode", "exit_initi
                     "_get_fmu_state", "_set_fmu_state")
 """Methods pythonfmu's C wrapper calls on an instance (its ``PySlaveInstance``)."""
 
+GUARDED_INLINE = ("do_step", "get_real", "set_real")
+"""Entry points called every macro step: each has the guard of :func:`_entry_point` written in
+its own body (one Python call less per call), so they are not wrapped."""
+
 
 def _entry_point(method: Callable[..., Any]) -> Callable[..., Any]:
     @functools.wraps(method)
@@ -572,5 +619,6 @@ def _entry_point(method: Callable[..., Any]) -> Callable[..., Any]:
 
 
 for _name in FMI_ENTRY_POINTS:
-    setattr(ComponentSlave, _name, _entry_point(getattr(ComponentSlave, _name)))
+    if _name not in GUARDED_INLINE:
+        setattr(ComponentSlave, _name, _entry_point(getattr(ComponentSlave, _name)))
 del _name

@@ -378,7 +378,6 @@ class Master:
         row = 0
         current: str | None = None
         t = t0
-        take = np.take
         try:
             for s in self.slaves:
                 current = s.instance_name
@@ -390,6 +389,8 @@ class Master:
                 current = s.instance_name
                 s.exit_initialization_mode()
             outbuf, plans, rec_idx = self._plans()
+            # the buffer's bound ``take`` (numpy.take's Python wrapper costs ~0.7 us a call)
+            take = outbuf.take
             by_name = {p.name: p for p in plans}
             gs_plans = [by_name[n] for n in self.order]
             # ---- initial exchange: t0 outputs, then once through the Gauss-Seidel order
@@ -400,12 +401,12 @@ class Master:
             for p in gs_plans:
                 current = p.name
                 if p.set_in is not None:
-                    take(outbuf, p.src, out=p.inbuf)
+                    take(p.src, out=p.inbuf)
                     p.set_in()
                     if p.get_out is not None:
                         p.get_out()
             rec[0, 0] = t0
-            take(outbuf, rec_idx, out=rec[0, 1:])
+            take(rec_idx, out=rec[0, 1:])
             row = 1
             current = None
             progress = self.progress
@@ -422,7 +423,7 @@ class Master:
                         if k % n == 0:
                             current = name
                             if set_in is not None:
-                                take(outbuf, src, out=inbuf)
+                                take(src, out=inbuf)
                                 set_in()
                             do_step(t, hs)
                     k1 = k + 1
@@ -436,7 +437,7 @@ class Master:
                         current = name
                         if k % n == 0:
                             if set_in is not None:
-                                take(outbuf, src, out=inbuf)
+                                take(src, out=inbuf)
                                 set_in()
                             do_step(t, hs)
                         if get_out is not None and k1 % n == 0:
@@ -446,7 +447,7 @@ class Master:
                 if k1 % every == 0 or k1 == n_steps:
                     r = rec[row]
                     r[0] = t0 + k1 * h
-                    take(outbuf, rec_idx, out=r[1:])
+                    take(rec_idx, out=r[1:])
                     row += 1
                 if progress is not None and k1 % report_every == 0:
                     progress(k1 / n_steps)

@@ -486,7 +486,10 @@ class LocalSlave:
         return out
 
     def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
-        vrs = self._vrs(names)
+        """``apply()``: ``set_real`` of ``names`` from ``buf``. The value references are passed
+        as one tuple, the same object at every call (the adapter's plan memo then finds it
+        without copying or comparing it)."""
+        vrs = tuple(self._vrs(names))
         set_real, tolist, wrap = self.slave.set_real, buf.tolist, self._wrap
 
         def apply() -> None:
@@ -497,14 +500,28 @@ class LocalSlave:
         return apply
 
     def bind_outputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
-        vrs = self._vrs(names)
-        get_real, wrap = self.slave.get_real, self._wrap
+        """``fetch()``: ``get_real`` of ``names`` into ``buf``. A contiguous native float64
+        buffer is filled with :meth:`struct.Struct.pack_into` (a copy of the C doubles, about
+        twice as fast as numpy's conversion of a short list), any other with ``buf[:] = ``."""
+        import struct
 
-        def fetch() -> None:
-            try:
-                buf[:] = get_real(vrs)
-            except Exception as exc:
-                raise wrap("get_real", exc) from exc
+        vrs = tuple(self._vrs(names))  # one object at every call, as in bind_inputs
+        get_real, wrap = self.slave.get_real, self._wrap
+        if buf.dtype == np.float64 and buf.dtype.isnative and buf.flags.c_contiguous \
+                and buf.flags.writeable:
+            pack_into = struct.Struct(f"@{len(vrs)}d").pack_into
+
+            def fetch() -> None:
+                try:
+                    pack_into(buf, 0, *get_real(vrs))
+                except Exception as exc:
+                    raise wrap("get_real", exc) from exc
+        else:
+            def fetch() -> None:
+                try:
+                    buf[:] = get_real(vrs)
+                except Exception as exc:
+                    raise wrap("get_real", exc) from exc
         return fetch
 
     def do_step(self, t: float, h: float) -> None:
