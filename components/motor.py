@@ -69,7 +69,8 @@ from .base import Model, Port
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices",
-           "REGIME_INTERIOR", "REGIME_FIXED_V", "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY", "SUPPLY_FIXED", "SUPPLY_UNLIMITED"]
+           "REGIME_INTERIOR", "REGIME_FIXED_V", "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY",
+           "SUPPLY_FIXED", "SUPPLY_UNLIMITED"]
 
 LOOP_SPEED = 0        # proportional (or PI) speed loop, spec 3.5.1 / 4.2 loop 3
 LOOP_OPEN = 1         # applied voltage = v_cmd, spec 3.5.3

@@ -38,8 +38,9 @@ Outputs: the states and accelerations, then U1..U4. By default (``accel_output``
 the accelerations after a step are the step average (v(t+h) - v(t))/h, and 0 at t0 (the vehicle
 rests before the start), which the downstream dead-reckoning integrators need (see
 :meth:`Plant.step`); with ``accel_output`` = instantaneous they are the right-hand side at the
-current state and inputs (direct feedthrough from omega_i). The reported z_ddot is the derivative of the Z_dot state
-as integrated (with ``limit_z_dot`` it is 0 while the windup is suppressed).
+current state and inputs (direct feedthrough from omega_i). The reported z_ddot is the
+derivative of the Z_dot state as integrated (with ``limit_z_dot`` it is 0 while the windup is
+suppressed).
 
 Stepping: classical RK4 with ``max_substep`` = 1 ms (spec 10.1's table is met to better than
 1e-7 relative at h = 1 ms; the plant has no stiff dynamics).

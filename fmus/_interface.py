@@ -1,21 +1,24 @@
-"""The one generic FMI 2.0 co-simulation adapter: any ``components.base.Model`` as a pythonfmu slave.
+"""The one generic FMI 2.0 co-simulation adapter: any ``components.base.Model`` as a pythonfmu
+slave.
 
 A concrete FMU is a five-line subclass that sets :attr:`ComponentSlave.model_class`
 (``fmus/motor_fmu.py`` and its siblings). Everything else is generated here from the model's
-class attributes and its ``Params`` field metadata (``components.units.si``/``switch``/``choice``):
+class attributes and its ``Params`` field metadata (``components.units.si``, ``switch``,
+``choice``):
 
-========================  ===========  ====================  ==========================================
-model item                causality    variability           value lives in
-========================  ===========  ====================  ==========================================
-``Params`` field          parameter    fixed (``Kp_*``,      the model's ``Params`` (pending changes
-                                       ``Ki_*``, ``Kd_*``:   applied at exitInitializationMode)
-                                       tunable)
-``Model.inputs`` port     input        continuous            an input buffer (the model's ``u`` at
-                                                             every ``doStep``), start = ``Port.start``
-``Model.outputs`` port    output       continuous            ``Model.output(t, x, d, u)``, cached
-``state_names``           local        continuous            ``Model.x``
-``discrete_names``        local        discrete              ``Model.d``
-========================  ===========  ====================  ==========================================
+====================  =========  ==================  =========================================
+model item            causality  variability         value lives in
+====================  =========  ==================  =========================================
+``Params`` field      parameter  fixed (``Kp_*``,    the model's ``Params`` (pending changes
+                                 ``Ki_*``, ``Kd_*``: applied at exitInitializationMode)
+                                 tunable)
+``Model.inputs``      input      continuous          an input buffer (the model's ``u`` at
+port                                                 every ``doStep``), start = ``Port.start``
+``Model.outputs``     output     continuous          ``Model.output(t, x, d, u)``, cached
+port
+``state_names``       local      continuous          ``Model.x``
+``discrete_names``    local      discrete            ``Model.d``
+====================  =========  ==================  =========================================
 
 A state keeps its own name unless a parameter or port has it; it is then ``state.<name>`` (or
 ``discrete.<name>``). Discrete states take their units from the model's optional
@@ -122,12 +125,16 @@ def _project_version() -> str | None:
 
 
 def _first_line(text: str | None) -> str | None:
+    """The summary of a docstring: its first paragraph, on one line (a summary that wraps
+    over two source lines stays whole)."""
     if not text:
         return None
+    summary: list[str] = []
     for line in text.strip().splitlines():
-        if line.strip():
-            return line.strip()
-    return None
+        if not line.strip():
+            break
+        summary.append(line.strip())
+    return " ".join(summary) or None
 
 
 def _hold_module_dict(module_name: str) -> None:
