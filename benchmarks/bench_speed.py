@@ -82,9 +82,14 @@ def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
         (work / "fmus").symlink_to(Path(fmu_dir).resolve(), target_is_directory=True)
         t = time.perf_counter()
         ex = CosimExecution.from_ssp_file(ssp_path=str(work / "ssp" / "quadcopter.ssd"))
+        # timed without an observer: libcosim's last-value observer reads every variable of
+        # every slave after each step, which halves its speed (measured: 1.4x -> 1.0x real
+        # time); it is added for the last step only, to read the final values
+        n_steps = int(round(horizon / STEP))
+        ok = ex.simulate_until(target_time=(n_steps - 1) * 1_000_000)
         obs = CosimObserver.create_last_value()
         ex.add_observer(obs)
-        ok = ex.simulate_until(target_time=int(round(horizon / STEP)) * 1_000_000)
+        ok = ex.simulate_until(target_time=n_steps * 1_000_000) and ok
         result["wall"] = time.perf_counter() - t
         index = {s.name.decode(): s.index for s in ex.slave_infos()}
         refs = {v.name.decode(): v.reference for v in ex.slave_variables(index["plant"])}
