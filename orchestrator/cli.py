@@ -372,7 +372,8 @@ COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], str]] = {
                    "archive for other SSP tools"),
 }
 #: modules that may add subcommands with ``register(subparsers)``
-OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep", "orchestrator.truth")
+OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep", "orchestrator.truth",
+                            "orchestrator.compare")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -37,3 +37,7 @@ def test_in_process_csv_equals_fmi_csv(fmu_dir: Path, tmp_path: Path, algorithm:
     assert fmi.dtype.names == local.dtype.names
     assert np.array_equal(fmi.view(np.float64), local.view(np.float64))
     assert fmi_csv.read_bytes() == local_csv.read_bytes()
+    # and the regression check a user would run says the same: zero tolerance passes
+    from orchestrator.cli import main
+
+    assert main(["compare", str(fmi_csv), str(local_csv), "--tolerance", "0"]) == 0

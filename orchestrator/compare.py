@@ -1,0 +1,200 @@
+"""``quadsim compare``: two result files side by side.
+
+The questions it answers are the ones of the workflows the project supports: did my swapped
+component change the flight, and where; how far is the co-simulation from ``quadsim truth``;
+does the in-process path still equal the FMI path; did a change of the code move any result
+(``--tolerance`` makes it a regression check with an exit status).
+
+B is compared on A's time grid: directly when the grids are equal, else linearly interpolated
+inside the common time span (the report says which). For every common column the largest
+absolute difference, where it occurs and the RMS difference are computed; the flight metrics
+of :mod:`orchestrator.metrics` are computed for both runs when their columns are there, and an
+overlay plot and a difference plot of the main flight variables are written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = ["Difference", "align", "differences", "metrics_table", "plot_compare", "register"]
+
+#: the flight variables shown first in the report and drawn in the plots, when present
+KEY_COLUMNS = ("plant.z", "plant.x", "plant.y", "plant.phi", "plant.theta", "plant.psi",
+               "battery.v_batt", "battery.soc", "motor1.omega", "controller.thrust_cmd")
+#: grids whose times agree to this (s) are the same grid
+TIME_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Difference:
+    """B - A for one column on the common grid."""
+
+    column: str
+    max_abs: float    # largest |B - A|
+    at_time: float    # s, where it occurs (first occurrence)
+    rms: float        # root mean square of B - A
+
+    @property
+    def identical(self) -> bool:
+        return self.max_abs == 0.0
+
+
+def align(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
+    """A's time grid (restricted to the span both cover), B's common columns on it, and how.
+
+    Returns ``(t, b_on_t, how)`` with ``how`` = ``"same grid"`` or ``"B interpolated"``."""
+    ta, tb = np.asarray(a["time"], float), np.asarray(b["time"], float)
+    common = [n for n in a.dtype.names if n != "time" and n in b.dtype.names]
+    if ta.shape == tb.shape and np.allclose(ta, tb, rtol=0.0, atol=TIME_TOL):
+        return ta, {n: np.asarray(b[n], float) for n in common}, "same grid"
+    lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
+    if not hi >= lo:
+        raise ValueError(f"the runs share no time span (A: {ta[0]:g}..{ta[-1]:g} s, "
+                         f"B: {tb[0]:g}..{tb[-1]:g} s)")
+    keep = (ta >= lo - TIME_TOL) & (ta <= hi + TIME_TOL)
+    t = ta[keep]
+    return t, {n: np.interp(t, tb, np.asarray(b[n], float)) for n in common}, "B interpolated"
+
+
+def differences(a: np.ndarray, b: np.ndarray) -> tuple[list[Difference], str]:
+    """:class:`Difference` of every common column (A's column order) and the alignment used."""
+    t, b_on, how = align(a, b)
+    ta = np.asarray(a["time"], float)
+    keep = np.isin(ta, t)
+    out = []
+    for name, bv in b_on.items():
+        d = bv - np.asarray(a[name], float)[keep]
+        if d.size == 0:
+            continue
+        k = int(np.nanargmax(np.abs(d))) if np.isfinite(d).any() else 0
+        out.append(Difference(name, float(abs(d[k])), float(t[k]),
+                              float(np.sqrt(np.nanmean(d * d)))))
+    return out, how
+
+
+def metrics_table(a: np.ndarray, b: np.ndarray) -> list[tuple[str, Any, Any]]:
+    """``(metric, A, B)`` for every flight metric both runs have the columns for."""
+    from .metrics import flight_metrics
+
+    if "plant.z" not in a.dtype.names or "plant.z" not in b.dtype.names:
+        return []
+    ma, mb = flight_metrics(a), flight_metrics(b)
+    return [(k, ma[k], mb[k]) for k in ma]
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, float) and math.isnan(v):
+        return "-"
+    return f"{v:.6g}"
+
+
+def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple],
+                 labels: tuple[str, str]) -> list[str]:
+    la, lb = labels
+    same = [d for d in diffs if d.identical]
+    lines = [f"{len(diffs)} common columns ({how}); {len(same)} identical"]
+    shown = [d for d in diffs if d.column in KEY_COLUMNS]
+    shown += sorted((d for d in diffs if d.column not in KEY_COLUMNS and not d.identical),
+                    key=lambda d: -d.max_abs)[:10]
+    if shown:
+        lines += ["", f"| column | max |{lb} - {la}| | at t [s] | RMS |", "|---|---|---|---|"]
+        lines += [f"| {d.column} | {d.max_abs:.4g} | {d.at_time:.6g} | {d.rms:.4g} |"
+                  for d in shown]
+    if metrics:
+        lines += ["", f"| metric | {la} | {lb} |", "|---|---|---|"]
+        lines += [f"| {k} | {_fmt(va)} | {_fmt(vb)} |" for k, va, vb in metrics]
+    return lines
+
+
+def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
+                 labels: tuple[str, str]) -> list[Path]:
+    """``compare_overlay.png`` (A solid, B dashed) and ``compare_difference.png`` (B - A) of
+    the :data:`KEY_COLUMNS` both runs have; returns the files written."""
+    from .plots import _plt, _save
+
+    t, b_on, _how = align(a, b)
+    cols = [c for c in KEY_COLUMNS if c in b_on]
+    if not cols:
+        return []
+    plt = _plt()
+    keep = np.isin(np.asarray(a["time"], float), t)
+    files = []
+    for stem, diff in (("compare_overlay", False), ("compare_difference", True)):
+        fig, axes = plt.subplots(len(cols), 1, figsize=(9, 1.9 * len(cols)), sharex=True,
+                                 squeeze=False)
+        for ax, c in zip(axes[:, 0], cols):
+            av = np.asarray(a[c], float)[keep]
+            if diff:
+                ax.plot(t, b_on[c] - av, color="tab:purple", lw=1.0)
+                ax.set_ylabel(f"d {c}", fontsize=8)
+            else:
+                ax.plot(t, av, color="tab:blue", lw=1.2, label=labels[0])
+                ax.plot(t, b_on[c], "--", color="tab:orange", lw=1.2, label=labels[1])
+                ax.set_ylabel(c, fontsize=8)
+                ax.legend(loc="upper right", fontsize=7)
+            ax.grid(True, alpha=0.3)
+        axes[-1, 0].set_xlabel("time [s]")
+        axes[0, 0].set_title(f"{labels[1]} - {labels[0]}" if diff
+                             else f"{labels[0]} vs {labels[1]}")
+        files.append(_save(fig, Path(out_dir) / f"{stem}.png"))
+    return files
+
+
+# --------------------------------------------------------------------------------------------
+# command line
+# --------------------------------------------------------------------------------------------
+def register(subparsers: Any) -> None:
+    """Add ``quadsim compare A.csv B.csv``."""
+    parser = subparsers.add_parser(
+        "compare", help="compare two result CSVs (differences, metrics, overlay plots)",
+        description="Compare two result files: the largest and RMS difference of every common "
+                    "column (B on A's time grid), the flight metrics of both, and overlay and "
+                    "difference plots of the main flight variables.")
+    parser.add_argument("a", type=Path, metavar="A.csv", help="reference run")
+    parser.add_argument("b", type=Path, metavar="B.csv", help="compared run")
+    parser.add_argument("--labels", default=None, metavar="A,B",
+                        help="names in the report and plots (default: the file stems)")
+    parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
+                        help="folder for compare_overlay.png and compare_difference.png")
+    parser.add_argument("--tolerance", type=float, default=None, metavar="X",
+                        help="exit status 1 if any common column differs by more than X "
+                             "(a regression check)")
+    parser.set_defaults(execute=_execute)
+
+
+def _execute(args: argparse.Namespace) -> int:
+    import logging
+
+    from .results import read_csv
+
+    logger = logging.getLogger("quadsim")
+    a, b = read_csv(args.a), read_csv(args.b)
+    labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
+    if len(labels) != 2 or labels[0] == labels[1]:
+        labels = (f"A ({args.a.name})", f"B ({args.b.name})")
+    try:
+        diffs, how = differences(a, b)
+    except ValueError as exc:
+        logger.error("compare: %s", exc)
+        return 1
+    for line in report_lines(diffs, how, metrics_table(a, b), labels):
+        sys.stdout.write(line + "\n")
+    if args.plots is not None:
+        for path in plot_compare(a, b, args.plots, labels):
+            logger.info("plot written: %s", path)
+    if args.tolerance is not None:
+        worst = max(diffs, key=lambda d: d.max_abs, default=None)
+        if worst is not None and not worst.max_abs <= args.tolerance:
+            logger.error("compare: %s differs by %.4g at t = %.6g s (tolerance %g)",
+                         worst.column, worst.max_abs, worst.at_time, args.tolerance)
+            return 1
+    return 0

@@ -1,0 +1,101 @@
+"""``quadsim compare`` (orchestrator.compare) on results with closed-form differences."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator import compare
+from orchestrator.cli import main
+
+BUMP = 0.25       # height of the Gaussian bump added to B
+BUMP_AT = 1.0     # s
+BUMP_WIDTH = 0.1  # s
+
+
+def _array(t: np.ndarray, **cols: np.ndarray) -> np.ndarray:
+    out = np.zeros(t.size, dtype=[("time", "f8")] + [(k, "f8") for k in cols])
+    out["time"] = t
+    for k, v in cols.items():
+        out[k] = v
+    return out
+
+
+def _write(path: Path, data: np.ndarray) -> Path:
+    names = ",".join(data.dtype.names)
+    rows = np.column_stack([data[n] for n in data.dtype.names])
+    np.savetxt(path, rows, delimiter=",", header=names, comments="", fmt="%.17g")
+    return path
+
+
+def _pair():
+    t = np.round(np.arange(0, 2001) * 1e-3, 12)  # 0..2 s on the 1 ms grid (1.0 is on it)
+    x = np.sin(t)
+    bump = BUMP * np.exp(-((t - BUMP_AT) / BUMP_WIDTH) ** 2)
+    return (_array(t, **{"plant.y": x, "battery.soc": t}),
+            _array(t, **{"plant.y": x + bump, "battery.soc": t}))
+
+
+def test_same_grid_differences_are_the_closed_form():
+    a, b = _pair()
+    diffs, how = compare.differences(a, b)
+    assert how == "same grid"
+    d = {x.column: x for x in diffs}
+    assert d["battery.soc"].identical and d["battery.soc"].rms == 0.0
+    # the bump's peak is on the grid: exact up to the rounding of sin(t) + bump - sin(t)
+    bumped = d["plant.y"]
+    assert bumped.max_abs == pytest.approx(BUMP, abs=1e-15) and bumped.at_time == BUMP_AT
+    # mean square over the 2001 samples = integral of BUMP^2 exp(-2 ((t - 1)/w)^2), which is
+    # BUMP^2 w sqrt(pi/2), over 2001 * 1 ms (the tails beyond [0, 2] are exp(-200); the
+    # rectangle rule on this smooth bump is exact to far below the 1e-9 asked)
+    rms = math.sqrt(BUMP ** 2 * BUMP_WIDTH * math.sqrt(math.pi / 2) / (2001 * 1e-3))
+    assert bumped.rms == pytest.approx(rms, rel=1e-9)
+
+
+def test_other_grid_is_interpolated_inside_the_common_span():
+    ta = np.round(np.arange(0, 2001) * 1e-3, 12)
+    tb = np.round(np.arange(0, 3001) * 0.5e-3, 12)  # 0..1.5 s at 0.5 ms
+    a = _array(ta, y=2 * ta + 1)
+    b = _array(tb, y=2 * tb + 1)  # linear: interpolation is exact
+    t, on_a, how = compare.align(a, b)
+    assert how == "B interpolated" and t[0] == 0.0 and t[-1] == 1.5 and t.size == 1501
+    np.testing.assert_allclose(on_a["y"], 2 * t + 1, rtol=0, atol=1e-14)
+    (d,), _ = compare.differences(a, b)
+    assert d.max_abs <= 1e-14
+
+
+def test_runs_without_a_common_span_are_an_error():
+    a = _array(np.array([0.0, 1.0]), y=np.zeros(2))
+    b = _array(np.array([2.0, 3.0]), y=np.zeros(2))
+    with pytest.raises(ValueError, match="share no time span"):
+        compare.align(a, b)
+
+
+def test_flight_metrics_of_both_runs():
+    """First-order climbs z = -(1 - exp(-t/tau)) to z_ref = -1 m: 10-90 % rise time
+    tau*ln 9 (1 ms interpolation error < 1e-5 s, as in test_sweep)."""
+    t = np.round(np.arange(0, 10001) * 1e-3, 12)
+    runs = [_array(t, **{"plant.z": -(1 - np.exp(-t / tau)), "pilot.z_ref": -np.ones_like(t)})
+            for tau in (0.2, 0.4)]
+    rows = {k: (va, vb) for k, va, vb in compare.metrics_table(*runs)}
+    assert rows["altitude_rise_time"][0] == pytest.approx(0.2 * math.log(9), abs=1e-5)
+    assert rows["altitude_rise_time"][1] == pytest.approx(0.4 * math.log(9), abs=1e-5)
+
+
+def test_cli_report_plots_and_tolerance(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                        caplog: pytest.LogCaptureFixture) -> None:
+    a, b = _pair()
+    pa, pb = _write(tmp_path / "ref.csv", a), _write(tmp_path / "new.csv", b)
+    assert main(["compare", str(pa), str(pb), "--plots", str(tmp_path / "p"),
+                 "--tolerance", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "2 common columns (same grid); 1 identical" in out
+    assert "| plant.y | 0.25 | 1 |" in out
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == [
+        "compare_difference.png", "compare_overlay.png"]
+    # the bump exceeds a tighter tolerance: exit status 1, the column and time named
+    assert main(["compare", str(pa), str(pb), "--tolerance", "0.1"]) == 1
+    assert "plant.y differs by 0.25 at t = 1 s (tolerance 0.1)" in caplog.text
