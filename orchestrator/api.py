@@ -117,6 +117,23 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
                                ", ".join(stale[:3]), path.parent)
 
 
+def causal_order(system_name: str, system: System) -> list[str] | None:
+    """The Gauss-Seidel order of a project system (``orchestrator.sspgen.SYSTEMS``: the
+    thesis's causal signal flow) for ``system``, when ``system`` has exactly its instances:
+    the scenario's own SSD, a user's copy of it with a component swapped, or its ``.ssp``
+    archive all run in the same order, hence to the same results. None for any other system
+    (the master then sorts its connection graph)."""
+    from .sspgen import SYSTEMS
+
+    candidates = [SYSTEMS[system_name]] if system_name in SYSTEMS else []
+    candidates += [spec for name, spec in SYSTEMS.items() if name != system_name]
+    names = set(system.components)
+    for spec in candidates:
+        if spec.order and set(spec.instances) == names and set(spec.order) == names:
+            return list(spec.order)
+    return None
+
+
 def prepare_fmus(scenario_name: str | None = None, fmu_dir: str | Path | None = None,
                  ssd: str | Path | None = None) -> dict[str, Path]:
     """Build the project FMUs a scenario needs that are missing or stale, now; returns
@@ -411,16 +428,12 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         decimation = system.decimation(h)
         label = f"{sc.name} ({'in-process' if in_process else 'FMI'})"
         reporter = _Progress(label, t_stop) if progress is True else (progress or None)
-        from .sspgen import SYSTEMS
-        spec = SYSTEMS.get(sc.system) if ssd is None else None
+        causal = causal_order(sc.system, system)
         order = None
-        if spec is not None and spec.order:
-            order = list(spec.order) + [s.instance_name for s in slaves
-                                        if s.instance_name not in spec.order]
-            order = ["signals"] + order if "signals" in order[-1:] else order
-            if "signals" in order:
-                order.remove("signals")
-                order.insert(0, "signals")
+        if causal:
+            # the scheduled-input source first, then the causal order
+            order = ["signals"] if any(s.instance_name == "signals" for s in slaves) else []
+            order += causal
         master = Master(slaves, connections, h, algorithm=algorithm, decimation=decimation,
                         order=order,
                         start_values={k: v for k, v in values.items()}, record=record,

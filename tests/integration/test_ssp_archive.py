@@ -69,9 +69,13 @@ def test_fmpy_reads_the_archive(archive: Path) -> None:
     assert len(ssd.system.connections) == len(loose.connections)
 
 
-def test_running_the_archive_equals_running_the_files(archive: Path, fmu_dir: Path) -> None:
-    loose = simulate("closed_loop", stop_time=0.4, algorithm="jacobi", fmu_dir=fmu_dir)
-    packed = simulate("closed_loop", stop_time=0.4, algorithm="jacobi", ssd=archive)
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_running_the_archive_equals_running_the_files(archive: Path, fmu_dir: Path,
+                                                      algorithm: str) -> None:
+    """Gauss-Seidel included: the archive has the scenario system's instances, so it runs in
+    that system's causal order (api.causal_order), not in a graph-sorted one."""
+    loose = simulate("closed_loop", stop_time=0.4, algorithm=algorithm, fmu_dir=fmu_dir)
+    packed = simulate("closed_loop", stop_time=0.4, algorithm=algorithm, ssd=archive)
     assert packed.dtype.names == loose.dtype.names
     assert float(loose["motor1.omega"][-1]) > 1000.0  # the loop spun up
     for name in loose.dtype.names:
