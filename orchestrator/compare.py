@@ -186,6 +186,10 @@ def _execute(args: argparse.Namespace) -> int:
     except ValueError as exc:
         logger.error("compare: %s", exc)
         return 1
+    if not diffs:
+        logger.error("compare: %s and %s have no column in common besides time", args.a.name,
+                     args.b.name)
+        return 1
     for line in report_lines(diffs, how, metrics_table(a, b), labels):
         sys.stdout.write(line + "\n")
     if args.plots is not None:

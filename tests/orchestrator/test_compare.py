@@ -99,3 +99,12 @@ def test_cli_report_plots_and_tolerance(tmp_path: Path, capsys: pytest.CaptureFi
     # the bump exceeds a tighter tolerance: exit status 1, the column and time named
     assert main(["compare", str(pa), str(pb), "--tolerance", "0.1"]) == 1
     assert "plant.y differs by 0.25 at t = 1 s (tolerance 0.1)" in caplog.text
+
+
+def test_files_without_common_columns_are_an_error(tmp_path: Path,
+                                                   caplog: pytest.LogCaptureFixture) -> None:
+    t = np.array([0.0, 1.0])
+    pa = _write(tmp_path / "a.csv", _array(t, **{"plant.z": t}))
+    pb = _write(tmp_path / "b.csv", _array(t, **{"motor.omega": t}))
+    assert main(["compare", str(pa), str(pb)]) == 1
+    assert "a.csv and b.csv have no column in common besides time" in caplog.text
