@@ -237,13 +237,13 @@ def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
                         "and of DIR are checked against them. An .ssp archive instead checks "
                         "the archive: its FMUs and its SystemStructure.ssd")
     parser.add_argument("--ssd", type=Path, action="append", default=[], metavar="FILE",
-                        help="check this system file (.ssd or .ssp) instead of the SSDs of ssp/ "
-                        "and DIR (repeatable); its FMUs are matched by file name in DIR when "
-                        "there, else taken from the file's own paths")
+                        help="check this system file (.ssd or .ssp) and the FMUs it names, "
+                        "instead of the SSDs of ssp/ (repeatable); with DIR, DIR's FMUs of the "
+                        "same file names stand in for the file's own")
     parser.set_defaults(execute=run_validate)
 
 
-def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
+def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
                       ssds: Sequence[Path] = ()) -> list[str]:
     """Every problem of the FMUs in ``fmu_dir`` and the .ssd files in ``ssd_dirs`` (and the
     system files or ``.ssp`` archives ``ssds``).
@@ -260,8 +260,8 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
     from orchestrator.system import check, model_description_of, read_ssd
 
     problems: list[str] = []
-    fmus = sorted(fmu_dir.glob("*.fmu"))
-    if not fmus:
+    fmus = sorted(fmu_dir.glob("*.fmu")) if fmu_dir is not None else []
+    if fmu_dir is not None and not fmus:
         problems.append(f"{fmu_dir}: no .fmu files (run 'quadsim build')")
     validated: set[Path] = set()
 
@@ -277,8 +277,9 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
         validate(fmu)
     by_name = {f.name: f for f in fmus}
     seen: set[Path] = set()
-    logger.info("%s: %d FMU(s) validated with fmpy, %d problem(s)", fmu_dir, len(fmus),
-                len(problems))
+    if fmu_dir is not None:
+        logger.info("%s: %d FMU(s) validated with fmpy, %d problem(s)", fmu_dir, len(fmus),
+                    len(problems))
     files = [ssd for folder in ssd_dirs for ssd in sorted(folder.glob("*.ssd"))] + list(ssds)
     for ssd in files:
         if ssd.resolve() in seen:
@@ -309,15 +310,27 @@ def validate_problems(fmu_dir: Path, ssd_dirs: Sequence[Path],
 def run_validate(args: argparse.Namespace) -> int:
     from fmus.build import FMU_DIR
 
-    fmu_dir = args.dir if args.dir is not None else FMU_DIR
-    if fmu_dir.suffix.lower() == ".ssp" and not fmu_dir.is_dir():
-        from orchestrator.ssparchive import RESOURCES, extract_ssp
+    from orchestrator.ssparchive import RESOURCES, extract_ssp
 
-        unpacked = extract_ssp(fmu_dir).parent
-        problems = validate_problems(unpacked / RESOURCES, [], [fmu_dir])
+    def archive(path: Path) -> list[str]:  # its own FMUs and its SystemStructure.ssd
+        return validate_problems(extract_ssp(path).parent / RESOURCES, [], [path])
+
+    def is_archive(path: Path) -> bool:
+        return path.suffix.lower() == ".ssp" and not path.is_dir()
+
+    if args.dir is not None and is_archive(args.dir):
+        problems = archive(args.dir)
     elif args.ssd:
-        problems = validate_problems(fmu_dir, [], args.ssd)
+        # each file with the FMUs it names (what `quadsim run --ssd` loads), unless DIR is
+        # given: then DIR's FMUs of the same file names stand in for them
+        problems = []
+        for ssd in args.ssd:
+            if is_archive(ssd):
+                problems += archive(ssd)
+            else:
+                problems += validate_problems(args.dir, [], [ssd])
     else:
+        fmu_dir = args.dir if args.dir is not None else FMU_DIR
         problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
     for p in problems:
         sys.stdout.write(p + "\n")
@@ -345,17 +358,32 @@ def add_export_ssp_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_export_ssp(args: argparse.Namespace) -> int:
-    from orchestrator.api import ensure_fmus, fmu_paths
+    from orchestrator.api import ensure_fmus, fmu_paths, foreign_components
+    from orchestrator.slaves import read_description
     from orchestrator.ssparchive import write_ssp
-    from orchestrator.system import read_ssd
+    from orchestrator.system import check, read_ssd
 
     ssd = args.ssd if args.ssd is not None else SSP_DIR / "quadcopter.ssd"
     system = read_ssd(ssd)
     paths = fmu_paths(system, args.fmu_dir)
     ensure_fmus(paths, args.fmu_dir)
     out = args.out if args.out is not None else Path("results") / f"{ssd.stem}.ssp"
-    path = write_ssp(out, ssd, paths, args.params)
-    logger.info("wrote %s (%d components, %.1f MiB)", path, len(system.components),
+    if out.is_dir():
+        out = out / f"{ssd.stem}.ssp"
+    inputs = {ssd.resolve(), *(Path(p).resolve() for p in paths.values()),
+              *(p.resolve() for p in system.parameter_sources),
+              *(Path(p).resolve() for p in args.params)}
+    if out.resolve() in inputs:
+        raise UsageError(f"--out {out} is one of the files being packed")
+    descriptions = {name: read_description(path, name) for name, path in paths.items()}
+
+    def sound(packed: Any) -> None:  # what `quadsim run --ssd` checks before it loads FMUs
+        check(packed, descriptions, check_files=False,
+              foreign=foreign_components(descriptions))
+
+    path = write_ssp(out, ssd, paths, args.params, check=sound)
+    n = len(system.components)
+    logger.info("wrote %s (%d component%s, %.1f MiB)", path, n, "" if n == 1 else "s",
                 path.stat().st_size / 2**20)
     return EXIT_OK
 

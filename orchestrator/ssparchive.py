@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import zipfile
 from pathlib import Path, PurePosixPath
-from typing import Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from lxml import etree
 
@@ -33,8 +33,8 @@ _archives = ExtractionCache("quadsim_ssp_")
 
 
 def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
-              fmus: Mapping[str, str | os.PathLike], params: Sequence[str | os.PathLike] = ()
-              ) -> Path:
+              fmus: Mapping[str, str | os.PathLike], params: Sequence[str | os.PathLike] = (),
+              check: Callable[[Any], None] | None = None) -> Path:
     """Write the SSP archive ``out`` for the system file ``ssd``.
 
     Parameters
@@ -48,6 +48,10 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
     params : sequence of path-like
         further ``.ssv`` files, bound to the whole system after the SSD's own bindings (later
         bindings take precedence)
+    check : callable, optional
+        called with the archive's :class:`orchestrator.system.System` as read back, before
+        the archive replaces ``out``; raising refuses the archive (``quadsim export-ssp``
+        checks every connection and parameter against the FMUs, as ``quadsim run`` does)
 
     Returns
     -------
@@ -63,6 +67,8 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
 
     ssd = Path(ssd)
     out = Path(out)
+    if out.suffix.lower() != ".ssp":
+        raise SspError(f"{out}: an SSP archive's name ends in .ssp")
     read_ssd(ssd)  # the loose system must be sound before it is packed
     tree = etree.parse(str(ssd))
     root = tree.getroot()
@@ -119,7 +125,10 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
                 # FMUs are ZIP files already: stored as they are
                 method = zipfile.ZIP_STORED if path.suffix == ".fmu" else zipfile.ZIP_DEFLATED
                 zf.write(path, name, compress_type=method)
-        read_ssd(extract_ssp(tmp, label=out.name))  # what was written reads back
+        packed = read_ssd(extract_ssp(tmp, label=out.name))  # what was written reads back
+        packed.label = f"{out.name}/{ARCHIVE_SSD}"
+        if check is not None:
+            check(packed)
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

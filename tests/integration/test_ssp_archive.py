@@ -168,3 +168,29 @@ def test_validate_checks_an_archive(archive: Path, tmp_path: Path,
     out = capsys.readouterr().out.strip().splitlines()
     assert out == ["broken.ssp/SystemStructure.ssd: Connection plant.x -> motor1.v_cmd: "
                    "unit 'm' != 'V'"]
+
+
+def test_export_refuses_what_would_not_run(fmu_dir: Path, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture) -> None:
+    """The archive is checked as `quadsim run` checks a system before it writes anything: a
+    parameter set for components the system does not have is refused, as are an --out that
+    is not an .ssp and an --out that is one of the packed files; an --out folder gets
+    <system>.ssp inside."""
+    out = tmp_path / "plant_si.ssp"
+    status = main(["export-ssp", "--ssd", str(SSP_DIR / "plant.ssd"), "--fmu-dir", str(fmu_dir),
+                   "--params", str(SSP_DIR / "quadcopter_si.ssv"), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert status == EXIT_FAILURE and not out.exists()
+    assert "plant_si.ssp/SystemStructure.ssd: Parameter 'pilot." in err
+    assert main(["export-ssp", "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "x.ssd")]) \
+        == EXIT_FAILURE
+    assert "an SSP archive's name ends in .ssp" in capsys.readouterr().err
+    ssv = tmp_path / "mine.ssv"
+    ssv.write_bytes((SSP_DIR / "quadcopter_si.ssv").read_bytes())
+    assert main(["export-ssp", "--fmu-dir", str(fmu_dir), "--params", str(ssv), "--out",
+                 str(ssv)]) == 2
+    assert "is one of the files being packed" in capsys.readouterr().err
+    folder = tmp_path / "into"
+    folder.mkdir()
+    assert main(["export-ssp", "--fmu-dir", str(fmu_dir), "--out", str(folder)]) == EXIT_OK
+    assert [p.name for p in folder.iterdir()] == ["quadcopter.ssp"]
