@@ -23,13 +23,16 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["Difference", "align", "differences", "metrics_table", "plot_compare", "register"]
+__all__ = ["Difference", "align", "span", "differences", "metrics_table", "plot_compare",
+           "register"]
 
 #: the flight variables shown first in the report and drawn in the plots, when present
 KEY_COLUMNS = ("plant.z", "plant.x", "plant.y", "plant.phi", "plant.theta", "plant.psi",
                "battery.v_batt", "battery.soc", "motor1.omega", "controller.thrust_cmd")
 #: grids whose times agree to this (s) are the same grid
 TIME_TOL = 1e-9
+#: rows of the report besides the key columns (the most different ones)
+MAX_OTHER_ROWS = 10
 
 
 @dataclass(frozen=True)
@@ -49,18 +52,32 @@ class Difference:
 def align(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
     """A's time grid (restricted to the span both cover), B's common columns on it, and how.
 
-    Returns ``(t, b_on_t, how)`` with ``how`` = ``"same grid"`` or ``"B interpolated"``."""
+    Returns ``(t, b_on_t, how)``; ``how`` is ``"same grid"`` when B has A's instants on the
+    common span (a shorter run of the same step included), else ``"B interpolated"``.
+    Raises ValueError for a run without rows or without a common time span."""
+    for name, run in (("A", a), ("B", b)):
+        if "time" not in (run.dtype.names or ()):
+            raise ValueError(f"{name} has no 'time' column")
+        if run.size == 0:
+            raise ValueError(f"{name} has no rows")
     ta, tb = np.asarray(a["time"], float), np.asarray(b["time"], float)
     common = [n for n in a.dtype.names if n != "time" and n in b.dtype.names]
-    if ta.shape == tb.shape and np.allclose(ta, tb, rtol=0.0, atol=TIME_TOL):
-        return ta, {n: np.asarray(b[n], float) for n in common}, "same grid"
     lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
     if not hi >= lo:
         raise ValueError(f"the runs share no time span (A: {ta[0]:g}..{ta[-1]:g} s, "
                          f"B: {tb[0]:g}..{tb[-1]:g} s)")
-    keep = (ta >= lo - TIME_TOL) & (ta <= hi + TIME_TOL)
-    t = ta[keep]
+    t = ta[(ta >= lo - TIME_TOL) & (ta <= hi + TIME_TOL)]
+    ib = (tb >= lo - TIME_TOL) & (tb <= hi + TIME_TOL)
+    if ib.sum() == t.size and np.allclose(tb[ib], t, rtol=0.0, atol=TIME_TOL):
+        return t, {n: np.asarray(b[n], float)[ib] for n in common}, "same grid"
     return t, {n: np.interp(t, tb, np.asarray(b[n], float)) for n in common}, "B interpolated"
+
+
+def span(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float, float]:
+    """(start, end) of the compared span and of A's: the comparison covers only the times
+    both runs reached (a shorter or incomplete B leaves A's end out)."""
+    t, _b, _how = align(a, b)
+    return float(t[0]), float(t[-1]), float(a["time"][0]), float(a["time"][-1])
 
 
 def differences(a: np.ndarray, b: np.ndarray) -> tuple[list[Difference], str]:
@@ -70,12 +87,14 @@ def differences(a: np.ndarray, b: np.ndarray) -> tuple[list[Difference], str]:
     keep = np.isin(ta, t)
     out = []
     for name, bv in b_on.items():
-        d = bv - np.asarray(a[name], float)[keep]
-        if d.size == 0:
-            continue
-        k = int(np.nanargmax(np.abs(d))) if np.isfinite(d).any() else 0
-        out.append(Difference(name, float(abs(d[k])), float(t[k]),
-                              float(np.sqrt(np.nanmean(d * d)))))
+        av = np.asarray(a[name], float)[keep]
+        # NaN in one run and not at the same instant in the other is a difference (infinite);
+        # NaN in both, or the same infinity in both, is equal
+        same = (av == bv) | (np.isnan(av) & np.isnan(bv))
+        d = np.where(same, 0.0, np.abs(bv - av))
+        d[~same & ~np.isfinite(d)] = math.inf
+        k = int(np.argmax(d))
+        out.append(Difference(name, float(d[k]), float(t[k]), float(np.sqrt(np.mean(d * d)))))
     return out, how
 
 
@@ -103,8 +122,12 @@ def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple]
     same = [d for d in diffs if d.identical]
     lines = [f"{len(diffs)} common columns ({how}); {len(same)} identical"]
     shown = [d for d in diffs if d.column in KEY_COLUMNS]
-    shown += sorted((d for d in diffs if d.column not in KEY_COLUMNS and not d.identical),
-                    key=lambda d: -d.max_abs)[:10]
+    others = sorted((d for d in diffs if d.column not in KEY_COLUMNS and not d.identical),
+                    key=lambda d: -d.max_abs)
+    shown += others[:MAX_OTHER_ROWS]
+    if len(others) > MAX_OTHER_ROWS:
+        lines.append(f"(the key flight columns and the {MAX_OTHER_ROWS} most different others "
+                     f"are listed; {len(others) - MAX_OTHER_ROWS} more differ)")
     if shown:
         lines += ["", f"| column | max |{lb} - {la}| | at t [s] | RMS |", "|---|---|---|---|"]
         lines += [f"| {d.column} | {d.max_abs:.4g} | {d.at_time:.6g} | {d.rms:.4g} |"
@@ -149,6 +172,12 @@ def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
     return files
 
 
+def _is_incomplete(path: Path) -> bool:
+    """The results writer marks a run that stopped early in its first line."""
+    with open(path, encoding="utf-8", errors="replace") as f:
+        return f.readline().startswith("# INCOMPLETE")
+
+
 # --------------------------------------------------------------------------------------------
 # command line
 # --------------------------------------------------------------------------------------------
@@ -177,15 +206,30 @@ def _execute(args: argparse.Namespace) -> int:
     from .results import read_csv
 
     logger = logging.getLogger("quadsim")
-    a, b = read_csv(args.a), read_csv(args.b)
+    runs = []
+    for path in (args.a, args.b):
+        try:
+            runs.append(read_csv(path))
+        except (ValueError, IndexError) as exc:
+            logger.error("compare: %s is not a results CSV (%s)", path, exc)
+            return 1
+    a, b = runs
+    incomplete = [p.name for p in (args.a, args.b) if _is_incomplete(p)]
     labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
     if len(labels) != 2 or labels[0] == labels[1]:
         labels = (f"A ({args.a.name})", f"B ({args.b.name})")
     try:
         diffs, how = differences(a, b)
+        t0, t1, a0, a1 = span(a, b)
     except ValueError as exc:
-        logger.error("compare: %s", exc)
+        logger.error("compare: %s: %s", f"{args.a.name} vs {args.b.name}", exc)
         return 1
+    partial = t0 > a0 + TIME_TOL or t1 < a1 - TIME_TOL
+    if partial:
+        logger.warning("compare: only t = %g..%g s of A's %g..%g s is compared (B is shorter)",
+                       t0, t1, a0, a1)
+    for name in incomplete:
+        logger.warning("compare: %s is marked INCOMPLETE (its run stopped early)", name)
     if not diffs:
         logger.error("compare: %s and %s have no column in common besides time", args.a.name,
                      args.b.name)
@@ -196,6 +240,10 @@ def _execute(args: argparse.Namespace) -> int:
         for path in plot_compare(a, b, args.plots, labels):
             logger.info("plot written: %s", path)
     if args.tolerance is not None:
+        if partial or incomplete:
+            logger.error("compare: a regression check needs two complete runs over the same "
+                         "span")
+            return 1
         worst = max(diffs, key=lambda d: d.max_abs, default=None)
         if worst is not None and not worst.max_abs <= args.tolerance:
             logger.error("compare: %s differs by %.4g at t = %.6g s (tolerance %g)",

@@ -108,3 +108,48 @@ def test_files_without_common_columns_are_an_error(tmp_path: Path,
     pb = _write(tmp_path / "b.csv", _array(t, **{"motor.omega": t}))
     assert main(["compare", str(pa), str(pb)]) == 1
     assert "a.csv and b.csv have no column in common besides time" in caplog.text
+
+
+def test_nan_in_one_run_is_an_infinite_difference():
+    t = np.round(np.arange(0, 11) * 0.1, 12)
+    z = -np.ones_like(t)
+    went_nan = z.copy()
+    went_nan[5:] = np.nan
+    (d,), how = compare.differences(_array(t, **{"plant.z": z}),
+                                    _array(t, **{"plant.z": went_nan}))
+    assert how == "same grid" and d.max_abs == math.inf and d.at_time == 0.5
+    (d,), _ = compare.differences(_array(t, **{"plant.z": went_nan}),
+                                  _array(t, **{"plant.z": went_nan}))
+    assert d.identical  # NaN at the same instants in both: equal
+
+
+def test_shorter_or_incomplete_run_fails_a_regression_check(tmp_path: Path,
+                                                            caplog: pytest.LogCaptureFixture
+                                                            ) -> None:
+    a, _b = _pair()
+    short = a[:1001]  # the same run, stopped at 1 s: same grid, but half the span
+    t, _on, how = compare.align(a, short)
+    assert how == "same grid" and t[-1] == 1.0
+    pa, ps = _write(tmp_path / "a.csv", a), _write(tmp_path / "s.csv", short)
+    assert main(["compare", str(pa), str(ps)]) == 0  # a report is still useful
+    assert "only t = 0..1 s of A's 0..2 s is compared" in caplog.text
+    assert main(["compare", str(pa), str(ps), "--tolerance", "1"]) == 1
+    inc = tmp_path / "run.incomplete.csv"
+    inc.write_text("# INCOMPLETE: stopped at t=2 s\n" + pa.read_text())
+    caplog.clear()
+    assert main(["compare", str(pa), str(inc), "--tolerance", "1"]) == 1
+    assert "run.incomplete.csv is marked INCOMPLETE" in caplog.text
+
+
+def test_unreadable_files_are_named(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    a, _b = _pair()
+    pa = _write(tmp_path / "a.csv", a)
+    prose = tmp_path / "notes.csv"
+    prose.write_text("hello,world\nthis is,not numbers\n")
+    assert main(["compare", str(pa), str(prose)]) == 1
+    assert "notes.csv" in caplog.text
+    header_only = tmp_path / "empty.csv"
+    header_only.write_text("time,plant.y\n")
+    caplog.clear()
+    assert main(["compare", str(pa), str(header_only)]) == 1
+    assert "empty.csv" in caplog.text
