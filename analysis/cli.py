@@ -27,6 +27,8 @@ logger = logging.getLogger("quadsim.analysis")
 RESULTS_DIR = Path("results")
 #: ``quadsim tune --scenario``: a progress line every this many co-simulations
 TUNE_PROGRESS_EVERY = 20
+#: ``quadsim tune --scenario``: the gains tuned by default (the altitude PI-D, spec 4.7)
+DEFAULT_TUNE_GAINS = "controller.Kp_z,controller.Ki_z,controller.Kd_z"
 
 
 def report(lines: Iterable[str]) -> None:
@@ -76,6 +78,12 @@ def _tune(args: argparse.Namespace) -> int:
         cases = [(args.q, args.r)]
     if args.scenario:
         return _tune_scenario(args, cases, T)
+    given = [o for o, v in (("--gains", args.gains), ("--x0", args.x0),
+                            ("--stop-time", args.stop_time)) if v is not None]
+    if given:
+        logger.error("%s need(s) --scenario (without it the 1-D altitude model of spec 10.6 is "
+                     "tuned, with its own gains and horizon)", ", ".join(given))
+        return 2
     results = {}
     for Q, R in cases:
         res = T.tune_altitude(Q, R)
@@ -92,8 +100,12 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
     """Tune any gains through the in-process co-simulation of a scenario (the fast path)."""
     from orchestrator.api import simulate
 
-    names = [n.strip() for n in args.gains.split(",") if n.strip()]
-    x0 = [float(v) for v in args.x0.split(",")] if args.x0 else [1.0] * len(names)
+    names = [n.strip() for n in (args.gains or DEFAULT_TUNE_GAINS).split(",") if n.strip()]
+    try:
+        x0 = [float(v) for v in args.x0.split(",")] if args.x0 else [1.0] * len(names)
+    except ValueError:
+        logger.error("--x0 %r is not a comma-separated list of numbers", args.x0)
+        return 2
     if len(x0) != len(names):
         logger.error("--x0 has %d values for %d gains", len(x0), len(names))
         return 2
@@ -121,6 +133,12 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
             api_logger.setLevel(level)
         ok = ok and bool(res.success)
         best = dict(zip(names, (float(v) for v in res.x)))
+        on_limit = [k for k, v in best.items() if v <= 1e-9]
+        if on_limit:
+            logger.warning("tune: %s at the optimum = 0, the non-negative limit of the gains: "
+                           "the cost keeps falling towards it (a longer --stop-time, other "
+                           "weights or another --x0 may move the optimum inside)",
+                           ", ".join(on_limit))
         report([f"{args.scenario} (Q, R) = ({Q:g}, {R:g}): J(x0) = {res.fun0:.4f}, optimum "
                 + ", ".join(f"{k} = {v:.4f}" for k, v in best.items())
                 + f", J = {res.fun:.4f} ({res.nfev} runs)"])
@@ -181,9 +199,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--scenario", default=None, metavar="NAME",
                    help="tune through the in-process co-simulation of this scenario (e.g. "
                    "optimal_pid, closed_loop) instead of the 1-D model of spec 10.6")
-    p.add_argument("--gains", default="controller.Kp_z,controller.Ki_z,controller.Kd_z",
-                   metavar="A,B,C", help="the instance.variable parameters to tune (with "
-                   "--scenario; default: the altitude PI-D)")
+    p.add_argument("--gains", default=None, metavar="A,B,C",
+                   help="the instance.variable parameters to tune (with --scenario; default: "
+                   f"the altitude PI-D, {DEFAULT_TUNE_GAINS})")
     p.add_argument("--x0", default=None, metavar="A,B,C",
                    help="start point (default: 1 for every gain, as OptPID.m)")
     p.add_argument("--stop-time", type=float, default=None, metavar="S",

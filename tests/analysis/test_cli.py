@@ -62,3 +62,11 @@ def test_tune_runs(tmp_path, capsys):
     # the (1, 10) case of spec 10.6, printed to 4 / 3 decimals
     assert rc == 0 and "J(x0) = 46.608" in text and "0.6003" in text and "J = 44.607" in text
     assert (tmp_path / "tune_Q1_R10.png").exists()
+
+
+def test_tune_options_that_need_a_scenario(capsys, caplog):
+    rc, _ = _run(["tune", "--gains", "controller.Kp_z", "--x0", "1"], capsys)
+    assert rc == 2 and "--gains, --x0 need(s) --scenario" in caplog.text
+    rc, _ = _run(["tune", "--scenario", "closed_loop", "--gains", "controller.Kp_z", "--x0",
+                  "a"], capsys)
+    assert rc == 2 and "--x0 'a' is not a comma-separated list of numbers" in caplog.text
