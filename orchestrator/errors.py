@@ -77,4 +77,7 @@ class SimulationError(RuntimeError):
         self.fmu_message = fmu_message
         self.results = results
         where = f"component {component}" if component else "master"
-        super().__init__(f"{where} failed at t={time:.6g} s: {fmu_message}")
+        detail = fmu_message
+        if component and detail.startswith(f"{component}: "):
+            detail = detail[len(component) + 2:]  # the slave's message names it already
+        super().__init__(f"{where} failed at t={time:.6g} s: {detail}")

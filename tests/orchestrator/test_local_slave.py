@@ -41,5 +41,6 @@ def test_unknown_variable_names_instance_adapter_and_variable():
     slave = LocalSlave(Motor, "motor3")
     with pytest.raises(SlaveError, match=r"^motor3: Motor has no variable 'omega_typo'$"):
         slave.set_values({"omega_typo": 1.0})
-    with pytest.raises(SimulationError, match="motor3: Motor has no variable 'nope'"):
+    with pytest.raises(SimulationError, match=r"^component motor3 failed at t=0 s: Motor has no "
+                                              r"variable 'nope'$"):
         Master([LocalSlave(Motor, "motor3")], [], H, record=["motor3.nope"]).run(H)
