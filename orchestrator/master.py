@@ -308,6 +308,9 @@ class Master:
     # ------------------------------------------------------------------------------------
     def n_steps(self, stop_time: float) -> int:
         """Number of macro steps from t0 to ``stop_time``; it must be an integer."""
+        if not stop_time >= self.t0:
+            raise ValueError(f"stop time {stop_time!r} s is before the start time "
+                             f"{self.t0!r} s")
         ratio = (stop_time - self.t0) / self.step_size
         n = int(round(ratio))
         if n < 0 or abs(ratio - n) > STEP_COUNT_TOLERANCE * max(1.0, abs(ratio)):

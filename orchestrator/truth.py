@@ -373,6 +373,8 @@ class GroundTruth:
         if not (step > 0 and record_step > 0):
             raise TruthError(f"step ({step!r}) and record_step ({record_step!r}) must be > 0")
         t0 = self.t0
+        if not stop_time >= t0:
+            raise TruthError(f"stop time {stop_time!r} s is before the start time {t0!r} s")
         n_rec = int(round((stop_time - t0) / record_step))
         if n_rec < 0 or abs((stop_time - t0) / record_step - n_rec) > TIME_TOL * max(1, n_rec):
             raise TruthError(f"stop time {stop_time!r} s is not t0 + an integer number of "

@@ -274,3 +274,5 @@ def test_stop_time_must_be_whole_steps():
         Master([Gain("g", 1.0)], [], 1e-3).n_steps(0.0105)
     assert Master([Gain("g", 1.0)], [], 1e-3).n_steps(150.0) == 150_000
     assert math.isclose(150_000 * 1e-3, 150.0)
+    with pytest.raises(ValueError, match=r"^stop time -1.0 s is before the start time 0.0 s$"):
+        Master([Gain("g", 1.0)], [], 1e-3).n_steps(-1.0)
