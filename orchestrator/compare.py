@@ -23,8 +23,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["Difference", "align", "span", "differences", "metrics_table", "plot_compare",
-           "register"]
+__all__ = ["Aligned", "Difference", "aligned", "align", "span", "differences",
+           "metrics_table", "plot_compare", "register"]
 
 #: the flight variables shown first in the report and drawn in the plots, when present
 KEY_COLUMNS = ("plant.z", "plant.x", "plant.y", "plant.phi", "plant.theta", "plant.psi",
@@ -49,12 +49,22 @@ class Difference:
         return self.max_abs == 0.0
 
 
-def align(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
-    """A's time grid (restricted to the span both cover), B's common columns on it, and how.
+@dataclass(frozen=True)
+class Aligned:
+    """B on A's time grid over the common span: computed once, used by every report."""
 
-    Returns ``(t, b_on_t, how)``; ``how`` is ``"same grid"`` when B has A's instants on the
-    common span (a shorter run of the same step included), else ``"B interpolated"``.
-    Raises ValueError for a run without rows or without a common time span."""
+    t: np.ndarray                # s, A's instants in the common span
+    keep: np.ndarray             # bool mask of those instants in A
+    b_on: dict[str, np.ndarray]  # B's common columns at ``t``
+    how: str                     # "same grid" or "B interpolated"
+
+
+def aligned(a: np.ndarray, b: np.ndarray) -> Aligned:
+    """Put B on A's time grid (restricted to the span both cover).
+
+    ``how`` is ``"same grid"`` when B has A's instants on the common span (a shorter run of
+    the same step included), else ``"B interpolated"`` (linearly). Raises ValueError for a run
+    without a time column, without rows or without a common time span."""
     for name, run in (("A", a), ("B", b)):
         if "time" not in (run.dtype.names or ()):
             raise ValueError(f"{name} has no 'time' column")
@@ -66,36 +76,45 @@ def align(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarra
     if not hi >= lo:
         raise ValueError(f"the runs share no time span (A: {ta[0]:g}..{ta[-1]:g} s, "
                          f"B: {tb[0]:g}..{tb[-1]:g} s)")
-    t = ta[(ta >= lo - TIME_TOL) & (ta <= hi + TIME_TOL)]
+    keep = (ta >= lo - TIME_TOL) & (ta <= hi + TIME_TOL)
+    t = ta[keep]
     ib = (tb >= lo - TIME_TOL) & (tb <= hi + TIME_TOL)
     if ib.sum() == t.size and np.allclose(tb[ib], t, rtol=0.0, atol=TIME_TOL):
-        return t, {n: np.asarray(b[n], float)[ib] for n in common}, "same grid"
-    return t, {n: np.interp(t, tb, np.asarray(b[n], float)) for n in common}, "B interpolated"
+        return Aligned(t, keep, {n: np.asarray(b[n], float)[ib] for n in common}, "same grid")
+    return Aligned(t, keep, {n: np.interp(t, tb, np.asarray(b[n], float)) for n in common},
+                   "B interpolated")
 
 
-def span(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float, float]:
+def align(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], str]:
+    """``(t, b_on_t, how)`` of :func:`aligned`."""
+    al = aligned(a, b)
+    return al.t, al.b_on, al.how
+
+
+def span(a: np.ndarray, b: np.ndarray, al: Aligned | None = None
+         ) -> tuple[float, float, float, float]:
     """(start, end) of the compared span and of A's: the comparison covers only the times
     both runs reached (a shorter or incomplete B leaves A's end out)."""
-    t, _b, _how = align(a, b)
+    t = (al or aligned(a, b)).t
     return float(t[0]), float(t[-1]), float(a["time"][0]), float(a["time"][-1])
 
 
-def differences(a: np.ndarray, b: np.ndarray) -> tuple[list[Difference], str]:
+def differences(a: np.ndarray, b: np.ndarray, al: Aligned | None = None
+                ) -> tuple[list[Difference], str]:
     """:class:`Difference` of every common column (A's column order) and the alignment used."""
-    t, b_on, how = align(a, b)
-    ta = np.asarray(a["time"], float)
-    keep = np.isin(ta, t)
+    al = al or aligned(a, b)
     out = []
-    for name, bv in b_on.items():
-        av = np.asarray(a[name], float)[keep]
+    for name, bv in al.b_on.items():
+        av = np.asarray(a[name], float)[al.keep]
         # NaN in one run and not at the same instant in the other is a difference (infinite);
         # NaN in both, or the same infinity in both, is equal
         same = (av == bv) | (np.isnan(av) & np.isnan(bv))
         d = np.where(same, 0.0, np.abs(bv - av))
         d[~same & ~np.isfinite(d)] = math.inf
         k = int(np.argmax(d))
-        out.append(Difference(name, float(d[k]), float(t[k]), float(np.sqrt(np.mean(d * d)))))
-    return out, how
+        out.append(Difference(name, float(d[k]), float(al.t[k]),
+                              float(np.sqrt(np.mean(d * d)))))
+    return out, al.how
 
 
 def metrics_table(a: np.ndarray, b: np.ndarray) -> list[tuple[str, Any, Any]]:
@@ -139,17 +158,17 @@ def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple]
 
 
 def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
-                 labels: tuple[str, str]) -> list[Path]:
+                 labels: tuple[str, str], al: Aligned | None = None) -> list[Path]:
     """``compare_overlay.png`` (A solid, B dashed) and ``compare_difference.png`` (B - A) of
     the :data:`KEY_COLUMNS` both runs have; returns the files written."""
     from .plots import _plt, _save
 
-    t, b_on, _how = align(a, b)
+    al = al or aligned(a, b)
+    t, b_on, keep = al.t, al.b_on, al.keep
     cols = [c for c in KEY_COLUMNS if c in b_on]
     if not cols:
         return []
     plt = _plt()
-    keep = np.isin(np.asarray(a["time"], float), t)
     files = []
     for stem, diff in (("compare_overlay", False), ("compare_difference", True)):
         fig, axes = plt.subplots(len(cols), 1, figsize=(9, 1.9 * len(cols)), sharex=True,
@@ -219,8 +238,9 @@ def _execute(args: argparse.Namespace) -> int:
     if len(labels) != 2 or labels[0] == labels[1]:
         labels = (f"A ({args.a.name})", f"B ({args.b.name})")
     try:
-        diffs, how = differences(a, b)
-        t0, t1, a0, a1 = span(a, b)
+        al = aligned(a, b)
+        diffs, how = differences(a, b, al)
+        t0, t1, a0, a1 = span(a, b, al)
     except ValueError as exc:
         logger.error("compare: %s: %s", f"{args.a.name} vs {args.b.name}", exc)
         return 1
@@ -237,7 +257,7 @@ def _execute(args: argparse.Namespace) -> int:
     for line in report_lines(diffs, how, metrics_table(a, b), labels):
         sys.stdout.write(line + "\n")
     if args.plots is not None:
-        for path in plot_compare(a, b, args.plots, labels):
+        for path in plot_compare(a, b, args.plots, labels, al):
             logger.info("plot written: %s", path)
     if args.tolerance is not None:
         if partial or incomplete:

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import io
 import os
-import tempfile
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 import numpy.typing as npt
+
+from .atomic import atomic_write
 
 __all__ = ["Results", "read_csv", "INCOMPLETE_MARK", "incomplete_path"]
 
@@ -37,20 +38,11 @@ def incomplete_path(path: str | os.PathLike) -> Path:
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="\n") as fh:
             fh.write(text)
-        # mkstemp creates the file private (0600); give it the usual permissions (umask)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+    atomic_write(path, write)
 
 
 class Results:

@@ -18,6 +18,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from lxml import etree
 
+from .atomic import atomic_write
 from .errors import SspError
 from .extraction import ExtractionCache
 
@@ -114,11 +115,7 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
                              source=add(Path(extra), f"parameter set {extra}"))
     xml = etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    # a name of this process's own beside the target (so the rename stays on one file system),
-    # created with the usual permissions (mkstemp's would be private)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.partial")
-    try:
+    def write(tmp: Path) -> None:
         with zipfile.ZipFile(tmp, "w") as zf:
             zf.writestr(ARCHIVE_SSD, xml, compress_type=zipfile.ZIP_DEFLATED)
             for name, path in sorted(members.items()):
@@ -129,10 +126,8 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
         packed.label = f"{out.name}/{ARCHIVE_SSD}"
         if check is not None:
             check(packed)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    atomic_write(out, write)
     return out
 
 

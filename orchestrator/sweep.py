@@ -72,6 +72,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from . import metrics as _metrics
+from .atomic import atomic_write
 
 __all__ = [
     "SpecError", "Draw", "SweepSpec", "Run", "SweepResult", "SimulateRun", "RunFn",
@@ -515,16 +516,6 @@ def execute_run(run: Run, spec: SweepSpec, run_fn: RunFn) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------
 # table I/O
 # --------------------------------------------------------------------------------------
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def _frame(rows: list[dict[str, Any]], columns: Sequence[str]):
     import pandas as pd
     df = pd.DataFrame(rows)
@@ -543,8 +534,8 @@ def _frame(rows: list[dict[str, Any]], columns: Sequence[str]):
 def write_table(df, out_dir: Path) -> None:
     """Write ``df`` as ``results.parquet`` then ``results.csv`` in ``out_dir``, each atomically."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out_dir / TABLE_PARQUET, lambda p: df.to_parquet(p, index=False))
-    _atomic_write(out_dir / TABLE_CSV, lambda p: df.to_csv(p, index=False))
+    atomic_write(out_dir / TABLE_PARQUET, lambda p: df.to_parquet(p, index=False))
+    atomic_write(out_dir / TABLE_CSV, lambda p: df.to_csv(p, index=False))
 
 
 def read_table(out_dir: str | os.PathLike):
@@ -798,7 +789,7 @@ def plot_summary(table, spec: SweepSpec, path: str | os.PathLike) -> Path:
                  fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    _atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
+    atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
     plt.close(fig)
     return path
 
