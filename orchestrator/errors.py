@@ -49,10 +49,12 @@ class SlaveError(RuntimeError):
                  fmu_messages: Sequence[str] = ()) -> None:
         self.instance_name = instance_name
         self.fmu_messages = list(fmu_messages)
-        text = f"{instance_name}: {message}"
+        detail = message
         if self.fmu_messages:
-            text += ": " + " | ".join(self.fmu_messages[-3:])
-        super().__init__(text)
+            detail += ": " + " | ".join(self.fmu_messages[-3:])
+        #: the message without the instance name (for reports that name it already)
+        self.detail = detail
+        super().__init__(f"{instance_name}: {detail}")
 
 
 class SimulationError(RuntimeError):
@@ -77,7 +79,4 @@ class SimulationError(RuntimeError):
         self.fmu_message = fmu_message
         self.results = results
         where = f"component {component}" if component else "master"
-        detail = fmu_message
-        if component and detail.startswith(f"{component}: "):
-            detail = detail[len(component) + 2:]  # the slave's message names it already
-        super().__init__(f"{where} failed at t={time:.6g} s: {detail}")
+        super().__init__(f"{where} failed at t={time:.6g} s: {fmu_message}")

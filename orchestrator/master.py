@@ -461,7 +461,7 @@ class Master:
             partial = Results.from_columns(self.record, rec[:row].copy(), complete=False,
                                            reason=str(exc))
             if isinstance(exc, SlaveError):
-                message = str(exc)
+                message = exc.detail  # the component is named by the SimulationError
                 component = exc.instance_name
             else:
                 message = f"{type(exc).__name__}: {exc}"
