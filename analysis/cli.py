@@ -1,4 +1,4 @@
-"""Command-line subcommands of the analysis tools (registered by ``orchestrator.cli``).
+"""Command-line subcommands of the analysis tools (registered by ``quadsim.orchestrator.cli``).
 
     quadsim identify [CSV] [--plots DIR] [--ssv FILE]     spec 7 (thrust-stand log)
     quadsim motor-analysis [--plots DIR]                  spec 3.5.3, 4.2, 8
@@ -98,7 +98,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
     """Tune any gains through the in-process co-simulation of a scenario (the fast path)."""
-    from orchestrator.api import simulate
+    from quadsim.orchestrator.api import simulate
 
     names = [n.strip() for n in (args.gains or DEFAULT_TUNE_GAINS).split(",") if n.strip()]
     try:
@@ -111,7 +111,7 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
         return 2
     out_dir = _plots_dir(args, "tune")
     ok = True
-    api_logger = logging.getLogger("orchestrator.api")
+    api_logger = logging.getLogger("quadsim.orchestrator.api")
     for Q, R in cases:
         runs = [0]
 

@@ -35,7 +35,7 @@ from typing import Mapping
 import numpy as np
 import numpy.typing as npt
 
-from components import parameters as P
+from quadsim.components import parameters as P
 
 __all__ = [
     "IdentificationError", "ThrustStandLog", "Fit", "BatteryFit", "Identification",

@@ -36,7 +36,7 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from components import parameters as P
+from quadsim.components import parameters as P
 
 __all__ = ["Component", "cylinder", "cuboid", "rod", "point", "parallel_axis",
            "inertia_tensor", "centre_of_mass", "total_mass", "default_components",

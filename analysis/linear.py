@@ -1,7 +1,7 @@
 """Linearised hover model and the loop transfer functions of the PI-D controller.
 
 Plant (spec 3.1 to 3.3, 'x' mixer, T-A, as-wired units of spec 1.2), state order of
-``components.plant.STATE_NAMES`` (X, Y, Z, X_dot, Y_dot, Z_dot, phi, theta, psi, and rates),
+``quadsim.components.plant.STATE_NAMES`` (X, Y, Z, X_dot, Y_dot, Z_dot, phi, theta, psi, and rates),
 inputs the rotor speeds w1..w4. Hover: every angle and rate 0, Z < 0 (airborne), all rotors at
 w_h = sqrt(m*g/(4*b)) (U1 = m*g kgf as wired, so U1/m = g). Around it, with a = U1/m = g:
 
@@ -37,8 +37,8 @@ import control
 import numpy as np
 import numpy.typing as npt
 
-from components.controller import ControllerParams
-from components.plant import PlantParams
+from quadsim.components.controller import ControllerParams
+from quadsim.components.plant import PlantParams
 
 __all__ = ["hover_speed", "mixer_jacobian", "state_space", "Loop", "loops", "margins",
            "report_lines", "plot_all", "HOVER_Z"]

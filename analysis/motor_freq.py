@@ -31,8 +31,8 @@ import control
 import numpy as np
 import numpy.typing as npt
 
-from components import parameters as P
-from components.motor import LOOP_OPEN, SUPPLY_UNLIMITED, Motor, MotorParams, transfer_function
+from quadsim.components import parameters as P
+from quadsim.components.motor import LOOP_OPEN, SUPPLY_UNLIMITED, Motor, MotorParams, transfer_function
 
 __all__ = [
     "TF1_NUM", "TF1_DEN", "TS_ARX", "motor_params", "ode_tf", "closed_loop", "tf1",

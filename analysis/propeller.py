@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from components import parameters as P
+from quadsim.components import parameters as P
 
 __all__ = ["RHO", "D_5IN", "INCH", "disc_area", "induced_power", "thrust_coefficient",
            "thrust_ct", "static_thrust_staples", "hover_thrust_per_rotor", "report_lines",

@@ -36,8 +36,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
 
-from components import parameters as P
-from components.base import rk4
+from quadsim.components import parameters as P
+from quadsim.components.base import rk4
 
 __all__ = [
     "TuneResult", "fminsearch_simplex", "tune", "cost", "altitude_1d", "cost_1d",
@@ -218,7 +218,7 @@ def closed_loop_cost(gains: Sequence[float], Q: float, R: float, *,
     simulate : callable, optional
         ``simulate(scenario, overrides=..., in_process=True)`` returning a structured array with
         the columns ``time``, ``plant.z``, ``pilot.z_ref`` and ``controller.thrust_cmd``
-        (``orchestrator.api.simulate``); if None, the 1-D model of spec 10.6 is used
+        (``quadsim.orchestrator.api.simulate``); if None, the 1-D model of spec 10.6 is used
     scenario : str
         scenario name passed to ``simulate``
     gain_names : sequence of str

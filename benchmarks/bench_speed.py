@@ -46,11 +46,11 @@ def _peak_rss_mib() -> float:
 
 def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
     """One measurement in this process; returns wall time, simulated time and peak RSS."""
-    from orchestrator.api import simulate
+    from quadsim.orchestrator.api import simulate
 
     result: dict = {"kind": kind}
     if kind == "build":
-        from fmus.build import build_all
+        from quadsim.fmus.build import build_all
         out = tempfile.mkdtemp(prefix="bench_build_")
         t = time.perf_counter()
         build_all(out)
@@ -64,7 +64,7 @@ def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
         result["wall"] = time.perf_counter() - t
         result["final_z"] = float(r["plant.z"][-1])
     elif kind == "truth":
-        from orchestrator.truth import ground_truth
+        from quadsim.orchestrator.truth import ground_truth
         t = time.perf_counter()
         r = ground_truth("closed_loop", stop_time=horizon, step=TRUTH_STEP)
         result["wall"] = time.perf_counter() - t
@@ -72,7 +72,7 @@ def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimObserver import CosimObserver
-        from orchestrator.sspgen import SSP_DIR
+        from quadsim.orchestrator.sspgen import SSP_DIR
 
         log_output_level(CosimLogLevel.ERROR)
         work = Path(tempfile.mkdtemp(prefix="bench_osp_"))
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     fmu_dir = args.fmu_dir
     if fmu_dir is None:
         fmu_dir = tempfile.mkdtemp(prefix="bench_fmus_")
-        from fmus.build import build_all
+        from quadsim.fmus.build import build_all
         build_all(fmu_dir)
     res = {k: run_child(k, args.horizon, fmu_dir) for k in
            ("fmi-jacobi", "fmi-gauss-seidel", "inproc-jacobi", "inproc-gauss-seidel",

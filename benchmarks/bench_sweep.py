@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrator import sweep
+from quadsim.orchestrator import sweep
 
 logger = logging.getLogger("bench_sweep")
 

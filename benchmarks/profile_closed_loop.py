@@ -1,6 +1,6 @@
 """Where the time of a closed-loop co-simulation goes, per component and per call.
 
-For the default closed loop (``orchestrator.api.simulate("closed_loop", ...)``, Jacobi by
+For the default closed loop (``quadsim.orchestrator.api.simulate("closed_loop", ...)``, Jacobi by
 default, 1 ms macro step), in-process (``LocalSlave``) and through the FMUs (fmpy
 ``FmuSlave``), this script reports:
 
@@ -35,8 +35,8 @@ import time
 from collections import defaultdict
 from typing import Any, Callable, Iterator
 
-from orchestrator import master as master_module
-from orchestrator.api import simulate
+from quadsim.orchestrator import master as master_module
+from quadsim.orchestrator.api import simulate
 
 logger = logging.getLogger("profile_closed_loop")
 
@@ -80,7 +80,7 @@ def wrapper_overhead() -> float:
 
 @contextlib.contextmanager
 def instrumented(times: dict[str, dict[str, list[float]]]) -> Iterator[None]:
-    """Patch :meth:`orchestrator.master.Master._plans` so that each slave's ``set_in``,
+    """Patch :meth:`quadsim.orchestrator.master.Master._plans` so that each slave's ``set_in``,
     ``do_step`` and ``get_out`` accumulate their wall time in ``times[name][kind]``."""
     original = master_module.Master._plans
 

@@ -215,7 +215,7 @@ class Model:
         The default: ``n = ceil(span/substep_for(p))`` equal RK4 sub-steps, each followed by
         :meth:`constrain`. A model may override this with an exact solution of the same
         ``derivatives`` on the sub-intervals where it applies (the motor's linear regions,
-        ``components.motor``), falling back to :meth:`rk4_substeps` elsewhere; the stepping
+        ``quadsim.components.motor``), falling back to :meth:`rk4_substeps` elsewhere; the stepping
         itself (segments, sample instants, zero-order hold) stays in :meth:`step`.
         """
         n = int(math.ceil(span / self.substep_for(self.p) - 1e-9))

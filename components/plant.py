@@ -2,7 +2,7 @@
 
 Equations (spec 3.1 to 3.4, with the as-wired units of spec 1.2)
 ----------------------------------------------------------------
-Mixer (:func:`components.mixer.mix`): OC-A for the 'x' configuration, the thesis '+' form
+Mixer (:func:`quadsim.components.mixer.mix`): OC-A for the 'x' configuration, the thesis '+' form
 otherwise; with ``z_up`` the OC-C sign flip of U2 and U3 (``Model_with_Battery_X``, spec 4.4)::
 
     (U1, U2, U3, U4, Wr) = mix(b, d, l, w1, w2, w3, w4)

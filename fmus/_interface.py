@@ -1,9 +1,9 @@
-"""The one generic FMI 2.0 co-simulation adapter: any ``components.base.Model`` as a pythonfmu
+"""The one generic FMI 2.0 co-simulation adapter: any ``quadsim.components.base.Model`` as a pythonfmu
 slave.
 
 A concrete FMU is a five-line subclass that sets :attr:`ComponentSlave.model_class`
 (``fmus/motor_fmu.py`` and its siblings). Everything else is generated here from the model's
-class attributes and its ``Params`` field metadata (``components.units.si``, ``switch``,
+class attributes and its ``Params`` field metadata (``quadsim.components.units.si``, ``switch``,
 ``choice``):
 
 ====================  =========  ==================  =========================================
@@ -56,7 +56,7 @@ code can make a ``fmi2Set*``/``fmi2DoStep`` call return ``fmi2Error``.
 
 XML. pythonfmu 0.7 writes neither units nor ``<UnitDefinitions>`` nor ``<InitialUnknowns>``;
 :meth:`ComponentSlave.to_xml` adds them (FMI 2.0 sections 2.2.2, 2.2.8): ``unit`` on every
-Real, a ``<Unit>`` with ``<BaseUnit>`` exponents per unit used (:mod:`fmus._units`), output
+Real, a ``<Unit>`` with ``<BaseUnit>`` exponents per unit used (:mod:`quadsim.fmus._units`), output
 dependencies on the inputs (the model's optional ``feedthrough`` mapping, else every input:
 a conservative, always-correct declaration), and one ``<InitialUnknowns>`` entry per output.
 
@@ -85,8 +85,8 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable
 
-from components.base import Model
-from components.units import ParameterError, check_params, fields_of
+from ..components.base import Model
+from ..components.units import ParameterError, check_params, fields_of
 
 from ._units import base_unit
 
@@ -157,7 +157,7 @@ def _hold_module_dict(module_name: str) -> None:
 
 
 class ComponentSlave(Fmi2Slave):
-    """A :class:`components.base.Model` subclass exposed as an FMI 2.0 co-simulation slave.
+    """A :class:`quadsim.components.base.Model` subclass exposed as an FMI 2.0 co-simulation slave.
 
     Subclasses set :attr:`model_class` (and optionally ``description``). Instantiate in-process
     as pythonfmu's tests do: ``Motor(instance_name="motor1")``.
@@ -165,7 +165,7 @@ class ComponentSlave(Fmi2Slave):
     Attributes
     ----------
     model_class : type
-        the :class:`components.base.Model` subclass (class attribute)
+        the :class:`quadsim.components.base.Model` subclass (class attribute)
     model : components.base.Model
         the live model; parameters, state and time live here
     """

@@ -1,6 +1,6 @@
 """FMI 2.0 ``<UnitDefinitions>`` from the project's unit strings.
 
-The components declare units as FMI-style strings (``components.units.si``): factors joined by
+The components declare units as FMI-style strings (``quadsim.components.units.si``): factors joined by
 ``.``, one ``/`` for the denominator, an integer exponent written right after a symbol or a
 parenthesised group (``m/s2``, ``kg.m2``, ``N.m.s/rad``, ``kgf/(rad/s)2``, ``A.h``, ``1``).
 This module turns such a string into the exponents of the FMI base units (FMI 2.0 standard,

@@ -1,27 +1,25 @@
-"""Build and validate the six FMUs (``python -m fmus.build [OUT_DIR]``).
+"""Build and validate the six pythonfmu FMUs (``python -m quadsim.fmus.build [OUT_DIR]``).
 
-Each FMU is ``pythonfmu.builder.FmuBuilder.build_FMU(script, dest, project_files=...)`` of one
-adapter script (``fmus/<name>_fmu.py``) with two packed project folders, ``components/`` and
-``fmus/`` (without ``__pycache__`` and built ``*.fmu`` files). Inside an FMU they sit next to the
-script under ``resources/``; pythonfmu's C wrapper prepends that folder to ``sys.path`` and
-imports the script by its module name (``resources/slavemodule.txt``), so the adapter imports
-``components.<model>`` and ``fmus._interface`` from the packed copies.
+Each FMU is ``pythonfmu.builder.FmuBuilder.build_FMU`` of a generated two-line script with one
+packed package under ``resources/``: a copy of ``components/`` and ``fmus/`` named for this build
+and FMU (``_quadsim_plant_<digest>``, the digest over the version and every packed source).
+pythonfmu's C wrapper prepends ``resources/`` to ``sys.path`` and imports the script by its
+module name (``resources/slavemodule.txt``, ``plant_fmu_<digest>``), which imports the adapter
+from that private package.
 
-Several FMUs in one process. ``sys.path`` gains one ``resources`` folder per instantiated FMU,
-and ``components``/``fmus`` are imported once per process: the first FMU loaded (or the
-installed project, in a process that imported it before) provides them to every later one.
-All FMUs built by one :func:`build_all` pack the same sources, so this sharing is harmless;
-do not mix FMUs built from different checkouts in one process. The adapter module names
-(``plant_fmu``, ``motor_fmu``, ...) are distinct, and instances never share state (each
-``fmi2Instantiate`` creates a new Python object).
+Several FMUs in one process. Module names are unique per FMU and build, so each FMU runs the
+code it carries whatever the host has installed or imported, FMUs of different builds do not
+share modules, and freeing one FMU (whose folder its importer then removes) does not break the
+next. Instances never share state (each ``fmi2Instantiate`` creates a new Python object).
 
 Building is idempotent: the packed files are copied from a staging folder that is rebuilt
-every time, and an FMU is rewritten in place.
+every time, and an FMU is replaced in one rename.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import logging
 import os
 import shutil
@@ -31,42 +29,74 @@ import time
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from ..components.catalogue import CATALOGUE
+
 __all__ = ["FMUS", "FMU_DIR", "PROJECT_DIRS", "build_one", "build_all", "validate_all",
            "stale_sources", "main"]
 
 logger = logging.getLogger(__name__)
 
-FMU_DIR = Path(__file__).resolve().parent
-"""The ``fmus/`` folder: adapter scripts, and the default output folder (built files are
-git-ignored)."""
-ROOT = FMU_DIR.parent
-PROJECT_DIRS = (ROOT / "components", FMU_DIR)
-"""Folders packed into every FMU's ``resources``."""
-EXCLUDE = ("__pycache__", "*.pyc", "*.fmu", "built")
+SOURCE_DIR = Path(__file__).resolve().parent
+"""This package's folder (``fmus/``): the adapters packed into every FMU."""
+COMPONENTS_DIR = SOURCE_DIR.parent / "components"
+if not COMPONENTS_DIR.is_dir():  # installed: quadsim/components beside quadsim/fmus
+    from .. import components as _components
+    COMPONENTS_DIR = Path(_components.__file__).resolve().parent
+PROJECT_DIRS = (COMPONENTS_DIR, SOURCE_DIR)
+"""Folders packed into every FMU's ``resources`` (as ``<package>/components``,
+``<package>/fmus``)."""
+FMU_DIR = Path("fmus")
+"""Default output folder, relative to the working directory (never the installed package)."""
+EXCLUDE = ("__pycache__", "*.pyc", "*.fmu", "built", "native", "*.so", "*.o")
+PACKAGE_PREFIX = "_quadsim_"
 
-FMUS: dict[str, Path] = {
-    "Plant": FMU_DIR / "plant_fmu.py",
-    "Motor": FMU_DIR / "motor_fmu.py",
-    "Battery": FMU_DIR / "battery_fmu.py",
-    "Sensor": FMU_DIR / "sensor_fmu.py",
-    "Controller": FMU_DIR / "controller_fmu.py",
-    "Pilot": FMU_DIR / "pilot_fmu.py",
-}
-"""FMU name (and model identifier, ``<name>.fmu``) -> adapter script."""
+FMUS: dict[str, str] = {name: name for name in CATALOGUE}
+"""The FMU names of the catalogue (kept for callers that test membership)."""
+
+
+def default_dir() -> Path:
+    """``fmus/`` under the working directory."""
+    return Path.cwd() / FMU_DIR
 
 
 class BuildError(RuntimeError):
     """An FMU could not be built; the message names the FMU and the script."""
 
 
-def _stage(dirs: Iterable[Path], into: Path) -> list[Path]:
-    """Copies of ``dirs`` under ``into`` without caches and built FMUs."""
-    staged = []
+def _stage(dirs: Iterable[Path], into: Path, package: str) -> Path:
+    """A package ``into/<package>`` holding copies of ``dirs`` (without caches and builds)."""
+    root = into / package
+    root.mkdir()
+    (root / "__init__.py").write_text(f'"""Packed copy of quadsim {_version()} (FMU build)."""\n')
     for d in dirs:
-        target = into / d.name
-        shutil.copytree(d, target, ignore=shutil.ignore_patterns(*EXCLUDE))
-        staged.append(target)
-    return staged
+        shutil.copytree(d, root / d.name, ignore=shutil.ignore_patterns(*EXCLUDE))
+    return root
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("quadsim")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+def source_digest(name: str, project_dirs: Sequence[Path] = PROJECT_DIRS) -> str:
+    """12 hex digits of SHA-256 over the version, the FMU name and every packed source file:
+    the suffix of the FMU's private module names (two builds of other sources never share a
+    module in one process; two FMUs of one build neither)."""
+    h = hashlib.sha256(f"{_version()}\0{name}\0".encode())
+    for d in project_dirs:
+        for f in sorted(_packed_files(Path(d))):
+            h.update(f"{d.name}/{f.relative_to(d).as_posix()}\0".encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _packed_files(d: Path) -> list[Path]:
+    return [f for f in d.rglob("*.py") if "__pycache__" not in f.parts
+            and not any(p in ("native", "built") for p in f.relative_to(d).parts[:-1])]
 
 
 def _umask() -> int:
@@ -76,7 +106,7 @@ def _umask() -> int:
 
 
 def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PROJECT_DIRS,
-                 name: str | None = None) -> Path:
+                 name: str | None = None, package: str = "quadsim") -> Path:
     """Build the FMU of one adapter ``script`` into ``out_dir`` (``<name>.fmu``).
 
     Parameters
@@ -86,9 +116,12 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
     out_dir : Path
         destination folder (created if missing)
     project_dirs : sequence of Path
-        folders packed into ``resources/`` (default: ``components/`` and ``fmus/``)
+        folders packed into ``resources/<package>/`` (default: ``components/`` and ``fmus/``)
     name : str, optional
         FMU file stem; default: the slave class name (pythonfmu's model identifier)
+    package : str
+        name of the packed package (default ``quadsim``, for a script of your own that imports
+        ``quadsim.components``; :func:`build_one` uses a name unique to the build)
 
     Returns
     -------
@@ -103,13 +136,7 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
     dest = out_dir / f"{name}.fmu" if name else out_dir
     added = str(script.parent) not in sys.path  # pythonfmu inserts it to import the script
     with tempfile.TemporaryDirectory(prefix="quadsim_fmu_") as tmp:
-        staged = _stage(project_dirs, Path(tmp))
-        # the script is packed at the top of resources/, so it is excluded from the staged
-        # fmus/ copy (pythonfmu refuses a project file with the script's name at the top)
-        for d in staged:
-            dup = d / script.name
-            if dup.exists() and d.name == script.parent.name:
-                dup.unlink()
+        staged = _stage(project_dirs, Path(tmp), package)
         # built in the temporary folder, then moved into place in one rename: a process that
         # reads the FMU meanwhile (a sweep worker, a second quadsim) sees the old file or the
         # new one, never a partly written one
@@ -118,7 +145,7 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
         try:
             built = Path(FmuBuilder.build_FMU(
                 script, dest=built_dir / dest.name if name else built_dir,
-                project_files=staged, canGetAndSetFMUstate=True, canSerializeFMUstate=True))
+                project_files=[staged], canGetAndSetFMUstate=True, canSerializeFMUstate=True))
         except Exception as exc:
             raise BuildError(f"building {name or script.stem} from {script} failed: "
                              f"{type(exc).__name__}: {exc}") from exc
@@ -138,15 +165,43 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
     return path
 
 
-def build_one(name: str, out_dir: Path | str = FMU_DIR) -> Path:
-    """Build FMU ``name`` (a key of :data:`FMUS`) into ``out_dir``; returns the ``.fmu`` path."""
-    if name not in FMUS:
-        raise KeyError(f"unknown FMU {name!r}; known: {', '.join(FMUS)}")
-    return build_script(FMUS[name], Path(out_dir), name=name)
+def build_one(name: str, out_dir: Path | str | None = None) -> Path:
+    """Build FMU ``name`` (a catalogue name) into ``out_dir`` (default ``./fmus``).
+
+    The FMU carries its own copy of the models as a package named for this build
+    (``_quadsim_<name>_<digest>``) and a two-line script ``<name>_fmu_<digest>.py`` that
+    makes the adapter class from it, so the FMU runs its own code whatever the host process
+    has imported or installed."""
+    if name not in CATALOGUE:
+        raise KeyError(f"unknown FMU {name!r}; known: {', '.join(CATALOGUE)}")
+    digest = source_digest(name)
+    package = f"{PACKAGE_PREFIX}{name.lower()}_{digest}"
+    with tempfile.TemporaryDirectory(prefix="quadsim_script_") as tmp:
+        script = Path(tmp) / f"{name.lower()}_fmu_{digest}.py"
+        script.write_text(
+            f'"""{name}.fmu: the adapter of quadsim.components.{CATALOGUE[name].module}, '
+            f'from the copy packed beside this file."""\n'
+            f"from {package}.fmus.adapters import adapter_class\n\n\n"
+            f"class {name}(adapter_class({name!r})):\n"
+            f'    """{name}.fmu (defined here: pythonfmu looks the class up in this module)."""\n')
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        # the builder imports the script to read the model description: the packed package
+        # must be importable from the script's folder meanwhile
+        _stage(PROJECT_DIRS, Path(tmp), package)
+        try:
+            return build_script(script, Path(out_dir) if out_dir is not None else default_dir(),
+                                name=name, package=package)
+        finally:
+            for mod in [m for m in sys.modules if m == package or m.startswith(package + ".")
+                        or m == script.stem]:
+                del sys.modules[mod]
 
 
-def build_all(out_dir: Path | str = FMU_DIR, names: Iterable[str] | None = None) -> list[Path]:
-    """Build every FMU of :data:`FMUS` (or ``names``) into ``out_dir``; returns the paths."""
+def build_all(out_dir: Path | str | None = None, names: Iterable[str] | None = None) -> list[Path]:
+    """Build every FMU of the catalogue (or ``names``) into ``out_dir`` (default ``./fmus``);
+    returns the paths."""
+    out_dir = Path(out_dir) if out_dir is not None else default_dir()
     start = time.perf_counter()
     paths = [build_one(n, out_dir) for n in (names or FMUS)]
     logger.info("built %d FMUs into %s in %.2f s", len(paths), out_dir,
@@ -158,33 +213,24 @@ def stale_sources(fmu_path: Path | str, project_dirs: Sequence[Path] = PROJECT_D
                   ) -> list[str]:
     """The packed project sources of an FMU that differ from (or are missing in) this checkout.
 
-    An FMU built from older sources may declare other variables than the adapter code that a
-    Python process already imported (every pythonfmu FMU in one process shares the first
-    imported ``components``/``fmus`` packages), so importers must rebuild it. Returns the
-    ``resources/``-relative names that differ; empty when the FMU is current.
+    Returns the names (``components/motor.py``, ``fmus/_interface.py``, ...) that differ,
+    relative to the packed package; empty when the FMU is current.
     """
     import zipfile
 
     current: dict[str, bytes] = {}
     for d in project_dirs:
-        for f in sorted(Path(d).rglob("*.py")):
-            if "__pycache__" in f.parts:
-                continue
+        for f in sorted(_packed_files(Path(d))):
             current[f"{d.name}/{f.relative_to(d).as_posix()}"] = f.read_bytes()
     with zipfile.ZipFile(fmu_path) as z:
-        packed = {n[len("resources/"):]: n for n in z.namelist()
-                  if n.startswith("resources/") and n.endswith(".py")}
-        differ = []
-        for name, data in current.items():
-            if name not in packed:
-                # the adapter script itself sits at the top of resources/, not under fmus/
-                top = Path(name).name
-                if top in packed and z.read(packed[top]) == data:
-                    continue
-                differ.append(name)
-            elif z.read(packed[name]) != data:
-                differ.append(name)
-    return differ
+        packed: dict[str, str] = {}
+        for n in z.namelist():
+            parts = n.split("/")
+            if len(parts) > 3 and parts[0] == "resources" and n.endswith(".py") \
+                    and (parts[1].startswith(PACKAGE_PREFIX) or parts[1] == "quadsim"):
+                packed["/".join(parts[2:])] = n
+        return [name for name, data in current.items()
+                if name not in packed or z.read(packed[name]) != data]
 
 
 def validate_all(fmu_dir: Path | str = FMU_DIR,
@@ -210,7 +256,7 @@ def validate_all(fmu_dir: Path | str = FMU_DIR,
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Build (and validate) the FMUs; exit status = number of validation problems."""
-    parser = argparse.ArgumentParser(prog="python -m fmus.build",
+    parser = argparse.ArgumentParser(prog="python -m quadsim.fmus.build",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("out", nargs="?", default=str(FMU_DIR), help="output folder")
     parser.add_argument("--only", nargs="*", choices=list(FMUS), help="build only these")

@@ -1,7 +1,7 @@
-"""Markdown tables of every FMU's inputs, outputs and parameters (``python -m fmus.docs``).
+"""Markdown tables of every FMU's inputs, outputs and parameters (``python -m quadsim.fmus.docs``).
 
 The tables are generated from the model descriptions: from the built ``.fmu`` files when a
-folder is given (``python -m fmus.docs fmus/``), else from the adapters' ``to_xml()`` in-process
+folder is given (``python -m quadsim.fmus.docs fmus/``), else from the adapters' ``to_xml()`` in-process
 (no build needed). Columns: name, unit, start, description. The output goes to stdout, for the
 README.
 """
@@ -29,8 +29,9 @@ def model_description(name: str, fmu_dir: Path | None = None) -> Element:
 
         with zipfile.ZipFile(Path(fmu_dir) / f"{name}.fmu") as zf:
             return fromstring(zf.read("modelDescription.xml"))
-    module = importlib.import_module(f"fmus.{FMUS[name].stem}")
-    return getattr(module, name)(instance_name=name.lower()).to_xml()
+    from .adapters import adapter_class
+
+    return adapter_class(name)(instance_name=name.lower()).to_xml()
 
 
 def _cell(text: str | None) -> str:
@@ -63,12 +64,12 @@ def markdown(name: str, root: Element) -> str:
 
 
 def render(names: Iterable[str] | None = None, fmu_dir: Path | None = None) -> str:
-    """The Markdown of every FMU in ``names`` (default: all of :data:`fmus.build.FMUS`)."""
+    """The Markdown of every FMU in ``names`` (default: all of :data:`quadsim.fmus.build.FMUS`)."""
     return "\n".join(markdown(n, model_description(n, fmu_dir)) for n in (names or FMUS))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fmus.docs", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m quadsim.fmus.docs", description=__doc__.split("\n")[0])
     parser.add_argument("fmu_dir", nargs="?", default=None,
                         help="folder of built FMUs (default: generate in-process)")
     parser.add_argument("--only", nargs="*", choices=list(FMUS))

@@ -11,7 +11,7 @@ pythonfmu adapter class), applies the parameters in this order (later wins):
 4. the caller's ``params`` file (``--params``),
 5. the caller's ``overrides`` (``--set``),
 
-and runs the :class:`orchestrator.master.Master`. Inputs that the thesis models drive from a
+and runs the :class:`quadsim.orchestrator.master.Master`. Inputs that the thesis models drive from a
 signal builder or a From-Workspace block (the motor-loop step, the thrust-stand replay, the
 chirp) come from :class:`SignalSource`, an in-process piecewise-constant source connected like a
 component. Results are a structured array: ``time`` then ``instance.variable``.
@@ -76,7 +76,7 @@ def default_output(name: str, ssd: str | Path | None = None) -> Path:
 # FMUs
 # --------------------------------------------------------------------------------------------
 def _fmu_dir_default() -> Path:
-    from fmus.build import FMU_DIR
+    from quadsim.fmus.build import FMU_DIR
     return FMU_DIR
 
 
@@ -92,10 +92,10 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
     """Build the project's own FMUs that are missing from ``build_dir`` (default: ``fmus/``),
     so that a first ``quadsim run`` needs no separate ``quadsim build``; any other missing FMU
     file is an error naming the component and the file."""
-    from fmus.build import FMUS, build_one
+    from quadsim.fmus.build import FMUS, build_one
 
     build_dir = Path(build_dir or _fmu_dir_default()).resolve()
-    from fmus.build import stale_sources
+    from quadsim.fmus.build import stale_sources
 
     for path in sorted(set(paths.values())):
         ours = path.stem in FMUS and path.resolve().parent == build_dir
@@ -118,7 +118,7 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
 
 
 def causal_order(system_name: str, system: System) -> list[str] | None:
-    """The Gauss-Seidel order of a project system (``orchestrator.sspgen.SYSTEMS``: the
+    """The Gauss-Seidel order of a project system (``quadsim.orchestrator.sspgen.SYSTEMS``: the
     thesis's causal signal flow) for ``system``, when ``system`` has exactly its instances:
     the scenario's own SSD, a user's copy of it with a component swapped, or its ``.ssp``
     archive all run in the same order, hence to the same results. None for any other system
@@ -147,13 +147,13 @@ def prepare_fmus(scenario_name: str | None = None, fmu_dir: str | Path | None = 
 
 
 def _adapter_class(fmu_name: str) -> type:
-    from fmus.build import FMUS
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.fmus.adapters import adapter_class
 
-    if fmu_name not in FMUS:
+    if fmu_name not in CATALOGUE:
         raise SspError(f"no in-process adapter for FMU {fmu_name!r} (in-process runs need the "
-                       f"project's own FMUs: {', '.join(FMUS)})")
-    module = importlib.import_module(f"fmus.{FMUS[fmu_name].stem}")
-    return getattr(module, fmu_name)
+                       f"project's own FMUs: {', '.join(CATALOGUE)})")
+    return adapter_class(fmu_name)
 
 
 # --------------------------------------------------------------------------------------------
@@ -268,8 +268,8 @@ def _check_override_keys(values: Mapping[str, Any], known: Mapping[str, set[str]
 
 def foreign_components(descriptions: Mapping[str, Any]) -> set[str]:
     """Components whose FMU is not one of the project's (``modelName`` not in
-    :data:`fmus.build.FMUS`): a user's replacement."""
-    from fmus.build import FMUS
+    :data:`quadsim.fmus.build.FMUS`): a user's replacement."""
+    from quadsim.fmus.build import FMUS
 
     return {inst for inst, md in descriptions.items() if md.modelName not in FMUS}
 
@@ -280,7 +280,7 @@ def _drop_foreign_set_values(values: Mapping[str, Any], descriptions: Mapping[st
     FMU does not have.
 
     A component whose FMU is not one of the project's (its ``modelName`` is not a name of
-    :data:`fmus.build.FMUS`) is a user's replacement: the thesis parameter set still binds
+    :data:`quadsim.fmus.build.FMUS`) is a user's replacement: the thesis parameter set still binds
     ``battery.Q`` and the like to it. Those values (from the SSD's bindings, the scenario and
     ``params``) are skipped with one warning per component naming them; an explicit override
     (``--set``) of a variable the FMU lacks stays an error, as does any unknown name on the
@@ -305,7 +305,7 @@ def collect_values(sc: Scenario, params: str | Path | None = None,
                    ssd: str | Path | None = None) -> tuple[System, dict[str, Any]]:
     """The scenario's system and its parameter/start values, in the order of the module
     docstring (later wins): SSD binding, scenario sets, scenario overrides, ``params``,
-    ``overrides``. Shared by :func:`simulate` and :mod:`orchestrator.truth`.
+    ``overrides``. Shared by :func:`simulate` and :mod:`quadsim.orchestrator.truth`.
 
     Returns
     -------
@@ -339,7 +339,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     Parameters
     ----------
     scenario_name : str, optional
-        a name of ``orchestrator.scenarios.SCENARIOS`` (default ``closed_loop``)
+        a name of ``quadsim.orchestrator.scenarios.SCENARIOS`` (default ``closed_loop``)
     stop_time, step_size : float, optional
         s; defaults: the scenario's stop time, the SSD's base step (1 ms)
     algorithm : {"jacobi", "gauss-seidel"}

@@ -7,8 +7,8 @@
     quadsim run [SCENARIO] [options]     run a scenario (default: closed_loop)
     quadsim validate [DIR]               check the FMUs and the SSDs; exit status = problems
 
-plus the optional subcommands that ``analysis.cli.register(subparsers)`` and
-``orchestrator.sweep.register(subparsers)`` add when those modules provide them.
+plus the optional subcommands that ``quadsim.analysis.cli.register(subparsers)`` and
+``quadsim.orchestrator.sweep.register(subparsers)`` add when those modules provide them.
 
 Each subcommand is an ``add_arguments(parser)`` function and a handler bound with
 ``parser.set_defaults(execute=...)``. Heavy modules (fmpy, the scenarios, the API) are imported
@@ -38,8 +38,7 @@ EXIT_USAGE = 2
 MAX_EXIT_STATUS = 255
 #: progress lines written when stderr is not a terminal (at 25, 50, 75, 100 %)
 PLAIN_PROGRESS_STEPS = 4
-ROOT = Path(__file__).resolve().parent.parent
-SSP_DIR = ROOT / "ssp"
+from quadsim.ssp import SSP_DIR
 
 
 class UsageError(ValueError):
@@ -132,7 +131,7 @@ def add_build_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from fmus.build import FMU_DIR, build_all
+    from quadsim.fmus.build import FMU_DIR, build_all
 
     out = args.out if args.out is not None else FMU_DIR
     for path in build_all(out):
@@ -149,7 +148,7 @@ def add_scenarios_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_scenarios(args: argparse.Namespace) -> int:
-    from orchestrator.scenarios import SCENARIOS
+    from quadsim.orchestrator.scenarios import SCENARIOS
 
     width = max((len(n) for n in SCENARIOS), default=0)
     for name, sc in SCENARIOS.items():
@@ -202,7 +201,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_run(args: argparse.Namespace) -> int:
     overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
-    from orchestrator.api import default_output, run_scenario, scenario
+    from quadsim.orchestrator.api import default_output, run_scenario, scenario
 
     sc = scenario(args.scenario)  # unknown scenario: one-line error before anything runs
     output = args.output if args.output is not None else default_output(sc.name, args.ssd)
@@ -249,15 +248,15 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
     system files or ``.ssp`` archives ``ssds``).
 
     FMUs are checked with ``fmpy.validation.validate_fmu`` (those of ``fmu_dir`` and those an
-    SSD refers to outside it); each SSD with :func:`orchestrator.system.read_ssd` and
-    :func:`orchestrator.system.check`, with an FMU of ``fmu_dir`` of the same file name
+    SSD refers to outside it); each SSD with :func:`quadsim.orchestrator.system.read_ssd` and
+    :func:`quadsim.orchestrator.system.check`, with an FMU of ``fmu_dir`` of the same file name
     standing in for the one the SSD refers to.
     """
     from fmpy.validation import validate_fmu
 
-    from orchestrator.api import foreign_components
-    from orchestrator.errors import SspError
-    from orchestrator.system import check, model_description_of, read_ssd
+    from quadsim.orchestrator.api import foreign_components
+    from quadsim.orchestrator.errors import SspError
+    from quadsim.orchestrator.system import check, model_description_of, read_ssd
 
     problems: list[str] = []
     fmus = sorted(fmu_dir.glob("*.fmu")) if fmu_dir is not None else []
@@ -308,9 +307,9 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
 
 
 def run_validate(args: argparse.Namespace) -> int:
-    from fmus.build import FMU_DIR
+    from quadsim.fmus.build import FMU_DIR
 
-    from orchestrator.ssparchive import RESOURCES, extract_ssp
+    from quadsim.orchestrator.ssparchive import RESOURCES, extract_ssp
 
     def archive(path: Path) -> list[str]:  # its own FMUs and its SystemStructure.ssd
         return validate_problems(extract_ssp(path).parent / RESOURCES, [], [path])
@@ -358,10 +357,10 @@ def add_export_ssp_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_export_ssp(args: argparse.Namespace) -> int:
-    from orchestrator.api import ensure_fmus, fmu_paths, foreign_components
-    from orchestrator.slaves import read_description
-    from orchestrator.ssparchive import write_ssp
-    from orchestrator.system import check, read_ssd
+    from quadsim.orchestrator.api import ensure_fmus, fmu_paths, foreign_components
+    from quadsim.orchestrator.slaves import read_description
+    from quadsim.orchestrator.ssparchive import write_ssp
+    from quadsim.orchestrator.system import check, read_ssd
 
     ssd = args.ssd if args.ssd is not None else SSP_DIR / "quadcopter.ssd"
     system = read_ssd(ssd)
@@ -400,8 +399,8 @@ COMMANDS: dict[str, tuple[Callable[[argparse.ArgumentParser], None], str]] = {
                    "archive for other SSP tools"),
 }
 #: modules that may add subcommands with ``register(subparsers)``
-OPTIONAL_COMMAND_MODULES = ("analysis.cli", "orchestrator.sweep", "orchestrator.truth",
-                            "orchestrator.compare")
+OPTIONAL_COMMAND_MODULES = ("quadsim.analysis.cli", "quadsim.orchestrator.sweep", "quadsim.orchestrator.truth",
+                            "quadsim.orchestrator.compare")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -451,8 +450,8 @@ def _error(message: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``quadsim`` console script; returns the exit status."""
-    from components.units import ParameterError
-    from orchestrator.errors import SimulationError, SlaveError, SspError
+    from quadsim.components.units import ParameterError
+    from quadsim.orchestrator.errors import SimulationError, SlaveError, SspError
 
     parser = build_parser()
     try:

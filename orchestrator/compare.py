@@ -8,7 +8,7 @@ does the in-process path still equal the FMI path; did a change of the code move
 B is compared on A's time grid: directly when the grids are equal, else linearly interpolated
 inside the common time span (the report says which). For every common column the largest
 absolute difference, where it occurs and the RMS difference are computed; the flight metrics
-of :mod:`orchestrator.metrics` are computed for both runs when their columns are there, and an
+of :mod:`quadsim.orchestrator.metrics` are computed for both runs when their columns are there, and an
 overlay plot and a difference plot of the main flight variables are written.
 """
 

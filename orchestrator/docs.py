@@ -1,6 +1,6 @@
 """Generated parts of the README: the scenario table and the FMU variable tables.
 
-``python -m orchestrator.docs`` rewrites the text between the ``<!-- NAME:begin -->`` and
+``python -m quadsim.orchestrator.docs`` rewrites the text between the ``<!-- NAME:begin -->`` and
 ``<!-- NAME:end -->`` markers of README.md; a test checks the committed README is up to date.
 """
 
@@ -26,7 +26,7 @@ def scenario_table() -> str:
 
 
 def fmu_tables() -> str:
-    from fmus.docs import render  # generated from the adapters' model descriptions
+    from quadsim.fmus.docs import render  # generated from the adapters' model descriptions
 
     return render().strip()
 
@@ -48,7 +48,7 @@ def render(text: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    argparse.ArgumentParser(prog="python -m orchestrator.docs",
+    argparse.ArgumentParser(prog="python -m quadsim.orchestrator.docs",
                             description="Regenerate the README's scenario and FMU tables "
                             "(between their <!-- ...:begin/end --> markers) from the code."
                             ).parse_args(argv)

@@ -12,14 +12,14 @@ that names the file, component, variable or time involved").
 ``SimulationError``
     the master stopped a run; carries the component, the time and the partial results
 ``ParameterError``
-    re-exported from :mod:`components.units` (an impossible parameter value)
+    re-exported from :mod:`quadsim.components.units` (an impossible parameter value)
 """
 
 from __future__ import annotations
 
 from typing import Any, Sequence
 
-from components.units import ParameterError
+from quadsim.components.units import ParameterError
 
 __all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError"]
 

@@ -127,7 +127,7 @@ Endpoint = tuple[str, str, str, str]
 
 def parse_connection(c: Any) -> Endpoint:
     """``(src_instance, src_variable, dst_instance, dst_variable)`` from a 4-tuple, a pair of
-    ``"instance.variable"`` strings or a :class:`orchestrator.system.Connection`."""
+    ``"instance.variable"`` strings or a :class:`quadsim.orchestrator.system.Connection`."""
     if hasattr(c, "start_element"):
         if c.start_element is None or c.end_element is None:
             raise ValueError(f"{c}: connections to system connectors cannot be run by the "
@@ -210,7 +210,7 @@ class Master:
         instantiated slaves; their ``instance_name`` values must be unique
     connections : iterable
         ``(src_instance, src_var, dst_instance, dst_var)`` tuples, pairs of
-        ``"instance.variable"`` strings, or :class:`orchestrator.system.Connection` objects;
+        ``"instance.variable"`` strings, or :class:`quadsim.orchestrator.system.Connection` objects;
         Real variables only
     step_size : float
         macro step h, s (> 0)

@@ -1,6 +1,6 @@
 """The thesis scenarios: which system, which parameters, which inputs, which plots.
 
-Each :class:`Scenario` names a system of ``orchestrator.sspgen.SYSTEMS`` (its ``ssp/<system>.ssd``),
+Each :class:`Scenario` names a system of ``quadsim.orchestrator.sspgen.SYSTEMS`` (its ``ssp/<system>.ssd``),
 optional extra parameter sets (``.ssv`` in ``ssp/``), parameter and start-value overrides keyed
 ``"instance.variable"``, scheduled input changes (``events``: the signal-builder and From-Workspace
 blocks of the thesis models that are not FMUs), the stop time, and the plots to write.
@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from components import parameters as P
+from quadsim.components import parameters as P
 
 Events = Callable[[], list[tuple[float, str, float]]]
 
@@ -41,9 +41,9 @@ class Scenario:
     events : callable or None
         returns ``[(t, "instance.input", value), ...]``: inputs set at the step starting at t
     plots : tuple of str
-        plot kinds of ``orchestrator.plots``
+        plot kinds of ``quadsim.orchestrator.plots``
     post : str or None
-        name of a follow-up procedure in ``orchestrator.api`` (e.g. the bias procedure)
+        name of a follow-up procedure in ``quadsim.orchestrator.api`` (e.g. the bias procedure)
     """
 
     name: str
@@ -87,7 +87,7 @@ REPLAY_PERIOD = 0.01  # s, one log row per 10 ms of simulated time (spec 4.3)
 def _battery_replay_events() -> list[tuple[float, str, float]]:
     """Battery_Motor.slx (spec 4.3): the motor command and the battery's current replay the
     thrust-stand log rows 1..5661 (up to the current peak)."""
-    from analysis.identify import read_log
+    from quadsim.analysis.identify import read_log
     log = read_log()
     peak = int(log.current.argmax())  # 0-based row of the max current (1-based row 5661)
     times = [k * REPLAY_PERIOD for k in range(int(round(REPLAY_STOP / REPLAY_PERIOD)) + 1)]

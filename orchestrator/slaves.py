@@ -15,7 +15,7 @@ Integer/Boolean ones) with the same value references, ``do_step``. The values pa
 same Python floats the wrapper would pass, so the trajectories are bit-identical to the FMU
 path; only the transport differs.
 
-Both implement :class:`orchestrator.master.Slave`; errors are :class:`SlaveError` naming the
+Both implement :class:`quadsim.orchestrator.master.Slave`; errors are :class:`SlaveError` naming the
 instance, the FMU file (or adapter class) and the variable or FMI call.
 """
 
@@ -26,6 +26,7 @@ import ctypes
 import importlib
 import logging
 import os
+import sys
 import weakref
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -120,7 +121,7 @@ def _preimport_adapter(unzipdir: str) -> bool:
 
     Measured with pythonfmu 0.7 under fmpy in one Python process: creating the second
     instance of a pythonfmu FMU crashes the process (segmentation fault inside
-    ``fmi2Instantiate``) unless the adapter's modules (``fmus._interface`` and its imports)
+    ``fmi2Instantiate``) unless the adapter's modules (``quadsim.fmus._interface`` and its imports)
     are already in ``sys.modules``; with them imported first, any number of instances work.
     The module name comes from the FMU's ``resources/slavemodule.txt``. FMUs that are not
     pythonfmu FMUs, or whose adapter is not part of this project, are left alone.
@@ -130,10 +131,17 @@ def _preimport_adapter(unzipdir: str) -> bool:
     if not marker.is_file():
         return False
     module = marker.read_text(encoding="utf-8").strip()
+    resources = str(Path(unzipdir) / "resources")
+    sys.path.insert(0, resources)
     try:
-        importlib.import_module(f"fmus.{module}")
-    except ImportError as exc:
-        logger.debug("adapter module fmus.%s not importable: %s", module, exc)
+        importlib.import_module(module)  # the FMU's own copy (its module names are unique)
+    except Exception as exc:  # pythonfmu reports it again, through the FMU's logger
+        logger.debug("adapter module %s of %s not importable: %s", module, unzipdir, exc)
+    finally:
+        try:
+            sys.path.remove(resources)
+        except ValueError:
+            pass
     return True
 
 
@@ -384,7 +392,7 @@ class LocalSlave:
     Parameters
     ----------
     adapter_class : type
-        a ``pythonfmu.Fmi2Slave`` subclass (``fmus.motor_fmu.Motor``, ...)
+        a ``pythonfmu.Fmi2Slave`` subclass (``quadsim.fmus.motor_fmu.Motor``, ...)
     instance_name : str
         instance name
     resources : str or path-like, optional

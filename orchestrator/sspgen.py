@@ -2,8 +2,8 @@
 
 The system structures in ``ssp/`` are generated, not hand-edited: each :class:`SystemSpec` below
 lists its instances and connections, and the connectors with their types and units are taken
-from the components' ``inputs``/``outputs`` ports (``components.base.Port``), so a unit is
-declared once, in the component. ``python -m orchestrator.sspgen`` rewrites the files; a test
+from the components' ``inputs``/``outputs`` ports (``quadsim.components.base.Port``), so a unit is
+declared once, in the component. ``python -m quadsim.orchestrator.sspgen`` rewrites the files; a test
 checks the committed files are up to date.
 
 Conventions of the written files
@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
-SSP_DIR = Path(__file__).resolve().parent.parent / "ssp"
+from quadsim.ssp import SSP_DIR
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -35,15 +35,6 @@ NS = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 
-#: FMU name -> (component module, Model class name)
-COMPONENTS = {
-    "Pilot": ("components.pilot", "Pilot"),
-    "Controller": ("components.controller", "Controller"),
-    "Motor": ("components.motor", "Motor"),
-    "Battery": ("components.battery", "Battery"),
-    "Plant": ("components.plant", "Plant"),
-    "Sensor": ("components.sensor", "Sensor"),
-}
 
 #: SI base-unit exponents of every unit string used by the components (FMI/SSP BaseUnit)
 BASE_UNITS: dict[str, dict[str, float]] = {
@@ -59,9 +50,7 @@ BASE_UNITS: dict[str, dict[str, float]] = {
 UNIT_FACTORS = {"A.h": 3600.0, "kgf": 9.80665}
 
 
-def model_class(fmu: str) -> Any:
-    module, cls = COMPONENTS[fmu]
-    return getattr(importlib.import_module(module), cls)
+from quadsim.components.catalogue import CATALOGUE as COMPONENTS, model_class  # noqa: E402
 
 
 @dataclass
@@ -296,7 +285,7 @@ def parameter_values(spec: SystemSpec, changes: dict[str, Any] | None = None
 def si_changes() -> dict[str, Any]:
     """The spec's Q1 fix: b in N/(rad/s)^2 (plant and controller), m = 0.284 kg, and the
     thesis's 0.1 kg/s air drag (Table 2.3)."""
-    from components import parameters as P
+    from quadsim.components import parameters as P
     return {"plant.b": P.B_SI, "controller.b": P.B_SI, "plant.m": P.MASS,
             "plant.Ax": P.AIR_DRAG_THESIS, "plant.Ay": P.AIR_DRAG_THESIS,
             "plant.Az": P.AIR_DRAG_THESIS}

@@ -39,7 +39,7 @@ runs whatever their order, and a changed spec gets new ids.
 Execution (:func:`run_sweep`): one dask task per run, each a whole co-simulation in a worker
 process (``LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True)`` by
 default, or ``Client(address)``). A task returns a row: parameters, the metrics of
-:func:`orchestrator.metrics.flight_metrics`, ``wall_time`` (s) and ``error`` (empty when the run
+:func:`quadsim.orchestrator.metrics.flight_metrics`, ``wall_time`` (s) and ``error`` (empty when the run
 succeeded; an exception becomes its ``"Type: message"`` and NaN metrics, the sweep goes on).
 Rows are gathered with ``as_completed`` and the table ``results.parquet`` + ``results.csv`` is
 rewritten atomically (temporary file then :func:`os.replace`) at most every
@@ -49,7 +49,7 @@ metric against each varied parameter, plus a histogram.
 
 The run function is injectable: ``run_fn(scenario, overrides, stop_time, in_process) ->
 structured array`` (``time`` then ``instance.variable`` columns); the default
-:class:`SimulateRun` calls :func:`orchestrator.api.simulate`.
+:class:`SimulateRun` calls :func:`quadsim.orchestrator.api.simulate`.
 """
 
 from __future__ import annotations
@@ -445,7 +445,7 @@ def expand(spec: SweepSpec) -> list[Run]:
 # --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SimulateRun:
-    """The default run function: :func:`orchestrator.api.simulate` with a fixed step and scheme.
+    """The default run function: :func:`quadsim.orchestrator.api.simulate` with a fixed step and scheme.
 
     Called as ``run_fn(scenario, overrides, stop_time, in_process)``; picklable, so it travels
     to the workers, and imports the API there.

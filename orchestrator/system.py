@@ -426,7 +426,7 @@ def read_ssd(path: str | os.PathLike, validate: bool = True) -> System:
     ----------
     path : path-like
         the .ssd file (an unpacked SSP: FMU and .ssv sources resolve relative to its folder),
-        or an SSP archive (``.ssp``, unpacked by :func:`orchestrator.ssparchive.extract_ssp`)
+        or an SSP archive (``.ssp``, unpacked by :func:`quadsim.orchestrator.ssparchive.extract_ssp`)
     validate : bool
         check against ``SystemStructureDescription.xsd`` (and the .ssv schema) first
 
@@ -575,7 +575,7 @@ def check(system: System, model_descriptions: Mapping[str, Any] | None = None, *
     foreign : iterable of str
         components whose FMU replaces the one the bound parameter sets were written for: a
         bound value for a variable such an FMU does not have is not a problem (the caller
-        skips it; see ``orchestrator.api``)
+        skips it; see ``quadsim.orchestrator.api``)
 
     Returns
     -------

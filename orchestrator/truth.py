@@ -2,7 +2,7 @@
 
 What is integrated
 ------------------
-The same :class:`components.base.Model` instances the FMUs wrap (same classes, same parameter
+The same :class:`quadsim.components.base.Model` instances the FMUs wrap (same classes, same parameter
 values, same SSD wiring), but no co-simulation: the continuous states of all components form one
 vector ``X = (x_1, ..., x_n)`` and
 
@@ -53,7 +53,7 @@ exactly at their event times.
 Results
 -------
 A structured array (``time`` then ``instance.variable``) with the same columns as
-:func:`orchestrator.api.simulate`, sampled every ``record_step`` (default: the SSD's macro step,
+:func:`quadsim.orchestrator.api.simulate`, sampled every ``record_step`` (default: the SSD's macro step,
 1 ms). ``quadsim truth [SCENARIO] --stop-time S --step H --output FILE.csv`` writes it.
 """
 
@@ -185,7 +185,7 @@ class GroundTruth:
         the parsed ``.ssd`` (instances, connections)
     values : mapping
         ``"instance.variable" -> value`` for parameters and input start values (as
-        :func:`orchestrator.api.collect_values` returns them)
+        :func:`quadsim.orchestrator.api.collect_values` returns them)
     events : sequence of (t, "instance.input", value)
         scheduled piecewise-constant inputs (the scenario's signal sources), s
     t0 : float
@@ -246,7 +246,7 @@ class GroundTruth:
             if any(f.name == "accel_output" for f in dataclasses.fields(p)):
                 # the plant's step-average acceleration is a co-simulation coupling device of
                 # Plant.step; the monolithic system uses its instantaneous right-hand side
-                from components.plant import ACCEL_INSTANT
+                from quadsim.components.plant import ACCEL_INSTANT
                 p = dataclasses.replace(p, accel_output=ACCEL_INSTANT)
             model = cls(p, name=name)
             model.reset(self.t0)
@@ -443,12 +443,12 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
                  output: str | Path | None = None, ssd: str | Path | None = None,
                  progress: Callable[[float], None] | None = None) -> np.ndarray:
     """The ground truth of a scenario (same SSD, SSV and overrides as
-    :func:`orchestrator.api.simulate`).
+    :func:`quadsim.orchestrator.api.simulate`).
 
     Parameters
     ----------
     scenario_name : str, optional
-        a scenario of ``orchestrator.scenarios.SCENARIOS`` (default ``closed_loop``)
+        a scenario of ``quadsim.orchestrator.scenarios.SCENARIOS`` (default ``closed_loop``)
     stop_time : float, optional
         s (default: the scenario's)
     step : float
@@ -456,7 +456,7 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     record_step : float, optional
         recording period, s (default: the SSD's macro step, 1 ms)
     params, overrides, ssd
-        as for :func:`orchestrator.api.simulate`
+        as for :func:`quadsim.orchestrator.api.simulate`
     output : path, optional
         CSV file to write (same columns as ``simulate``)
     progress : callable, optional

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from analysis import cli
+from quadsim.analysis import cli
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from lxml import etree as lxml
 
-from analysis import identify as I
+from quadsim.analysis import identify as I
 
 SSV_XSD = Path(__import__("fmpy").__file__).parent / "ssp" / "schema" / \
     "SystemStructureParameterValues.xsd"

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from analysis import inertia as I
-from analysis import propeller as Pr
-from components import parameters as P
+from quadsim.analysis import inertia as I
+from quadsim.analysis import propeller as Pr
+from quadsim.components import parameters as P
 
 
 def test_primitives_closed_forms():

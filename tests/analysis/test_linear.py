@@ -6,9 +6,9 @@ import control
 import numpy as np
 import pytest
 
-from analysis import linear as L
-from components import parameters as P
-from components.plant import Plant, PlantParams
+from quadsim.analysis import linear as L
+from quadsim.components import parameters as P
+from quadsim.components.plant import Plant, PlantParams
 
 
 def _f(plant, x, u):
@@ -105,7 +105,7 @@ def test_bode_phase_starts_on_the_integrators_branch():
     for three integrators); arctan closed form of 1/(s^3 (s + 1)) at 1e-3 rad/s."""
     import control
 
-    from analysis.motor_freq import _phase_deg
+    from quadsim.analysis.motor_freq import _phase_deg
 
     sys = control.tf([1.0], [1.0, 1.0, 0.0, 0.0, 0.0])
     w = np.array([1e-3, 1.0, 1e3])

@@ -6,8 +6,8 @@ import control
 import numpy as np
 import pytest
 
-from analysis import motor_freq as M
-from components import parameters as P
+from quadsim.analysis import motor_freq as M
+from quadsim.components import parameters as P
 
 
 def _poles(G):

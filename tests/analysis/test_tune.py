@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from analysis import tune as T
-from components import parameters as P
+from quadsim.analysis import tune as T
+from quadsim.components import parameters as P
 
 # spec 10.6: (Q, R) -> (optimum [Kp, Ki, Kd], J(optimum)), quoted to 4 decimals / 3 decimals
 SPEC_10_6 = {

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from components.battery import (Battery, BatteryParams, capacity, shepherd_parameters,
+from quadsim.components.battery import (Battery, BatteryParams, capacity, shepherd_parameters,
                                 terminal_voltage)
-from components.units import ParameterError
+from quadsim.components.units import ParameterError
 
 H = 1e-3  # s, communication step = counter period
 V_BATT, I_AVAIL, SOC, I_TOTAL, I_MEAN, REMAINING = range(6)

@@ -7,10 +7,10 @@ import math
 
 import pytest
 
-from components import parameters as P
-from components.controller import (CONTINUOUS, DISCRETE, STICK, Controller, ControllerParams,
+from quadsim.components import parameters as P
+from quadsim.components.controller import (CONTINUOUS, DISCRETE, STICK, Controller, ControllerParams,
                                    S_IZ, S_PHI, S_TH, S_Z)
-from components.mixer import SIN_45, mix
+from quadsim.components.mixer import SIN_45, mix
 
 B, D, L = P.B_THRUST, P.D_DRAG, P.ARM
 H = 1e-3  # s, the macro step

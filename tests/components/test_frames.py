@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from components import frames
+from quadsim.components import frames
 
 SEED = 20171201
 N_SAMPLES = 500

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from components import mixer, parameters as P
+from quadsim.components import mixer, parameters as P
 
 SEED = 1748
 B, D, L = P.B_THRUST, P.D_DRAG, P.ARM

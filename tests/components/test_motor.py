@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from components import parameters as P
-from components.motor import (LOOP_OPEN, SUPPLY_BATTERY, SUPPLY_FIXED, SUPPLY_UNLIMITED, Motor,
+from quadsim.components import parameters as P
+from quadsim.components.motor import (LOOP_OPEN, SUPPLY_BATTERY, SUPPLY_FIXED, SUPPLY_UNLIMITED, Motor,
                               MotorParams, dc_gain, transfer_function)
-from components.units import ParameterError
+from quadsim.components.units import ParameterError
 
 H = 1e-3                # s, communication step
 # N.m/A, the thrust-stand median MotorDynamics.m computes and simulates with (spec 7.2, Q19);

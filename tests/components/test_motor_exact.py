@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-import components.motor as motor_module
-from components.motor import (LOOP_OPEN, REGIME_FIXED_V, REGIME_INTERIOR, SUPPLY_FIXED, Motor,
+import quadsim.components.motor as motor_module
+from quadsim.components.motor import (LOOP_OPEN, REGIME_FIXED_V, REGIME_INTERIOR, SUPPLY_FIXED, Motor,
                               MotorParams, lti_matrices)
 
 H = 1e-3              # s, communication step

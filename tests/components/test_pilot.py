@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from components import pilot
-from components.pilot import PROFILE_NAMES, Pilot, PilotParams, reference
+from quadsim.components import pilot
+from quadsim.components.pilot import PROFILE_NAMES, Pilot, PilotParams, reference
 
 # Interpolation of the stored points is a single affine formula in float64: 1e-12 covers rounding.
 TOL = 1e-12

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from components import mixer, parameters as P
-from components.frames import wrap
-from components.plant import ACCEL_INSTANT, Plant, PlantParams
-from components.units import ParameterError
+from quadsim.components import mixer, parameters as P
+from quadsim.components.frames import wrap
+from quadsim.components.plant import ACCEL_INSTANT, Plant, PlantParams
+from quadsim.components.units import ParameterError
 
 H = 1e-3  # s, the communication step used by every stepping test
 OUT = {port.name: i for i, port in enumerate(Plant.outputs)}

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from components.frames import R_WB, Rx, Ry, Rz
-from components.sensor import (BIAS_NAMES, CHANNEL_SEEDS, S_CFPHI, Sensor, SensorParams,
+from quadsim.components.frames import R_WB, Rx, Ry, Rz
+from quadsim.components.sensor import (BIAS_NAMES, CHANNEL_SEEDS, S_CFPHI, Sensor, SensorParams,
                                bias_procedure, record_at_rest, world_to_body)
 
 G = 9.81

@@ -13,7 +13,7 @@ TOY_SCRIPT = HERE / "fmu_toy_model.py"
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """Folder holding the six project FMUs and the toy FMU (``ToySlave.fmu``), built once."""
-    from fmus.build import FMUS, build_one, build_script
+    from quadsim.fmus.build import FMUS, build_one, build_script
 
     out = tmp_path_factory.mktemp("fmus")
     build_script(TOY_SCRIPT, out)

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.base import Model, Port
-from components.units import ParameterError, choice, si, switch
-from fmus._interface import ComponentSlave
+from quadsim.components.base import Model, Port
+from quadsim.components.units import ParameterError, choice, si, switch
+from quadsim.fmus._interface import ComponentSlave
 
 MAX_DAMPING = 100.0  # N.s/m, an arbitrary limit to exercise validate_params
 NOISE_PERIOD = 1e-3  # s

@@ -9,16 +9,18 @@ import importlib
 import pytest
 from test_built_fmus import BASE_INPUTS, inputs_at
 
-from fmus._interface import GAIN_PREFIXES
-from fmus.build import FMUS
-from fmus.docs import markdown
+from quadsim.fmus._interface import GAIN_PREFIXES
+from quadsim.fmus.build import FMUS
+from quadsim.fmus.docs import markdown
 
 H = 1e-3
 N_STEPS = 200
 
 
 def classes(name):
-    slave_cls = getattr(importlib.import_module(f"fmus.{FMUS[name].stem}"), name)
+    from quadsim.fmus.adapters import adapter_class
+
+    slave_cls = adapter_class(name)
     return slave_cls, slave_cls.model_class
 
 

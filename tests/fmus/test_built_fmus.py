@@ -4,6 +4,8 @@ error reporting, several instances in one process, and libcosim as a second impo
 from __future__ import annotations
 
 import importlib
+
+from quadsim.fmus.adapters import adapter_class
 import math
 
 import pytest
@@ -13,7 +15,7 @@ from fmpy.validation import validate_fmu
 from fmu_helpers import FmpyRunner
 from fmu_toy_model import ToySlave
 
-from fmus.build import FMUS
+from quadsim.fmus.build import FMUS
 
 pytestmark = pytest.mark.integration
 
@@ -39,8 +41,7 @@ BASE_INPUTS = {
 
 
 def slave_class(name):
-    module = importlib.import_module(f"fmus.{FMUS[name].stem}")
-    return getattr(module, name)
+    return adapter_class(name)
 
 
 def inputs_at(name, k):

@@ -10,8 +10,8 @@ import pytest
 from fmu_toy_model import Toy, ToyParams, ToySlave
 from pythonfmu.enums import Fmi2Status
 
-from components.units import ParameterError
-from fmus._interface import FmuInputError
+from quadsim.components.units import ParameterError
+from quadsim.fmus._interface import FmuInputError
 
 H = 1e-3  # s, communication step
 

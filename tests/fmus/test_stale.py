@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from fmus.build import FMU_DIR, PROJECT_DIRS, stale_sources
+from quadsim.fmus.build import FMU_DIR, PROJECT_DIRS, stale_sources
 
 
 

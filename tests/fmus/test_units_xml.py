@@ -1,10 +1,10 @@
-"""fmus._units: unit strings -> FMI BaseUnit exponents and factors (exact for these units)."""
+"""quadsim.fmus._units: unit strings -> FMI BaseUnit exponents and factors (exact for these units)."""
 
 import math
 
 import pytest
 
-from fmus._units import BASE_NAMES, UnitSyntaxError, base_unit
+from quadsim.fmus._units import BASE_NAMES, UnitSyntaxError, base_unit
 
 
 def exps(**kw):

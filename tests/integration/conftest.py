@@ -1,5 +1,5 @@
 """Session fixtures of the integration tests: the six project FMUs, built once per test run
-into a temporary folder (``fmus.build.build_all``), shared by every integration test."""
+into a temporary folder (``quadsim.fmus.build.build_all``), shared by every integration test."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Folder holding Pilot.fmu, Controller.fmu, Motor.fmu, Battery.fmu, Plant.fmu, Sensor.fmu."""
-    from fmus.build import build_all
+    from quadsim.fmus.build import build_all
 
     out = tmp_path_factory.mktemp("integration_fmus")
     build_all(out)

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cli import main
-from orchestrator.results import read_csv
+from quadsim.orchestrator.cli import main
+from quadsim.orchestrator.results import read_csv
 
 pytestmark = pytest.mark.integration
 
@@ -169,7 +169,7 @@ def test_broken_ssd_is_reported_in_one_line(case: str, fmu_dir: Path, tmp_path: 
 def test_unedited_copy_runs(fmu_dir: Path, tmp_path: Path) -> None:
     """Control for the cases above: the same copy without an edit runs and gives the scenario's
     own result (same FMUs, same parameters): equal to the bit."""
-    from orchestrator.api import simulate
+    from quadsim.orchestrator.api import simulate
 
     ssd = _write(tmp_path, _ssd_text(fmu_dir), "copy.ssd")
     out = tmp_path / "copy.csv"
@@ -300,7 +300,7 @@ def test_exit_status_of_the_console_command(fmu_dir: Path, tmp_path: Path) -> No
     ssd = _write(tmp_path, _unit_mismatch(_ssd_text(fmu_dir)))
     out = tmp_path / "out.csv"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--ssd", str(ssd),
+    proc = subprocess.run([sys.executable, "-m", "quadsim.orchestrator.cli", "run", "--ssd", str(ssd),
                            "--fmu-dir", str(fmu_dir), "--output", str(out), "--quiet"],
                           capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert proc.returncode == EXIT_FAILURE

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.api import simulate
-from orchestrator.cli import main
-from orchestrator.results import read_csv
+from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.cli import main
+from quadsim.orchestrator.results import read_csv
 
 pytestmark = pytest.mark.integration
 

@@ -1,6 +1,6 @@
 """The in-process fast path equals the FMI path bit for bit (issue 4, item 1).
 
-Both runs go through :func:`orchestrator.api.simulate` with the same scenario, SSD, parameters
+Both runs go through :func:`quadsim.orchestrator.api.simulate` with the same scenario, SSD, parameters
 and master; only the transport differs (fmpy + pythonfmu C wrapper vs the adapter classes called
 in this process). The CSV files they write are compared byte for byte, for both exchange
 algorithms: any difference in a single float would change at least one character of the
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.api import simulate
+from quadsim.orchestrator.api import simulate
 
 pytestmark = pytest.mark.integration
 
@@ -38,6 +38,6 @@ def test_in_process_csv_equals_fmi_csv(fmu_dir: Path, tmp_path: Path, algorithm:
     assert np.array_equal(fmi.view(np.float64), local.view(np.float64))
     assert fmi_csv.read_bytes() == local_csv.read_bytes()
     # and the regression check a user would run says the same: zero tolerance passes
-    from orchestrator.cli import main
+    from quadsim.orchestrator.cli import main
 
     assert main(["compare", str(fmi_csv), str(local_csv), "--tolerance", "0"]) == 0

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.api import simulate
-from orchestrator.sspgen import SSP_DIR
+from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.sspgen import SSP_DIR
 
 pytestmark = pytest.mark.integration
 
@@ -56,7 +56,7 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
     cosim = libcosim_run(ssp / "quadcopter.ssd", STOP_TIME, CHECKED)
     # the SSD alone (what libcosim runs): undo the closed_loop scenario's one override, which
     # feeds the complementary filter the specific force (orchestrator/scenarios.py, _CF)
-    from orchestrator.scenarios import SCENARIOS
+    from quadsim.orchestrator.scenarios import SCENARIOS
     undo = {k: not v for k, v in SCENARIOS["closed_loop"].overrides.items()}
     assert undo == {"imu.cf_specific_force": False}
     ours = simulate("closed_loop", stop_time=STOP_TIME, algorithm="jacobi", fmu_dir=fmu_dir,

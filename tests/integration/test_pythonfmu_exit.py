@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import pythonfmu_exit
-from fmus.battery_fmu import Battery
-from orchestrator.slaves import FmuSlave, LocalSlave
+from quadsim.orchestrator import pythonfmu_exit
+from quadsim.fmus.adapters import Battery
+from quadsim.orchestrator.slaves import FmuSlave, LocalSlave
 
 pytestmark = pytest.mark.integration
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.truth import GroundTruth, feedthrough_of, ground_truth
+from quadsim.orchestrator.truth import GroundTruth, feedthrough_of, ground_truth
 
 pytestmark = pytest.mark.integration
 
@@ -87,7 +87,7 @@ def test_basic_models_match_spec_10_1(case: str) -> None:
 
 
 def test_columns_equal_simulate_columns() -> None:
-    from orchestrator.api import simulate
+    from quadsim.orchestrator.api import simulate
 
     for name in ("closed_loop", "basic_roll"):
         truth = ground_truth(name, stop_time=0.005, step=1e-4)
@@ -101,7 +101,7 @@ def test_columns_equal_simulate_columns() -> None:
 
 
 def test_output_schedule_resolves_the_closed_loop() -> None:
-    from orchestrator.api import collect_values, scenario
+    from quadsim.orchestrator.api import collect_values, scenario
 
     system, values = collect_values(scenario("closed_loop"))
     truth = GroundTruth(system, values)
@@ -120,7 +120,7 @@ def test_output_schedule_resolves_the_closed_loop() -> None:
 def test_feedthrough_table_is_complete(class_name: str) -> None:
     """An output the table says does not feed through an input must not change when that input
     changes, at seeded random states and inputs (the model's own output function decides)."""
-    from orchestrator.sspgen import model_class
+    from quadsim.orchestrator.sspgen import model_class
 
     cls = model_class(class_name)
     if not cls.inputs:
@@ -149,8 +149,8 @@ def test_feedthrough_table_is_complete(class_name: str) -> None:
 
 
 def test_truth_command_writes_csv(tmp_path: Path) -> None:
-    from orchestrator.cli import main
-    from orchestrator.results import read_csv
+    from quadsim.orchestrator.cli import main
+    from quadsim.orchestrator.results import read_csv
 
     out = tmp_path / "truth.csv"
     assert main(["truth", "basic_thrust", "--stop-time", "1", "--step", "1e-3",

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator import compare
-from orchestrator.cli import main
+from quadsim.orchestrator import compare
+from quadsim.orchestrator.cli import main
 
 BUMP = 0.25       # height of the Gaussian bump added to B
 BUMP_AT = 1.0     # s

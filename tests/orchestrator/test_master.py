@@ -17,8 +17,8 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.errors import SimulationError
-from orchestrator.master import Master, gauss_seidel_order
+from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator.master import Master, gauss_seidel_order
 
 
 class Fake:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.cli import main, parse_set
-from orchestrator.results import INCOMPLETE_MARK, Results, read_csv
+from quadsim.orchestrator.cli import main, parse_set
+from quadsim.orchestrator.results import INCOMPLETE_MARK, Results, read_csv
 
 
 def sample() -> Results:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator import sweep
+from quadsim.orchestrator import sweep
 
 DT = 1e-3          # s, sample period of the analytic records (the 1 ms log of spec 4.6)
 STOP = 10.0        # s

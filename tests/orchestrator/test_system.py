@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.errors import SspError
-from orchestrator.system import check, read_ssd, read_ssv, write_ssd
+from quadsim.orchestrator.errors import SspError
+from quadsim.orchestrator.system import check, read_ssd, read_ssv, write_ssd
 
 DATA = Path(__file__).parent / "data"
 
