@@ -64,7 +64,7 @@ def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
         result["wall"] = time.perf_counter() - t
         result["final_z"] = float(r["plant.z"][-1])
     elif kind == "truth":
-        from quadsim.orchestrator.truth import ground_truth
+        from quadsim.orchestrator.studies.truth import ground_truth
         t = time.perf_counter()
         r = ground_truth("closed_loop", stop_time=horizon, step=TRUTH_STEP)
         result["wall"] = time.perf_counter() - t
@@ -72,7 +72,7 @@ def measure(kind: str, horizon: float, fmu_dir: str) -> dict:
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimObserver import CosimObserver
-        from quadsim.orchestrator.sspgen import SSP_DIR
+        from quadsim.orchestrator.ssp.generate import SSP_DIR
 
         log_output_level(CosimLogLevel.ERROR)
         work = Path(tempfile.mkdtemp(prefix="bench_osp_"))

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from quadsim.orchestrator import sweep
+from quadsim.orchestrator.studies import sweep
 
 logger = logging.getLogger("bench_sweep")
 

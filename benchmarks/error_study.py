@@ -3,7 +3,7 @@
 For the default scenario (closed_loop) the co-simulation is run with macro steps
 4, 2, 1, 0.5 and 0.25 ms, Jacobi and Gauss-Seidel, on the in-process path (bit-identical to the
 FMI path, tests/integration/test_in_process_identity.py), and compared with
-:func:`quadsim.orchestrator.truth.ground_truth` (RK4 at ``--truth-step``, default 2.5e-5 s) on the
+:func:`quadsim.orchestrator.studies.truth.ground_truth` (RK4 at ``--truth-step``, default 2.5e-5 s) on the
 common 4 ms grid. Errors: max and RMS over the grid of plant.z, plant.y, battery.v_batt and
 motor1.omega. The observed order is the slope p of a least-squares fit of
 log(max error) = p*log(h) + c over the five steps.
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from quadsim.orchestrator.api import simulate  # noqa: E402
-from quadsim.orchestrator.truth import ground_truth  # noqa: E402
+from quadsim.orchestrator.studies.truth import ground_truth  # noqa: E402
 
 logger = logging.getLogger("error_study")
 

@@ -35,7 +35,7 @@ import time
 from collections import defaultdict
 from typing import Any, Callable, Iterator
 
-from quadsim.orchestrator import master as master_module
+from quadsim.orchestrator.cosim import master as master_module
 from quadsim.orchestrator.api import simulate
 
 logger = logging.getLogger("profile_closed_loop")
@@ -80,7 +80,7 @@ def wrapper_overhead() -> float:
 
 @contextlib.contextmanager
 def instrumented(times: dict[str, dict[str, list[float]]]) -> Iterator[None]:
-    """Patch :meth:`quadsim.orchestrator.master.Master._plans` so that each slave's ``set_in``,
+    """Patch :meth:`quadsim.orchestrator.cosim.master.Master._plans` so that each slave's ``set_in``,
     ``do_step`` and ``get_out`` accumulate their wall time in ``times[name][kind]``."""
     original = master_module.Master._plans
 

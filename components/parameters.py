@@ -42,3 +42,6 @@ CAPACITY_AH = 0.7        # A.h, `Amps = C/1000` with C = 700 mAh
 PEAK_C = 120.0           # 1/h, burst discharge rating `PD`
 CONT_C = 60.0            # 1/h, continuous rating `CD` (plot-only block parameter)
 COUNTER_PERIOD = 1e-3    # s, the coulomb counter's Rate Transition (spec 3.6(a))
+
+MACRO_STEP = 1e-3        # s, the thesis's logging and digital-controller period: the default
+                         # co-simulation macro step and the FMUs' DefaultExperiment stepSize

@@ -14,7 +14,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 def scenario_table() -> str:
-    from .scenarios import DEFAULT, SCENARIOS
+    from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS
 
     rows = ["| scenario | system | stop | what it runs (spec section) | thesis figures |",
             "|---|---|---|---|---|"]

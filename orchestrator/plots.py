@@ -205,7 +205,7 @@ def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
     if not _has(data, "battery.v_batt", "battery.i_total"):
         return []
     from quadsim.analysis.identify import read_log
-    from .scenarios import replay_rows
+    from quadsim.orchestrator.scenarios import replay_rows
 
     plt = _plt()
     log = read_log()

@@ -1,6 +1,6 @@
 """The thesis scenarios: which system, which parameters, which inputs, which plots.
 
-Each :class:`Scenario` names a system of ``quadsim.orchestrator.sspgen.SYSTEMS`` (its ``ssp/<system>.ssd``),
+Each :class:`Scenario` names a system of ``quadsim.orchestrator.ssp.generate.SYSTEMS`` (its ``ssp/<system>.ssd``),
 optional extra parameter sets (``.ssv`` in ``ssp/``), parameter and start-value overrides keyed
 ``"instance.variable"``, scheduled input changes (``events``: the signal-builder and From-Workspace
 blocks of the thesis models that are not FMUs), the stop time, and the plots to write.

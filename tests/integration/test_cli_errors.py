@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from quadsim.orchestrator.cli import main
-from quadsim.orchestrator.results import read_csv
+from quadsim.orchestrator.cosim.results import read_csv
 
 pytestmark = pytest.mark.integration
 
@@ -300,7 +300,7 @@ def test_exit_status_of_the_console_command(fmu_dir: Path, tmp_path: Path) -> No
     ssd = _write(tmp_path, _unit_mismatch(_ssd_text(fmu_dir)))
     out = tmp_path / "out.csv"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-m", "quadsim.orchestrator.cli", "run", "--ssd", str(ssd),
+    proc = subprocess.run([sys.executable, "-m", "quadsim", "run", "--ssd", str(ssd),
                            "--fmu-dir", str(fmu_dir), "--output", str(out), "--quiet"],
                           capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert proc.returncode == EXIT_FAILURE

@@ -21,7 +21,7 @@ import pytest
 
 from quadsim.orchestrator.api import simulate
 from quadsim.orchestrator.cli import main
-from quadsim.orchestrator.results import read_csv
+from quadsim.orchestrator.cosim.results import read_csv
 
 pytestmark = pytest.mark.integration
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from quadsim.orchestrator.api import simulate
-from quadsim.orchestrator.sspgen import SSP_DIR
+from quadsim.orchestrator.ssp.generate import SSP_DIR
 
 pytestmark = pytest.mark.integration
 

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pytest
 
-from quadsim.orchestrator import pythonfmu_exit
+from quadsim.orchestrator.cosim import pythonfmu_exit
 from quadsim.fmus.adapters import Battery
-from quadsim.orchestrator.slaves import FmuSlave, LocalSlave
+from quadsim.orchestrator.cosim.slaves import FmuSlave, LocalSlave
 
 pytestmark = pytest.mark.integration
 
@@ -134,9 +134,7 @@ def test_a_process_that_loaded_fmus_exits_cleanly(fmu_dir: Path, tmp_path: Path)
     status 0 and nothing on stderr (the symptom was SIGABRT and glibc's heap message)."""
     script = tmp_path / "load.py"
     script.write_text(
-        "import sys\n"
-        f"sys.path.insert(0, {str(ROOT)!r})\n"
-        "from orchestrator.slaves import FmuSlave\n"
+        "from quadsim.orchestrator.cosim.slaves import FmuSlave\n"
         "names = ['Pilot', 'Plant', 'Sensor', 'Controller', 'Battery'] + ['Motor'] * 4\n"
         f"kept = [FmuSlave({str(fmu_dir)!r} + f'/{{n}}.fmu', f'{{n.lower()}}{{i}}')\n"
         "        for i, n in enumerate(names)]\n")

@@ -17,7 +17,7 @@ import pytest
 
 from quadsim.orchestrator.api import run_scenario, simulate
 from quadsim.orchestrator.cli import main
-from quadsim.orchestrator.results import read_csv
+from quadsim.orchestrator.cosim.results import read_csv
 from quadsim.orchestrator.scenarios import SCENARIOS
 
 #: the short horizon of the "runs and writes" test, s

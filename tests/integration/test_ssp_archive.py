@@ -18,9 +18,9 @@ import pytest
 from quadsim.orchestrator.api import simulate
 from quadsim.orchestrator.cli import EXIT_FAILURE, EXIT_OK, main
 from quadsim.orchestrator.errors import SspError
-from quadsim.orchestrator.sspgen import SSP_DIR
-from quadsim.orchestrator.ssparchive import ARCHIVE_SSD, extract_ssp, write_ssp
-from quadsim.orchestrator.system import read_ssd
+from quadsim.orchestrator.ssp.generate import SSP_DIR
+from quadsim.orchestrator.ssp.archive import ARCHIVE_SSD, extract_ssp, write_ssp
+from quadsim.orchestrator.ssp import read_ssd
 
 from test_libcosim_ssd import CHECKED, libcosim_run
 
@@ -98,7 +98,7 @@ def test_extra_parameter_set_is_bound_last(fmu_dir: Path, tmp_path: Path) -> Non
     out = write_ssp(tmp_path / "si.ssp", SSD, {n: fmu_dir / c.source.name for n, c in
                                                 read_ssd(SSD).components.items()}, [si])
     packed = read_ssd(out)
-    from quadsim.orchestrator.system import read_ssv
+    from quadsim.orchestrator.ssp.system import read_ssv
 
     expected = {**read_ssd(SSD).parameters, **read_ssv(si)}
     assert packed.parameters == expected

@@ -24,7 +24,7 @@ from fmpy.validation import validate_fmu
 from quadsim.orchestrator.api import ScenarioError, simulate
 from quadsim.orchestrator.cli import EXIT_FAILURE, main
 from quadsim.orchestrator.errors import SimulationError
-from quadsim.orchestrator.sspgen import SSP_DIR
+from quadsim.orchestrator.ssp.generate import SSP_DIR
 
 pytestmark = pytest.mark.integration
 

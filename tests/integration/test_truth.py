@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.truth import GroundTruth, feedthrough_of, ground_truth
+from quadsim.orchestrator.studies.truth import GroundTruth, feedthrough_of, ground_truth
 
 pytestmark = pytest.mark.integration
 
@@ -120,7 +120,7 @@ def test_output_schedule_resolves_the_closed_loop() -> None:
 def test_feedthrough_table_is_complete(class_name: str) -> None:
     """An output the table says does not feed through an input must not change when that input
     changes, at seeded random states and inputs (the model's own output function decides)."""
-    from quadsim.orchestrator.sspgen import model_class
+    from quadsim.orchestrator.ssp.generate import model_class
 
     cls = model_class(class_name)
     if not cls.inputs:
@@ -150,7 +150,7 @@ def test_feedthrough_table_is_complete(class_name: str) -> None:
 
 def test_truth_command_writes_csv(tmp_path: Path) -> None:
     from quadsim.orchestrator.cli import main
-    from quadsim.orchestrator.results import read_csv
+    from quadsim.orchestrator.cosim.results import read_csv
 
     out = tmp_path / "truth.csv"
     assert main(["truth", "basic_thrust", "--stop-time", "1", "--step", "1e-3",

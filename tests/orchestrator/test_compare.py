@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator import compare
+from quadsim.orchestrator.studies import compare
 from quadsim.orchestrator.cli import main
 
 BUMP = 0.25       # height of the Gaussian bump added to B

@@ -13,8 +13,8 @@ import pytest
 from quadsim.components.motor import Motor as MotorModel
 from quadsim.fmus.adapters import Motor
 from quadsim.orchestrator.errors import SimulationError, SlaveError
-from quadsim.orchestrator.master import Master
-from quadsim.orchestrator.slaves import LocalSlave
+from quadsim.orchestrator.cosim.master import Master
+from quadsim.orchestrator.cosim.slaves import LocalSlave
 
 INPUTS = {"omega_cmd": 1000.0, "v_batt": 11.1, "i_avail": 50.0}  # rad/s, V, A
 H = 1e-3   # s, macro step

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from quadsim.orchestrator.errors import SimulationError
-from quadsim.orchestrator.master import Master, gauss_seidel_order
+from quadsim.orchestrator.cosim.master import Master, gauss_seidel_order
 
 
 class Fake:
@@ -142,7 +142,7 @@ def test_jacobi_matches_hand_computed_sequence():
 def test_call_order_and_cleanup():
     log: list = []
     a, b = Integrator("a", log=log), Gain("b", 2.0, log=log)
-    Master([a, b], [("a", "y", "b", "u")], 0.5, start_values={"a.x0": 3.0}).run(1.0)
+    Master([a, b], [("a", "y", "b", "u")], 0.5, start_values={"a.x0": 3.0}, algorithm="jacobi").run(1.0)
     assert a.calls == ["setup", "enter", "values", "exit", "terminate", "free"]
     assert b.calls == ["setup", "enter", "exit", "terminate", "free"]
     # every slave is initialised before any slave leaves initialisation
@@ -154,7 +154,7 @@ def test_initial_exchange_feeds_t0_outputs():
     # exchange, each input holds its source's t0 output, so the recorded t0 row is exact
     a = Integrator("a", x0=2.0)
     b, c = Gain("b", 3.0), Gain("c", 5.0)
-    m = Master([c, b, a], [("a", "y", "b", "u"), ("b", "y", "c", "u")], 1.0)
+    m = Master([c, b, a], [("a", "y", "b", "u"), ("b", "y", "c", "u")], 1.0, algorithm="jacobi")
     assert m.order == ["a", "b", "c"]  # topological, whatever the list order
     res = m.run(1.0)
     assert res["b.y"][0] == 6.0 and res["c.y"][0] == 30.0  # exact small-integer products
@@ -193,7 +193,7 @@ class Clock(Fake):
 def test_no_time_drift_after_a_million_steps():
     n, h, t0 = 1_000_000, 1e-3, 0.5
     clock = Clock("clock", n)
-    res = Master([clock], [], h, t0=t0, record=[], record_every=n).run(t0 + n * h)
+    res = Master([clock], [], h, t0=t0, record=[], record_every=n, algorithm="jacobi").run(t0 + n * h)
     expected = t0 + np.arange(n) * h  # t_k = t0 + k*h, the same two float operations
     assert clock.i == n
     assert np.array_equal(clock.t, expected)  # bit for bit: no accumulation
@@ -208,7 +208,7 @@ def test_decimation_steps_every_fourth_macro_step():
     slow = Integrator("slow")
     fast = Gain("fast", 1.0)
     m = Master([slow, fast], [("slow", "y", "fast", "u")], 1e-3,
-               decimation={"slow": 4}, start_values={"slow.u": 1.0})
+               decimation={"slow": 4}, start_values={"slow.u": 1.0}, algorithm="jacobi")
     res = m.run(0.010)
     # stepped at k = 0, 4, 8 with h = 4 ms (t_k = k*1e-3 exactly)
     assert slow.steps == [(0.0, 0.004), (4 * 1e-3, 0.004), (8 * 1e-3, 0.004)]
@@ -222,7 +222,7 @@ def test_decimation_steps_every_fourth_macro_step():
 
 def test_decimation_must_be_integer():
     with pytest.raises(ValueError, match="decimation"):
-        Master([Gain("g", 1.0)], [], 1e-3, decimation={"g": 2.5})
+        Master([Gain("g", 1.0)], [], 1e-3, decimation={"g": 2.5}, algorithm="jacobi")
 
 
 class Failing(Gain):
@@ -236,7 +236,7 @@ def test_failure_keeps_partial_results_and_cleans_up():
     bad = Failing("bad", 1.0)
     other = Gain("other", 2.0)
     m = Master([a, bad, other], [("a", "y", "bad", "u"), ("bad", "y", "other", "u")], 1e-3,
-               start_values={"a.u": 1.0})
+               start_values={"a.u": 1.0}, algorithm="jacobi")
     with pytest.raises(SimulationError) as info:
         m.run(0.010)
     err = info.value
@@ -255,7 +255,7 @@ def test_failure_keeps_partial_results_and_cleans_up():
 
 def test_progress_is_called_at_most_about_a_hundred_times():
     seen: list[float] = []
-    Master([Gain("g", 1.0)], [], 1e-3, progress=seen.append).run(1.234)
+    Master([Gain("g", 1.0)], [], 1e-3, progress=seen.append, algorithm="jacobi").run(1.234)
     # 1234 steps reported every ceil(1234/100) = 13 steps: 94 calls, plus the final 1.0
     assert len(seen) == 95
     assert seen[-1] == 1.0 and all(b > a for a, b in zip(seen, seen[1:]))
@@ -263,7 +263,7 @@ def test_progress_is_called_at_most_about_a_hundred_times():
 
 def test_record_every_and_last_row():
     res = Master([Integrator("i", x0=0.0)], [], 0.25, start_values={"i.u": 1.0},
-                 record_every=3).run(2.0)
+                 record_every=3, algorithm="jacobi").run(2.0)
     # rows at t0, steps 3 and 6, and the last step 8 (0.25 multiples are exact in binary)
     assert list(res.time) == [0.0, 0.75, 1.5, 2.0]
     assert list(res["i.y"]) == [0.0, 0.75, 1.5, 2.0]
@@ -271,8 +271,8 @@ def test_record_every_and_last_row():
 
 def test_stop_time_must_be_whole_steps():
     with pytest.raises(ValueError, match="integer number"):
-        Master([Gain("g", 1.0)], [], 1e-3).n_steps(0.0105)
-    assert Master([Gain("g", 1.0)], [], 1e-3).n_steps(150.0) == 150_000
+        Master([Gain("g", 1.0)], [], 1e-3, algorithm="jacobi").n_steps(0.0105)
+    assert Master([Gain("g", 1.0)], [], 1e-3, algorithm="jacobi").n_steps(150.0) == 150_000
     assert math.isclose(150_000 * 1e-3, 150.0)
     with pytest.raises(ValueError, match=r"^stop time -1.0 s is before the start time 0.0 s$"):
-        Master([Gain("g", 1.0)], [], 1e-3).n_steps(-1.0)
+        Master([Gain("g", 1.0)], [], 1e-3, algorithm="jacobi").n_steps(-1.0)

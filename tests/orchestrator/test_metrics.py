@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from quadsim.orchestrator import metrics
+from quadsim.orchestrator.studies import metrics
 
 DT = 1e-3      # s, the 1 ms logging period of the thesis runs (spec 4.6)
 TAU = 0.5      # s, first-order time constant

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadsim.orchestrator.cli import main, parse_set
-from quadsim.orchestrator.results import INCOMPLETE_MARK, Results, read_csv
+from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK, Results, read_csv
 
 
 def sample() -> Results:

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator import sweep
+from quadsim.orchestrator.cli import sweep as sweep_cli
+from quadsim.orchestrator.studies import sweep
 
 DT = 1e-3          # s, sample period of the analytic records (the 1 ms log of spec 4.6)
 STOP = 10.0        # s
@@ -219,13 +220,13 @@ def test_spec_errors_and_toml(tmp_path):
 def test_cli_registration():
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers()
-    sweep.register(sub)
+    sweep_cli.register(sub)
     args = parser.parse_args(["sweep", "s.toml", "--scheduler", "tcp://h:8786", "--out", "o",
                               "--workers", "3", "--max-runs", "5"])
     assert (args.spec, args.scheduler, args.out, args.workers, args.max_runs) == (
         Path("s.toml"), "tcp://h:8786", Path("o"), 3, 5)
-    assert args.execute is sweep._execute
-    assert sweep._execute(argparse.Namespace(spec=Path("/nonexistent.toml"))) == 2
+    assert args.execute is sweep_cli._execute
+    assert sweep_cli._execute(argparse.Namespace(spec=Path("/nonexistent.toml"))) == 2
 
 
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml")))

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from quadsim.orchestrator.errors import SspError
-from quadsim.orchestrator.system import check, read_ssd, read_ssv, write_ssd
+from quadsim.orchestrator.ssp import check, read_ssd, read_ssv
+from quadsim.orchestrator.ssp.system import write_ssd
 
 DATA = Path(__file__).parent / "data"
 

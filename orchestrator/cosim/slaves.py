@@ -15,7 +15,7 @@ Integer/Boolean ones) with the same value references, ``do_step``. The values pa
 same Python floats the wrapper would pass, so the trajectories are bit-identical to the FMU
 path; only the transport differs.
 
-Both implement :class:`quadsim.orchestrator.master.Slave`; errors are :class:`SlaveError` naming the
+Both implement :class:`quadsim.orchestrator.cosim.master.Slave`; errors are :class:`SlaveError` naming the
 instance, the FMU file (or adapter class) and the variable or FMI call.
 """
 
@@ -33,10 +33,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from . import pythonfmu_exit
-from .errors import SlaveError
-from .extraction import ExtractionCache
-from .system import model_description_of
+from quadsim.orchestrator.cosim import pythonfmu_exit
+from quadsim.orchestrator.cosim.protocol import exchange_type
+from quadsim.orchestrator.errors import SlaveError
+from quadsim.orchestrator.ssp.extraction import ExtractionCache
+from quadsim.orchestrator.ssp.system import model_description_of
 
 __all__ = ["FmuSlave", "LocalSlave", "clear_extraction_cache"]
 
@@ -283,10 +284,11 @@ class FmuSlave:
         groups: dict[str, tuple[list[int], list[Any]]] = {}
         for name, value in values.items():
             var = self._variable(name)
-            vr, vals = groups.setdefault(var.type, ([], []))
+            kind = exchange_type(var.type)
+            vr, vals = groups.setdefault(kind, ([], []))
             vr.append(var.valueReference)
             try:
-                vals.append(coerce(var.type, value))
+                vals.append(coerce(kind, value))
             except (TypeError, ValueError) as exc:
                 raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable "
                                  f"'{name}' ({var.type}) cannot take {value!r}") from exc
@@ -320,9 +322,50 @@ class FmuSlave:
         for n in names:
             var = self._variable(n)
             getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
-                      "Boolean": self._fmu.getBoolean}[var.type]
+                      "Boolean": self._fmu.getBoolean,
+                      "String": self._fmu.getString}[exchange_type(var.type)]
             out[n] = getter([var.valueReference])[0]
         return out
+
+    def variable_type(self, name: str) -> str | None:
+        """``Real``/``Integer``/``Boolean``/``String`` (Enumeration as Integer), None if
+        the FMU has no such variable."""
+        var = self._vars.get(name)
+        return None if var is None else exchange_type(var.type)
+
+    def input_names(self) -> list[str]:
+        return [v.name for v in self.model_description.modelVariables if v.causality == "input"]
+
+    def _typed_vrs(self, kind: str, names: Sequence[str]) -> list[int]:
+        vrs = []
+        for n in names:
+            var = self._variable(n)
+            if exchange_type(var.type) != kind:
+                raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable '{n}' "
+                                 f"is {var.type}, expected {kind}")
+            vrs.append(var.valueReference)
+        return vrs
+
+    def set_typed(self, kind: str, names: Sequence[str], values: Sequence[Any]) -> None:
+        """Set Integer, Boolean or String variables."""
+        setter = {"Integer": self._fmu.setInteger, "Boolean": self._fmu.setBoolean,
+                  "String": self._fmu.setString}[kind]
+        vrs = self._typed_vrs(kind, names)
+        self._call(f"fmi2Set{kind}", setter, vrs, [coerce(kind, v) for v in values])
+
+    def get_typed(self, kind: str, names: Sequence[str]) -> list[Any]:
+        """Get Integer, Boolean or String variables."""
+        getter = {"Integer": self._fmu.getInteger, "Boolean": self._fmu.getBoolean,
+                  "String": self._fmu.getString}[kind]
+        vrs = self._typed_vrs(kind, names)
+        try:
+            values = getter(vrs)
+        except Exception as exc:
+            self._fail(f"fmi2Get{kind}", getattr(exc, "status", FMI2_ERROR))
+        if kind == "String":
+            return [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
+                    for v in values]
+        return list(values)
 
     def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
         """A callable that sends ``buf`` (float64, contiguous) to the Real inputs ``names``."""
@@ -492,6 +535,24 @@ class LocalSlave:
                       "Boolean": self.slave.get_boolean, "String": self.slave.get_string}[kind]
             out[n] = getter([vr])[0]
         return out
+
+    def variable_type(self, name: str) -> str | None:
+        entry = self._vars.get(name)
+        return None if entry is None else entry[1]
+
+    def input_names(self) -> list[str]:
+        return [v.name for v in self.slave.vars.values()
+                if getattr(v.causality, "name", v.causality) == "input"]
+
+    def set_typed(self, kind: str, names: Sequence[str], values: Sequence[Any]) -> None:
+        setter = {"Integer": "set_integer", "Boolean": "set_boolean", "String": "set_string"}[kind]
+        vrs = [self._vr(n, kind)[0] for n in names]
+        self._guard(setter, getattr(self.slave, setter), vrs, [coerce(kind, v) for v in values])
+
+    def get_typed(self, kind: str, names: Sequence[str]) -> list[Any]:
+        getter = {"Integer": "get_integer", "Boolean": "get_boolean", "String": "get_string"}[kind]
+        vrs = [self._vr(n, kind)[0] for n in names]
+        return list(self._guard(getter, getattr(self.slave, getter), vrs))
 
     def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
         """``apply()``: ``set_real`` of ``names`` from ``buf``. The value references are passed

@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from .atomic import atomic_write
+from quadsim.orchestrator.atomic import atomic_write
 
 __all__ = ["Results", "read_csv", "INCOMPLETE_MARK", "incomplete_path"]
 
@@ -66,6 +66,15 @@ class Results:
         self.data = data
         self.complete = complete
         self.reason = reason
+        self.strings: dict[str, list[str]] = {}
+
+    def with_strings(self, names: Sequence[str], rows: Sequence[Sequence[str]]) -> "Results":
+        """These results with String columns ``names`` (one tuple of values per row), kept
+        beside the numeric array: ``results[name]`` gives the list, the CSV writes them after
+        the numeric columns."""
+        for j, n in enumerate(names):
+            self.strings[n] = [r[j] for r in rows][:len(self.data)]
+        return self
 
     @classmethod
     def from_columns(cls, names: Sequence[str], values: npt.NDArray[np.float64],
@@ -94,6 +103,8 @@ class Results:
         return float(self.data["time"][-1]) if len(self.data) else float("nan")
 
     def __getitem__(self, key: str) -> np.ndarray:
+        if key in self.strings:
+            return np.array(self.strings[key], dtype=object)
         return self.data[key]
 
     def __len__(self) -> int:
@@ -103,12 +114,26 @@ class Results:
         buf = io.StringIO()
         if header_comment is not None:
             buf.write(header_comment + "\n")
+        if self.strings:
+            return buf.getvalue() + self._csv_with_strings()
         buf.write(",".join(self.names) + "\n")
         if len(self.data):
             table = self.data.view(np.float64).reshape(len(self.data), -1) \
                 if _all_float(self.data) else \
                 np.column_stack([self.data[n].astype(np.float64) for n in self.names])
             np.savetxt(buf, table, delimiter=",", fmt=f"%.{CSV_DIGITS}g")
+        return buf.getvalue()
+
+    def _csv_with_strings(self) -> str:
+        import csv
+
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([*self.names, *self.strings])
+        cols = [self.data[n] for n in self.names]
+        texts = list(self.strings.values())
+        for i in range(len(self.data)):
+            w.writerow([f"{float(c[i]):.{CSV_DIGITS}g}" for c in cols] + [t[i] for t in texts])
         return buf.getvalue()
 
     def write_csv(self, path: str | os.PathLike) -> Path:

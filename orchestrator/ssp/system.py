@@ -47,7 +47,7 @@ from typing import Any, Iterable, Mapping
 
 from lxml import etree
 
-from .errors import SspError
+from quadsim.orchestrator.errors import SspError
 
 __all__ = [
     "NS", "OSP_NS", "OSP_ANNOTATION", "Connector", "Component", "Connection", "System",
@@ -57,18 +57,7 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: SSP 1.0 namespace URIs (SSP 1.0 standard, section 2.2)
-NS = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
-    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
-}
-#: namespace of the Open Simulation Platform annotations (libcosim's SSP reader)
-OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
-#: annotation type libcosim looks for
-OSP_ANNOTATION = "com.opensimulationplatform"
+from quadsim.orchestrator.ssp.namespaces import NS, OSP_ANNOTATION, OSP_NS  # noqa: E402
 
 SSD_SCHEMA = "SystemStructureDescription.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
@@ -419,14 +408,15 @@ def _bindings(element: etree._Element, base: Path, filename: str, owner: str,
     return out
 
 
-def read_ssd(path: str | os.PathLike, validate: bool = True) -> System:
+def read_ssd(path: str | os.PathLike, validate: bool = True, *,
+             label: str | None = None) -> System:
     """Read a flat SSP 1.0 system structure description.
 
     Parameters
     ----------
     path : path-like
-        the .ssd file (an unpacked SSP: FMU and .ssv sources resolve relative to its folder),
-        or an SSP archive (``.ssp``, unpacked by :func:`quadsim.orchestrator.ssparchive.extract_ssp`)
+        the .ssd file (an unpacked SSP: FMU and .ssv sources resolve relative to its folder;
+        :func:`quadsim.orchestrator.ssp.read_ssd` also reads ``.ssp`` archives)
     validate : bool
         check against ``SystemStructureDescription.xsd`` (and the .ssv schema) first
 
@@ -441,12 +431,7 @@ def read_ssd(path: str | os.PathLike, validate: bool = True) -> System:
         unsupported parameter bindings, a missing .ssv
     """
     path = Path(path)
-    fname = path.name
-    if path.suffix.lower() == ".ssp":
-        from .ssparchive import ARCHIVE_SSD, extract_ssp
-
-        fname = f"{path.name}/{ARCHIVE_SSD}"
-        path = extract_ssp(path)
+    fname = label or path.name
     root = _parse(path, SSD_SCHEMA if validate else None, fname)
     if root.tag != _q("ssd", "SystemStructureDescription"):
         raise SspError(f"{fname}: root element is {root.tag}, expected "

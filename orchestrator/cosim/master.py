@@ -57,69 +57,43 @@ Recording
     :class:`SimulationError` is raised carrying component, time, the FMU's message and the
     partial :class:`Results`.
 
-Fast path
-    a slave may offer ``bind_inputs(names, buffer)`` / ``bind_outputs(names, buffer)``,
-    returning zero-argument callables that move values between the slave and a float64 numpy
-    buffer without allocating (``FmuSlave`` passes the buffer's pointer straight to
-    ``fmi2SetReal``/``fmi2GetReal``). The exchange itself is one ``numpy.take`` per slave into
-    preallocated input buffers, with index arrays computed once.
+Types
+    Real connections move through one float64 output buffer (``bind_inputs``/``bind_outputs``,
+    one ``ndarray.take`` per slave into preallocated input buffers, index arrays computed
+    once). Integer and Boolean outputs are read with ``get_typed`` into the same buffer (exact:
+    float64 holds every 32-bit integer) and sent with ``set_typed``; Strings go through a small
+    store of their own. A connection between different types is refused before the run.
+
+Observers
+    the rows go to the run's observers (:mod:`.observers`): a :class:`MemoryRecorder` (the
+    returned :class:`Results`) and any others given to :meth:`Master.run`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Mapping, Protocol, Sequence, runtime_checkable
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .errors import SimulationError, SlaveError
-from .results import Results
+from quadsim.orchestrator import defaults
+from quadsim.orchestrator.cosim.algorithms import ALGORITHMS as _ALGORITHM_CLASSES
+from quadsim.orchestrator.cosim.algorithms import Plan
+from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
+from quadsim.orchestrator.cosim.protocol import Slave, exchange_type
+from quadsim.orchestrator.cosim.results import Results
+from quadsim.orchestrator.errors import SimulationError, SlaveError
 
 __all__ = ["Slave", "Master", "ALGORITHMS", "gauss_seidel_order", "parse_connection"]
 
 logger = logging.getLogger(__name__)
 
-ALGORITHMS = ("jacobi", "gauss-seidel")
+ALGORITHMS = tuple(_ALGORITHM_CLASSES)
 #: the progress callback is called at most this many times per run (plus once at the end)
 PROGRESS_CALLS = 100
 #: relative tolerance for the stop time being an integer number of macro steps
 STEP_COUNT_TOLERANCE = 1e-9
-
-
-@runtime_checkable
-class Slave(Protocol):
-    """What the master needs from one component instance (FMU or in-process adapter)."""
-
-    instance_name: str
-
-    def setup_experiment(self, t0: float) -> None:
-        """Set the start time, s."""
-
-    def enter_initialization_mode(self) -> None:
-        """Enter FMI initialisation mode."""
-
-    def set_values(self, values: Mapping[str, Any]) -> None:
-        """Set parameters and start values by variable name (Real, Integer or Boolean)."""
-
-    def exit_initialization_mode(self) -> None:
-        """Leave initialisation mode (parameter checks happen here)."""
-
-    def set_inputs(self, names: Sequence[str], values: Sequence[float]) -> None:
-        """Set Real inputs."""
-
-    def get_outputs(self, names: Sequence[str]) -> Sequence[float]:
-        """Get Real outputs."""
-
-    def do_step(self, t: float, h: float) -> None:
-        """Advance from ``t`` to ``t + h`` (s); raise on failure."""
-
-    def terminate(self) -> None:
-        """End the simulation."""
-
-    def free(self) -> None:
-        """Release every resource."""
 
 
 Endpoint = tuple[str, str, str, str]
@@ -127,7 +101,7 @@ Endpoint = tuple[str, str, str, str]
 
 def parse_connection(c: Any) -> Endpoint:
     """``(src_instance, src_variable, dst_instance, dst_variable)`` from a 4-tuple, a pair of
-    ``"instance.variable"`` strings or a :class:`quadsim.orchestrator.system.Connection`."""
+    ``"instance.variable"`` strings or a :class:`quadsim.orchestrator.ssp.system.Connection`."""
     if hasattr(c, "start_element"):
         if c.start_element is None or c.end_element is None:
             raise ValueError(f"{c}: connections to system connectors cannot be run by the "
@@ -167,7 +141,17 @@ def gauss_seidel_order(names: Sequence[str], edges: Iterable[tuple[str, str]]) -
     return placed
 
 
-def _default_bind_inputs(slave: Any, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+def _type_of(slave: Any, name: str) -> str:
+    """The exchange type of ``slave``'s variable ``name`` (Real when the slave cannot say)."""
+    fn = getattr(slave, "variable_type", None)
+    kind = fn(name) if fn is not None else None
+    return exchange_type(kind) if kind else "Real"
+
+
+def _bind_inputs(slave: Any, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+    binder = getattr(slave, "bind_inputs", None)
+    if binder is not None:
+        return binder(names, buf)
     names = list(names)
     set_inputs = slave.set_inputs
 
@@ -176,8 +160,10 @@ def _default_bind_inputs(slave: Any, names: Sequence[str], buf: np.ndarray) -> C
     return apply
 
 
-def _default_bind_outputs(slave: Any, names: Sequence[str], buf: np.ndarray
-                          ) -> Callable[[], None]:
+def _bind_outputs(slave: Any, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+    binder = getattr(slave, "bind_outputs", None)
+    if binder is not None:
+        return binder(names, buf)
     names = list(names)
     get_outputs = slave.get_outputs
 
@@ -186,19 +172,17 @@ def _default_bind_outputs(slave: Any, names: Sequence[str], buf: np.ndarray
     return fetch
 
 
-@dataclass
-class _Plan:
-    """Precomputed exchange data of one slave."""
+def _chain(*fns: Callable[[], None] | None) -> Callable[[], None] | None:
+    live = [f for f in fns if f is not None]
+    if not live:
+        return None
+    if len(live) == 1:
+        return live[0]
 
-    slave: Any
-    name: str
-    n: int                      # decimation factor
-    h: float                    # its communication step, s
-    src: np.ndarray             # indices into the output buffer for each input, int64
-    inbuf: np.ndarray           # input values, float64
-    set_in: Callable[[], None] | None
-    get_out: Callable[[], None] | None
-    do_step: Callable[[float, float], Any]
+    def both() -> None:
+        for f in live:
+            f()
+    return both
 
 
 class Master:
@@ -210,12 +194,12 @@ class Master:
         instantiated slaves; their ``instance_name`` values must be unique
     connections : iterable
         ``(src_instance, src_var, dst_instance, dst_var)`` tuples, pairs of
-        ``"instance.variable"`` strings, or :class:`quadsim.orchestrator.system.Connection` objects;
-        Real variables only
+        ``"instance.variable"`` strings, or :class:`quadsim.orchestrator.ssp.system.Connection`
+        objects; Real, Integer, Boolean or String variables (both ends of one type)
     step_size : float
         macro step h, s (> 0)
     algorithm : {"jacobi", "gauss-seidel"}
-        exchange scheme
+        exchange scheme (:mod:`.algorithms`; default :data:`quadsim.orchestrator.defaults.ALGORITHM`)
     decimation : mapping of str to int, optional
         instance -> integer factor n >= 1 (communication step n*h); default 1
     t0 : float
@@ -233,7 +217,7 @@ class Master:
     """
 
     def __init__(self, slaves: Sequence[Any], connections: Iterable[Any], step_size: float,
-                 algorithm: str = "jacobi", decimation: Mapping[str, int] | None = None,
+                 algorithm: str = defaults.ALGORITHM, decimation: Mapping[str, int] | None = None,
                  t0: float = 0.0, start_values: Mapping[str, Any] | None = None,
                  order: Sequence[str] | None = None, record: Sequence[str] | None = None,
                  record_every: int = 1,
@@ -318,8 +302,17 @@ class Master:
                              f"{self.step_size!r} s steps")
         return n
 
-    def _plans(self) -> tuple[np.ndarray, list[_Plan], np.ndarray]:
-        """Output buffer, per-slave plans (in ``slaves`` order) and record indices."""
+    def _check_types(self) -> None:
+        """Both ends of every connection of one exchange type; raises ValueError."""
+        for a, va, b, vb in self.connections:
+            ta, tb = _type_of(self.by_name[a], va), _type_of(self.by_name[b], vb)
+            if ta != tb:
+                raise ValueError(f"connection {a}.{va} -> {b}.{vb}: {ta} output to {tb} input "
+                                 "(a connection joins variables of one type)")
+
+    def _plans(self) -> tuple[np.ndarray, list[Plan], np.ndarray, list[tuple[str, str]]]:
+        """Output buffer, per-slave plans (in ``slaves`` order), numeric record indices and
+        the recorded String variables."""
         out_names: dict[str, list[str]] = {s.instance_name: [] for s in self.slaves}
         for a, va, _, _ in self.connections:
             if va not in out_names[a]:
@@ -328,60 +321,133 @@ class Master:
             inst, _, var = key.partition(".")
             if var not in out_names[inst]:
                 out_names[inst].append(var)
+        types = {(s.instance_name, v): _type_of(s, v) for s in self.slaves
+                 for v in out_names[s.instance_name]}
         offset: dict[tuple[str, str], int] = {}
-        slices: dict[str, slice] = {}
         i = 0
-        for s in self.slaves:
-            start = i
+        for s in self.slaves:  # Real first per slave (one contiguous view), then Integer/Boolean
             for v in out_names[s.instance_name]:
-                offset[(s.instance_name, v)] = i
-                i += 1
-            slices[s.instance_name] = slice(start, i)
+                if types[(s.instance_name, v)] == "Real":
+                    offset[(s.instance_name, v)] = i
+                    i += 1
+            for v in out_names[s.instance_name]:
+                if types[(s.instance_name, v)] in ("Integer", "Boolean"):
+                    offset[(s.instance_name, v)] = i
+                    i += 1
         outbuf = np.zeros(i, dtype=np.float64)
-        plans: list[_Plan] = []
+        strings: dict[tuple[str, str], str] = {}
+        self._strings = strings
+        plans: list[Plan] = []
         for s in self.slaves:
             name = s.instance_name
-            ins = [(vb, offset[(a, va)]) for a, va, b, vb in self.connections if b == name]
-            in_names = [vb for vb, _ in ins]
-            src = np.array([o for _, o in ins], dtype=np.int64)
-            inbuf = np.zeros(len(ins), dtype=np.float64)
+            real_out = [v for v in out_names[name] if types[(name, v)] == "Real"]
+            ins = [(vb, a, va) for a, va, b, vb in self.connections if b == name]
+            real_in = [(vb, offset[(a, va)]) for vb, a, va in ins
+                       if types[(a, va)] == "Real"]
+            src = np.array([o for _, o in real_in], dtype=np.int64)
+            inbuf = np.zeros(len(real_in), dtype=np.float64)
             set_in = get_out = None
-            if in_names:
-                binder = getattr(s, "bind_inputs", None)
-                set_in = binder(in_names, inbuf) if binder else \
-                    _default_bind_inputs(s, in_names, inbuf)
-            if out_names[name]:
-                view = outbuf[slices[name]]
-                binder = getattr(s, "bind_outputs", None)
-                get_out = binder(out_names[name], view) if binder else \
-                    _default_bind_outputs(s, out_names[name], view)
+            if real_in:
+                set_in = _bind_inputs(s, [vb for vb, _ in real_in], inbuf)
+            if real_out:
+                start = offset[(name, real_out[0])]
+                view = outbuf[start:start + len(real_out)]
+                get_out = _bind_outputs(s, real_out, view)
+            set_in = _chain(set_in, self._typed_inputs(s, ins, types, offset, outbuf, strings))
+            get_out = _chain(get_out, self._typed_outputs(s, out_names[name], types, offset,
+                                                          outbuf, strings))
             n = self.decimation[name]
-            plans.append(_Plan(s, name, n, n * self.step_size, src, inbuf, set_in, get_out,
-                               s.do_step))
-        rec_idx = np.array([offset[(k.partition(".")[0], k.partition(".")[2])]
-                            for k in self.record], dtype=np.int64)
-        return outbuf, plans, rec_idx
+            plans.append(Plan(s, name, n, n * self.step_size, src, inbuf, set_in, get_out,
+                              s.do_step))
+        numeric = [k for k in self.record
+                   if types[tuple(k.split(".", 1))] != "String"]  # type: ignore[index]
+        rec_idx = np.array([offset[tuple(k.split(".", 1))] for k in numeric],  # type: ignore
+                           dtype=np.int64)
+        rec_str = [tuple(k.split(".", 1)) for k in self.record
+                   if types[tuple(k.split(".", 1))] == "String"]  # type: ignore[index]
+        self._numeric_record = numeric
+        return outbuf, plans, rec_idx, rec_str  # type: ignore[return-value]
 
-    def run(self, stop_time: float) -> Results:
+    @staticmethod
+    def _typed_inputs(slave: Any, ins: list[tuple[str, str, str]],
+                      types: Mapping[tuple[str, str], str], offset: Mapping[tuple[str, str], int],
+                      outbuf: np.ndarray, strings: dict[tuple[str, str], str]
+                      ) -> Callable[[], None] | None:
+        groups: dict[str, tuple[list[str], list[Any]]] = {}
+        for vb, a, va in ins:
+            kind = types[(a, va)]
+            if kind != "Real":
+                names, srcs = groups.setdefault(kind, ([], []))
+                names.append(vb)
+                srcs.append(offset[(a, va)] if kind != "String" else (a, va))
+        if not groups:
+            return None
+        set_typed = slave.set_typed
+        calls = [(kind, names, np.array(srcs, dtype=np.int64) if kind != "String" else srcs)
+                 for kind, (names, srcs) in groups.items()]
+
+        def apply() -> None:
+            for kind, names, srcs in calls:
+                if kind == "Integer":
+                    set_typed(kind, names, [int(v) for v in outbuf.take(srcs)])
+                elif kind == "Boolean":
+                    set_typed(kind, names, [bool(v) for v in outbuf.take(srcs)])
+                else:
+                    set_typed(kind, names, [strings.get(k, "") for k in srcs])
+        return apply
+
+    @staticmethod
+    def _typed_outputs(slave: Any, names: Sequence[str], types: Mapping[tuple[str, str], str],
+                       offset: Mapping[tuple[str, str], int], outbuf: np.ndarray,
+                       strings: dict[tuple[str, str], str]) -> Callable[[], None] | None:
+        inst = slave.instance_name
+        groups: dict[str, list[str]] = {}
+        for v in names:
+            kind = types[(inst, v)]
+            if kind != "Real":
+                groups.setdefault(kind, []).append(v)
+        if not groups:
+            return None
+        get_typed = slave.get_typed
+        calls = [(kind, vs, np.array([offset[(inst, v)] for v in vs], dtype=np.int64)
+                  if kind != "String" else [(inst, v) for v in vs]) for kind, vs in groups.items()]
+
+        def fetch() -> None:
+            for kind, vs, dst in calls:
+                values = get_typed(kind, vs)
+                if kind == "String":
+                    for key, value in zip(dst, values):
+                        strings[key] = value
+                else:
+                    outbuf[dst] = values
+        return fetch
+
+    def run(self, stop_time: float, observers: Sequence[Any] = ()) -> Results:
         """Run from t0 to ``stop_time`` (s) and return the recorded :class:`Results`.
+
+        ``observers`` (:mod:`.observers`) receive every recorded row besides the master's own
+        :class:`MemoryRecorder`.
 
         Raises
         ------
         SimulationError
             a slave or the master failed; ``.results`` holds the rows recorded so far
         ValueError
-            ``stop_time`` is not t0 plus an integer number of macro steps
+            ``stop_time`` is not t0 plus an integer number of macro steps, or a connection
+            joins variables of different types
         """
         n_steps = self.n_steps(stop_time)
         h = self.step_size
         t0 = self.t0
         every = self.record_every
-        n_rows = 1 + n_steps // every + (1 if n_steps % every else 0)
-        rec = np.empty((n_rows, 1 + len(self.record)), dtype=np.float64)
-        row = 0
+        memory = MemoryRecorder()
+        watchers = [memory, *observers]
         current: str | None = None
+        algorithm = None
         t = t0
+        started = False
         try:
+            self._check_types()
             for s in self.slaves:
                 current = s.instance_name
                 s.setup_experiment(t0)
@@ -391,7 +457,13 @@ class Master:
             for s in self.slaves:
                 current = s.instance_name
                 s.exit_initialization_mode()
-            outbuf, plans, rec_idx = self._plans()
+            outbuf, plans, rec_idx, rec_str = self._plans()
+            strings = self._strings
+            info = RunInfo(tuple(self._numeric_record), tuple(f"{a}.{v}" for a, v in rec_str),
+                           t0, h, n_steps, every)
+            for w in watchers:
+                w.start(info)
+            started = True
             # the buffer's bound ``take`` (numpy.take's Python wrapper costs ~0.7 us a call)
             take = outbuf.take
             by_name = {p.name: p for p in plans}
@@ -408,66 +480,60 @@ class Master:
                     p.set_in()
                     if p.get_out is not None:
                         p.get_out()
-            rec[0, 0] = t0
-            take(rec_idx, out=rec[0, 1:])
-            row = 1
+            row = np.empty(len(rec_idx), dtype=np.float64)
+
+            def sample(time: float) -> None:
+                take(rec_idx, out=row)
+                texts = tuple(strings.get(k, "") for k in rec_str) if rec_str else ()
+                for w in watchers:
+                    w.sample(time, row, texts)
+
+            sample(t0)
             current = None
             progress = self.progress
             report_every = max(1, -(-n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
-            jacobi = self.algorithm == "jacobi"
-            # tuples for the inner loop: no attribute lookups per step
-            steppers = [(p.name, p.n, p.h, p.src, p.inbuf, p.set_in, p.do_step, p.get_out)
-                        for p in (plans if jacobi else gs_plans)]
-            getters = [(p.name, p.n, p.get_out) for p in plans if p.get_out is not None]
+            algorithm = _ALGORITHM_CLASSES[self.algorithm](plans, gs_plans, take)
+            step = algorithm.step
             for k in range(n_steps):
                 t = t0 + k * h
-                if jacobi:
-                    for name, n, hs, src, inbuf, set_in, do_step, _g in steppers:
-                        if k % n == 0:
-                            current = name
-                            if set_in is not None:
-                                take(src, out=inbuf)
-                                set_in()
-                            do_step(t, hs)
-                    k1 = k + 1
-                    for name, n, get_out in getters:
-                        if k1 % n == 0:
-                            current = name
-                            get_out()
-                else:
-                    k1 = k + 1
-                    for name, n, hs, src, inbuf, set_in, do_step, get_out in steppers:
-                        current = name
-                        if k % n == 0:
-                            if set_in is not None:
-                                take(src, out=inbuf)
-                                set_in()
-                            do_step(t, hs)
-                        if get_out is not None and k1 % n == 0:
-                            get_out()
-                current = None
+                step(k, t)
                 k1 = k + 1
                 if k1 % every == 0 or k1 == n_steps:
-                    r = rec[row]
-                    r[0] = t0 + k1 * h
-                    take(rec_idx, out=r[1:])
-                    row += 1
+                    sample(t0 + k1 * h)
                 if progress is not None and k1 % report_every == 0:
                     progress(k1 / n_steps)
             if progress is not None and n_steps % report_every:
                 progress(1.0)
-            return Results.from_columns(self.record, rec[:row])
+            for w in watchers:
+                w.finish(None)
+            return memory.results()
         except Exception as exc:
-            partial = Results.from_columns(self.record, rec[:row].copy(), complete=False,
-                                           reason=str(exc))
+            if algorithm is not None and algorithm.current is not None:
+                current = algorithm.current
             if isinstance(exc, SlaveError):
                 message = exc.detail  # the component is named by the SimulationError
                 component = exc.instance_name
             else:
                 message = f"{type(exc).__name__}: {exc}"
                 component = current
-            partial.reason = message
+            if started:
+                for w in watchers:
+                    try:
+                        w.finish(exc)
+                    except Exception as inner:  # an observer must not hide the failure
+                        logger.warning("observer %r failed to finish: %s", w, inner)
+            else:
+                memory.error = exc
+            partial = memory.results(reason=message)
             raise SimulationError(component, t, message, partial) from exc
+        except BaseException as exc:  # KeyboardInterrupt, SystemExit: observers learn of it
+            if started:
+                for w in watchers:
+                    try:
+                        w.finish(exc)
+                    except Exception as inner:
+                        logger.warning("observer %r failed to finish: %s", w, inner)
+            raise
         finally:
             self._shutdown()
 

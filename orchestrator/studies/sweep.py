@@ -39,7 +39,7 @@ runs whatever their order, and a changed spec gets new ids.
 Execution (:func:`run_sweep`): one dask task per run, each a whole co-simulation in a worker
 process (``LocalCluster(n_workers=os.cpu_count(), threads_per_worker=1, processes=True)`` by
 default, or ``Client(address)``). A task returns a row: parameters, the metrics of
-:func:`quadsim.orchestrator.metrics.flight_metrics`, ``wall_time`` (s) and ``error`` (empty when the run
+:func:`quadsim.orchestrator.studies.metrics.flight_metrics`, ``wall_time`` (s) and ``error`` (empty when the run
 succeeded; an exception becomes its ``"Type: message"`` and NaN metrics, the sweep goes on).
 Rows are gathered with ``as_completed`` and the table ``results.parquet`` + ``results.csv`` is
 rewritten atomically (temporary file then :func:`os.replace`) at most every
@@ -71,13 +71,13 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from . import metrics as _metrics
-from .atomic import atomic_write
+from quadsim.orchestrator.studies import metrics as _metrics
+from quadsim.orchestrator.atomic import atomic_write
 
 __all__ = [
     "SpecError", "Draw", "SweepSpec", "Run", "SweepResult", "SimulateRun", "RunFn",
     "load_spec", "parse_spec", "expand", "execute_run", "run_sweep", "read_table",
-    "plot_summary", "make_client", "close_client", "write_table", "add_arguments", "register",
+    "plot_summary", "make_client", "close_client", "write_table",
     "TABLE_CSV", "TABLE_PARQUET", "SUMMARY_PNG", "FLUSH_INTERVAL",
 ]
 
@@ -460,13 +460,13 @@ class SimulateRun:
         missing or stale FMUs here (workers that each rebuilt them would race on the files;
         measured: "File is not a zip file" in half the runs of a 2-worker FMI sweep)."""
         if not in_process:
-            from .api import prepare_fmus
+            from quadsim.orchestrator.api import prepare_fmus
 
             prepare_fmus(scenario, self.fmu_dir)
 
     def __call__(self, scenario: str, overrides: dict, stop_time: float | None,
                  in_process: bool) -> np.ndarray:
-        from .api import simulate  # imported in the worker: the FMU stack loads there
+        from quadsim.orchestrator.api import simulate  # imported in the worker: the FMU stack loads there
         return simulate(scenario, stop_time=stop_time, step_size=self.step_size,
                         algorithm=self.algorithm, overrides=overrides, in_process=in_process,
                         fmu_dir=self.fmu_dir)
@@ -792,50 +792,3 @@ def plot_summary(table, spec: SweepSpec, path: str | os.PathLike) -> Path:
     atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
     plt.close(fig)
     return path
-
-
-# --------------------------------------------------------------------------------------
-# command line
-# --------------------------------------------------------------------------------------
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The ``sweep`` subcommand's options."""
-    parser.add_argument("spec", type=Path, metavar="SPEC.toml", help="study file (see sweeps/)")
-    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                        help="address of a running dask scheduler (default: a LocalCluster)")
-    parser.add_argument("--out", metavar="DIR", type=Path, default=None,
-                        help=f"output folder (default: {DEFAULT_OUT}/<spec name>)")
-    parser.add_argument("--workers", metavar="N", type=int, default=None,
-                        help="LocalCluster worker processes (default: the CPU count)")
-    parser.add_argument("--max-runs", metavar="N", type=int, default=None,
-                        help="run at most N of the pending runs, then stop (resumable)")
-    parser.add_argument("--retry-failed", action="store_true",
-                        help="rerun the runs recorded with an error")
-    parser.add_argument("--progress-every", metavar="N", type=int, default=None,
-                        help="progress line every N runs (default: every 5 %%)")
-
-
-def _execute(args: argparse.Namespace) -> int:
-    """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 bad spec."""
-    try:
-        spec = load_spec(args.spec)
-    except (OSError, SpecError) as exc:
-        logger.error("%s", exc)
-        return 2
-    out = args.out if args.out is not None else Path(DEFAULT_OUT) / spec.name
-    result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
-                       max_runs=args.max_runs, retry_failed=args.retry_failed,
-                       progress_every=args.progress_every)
-    failed = int((result.table["error"] != "").sum()) if len(result.table) else 0
-    logger.info("sweep %s: %d/%d runs in %s (%d failed); table %s", spec.name,
-                len(result.table), result.n_total, out, failed, out / TABLE_CSV)
-    return 1 if failed else 0
-
-
-def register(subparsers: Any) -> None:
-    """Add ``sweep SPEC.toml [--scheduler ADDR] [--out DIR] [--workers N] [--max-runs N]``."""
-    parser = subparsers.add_parser(
-        "sweep", help="parameter sweep or Monte Carlo study on dask.distributed",
-        description="Run a TOML study (grid, lists or seeded random draws) on a dask "
-                    "LocalCluster or an existing scheduler; resumable.")
-    add_arguments(parser)
-    parser.set_defaults(execute=_execute)

@@ -5,7 +5,7 @@ An SSP 1.0 archive is a ZIP file with the system structure at its root as
 sets go to ``resources/`` and the SSD's ``source`` attributes are rewritten to point there
 (everything else, the OSP annotations libcosim needs included, is kept as written).
 :func:`write_ssp` makes one from an SSD and its FMUs; :func:`extract_ssp` unpacks one for
-:func:`quadsim.orchestrator.system.read_ssd`, so ``quadsim run --ssd quadcopter.ssp`` runs an archive
+:func:`quadsim.orchestrator.ssp.system.read_ssd`, so ``quadsim run --ssd quadcopter.ssp`` runs an archive
 as it runs the loose files.
 """
 
@@ -18,9 +18,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 from lxml import etree
 
-from .atomic import atomic_write
-from .errors import SspError
-from .extraction import ExtractionCache
+from quadsim.orchestrator.atomic import atomic_write
+from quadsim.orchestrator.errors import SspError
+from quadsim.orchestrator.ssp.extraction import ExtractionCache
 
 __all__ = ["ARCHIVE_SSD", "RESOURCES", "write_ssp", "extract_ssp"]
 
@@ -29,7 +29,10 @@ ARCHIVE_SSD = "SystemStructure.ssd"
 #: the archive folder the FMUs and parameter sets are stored in
 RESOURCES = "resources"
 
-_SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+from quadsim.orchestrator.ssp.namespaces import NS  # noqa: E402
+from quadsim.orchestrator.ssp.system import System, read_ssd  # noqa: E402
+
+_SSD_NS = NS["ssd"]
 _archives = ExtractionCache("quadsim_ssp_")
 
 
@@ -50,7 +53,7 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
         further ``.ssv`` files, bound to the whole system after the SSD's own bindings (later
         bindings take precedence)
     check : callable, optional
-        called with the archive's :class:`quadsim.orchestrator.system.System` as read back, before
+        called with the archive's :class:`quadsim.orchestrator.ssp.system.System` as read back, before
         the archive replaces ``out``; raising refuses the archive (``quadsim export-ssp``
         checks every connection and parameter against the FMUs, as ``quadsim run`` does)
 
@@ -64,8 +67,6 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
         an FMU or parameter file missing, a component without an FMU, two different files
         that would share a name in ``resources/``
     """
-    from .system import read_ssd
-
     ssd = Path(ssd)
     out = Path(out)
     if out.suffix.lower() != ".ssp":
@@ -157,3 +158,9 @@ def extract_ssp(archive: str | os.PathLike, label: str | None = None) -> Path:
             raise SspError(f"{label}: not an SSP archive (ZIP): {exc}") from exc
 
     return _archives.folder(archive, unpack) / ARCHIVE_SSD
+
+
+def read_ssp(archive: str | os.PathLike, validate: bool = True) -> System:
+    """Read the system of an SSP archive (``archive.ssp/SystemStructure.ssd`` in messages)."""
+    archive = Path(archive)
+    return read_ssd(extract_ssp(archive), validate, label=f"{archive.name}/{ARCHIVE_SSD}")

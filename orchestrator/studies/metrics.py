@@ -1,7 +1,7 @@
 """Step-response and flight metrics of a closed-loop run (issue 6).
 
 The metrics are computed from a results array (structured numpy array, ``time`` first, then
-``instance.variable`` columns, see ``quadsim.orchestrator.results``) over a time window
+``instance.variable`` columns, see ``quadsim.orchestrator.cosim.results``) over a time window
 ``[t_start, t_end]`` that contains one step (or limited ramp) of the reference.
 
 Definitions, with ``y`` the actual signal, ``r`` the desired one, ``y0 = y(t_start)`` and the

@@ -8,7 +8,7 @@ does the in-process path still equal the FMI path; did a change of the code move
 B is compared on A's time grid: directly when the grids are equal, else linearly interpolated
 inside the common time span (the report says which). For every common column the largest
 absolute difference, where it occurs and the RMS difference are computed; the flight metrics
-of :mod:`quadsim.orchestrator.metrics` are computed for both runs when their columns are there, and an
+of :mod:`quadsim.orchestrator.studies.metrics` are computed for both runs when their columns are there, and an
 overlay plot and a difference plot of the main flight variables are written.
 """
 
@@ -24,7 +24,7 @@ from typing import Any, Sequence
 import numpy as np
 
 __all__ = ["Aligned", "Difference", "aligned", "align", "span", "differences",
-           "metrics_table", "plot_compare", "register"]
+           "metrics_table", "plot_compare"]
 
 #: the flight variables shown first in the report and drawn in the plots, when present
 KEY_COLUMNS = ("plant.z", "plant.x", "plant.y", "plant.phi", "plant.theta", "plant.psi",
@@ -119,7 +119,7 @@ def differences(a: np.ndarray, b: np.ndarray, al: Aligned | None = None
 
 def metrics_table(a: np.ndarray, b: np.ndarray) -> list[tuple[str, Any, Any]]:
     """``(metric, A, B)`` for every flight metric both runs have the columns for."""
-    from .metrics import flight_metrics
+    from quadsim.orchestrator.studies.metrics import flight_metrics
 
     if "plant.z" not in a.dtype.names or "plant.z" not in b.dtype.names:
         return []
@@ -161,7 +161,7 @@ def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
                  labels: tuple[str, str], al: Aligned | None = None) -> list[Path]:
     """``compare_overlay.png`` (A solid, B dashed) and ``compare_difference.png`` (B - A) of
     the :data:`KEY_COLUMNS` both runs have; returns the files written."""
-    from .plots import _plt, _save
+    from quadsim.orchestrator.plots import _plt, _save
 
     al = al or aligned(a, b)
     t, b_on, keep = al.t, al.b_on, al.keep
@@ -195,78 +195,3 @@ def _is_incomplete(path: Path) -> bool:
     """The results writer marks a run that stopped early in its first line."""
     with open(path, encoding="utf-8", errors="replace") as f:
         return f.readline().startswith("# INCOMPLETE")
-
-
-# --------------------------------------------------------------------------------------------
-# command line
-# --------------------------------------------------------------------------------------------
-def register(subparsers: Any) -> None:
-    """Add ``quadsim compare A.csv B.csv``."""
-    parser = subparsers.add_parser(
-        "compare", help="compare two result CSVs (differences, metrics, overlay plots)",
-        description="Compare two result files: the largest and RMS difference of every common "
-                    "column (B on A's time grid), the flight metrics of both, and overlay and "
-                    "difference plots of the main flight variables.")
-    parser.add_argument("a", type=Path, metavar="A.csv", help="reference run")
-    parser.add_argument("b", type=Path, metavar="B.csv", help="compared run")
-    parser.add_argument("--labels", default=None, metavar="A,B",
-                        help="names in the report and plots (default: the file stems)")
-    parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
-                        help="folder for compare_overlay.png and compare_difference.png")
-    parser.add_argument("--tolerance", type=float, default=None, metavar="X",
-                        help="exit status 1 if any common column differs by more than X "
-                             "(a regression check)")
-    parser.set_defaults(execute=_execute)
-
-
-def _execute(args: argparse.Namespace) -> int:
-    import logging
-
-    from .results import read_csv
-
-    logger = logging.getLogger("quadsim")
-    runs = []
-    for path in (args.a, args.b):
-        try:
-            runs.append(read_csv(path))
-        except (ValueError, IndexError) as exc:
-            logger.error("compare: %s is not a results CSV (%s)", path, exc)
-            return 1
-    a, b = runs
-    incomplete = [p.name for p in (args.a, args.b) if _is_incomplete(p)]
-    labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
-    if len(labels) != 2 or labels[0] == labels[1]:
-        labels = (f"A ({args.a.name})", f"B ({args.b.name})")
-    try:
-        al = aligned(a, b)
-        diffs, how = differences(a, b, al)
-        t0, t1, a0, a1 = span(a, b, al)
-    except ValueError as exc:
-        logger.error("compare: %s: %s", f"{args.a.name} vs {args.b.name}", exc)
-        return 1
-    partial = t0 > a0 + TIME_TOL or t1 < a1 - TIME_TOL
-    if partial:
-        logger.warning("compare: only t = %g..%g s of A's %g..%g s is compared (B is shorter)",
-                       t0, t1, a0, a1)
-    for name in incomplete:
-        logger.warning("compare: %s is marked INCOMPLETE (its run stopped early)", name)
-    if not diffs:
-        logger.error("compare: %s and %s have no column in common besides time", args.a.name,
-                     args.b.name)
-        return 1
-    for line in report_lines(diffs, how, metrics_table(a, b), labels):
-        sys.stdout.write(line + "\n")
-    if args.plots is not None:
-        for path in plot_compare(a, b, args.plots, labels, al):
-            logger.info("plot written: %s", path)
-    if args.tolerance is not None:
-        if partial or incomplete:
-            logger.error("compare: a regression check needs two complete runs over the same "
-                         "span")
-            return 1
-        worst = max(diffs, key=lambda d: d.max_abs, default=None)
-        if worst is not None and not worst.max_abs <= args.tolerance:
-            logger.error("compare: %s differs by %.4g at t = %.6g s (tolerance %g)",
-                         worst.column, worst.max_abs, worst.at_time, args.tolerance)
-            return 1
-    return 0

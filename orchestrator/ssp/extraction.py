@@ -1,6 +1,6 @@
 """Archives unpacked once per file version into a temporary folder removed at exit.
 
-FMUs (:mod:`quadsim.orchestrator.slaves`) and SSP archives (:mod:`quadsim.orchestrator.ssparchive`) are ZIP
+FMUs (:mod:`quadsim.orchestrator.cosim.slaves`) and SSP archives (:mod:`quadsim.orchestrator.ssp.archive`) are ZIP
 files that must be unpacked before use; an :class:`ExtractionCache` unpacks each (path,
 modification time, size) once into a folder below its own temporary root, which is deleted at
 interpreter exit (or by :meth:`ExtractionCache.clear`).

@@ -71,11 +71,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .results import Results
-from .system import System
+from quadsim.orchestrator.cosim.results import Results
+from quadsim.orchestrator.ssp.system import System
 
 __all__ = ["DEFAULT_STEP", "GroundTruth", "ground_truth", "feedthrough_of",
-           "register", "TruthError"]
+           "TruthError"]
 
 logger = logging.getLogger(__name__)
 
@@ -194,7 +194,7 @@ class GroundTruth:
 
     def __init__(self, system: System, values: Mapping[str, Any],
                  events: Sequence[tuple[float, str, float]] = (), t0: float = 0.0) -> None:
-        from .sspgen import COMPONENTS, model_class
+        from quadsim.orchestrator.ssp.generate import COMPONENTS, model_class
 
         self.t0 = float(t0)
         self.names = list(system.components)
@@ -466,7 +466,7 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     -------
     numpy structured array, ``time`` then ``instance.variable`` columns
     """
-    from .api import collect_values, scenario
+    from quadsim.orchestrator.api import collect_values, scenario
 
     sc = scenario(scenario_name)
     system, values = collect_values(sc, params, overrides, ssd)
@@ -483,51 +483,3 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
         path = results.write_csv(output)
         logger.info("ground truth written to %s", path)
     return results.data
-
-
-# --------------------------------------------------------------------------------------------
-# command line: quadsim truth
-# --------------------------------------------------------------------------------------------
-def register(subparsers: Any) -> None:
-    """Add ``quadsim truth [SCENARIO] --stop-time S --step H --output FILE.csv``."""
-    parser = subparsers.add_parser(
-        "truth", help="monolithic ground-truth solution of a scenario (RK4, small step)",
-        description="Integrate every component of a scenario as one ODE with RK4 at a small "
-                    "step (outputs resolved in every stage, discrete parts at their sample "
-                    "instants) and write the same CSV columns as 'quadsim run'.")
-    parser.add_argument("scenario", nargs="?", default="closed_loop",
-                        help="scenario name (default: closed_loop)")
-    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
-                        help="stop time, s (default: the scenario's)")
-    parser.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="H",
-                        help=f"RK4 step, s (default {DEFAULT_STEP:g})")
-    parser.add_argument("--record-step", type=float, default=None, metavar="H",
-                        help="recording period, s (default: the SSD's macro step)")
-    parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
-                        help="parameter set applied over the scenario's")
-    parser.add_argument("--set", action="append", default=[], dest="set_values",
-                        metavar="INSTANCE.VARIABLE=VALUE", help="override (repeatable)")
-    parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
-                        help="results CSV (default: results/SCENARIO/SCENARIO_truth.csv)")
-    parser.add_argument("--quiet", action="store_true", help="no progress display")
-    parser.set_defaults(execute=_execute)
-
-
-def _execute(args: argparse.Namespace) -> int:
-    from .api import RESULTS_DIR, scenario
-    from .cli import Progress, parse_set
-
-    overrides = parse_set(args.set_values)
-    sc = scenario(args.scenario)
-    output = args.output if args.output is not None else \
-        RESULTS_DIR / sc.name / f"{sc.name}_truth.csv"
-    t_stop = args.stop_time if args.stop_time is not None else sc.stop_time
-    n = int(round(t_stop / args.step))
-    logger.info("ground truth of %s: %d RK4 steps of %g s over %g s (measured on 2 cores: "
-                "about %.0f s of wall time per simulated second at this step)", sc.name, n,
-                args.step, t_stop, WALL_PER_STEP * (1.0 / args.step))
-    ground_truth(sc.name, stop_time=args.stop_time, step=args.step,
-                 record_step=args.record_step, params=args.params, overrides=overrides,
-                 output=output, progress=Progress(f"{sc.name} (ground truth)",
-                                                  quiet=args.quiet))
-    return 0

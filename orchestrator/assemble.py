@@ -1,0 +1,453 @@
+"""A run in three steps with plain data between them: assemble -> instantiate -> execute.
+
+:func:`assemble` reads the system and the parameter sets, checks every connection, value and
+name against the model descriptions (no FMU is loaded), and returns an :class:`Assembly`: the
+connections, the values, the step, the horizon, the exchange order and what to record.
+:func:`instantiate` makes one slave per component (fmpy ``FmuSlave`` of the FMU file, or the
+in-process ``LocalSlave`` of the same adapter class) plus the signal source of the scheduled
+inputs. :func:`execute` runs the master. :func:`quadsim.orchestrator.api.simulate` is the three
+in a row, plus the results file and the plots.
+
+Values apply in this order (later wins): the system's own parameter bindings, the scenario's
+extra parameter sets, the scenario's overrides, the caller's ``params`` file (``--params``), the
+caller's ``overrides`` (``--set``). A system run without a scenario (``quadsim run --ssd FILE``)
+takes only its own bindings and the caller's values, its DefaultExperiment (start, stop) and its
+step (``--step-size``, else the OSP ``baseStepSize`` annotation, else
+:data:`quadsim.orchestrator.defaults.STEP_SIZE`).
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from quadsim.orchestrator import defaults
+from quadsim.orchestrator.cosim.signals import SignalSource
+from quadsim.orchestrator.errors import SspError
+from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS, Scenario
+from quadsim.orchestrator.ssp import System, Variable, check, read_ssd, read_ssv
+from quadsim.ssp import SSP_DIR
+
+__all__ = ["Assembly", "ScenarioError", "assemble", "instantiate", "execute", "scenario",
+           "collect_values", "fmu_paths", "ensure_fmus", "foreign_components", "causal_order",
+           "prepare_fmus", "adapter_variables"]
+
+logger = logging.getLogger("quadsim.orchestrator.api")
+
+
+class ScenarioError(ValueError):
+    """Unknown scenario, or an override that names no instance or variable."""
+
+
+def scenario(name: str | None) -> Scenario:
+    """The scenario called ``name`` (None: the default, ``closed_loop``)."""
+    name = name or DEFAULT
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ScenarioError(f"unknown scenario {name!r}; `quadsim scenarios` lists them: "
+                            + ", ".join(SCENARIOS)) from None
+
+
+@dataclass
+class Assembly:
+    """Everything a run needs, checked, before any FMU is loaded.
+
+    Attributes
+    ----------
+    label : str
+        how messages and the progress display name the run (scenario name, or the system's)
+    scenario : Scenario or None
+        None for a system run as it stands
+    system : System
+        the parsed system file
+    values : dict
+        ``"instance.variable" -> value`` applied in initialisation mode
+    connections : list of tuple
+        ``(src_instance, src_variable, dst_instance, dst_variable)``, the signal source's too
+    events : list of tuple
+        ``(t, "instance.input", value)`` scheduled inputs
+    t0, stop_time, step_size : float
+        s
+    algorithm : str
+        ``jacobi`` or ``gauss-seidel``
+    order : list of str or None
+        the Gauss-Seidel order (None: the master sorts the connection graph)
+    decimation : dict
+        instance -> integer factor of the macro step
+    record : list of str
+        the recorded ``"instance.variable"`` columns
+    record_every : int
+        keep every n-th macro step
+    in_process : bool
+        adapters in this process instead of FMUs
+    fmus : dict
+        instance -> FMU file (FMI path) ; adapters : instance -> catalogue name (in-process)
+    variables : dict
+        instance -> {variable name: :class:`~quadsim.orchestrator.ssp.Variable`}
+    """
+
+    label: str
+    scenario: Scenario | None
+    system: System
+    values: dict[str, Any]
+    connections: list[tuple[str, str, str, str]]
+    events: list[tuple[float, str, float]]
+    t0: float
+    stop_time: float
+    step_size: float
+    algorithm: str
+    order: list[str] | None
+    decimation: dict[str, int]
+    record: list[str]
+    record_every: int
+    in_process: bool
+    fmus: dict[str, Path] = field(default_factory=dict)
+    adapters: dict[str, str] = field(default_factory=dict)
+    variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        """Macro steps of the run."""
+        return int(round((self.stop_time - self.t0) / self.step_size))
+
+
+# --------------------------------------------------------------------------------------------
+# FMUs and model descriptions
+# --------------------------------------------------------------------------------------------
+def _is_project_system(ssd: Path) -> bool:
+    try:
+        return Path(ssd).resolve().parent == SSP_DIR.resolve()
+    except OSError:
+        return False
+
+
+def fmu_paths(system: System, fmu_dir: str | Path | None = None) -> dict[str, Path]:
+    """Instance -> FMU file: the same file name in ``fmu_dir`` when given; for the project's own
+    system files (installed with the package), ``./fmus/<name>.fmu``; otherwise the SSD's
+    relative path."""
+    if fmu_dir is None and _is_project_system(system.path):
+        fmu_dir = Path.cwd() / defaults.FMU_DIR
+    out = {}
+    for name, comp in system.components.items():
+        out[name] = Path(fmu_dir) / comp.source.name if fmu_dir is not None else comp.source
+    return out
+
+
+def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
+    """Build the project's own FMUs that are missing from ``build_dir`` (default: ``./fmus``)
+    or built from other sources, so that a first ``quadsim run`` needs no separate
+    ``quadsim build``; any other missing FMU file is an error naming the component and file."""
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.fmus.build import build_one, stale_sources
+
+    build_dir = Path(build_dir or Path.cwd() / defaults.FMU_DIR).resolve()
+    for path in sorted(set(paths.values())):
+        ours = path.stem in CATALOGUE and path.resolve().parent == build_dir
+        if not path.is_file():
+            if not ours:
+                inst = next(i for i, p in paths.items() if p == path)
+                raise SspError(f"component {inst}: FMU file {path} not found")
+            logger.info("building missing FMU %s", path)
+            build_one(path.stem, path.parent)
+        elif path.stem in CATALOGUE and _is_pythonfmu(path):
+            stale = stale_sources(path)
+            if stale and ours:
+                logger.info("rebuilding %s: built from other sources (%s)", path,
+                            ", ".join(stale[:3]) + (" ..." if len(stale) > 3 else ""))
+                build_one(path.stem, path.parent)
+            elif stale:
+                logger.warning("%s was built from other sources than this version (%s): "
+                               "rebuild it with `quadsim build --out %s`", path,
+                               ", ".join(stale[:3]), path.parent)
+
+
+def _is_pythonfmu(path: Path) -> bool:
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return "resources/slavemodule.txt" in z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+@functools.lru_cache(maxsize=None)
+def adapter_variables(fmu: str) -> dict[str, Variable]:
+    """The variables of catalogue entry ``fmu``'s adapter (its model description, in process)."""
+    from quadsim.fmus.adapters import adapter_class
+
+    xml = adapter_class(fmu)(instance_name=fmu.lower()).to_xml()
+    units = {}
+    out: dict[str, Variable] = {}
+    for sv in xml.iter("ScalarVariable"):
+        typ = next(iter(sv))
+        unit = typ.get("unit") or units.get(typ.get("declaredType"))
+        out[sv.get("name")] = Variable(sv.get("name"), sv.get("causality", "local"), typ.tag,
+                                       unit, sv.get("variability"))
+    return out
+
+
+def foreign_components(descriptions: Mapping[str, Any]) -> set[str]:
+    """Components whose FMU is not one of the project's (``modelName`` not in the catalogue):
+    a user's replacement."""
+    from quadsim.components.catalogue import CATALOGUE
+
+    return {inst for inst, md in descriptions.items()
+            if getattr(md, "modelName", None) not in CATALOGUE}
+
+
+def causal_order(system_name: str | None, system: System) -> list[str] | None:
+    """The Gauss-Seidel order of a project system (the thesis's causal signal flow) for
+    ``system``, when ``system`` has exactly its instances: the scenario's own SSD, a user's copy
+    of it with a component swapped, or its ``.ssp`` archive all run in the same order, hence to
+    the same results. None for any other system (the master then sorts its connections)."""
+    from quadsim.orchestrator.ssp.generate import SYSTEMS
+
+    candidates = [SYSTEMS[system_name]] if system_name in SYSTEMS else []
+    candidates += [spec for name, spec in SYSTEMS.items() if name != system_name]
+    names = set(system.components)
+    for spec in candidates:
+        if spec.order and set(spec.instances) == names and set(spec.order) == names:
+            return list(spec.order)
+    return None
+
+
+def prepare_fmus(scenario_name: str | None = None, fmu_dir: str | Path | None = None,
+                 ssd: str | Path | None = None) -> dict[str, Path]:
+    """Build the project FMUs a scenario needs that are missing or stale, now; returns
+    instance -> FMU file. A sweep calls it once before its workers start."""
+    sc = scenario(scenario_name)
+    system = read_ssd(Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd")
+    paths = fmu_paths(system, fmu_dir)
+    ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
+# values
+# --------------------------------------------------------------------------------------------
+def collect_values(sc: Scenario | None, params: str | Path | None = None,
+                   overrides: Mapping[str, Any] | None = None,
+                   ssd: str | Path | None = None) -> tuple[System, dict[str, Any]]:
+    """The system and its parameter/start values, in the order of the module docstring
+    (later wins). ``sc`` None: the system ``ssd`` as it stands (its bindings, then ``params``,
+    then ``overrides``). Shared by :func:`assemble` and the ground truth."""
+    if sc is None and ssd is None:
+        raise ScenarioError("a run needs a scenario or a system file (--ssd)")
+    ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
+    system = read_ssd(ssd_path)
+    values: dict[str, Any] = dict(system.parameters)
+    if sc is not None:
+        for name in sc.parameter_sets:
+            values.update(read_ssv(SSP_DIR / name))
+        values.update(sc.overrides)
+    if params is not None:
+        values.update(read_ssv(params))
+    values.update(overrides or {})
+    return system, values
+
+
+def _check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, Variable]],
+                where: str, settable: bool = True) -> None:
+    for key in values:
+        inst, _, var = key.partition(".")
+        if inst not in variables or not var:
+            raise ScenarioError(f"{where}: {key!r} names no instance of the system (instances: "
+                                f"{', '.join(variables)})")
+        v = variables[inst].get(var)
+        if v is None:
+            raise ScenarioError(f"{where}: {key!r}: instance {inst!r} has no variable {var!r}")
+        if settable and v.causality not in ("parameter", "input"):
+            can = sorted(n for n, x in variables[inst].items()
+                         if x.causality in ("parameter", "input"))
+            raise ScenarioError(f"{where}: {key!r} is {'an' if v.causality[0] in 'aeiou' else 'a'}"
+                                f" {v.causality} of {inst}, it cannot be set; settable: "
+                                f"{', '.join(can)}")
+
+
+def _drop_foreign_set_values(values: Mapping[str, Any], descriptions: Mapping[str, Any],
+                             explicit: set[str], paths: Mapping[str, Path]) -> dict[str, Any]:
+    """``values`` without the parameter-set values meant for a project FMU that a swapped-in
+    FMU does not have (one warning per component naming them); an explicit override
+    (``--set``) of a variable the FMU lacks stays an error."""
+    out = dict(values)
+    for inst in sorted(foreign_components(descriptions)):
+        md = descriptions[inst]
+        have = {v.name for v in md.modelVariables}
+        foreign = sorted(k for k in values if k.partition(".")[0] == inst and k not in explicit
+                         and k.partition(".")[2] not in have)
+        for key in foreign:
+            del out[key]
+        if foreign:
+            logger.warning("%s (%s, model %s): %d parameter-set value(s) for variables it does "
+                           "not have were skipped: %s", inst, paths[inst].name, md.modelName,
+                           len(foreign), ", ".join(k.partition(".")[2] for k in foreign))
+    return out
+
+
+def _positive_finite(value: float, what: str) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ScenarioError(f"{what} must be a positive number of seconds, got {value!r}")
+    return value
+
+
+# --------------------------------------------------------------------------------------------
+# the three steps
+# --------------------------------------------------------------------------------------------
+def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
+             stop_time: float | None = None, step_size: float | None = None,
+             algorithm: str | None = None, params: str | Path | None = None,
+             overrides: Mapping[str, Any] | None = None, in_process: bool = False,
+             fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
+             record_every: int = 1) -> Assembly:
+    """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
+
+    ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
+    default scenario (``closed_loop``)."""
+    sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
+    ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
+    system, values = collect_values(sc, params, overrides, ssd_path)
+    label = sc.name if sc is not None else system.name
+    where = f"{system.filename} (scenario {sc.name})" if sc is not None else system.filename
+    if step_size is not None:
+        h = _positive_finite(step_size, "the step size (--step-size)")
+    elif system.step_size is not None:
+        h = _positive_finite(system.step_size, f"{system.filename}: baseStepSize")
+    else:
+        h = defaults.STEP_SIZE
+    t0 = float(system.start_time) if system.start_time is not None else defaults.START_TIME
+    if stop_time is not None:
+        t_stop = float(stop_time)
+    elif sc is not None:
+        t_stop = float(sc.stop_time)
+    elif system.stop_time is not None:
+        t_stop = float(system.stop_time)
+    else:
+        t_stop = defaults.STOP_TIME
+        logger.info("%s has no stopTime in its DefaultExperiment: running to %g s",
+                    system.filename, t_stop)
+    algorithm = algorithm or defaults.ALGORITHM
+    if algorithm not in defaults.ALGORITHMS:
+        raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
+                            f"{', '.join(defaults.ALGORITHMS)}")
+
+    paths = fmu_paths(system, fmu_dir)
+    variables: dict[str, dict[str, Variable]] = {}
+    adapters: dict[str, str] = {}
+    if in_process:
+        from quadsim.components.catalogue import CATALOGUE
+
+        for name, comp in system.components.items():
+            fmu = comp.source.stem
+            if fmu not in CATALOGUE:
+                raise SspError(f"{system.filename}: component {name}: no in-process adapter for "
+                               f"FMU {fmu!r} (in-process runs need the project's own FMUs: "
+                               f"{', '.join(CATALOGUE)})")
+            adapters[name] = fmu
+            variables[name] = adapter_variables(fmu)
+        check(system, variables, check_files=False)
+    else:
+        from quadsim.orchestrator.cosim.slaves import read_description
+        from quadsim.orchestrator.ssp import variables_of
+
+        ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+        # every connection checked against the model descriptions before any FMU is loaded
+        descriptions = {name: read_description(paths[name], name) for name in system.components}
+        check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
+        values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
+        variables = {name: variables_of(md) for name, md in descriptions.items()}
+    _check_keys(values, variables, where)
+
+    connections = [(c.start_element, c.start_connector, c.end_element, c.end_connector)
+                   for c in system.connections]
+    driven = {f"{c.end_element}.{c.end_connector}" for c in system.connections}
+    events = sc.events() if sc is not None and sc.events is not None else []
+    scheduled: list[str] = []
+    if events:
+        _check_keys({e[1]: None for e in events}, variables, f"scenario {label} events")
+        targets = list(dict.fromkeys(e[1] for e in events))
+        for target in targets:
+            if target in driven:
+                raise ScenarioError(f"scenario {label}: input {target} is scheduled but "
+                                    f"also connected in {system.filename}")
+            inst, _, var = target.partition(".")
+            connections.append((SignalSource.instance_name, SignalSource.output_name(target),
+                                inst, var))
+        scheduled = targets
+    if record is None:
+        record = [f"{inst}.{v.name}" for inst, vs in variables.items() for v in vs.values()
+                  if v.causality == "output"]
+        unconnected = {f"{inst}.{v.name}" for inst, vs in variables.items()
+                       for v in vs.values() if v.causality == "input"} - driven
+        extra = set(scheduled) | {k for k in values if k in unconnected}
+        record += [k for k in sorted(extra) if k not in record]
+    causal = causal_order(sc.system if sc is not None else None, system)
+    order = None
+    if causal:
+        order = ([SignalSource.instance_name] if events else []) + causal
+    return Assembly(label=label, scenario=sc, system=system, values=values,
+                    connections=connections, events=events, t0=t0, stop_time=t_stop,
+                    step_size=h, algorithm=algorithm, order=order,
+                    decimation=system.decimation(h), record=list(record),
+                    record_every=record_every, in_process=in_process,
+                    fmus=paths if not in_process else {}, adapters=adapters,
+                    variables=variables)
+
+
+def instantiate(assembly: Assembly) -> list[Any]:
+    """Step 2: one slave per component (and the signal source); on failure every slave made
+    so far is freed."""
+    from quadsim.orchestrator.cosim.slaves import FmuSlave, LocalSlave
+
+    slaves: list[Any] = []
+    try:
+        for name in assembly.system.components:
+            if assembly.in_process:
+                from quadsim.fmus.adapters import adapter_class
+
+                slaves.append(LocalSlave(adapter_class(assembly.adapters[name]), name))
+            else:
+                slaves.append(FmuSlave(assembly.fmus[name], name))
+        if assembly.events:
+            source = SignalSource(assembly.events, {k: float(v) for k, v in
+                                                    assembly.values.items()
+                                                    if isinstance(v, (int, float))})
+            slaves.append(source)
+    except BaseException:
+        release(slaves)
+        raise
+    return slaves
+
+
+def release(slaves: Sequence[Any]) -> None:
+    """``terminate`` and ``free`` every slave, ignoring what fails (not yet initialised)."""
+    for s in slaves:
+        for method in ("terminate", "free"):
+            try:
+                getattr(s, method)()
+            except Exception:
+                pass
+
+
+def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[Any] = (),
+            progress: Any = None) -> Any:
+    """Step 3: run the master over ``slaves``; returns its :class:`Results` (raises
+    :class:`~quadsim.orchestrator.errors.SimulationError` carrying the partial results)."""
+    from quadsim.orchestrator.cosim.master import Master
+
+    try:
+        master = Master(slaves, assembly.connections, assembly.step_size,
+                        algorithm=assembly.algorithm, decimation=assembly.decimation,
+                        t0=assembly.t0, order=assembly.order, start_values=assembly.values,
+                        record=assembly.record, record_every=assembly.record_every,
+                        progress=progress)
+    except BaseException:
+        release(slaves)
+        raise
+    return master.run(assembly.stop_time, observers)

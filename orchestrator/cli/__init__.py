@@ -1,0 +1,122 @@
+"""The ``quadsim`` command line (DESIGN.md section 5).
+
+::
+
+    quadsim build [--out DIR]            build every FMU (default: fmus/)
+    quadsim scenarios                    list the scenarios, one line each
+    quadsim run [SCENARIO] [options]     run a scenario (default: closed_loop)
+    quadsim validate [DIR]               check the FMUs and the SSDs; exit status = problems
+
+and ``export-ssp``, ``compare``, ``truth``, ``sweep`` and the analysis commands. One module per
+command group (:data:`COMMAND_MODULES`), each with ``register(subparsers)``; shared pieces in
+:mod:`.options` (exit statuses, the one ``--set`` parser) and the progress display in
+:mod:`quadsim.orchestrator.cosim.observers`.
+
+Each subcommand is an ``add_arguments(parser)`` function and a handler bound with
+``parser.set_defaults(execute=...)``. Heavy modules (fmpy, the scenarios, the API) are imported
+inside the handlers, so ``quadsim --help`` is fast. Logging goes to stderr; progress too (a
+percentage updated in place on a terminal, a few lines otherwise). A failure prints one line,
+``quadsim: error: <message>``, and exits 1 (2 for a malformed command line, as argparse does).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from typing import Sequence
+
+from quadsim.orchestrator.cli.options import (EXIT_FAILURE, EXIT_OK, EXIT_SIGINT,
+                                              EXIT_SIGTERM, EXIT_USAGE, UsageError, parse_set,
+                                              parse_value)
+
+__all__ = ["main", "build_parser", "parse_set", "parse_value", "UsageError"]
+
+logger = logging.getLogger("quadsim")
+
+PROG = "quadsim"
+
+#: the modules whose ``register(subparsers)`` adds the subcommands, in ``--help`` order
+COMMAND_MODULES = (
+    "quadsim.orchestrator.cli.build",      # build, validate
+    "quadsim.orchestrator.cli.run",        # scenarios, run
+    "quadsim.orchestrator.cli.ssp",        # export-ssp
+    "quadsim.orchestrator.cli.compare",    # compare
+    "quadsim.orchestrator.cli.truth",      # truth
+    "quadsim.orchestrator.cli.sweep",      # sweep
+    "quadsim.analysis.cli",                # identify, motor-analysis, tune, inertia, ...
+)
+
+EXIT_CODES_HELP = f"""exit status:
+  {EXIT_OK}    success
+  {EXIT_FAILURE}    a run, a check or a file failed (one line names the file, component,
+       variable or time)
+  {EXIT_USAGE}    a malformed command line, or nothing to do
+  {EXIT_SIGINT}  interrupted (Ctrl-C); {EXIT_SIGTERM}: terminated (SIGTERM)
+  N    quadsim validate: the number of problems found (at most 255)"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    from quadsim import __version__
+
+    parser = argparse.ArgumentParser(prog=PROG, description="Quadcopter co-simulation (FMI 2.0 "
+                                     "FMUs, SSP system, fmpy master)", epilog=EXIT_CODES_HELP,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more log output (-vv: debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).register(sub)
+    return parser
+
+
+def _configure_logging(verbosity: int, quiet: bool) -> None:
+    level = logging.DEBUG if verbosity >= 2 else logging.INFO if verbosity == 1 or not quiet \
+        else logging.WARNING
+    root = logging.getLogger()
+    if not any(getattr(h, "_quadsim", False) for h in root.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        handler._quadsim = True  # type: ignore[attr-defined]
+        root.addHandler(handler)
+    root.setLevel(level)
+
+
+def _error(message: str) -> None:
+    sys.stderr.write(f"{PROG}: error: {' '.join(str(message).split())}\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``quadsim`` console script; returns the exit status."""
+    from quadsim.components.units import ParameterError
+    from quadsim.orchestrator.errors import SimulationError, SlaveError, SspError
+
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its message
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    if getattr(args, "execute", None) is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    _configure_logging(args.verbose, getattr(args, "quiet", False))
+    try:
+        return int(args.execute(args) or EXIT_OK)
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return EXIT_SIGINT
+    except UsageError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except (SspError, SimulationError, SlaveError, ParameterError, ValueError, KeyError,
+            OSError) as exc:
+        text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        _error(text)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

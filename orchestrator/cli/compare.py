@@ -1,0 +1,83 @@
+"""``quadsim compare A.csv B.csv``: two runs side by side."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from quadsim.orchestrator.studies.compare import (TIME_TOL, _is_incomplete, aligned, differences,
+                                                 metrics_table, plot_compare, report_lines, span)
+
+logger = logging.getLogger("quadsim")
+
+
+def register(subparsers: Any) -> None:
+    """Add ``quadsim compare A.csv B.csv``."""
+    parser = subparsers.add_parser(
+        "compare", help="compare two result CSVs (differences, metrics, overlay plots)",
+        description="Compare two result files: the largest and RMS difference of every common "
+                    "column (B on A's time grid), the flight metrics of both, and overlay and "
+                    "difference plots of the main flight variables.")
+    parser.add_argument("a", type=Path, metavar="A.csv", help="reference run")
+    parser.add_argument("b", type=Path, metavar="B.csv", help="compared run")
+    parser.add_argument("--labels", default=None, metavar="A,B",
+                        help="names in the report and plots (default: the file stems)")
+    parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
+                        help="folder for compare_overlay.png and compare_difference.png")
+    parser.add_argument("--tolerance", type=float, default=None, metavar="X",
+                        help="exit status 1 if any common column differs by more than X "
+                             "(a regression check)")
+    parser.set_defaults(execute=_execute)
+
+
+def _execute(args: argparse.Namespace) -> int:
+    from quadsim.orchestrator.cosim.results import read_csv
+
+    runs = []
+    for path in (args.a, args.b):
+        try:
+            runs.append(read_csv(path))
+        except (ValueError, IndexError) as exc:
+            logger.error("compare: %s is not a results CSV (%s)", path, exc)
+            return 1
+    a, b = runs
+    incomplete = [p.name for p in (args.a, args.b) if _is_incomplete(p)]
+    labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
+    if len(labels) != 2 or labels[0] == labels[1]:
+        labels = (f"A ({args.a.name})", f"B ({args.b.name})")
+    try:
+        al = aligned(a, b)
+        diffs, how = differences(a, b, al)
+        t0, t1, a0, a1 = span(a, b, al)
+    except ValueError as exc:
+        logger.error("compare: %s: %s", f"{args.a.name} vs {args.b.name}", exc)
+        return 1
+    partial = t0 > a0 + TIME_TOL or t1 < a1 - TIME_TOL
+    if partial:
+        logger.warning("compare: only t = %g..%g s of A's %g..%g s is compared (B is shorter)",
+                       t0, t1, a0, a1)
+    for name in incomplete:
+        logger.warning("compare: %s is marked INCOMPLETE (its run stopped early)", name)
+    if not diffs:
+        logger.error("compare: %s and %s have no column in common besides time", args.a.name,
+                     args.b.name)
+        return 1
+    for line in report_lines(diffs, how, metrics_table(a, b), labels):
+        sys.stdout.write(line + "\n")
+    if args.plots is not None:
+        for path in plot_compare(a, b, args.plots, labels, al):
+            logger.info("plot written: %s", path)
+    if args.tolerance is not None:
+        if partial or incomplete:
+            logger.error("compare: a regression check needs two complete runs over the same "
+                         "span")
+            return 1
+        worst = max(diffs, key=lambda d: d.max_abs, default=None)
+        if worst is not None and not worst.max_abs <= args.tolerance:
+            logger.error("compare: %s differs by %.4g at t = %.6g s (tolerance %g)",
+                         worst.column, worst.max_abs, worst.at_time, args.tolerance)
+            return 1
+    return 0

@@ -1,0 +1,65 @@
+"""What every command shares: exit statuses, the usage error, the one ``--set`` parser."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+__all__ = ["EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_SIGINT", "EXIT_SIGTERM",
+           "MAX_EXIT_STATUS", "UsageError", "parse_value", "parse_set"]
+
+EXIT_OK = 0
+"""success"""
+EXIT_FAILURE = 1
+"""a run, a check or a file failed (the message names what)"""
+EXIT_USAGE = 2
+"""a malformed command line, or nothing to do"""
+EXIT_SIGINT = 130
+"""interrupted (Ctrl-C, SIGINT)"""
+EXIT_SIGTERM = 143
+"""terminated (SIGTERM)"""
+MAX_EXIT_STATUS = 255
+"""``quadsim validate`` exits with the number of problems, capped here"""
+
+
+class UsageError(ValueError):
+    """A malformed command-line value (exit status 2)."""
+
+
+def parse_value(text: str) -> bool | int | float:
+    """``true``/``false`` -> bool, an integer literal -> int, else a finite float."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(low)
+    except ValueError:
+        pass
+    value = float(low)  # ValueError for junk
+    if not math.isfinite(value):
+        raise ValueError(f"{text!r} is not finite")
+    return value
+
+
+def parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    """``["plant.Ixx=0.01", ...]`` -> ``{"plant.Ixx": 0.01}``.
+
+    Raises
+    ------
+    UsageError
+        an item without ``=``, a name that is not ``instance.variable``, or a bad value
+    """
+    out: dict[str, Any] = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        inst, dot, var = name.partition(".")
+        if not sep or not dot or not inst or not var or not value.strip():
+            raise UsageError(f"--set {item!r}: expected INSTANCE.VARIABLE=VALUE "
+                             "(e.g. plant.Ixx=0.0075)")
+        try:
+            out[name] = parse_value(value)
+        except ValueError as exc:
+            raise UsageError(f"--set {item!r}: {value.strip()!r} is not a number or "
+                             f"true/false ({exc})") from exc
+    return out

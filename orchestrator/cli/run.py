@@ -1,0 +1,112 @@
+"""``quadsim scenarios`` and ``quadsim run``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from quadsim.orchestrator.cli.options import EXIT_OK, MAX_EXIT_STATUS, UsageError, parse_set
+
+logger = logging.getLogger("quadsim")
+
+
+def add_scenarios_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim scenarios``."""
+    parser.set_defaults(execute=run_scenarios)
+
+
+def run_scenarios(args: argparse.Namespace) -> int:
+    from quadsim.orchestrator.scenarios import SCENARIOS
+
+    width = max((len(n) for n in SCENARIOS), default=0)
+    for name, sc in SCENARIOS.items():
+        description = getattr(sc, "description", "")
+        figures = getattr(sc, "figures", None) or getattr(sc, "thesis_figures", None)
+        if isinstance(figures, (list, tuple)):
+            figures = ", ".join(str(f) for f in figures)
+        tail = f" [{figures}]" if figures else ""
+        sys.stdout.write(f"{name:<{width}}  {description}{tail}\n")
+    return EXIT_OK
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``quadsim run [SCENARIO] [options]``."""
+    parser.add_argument("scenario", nargs="?", default=None,
+                        help="scenario name (see 'quadsim scenarios'; default: closed_loop, or "
+                        "with --ssd and no scenario: that system as it stands)")
+    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
+                        help="stop time, s (default: the scenario's)")
+    parser.add_argument("--step-size", type=float, default=None, metavar="H",
+                        help="macro step, s (default: the SSD's, 1e-3)")
+    parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
+                        help="exchange scheme (default: gauss-seidel in the system's causal "
+                        "order; see README)")
+    parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
+                        help="parameter set applied over the scenario's")
+    parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                        dest="set_values", help="override one parameter or start value "
+                        "(repeatable)")
+    parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
+                        help="results CSV (default: results/SCENARIO/SCENARIO.csv)")
+    parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
+                        help="folder for the scenario's plots (default: the output's folder)")
+    parser.add_argument("--ssd", type=Path, default=None, metavar="FILE.ssd",
+                        help="run this system file (.ssd, or an .ssp archive): alone, the system "
+                        "as it stands (its parameters, DefaultExperiment and step); with a "
+                        "scenario, the scenario's values on your system (e.g. a copy of "
+                        "ssp/quadcopter.ssd with your own FMU)")
+    parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
+    parser.add_argument("--in-process", action="store_true",
+                        help="run the adapter classes in-process instead of the FMUs")
+    parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
+                        help="folder of the built FMUs (default: fmus/)")
+    parser.add_argument("--record-every", type=int, default=1, metavar="N",
+                        help="keep every N-th macro step in the results (default 1: every 1 ms;"
+                        " the 150 s flight is then about 165 MB of CSV)")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.set_defaults(execute=run_run)
+
+
+def run_run(args: argparse.Namespace) -> int:
+    overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
+    from quadsim.orchestrator.api import RESULTS_DIR, default_output, run_scenario, scenario
+    from quadsim.orchestrator.cosim.observers import ProgressDisplay
+
+    generic = args.scenario is None and args.ssd is not None
+    if generic:  # a system as it stands: results/<system file stem>/<stem>.csv
+        name = Path(args.ssd).stem
+        output = args.output if args.output is not None else RESULTS_DIR / name / f"{name}.csv"
+    else:
+        sc = scenario(args.scenario)  # unknown scenario: one-line error before anything runs
+        name = sc.name
+        output = args.output if args.output is not None else default_output(sc.name, args.ssd)
+    plots = None if args.no_plots else (args.plots if args.plots is not None
+                                         else Path(output).parent)
+    kwargs: dict[str, Any] = {
+        "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
+        "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": output,
+        "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
+        "progress": False if args.quiet else ProgressDisplay(name),
+    }
+    if args.step_size is not None:
+        kwargs["step_size"] = args.step_size
+    if args.algorithm is not None:
+        kwargs["algorithm"] = args.algorithm
+    results = run_scenario(None if generic else name, **kwargs)
+    for name, data in results.items():
+        logger.info("%s: %d rows up to t = %.6g s", name, len(data),
+                    float(data["time"][-1]) if len(data) else 0.0)
+    logger.info("results in %s%s", Path(output).parent,
+                "" if plots is None else f", plots in {plots}")
+    return EXIT_OK
+
+
+
+def register(subparsers: Any) -> None:
+    add_scenarios_arguments(subparsers.add_parser("scenarios", help="list the scenarios",
+                                                  description="list the scenarios"))
+    add_run_arguments(subparsers.add_parser("run", help="run a scenario or a system",
+                                            description="run a scenario or a system"))

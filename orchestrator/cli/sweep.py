@@ -1,0 +1,58 @@
+"""``quadsim sweep SPEC.toml``: parameter sweeps and Monte Carlo studies on Dask."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from quadsim.orchestrator.studies.sweep import (DEFAULT_OUT, TABLE_CSV, SpecError, load_spec,
+                                               run_sweep)
+
+logger = logging.getLogger("quadsim")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``sweep`` subcommand's options."""
+    parser.add_argument("spec", type=Path, metavar="SPEC.toml", help="study file (see sweeps/)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="address of a running dask scheduler (default: a LocalCluster)")
+    parser.add_argument("--out", metavar="DIR", type=Path, default=None,
+                        help=f"output folder (default: {DEFAULT_OUT}/<spec name>)")
+    parser.add_argument("--workers", metavar="N", type=int, default=None,
+                        help="LocalCluster worker processes (default: the CPU count)")
+    parser.add_argument("--max-runs", metavar="N", type=int, default=None,
+                        help="run at most N of the pending runs, then stop (resumable)")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="rerun the runs recorded with an error")
+    parser.add_argument("--progress-every", metavar="N", type=int, default=None,
+                        help="progress line every N runs (default: every 5 %%)")
+
+
+def _execute(args: argparse.Namespace) -> int:
+    """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 bad spec."""
+    try:
+        spec = load_spec(args.spec)
+    except (OSError, SpecError) as exc:
+        logger.error("%s", exc)
+        return 2
+    out = args.out if args.out is not None else Path(DEFAULT_OUT) / spec.name
+    result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
+                       max_runs=args.max_runs, retry_failed=args.retry_failed,
+                       progress_every=args.progress_every)
+    failed = int((result.table["error"] != "").sum()) if len(result.table) else 0
+    logger.info("sweep %s: %d/%d runs in %s (%d failed); table %s", spec.name,
+                len(result.table), result.n_total, out, failed, out / TABLE_CSV)
+    return 1 if failed else 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``sweep SPEC.toml [--scheduler ADDR] [--out DIR] [--workers N] [--max-runs N]``."""
+    parser = subparsers.add_parser(
+        "sweep", help="parameter sweep or Monte Carlo study on dask.distributed",
+        description="Run a TOML study (grid, lists or seeded random draws) on a dask "
+                    "LocalCluster or an existing scheduler; resumable.")
+    add_arguments(parser)
+    parser.set_defaults(execute=_execute)

@@ -1,0 +1,169 @@
+"""What watches a run: recorders of the results, and the progress display.
+
+The master hands every recorded row to each :class:`Observer` of the run: ``start`` once with
+the column names, ``sample`` at ``t0`` and after every ``record_every``-th macro step (and the
+last one), ``finish`` once, with the exception that stopped the run or None. A new results
+format or a live plot is a new observer; the master's loop does not change.
+
+- :class:`MemoryRecorder`: rows in a preallocated array, the :class:`~.results.Results` that
+  :meth:`Master.run` returns.
+- :class:`ProgressDisplay`: the one progress display of the command line (a percentage updated
+  in place on a terminal, a line every quarter otherwise), called with the fraction done.
+"""
+
+from __future__ import annotations
+
+import sys
+import time as _time
+from dataclasses import dataclass
+from typing import Any, Protocol, Sequence, TextIO
+
+import numpy as np
+
+from quadsim.orchestrator.cosim.results import Results
+
+__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay"]
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What an observer learns at the start of a run.
+
+    Attributes
+    ----------
+    columns : tuple of str
+        ``"instance.variable"`` of every numeric column after ``time`` (Real, Integer and
+        Boolean values, as float64)
+    string_columns : tuple of str
+        the recorded String variables (their values come as a tuple per row)
+    t0, step_size : float
+        start time and macro step, s
+    n_steps : int
+        macro steps of the run
+    record_every : int
+        a row every this many macro steps (and after the last)
+    """
+
+    columns: tuple[str, ...]
+    string_columns: tuple[str, ...]
+    t0: float
+    step_size: float
+    n_steps: int
+    record_every: int
+
+    @property
+    def n_rows(self) -> int:
+        """Rows of a complete run (the ``t0`` row included)."""
+        n, every = self.n_steps, self.record_every
+        return 1 + n // every + (1 if n % every else 0)
+
+
+class Observer(Protocol):
+    """Receives the rows of a run."""
+
+    def start(self, info: RunInfo) -> None:
+        """Called once before the first row."""
+
+    def sample(self, t: float, row: np.ndarray, strings: tuple[str, ...]) -> None:
+        """One row: time ``t`` (s), the numeric values (a view: copy what you keep) and the
+        String values."""
+
+    def finish(self, error: BaseException | None) -> None:
+        """Called once at the end; ``error`` is what stopped the run early, else None."""
+
+
+class MemoryRecorder:
+    """Keeps every row in memory (preallocated for the whole run)."""
+
+    def __init__(self) -> None:
+        self.info: RunInfo | None = None
+        self._rows: np.ndarray = np.zeros((0, 1))
+        self._strings: list[tuple[str, ...]] = []
+        self._n = 0
+        self.error: BaseException | None = None
+
+    def start(self, info: RunInfo) -> None:
+        self.info = info
+        self._rows = np.empty((info.n_rows, 1 + len(info.columns)), dtype=np.float64)
+        self._n = 0
+
+    def sample(self, t: float, row: np.ndarray, strings: tuple[str, ...]) -> None:
+        r = self._rows[self._n]
+        r[0] = t
+        r[1:] = row
+        if strings:
+            self._strings.append(strings)
+        self._n += 1
+
+    def finish(self, error: BaseException | None) -> None:
+        self.error = error
+
+    def results(self, reason: str = "") -> Results:
+        """The rows recorded so far (complete unless the run failed)."""
+        info = self.info
+        columns = info.columns if info is not None else ()
+        complete = self.error is None
+        res = Results.from_columns(columns, self._rows[:self._n].copy() if not complete
+                                   else self._rows[:self._n], complete=complete,
+                                   reason=reason)
+        if info is not None and info.string_columns:
+            res = res.with_strings(info.string_columns, self._strings[:self._n])
+        return res
+
+
+class ProgressDisplay:
+    """Progress on a stream (default stderr): ``ProgressDisplay(label)(fraction)``.
+
+    On a terminal, one line ``<label>:  42 %  t = 63.0 s  6.1x real time`` rewritten in place;
+    otherwise a line at each quarter. Nothing when ``quiet``. ``span`` (s, optional) adds the
+    simulated time and the speed.
+    """
+
+    QUARTERS = 4
+
+    def __init__(self, label: str = "run", stream: TextIO | None = None, quiet: bool = False,
+                 span: float | None = None) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.quiet = quiet
+        self.span = span
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._last = -1
+        self._start = _time.perf_counter()
+
+    def _text(self, fraction: float) -> str:
+        text = f"{self.label}: {100 * fraction:5.1f} %"
+        if self.span:
+            elapsed = _time.perf_counter() - self._start
+            sim = fraction * self.span
+            speed = f"{sim / elapsed:6.1f}x real time" if elapsed > 0 else ""
+            text += f"  t = {sim:8.2f} s  {speed}"
+        return text
+
+    def __call__(self, fraction: float) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            pct = int(1000 * fraction)
+            if pct != self._last:
+                self._last = pct
+                end = "\n" if fraction >= 1.0 else ""
+                self.stream.write("\r" + self._text(fraction) + end)
+                self.stream.flush()
+            return
+        quarter = int(self.QUARTERS * fraction + 1e-9)
+        if quarter > self._last and quarter > 0:
+            self._last = quarter
+            self.stream.write(self._text(quarter / self.QUARTERS) + "\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        """End an in-place line (after an interrupted run)."""
+        if self.tty and not self.quiet and 0 <= self._last < 1000:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def observers_of(items: Sequence[Any] | None) -> list[Any]:
+    """``items`` as a list (None: none)."""
+    return list(items or ())

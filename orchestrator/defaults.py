@@ -1,0 +1,46 @@
+"""The orchestrator's defaults, each in one place.
+
+Every command, the API, the sweeps and the ground truth read them from here; an SSD's own
+``baseStepSize`` (OSP ``FixedStepAlgorithm`` annotation) and its DefaultExperiment take
+precedence over these where a system states them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from quadsim.components.parameters import MACRO_STEP
+from quadsim.fmus.build import FMU_DIR as _FMU_DIR
+
+__all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
+           "START_TIME", "STOP_TIME"]
+
+STEP_SIZE = MACRO_STEP
+"""s, the macro step when neither the command line nor the system gives one (1 ms, the thesis's
+logging and digital-controller period)."""
+
+ALGORITHMS = ("jacobi", "gauss-seidel")
+"""The exchange algorithms of the master (:mod:`quadsim.orchestrator.cosim.algorithms`)."""
+
+ALGORITHM = "gauss-seidel"
+"""The default exchange: Gauss-Seidel in the system's causal order. The thesis's dead-reckoned
+altitude estimator then integrates the plant's acceleration of the same step, with no exchange
+delay: ten times more accurate in the altitude than Jacobi at 1 ms (README, "How the
+co-simulation is coupled")."""
+
+START_TIME = 0.0
+"""s, when a system's DefaultExperiment has no startTime."""
+
+STOP_TIME = 1.0
+"""s, when a system run without a scenario has no DefaultExperiment stopTime (the FMI
+standard's own default)."""
+
+RESULTS_DIR = Path("results")
+"""Where runs write by default, relative to the working directory."""
+
+FMU_DIR = _FMU_DIR
+"""Where ``quadsim build`` writes the pythonfmu FMUs, relative to the working directory
+(defined by the FMU build, :data:`quadsim.fmus.build.FMU_DIR`)."""
+
+NATIVE_FMU_DIR = Path("fmus") / "native"
+"""Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""
