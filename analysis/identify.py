@@ -1,7 +1,7 @@
 """Propulsion and battery identification from the thrust-stand log (spec section 7, 4.3).
 
-The log (``analysis/data/Continuous_2017-11-01_145046_10inc_0to2000andBack.csv``, BSD-3-Clause,
-Copyright (c) 2021, ravvenlabs; see ``analysis/data/README.md``) is read by column *name*, so the
+The log (``orchestrator/data/Continuous_2017-11-01_145046_10inc_0to2000andBack.csv``, BSD-3-Clause,
+Copyright (c) 2021, ravvenlabs; see ``orchestrator/data/README.md``) is read by column *name*, so the
 column order of another export does not matter.
 
 Per-row quantities on the trimmed rows (spec 7.1: 1-based rows 1000 .. N-1000), with
@@ -23,12 +23,10 @@ Battery (spec 7.4, 4.3): on the rows up to the current peak (1-based 1 .. argmax
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
-from importlib import resources
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -36,6 +34,9 @@ import numpy as np
 import numpy.typing as npt
 
 from quadsim.components import parameters as P
+from quadsim.orchestrator.thrust_stand import (DEFAULT_LOG_NAME, GF_TO_KGF, REQUIRED_COLUMNS,  # noqa: F401
+                                              RPM_TO_RAD_S, IdentificationError,
+                                              ThrustStandLog, default_log_path, read_log)
 
 __all__ = [
     "IdentificationError", "ThrustStandLog", "Fit", "BatteryFit", "Identification",
@@ -48,22 +49,8 @@ logger = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-DEFAULT_LOG_NAME = "Continuous_2017-11-01_145046_10inc_0to2000andBack.csv"
-
-#: header text of the columns the identification needs (spec data/README.md), keyed by role
-REQUIRED_COLUMNS: dict[str, str] = {
-    "time": "Time (s)",
-    "torque": "Torque (N·m)",
-    "thrust_gf": "Thrust (gf)",
-    "voltage": "Voltage (V)",
-    "current": "Current (A)",
-    "rpm": "Motor Optical Speed (RPM)",
-}
-
 TRIM_HEAD = 999        # rows dropped at the start: keep from 1-based row 1000 (spec 7.1)
 TRIM_TAIL = 1000       # rows dropped at the end (spec 7.1)
-GF_TO_KGF = 1e-3       # kgf per gram-force (spec 7.1)
-RPM_TO_RAD_S = 2.0 * math.pi / 60.0  # rad/s per rpm (thesis eq. 2.3)
 
 # battery block parameters of Battery_Motor / X_config (spec 3.6 table)
 E_FULL_BLOCK = 11.7    # V, fully charged voltage
@@ -82,121 +69,6 @@ _UNIT_DEFS: dict[str, tuple[dict[str, int], float]] = {
     "V": ({"kg": 1, "m": 2, "s": -3, "A": -1}, 1.0),
     "Ohm": ({"kg": 1, "m": 2, "s": -3, "A": -2}, 1.0),
 }
-
-
-class IdentificationError(ValueError):
-    """The log cannot be used: a required column is missing or no row has the rotor turning.
-    The message names the file and the column or condition."""
-
-
-@dataclass(frozen=True)
-class ThrustStandLog:
-    """The columns of a thrust-stand log the identification uses (one value per row).
-
-    Attributes
-    ----------
-    path : str
-        file read
-    time : ndarray
-        s
-    torque : ndarray
-        reaction torque, N.m (negative while turning)
-    thrust_gf : ndarray
-        thrust, gram-force
-    voltage, current : ndarray
-        battery voltage V and current A at the stand
-    rpm : ndarray
-        optical rotor speed, rpm
-    columns : dict
-        every numeric column by header (empty cells NaN)
-    """
-
-    path: str
-    time: Array
-    torque: Array
-    thrust_gf: Array
-    voltage: Array
-    current: Array
-    rpm: Array
-    columns: dict[str, Array] = field(repr=False, default_factory=dict)
-
-    @property
-    def n_rows(self) -> int:
-        return int(self.time.size)
-
-    @property
-    def omega(self) -> Array:
-        """Rotor speed, rad/s."""
-        return self.rpm * RPM_TO_RAD_S
-
-    @property
-    def thrust_kgf(self) -> Array:
-        """Thrust, kgf."""
-        return self.thrust_gf * GF_TO_KGF
-
-    def rows(self, sl: slice) -> "ThrustStandLog":
-        """The same log restricted to a row slice."""
-        return ThrustStandLog(self.path, self.time[sl], self.torque[sl], self.thrust_gf[sl],
-                              self.voltage[sl], self.current[sl], self.rpm[sl],
-                              {k: v[sl] for k, v in self.columns.items()})
-
-
-def default_log_path() -> Path:
-    """Path of the packaged thrust-stand log (importlib.resources)."""
-    res = resources.files("analysis").joinpath("data", DEFAULT_LOG_NAME)
-    return Path(str(res))
-
-
-def _to_float(cell: str) -> float:
-    cell = cell.strip()
-    if not cell:
-        return math.nan
-    try:
-        return float(cell)
-    except ValueError:
-        return math.nan
-
-
-def read_log(path: str | Path | None = None) -> ThrustStandLog:
-    """Read a thrust-stand CSV (UTF-8, optional byte-order mark, one header row).
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        CSV file; default the packaged log
-
-    Returns
-    -------
-    ThrustStandLog
-        empty cells are NaN; text columns become NaN
-
-    Raises
-    ------
-    IdentificationError
-        file missing, empty, or without a required column (the message names both)
-    """
-    path = Path(path) if path is not None else default_log_path()
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise IdentificationError(f"{path}: cannot read the log ({exc})") from exc
-    if not rows:
-        raise IdentificationError(f"{path}: empty file, no header row")
-    header = [h.strip() for h in rows[0]]
-    index = {name: k for k, name in enumerate(header) if name}
-    for role, name in REQUIRED_COLUMNS.items():
-        if name not in index:
-            raise IdentificationError(f"{path}: missing required column '{name}' ({role})")
-    data = rows[1:]
-    columns: dict[str, Array] = {}
-    for name, k in index.items():
-        columns[name] = np.array([_to_float(r[k]) if k < len(r) else math.nan for r in data],
-                                 dtype=float)
-    get = {role: columns[name] for role, name in REQUIRED_COLUMNS.items()}
-    logger.debug("read %d rows from %s", len(data), path)
-    return ThrustStandLog(str(path), get["time"], get["torque"], get["thrust_gf"],
-                          get["voltage"], get["current"], get["rpm"], columns)
 
 
 def trim(log: ThrustStandLog, head: int = TRIM_HEAD, tail: int = TRIM_TAIL) -> ThrustStandLog:

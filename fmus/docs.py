@@ -9,7 +9,6 @@ README.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
 from typing import Iterable, Sequence

@@ -28,6 +28,7 @@ from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, ca
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
            "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",

@@ -204,7 +204,7 @@ def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
     replayed current and the motor speed against the logged one."""
     if not _has(data, "battery.v_batt", "battery.i_total"):
         return []
-    from quadsim.analysis.identify import read_log
+    from quadsim.orchestrator.thrust_stand import read_log
     from quadsim.orchestrator.scenarios import replay_rows
 
     plt = _plt()

@@ -87,7 +87,7 @@ REPLAY_PERIOD = 0.01  # s, one log row per 10 ms of simulated time (spec 4.3)
 def _battery_replay_events() -> list[tuple[float, str, float]]:
     """Battery_Motor.slx (spec 4.3): the motor command and the battery's current replay the
     thrust-stand log rows 1..5661 (up to the current peak)."""
-    from quadsim.analysis.identify import read_log
+    from quadsim.orchestrator.thrust_stand import read_log
     log = read_log()
     peak = int(log.current.argmax())  # 0-based row of the max current (1-based row 5661)
     times = [k * REPLAY_PERIOD for k in range(int(round(REPLAY_STOP / REPLAY_PERIOD)) + 1)]

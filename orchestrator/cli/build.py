@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from quadsim.orchestrator.cli.options import EXIT_OK, MAX_EXIT_STATUS, UsageError, parse_set
+from quadsim.orchestrator.cli.options import EXIT_OK, MAX_EXIT_STATUS, UsageError
 
 logger = logging.getLogger("quadsim")
 
@@ -135,6 +135,9 @@ def run_validate(args: argparse.Namespace) -> int:
                 problems += validate_problems(args.dir, [], [ssd])
     else:
         fmu_dir = args.dir if args.dir is not None else FMU_DIR
+        if not any(Path(fmu_dir).glob("*.fmu")):
+            raise UsageError(f"nothing to check: no .fmu files in {fmu_dir} (build them with "
+                             f"'quadsim build --out {fmu_dir}', or name a system with --ssd)")
         problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
     for p in problems:
         sys.stdout.write(p + "\n")

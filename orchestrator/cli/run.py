@@ -6,9 +6,9 @@ import argparse
 import logging
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-from quadsim.orchestrator.cli.options import EXIT_OK, MAX_EXIT_STATUS, UsageError, parse_set
+from quadsim.orchestrator.cli.options import EXIT_OK, parse_set
 
 logger = logging.getLogger("quadsim")
 

@@ -66,14 +66,18 @@ class Results:
         self.data = data
         self.complete = complete
         self.reason = reason
-        self.strings: dict[str, list[str]] = {}
 
     def with_strings(self, names: Sequence[str], rows: Sequence[Sequence[str]]) -> "Results":
-        """These results with String columns ``names`` (one tuple of values per row), kept
-        beside the numeric array: ``results[name]`` gives the list, the CSV writes them after
-        the numeric columns."""
-        for j, n in enumerate(names):
-            self.strings[n] = [r[j] for r in rows][:len(self.data)]
+        """These results with String columns ``names`` (one tuple of values per row) added
+        after the numeric ones, as ``object`` fields of the array."""
+        n = len(self.data)
+        dtype = np.dtype(list(self.data.dtype.descr) + [(c, object) for c in names])
+        data = np.empty(n, dtype=dtype)
+        for c in self.data.dtype.names:
+            data[c] = self.data[c]
+        for j, c in enumerate(names):
+            data[c] = [r[j] for r in rows[:n]] if rows else [""] * n
+        self.data = data
         return self
 
     @classmethod
@@ -103,8 +107,6 @@ class Results:
         return float(self.data["time"][-1]) if len(self.data) else float("nan")
 
     def __getitem__(self, key: str) -> np.ndarray:
-        if key in self.strings:
-            return np.array(self.strings[key], dtype=object)
         return self.data[key]
 
     def __len__(self) -> int:
@@ -114,7 +116,7 @@ class Results:
         buf = io.StringIO()
         if header_comment is not None:
             buf.write(header_comment + "\n")
-        if self.strings:
+        if any(self.data.dtype[n] == object for n in self.names):
             return buf.getvalue() + self._csv_with_strings()
         buf.write(",".join(self.names) + "\n")
         if len(self.data):
@@ -129,11 +131,12 @@ class Results:
 
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow([*self.names, *self.strings])
+        w.writerow(self.names)
+        text = [self.data.dtype[n] == object for n in self.names]
         cols = [self.data[n] for n in self.names]
-        texts = list(self.strings.values())
         for i in range(len(self.data)):
-            w.writerow([f"{float(c[i]):.{CSV_DIGITS}g}" for c in cols] + [t[i] for t in texts])
+            w.writerow([str(c[i]) if is_text else f"{float(c[i]):.{CSV_DIGITS}g}"
+                        for c, is_text in zip(cols, text)])
         return buf.getvalue()
 
     def write_csv(self, path: str | os.PathLike) -> Path:
@@ -177,5 +180,23 @@ def read_csv(path: str | os.PathLike) -> np.ndarray:
     dtype = np.dtype([(n, np.float64) for n in names])
     if len(lines) == 1:
         return np.zeros(0, dtype=dtype)
-    table = np.loadtxt(lines[1:], delimiter=",", dtype=np.float64, ndmin=2)
+    try:
+        table = np.loadtxt(lines[1:], delimiter=",", dtype=np.float64, ndmin=2)
+    except ValueError:  # String columns (a system with String outputs): column by column
+        import csv
+
+        rows = list(csv.reader(lines[1:]))
+        columns = list(zip(*rows))
+        fields, values = [], []
+        for n, col in zip(names, columns):
+            try:
+                values.append(np.array([float(x) for x in col], dtype=np.float64))
+                fields.append((n, np.float64))
+            except ValueError:
+                values.append(np.array(col, dtype=object))
+                fields.append((n, object))
+        data = np.empty(len(rows), dtype=np.dtype(fields))
+        for (n, _), v in zip(fields, values):
+            data[n] = v
+        return data
     return np.ascontiguousarray(table).view(dtype).reshape(-1)

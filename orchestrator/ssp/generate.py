@@ -27,7 +27,7 @@ from xml.sax.saxutils import quoteattr
 
 from quadsim.ssp import SSP_DIR
 
-from quadsim.components.catalogue import CATALOGUE as COMPONENTS, model_class
+from quadsim.components.catalogue import model_class
 from quadsim.fmus._units import base_unit
 from quadsim.orchestrator.atomic import atomic_write
 from quadsim.orchestrator.ssp.namespaces import NS

@@ -14,9 +14,7 @@ overlay plot and a difference plot of the main flight variables are written.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence

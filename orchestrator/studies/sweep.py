@@ -54,7 +54,6 @@ structured array`` (``time`` then ``instance.variable`` columns); the default
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import itertools
 import json

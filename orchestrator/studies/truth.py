@@ -59,7 +59,6 @@ A structured array (``time`` then ``instance.variable``) with the same columns a
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import logging
 import math

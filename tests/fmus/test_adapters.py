@@ -4,7 +4,6 @@ bit-for-bit equality with the component Model stepped directly."""
 from __future__ import annotations
 
 import dataclasses
-import importlib
 
 import pytest
 from test_built_fmus import BASE_INPUTS, inputs_at

@@ -3,7 +3,6 @@ error reporting, several instances in one process, and libcosim as a second impo
 
 from __future__ import annotations
 
-import importlib
 
 from quadsim.fmus.adapters import adapter_class
 import math
