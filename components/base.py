@@ -202,7 +202,14 @@ class Model:
         return int(math.ceil(t / Ts - 1e-9))
 
     def set_inputs(self, u: Sequence[float]) -> None:
-        self.u = tuple(u)
+        """Hold the inputs ``u`` (order of :attr:`inputs`). A shorter sequence leaves the
+        trailing inputs at their start values (the plant's wind and the motor's health, added
+        after the thesis inputs, default to still air and a healthy motor)."""
+        u = tuple(u)
+        n = len(self.inputs)
+        if len(u) < n:
+            u += tuple(port.start for port in self.inputs[len(u):])
+        self.u = u
 
     def current_output(self) -> tuple:
         """Outputs at the current time, state and inputs."""

@@ -19,6 +19,19 @@ Applied voltage ``V`` (the ``supply`` choice):
 - 1, fixed (M-V, spec 3.5.2):  ``V = min(max(V_c, 0), v_max)`` (12 V)
 - 2, unlimited (Motor_Model loop 2, Q20): ``V = V_c``
 
+Health (the input ``health``, 1 = nominal, 0 = dead; clamped to [0, 1]): a loss of
+effectiveness of the drive, the actuator fault of fault-tolerant control. The ESC delivers the
+fraction ``health`` of the voltage it would apply::
+
+    V = health * V_applied          (V_applied the clamped voltage above)
+
+so a weak motor has a lower loop gain and, above all, at most ``health * V_up`` of headroom: the
+speed loop hides a partial loss until the command needs more than the drive can give. A dead
+motor (health = 0) gets no voltage: the back-EMF drives the current to its limit i = 0 within a
+few L/(R) (the ESC cannot brake: no negative current, as wired), and the rotor then coasts down
+at its own mechanical time constant ``Jr/b_m`` (0.27 s with the defaults):
+``w(t) = w0*exp(-b_m*t/Jr)``. At health = 1 the product is the voltage to the bit.
+
 Reported current: ``i_out = min(max(i, 0), i_avail)`` with ``current_clamp`` (M-B, spec 3.5.1;
 I_avail per motor, Q17), else ``i_out = max(i, 0)`` (M-V). The feedback terms R*i_out and
 Kt*i_out use the *clamped* current, so the state i can wind up above i_avail (as wired).
@@ -48,7 +61,9 @@ computed once per parameter set, regime and step length):
    the start and at the end of the sub-step, else one RK4 sub-step there (spec 3.5.4), which
    also handles the limits i = 0, w = 0 and the current clamp.
 
-With ``exact_linear = False`` every sub-step is RK4 (the reference path). The two agree to the
+With ``health`` < 1 the exact update is used only while the motor coasts (i = 0, the case of
+a dead motor); elsewhere the sub-steps are RK4. With ``exact_linear = False`` every sub-step is
+RK4 (the reference path). The two agree to the
 RK4 truncation error (tests/components/test_motor.py states the measured level).
 
 Defaults: the thesis scripts (spec 2.1), Kt = Kemf = 0.00255 (MotorDynamics.m uses
@@ -70,7 +85,7 @@ from .units import ParameterError, choice, si, switch
 
 __all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices",
            "REGIME_INTERIOR", "REGIME_FIXED_V", "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY",
-           "SUPPLY_FIXED", "SUPPLY_UNLIMITED"]
+           "SUPPLY_FIXED", "SUPPLY_UNLIMITED", "HEALTHY", "health_of"]
 
 LOOP_SPEED = 0        # proportional (or PI) speed loop, spec 3.5.1 / 4.2 loop 3
 LOOP_OPEN = 1         # applied voltage = v_cmd, spec 3.5.3
@@ -84,6 +99,8 @@ REGIME_INTERIOR = 0   # speed loop with 0 < V_c < V_up: V = V_c (linear feedback
 REGIME_FIXED_V = 1    # V a constant input: V_up (speed loop, V_c >= V_up) or clamped v_cmd
 STEP_KEY_DIGITS = 12  # significant digits of a step length keying the cached Phi(h)
 MAX_CACHED_STEPS = 4096  # cached step lengths per parameter set before the cache is reset
+HEALTHY = 1.0         # the health input of a nominal motor (its start value)
+IHEALTH = 4           # input index of health
 LYAPUNOV_TOL = 1e-12  # relative: A'P + PA may exceed 0 by this much of ||P A|| (rounding)
 
 
@@ -300,7 +317,7 @@ class _Linear:
         if self.limited:
             up = u[1] if self.supply == SUPPLY_BATTERY else self.v_max
             v = 0.0 if v < 0.0 else (up if v > up else v)
-        return v
+        return health_of(u) * v
 
     def regime(self, x: Sequence[float], u: Sequence[float]) -> tuple[int, float, float]:
         """(regime or -1, the fixed voltage V, the upper voltage limit V_up) at ``x``."""
@@ -398,11 +415,18 @@ def _linear_of(p: MotorParams) -> _Linear:
     return lin
 
 
+def health_of(u: Sequence[float]) -> float:
+    """The ``health`` input clamped to [0, 1] (1 = nominal, 0 = dead)."""
+    h = u[IHEALTH]
+    return 0.0 if h < 0.0 else (HEALTHY if h > HEALTHY else h)
+
+
 class Motor(Model):
     """DC motor with speed loop (spec 3.5; instances ``motor1`` .. ``motor4``).
 
     States: ``i`` (A), ``w`` (rad/s) and ``e_int`` (rad, the PI integral, constant 0 unless
-    Ki_w > 0 in the speed loop). Outputs: ``omega``, ``current`` (i_out), ``voltage`` (V).
+    Ki_w > 0 in the speed loop). Inputs: ``omega_cmd``, ``v_batt``, ``i_avail``, ``v_cmd`` and
+    the fault input ``health``. Outputs: ``omega``, ``current`` (i_out), ``voltage`` (V).
     """
 
     Params = MotorParams
@@ -411,6 +435,8 @@ class Motor(Model):
         Port("v_batt", "V", "battery terminal voltage", V_BATT_START),
         Port("i_avail", "A", "current the battery allows (per motor)", I_AVAIL_START),
         Port("v_cmd", "V", "commanded voltage (open loop)", 0.0),
+        Port("health", "1", "fraction of the voltage the drive delivers (1 nominal, 0 dead; "
+             "clamped to [0, 1])", HEALTHY),
     )
     outputs = (
         Port("omega", "rad/s", "rotor speed"),
@@ -420,7 +446,7 @@ class Motor(Model):
     #: output -> inputs it depends on directly (spec 3.5.1): the speed is a state, the current is
     #: clamped by i_avail, the applied voltage is the clamped speed error
     feedthrough = {"omega": (), "current": ("i_avail",),
-                   "voltage": ("omega_cmd", "v_batt", "v_cmd")}
+                   "voltage": ("omega_cmd", "v_batt", "v_cmd", "health")}
     state_names = ("i", "w", "e_int")
     state_units = ("A", "rad/s", "rad")
     max_substep = H_INT_DEFAULT
@@ -462,6 +488,7 @@ class Motor(Model):
                 v = 0.0
             if v > up:
                 v = up
+        v = health_of(u) * v  # a failing drive (module docstring); 1.0*v is v to the bit
         i_out = i if i > 0.0 else 0.0
         if clamp and i_out > u[2]:
             i_out = u[2]  # Saturation Dynamic min(max(i, 0), i_avail)
@@ -493,7 +520,11 @@ class Motor(Model):
         if self._lin_p is not p:
             lin = self._lin = _linear_of(p)
             self._lin_p = p
-        x_end = lin.whole(x, u, span) if x[0] > 0.0 else lin.coast(x, u, span)
+        healthy = u[IHEALTH] == HEALTHY  # else the linear regimes' matrices do not apply
+        if x[0] > 0.0:
+            x_end = lin.whole(x, u, span) if healthy else None
+        else:
+            x_end = lin.coast(x, u, span)
         if x_end is not None:
             return x_end
         n = int(math.ceil(span / p.h_int - 1e-9))
@@ -503,7 +534,10 @@ class Motor(Model):
         substep = lin.substep
         coast = lin.coast
         for j in range(n):
-            xn = substep(x, u, hs) if x[0] > 0.0 else coast(x, u, hs)
+            if x[0] > 0.0:
+                xn = substep(x, u, hs) if healthy else None
+            else:
+                xn = coast(x, u, hs)
             x = xn if xn is not None else self.rk4_substeps(t + j * hs, x, d, u, 1, hs)
         return x
 

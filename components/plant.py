@@ -9,16 +9,22 @@ otherwise; with ``z_up`` the OC-C sign flip of U2 and U3 (``Model_with_Battery_X
 
 Translational dynamics, variant T-A (NED, Z down; spec 3.2)::
 
-    X_ddot = (U1/m)*( sin(phi)*sin(psi) - cos(phi)*cos(psi)*sin(theta) ) - (Ax/m)*X_dot
-    Y_ddot = (U1/m)*( sin(phi)*cos(psi) + cos(phi)*sin(psi)*sin(theta) ) - (Ay/m)*Y_dot
-    Z_ddot = g - (U1/m)*cos(theta)*cos(phi)                              - (Ay/m)*Z_dot
+    X_ddot = (U1/m)*( sin(phi)*sin(psi) - cos(phi)*cos(psi)*sin(theta) ) - (Ax/m)*(X_dot - W_x)
+    Y_ddot = (U1/m)*( sin(phi)*cos(psi) + cos(phi)*sin(psi)*sin(theta) ) - (Ay/m)*(Y_dot - W_y)
+    Z_ddot = g - (U1/m)*cos(theta)*cos(phi)                              - (Ay/m)*(Z_dot - W_z)
 
-(the Z drag uses Ay as wired, Q2; ``drag_z_uses_Az`` uses Az). Variant T-C (``z_up``, Z up, no
+(the Z drag uses Ay as wired, Q2; ``drag_z_uses_Az`` uses Az). ``W = (wind_x, wind_y, wind_z)``
+is the velocity of the air over the ground (NED, m/s; the Wind component's outputs): the linear
+drag acts on the air-relative velocity ``v - W``. The thesis has no wind (W = 0, the inputs'
+start values), and ``v - 0.0`` is ``v`` to the bit, so a run without wind is unchanged. With the
+thesis's zero drag coefficients (Q23) the wind has no effect: set Ax, Ay (Az) to study it. Variant T-C (``z_up``, Z up, no
 drag)::
 
     X_ddot = (U1/m)*(  sin(phi)*sin(psi) + cos(phi)*cos(psi)*sin(theta) )
     Y_ddot = (U1/m)*( -sin(phi)*cos(psi) + cos(phi)*sin(psi)*sin(theta) )
     Z_ddot = -g + (U1/m)*cos(theta)*cos(phi)
+
+(no drag, so the wind inputs do not enter T-C)
 
 Rotational dynamics (spec 3.3), with ``s_g = +1`` as wired and ``s_g = -1`` for the textbook
 (vectorized-plant) gyroscopic signs (``gyro_textbook``, Q3)::
@@ -72,6 +78,7 @@ STATE_NAMES = ("state_x", "state_y", "state_z", "state_x_dot", "state_y_dot", "s
 GROUND = 0.0  # m, the ground level Z = 0 (spec 1.1)
 ACCEL_STEP_AVERAGE = 0  # accelerations published as (v(t+h) - v(t))/h
 ACCEL_INSTANT = 1       # accelerations published as the right-hand side at t+h
+IWX = 4  # input index of wind_x (wind_y, wind_z follow)
 
 
 @dataclass(frozen=True)
@@ -121,7 +128,10 @@ class Plant(Model):
     """Quadcopter rigid-body plant (spec 3.1 to 3.4; instance ``plant``)."""
 
     Params = PlantParams
-    inputs = tuple(_port(f"omega_{i}", "rad/s", f"rotor {i} speed") for i in range(1, 5))
+    inputs = (tuple(_port(f"omega_{i}", "rad/s", f"rotor {i} speed") for i in range(1, 5))
+              + (_port("wind_x", "m/s", "air velocity X (north) over the ground (NED)"),
+                 _port("wind_y", "m/s", "air velocity Y (east) over the ground (NED)"),
+                 _port("wind_z", "m/s", "air velocity Z (down) over the ground (NED)")))
     outputs = (
         _port("x", "m", "position X (north)"),
         _port("y", "m", "position Y (east)"),
@@ -151,8 +161,10 @@ class Plant(Model):
     feedthrough = {
         **dict.fromkeys(("x", "y", "z", "x_dot", "y_dot", "z_dot", "phi", "theta", "psi",
                          "phi_dot", "theta_dot", "psi_dot"), ()),
-        **dict.fromkeys(("x_ddot", "y_ddot", "z_ddot", "U1", "U2", "U3", "U4"),
-                        ("omega_1", "omega_2", "omega_3", "omega_4")),
+        **dict.fromkeys(("U1", "U2", "U3", "U4"), ("omega_1", "omega_2", "omega_3", "omega_4")),
+        # the drag acts on the air-relative velocity (v - v_wind): axis j sees wind_j
+        **{f"{a}_ddot": ("omega_1", "omega_2", "omega_3", "omega_4", f"wind_{a}")
+           for a in ("x", "y", "z")},
     }
     discrete_names = ("accel_avg_x", "accel_avg_y", "accel_avg_z", "accel_avg_valid")
     discrete_units = ("m/s2", "m/s2", "m/s2", "1")
@@ -230,6 +242,10 @@ class Plant(Model):
          Ixx, Iyy, Izz) = self._c if self._c_p is p else self._constants(p)
         U1, U2, U3, U4, Wr = self._mixer(u)
         xd, yd, zd = x[IXD], x[IYD], x[IZD]
+        if len(u) > IWX:  # the wind inputs (a direct call may pass the rotor speeds only)
+            wx, wy, wz = u[IWX], u[IWX + 1], u[IWX + 2]
+        else:
+            wx = wy = wz = 0.0
         phi, th, psi = x[IPHI], x[ITH], x[IPSI]
         phid, thd, psid = x[IPHID], x[ITHD], x[IPSID]
         sf, cf = math.sin(phi), math.cos(phi)
@@ -245,10 +261,11 @@ class Plant(Model):
             on_ground = z <= GROUND
             outward = -1.0  # leaving the admissible set means moving down (Z_dot < 0)
         else:
-            # T-A (spec 3.2): NED, linear drag (Z uses Ay as wired, Q2: az_m)
-            xdd = a * (sf * sp - cf * cp * st) - ax_m * xd
-            ydd = a * (sf * cp + cf * sp * st) - ay_m * yd
-            zdd = g - a * ct * cf - az_m * zd
+            # T-A (spec 3.2): NED, linear drag (Z uses Ay as wired, Q2: az_m) on the
+            # air-relative velocity; v - 0.0 is v exactly, so no wind changes no bit
+            xdd = a * (sf * sp - cf * cp * st) - ax_m * (xd - wx)
+            ydd = a * (sf * cp + cf * sp * st) - ay_m * (yd - wy)
+            zdd = g - a * ct * cf - az_m * (zd - wz)
             on_ground = z >= GROUND
             outward = 1.0   # moving down (Z_dot > 0) pushes into the ground
         # Z integrator limit (spec 1.3): on the ground with Z_dot pushing outward, Z' = 0

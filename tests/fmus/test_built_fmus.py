@@ -27,8 +27,10 @@ SENSOR_NOISE_ON = {"noise": True, "seed": 12345, "lag": True}  # the RNG state m
 
 # Base input values per FMU (a hovering-like operating point), perturbed over time below
 BASE_INPUTS = {
-    "Plant": {"omega_1": 2500.0, "omega_2": 2480.0, "omega_3": 2510.0, "omega_4": 2490.0},
-    "Motor": {"omega_cmd": 2400.0, "v_batt": 11.777, "i_avail": 84.0, "v_cmd": 0.0},
+    "Plant": {"omega_1": 2500.0, "omega_2": 2480.0, "omega_3": 2510.0, "omega_4": 2490.0,
+              "wind_x": 1.5, "wind_y": -0.8, "wind_z": 0.3},
+    "Motor": {"omega_cmd": 2400.0, "v_batt": 11.777, "i_avail": 84.0, "v_cmd": 0.0,
+              "health": 0.95},
     "Battery": {f"current_{i}": 2.0 + 0.3 * i for i in range(1, 5)},
     "Sensor": {"x_ddot": 0.1, "y_ddot": -0.2, "z_ddot": -0.3, "phi_dot": 0.05,
                "theta_dot": -0.04, "psi_dot": 0.02, "phi": 0.01, "theta": -0.02, "psi": 0.3},
