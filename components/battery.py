@@ -39,12 +39,26 @@ These make the static curve ``E0 - K*Q/(Q - it) + A*exp(-B*it) - R_b*i_nom`` pas
 and K = 0 (both guarded: no exponential, no division by Q - it), so V = E0 - R_b*i_s with
 E0 = 11.777 V (11.806 V for the 11.75 V / 0.08 ohm set).
 
+Faults (tunable parameters, so that a run may set them mid-flight; 0 by default, which leaves every
+number as above to the bit):
+
+- ``capacity_fade`` f (fraction of the rated capacity lost, 0 <= f < 1; ageing, a dead cell
+  string): every charge of the data sheet, ``Amps``, ``Q``, ``Q_nom`` and ``Q_exp``, is multiplied
+  by (1 - f). The voltage-versus-SOC curve keeps its shape (K and B*Q are unchanged) and a given
+  current empties the counter and the voltage model in (1 - f) times the time. The burst limit
+  PD*Amps stays the rated one. Set mid-flight, the charge already drawn stays: the SOC and the
+  counter's remaining charge drop at once.
+- ``resistance_rise`` r (fraction, >= 0): the internal resistance is R_b*(1 + r) in the terminal
+  voltage; E0 stays that of the rated cell (the open-circuit voltage does not change with ageing),
+  so the voltage under load sags by R_b*r*i_s.
+
 Sign: a positive current discharges (spec 3.6). Defaults: Battery_Motor / Controller_Plant
 X_config (spec 3.6 table) with the running mean on (X_config).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -53,7 +67,8 @@ from . import parameters as P
 from .base import Model, Port
 from .units import ParameterError, si, switch
 
-__all__ = ["BatteryParams", "Battery", "shepherd_parameters", "terminal_voltage", "capacity"]
+__all__ = ["BatteryParams", "Battery", "shepherd_parameters", "terminal_voltage", "capacity",
+           "faded"]
 
 SECONDS_PER_HOUR = 3600.0
 CHARGE_BRANCH_FRACTION = 0.1  # the 0.1*Q offset of the charge polarisation term (spec 3.6(b))
@@ -89,6 +104,12 @@ class BatteryParams:
                                 "(X_config); off: the instantaneous current", source="3.6(b)")
     response_time: float = si(1.0, "s", "time constant of the filtered current i*",
                               positive=True, source="3.6(b)")
+    capacity_fade: float = si(0.0, "1", "fault: fraction of the rated capacity lost (Amps, Q, "
+                              "Q_nom, Q_exp times 1 - capacity_fade)", nonnegative=True,
+                              source="fault model", tunable=True)
+    resistance_rise: float = si(0.0, "1", "fault: fractional rise of the internal resistance "
+                                "(R_b times 1 + resistance_rise)", nonnegative=True,
+                                source="fault model", tunable=True)
 
 
 def shepherd_parameters(p: BatteryParams) -> tuple[float, float, float, float]:
@@ -153,8 +174,19 @@ def terminal_voltage(E0: float, K: float, A: float, B: float, Q: float, R_b: flo
 
 
 def capacity(p: BatteryParams) -> float:
-    """Counter capacity Cap = Amps*3600/counter_period, in A per sample (2.52e6 A.ms)."""
-    return p.Amps * SECONDS_PER_HOUR / p.counter_period
+    """Counter capacity Cap = Amps*(1 - capacity_fade)*3600/counter_period, in A per sample
+    (2.52e6 A.ms)."""
+    return p.Amps * (1.0 - p.capacity_fade) * SECONDS_PER_HOUR / p.counter_period
+
+
+def faded(p: BatteryParams) -> BatteryParams:
+    """``p`` with its charges (Amps, Q, Q_nom, Q_exp) times 1 - capacity_fade (the cell the
+    voltage model sees); ``p`` itself when there is no fade."""
+    if p.capacity_fade == 0.0:
+        return p
+    k = 1.0 - p.capacity_fade
+    return dataclasses.replace(p, Amps=p.Amps * k, Q=p.Q * k, Q_nom=p.Q_nom * k,
+                               Q_exp=p.Q_exp * k, capacity_fade=0.0)
 
 
 class Battery(Model):
@@ -185,20 +217,32 @@ class Battery(Model):
     max_substep = 1e-3
 
     def validate_params(self, p: Any) -> None:
-        """soc0 must be a fraction in [0, 1]."""
+        """soc0 must be a fraction in [0, 1], capacity_fade in [0, 1)."""
         if not 0.0 <= p.soc0 <= 1.0:
             raise ParameterError(f"{self.name}: parameter soc0 = {p.soc0!r} must be in [0, 1]")
+        if not 0.0 <= p.capacity_fade < 1.0:
+            raise ParameterError(f"{self.name}: parameter capacity_fade = "
+                                 f"{p.capacity_fade!r} must be in [0, 1)")
 
     def reset(self, t0: float = 0.0) -> None:
         p = self.p
-        A, B, K, E0 = shepherd_parameters(p)
-        self._c = (E0, K, A, B, p.Q, p.R_b, capacity(p), p.PD * p.Amps)
+        self._constants(p)
         self.sample_period = p.counter_period  # the counter's Rate Transition period
         super().reset(t0)
 
+    def _constants(self, p: BatteryParams) -> tuple:
+        """Constants of the equations for the parameter set ``p`` (recomputed when a tunable
+        fault replaces it): E0, K, A, B of the rated cell with the faded charges (K and E0 do
+        not depend on the fade), the faded Q, the raised R_b, Cap and the burst limit."""
+        A, B, K, E0 = shepherd_parameters(faded(p))
+        self._c = (E0, K, A, B, faded(p).Q, p.R_b * (1.0 + p.resistance_rise), capacity(p),
+                   p.PD * p.Amps)
+        self._c_p = p
+        return self._c
+
     def initial_state(self) -> list:
-        """it = (1 - soc0)*Q, i* = 0."""
-        return [(1.0 - self.p.soc0) * self.p.Q, 0.0]
+        """it = (1 - soc0)*Q (the faded Q), i* = 0."""
+        return [(1.0 - self.p.soc0) * self._c[4], 0.0]
 
     # ---- equations ---------------------------------------------------------------------
     @staticmethod
@@ -216,13 +260,15 @@ class Battery(Model):
         i_s = self._seen_current(d, u)
         dit = i_s / SECONDS_PER_HOUR
         it = x[IIT]
-        if (it >= self.p.Q and dit > 0.0) or (it <= 0.0 and dit < 0.0):
+        Q = (self._c if self._c_p is self.p else self._constants(self.p))[4]
+        if (it >= Q and dit > 0.0) or (it <= 0.0 and dit < 0.0):
             dit = 0.0
         return [dit, (i_s - x[ISTAR]) / self.p.response_time]
 
     def constrain(self, x: list) -> list:
         """Extracted charge within [0, Q] (the block limits it, spec 3.6(b))."""
-        x[IIT] = min(max(x[IIT], 0.0), self.p.Q)
+        Q = (self._c if self._c_p is self.p else self._constants(self.p))[4]
+        x[IIT] = min(max(x[IIT], 0.0), Q)
         return x
 
     def update(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
@@ -232,7 +278,8 @@ class Battery(Model):
 
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
         """(v_batt, i_avail, soc, i_total, i_mean, remaining)."""
-        E0, K, A, B, Q, R_b, cap, i_max = self._c
+        E0, K, A, B, Q, R_b, cap, i_max = self._c if self._c_p is self.p else self._constants(
+            self.p)
         i_total = u[0] + u[1] + u[2] + u[3]
         i_mean = self._mean_current(d, i_total)
         i_s = i_mean if self.p.running_mean else i_total

@@ -51,6 +51,7 @@ CATALOGUE: dict[str, Entry] = {
         Entry("Sensor", "sensor", "Sensor", "sensor"),
         Entry("Controller", "controller", "Controller", "controller"),
         Entry("Pilot", "pilot", "Pilot", "pilot"),
+        Entry("Wind", "wind", "Wind", "wind"),
     )
 }
 """FMU name -> :class:`Entry`, in build order."""

@@ -33,6 +33,17 @@ Simulink log at 1 ms reads it; the integrals over [t_k, t_k+1) see sample k.
 the accel_z channel. ``x_sensor`` and ``y_sensor`` are double integrals of accel_x and accel_y
 (the "sensor position" of 4.6).
 
+Faults (tunable parameters, so that a run may switch them mid-flight; all off by default), per
+channel c = accel_x, accel_y, accel_z, gyro_phi_dot, gyro_theta_dot, gyro_psi_dot, applied to
+the channel after its bias and noise, so the filter, the sensor positions and z_ddot_ned (when it
+is the accel_z channel) see them::
+
+    c = c + bias_step_c                 a bias that appears when the run sets it (m/s2, rad/s)
+    c = stuck_value_c   if stuck_c      the channel frozen at a value
+    c = 0               if dropout_c    the signal lost (reads 0; overrides the other two)
+
+With every fault off the channels are not touched (bit for bit the fault-free model).
+
 Complementary filter (spec 6), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per axis::
 
     phi_acc   = atan2(v_y, v_z),      theta_acc = atan2(-v_x, v_z)     (nose up gives theta > 0)
@@ -61,7 +72,7 @@ from .frames import Rx, Ry, Rz, world_to_body_zyx, wrap
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_procedure",
-           "CHANNEL_SEEDS", "BIAS_NAMES"]
+           "CHANNEL_SEEDS", "BIAS_NAMES", "FAULT_CHANNELS", "channel_faults", "apply_faults"]
 
 ROTATIONS = {1: "W-1: R_WB^T (Rz Ry Rx, closed loop)", 2: "W-2: (Rx Ry Rz)^T (biased Sensors)",
              3: "W-3: Rx Ry Rz (vectorized IMU)"}
@@ -136,6 +147,49 @@ def world_to_body(rotation: int, phi: float, theta: float, psi: float,
     return float(r[0]), float(r[1]), float(r[2])
 
 
+# ---- channel faults (module docstring) ---------------------------------------------------------
+FAULT_CHANNELS = ("accel_x", "accel_y", "accel_z", "gyro_phi_dot", "gyro_theta_dot",
+                  "gyro_psi_dot")  # the six channels, in output order
+
+
+def _fault_bias(channel: str, unit: str) -> Any:
+    return si(0.0, unit, f"fault: bias step added to {channel}", source="fault model",
+              tunable=True)
+
+
+def _fault_switch(channel: str, text: str) -> Any:
+    return switch(False, f"fault: {channel} {text}", source="fault model", tunable=True)
+
+
+def _fault_value(channel: str, unit: str) -> Any:
+    return si(0.0, unit, f"fault: the value a stuck {channel} reads", source="fault model",
+              tunable=True)
+
+
+def channel_faults(p: Any) -> tuple | None:
+    """Per channel ``(bias_step, stuck, stuck_value, dropout)`` of the parameters ``p``, or
+    None when no fault is set (the channels are then left untouched)."""
+    faults = tuple((getattr(p, f"bias_step_{c}"), getattr(p, f"stuck_{c}"),
+                    getattr(p, f"stuck_value_{c}"), getattr(p, f"dropout_{c}"))
+                   for c in FAULT_CHANNELS)
+    if all(b == 0.0 and not s and not d for b, s, _, d in faults):
+        return None
+    return faults
+
+
+def apply_faults(ch: tuple, faults: tuple) -> tuple:
+    """The six channels with their faults (module docstring)."""
+    out = []
+    for value, (bias, stuck, stuck_value, dropout) in zip(ch, faults):
+        value = value + bias
+        if stuck:
+            value = stuck_value
+        if dropout:
+            value = 0.0
+        out.append(value)
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class SensorParams:
     """IMU parameters (spec 3.8, 4.5, 6; switches of Q8, Q9, Q10)."""
@@ -177,6 +231,32 @@ class SensorParams:
                                      source="6")
     g: float = si(P.G, "m/s2", "gravity (cf_specific_force only)", positive=True,
                   source="1.2")
+    # ---- faults (module docstring; tunable: a run switches them mid-flight) ----------------
+    bias_step_accel_x: float = _fault_bias("accel_x", "m/s2")
+    bias_step_accel_y: float = _fault_bias("accel_y", "m/s2")
+    bias_step_accel_z: float = _fault_bias("accel_z", "m/s2")
+    bias_step_gyro_phi_dot: float = _fault_bias("gyro_phi_dot", "rad/s")
+    bias_step_gyro_theta_dot: float = _fault_bias("gyro_theta_dot", "rad/s")
+    bias_step_gyro_psi_dot: float = _fault_bias("gyro_psi_dot", "rad/s")
+    stuck_accel_x: bool = _fault_switch("accel_x", "stuck at stuck_value_accel_x")
+    stuck_accel_y: bool = _fault_switch("accel_y", "stuck at stuck_value_accel_y")
+    stuck_accel_z: bool = _fault_switch("accel_z", "stuck at stuck_value_accel_z")
+    stuck_gyro_phi_dot: bool = _fault_switch("gyro_phi_dot", "stuck at stuck_value_gyro_phi_dot")
+    stuck_gyro_theta_dot: bool = _fault_switch("gyro_theta_dot",
+                                               "stuck at stuck_value_gyro_theta_dot")
+    stuck_gyro_psi_dot: bool = _fault_switch("gyro_psi_dot", "stuck at stuck_value_gyro_psi_dot")
+    stuck_value_accel_x: float = _fault_value("accel_x", "m/s2")
+    stuck_value_accel_y: float = _fault_value("accel_y", "m/s2")
+    stuck_value_accel_z: float = _fault_value("accel_z", "m/s2")
+    stuck_value_gyro_phi_dot: float = _fault_value("gyro_phi_dot", "rad/s")
+    stuck_value_gyro_theta_dot: float = _fault_value("gyro_theta_dot", "rad/s")
+    stuck_value_gyro_psi_dot: float = _fault_value("gyro_psi_dot", "rad/s")
+    dropout_accel_x: bool = _fault_switch("accel_x", "drops out (reads 0)")
+    dropout_accel_y: bool = _fault_switch("accel_y", "drops out (reads 0)")
+    dropout_accel_z: bool = _fault_switch("accel_z", "drops out (reads 0)")
+    dropout_gyro_phi_dot: bool = _fault_switch("gyro_phi_dot", "drops out (reads 0)")
+    dropout_gyro_theta_dot: bool = _fault_switch("gyro_theta_dot", "drops out (reads 0)")
+    dropout_gyro_psi_dot: bool = _fault_switch("gyro_psi_dot", "drops out (reads 0)")
 
 
 class Sensor(Model):
@@ -221,6 +301,8 @@ class Sensor(Model):
         "phi_cf": (), "theta_cf": (), "x_sensor": (), "y_sensor": (),
     }
     max_substep = 1e-3
+    _faults_p: Any = None  # the parameter set self._faults was computed for
+    _faults: tuple | None = None
 
     def __init__(self, params: Any = None, name: str = "imu") -> None:
         super().__init__(params, name)
@@ -285,6 +367,11 @@ class Sensor(Model):
             gp -= p.Phi_dot_bias
             gt -= p.Theta_dot_bias
             gs -= p.Psi_dot_bias
+        if self._faults_p is not p:  # the fault set of these parameters (tunable: may change)
+            self._faults = channel_faults(p)
+            self._faults_p = p
+        if self._faults is not None:
+            return apply_faults((ax, ay, az, gp, gt, gs), self._faults), (phi, th, psi)
         return (ax, ay, az, gp, gt, gs), (phi, th, psi)
 
     def _cf_rates(self, x: Sequence[float], ch: Sequence[float],

@@ -14,7 +14,8 @@ import dataclasses
 import math
 from typing import Any
 
-__all__ = ["si", "switch", "choice", "fields_of", "check_params", "ParameterError"]
+__all__ = ["si", "switch", "choice", "fields_of", "is_tunable", "check_params",
+           "ParameterError"]
 
 
 class ParameterError(ValueError):
@@ -25,7 +26,7 @@ class ParameterError(ValueError):
 
 
 def si(default: float, unit: str, text: str, *, positive: bool = False,
-       nonnegative: bool = False, source: str = "") -> Any:
+       nonnegative: bool = False, source: str = "", tunable: bool = False) -> Any:
     """A real-valued field with its unit, description and constraints.
 
     Parameters
@@ -40,28 +41,39 @@ def si(default: float, unit: str, text: str, *, positive: bool = False,
         constraint checked by :func:`check_params`
     source : str
         where the value comes from (spec section), shown in generated docs
+    tunable : bool
+        the value may change during a run (a fault or a wind that a run switches mid-flight):
+        FMI variability ``tunable`` instead of ``fixed``
     """
     return dataclasses.field(default=float(default), metadata={
         "unit": unit, "description": text, "positive": positive,
-        "nonnegative": nonnegative, "source": source, "kind": "real"})
+        "nonnegative": nonnegative, "source": source, "kind": "real", "tunable": tunable})
 
 
-def switch(default: bool, text: str, *, source: str = "") -> Any:
-    """A boolean switch (a quirk of spec section 9 or an on/off feature)."""
+def switch(default: bool, text: str, *, source: str = "", tunable: bool = False) -> Any:
+    """A boolean switch (a quirk of spec section 9 or an on/off feature); ``tunable`` as
+    :func:`si`."""
     return dataclasses.field(default=bool(default), metadata={
-        "unit": "", "description": text, "source": source, "kind": "bool"})
+        "unit": "", "description": text, "source": source, "kind": "bool", "tunable": tunable})
 
 
-def choice(default: int, text: str, options: dict[int, str], *, source: str = "") -> Any:
-    """An integer selector; ``options`` maps each allowed value to its meaning."""
+def choice(default: int, text: str, options: dict[int, str], *, source: str = "",
+           tunable: bool = False) -> Any:
+    """An integer selector; ``options`` maps each allowed value to its meaning; ``tunable`` as
+    :func:`si`."""
     return dataclasses.field(default=int(default), metadata={
         "unit": "", "description": text, "source": source, "kind": "int",
-        "options": dict(options)})
+        "options": dict(options), "tunable": tunable})
 
 
 def fields_of(cls_or_obj: Any) -> list[dataclasses.Field]:
     """The dataclass fields of a parameter class, in declaration order."""
     return list(dataclasses.fields(cls_or_obj))
+
+
+def is_tunable(f: dataclasses.Field) -> bool:
+    """Whether a parameter field was declared ``tunable`` (may change during a run)."""
+    return bool(f.metadata.get("tunable", False))
 
 
 def check_params(params: Any, owner: str = "") -> None:

@@ -86,7 +86,7 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable
 
 from ..components.base import Model
-from ..components.units import ParameterError, check_params, fields_of
+from ..components.units import ParameterError, check_params, fields_of, is_tunable
 
 from ._units import base_unit
 
@@ -97,7 +97,9 @@ logger = logging.getLogger(__name__)
 
 GAIN_PREFIXES = ("Kp_", "Ki_", "Kd_")
 """Parameters with these name prefixes are controller gains: variability ``tunable``
-(STYLE.md section 3: a gain is tunable because the tuning tools retune it)."""
+(STYLE.md section 3: a gain is tunable because the tuning tools retune it). A parameter declared
+``tunable`` in its field metadata (``units.si(..., tunable=True)``: a fault or a wind that a run
+changes mid-flight) is tunable too."""
 
 STATE_PREFIX = "state."
 DISCRETE_PREFIX = "discrete."
@@ -222,7 +224,7 @@ class ComponentSlave(Fmi2Slave):
     def _register_parameters(self) -> None:
         for f in fields_of(self.model_class.Params):
             kind = f.metadata.get("kind", "real")
-            tunable = f.name.startswith(GAIN_PREFIXES)
+            tunable = f.name.startswith(GAIN_PREFIXES) or is_tunable(f)
             variability = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
             text = f.metadata.get("description") or f.name
             source = f.metadata.get("source")

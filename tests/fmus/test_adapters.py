@@ -36,7 +36,8 @@ def test_xml_causality_variability_units(name):
             assert typed.get("unit") in defined, sv.get("name")
     for f in dataclasses.fields(model_cls.Params):
         sv = rows[f.name]
-        variability = "tunable" if f.name.startswith(GAIN_PREFIXES) else "fixed"
+        tunable = f.name.startswith(GAIN_PREFIXES) or f.metadata.get("tunable", False)
+        variability = "tunable" if tunable else "fixed"
         assert (sv.get("causality"), sv.get("variability")) == ("parameter", variability)
         kind = f.metadata.get("kind", "real")
         assert sv[0].tag == {"real": "Real", "int": "Integer", "bool": "Boolean"}[kind]

@@ -39,6 +39,7 @@ BASE_INPUTS = {
                    "phi_ref": 0.05, "theta_ref": -0.05, "psi_dot_ref": 0.1, "throttle": 0.25,
                    "stick_roll": 0.1, "stick_pitch": -0.1, "stick_yaw": 0.05},
     "Pilot": {},
+    "Wind": {},
 }
 
 
