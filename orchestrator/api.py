@@ -57,7 +57,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              output: str | Path | None = None, plots: str | Path | None = None,
              progress: bool | Callable[[float], None] = False,
              record: Sequence[str] | None = None, record_every: int = 1,
-             ssd: str | Path | None = None, observers: Sequence[Any] = ()) -> np.ndarray:
+             ssd: str | Path | None = None, observers: Sequence[Any] = (),
+             actions: Sequence[tuple[float, str, Any]] | None = None) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -94,6 +95,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         run this system file instead of the scenario's (``.ssd`` or ``.ssp``)
     observers : sequence, optional
         further observers of the recorded rows (:mod:`quadsim.orchestrator.cosim.observers`)
+    actions : sequence of (t, "instance.variable", value), optional
+        values changed during the run, after the scenario's own (faults: ``--at``)
 
     Returns
     -------
@@ -109,7 +112,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
-                    record_every=record_every)
+                    record_every=record_every, actions=actions)
     label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)

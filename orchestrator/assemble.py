@@ -89,6 +89,8 @@ class Assembly:
         instance -> FMU file (FMI path) ; adapters : instance -> catalogue name (in-process)
     variables : dict
         instance -> {variable name: :class:`~quadsim.orchestrator.ssp.Variable`}
+    actions : list of tuple
+        ``(t, instance, variable, value)`` set during the run (the scenario's and ``--at``)
     """
 
     label: str
@@ -109,6 +111,7 @@ class Assembly:
     fmus: dict[str, Path] = field(default_factory=dict)
     adapters: dict[str, str] = field(default_factory=dict)
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
+    actions: list[tuple[float, str, str, Any]] = field(default_factory=list)
 
     @property
     def n_steps(self) -> int:
@@ -270,6 +273,30 @@ def _check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, 
                                 f"{', '.join(can)}")
 
 
+def _check_actions(actions: Sequence[tuple[float, str, Any]],
+                   variables: Mapping[str, Mapping[str, Variable]], driven: set[str],
+                   t0: float, t_stop: float, where: str) -> list[tuple[float, str, str, Any]]:
+    """``(t, "instance.variable", value)`` -> ``(t, instance, variable, value)``, each a
+    tunable parameter or an input no connection drives, at a time of the run."""
+    out = []
+    for t, key, value in actions:
+        _check_keys({key: None}, variables, f"{where}: --at {t:g}:{key}")
+        inst, _, var = key.partition(".")
+        v = variables[inst][var]
+        if v.causality == "parameter" and v.variability != "tunable":
+            raise ScenarioError(f"{where}: --at {t:g}:{key}: {var} is a fixed parameter of "
+                                f"{inst}; only tunable parameters and inputs change mid-run")
+        if key in driven:
+            raise ScenarioError(f"{where}: --at {t:g}:{key}: the input is driven by a "
+                                "connection (set the source, or disconnect it)")
+        t = float(t)
+        if not (math.isfinite(t) and t0 <= t <= t_stop):
+            raise ScenarioError(f"{where}: --at {t!r}:{key}: the time is outside the run "
+                                f"({t0:g} .. {t_stop:g} s)")
+        out.append((t, inst, var, value))
+    return sorted(out, key=lambda a: a[0])
+
+
 def _drop_foreign_set_values(values: Mapping[str, Any], descriptions: Mapping[str, Any],
                              explicit: set[str], paths: Mapping[str, Path]) -> dict[str, Any]:
     """``values`` without the parameter-set values meant for a project FMU that a swapped-in
@@ -305,7 +332,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              algorithm: str | None = None, params: str | Path | None = None,
              overrides: Mapping[str, Any] | None = None, in_process: bool = False,
              fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
-             record_every: int = 1) -> Assembly:
+             record_every: int = 1,
+             actions: Sequence[tuple[float, str, Any]] | None = None) -> Assembly:
     """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
 
     ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
@@ -387,6 +415,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                        for v in vs.values() if v.causality == "input"} - driven
         extra = set(scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
+    timed = _check_actions([*(sc.actions if sc is not None else ()), *(actions or ())],
+                           variables, driven | set(scheduled), t0, t_stop, where)
     causal = causal_order(sc.system if sc is not None else None, system)
     order = None
     if causal:
@@ -397,7 +427,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     decimation=system.decimation(h), record=list(record),
                     record_every=record_every, in_process=in_process,
                     fmus=paths if not in_process else {}, adapters=adapters,
-                    variables=variables)
+                    variables=variables, actions=timed)
 
 
 def instantiate(assembly: Assembly) -> list[Any]:
@@ -446,7 +476,7 @@ def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[An
                         algorithm=assembly.algorithm, decimation=assembly.decimation,
                         t0=assembly.t0, order=assembly.order, start_values=assembly.values,
                         record=assembly.record, record_every=assembly.record_every,
-                        progress=progress)
+                        progress=progress, actions=assembly.actions)
     except BaseException:
         release(slaves)
         raise

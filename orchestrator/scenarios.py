@@ -44,6 +44,9 @@ class Scenario:
         plot kinds of ``quadsim.orchestrator.plots``
     post : str or None
         name of a follow-up procedure in ``quadsim.orchestrator.api`` (e.g. the bias procedure)
+    actions : tuple of (t, "instance.variable", value)
+        values changed during the run (faults): a tunable parameter or an undriven input takes
+        ``value`` at the first communication point >= t (``--at`` adds more)
     """
 
     name: str
@@ -56,6 +59,7 @@ class Scenario:
     events: Events | None = None
     plots: tuple[str, ...] = ()
     post: str | None = None
+    actions: tuple[tuple[float, str, Any], ...] = ()
 
 
 def _basic(case: str, speeds: tuple[float, float, float, float], arm: float, fig: str

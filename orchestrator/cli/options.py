@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
-__all__ = ["EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_SIGINT", "EXIT_SIGTERM",
+__all__ = ["parse_at", "EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_SIGINT", "EXIT_SIGTERM",
            "MAX_EXIT_STATUS", "UsageError", "parse_value", "parse_set"]
 
 EXIT_OK = 0
@@ -62,4 +62,32 @@ def parse_set(items: Sequence[str] | None) -> dict[str, Any]:
         except ValueError as exc:
             raise UsageError(f"--set {item!r}: {value.strip()!r} is not a number or "
                              f"true/false ({exc})") from exc
+    return out
+
+
+def parse_at(items: Sequence[str] | None) -> list[tuple[float, str, Any]]:
+    """``["60:motor1.health=0", ...]`` -> ``[(60.0, "motor1.health", 0), ...]``.
+
+    Raises
+    ------
+    UsageError
+        an item that is not ``TIME:INSTANCE.VARIABLE=VALUE`` with a finite time
+    """
+    out: list[tuple[float, str, Any]] = []
+    for item in items or ():
+        when, sep, rest = item.partition(":")
+        if not sep:
+            raise UsageError(f"--at {item!r}: expected TIME:INSTANCE.VARIABLE=VALUE "
+                             "(e.g. 60:motor1.health=0)")
+        try:
+            t = float(when)
+        except ValueError:
+            raise UsageError(f"--at {item!r}: {when!r} is not a time in seconds") from None
+        if not math.isfinite(t):
+            raise UsageError(f"--at {item!r}: the time must be finite")
+        try:
+            (name, value), = parse_set([rest]).items()
+        except UsageError as exc:
+            raise UsageError(str(exc).replace("--set", "--at", 1)) from None
+        out.append((t, name, value))
     return out

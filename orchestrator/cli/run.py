@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.cli.options import EXIT_OK, parse_set
+from quadsim.orchestrator.cli.options import EXIT_OK, parse_at, parse_set
 
 logger = logging.getLogger("quadsim")
 
@@ -51,6 +51,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         "(repeatable)")
     parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
                         help="results CSV (default: results/SCENARIO/SCENARIO.csv)")
+    parser.add_argument("--at", action="append", default=[], dest="at_values",
+                        metavar="TIME:INSTANCE.VARIABLE=VALUE", help="change a tunable "
+                        "parameter or an undriven input during the run, e.g. a fault: "
+                        "60:motor1.health=0 (repeatable)")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
                         help="folder for the scenario's plots (default: the output's folder)")
     parser.add_argument("--ssd", type=Path, default=None, metavar="FILE.ssd",
@@ -72,6 +76,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_run(args: argparse.Namespace) -> int:
     overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
+    actions = parse_at(args.at_values)
     from quadsim.orchestrator.api import RESULTS_DIR, default_output, run_scenario, scenario
     from quadsim.orchestrator.cosim.observers import ProgressDisplay
 
@@ -89,6 +94,7 @@ def run_run(args: argparse.Namespace) -> int:
         "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
         "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": output,
         "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
+        "actions": actions or None,
         "progress": False if args.quiet else ProgressDisplay(name),
     }
     if args.step_size is not None:

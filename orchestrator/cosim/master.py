@@ -94,6 +94,8 @@ ALGORITHMS = tuple(_ALGORITHM_CLASSES)
 PROGRESS_CALLS = 100
 #: relative tolerance for the stop time being an integer number of macro steps
 STEP_COUNT_TOLERANCE = 1e-9
+#: s, an action at t applies at the first communication point >= t - ACTION_TOLERANCE
+ACTION_TOLERANCE = 1e-9
 
 
 Endpoint = tuple[str, str, str, str]
@@ -214,6 +216,10 @@ class Master:
         record every this many macro steps (>= 1)
     progress : callable, optional
         ``progress(fraction)`` with fraction in [0, 1], called at most ~100 times
+    actions : sequence of (t, instance, variable, value), optional
+        values set during the run (faults, parameter changes): at the first communication
+        point ``t_k >= t`` (to 1e-9 s), before that macro step's exchange, with the slave's
+        ``set_values`` (a tunable parameter or an input that no connection drives)
     """
 
     def __init__(self, slaves: Sequence[Any], connections: Iterable[Any], step_size: float,
@@ -221,7 +227,8 @@ class Master:
                  t0: float = 0.0, start_values: Mapping[str, Any] | None = None,
                  order: Sequence[str] | None = None, record: Sequence[str] | None = None,
                  record_every: int = 1,
-                 progress: Callable[[float], None] | None = None) -> None:
+                 progress: Callable[[float], None] | None = None,
+                 actions: Sequence[tuple[float, str, str, Any]] = ()) -> None:
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
         if not (step_size > 0 and math.isfinite(step_size)):
@@ -240,6 +247,12 @@ class Master:
         self.t0 = float(t0)
         self.record_every = int(record_every)
         self.progress = progress
+        self.actions = sorted((float(t), str(i), str(v), x) for t, i, v, x in actions)
+        for t, inst, var, _ in self.actions:
+            if inst not in self.by_name:
+                raise ValueError(f"action at t = {t:g} s: no instance {inst!r}")
+            if not (math.isfinite(t) and t >= self.t0):
+                raise ValueError(f"action {inst}.{var} at t = {t!r} s: not a time of the run")
         self.decimation = {s.instance_name: 1 for s in self.slaves}
         for name, n in (decimation or {}).items():
             if name not in self.by_name:
@@ -494,8 +507,22 @@ class Master:
             report_every = max(1, -(-n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
             algorithm = _ALGORITHM_CLASSES[self.algorithm](plans, gs_plans, take)
             step = algorithm.step
+            # actions: the macro step at whose start each one applies
+            due = [(max(0, math.ceil((ta - t0) / h - ACTION_TOLERANCE / h)), inst, var, value)
+                   for ta, inst, var, value in self.actions]
+            next_action = due[0][0] if due else n_steps + 1
+            ai = 0
             for k in range(n_steps):
                 t = t0 + k * h
+                if k >= next_action:
+                    while ai < len(due) and due[ai][0] <= k:
+                        _, inst, var, value = due[ai]
+                        current = inst
+                        logger.debug("t = %.6g s: %s.%s = %r", t, inst, var, value)
+                        self.by_name[inst].set_values({var: value})
+                        ai += 1
+                    current = None
+                    next_action = due[ai][0] if ai < len(due) else n_steps + 1
                 step(k, t)
                 k1 = k + 1
                 if k1 % every == 0 or k1 == n_steps:

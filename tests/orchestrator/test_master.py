@@ -276,3 +276,31 @@ def test_stop_time_must_be_whole_steps():
     assert math.isclose(150_000 * 1e-3, 150.0)
     with pytest.raises(ValueError, match=r"^stop time -1.0 s is before the start time 0.0 s$"):
         Master([Gain("g", 1.0)], [], 1e-3, algorithm="jacobi").n_steps(-1.0)
+
+
+class Settable(Integrator):
+    """An integrator whose input ``u`` is set by actions (set_values after initialisation)."""
+
+    def set_values(self, values):
+        super().set_values(values)
+        if "u" in values:
+            self.u = values["u"]
+
+
+def test_actions_apply_at_the_first_communication_point_at_or_after_their_time():
+    """u = 1 from t = 0.25 s (h = 0.1: applies at t = 0.3, before that step), u = -2 from
+    0.5 s (exactly a communication point: applies there). x is exact: the input is held."""
+    s = Settable("s", x0=0.0)
+    res = Master([s], [], 0.1, start_values={"s.u": 0.0}, record=["s.y"],
+                 actions=[(0.5, "s", "u", -2.0), (0.25, "s", "u", 1.0)]).run(1.0)
+    x = res["s.y"]
+    expected = [0, 0, 0, 0, 0.1, 0.2, 0.0, -0.2, -0.4, -0.6, -0.8]
+    np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
+    assert [c for c in s.calls if c == "values"] == ["values"] * 3
+
+
+def test_an_action_for_an_unknown_instance_or_outside_the_run_is_refused():
+    with pytest.raises(ValueError, match="no instance 'nope'"):
+        Master([Settable("s")], [], 0.1, actions=[(0.2, "nope", "u", 1.0)])
+    with pytest.raises(ValueError, match="not a time of the run"):
+        Master([Settable("s")], [], 0.1, actions=[(float("nan"), "s", "u", 1.0)])
