@@ -22,7 +22,7 @@ import numpy as np
 
 from quadsim.orchestrator import defaults
 from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, causal_order,
-                                           collect_values, ensure_fmus, execute,
+                                           check_writable, collect_values, ensure_fmus, execute,
                                            foreign_components, fmu_paths, instantiate,
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
@@ -113,6 +113,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
                     record_every=record_every, actions=actions)
+    if output is not None:  # an unwritable output is found now, not after the run
+        check_writable(output)
+    if plots is not None and plan.scenario is not None and plan.scenario.plots:
+        check_writable(Path(plots) / ".plots", "--plots")
     label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -29,7 +30,8 @@ from quadsim.orchestrator import defaults
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.errors import SspError
 from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS, Scenario
-from quadsim.orchestrator.ssp import System, Variable, check, read_ssd, read_ssv
+from quadsim.orchestrator.ssp import System, Variable, check, read_ssd
+from quadsim.orchestrator.ssp.system import convert_units, read_ssv_units
 from quadsim.ssp import SSP_DIR
 
 __all__ = ["Assembly", "ScenarioError", "assemble", "instantiate", "execute", "scenario",
@@ -236,22 +238,45 @@ def prepare_fmus(scenario_name: str | None = None, fmu_dir: str | Path | None = 
 # --------------------------------------------------------------------------------------------
 def collect_values(sc: Scenario | None, params: str | Path | None = None,
                    overrides: Mapping[str, Any] | None = None,
-                   ssd: str | Path | None = None) -> tuple[System, dict[str, Any]]:
+                   ssd: str | Path | None = None, *,
+                   units: dict[str, tuple[str, str]] | None = None
+                   ) -> tuple[System, dict[str, Any]]:
     """The system and its parameter/start values, in the order of the module docstring
     (later wins). ``sc`` None: the system ``ssd`` as it stands (its bindings, then ``params``,
-    then ``overrides``). Shared by :func:`assemble` and the ground truth."""
+    then ``overrides``). Shared by :func:`assemble` and the ground truth.
+
+    ``units``, when given, receives ``"instance.variable" -> (unit, file)`` for the values
+    (as they stand after precedence) that a parameter set wrote with a unit; pass it to
+    :func:`quadsim.orchestrator.ssp.system.convert_units` once the variables are known."""
     if sc is None and ssd is None:
         raise ScenarioError("a run needs a scenario or a system file (--ssd)")
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
     system = read_ssd(ssd_path)
     values: dict[str, Any] = dict(system.parameters)
+    found: dict[str, tuple[str, str]] = dict(system.parameter_units)
+
+    def apply(path: Path) -> None:
+        for key, (value, unit) in read_ssv_units(path).items():
+            values[key] = value
+            if unit is not None:
+                found[key] = (unit, Path(path).name)
+            else:
+                found.pop(key, None)
+
+    def plain(items: Mapping[str, Any]) -> None:  # values without a unit (--set, scenario)
+        values.update(items)
+        for key in items:
+            found.pop(key, None)
+
     if sc is not None:
         for name in sc.parameter_sets:
-            values.update(read_ssv(SSP_DIR / name))
-        values.update(sc.overrides)
+            apply(SSP_DIR / name)
+        plain(sc.overrides)
     if params is not None:
-        values.update(read_ssv(params))
-    values.update(overrides or {})
+        apply(Path(params))
+    plain(overrides or {})
+    if units is not None:
+        units.update(found)
     return system, values
 
 
@@ -324,6 +349,101 @@ def _positive_finite(value: float, what: str) -> float:
     return value
 
 
+def _size(n: float) -> str:
+    for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.0f} bytes"
+
+
+def check_horizon(t0: float, stop_time: float, step: float, *, columns: int,
+                  record_every: int = 1, stop_option: str = "--stop-time",
+                  step_option: str = "--step-size", steps_name: str = "macro steps",
+                  record_step: float | None = None) -> int:
+    """Check a run's horizon before anything runs; returns its number of steps.
+
+    Parameters
+    ----------
+    t0, stop_time, step : float
+        start, stop, s; the step, s (> 0, checked by the caller)
+    columns : int
+        recorded columns besides ``time``
+    record_every : int
+        a row every this many steps (and at t0 and the stop time)
+    stop_option, step_option, steps_name : str
+        how messages name the options and the steps (``--stop-time``, ``--step-size``)
+    record_step : float, optional
+        s, the recording period when it is not ``record_every`` steps (the ground truth)
+
+    Raises
+    ------
+    ScenarioError
+        a stop time that is not finite or before the start time, not a whole number of
+        steps, more than :data:`quadsim.orchestrator.defaults.MAX_STEPS` steps, or rows that
+        need more than :data:`quadsim.orchestrator.defaults.MAX_RECORD_BYTES` of memory (the
+        message says how much and the ``--record-every`` that fits)
+    """
+    from quadsim.orchestrator.cosim.master import STEP_COUNT_TOLERANCE
+
+    stop_time = float(stop_time)
+    if not math.isfinite(stop_time):
+        raise ScenarioError(f"the stop time ({stop_option}) must be a finite number of "
+                            f"seconds, got {stop_time!r}")
+    if not stop_time >= t0:
+        raise ScenarioError(f"stop time {stop_time!r} s ({stop_option}) is before the start "
+                            f"time {t0!r} s")
+    ratio = (stop_time - t0) / step
+    if ratio > defaults.MAX_STEPS:
+        raise ScenarioError(f"{stop_option} {stop_time:g} s at {step_option} {step:g} s is "
+                            f"{ratio:.3g} {steps_name}, more than the limit of "
+                            f"{defaults.MAX_STEPS:.0e}: shorten the run or lengthen the step")
+    n = int(round(ratio))
+    period = record_step if record_step is not None else step
+    if record_step is None and abs(ratio - n) > STEP_COUNT_TOLERANCE * max(1.0, ratio):
+        raise ScenarioError(f"stop time {stop_time!r} s ({stop_option}) is not t0 + an integer "
+                            f"number of {step!r} s steps ({step_option})")
+    if int(record_every) != record_every or record_every < 1:
+        raise ScenarioError(f"--record-every must be a positive integer, got {record_every!r}")
+    span_rows = (stop_time - t0) / period
+    rows = 1 + math.ceil(span_rows / record_every - STEP_COUNT_TOLERANCE)
+    need = rows * (columns + 1) * 8
+    if need > defaults.MAX_RECORD_BYTES:
+        fit = math.ceil(record_every * need / defaults.MAX_RECORD_BYTES)
+        raise ScenarioError(f"recording {rows:.4g} rows x {columns + 1} columns needs "
+                            f"{_size(need)} of memory, more than the limit of "
+                            f"{_size(defaults.MAX_RECORD_BYTES)}: keep fewer rows with "
+                            f"--record-every {fit} or more, or shorten the run")
+    return n
+
+
+def check_writable(path: str | Path, what: str = "--output") -> Path:
+    """Make sure a results file can be written at ``path`` before the run starts: not an
+    existing folder, its folder creatable and writable (a file is created and removed there;
+    the folder is created if missing). Raises :class:`ScenarioError` naming the option."""
+    import tempfile
+
+    path = Path(path)
+    if path.is_dir():
+        raise ScenarioError(f"{what} {path} is a folder; give a file name "
+                            f"(e.g. {path / 'results.csv'})")
+    folder = path.parent
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ScenarioError(f"{what} {path}: cannot write in {folder}: {existing} is a file, "
+                            "not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ScenarioError(f"{what} {path}: cannot write in {folder}: "
+                            f"{exc.strerror or exc}") from exc
+    return path
+
+
 # --------------------------------------------------------------------------------------------
 # the three steps
 # --------------------------------------------------------------------------------------------
@@ -340,7 +460,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     default scenario (``closed_loop``)."""
     sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
-    system, values = collect_values(sc, params, overrides, ssd_path)
+    units: dict[str, tuple[str, str]] = {}
+    system, values = collect_values(sc, params, overrides, ssd_path, units=units)
     label = sc.name if sc is not None else system.name
     where = f"{system.filename} (scenario {sc.name})" if sc is not None else system.filename
     if step_size is not None:
@@ -360,6 +481,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         t_stop = defaults.STOP_TIME
         logger.info("%s has no stopTime in its DefaultExperiment: running to %g s",
                     system.filename, t_stop)
+    check_horizon(t0, t_stop, h, columns=0, record_every=record_every)  # before any build
     algorithm = algorithm or defaults.ALGORITHM
     if algorithm not in defaults.ALGORITHMS:
         raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
@@ -391,6 +513,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
         variables = {name: variables_of(md) for name, md in descriptions.items()}
     _check_keys(values, variables, where)
+    values = convert_units(values, units, variables)
 
     connections = [(c.start_element, c.start_connector, c.end_element, c.end_connector)
                    for c in system.connections]
@@ -415,6 +538,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                        for v in vs.values() if v.causality == "input"} - driven
         extra = set(scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
+    check_horizon(t0, t_stop, h, columns=len(record), record_every=record_every)
     timed = _check_actions([*(sc.actions if sc is not None else ()), *(actions or ())],
                            variables, driven | set(scheduled), t0, t_stop, where)
     causal = causal_order(sc.system if sc is not None else None, system)

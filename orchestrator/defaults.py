@@ -13,7 +13,7 @@ from quadsim.components.parameters import MACRO_STEP
 from quadsim.fmus.build import FMU_DIR as _FMU_DIR
 
 __all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
-           "START_TIME", "STOP_TIME"]
+           "START_TIME", "STOP_TIME", "MAX_STEPS", "MAX_RECORD_BYTES"]
 
 STEP_SIZE = MACRO_STEP
 """s, the macro step when neither the command line nor the system gives one (1 ms, the thesis's
@@ -44,3 +44,13 @@ FMU_DIR = _FMU_DIR
 
 NATIVE_FMU_DIR = Path("fmus") / "native"
 """Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""
+
+MAX_STEPS = 10**9
+"""The most macro steps (or ground-truth RK4 steps) a run may have: a billion, 11.6 simulated
+days at 1 ms, at least a day of wall time at the fastest measured speed. A longer horizon is
+refused before anything runs (``--stop-time 1e12``, ``--step-size 1e-9``)."""
+
+MAX_RECORD_BYTES = 4 * 2**30
+"""bytes, the most memory the recorded rows of one run may take (rows x (columns + 1) x 8,
+preallocated when the run starts): 4 GiB. The 150 s thesis flight needs 72 MiB at every step;
+a run that needs more is refused before it starts, with the ``--record-every`` that fits."""

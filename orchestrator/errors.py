@@ -11,6 +11,11 @@ that names the file, component, variable or time involved").
     FMU logged
 ``SimulationError``
     the master stopped a run; carries the component, the time and the partial results
+``ArchiveError``
+    an FMU or SSP archive is not a sound ZIP file (truncated, a member outside it, a ZIP bomb)
+``RunInterrupted``
+    a run stopped by SIGINT or SIGTERM (a :class:`BaseException`, as :class:`KeyboardInterrupt`);
+    carries the signal, the component, the time and the partial results
 ``ParameterError``
     re-exported from :mod:`quadsim.components.units` (an impossible parameter value)
 """
@@ -21,7 +26,8 @@ from typing import Any, Sequence
 
 from quadsim.components.units import ParameterError
 
-__all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError"]
+__all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError", "ArchiveError",
+           "RunInterrupted"]
 
 
 class SspError(ValueError):
@@ -80,3 +86,55 @@ class SimulationError(RuntimeError):
         self.results = results
         where = f"component {component}" if component else "master"
         super().__init__(f"{where} failed at t={time:.6g} s: {fmu_message}")
+
+
+class ArchiveError(ValueError):
+    """An FMU or SSP archive that is refused before anything is unpacked; the message starts
+    with the archive's name and names the member (``x.ssp: member '../a' points outside the
+    archive``)."""
+
+
+class RunInterrupted(BaseException):
+    """A run stopped by a signal (SIGINT: Ctrl-C; SIGTERM), reported as such, not as a failure.
+
+    A :class:`BaseException` like :class:`KeyboardInterrupt`, so that code catching
+    ``Exception`` to carry on (a sweep's failed run) stops too.
+
+    Attributes
+    ----------
+    signal_name : str
+        ``SIGINT`` or ``SIGTERM``
+    exit_status : int
+        130 (SIGINT) or 143 (SIGTERM): 128 + the signal number, as a shell reports it
+    component : str or None
+        the instance being called when the signal arrived (None: between calls)
+    time : float or None
+        communication point of the macro step during which it arrived, s
+    results : Results or None
+        everything recorded up to the last completed macro step
+    partial_path : path or None
+        where those rows were written (set by :func:`quadsim.orchestrator.api.simulate`)
+    """
+
+    def __init__(self, signal_name: str, exit_status: int, component: str | None = None,
+                 time: float | None = None, results: Any = None) -> None:
+        self.signal_name = signal_name
+        self.exit_status = exit_status
+        self.component = component
+        self.time = time
+        self.results = results
+        self.partial_path: Any = None
+        super().__init__(signal_name)
+
+    def __str__(self) -> str:
+        text = f"interrupted by {self.signal_name}"
+        if self.time is not None:
+            text += f" at t={self.time:.6g} s"
+        if self.component:
+            text += f" (in component {self.component})"
+        elif self.time is not None:
+            text += " (between component calls)"
+        if self.partial_path is not None and self.results is not None:
+            last = self.results.last_time if len(self.results) else float("nan")
+            text += f"; partial results up to t={last:.6g} s in {self.partial_path}"
+        return text

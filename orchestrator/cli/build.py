@@ -57,8 +57,9 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
     from fmpy.validation import validate_fmu
 
     from quadsim.orchestrator.api import foreign_components
-    from quadsim.orchestrator.errors import SspError
+    from quadsim.orchestrator.errors import ArchiveError, SspError
     from quadsim.orchestrator.ssp import check, model_description_of, read_ssd
+    from quadsim.orchestrator.ssp.extraction import check_archive
 
     problems: list[str] = []
     fmus = sorted(fmu_dir.glob("*.fmu")) if fmu_dir is not None else []
@@ -68,11 +69,24 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
 
     def validate(fmu: Path) -> None:
         validated.add(fmu.resolve())
+        try:  # not a ZIP, truncated, a member outside the archive, a ZIP bomb: one problem
+            check_archive(fmu)
+        except ArchiveError as exc:
+            problems.append(str(exc))
+            return
         try:
             found = validate_fmu(str(fmu))
         except Exception as exc:  # fmpy raises plain Exception for unreadable archives
             found = [str(exc)]
         problems.extend(f"{fmu.name}: {' '.join(str(p).split())}" for p in found)
+
+    def description(fmu: Path) -> Any:
+        """The model description, None for an FMU whose problem validate() reported."""
+        try:
+            check_archive(fmu)
+            return model_description_of(fmu)
+        except Exception:  # ArchiveError, or fmpy's plain Exception for an unreadable one
+            return None
 
     for fmu in fmus:
         validate(fmu)
@@ -97,11 +111,15 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
             for comp in system.components.values():
                 local = by_name.get(Path(comp.source_uri).name)
                 if local is not None:
-                    mds[comp.name] = known[comp.name] = model_description_of(local)
+                    md = description(local)
+                    if md is not None:
+                        mds[comp.name] = known[comp.name] = md
                 elif comp.source.is_file():
-                    known[comp.name] = model_description_of(comp.source)
                     if comp.source.resolve() not in validated:  # an FMU outside DIR
                         validate(comp.source)
+                    md = description(comp.source)
+                    if md is not None:
+                        known[comp.name] = md
             problems.extend(check(system, mds, check_files=not mds,
                                   raise_on_error=False,
                                   foreign=foreign_components(known)))

@@ -9,7 +9,8 @@ from typing import Any
 
 from quadsim.orchestrator.cli.options import parse_set
 from quadsim.orchestrator.cosim.observers import ProgressDisplay as Progress
-from quadsim.orchestrator.studies.truth import DEFAULT_STEP, WALL_PER_STEP, ground_truth
+from quadsim.orchestrator.studies.truth import (DEFAULT_STEP, WALL_PER_STEP,
+                                                check_truth_horizon, ground_truth)
 
 logger = logging.getLogger("quadsim")
 
@@ -47,7 +48,7 @@ def _execute(args: argparse.Namespace) -> int:
     output = args.output if args.output is not None else \
         RESULTS_DIR / sc.name / f"{sc.name}_truth.csv"
     t_stop = args.stop_time if args.stop_time is not None else sc.stop_time
-    n = int(round(t_stop / args.step))
+    n = check_truth_horizon(t_stop, args.step, args.record_step)
     logger.info("ground truth of %s: %d RK4 steps of %g s over %g s (measured on 2 cores: "
                 "about %.0f s of wall time per simulated second at this step)", sc.name, n,
                 args.step, t_stop, WALL_PER_STEP * (1.0 / args.step))

@@ -35,8 +35,8 @@ import numpy as np
 
 from quadsim.orchestrator.cosim import pythonfmu_exit
 from quadsim.orchestrator.cosim.protocol import exchange_type
-from quadsim.orchestrator.errors import SlaveError
-from quadsim.orchestrator.ssp.extraction import ExtractionCache
+from quadsim.orchestrator.errors import ArchiveError, SlaveError
+from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
 from quadsim.orchestrator.ssp.system import model_description_of
 
 __all__ = ["FmuSlave", "LocalSlave", "clear_extraction_cache"]
@@ -59,11 +59,9 @@ def clear_extraction_cache() -> None:
 
 
 def _unzipped(path: Path) -> str:
-    """Folder holding the extracted FMU, extracted once per file version."""
-    from fmpy import extract
-
-    return str(_fmu_folders.folder(path, lambda fmu, folder: extract(str(fmu),
-                                                                     unzipdir=str(folder))))
+    """Folder holding the extracted FMU, extracted once per file version (checked first:
+    :func:`quadsim.orchestrator.ssp.extraction.check_archive`)."""
+    return str(_fmu_folders.folder(path, lambda fmu, folder: safe_extract(fmu, folder)))
 
 
 def coerce(kind: str, value: Any) -> Any:
@@ -153,6 +151,10 @@ def read_description(fmu_path: str | os.PathLike, instance_name: str) -> Any:
     if not path.is_file():
         raise SlaveError(instance_name, f"FMU file {path} not found")
     try:
+        check_archive(path)
+    except ArchiveError as exc:
+        raise SlaveError(instance_name, f"{exc} ({path})") from exc
+    try:
         md = model_description_of(path)
     except Exception as exc:  # fmpy raises plain Exception for unreadable FMUs
         raise SlaveError(instance_name, f"{path.name}: cannot read model description: "
@@ -216,16 +218,26 @@ class FmuSlave:
         except Exception as exc:  # the proxy formats variadic messages; optional
             logger.debug("fmpy logger proxy unavailable: %s", exc)
         self._callbacks = callbacks  # keep the ctypes callbacks alive
-        unzipdir = _unzipped(self.fmu_path)
+        try:
+            unzipdir = _unzipped(self.fmu_path)
+        except (ArchiveError, OSError) as exc:
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: cannot unpack: "
+                             f"{exc}") from exc
         self._pythonfmu = _preimport_adapter(unzipdir)
         try:
             fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                             modelIdentifier=md.coSimulation.modelIdentifier,
                             instanceName=instance_name)
-            fmu.instantiate(visible=visible, callbacks=callbacks, loggingOn=logging_on)
-        except Exception as exc:
-            raise SlaveError(instance_name, f"{self.fmu_path.name}: instantiation failed: "
+        except Exception as exc:  # fmpy: no binary for this platform, unloadable library
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: cannot load its binary: "
                              f"{exc}", self.messages) from exc
+        try:
+            fmu.instantiate(visible=visible, callbacks=callbacks, loggingOn=logging_on)
+        except Exception as exc:  # fmi2Instantiate returned NULL
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: fmi2Instantiate refused "
+                             f"the instance (its modelDescription.xml declares guid "
+                             f"'{md.guid}'; an FMU whose binary was built with another GUID "
+                             f"refuses it)", self.messages) from exc
         self._fmu = fmu
         self._c = fmu.component
         f = fmu._functions  # the ctypes functions fmpy loaded, with argtypes set

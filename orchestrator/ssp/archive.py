@@ -19,8 +19,8 @@ from typing import Any, Callable, Mapping, Sequence
 from lxml import etree
 
 from quadsim.orchestrator.atomic import atomic_write
-from quadsim.orchestrator.errors import SspError
-from quadsim.orchestrator.ssp.extraction import ExtractionCache
+from quadsim.orchestrator.errors import ArchiveError, SspError
+from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
 
 __all__ = ["ARCHIVE_SSD", "RESOURCES", "write_ssp", "extract_ssp"]
 
@@ -123,7 +123,8 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
                 # FMUs are ZIP files already: stored as they are
                 method = zipfile.ZIP_STORED if path.suffix == ".fmu" else zipfile.ZIP_DEFLATED
                 zf.write(path, name, compress_type=method)
-        packed = read_ssd(extract_ssp(tmp, label=out.name))  # what was written reads back
+        unpacked = extract_ssp(tmp, label=out.name)  # what was written reads back
+        packed = read_ssd(unpacked, inside=unpacked.parent)
         packed.label = f"{out.name}/{ARCHIVE_SSD}"
         if check is not None:
             check(packed)
@@ -135,8 +136,10 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
 def extract_ssp(archive: str | os.PathLike, label: str | None = None) -> Path:
     """Unpack an SSP archive (once per file version) and return its ``SystemStructure.ssd``.
 
-    The folder is temporary and removed at interpreter exit. Members with absolute paths or
-    ``..`` are refused, as is an archive without ``SystemStructure.ssd``."""
+    The folder is temporary and removed at interpreter exit. Nothing is unpacked from an
+    archive that :func:`quadsim.orchestrator.ssp.extraction.check_archive` refuses (not a ZIP,
+    truncated, members with absolute paths or ``..``, a ZIP bomb), nor from one without
+    ``SystemStructure.ssd``."""
     archive = Path(archive)
     label = label or archive.name
     if not archive.is_file():
@@ -144,18 +147,14 @@ def extract_ssp(archive: str | os.PathLike, label: str | None = None) -> Path:
 
     def unpack(path: Path, folder: Path) -> None:
         try:
+            check_archive(path, label)
             with zipfile.ZipFile(path) as zf:
-                names = zf.namelist()
-                for name in names:
-                    p = PurePosixPath(name)
-                    if p.is_absolute() or ".." in p.parts or "\\" in name:
-                        raise SspError(f"{label}: member '{name}' points outside the archive")
-                if ARCHIVE_SSD not in names:
+                if ARCHIVE_SSD not in zf.namelist():
                     raise SspError(f"{label}: no {ARCHIVE_SSD} at the archive's root (SSP 1.0 "
                                    "archive layout)")
-                zf.extractall(folder)
-        except zipfile.BadZipFile as exc:
-            raise SspError(f"{label}: not an SSP archive (ZIP): {exc}") from exc
+            safe_extract(path, folder, label)
+        except ArchiveError as exc:
+            raise SspError(str(exc)) from exc
 
     return _archives.folder(archive, unpack) / ARCHIVE_SSD
 
@@ -163,4 +162,5 @@ def extract_ssp(archive: str | os.PathLike, label: str | None = None) -> Path:
 def read_ssp(archive: str | os.PathLike, validate: bool = True) -> System:
     """Read the system of an SSP archive (``archive.ssp/SystemStructure.ssd`` in messages)."""
     archive = Path(archive)
-    return read_ssd(extract_ssp(archive), validate, label=f"{archive.name}/{ARCHIVE_SSD}")
+    ssd = extract_ssp(archive)
+    return read_ssd(ssd, validate, label=f"{archive.name}/{ARCHIVE_SSD}", inside=ssd.parent)

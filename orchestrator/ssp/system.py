@@ -40,9 +40,10 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any, Iterable, Mapping
 
 from lxml import etree
@@ -51,7 +52,8 @@ from quadsim.orchestrator.errors import SspError
 
 __all__ = [
     "NS", "OSP_NS", "OSP_ANNOTATION", "Connector", "Component", "Connection", "System",
-    "Variable", "read_ssd", "read_ssv", "check", "variables_of", "write_ssd",
+    "Variable", "read_ssd", "read_ssv", "read_ssv_units", "convert_units", "check",
+    "variables_of", "write_ssd",
     "model_description_of",
 ]
 
@@ -180,6 +182,10 @@ class System:
     label : str or None
         how messages name the file (``archive.ssp/SystemStructure.ssd`` for an archive;
         default: the file name)
+    parameter_units : dict[str, tuple[str, str]]
+        ``"instance.variable"`` -> (unit, file) of the values in :attr:`parameters` that were
+        written with a ``unit`` (converted to the FMU variable's unit before a run:
+        :func:`convert_units`)
     """
 
     name: str
@@ -193,6 +199,7 @@ class System:
     step_size: float | None = None
     parameter_sources: list[Path] = field(default_factory=list)
     label: str | None = None
+    parameter_units: dict[str, tuple[str, str]] = field(default_factory=dict)
 
     @property
     def filename(self) -> str:
@@ -326,6 +333,9 @@ def _parameter_set(element: etree._Element, filename: str) -> list[tuple[str, An
             if tname == "Real":
                 value = float(text)
                 unit = v.get("unit")
+                if not math.isfinite(value):
+                    raise SspError(f"{filename}: Parameter '{name}': value '{text}' is not "
+                                   "a finite number")
             elif tname == "Integer":
                 value = int(text)
             elif tname == "Boolean":
@@ -357,24 +367,107 @@ def read_ssv(path: str | os.PathLike, validate: bool = True) -> dict[str, Any]:
     SspError
         unreadable, not XML, schema-invalid, a duplicate name or an unsupported type
     """
+    return {name: value for name, (value, _unit) in read_ssv_units(path, validate).items()}
+
+
+def read_ssv_units(path: str | os.PathLike, validate: bool = True
+                   ) -> dict[str, tuple[Any, str | None]]:
+    """:func:`read_ssv` with the unit each Real value is written in: name -> (value, unit or
+    None)."""
     path = Path(path)
     root = _parse(path, SSV_SCHEMA if validate else None)
     if root.tag != _q("ssv", "ParameterSet"):
         raise SspError(f"{path.name}: root element is {root.tag}, expected ssv:ParameterSet "
                        f"in namespace {NS['ssv']}")
-    out: dict[str, Any] = {}
-    for name, value, _unit in _parameter_set(root, path.name):
+    out: dict[str, tuple[Any, str | None]] = {}
+    for name, value, unit in _parameter_set(root, path.name):
         if name in out:
             raise SspError(f"{path.name}: Parameter '{name}' is defined twice")
-        out[name] = value
+        out[name] = (value, unit)
     return out
 
 
+def convert_units(values: Mapping[str, Any], units: Mapping[str, tuple[str, str]],
+                  variables: Mapping[str, Mapping[str, "Variable"]]) -> dict[str, Any]:
+    """``values`` with every value written in a unit converted to its FMU variable's unit.
+
+    The conversion goes through the FMI 2.0 base units (:func:`quadsim.fmus._units.base_unit`,
+    the project's one unit table): ``v_var = v * factor(unit) / factor(var unit)`` when both
+    have the same base-unit exponents (``deg`` -> ``rad``, ``g`` -> ``kg``, ``mA`` -> ``A``,
+    ``kgf`` -> ``N``). A variable that declares no unit takes the value as written.
+
+    Parameters
+    ----------
+    values : mapping
+        ``"instance.variable"`` -> value
+    units : mapping
+        ``"instance.variable"`` -> (unit, file that wrote it), for the values with a unit
+    variables : mapping
+        instance -> {variable name: :class:`Variable`}
+
+    Raises
+    ------
+    SspError
+        ``<file>: Parameter '<name>': unit '<u>' ...`` for a unit that is unknown or not
+        convertible to the variable's (``pilot.z_const`` in ``rad``: the variable is in ``m``)
+    """
+    from quadsim.fmus._units import UnitSyntaxError, base_unit
+
+    out = dict(values)
+    for key, (unit, source) in units.items():
+        if key not in out:
+            continue
+        inst, _, name = key.partition(".")
+        var = variables.get(inst, {}).get(name)
+        if var is None or var.unit is None or var.unit == unit:
+            continue
+        where = f"{source}: Parameter '{key}': unit '{unit}'"
+        try:
+            given = base_unit(unit)
+        except UnitSyntaxError:
+            given = None
+        if given is None:
+            raise SspError(f"{where} is unknown (the variable's unit is '{var.unit}'; known "
+                           "symbols: the FMI base units and their multiples in "
+                           "quadsim.fmus._units.SYMBOLS)")
+        try:
+            wanted = base_unit(var.unit)
+        except UnitSyntaxError:
+            wanted = None
+        if wanted is None or wanted.exponents != given.exponents:
+            raise SspError(f"{where} is not convertible to the variable's unit "
+                           f"'{var.unit}'")
+        value = out[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        out[key] = float(value) * given.factor / wanted.factor
+        logger.info("%s: %s = %r %s applied as %r %s", source, key, value, unit, out[key],
+                    var.unit)
+    return out
+
+
+def _inside(uri: str, base: Path, inside: Path | None, filename: str, what: str) -> Path:
+    """``base / uri`` resolved; with ``inside`` (an unpacked archive's folder) a source that
+    is absolute or resolves outside it is refused: an SSP archive is self-contained."""
+    path = (base / uri).resolve()
+    if inside is not None:
+        root = inside.resolve()
+        if Path(uri).is_absolute() or PurePosixPath(uri).is_absolute() or \
+                (path != root and root not in path.parents):
+            raise SspError(f"{filename}: {what}: source '{uri}' is outside the archive (an "
+                           "SSP archive is self-contained: its files are stored in it)")
+    return path
+
+
 def _bindings(element: etree._Element, base: Path, filename: str, owner: str,
-              name_prefix: str, validate: bool, sources: list[Path]) -> dict[str, Any]:
+              name_prefix: str, validate: bool, sources: list[Path],
+              inside: Path | None = None,
+              units: dict[str, tuple[str, str]] | None = None) -> dict[str, Any]:
     """Parameter values of the ``ssd:ParameterBindings`` of ``element``, later overriding
-    earlier; names get ``name_prefix + binding prefix``."""
+    earlier; names get ``name_prefix + binding prefix``. ``units`` receives (unit, file) of
+    the values written with a unit."""
     out: dict[str, Any] = {}
+    units = units if units is not None else {}
     pbs = element.find(_q("ssd", "ParameterBindings"))
     if pbs is None:
         return out
@@ -390,26 +483,31 @@ def _bindings(element: etree._Element, base: Path, filename: str, owner: str,
             raise SspError(f"{filename}: {owner}: ParameterMapping is not supported")
         prefix = name_prefix + b.get("prefix", "")
         source = b.get("source")
-        values: dict[str, Any] = {}
+        values: dict[str, tuple[Any, str | None, str]] = {}
         if source is not None:
-            ssv = (base / source).resolve()
+            ssv = _inside(source, base, inside, filename, f"{owner}: ParameterBinding")
             if not ssv.is_file():
                 raise SspError(f"{filename}: {owner}: ParameterBinding source '{source}' "
                                "not found")
-            values = read_ssv(ssv, validate=validate)
+            values = {n: (v, u, ssv.name) for n, (v, u) in
+                      read_ssv_units(ssv, validate=validate).items()}
             sources.append(ssv)
         inline = b.find(_q("ssd", "ParameterValues"))
         if inline is not None:
             for ps in inline.iterfind(_q("ssv", "ParameterSet")):
-                for name, value, _unit in _parameter_set(ps, filename):
-                    values[name] = value
-        for name, value in values.items():
+                for name, value, unit in _parameter_set(ps, filename):
+                    values[name] = (value, unit, filename)
+        for name, (value, unit, where) in values.items():
             out[prefix + name] = value
+            if unit is not None:
+                units[prefix + name] = (unit, where)
+            else:
+                units.pop(prefix + name, None)
     return out
 
 
 def read_ssd(path: str | os.PathLike, validate: bool = True, *,
-             label: str | None = None) -> System:
+             label: str | None = None, inside: str | os.PathLike | None = None) -> System:
     """Read a flat SSP 1.0 system structure description.
 
     Parameters
@@ -419,6 +517,11 @@ def read_ssd(path: str | os.PathLike, validate: bool = True, *,
         :func:`quadsim.orchestrator.ssp.read_ssd` also reads ``.ssp`` archives)
     validate : bool
         check against ``SystemStructureDescription.xsd`` (and the .ssv schema) first
+    label : str, optional
+        how messages name the file (default: its name)
+    inside : path-like, optional
+        the folder of an unpacked archive: every FMU and parameter-set source must lie in it
+        (an absolute path or one that climbs out with ``..`` is refused)
 
     Returns
     -------
@@ -440,10 +543,12 @@ def read_ssd(path: str | os.PathLike, validate: bool = True, *,
     if xsys is None:
         raise SspError(f"{fname}: no ssd:System element")
     base = path.resolve().parent
+    inside_dir = Path(inside) if inside is not None else None
     system = System(name=xsys.get("name", root.get("name", path.stem)), path=path, label=fname)
     system.connectors = _connectors(xsys, fname, f"System {system.name}")
 
     component_params: dict[str, Any] = {}
+    component_units: dict[str, tuple[str, str]] = {}
     elements = xsys.find(_q("ssd", "Elements"))
     if elements is not None:
         for child in elements:
@@ -459,13 +564,17 @@ def read_ssd(path: str | os.PathLike, validate: bool = True, *,
             if name in system.components:
                 raise SspError(f"{fname}: Component {name}: duplicate component name")
             uri = child.get("source")
-            comp = Component(name=name, source=(base / uri).resolve(), source_uri=uri,
+            if uri is None:
+                raise SspError(f"{fname}: Component {name}: no source attribute")
+            source = _inside(uri, base, inside_dir, fname, f"Component {name}")
+            comp = Component(name=name, source=source, source_uri=uri,
                              connectors=_connectors(child, fname, f"Component {name}"))
             for ann in _osp_annotations(child):
                 if ann.tag == f"{{{OSP_NS}}}StepSizeHint":
                     comp.step_size = _float(ann.get("value"))
             component_params.update(_bindings(child, base, fname, f"Component {name}",
-                                              name + ".", validate, system.parameter_sources))
+                                              name + ".", validate, system.parameter_sources,
+                                              inside_dir, component_units))
             system.components[name] = comp
 
     connections = xsys.find(_q("ssd", "Connections"))
@@ -480,9 +589,12 @@ def read_ssd(path: str | os.PathLike, validate: bool = True, *,
                                "supported")
             system.connections.append(conn)
 
+    system_units: dict[str, tuple[str, str]] = {}
     system_params = _bindings(xsys, base, fname, f"System {system.name}", "", validate,
-                              system.parameter_sources)
+                              system.parameter_sources, inside_dir, system_units)
     system.parameters = {**component_params, **system_params}
+    system.parameter_units = {k: u for k, u in {**component_units, **system_units}.items()
+                              if k not in system_params or k in system_units}
 
     exp = root.find(_q("ssd", "DefaultExperiment"))
     if exp is not None:

@@ -436,6 +436,24 @@ class GroundTruth:
         return Results.from_columns(self.columns, rows)
 
 
+def check_truth_horizon(stop_time: float, step: float, record_step: float | None = None,
+                        t0: float = 0.0, columns: int = 0) -> int:
+    """The number of RK4 steps of a ground truth from ``t0`` to ``stop_time``; refuses a
+    step or a recording period that is not a positive finite number, a stop time that is not
+    finite or before ``t0``, a horizon beyond
+    :data:`quadsim.orchestrator.defaults.MAX_STEPS` steps, and rows beyond
+    :data:`quadsim.orchestrator.defaults.MAX_RECORD_BYTES` (the ``quadsim run`` limits)."""
+    from quadsim.orchestrator.assemble import _positive_finite, check_horizon
+
+    step = _positive_finite(step, "the RK4 step (--step)")
+    if record_step is not None:
+        record_step = _positive_finite(record_step, "the recording period (--record-step)")
+    n = check_horizon(t0, stop_time, step, columns=columns, stop_option="--stop-time",
+                      step_option="--step", steps_name="RK4 steps",
+                      record_step=record_step if record_step is not None else 1e-3)
+    return n
+
+
 def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = None,
                  step: float = DEFAULT_STEP, record_step: float | None = None,
                  params: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
@@ -465,14 +483,22 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     -------
     numpy structured array, ``time`` then ``instance.variable`` columns
     """
+    from quadsim.components.catalogue import CATALOGUE
     from quadsim.orchestrator.api import collect_values, scenario
+    from quadsim.orchestrator.assemble import adapter_variables
+    from quadsim.orchestrator.ssp.system import convert_units
 
     sc = scenario(scenario_name)
-    system, values = collect_values(sc, params, overrides, ssd)
+    units: dict[str, tuple[str, str]] = {}
+    system, values = collect_values(sc, params, overrides, ssd, units=units)
+    values = convert_units(values, units, {
+        name: adapter_variables(comp.source.stem) for name, comp in system.components.items()
+        if comp.source.stem in CATALOGUE})
     events = sc.events() if sc.events is not None else []
     truth = GroundTruth(system, values, events)
     t_stop = float(stop_time if stop_time is not None else sc.stop_time)
     h_rec = float(record_step or system.step_size or 1e-3)
+    check_truth_horizon(t_stop, step, h_rec, truth.t0, len(truth.columns))
     started = _time.perf_counter()
     results = truth.run(t_stop, step=step, record_step=h_rec, progress=progress)
     wall = _time.perf_counter() - started

@@ -119,7 +119,7 @@ def test_missing_fmu_leaves_no_archive(tmp_path: Path, capsys: pytest.CaptureFix
 def test_broken_archives_are_named_in_one_line(tmp_path: Path) -> None:
     not_zip = tmp_path / "a.ssp"
     not_zip.write_text("hello")
-    with pytest.raises(SspError, match=r"^a\.ssp: not an SSP archive"):
+    with pytest.raises(SspError, match=r"^a\.ssp: truncated or not a ZIP archive"):
         read_ssd(not_zip)
     no_ssd = tmp_path / "b.ssp"
     with zipfile.ZipFile(no_ssd, "w") as zf:
