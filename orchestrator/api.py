@@ -27,7 +27,8 @@ from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, ca
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
 from quadsim.orchestrator.cosim.signals import SignalSource
-from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator import interrupts
+from quadsim.orchestrator.errors import RunInterrupted, SimulationError
 from quadsim.orchestrator.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
@@ -120,15 +121,20 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)
-    slaves = instantiate(plan)
     started = _time.perf_counter()
     try:
-        results = execute(plan, slaves, observers=observers, progress=reporter)
+        with interrupts.deferred():  # a signal inside an FMU call stops the run at the step's end
+            slaves = instantiate(plan)
+            results = execute(plan, slaves, observers=observers, progress=reporter)
     except SimulationError as exc:
         if output is not None and exc.results is not None:
             path = exc.results.write_incomplete(output, str(exc))
             logger.error("partial results up to t = %.6g s written to %s",
                          exc.results.last_time if len(exc.results) else 0.0, path)
+        raise
+    except RunInterrupted as exc:  # the rows so far, marked incomplete, beside the output
+        if output is not None and exc.results is not None:
+            exc.partial_path = exc.results.write_incomplete(output, str(exc))
         raise
     wall = _time.perf_counter() - started
     span = plan.stop_time - plan.t0

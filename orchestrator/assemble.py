@@ -559,6 +559,8 @@ def instantiate(assembly: Assembly) -> list[Any]:
     so far is freed."""
     from quadsim.orchestrator.cosim.slaves import FmuSlave, LocalSlave
 
+    from quadsim.orchestrator.interrupts import check_pending
+
     slaves: list[Any] = []
     try:
         for name in assembly.system.components:
@@ -568,6 +570,7 @@ def instantiate(assembly: Assembly) -> list[Any]:
                 slaves.append(LocalSlave(adapter_class(assembly.adapters[name]), name))
             else:
                 slaves.append(FmuSlave(assembly.fmus[name], name))
+            check_pending()  # a signal during fmi2Instantiate stops here
         if assembly.events:
             source = SignalSource(assembly.events, {k: float(v) for k, v in
                                                     assembly.values.items()

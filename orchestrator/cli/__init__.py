@@ -17,6 +17,8 @@ Each subcommand is an ``add_arguments(parser)`` function and a handler bound wit
 inside the handlers, so ``quadsim --help`` is fast. Logging goes to stderr; progress too (a
 percentage updated in place on a terminal, a few lines otherwise). A failure prints one line,
 ``quadsim: error: <message>``, and exits 1 (2 for a malformed command line, as argparse does).
+Ctrl-C (SIGINT) and SIGTERM print one line, ``quadsim: interrupted by SIGINT at t=... s (in
+component ...)``, and exit 130 and 143 (:mod:`quadsim.orchestrator.interrupts`).
 """
 
 from __future__ import annotations
@@ -92,7 +94,9 @@ def _error(message: str) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``quadsim`` console script; returns the exit status."""
     from quadsim.components.units import ParameterError
-    from quadsim.orchestrator.errors import SimulationError, SlaveError, SspError
+    from quadsim.orchestrator import interrupts
+    from quadsim.orchestrator.errors import (RunInterrupted, SimulationError, SlaveError,
+                                             SspError)
 
     parser = build_parser()
     try:
@@ -103,19 +107,42 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     _configure_logging(args.verbose, getattr(args, "quiet", False))
-    try:
-        return int(args.execute(args) or EXIT_OK)
-    except KeyboardInterrupt:
-        _error("interrupted")
-        return EXIT_SIGINT
-    except UsageError as exc:
-        _error(str(exc))
-        return EXIT_USAGE
-    except (SspError, SimulationError, SlaveError, ParameterError, ValueError, KeyError,
-            OSError) as exc:
-        text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-        _error(text)
-        return EXIT_FAILURE
+    with interrupts.installed() as signals:
+        try:
+            return int(args.execute(args) or EXIT_OK)
+        except RunInterrupted as exc:  # the run stopped at the end of a macro step
+            _interrupted(str(exc))
+            return exc.exit_status
+        except KeyboardInterrupt:
+            _interrupted("interrupted by SIGINT")
+            return EXIT_SIGINT
+        except interrupts.Terminated:
+            _interrupted("terminated by SIGTERM")
+            return EXIT_SIGTERM
+        except UsageError as exc:
+            _error(str(exc))
+            return EXIT_USAGE
+        except (SspError, SimulationError, SlaveError, ParameterError, ValueError, KeyError,
+                OSError) as exc:
+            if signals.received is not None:  # a signal that an FMU or a library turned
+                return _signalled(signals.received)  # into an error: still an interrupt
+            text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+            _error(text)
+            return EXIT_FAILURE
+        except Exception:
+            if signals.received is not None:
+                return _signalled(signals.received)
+            raise
+
+
+def _interrupted(message: str) -> None:
+    sys.stderr.write(f"{PROG}: {' '.join(str(message).split())}\n")
+
+
+def _signalled(signum: int) -> int:
+    name = interrupts.signal_name(signum)
+    _interrupted(f"{'interrupted' if name == 'SIGINT' else 'terminated'} by {name}")
+    return interrupts.exit_status(signum)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -101,7 +101,11 @@ def run_run(args: argparse.Namespace) -> int:
         kwargs["step_size"] = args.step_size
     if args.algorithm is not None:
         kwargs["algorithm"] = args.algorithm
-    results = run_scenario(None if generic else name, **kwargs)
+    try:
+        results = run_scenario(None if generic else name, **kwargs)
+    finally:  # a run stopped part-way ends the progress line before the message
+        if kwargs["progress"]:
+            kwargs["progress"].close()
     for name, data in results.items():
         logger.info("%s: %d rows up to t = %.6g s", name, len(data),
                     float(data["time"][-1]) if len(data) else 0.0)

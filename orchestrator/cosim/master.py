@@ -57,6 +57,19 @@ Recording
     :class:`SimulationError` is raised carrying component, time, the FMU's message and the
     partial :class:`Results`.
 
+Non-finite outputs
+    after the initial exchange and after every macro step the output buffer is checked for
+    NaN and infinity (one dot product with a zero vector: about 1 us a step). A non-finite
+    output stops the run, blamed on the component that produced it, at the step it appeared;
+    when a consumer refuses it first (the project's FMUs refuse non-finite inputs with
+    fmi2Error), the producer is still the one named, and the consumer's refusal follows.
+
+Signals
+    SIGINT and SIGTERM (:mod:`quadsim.orchestrator.interrupts`): a signal that arrives during
+    a macro step, even inside an FMU call, is acted on at the end of that step; the run stops
+    with :class:`~quadsim.orchestrator.errors.RunInterrupted` (the component and time it
+    arrived at, the partial results), never as a component failure.
+
 Types
     Real connections move through one float64 output buffer (``bind_inputs``/``bind_outputs``,
     one ``ndarray.take`` per slave into preallocated input buffers, index arrays computed
@@ -73,6 +86,7 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -83,7 +97,8 @@ from quadsim.orchestrator.cosim.algorithms import Plan
 from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
 from quadsim.orchestrator.cosim.protocol import Slave, exchange_type
 from quadsim.orchestrator.cosim.results import Results
-from quadsim.orchestrator.errors import SimulationError, SlaveError
+from quadsim.orchestrator import interrupts
+from quadsim.orchestrator.errors import RunInterrupted, SimulationError, SlaveError
 
 __all__ = ["Slave", "Master", "ALGORITHMS", "gauss_seidel_order", "parse_connection"]
 
@@ -99,6 +114,14 @@ ACTION_TOLERANCE = 1e-9
 
 
 Endpoint = tuple[str, str, str, str]
+
+
+class _NonFinite(Exception):
+    """An output read in this macro step is NaN or infinite (explained by the master)."""
+
+
+class _Stop(Exception):
+    """A signal is pending: stop at the end of this macro step."""
 
 
 def parse_connection(c: Any) -> Endpoint:
@@ -348,6 +371,10 @@ class Master:
                     offset[(s.instance_name, v)] = i
                     i += 1
         outbuf = np.zeros(i, dtype=np.float64)
+        owners: list[tuple[str, str]] = [("", "")] * i
+        for key, j in offset.items():
+            owners[j] = key
+        self._owners = owners
         strings: dict[tuple[str, str], str] = {}
         self._strings = strings
         plans: list[Plan] = []
@@ -444,7 +471,11 @@ class Master:
         Raises
         ------
         SimulationError
-            a slave or the master failed; ``.results`` holds the rows recorded so far
+            a slave or the master failed, or an output became non-finite (NaN, inf: the
+            component that produced it is named); ``.results`` holds the rows recorded so far
+        RunInterrupted
+            SIGINT or SIGTERM arrived (:mod:`quadsim.orchestrator.interrupts`): the run stops
+            at the end of the macro step during which it arrived; ``.results`` as above
         ValueError
             ``stop_time`` is not t0 plus an integer number of macro steps, or a connection
             joins variables of different types
@@ -457,8 +488,17 @@ class Master:
         watchers = [memory, *observers]
         current: str | None = None
         algorithm = None
+        outbuf: np.ndarray | None = None
         t = t0
         started = False
+        signals = interrupts.state
+
+        def where() -> tuple[str | None, float | None]:
+            """(component being called, macro step time): for a signal's report."""
+            name = algorithm.current if algorithm is not None else None
+            return (name or current, t)
+
+        signals.where = where
         try:
             self._check_types()
             for s in self.slaves:
@@ -493,6 +533,14 @@ class Master:
                     p.set_in()
                     if p.get_out is not None:
                         p.get_out()
+            current = None
+            # non-finite outputs: outbuf . zeros is 0.0 exactly when every output is finite
+            # (0 * NaN and 0 * inf are NaN; no finite product overflows)
+            finite_probe = np.zeros_like(outbuf)
+            dot = outbuf.dot
+            isfinite = math.isfinite
+            if not isfinite(dot(finite_probe)):
+                raise _NonFinite()
             row = np.empty(len(rec_idx), dtype=np.float64)
 
             def sample(time: float) -> None:
@@ -502,7 +550,6 @@ class Master:
                     w.sample(time, row, texts)
 
             sample(t0)
-            current = None
             progress = self.progress
             report_every = max(1, -(-n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
             algorithm = _ALGORITHM_CLASSES[self.algorithm](plans, gs_plans, take)
@@ -524,36 +571,55 @@ class Master:
                     current = None
                     next_action = due[ai][0] if ai < len(due) else n_steps + 1
                 step(k, t)
+                if not isfinite(dot(finite_probe)):
+                    raise _NonFinite()
                 k1 = k + 1
                 if k1 % every == 0 or k1 == n_steps:
                     sample(t0 + k1 * h)
                 if progress is not None and k1 % report_every == 0:
                     progress(k1 / n_steps)
+                if signals.pending is not None:  # the step is complete and recorded
+                    raise _Stop()
             if progress is not None and n_steps % report_every:
                 progress(1.0)
             for w in watchers:
                 w.finish(None)
             return memory.results()
-        except Exception as exc:
+        except (Exception, KeyboardInterrupt, interrupts.Terminated, _Stop) as exc:
             if algorithm is not None and algorithm.current is not None:
                 current = algorithm.current
-            if isinstance(exc, SlaveError):
-                message = exc.detail  # the component is named by the SimulationError
-                component = exc.instance_name
+            signum = signals.pending if signals.pending is not None else signals.received
+            if isinstance(exc, KeyboardInterrupt):
+                signum = signal.SIGINT if signum is None else signum
+            elif isinstance(exc, interrupts.Terminated):
+                signum = signal.SIGTERM
+            if signum is not None and (signals.depth > 0 or not isinstance(exc, Exception)):
+                # an interrupt, wherever it landed (an FMU may have turned it into an error)
+                at_component, at_time = signals.at if signals.pending is not None \
+                    else (current, t)
+                signals.pending = None
+                error: BaseException = RunInterrupted(
+                    interrupts.signal_name(signum), interrupts.exit_status(signum),
+                    at_component, at_time if at_time is not None else t)
+                message = str(error)
+                component = at_component
             else:
-                message = f"{type(exc).__name__}: {exc}"
-                component = current
+                component, message = self._explain(exc, current, outbuf, t)
+                error = exc
             if started:
                 for w in watchers:
                     try:
-                        w.finish(exc)
+                        w.finish(error)
                     except Exception as inner:  # an observer must not hide the failure
                         logger.warning("observer %r failed to finish: %s", w, inner)
             else:
-                memory.error = exc
+                memory.error = error
             partial = memory.results(reason=message)
+            if isinstance(error, RunInterrupted):
+                error.results = partial
+                raise error from None
             raise SimulationError(component, t, message, partial) from exc
-        except BaseException as exc:  # KeyboardInterrupt, SystemExit: observers learn of it
+        except BaseException as exc:  # SystemExit, GeneratorExit: observers learn of it
             if started:
                 for w in watchers:
                     try:
@@ -562,7 +628,39 @@ class Master:
                         logger.warning("observer %r failed to finish: %s", w, inner)
             raise
         finally:
+            signals.where = None
             self._shutdown()
+
+    def _explain(self, exc: BaseException, current: str | None, outbuf: np.ndarray | None,
+                 t: float) -> tuple[str | None, str]:
+        """(component to blame, message) of a failure. A non-finite value among the outputs
+        read in this step is blamed on the component that produced it (the first in the
+        exchange order), whoever refused it afterwards."""
+        if isinstance(exc, SlaveError):
+            message = exc.detail  # the component is named by the SimulationError
+            component: str | None = exc.instance_name
+        elif isinstance(exc, _NonFinite):
+            message, component = "", current
+        else:
+            message = f"{type(exc).__name__}: {exc}"
+            component = current
+        if outbuf is not None:
+            bad = np.flatnonzero(~np.isfinite(outbuf))
+            if len(bad):
+                rank = {name: i for i, name in enumerate(self.order)}
+                owners = sorted((rank.get(self._owners[j][0], len(rank)), j) for j in bad)
+                inst, var = self._owners[owners[0][1]]
+                value = float(outbuf[owners[0][1]])
+                others = len({self._owners[j][0] for j in bad} - {inst})
+                text = (f"output {var} became {value!r} in the macro step from t={t:.9g} s "
+                        f"(the first non-finite value of the run")
+                if others:
+                    text += f"; {others} other component(s) too"
+                text += ")"
+                if component is not None and component != inst and message:
+                    text += f"; then {component} failed: {message}"
+                return inst, text
+        return component, message or f"{type(exc).__name__}"
 
     def _shutdown(self) -> None:
         """terminate() then free() every slave; log (never raise) what fails here."""

@@ -3,7 +3,8 @@
  * The including file defines N_VARS, the tables TYPE[] ('R', 'I', 'B', 'S'), START_R[],
  * START_S[] (string starts, NULL where not a String) and the function
  * `static void model_step(Inst *m)` that updates the outputs from the parameters and inputs
- * (called in fmi2DoStep, after the step's time advanced). Every variable is one slot of
+ * (called in fmi2DoStep, after the step's time advanced). Compiled with -DCORE_GUID='"..."',
+ * fmi2Instantiate refuses any other GUID (logged, NULL returned). Every variable is one slot of
  * `r` (Real/Integer/Boolean as double) or `s` (String). Test code only: BSD-3-Clause. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -35,6 +36,15 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
                               fmi2String res, const fmi2CallbackFunctions *cb,
                               fmi2Boolean visible, fmi2Boolean logging) {
     (void)name; (void)type; (void)guid; (void)res; (void)visible; (void)logging;
+#ifdef CORE_GUID
+    /* as the Reference FMUs do: refuse a model description written for another binary */
+    if (!guid || strcmp(guid, CORE_GUID) != 0) {
+        if (cb && cb->logger)
+            cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
+                       "wrong GUID %s, this binary is %s", guid ? guid : "(null)", CORE_GUID);
+        return NULL;
+    }
+#endif
     Inst *m = (Inst *)calloc(1, sizeof(Inst));
     if (!m) return NULL;
     if (cb) m->cb = *cb;

@@ -1,0 +1,532 @@
+"""The attack suite (issue 11): hostile archives and XML, impossible values, signals.
+
+Each case is what a careless user or a hostile file does; each must end in one line that names
+the file, member, option, component or time, a defined exit status (1 for a refused input or a
+failed run, 130/143 for SIGINT/SIGTERM), nothing run that should not run and no temporary
+folder left behind. The FMUs are the session's (``fmu_dir``); hostile variants are copies
+edited with :mod:`zipfile` in ``tmp_path``. The parameter-set unit cases are in
+``tests/orchestrator/test_ssv_units.py``, the master's own non-finite and signal cases (fake
+slaves) in ``tests/orchestrator/test_master_failures.py``.
+"""
+
+from __future__ import annotations
+
+import os
+import pty
+import re
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadsim.orchestrator.cli import main
+from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
+from quadsim.orchestrator.errors import SlaveError, SspError
+from quadsim.orchestrator.ssp import extraction, read_ssd
+from quadsim.orchestrator.ssp.archive import ARCHIVE_SSD, extract_ssp, write_ssp
+from quadsim.orchestrator.ssp.generate import SSP_DIR
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+SSD = SSP_DIR / "quadcopter.ssd"
+ERROR = "quadsim: error: "
+EXIT_FAILURE = 1
+#: a member of zeros this large deflates about 1000 times: far beyond extraction.MAX_RATIO
+BOMB_BYTES = 8 << 20
+
+
+def _errors(err: str) -> list[str]:
+    return [line[len(ERROR):] for line in err.splitlines() if line.startswith(ERROR)]
+
+
+def _run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    """``main(args)``: (exit status, the one error line)."""
+    status = main([*args, "--quiet"])
+    errors = _errors(capsys.readouterr().err)
+    assert len(errors) == 1, errors
+    return status, errors[0]
+
+
+def _copy_zip(src: Path, dst: Path, edit=None, extra: dict[str, bytes] | None = None,
+              stored: bool = False) -> Path:
+    """A copy of the ZIP ``src``: ``edit(name, data) -> data`` on each member, ``extra``
+    members appended (deflated unless ``stored``)."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            zout.writestr(item, edit(item.filename, data) if edit else data)
+        for name, data in (extra or {}).items():
+            info = zipfile.ZipInfo(name)  # ZipInfo keeps the name as given ("/abs", "../x")
+            info.compress_type = zipfile.ZIP_STORED if stored else zipfile.ZIP_DEFLATED
+            zout.writestr(info, data)
+    return dst
+
+
+def _fmu_copy(fmu_dir: Path, dest: Path) -> Path:
+    dest.mkdir()
+    for fmu in fmu_dir.glob("*.fmu"):
+        shutil.copy2(fmu, dest / fmu.name)
+    return dest
+
+
+@pytest.fixture(scope="module")
+def archive(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("attack_ssp") / "quadcopter.ssp"
+    fmus = {n: fmu_dir / c.source.name for n, c in read_ssd(SSD).components.items()}
+    return write_ssp(out, SSD, fmus)
+
+
+@pytest.fixture
+def private_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The temporary root of this test's extractions (to see what reached the disk)."""
+    folder = tmp_path / "tmp"
+    folder.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(folder))
+    return folder
+
+
+def _files_under(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob("*") if p.is_file()]
+
+
+# --------------------------------------------------------------------------------------------
+# archives
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("where", ["absolute", "climbing"])
+def test_an_archive_naming_an_fmu_outside_it_is_refused(where: str, archive: Path,
+                                                        fmu_dir: Path, tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture) -> None:
+    """An .ssp is self-contained: a Component source that is absolute or climbs out with
+    ``..`` is refused before anything is loaded (``quadsim run`` used to run it, exit 0)."""
+    outside = (fmu_dir / "Pilot.fmu").resolve()
+    uri = str(outside) if where == "absolute" else "../" * 40 + str(outside).lstrip("/")
+
+    def edit(name: str, data: bytes) -> bytes:
+        if name != ARCHIVE_SSD:
+            return data
+        assert data.count(b'source="resources/Pilot.fmu"') == 1
+        return data.replace(b'source="resources/Pilot.fmu"', f'source="{uri}"'.encode())
+
+    evil = _copy_zip(archive, tmp_path / "outside.ssp", edit)
+    out = tmp_path / "out" / "x.csv"
+    status, line = _run(["run", "--ssd", str(evil), "--output", str(out), "--no-plots"], capsys)
+    assert status == EXIT_FAILURE
+    assert line == (f"outside.ssp/SystemStructure.ssd: Component pilot: source '{uri}' is "
+                    "outside the archive (an SSP archive is self-contained: its files are "
+                    "stored in it)")
+    assert not out.parent.exists()
+    assert main(["validate", str(evil)]) >= 1
+    assert "is outside the archive" in capsys.readouterr().out
+
+
+def test_an_archive_binding_a_parameter_set_outside_it_is_refused(
+        archive: Path, tmp_path: Path) -> None:
+    secret = tmp_path / "elsewhere.ssv"
+    shutil.copy(SSP_DIR / "quadcopter_si.ssv", secret)
+
+    def edit(name: str, data: bytes) -> bytes:
+        if name != ARCHIVE_SSD:
+            return data
+        old = b'source="resources/quadcopter_thesis.ssv"'
+        assert data.count(old) == 1
+        return data.replace(old, f'source="../../{secret}"'.encode())
+
+    evil = _copy_zip(archive, tmp_path / "binding.ssp", edit)
+    with pytest.raises(SspError, match=r"^binding\.ssp/SystemStructure\.ssd: System quadcopter: "
+                                       r"ParameterBinding: source '\.\./\.\./.*elsewhere\.ssv' "
+                                       r"is outside the archive"):
+        read_ssd(evil)
+
+
+def test_a_zip_bomb_archive_is_refused_before_unpacking(archive: Path, tmp_path: Path,
+                                                         private_tmp: Path) -> None:
+    bomb = _copy_zip(archive, tmp_path / "bomb.ssp", extra={"resources/zeros.bin":
+                                                            bytes(BOMB_BYTES)})
+    with pytest.raises(SspError, match=r"^bomb\.ssp: member 'resources/zeros\.bin' expands "
+                                       r"\d+ times \(0\.0 MiB -> 8\.0 MiB; at most 200 times\): "
+                                       r"refused as a ZIP bomb$"):
+        read_ssd(bomb)
+    assert _files_under(private_tmp) == []
+
+
+def test_an_archive_too_large_unpacked_is_refused(archive: Path, tmp_path: Path,
+                                                   private_tmp: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The total limit (1 GiB) with a smaller limit for the test: random bytes, which do not
+    compress, so only the total is at fault (seeded generator)."""
+    limit = extraction.check_archive(archive) + (1 << 20)  # the archive itself fits
+    monkeypatch.setattr(extraction, "MAX_UNPACKED_BYTES", limit)
+    noise = np.random.default_rng(11).bytes(2 << 20)
+    big = _copy_zip(archive, tmp_path / "big.ssp", extra={"resources/noise.bin": noise},
+                    stored=True)
+    with pytest.raises(SspError, match=rf"^big\.ssp: unpacks to more than {limit / 2**20:.1f} "
+                                       r"MiB \(at member 'resources/noise\.bin', \d+\.\d MiB so "
+                                       r"far\): refused$"):
+        read_ssd(big)
+    assert _files_under(private_tmp) == []
+
+
+def test_a_truncated_archive_is_reported_as_truncated(archive: Path, tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture) -> None:
+    """Cut in the middle of its stored FMUs, the tail of the file holds an FMU's own ZIP
+    directory: it used to be read as that FMU ('no SystemStructure.ssd')."""
+    data = archive.read_bytes()
+    for fraction in (0.3, 0.6, 0.95):
+        cut = tmp_path / f"cut{int(100 * fraction)}.ssp"
+        cut.write_bytes(data[:int(len(data) * fraction)])
+        status, line = _run(["run", "--ssd", str(cut), "--no-plots", "--output",
+                             str(tmp_path / "o.csv")], capsys)
+        assert status == EXIT_FAILURE
+        assert re.match(rf"{cut.name}: truncated or (damaged ZIP archive|not a ZIP archive)",
+                        line), line
+        assert "no SystemStructure.ssd" not in line
+
+
+@pytest.mark.parametrize("member", ["/abs/evil.txt", "../../evil.txt"])
+def test_an_fmu_with_a_member_outside_is_refused(member: str, fmu_dir: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    """Zip slip in an FMU of --fmu-dir: one line naming FMU and member; `quadsim validate`
+    counts it (it used to report 0 problems for the absolute member)."""
+    folder = _fmu_copy(fmu_dir, tmp_path / "fmus")
+    _copy_zip(fmu_dir / "Pilot.fmu", folder / "Pilot.fmu", extra={member: b"x"})
+    status, line = _run(["run", "--fmu-dir", str(folder), "--stop-time", "0.01", "--no-plots",
+                         "--output", str(tmp_path / "o.csv")], capsys)
+    assert status == EXIT_FAILURE
+    kind = "has an absolute path" if member.startswith("/") else "points outside the archive"
+    assert line.startswith(f"pilot: Pilot.fmu: member '{member}' {kind}"), line
+    assert not (tmp_path / "evil.txt").exists() and not Path("/abs/evil.txt").exists()
+    problems = main(["validate", str(folder)])
+    out = capsys.readouterr().out.splitlines()
+    assert problems >= 1
+    assert f"Pilot.fmu: member '{member}' {kind}" in out[0]
+
+
+@pytest.mark.parametrize("damage", ["truncated", "not_zip", "empty"])
+def test_a_broken_fmu_in_the_fmu_dir_is_one_line(damage: str, fmu_dir: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    folder = _fmu_copy(fmu_dir, tmp_path / "fmus")
+    motor = folder / "Motor.fmu"
+    data = motor.read_bytes()
+    motor.write_bytes({"truncated": data[:len(data) // 2], "not_zip": b"<html>404</html>" * 8,
+                       "empty": b""}[damage])
+    status, line = _run(["run", "--fmu-dir", str(folder), "--stop-time", "0.01", "--no-plots",
+                         "--output", str(tmp_path / "o.csv")], capsys)
+    assert status == EXIT_FAILURE
+    assert re.match(r"motor1: Motor\.fmu: truncated or (not a ZIP archive|damaged ZIP archive)",
+                    line), line
+    assert main(["validate", str(folder)]) >= 1
+    out = capsys.readouterr().out
+    assert "Motor.fmu: truncated or" in out and "Traceback" not in out
+
+
+def test_an_fmu_zip_bomb_is_refused(fmu_dir: Path, tmp_path: Path, private_tmp: Path,
+                                    capsys: pytest.CaptureFixture) -> None:
+    folder = _fmu_copy(fmu_dir, tmp_path / "fmus")
+    _copy_zip(fmu_dir / "Plant.fmu", folder / "Plant.fmu",
+              extra={"resources/zeros.bin": bytes(BOMB_BYTES)})
+    status, line = _run(["run", "--fmu-dir", str(folder), "--stop-time", "0.01", "--no-plots",
+                         "--output", str(tmp_path / "o.csv")], capsys)
+    assert status == EXIT_FAILURE
+    assert line.startswith("plant: Plant.fmu: member 'resources/zeros.bin' expands"), line
+    assert "refused as a ZIP bomb" in line
+    assert not any(p.name == "zeros.bin" for p in _files_under(private_tmp))
+
+
+def _guarded_fmu(tmp_path: Path, binary_guid: str, declared_guid: str) -> Path:
+    """The typed tests' Counter FMU compiled to refuse any GUID but ``binary_guid``, packed
+    with a modelDescription.xml that declares ``declared_guid``."""
+    import fmpy
+
+    sys.path.insert(0, str(ROOT / "tests" / "orchestrator"))
+    try:
+        from test_foreign_system import COUNTER, HERE, _model_description
+    finally:
+        sys.path.pop(0)
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    assert cc, "the GUID test needs a C compiler (cc)"
+    so = tmp_path / "Counter.so"
+    subprocess.run([cc, "-std=c99", "-O1", "-Wall", "-Werror", "-fPIC", "-shared",
+                    f'-DCORE_GUID="{binary_guid}"', "-I",
+                    str(Path(fmpy.__file__).resolve().parent / "c-code"), "-I", str(HERE),
+                    str(HERE / "counter.c"), "-o", str(so)], check=True, capture_output=True)
+    xml = re.sub(r'guid="[^"]*"', f'guid="{declared_guid}"',
+                 _model_description("Counter", COUNTER), count=1)
+    fmu = tmp_path / "Counter.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", xml)
+        z.write(so, "binaries/linux64/Counter.so")
+    return fmu
+
+
+def test_a_wrong_guid_is_a_clear_error(tmp_path: Path) -> None:
+    from quadsim.orchestrator.cosim.slaves import FmuSlave
+
+    good = f"{{{uuid.UUID(int=1)}}}"
+    wrong = f"{{{uuid.UUID(int=2)}}}"
+    (tmp_path / "ok").mkdir()
+    slave = FmuSlave(_guarded_fmu(tmp_path / "ok", good, good), "counter")  # the control
+    slave.free()
+    (tmp_path / "bad").mkdir()
+    with pytest.raises(SlaveError) as info:
+        FmuSlave(_guarded_fmu(tmp_path / "bad", good, wrong), "counter")
+    assert str(info.value) == (
+        f"counter: Counter.fmu: fmi2Instantiate refused the instance (its modelDescription.xml "
+        f"declares guid '{wrong}'; an FMU whose binary was built with another GUID refuses "
+        f"it): [error] wrong GUID {wrong}, this binary is {good}")
+
+
+def test_xml_entity_attacks_are_refused(tmp_path: Path) -> None:
+    """An external entity (XXE) is not read and an entity-expansion bomb is stopped by the
+    parser: each is one line naming the file."""
+    head = '<?xml version="1.0"?>\n'
+    body = ('<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
+            'SystemStructureParameterValues" version="1.0" name="a"><ssv:Parameters>'
+            '<ssv:Parameter name="plant.%s"><ssv:Real value="1"/></ssv:Parameter>'
+            '</ssv:Parameters></ssv:ParameterSet>')
+    from quadsim.orchestrator.ssp import read_ssv
+
+    xxe = tmp_path / "xxe.ssv"
+    xxe.write_text(head + '<!DOCTYPE ssv:ParameterSet [<!ENTITY x SYSTEM "file:///etc/'
+                   'hostname">]>\n' + body % "&x;")
+    with pytest.raises(SspError, match=r"^xxe\.ssv: not well-formed XML: Entity 'x' not "
+                                       r"defined"):
+        read_ssv(xxe)
+    laughs = "".join(f'<!ENTITY {c} "{("&" + p + ";") * 10}">'
+                     for p, c in zip("abcdefgh", "bcdefghi"))
+    lol = tmp_path / "lol.ssv"
+    lol.write_text(head + f'<!DOCTYPE ssv:ParameterSet [<!ENTITY a "aaaaaaaaaa">{laughs}]>\n'
+                   + body % "&i;")
+    with pytest.raises(SspError, match=r"^lol\.ssv: not well-formed XML: .*entity"):
+        read_ssv(lol)
+
+
+def test_zip_slip_in_an_archive_writes_nothing_outside(tmp_path: Path) -> None:
+    evil = tmp_path / "slip.ssp"
+    with zipfile.ZipFile(evil, "w") as zf:
+        zf.writestr(ARCHIVE_SSD, "<x/>")
+        zf.writestr(zipfile.ZipInfo("../../slipped.txt"), "x")
+    with pytest.raises(SspError, match=r"^slip\.ssp: member '\.\./\.\./slipped\.txt' points "
+                                       "outside the archive"):
+        extract_ssp(evil)
+    assert not any(tmp_path.parent.parent.glob("slipped.txt"))
+
+
+# --------------------------------------------------------------------------------------------
+# impossible values: refused before anything runs
+# --------------------------------------------------------------------------------------------
+@pytest.fixture
+def nothing_runs(monkeypatch: pytest.MonkeyPatch):
+    """Fail the test if a run gets as far as loading an FMU."""
+    import quadsim.orchestrator.api as api
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a slave was instantiated: the value was not refused before "
+                             "the run")
+    monkeypatch.setattr(api, "instantiate", refuse)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--stop-time", "inf"], "the stop time (--stop-time) must be a finite number of seconds, "
+                             "got inf"),
+    (["--stop-time", "nan"], "the stop time (--stop-time) must be a finite number of seconds, "
+                             "got nan"),
+    (["--stop-time", "1e12"], "--stop-time 1e+12 s at --step-size 0.001 s is 1e+15 macro "
+                              "steps, more than the limit of 1e+09: shorten the run or "
+                              "lengthen the step"),
+    (["--step-size", "1e-9"], "--stop-time 150 s at --step-size 1e-09 s is 1.5e+11 macro "
+                              "steps, more than the limit of 1e+09: shorten the run or "
+                              "lengthen the step"),
+    (["--step-size", "0"], "the step size (--step-size) must be a positive number of seconds, "
+                           "got 0.0"),
+    (["--step-size", "-0.001"], "the step size (--step-size) must be a positive number of "
+                                "seconds, got -0.001"),
+    (["--stop-time", "-1"], "stop time -1.0 s (--stop-time) is before the start time 0.0 s"),
+    (["--stop-time", "0.0005"], "stop time 0.0005 s (--stop-time) is not t0 + an integer "
+                                "number of 0.001 s steps (--step-size)"),
+    (["--record-every", "0"], "--record-every must be a positive integer, got 0"),
+])
+def test_impossible_horizons_are_refused(args: list[str], message: str, fmu_dir: Path,
+                                         tmp_path: Path, nothing_runs,
+                                         capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "x.csv"
+    status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--output", str(out),
+                         "--no-plots", *args], capsys)
+    assert (status, line) == (EXIT_FAILURE, message)
+    assert not out.exists()
+
+
+def test_the_memory_a_recording_needs_is_checked(fmu_dir: Path, tmp_path: Path, nothing_runs,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    """10000 s at 1 ms: 1e7 rows of the closed loop's columns, more than 4 GiB; the message
+    says how much and the --record-every that fits, with which the run is accepted."""
+    status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "10000",
+                         "--no-plots", "--output", str(tmp_path / "x.csv")], capsys)
+    m = re.fullmatch(r"recording 1e\+07 rows x (\d+) columns needs ([\d.]+) GiB of memory, "
+                     r"more than the limit of 4 GiB: keep fewer rows with --record-every "
+                     r"(\d+) or more, or shorten the run", line)
+    assert status == EXIT_FAILURE and m, line
+    columns, need, every = int(m[1]), float(m[2]), int(m[3])
+    assert need == pytest.approx((10**7 + 1) * columns * 8 / 2**30, rel=1e-3)  # 3 digits
+    assert every == int(np.ceil((10**7 + 1) * columns * 8 / 2**32))
+    # with that --record-every the horizon passes the check: the run reaches the FMUs
+    with pytest.raises(AssertionError, match="a slave was instantiated"):
+        main(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "10000", "--record-every",
+              str(every), "--no-plots", "--quiet", "--output", str(tmp_path / "x.csv")])
+
+
+def test_a_zero_base_step_in_an_ssd_is_refused(fmu_dir: Path, tmp_path: Path, nothing_runs,
+                                               capsys: pytest.CaptureFixture) -> None:
+    text = SSD.read_text().replace('source="../fmus/', f'source="{fmu_dir.resolve()}/')
+    text = text.replace('source="quadcopter_thesis.ssv"',
+                        f'source="{SSP_DIR / "quadcopter_thesis.ssv"}"')
+    assert text.count('baseStepSize="0.001"') == 1
+    ssd = tmp_path / "zero.ssd"
+    ssd.write_text(text.replace('baseStepSize="0.001"', 'baseStepSize="0"'))
+    status, line = _run(["run", "--ssd", str(ssd), "--no-plots", "--output",
+                         str(tmp_path / "x.csv")], capsys)
+    assert (status, line) == (EXIT_FAILURE, "zero.ssd: baseStepSize must be a positive number "
+                                            "of seconds, got 0.0")
+
+
+@pytest.mark.parametrize("value", ["nan", "inf"])
+def test_truth_refuses_an_impossible_stop_time(value: str, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture) -> None:
+    status, line = _run(["truth", "--stop-time", value, "--output", str(tmp_path / "t.csv")],
+                        capsys)
+    assert (status, line) == (EXIT_FAILURE, "the stop time (--stop-time) must be a finite "
+                                            f"number of seconds, got {value}")
+
+
+def test_setting_an_output_says_it_is_one(fmu_dir: Path, tmp_path: Path, nothing_runs,
+                                          capsys: pytest.CaptureFixture) -> None:
+    status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--set", "plant.z=5", "--no-plots",
+                         "--output", str(tmp_path / "x.csv")], capsys)
+    assert status == EXIT_FAILURE
+    assert line.startswith("quadcopter.ssd (scenario closed_loop): 'plant.z' is an output of "
+                           "plant, it cannot be set; settable: Ax, Ay, Az, Ixx,"), line
+
+
+@pytest.mark.parametrize("case", ["folder", "under_a_file"])
+def test_an_unwritable_output_is_found_before_the_run(case: str, fmu_dir: Path,
+                                                      tmp_path: Path, nothing_runs,
+                                                      capsys: pytest.CaptureFixture) -> None:
+    """(A read-only folder is the same check, a file created and removed there; the tests
+    run as root, for whom permissions do not refuse, so the two cases here are those that
+    refuse anyone.)"""
+    blocker = tmp_path / "blocker"
+    if case == "folder":
+        blocker.mkdir()
+        output, message = blocker, (f"--output {blocker} is a folder; give a file name "
+                                    f"(e.g. {blocker / 'results.csv'})")
+    else:
+        blocker.write_text("not a folder")
+        output = blocker / "x.csv"
+        message = (f"--output {output}: cannot write in {blocker}: {blocker} is a file, not "
+                   "a folder")
+    status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--output", str(output),
+                         "--no-plots"], capsys)
+    assert (status, line) == (EXIT_FAILURE, message)
+
+
+@pytest.mark.parametrize("in_process", [False, True])
+def test_a_non_finite_output_is_blamed_on_its_producer(in_process: bool, fmu_dir: Path,
+                                                       tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture) -> None:
+    """A headwind of 1e308 m/s with the SI set's linear drag (Ax = 0.1 kg/s): the plant's
+    acceleration overflows in the first step. The IMU, next in the Gauss-Seidel order, refuses
+    the NaN input; the plant is named, at t = 0."""
+    out = tmp_path / "x.csv"
+    args = ["run", "--fmu-dir", str(fmu_dir), "--stop-time", "1", "--set", "plant.Ax=0.1",
+            "--set", "plant.wind_x=1e308", "--output", str(out), "--no-plots"]
+    status, line = _run(args + (["--in-process"] if in_process else []), capsys)
+    assert status == EXIT_FAILURE
+    assert re.match(r"component plant failed at t=0 s: output \w+ became (nan|inf|-inf) in "
+                    r"the macro step from t=0 s \(the first non-finite value of the run.*\); "
+                    r"then imu failed: ", line), line
+    assert "input" in line.split("then imu failed: ", 1)[1]
+
+
+# --------------------------------------------------------------------------------------------
+# signals, with real processes
+# --------------------------------------------------------------------------------------------
+PROGRESS = re.compile(rb"closed_loop: +\d+\.\d %")
+
+
+def _signalled_run(signum: int, fmu_dir: Path, folder: Path, extra: list[str]
+                   ) -> tuple[int, str, Path]:
+    """Start ``quadsim run`` with its stderr on a pseudo-terminal (the progress display then
+    updates every 0.1 %), send ``signum`` once the first progress line is there, and return
+    (exit status, stderr, the run's temporary root)."""
+    tmp = folder / "tmp"
+    tmp.mkdir(parents=True)
+    out = folder / "out" / "flight.csv"
+    master, slave = pty.openpty()
+    env = {**os.environ, "TMPDIR": str(tmp), "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", "--fmu-dir", str(fmu_dir),
+                             "--output", str(out), "--no-plots", *extra],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave,
+                            env=env, cwd=folder)
+    os.close(slave)
+    seen = b""
+    sent = False
+    try:
+        while True:
+            ready, _, _ = select.select([master], [], [], 120)
+            assert ready, f"no output for 120 s: {seen[-500:]!r}"
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # EIO: the process closed the terminal (it exited)
+                break
+            if not chunk:
+                break
+            seen += chunk
+            if not sent and PROGRESS.search(seen):
+                proc.send_signal(signum)
+                sent = True
+        status = proc.wait(timeout=120)
+    finally:
+        os.close(master)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert sent, seen.decode(errors="replace")
+    return status, seen.decode(errors="replace").replace("\r\n", "\n"), tmp
+
+
+@pytest.mark.parametrize("signum, status, extra", [
+    (signal.SIGINT, 130, []), (signal.SIGINT, 130, []), (signal.SIGINT, 130, []),
+    (signal.SIGTERM, 143, []), (signal.SIGTERM, 143, []),
+    (signal.SIGINT, 130, ["--in-process"]), (signal.SIGTERM, 143, ["--in-process"]),
+])
+def test_a_signal_mid_run_is_reported_as_an_interrupt(signum: int, status: int, extra: list,
+                                                      fmu_dir: Path, tmp_path: Path) -> None:
+    """Whatever the signal lands in (most of a run's time is inside FMU calls), the same
+    outcome every time: one line saying interrupted, by what, at which time and component,
+    where the partial rows are; those rows marked incomplete; the temporary folders of the
+    extracted FMUs removed; exit 130 (SIGINT) or 143 (SIGTERM)."""
+    code, err, tmp = _signalled_run(signum, fmu_dir, tmp_path, extra)
+    name = signal.Signals(signum).name
+    lines = [ln.strip("\r") for ln in err.split("\n") if ln.strip("\r").startswith("quadsim:")]
+    assert code == status, err[-2000:]
+    assert len(lines) == 1, lines
+    partial = tmp_path / "out" / "flight.incomplete.csv"
+    m = re.fullmatch(rf"quadsim: interrupted by {name} at t=([\d.e+-]+) s \((in component "
+                     rf"\w+|between component calls)\); partial results up to t=([\d.e+-]+) s "
+                     rf"in {re.escape(str(partial))}", lines[0])
+    assert m, lines[0]
+    assert float(m[3]) == pytest.approx(float(m[1]) + 1e-3, abs=1e-9)  # that step completed
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    with open(partial) as fh:
+        first = fh.readline()
+    assert first.startswith(INCOMPLETE_MARK) and f"interrupted by {name}" in first
+    assert not (tmp_path / "out" / "flight.csv").exists()
+    assert list(tmp.iterdir()) == [], "temporary folders left behind"
