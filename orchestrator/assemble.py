@@ -174,6 +174,13 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
 def _is_pythonfmu(path: Path) -> bool:
     import zipfile
 
+    from quadsim.orchestrator.errors import ArchiveError
+    from quadsim.orchestrator.ssp.extraction import check_archive
+
+    try:
+        check_archive(path)  # a broken FMU is reported when its description is read
+    except ArchiveError:
+        return False
     try:
         with zipfile.ZipFile(path) as z:
             return "resources/slavemodule.txt" in z.namelist()

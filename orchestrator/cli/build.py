@@ -132,10 +132,15 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
 def run_validate(args: argparse.Namespace) -> int:
     from quadsim.fmus.build import FMU_DIR
 
+    from quadsim.orchestrator.errors import SspError
     from quadsim.orchestrator.ssp.archive import RESOURCES, extract_ssp
 
     def archive(path: Path) -> list[str]:  # its own FMUs and its SystemStructure.ssd
-        return validate_problems(extract_ssp(path).parent / RESOURCES, [], [path])
+        try:
+            unpacked = extract_ssp(path)
+        except SspError as exc:  # not a ZIP, truncated, a member outside it, a ZIP bomb
+            return [str(exc)]
+        return validate_problems(unpacked.parent / RESOURCES, [], [path])
 
     def is_archive(path: Path) -> bool:
         return path.suffix.lower() == ".ssp" and not path.is_dir()

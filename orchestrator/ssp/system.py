@@ -648,8 +648,15 @@ def _cached_model_description(path: str, mtime: float) -> Any:
 
 
 def model_description_of(fmu: str | os.PathLike) -> Any:
-    """The fmpy model description of an FMU file, cached by path and modification time."""
+    """The fmpy model description of an FMU file, cached by path and modification time.
+
+    The FMU is checked as an archive first
+    (:func:`quadsim.orchestrator.ssp.extraction.check_archive`: not a ZIP, truncated, a
+    member outside it, a ZIP bomb raise :class:`~quadsim.orchestrator.errors.ArchiveError`)."""
+    from quadsim.orchestrator.ssp.extraction import check_archive
+
     p = os.path.abspath(fmu)
+    check_archive(p, Path(p).name)
     return _cached_model_description(p, os.path.getmtime(p))
 
 

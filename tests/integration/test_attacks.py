@@ -189,6 +189,8 @@ def test_a_truncated_archive_is_reported_as_truncated(archive: Path, tmp_path: P
         assert re.match(rf"{cut.name}: truncated or (damaged ZIP archive|not a ZIP archive)",
                         line), line
         assert "no SystemStructure.ssd" not in line
+        assert main(["validate", str(cut)]) == 1  # one problem, the same line
+        assert capsys.readouterr().out.strip() == line
 
 
 @pytest.mark.parametrize("member", ["/abs/evil.txt", "../../evil.txt"])
