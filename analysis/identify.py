@@ -34,6 +34,8 @@ import numpy as np
 import numpy.typing as npt
 
 from quadsim.components import parameters as P
+from quadsim.fmus._units import base_unit
+from quadsim.orchestrator.ssp.namespaces import NS
 from quadsim.orchestrator.thrust_stand import (DEFAULT_LOG_NAME, GF_TO_KGF, REQUIRED_COLUMNS,  # noqa: F401
                                               RPM_TO_RAD_S, IdentificationError,
                                               ThrustStandLog, default_log_path, read_log)
@@ -57,18 +59,9 @@ E_FULL_BLOCK = 11.7    # V, fully charged voltage
 R_B_BLOCK = 0.11       # Ohm, internal resistance
 I_NOM = 0.7            # A, nominal discharge current
 
-SSV_NAMESPACE = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSC_NAMESPACE = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV_NAMESPACE = NS["ssv"]
+SSC_NAMESPACE = NS["ssc"]
 
-#: SI base-unit exponents (kg, m, s, A, rad) and factor of each unit the .ssv uses
-_UNIT_DEFS: dict[str, tuple[dict[str, int], float]] = {
-    "kgf/(rad/s)2": ({"kg": 1, "m": 1, "rad": -2}, P.G),
-    "N.m/(rad/s)2": ({"kg": 1, "m": 2, "rad": -2}, 1.0),
-    "N.m.s/rad": ({"kg": 1, "m": 2, "s": -1, "rad": -1}, 1.0),
-    "N.m/A": ({"kg": 1, "m": 2, "s": -2, "A": -1}, 1.0),
-    "V": ({"kg": 1, "m": 2, "s": -3, "A": -1}, 1.0),
-    "Ohm": ({"kg": 1, "m": 2, "s": -3, "A": -2}, 1.0),
-}
 
 
 def trim(log: ThrustStandLog, head: int = TRIM_HEAD, tail: int = TRIM_TAIL) -> ThrustStandLog:
@@ -282,7 +275,7 @@ def write_ssv(path: str | Path, values: Mapping[str, float | tuple[float, str]],
         el = ET.SubElement(params, f"{{{SSV_NAMESPACE}}}Parameter", {"name": pname})
         attrs = {"value": repr(float(value))}
         if unit:
-            if unit not in _UNIT_DEFS:
+            if base_unit(unit) is None:
                 raise IdentificationError(f"{path}: unit '{unit}' of {pname} has no definition")
             attrs["unit"] = unit
             if unit not in used:
@@ -291,12 +284,8 @@ def write_ssv(path: str | Path, values: Mapping[str, float | tuple[float, str]],
     if used:
         units = ET.SubElement(root, f"{{{SSV_NAMESPACE}}}Units")
         for unit in used:
-            exps, factor = _UNIT_DEFS[unit]
             u = ET.SubElement(units, f"{{{SSC_NAMESPACE}}}Unit", {"name": unit})
-            base = {k: str(e) for k, e in exps.items()}
-            if factor != 1.0:
-                base["factor"] = repr(factor)
-            ET.SubElement(u, f"{{{SSC_NAMESPACE}}}BaseUnit", base)
+            ET.SubElement(u, f"{{{SSC_NAMESPACE}}}BaseUnit", base_unit(unit).attributes())
     tree = ET.ElementTree(root)
     ET.indent(tree)
     path = Path(path)
