@@ -193,7 +193,7 @@ class GroundTruth:
 
     def __init__(self, system: System, values: Mapping[str, Any],
                  events: Sequence[tuple[float, str, float]] = (), t0: float = 0.0) -> None:
-        from quadsim.orchestrator.ssp.generate import COMPONENTS, model_class
+        from quadsim.components.catalogue import CATALOGUE as COMPONENTS, model_class
 
         self.t0 = float(t0)
         self.names = list(system.components)

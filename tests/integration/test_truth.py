@@ -120,7 +120,7 @@ def test_output_schedule_resolves_the_closed_loop() -> None:
 def test_feedthrough_table_is_complete(class_name: str) -> None:
     """An output the table says does not feed through an input must not change when that input
     changes, at seeded random states and inputs (the model's own output function decides)."""
-    from quadsim.orchestrator.ssp.generate import model_class
+    from quadsim.components.catalogue import model_class
 
     cls = model_class(class_name)
     if not cls.inputs:
