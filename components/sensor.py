@@ -20,8 +20,9 @@ where the bracketed terms apply with ``subtract`` (the un-biased model of 4.5). 
 ``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity
 otherwise (the closed loop comments it through). ``n_j`` is Gaussian noise with variance
 ``noise_variance``, drawn every ``noise_period`` and held (spec 1.3 Random Number) with ``noise``,
-0 otherwise. Channel j's generator is ``numpy.random.default_rng(seed_j + seed)`` with the spec's
-seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6.
+0 otherwise. Channel j's generator is the project's :class:`~.noise.NoiseGenerator` seeded with
+``seed_j + seed`` (the spec's seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6),
+defined operation by operation in :mod:`.noise` so that the C twin draws the same numbers.
 
 Sample-and-hold timing. ``update`` runs at the start of each interval (base.Model.step): at
 ``t_k = k*noise_period`` it makes sample k the held value for [t_k, t_k+1) and draws sample k+1
@@ -58,6 +59,7 @@ import numpy.typing as npt
 from . import parameters as P
 from .base import Model, Port
 from .frames import Rx, Ry, Rz, world_to_body_zyx, wrap
+from .noise import NoiseGenerator
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_procedure",
@@ -245,7 +247,7 @@ class Sensor(Model):
         """Initial state; new generators (seed_j + seed) and the first noise sample drawn."""
         super().reset(t0)
         p = self.p
-        self.rngs = [np.random.default_rng(s + int(p.seed)) for s in CHANNEL_SEEDS]
+        self.rngs = [NoiseGenerator(s + int(p.seed)) for s in CHANNEL_SEEDS]
         self.d[D_K] = float(self._next_sample - 1)
         if p.noise:
             self.d[D_NEXT:D_NEXT + 6] = self._draw()
@@ -253,7 +255,7 @@ class Sensor(Model):
     def _draw(self) -> list[float]:
         """One noise sample per channel, N(0, noise_variance)."""
         sigma = math.sqrt(self.p.noise_variance)
-        return [sigma * float(rng.standard_normal()) for rng in self.rngs]
+        return [sigma * rng.normal() for rng in self.rngs]
 
     # ---- the channels (written once) -----------------------------------------------------
     def _channels(self, x: Sequence[float], noise: Sequence[float], u: Sequence[float]

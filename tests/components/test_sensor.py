@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from quadsim.components.frames import R_WB, Rx, Ry, Rz
+from quadsim.components.noise import NoiseGenerator
 from quadsim.components.sensor import (BIAS_NAMES, CHANNEL_SEEDS, S_CFPHI, Sensor, SensorParams,
                                bias_procedure, record_at_rest, world_to_body)
 
@@ -22,7 +23,8 @@ AT_REST = (0.0, 0.0, G, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 def _noise(channel: int, n: int = N, seed: int = 0) -> np.ndarray:
     """The noise sequence of a channel (0..5), regenerated from its seed."""
-    return SIGMA * np.random.default_rng(CHANNEL_SEEDS[channel] + seed).standard_normal(n)
+    g = NoiseGenerator(CHANNEL_SEEDS[channel] + seed)
+    return np.array([SIGMA * g.normal() for _ in range(n)])
 
 
 @pytest.fixture(scope="module")
