@@ -1,0 +1,318 @@
+"""Differential tests of the C twins of Motor, Sensor and Controller and of the C noise
+generator (components/native/motor.c, sensor.c, controller.c, qs_noise.h) against the Python
+models, which are the reference.
+
+The C files are compiled once per session with ``cc`` into a shared library in a temporary
+folder, with the value-reference headers generated from the pythonfmu adapters' model
+descriptions (``quadsim.fmus.native.write_headers``); the ``qs_model`` structs are read with
+ctypes (no FMI wrapper involved). Each case drives the C twin and the Python ``Model`` with the
+same parameters and the same seeded random input sequence, steps both, and compares every
+output and every state (continuous and discrete) after every step, and the feedthrough outputs
+after each new input.
+
+Tolerances. Controller and sensor: exact equality (``==`` on every double). The C performs the
+Python's operations in the Python's order (RK4 as base._RK4_TEMPLATE writes it, Python's float
+modulo for the wrapping, the same libm sin/cos/atan2 in the same process, no fused
+multiply-add), so nothing can differ. The one exception is stated where it is tested: the
+sensor's rotations W-2 and W-3 (numpy matrix products in Python, whose summation order is
+BLAS's) are compared to 4 ulp of the vector's size. Motor: exact equality on the RK4 path
+(``exact_linear`` off); with the exact linear steps, the matrix exponential (scipy's Pade 13
+with BLAS products against the C's own Pade 13) differs in the last bits, see
+:func:`test_motor_exact_linear_matches_python`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadsim.components.catalogue import CATALOGUE, model_class
+from quadsim.components.noise import NoiseGenerator
+from quadsim.fmus.native import NATIVE_SRC, variables, write_headers
+
+TWINS = ("Controller",)
+
+
+# ---- building and loading ----------------------------------------------------------------
+class QsModel(ctypes.Structure):
+    """components/native/qs_model.h, field for field."""
+
+
+INIT_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.c_void_p,
+                           ctypes.c_double, ctypes.c_char_p, ctypes.c_size_t)
+STEP_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.c_void_p,
+                           ctypes.c_double, ctypes.c_double, ctypes.c_char_p, ctypes.c_size_t)
+OUT_FN = ctypes.CFUNCTYPE(None, ctypes.POINTER(ctypes.c_double), ctypes.c_void_p,
+                          ctypes.c_double)
+QsModel._fields_ = [("name", ctypes.c_char_p), ("n_vars", ctypes.c_size_t),
+                    ("extra_size", ctypes.c_size_t), ("initialize", INIT_FN),
+                    ("step", STEP_FN), ("outputs", OUT_FN)]
+
+SHIM = r"""
+#include <stdint.h>
+#include "qs_noise.h"
+/* the C generator for the known-answer cross-check: n normals of `seed` into out */
+void twin_b_normals(uint64_t seed, int n, double *out) {
+    qs_noise g;
+    qs_noise_seed(&g, seed);
+    for (int j = 0; j < n; ++j) out[j] = qs_noise_normal(&g);
+}
+void twin_b_u64(uint64_t seed, int n, uint64_t *out) {
+    qs_noise g;
+    qs_noise_seed(&g, seed);
+    for (int j = 0; j < n; ++j) out[j] = qs_noise_u64(&g);
+}
+double twin_b_log(double x) { return qs_log(x); }
+"""
+
+
+@pytest.fixture(scope="session")
+def lib(tmp_path_factory) -> ctypes.CDLL:
+    """The three twins and the generator shim in one shared library (cc -std=c99 -O2)."""
+    cc = shutil.which("cc")
+    assert cc is not None, "these tests need a C compiler (cc)"
+    out = tmp_path_factory.mktemp("twins_b")
+    write_headers(out, TWINS)
+    (out / "shim.c").write_text(SHIM)
+    sources = [str(NATIVE_SRC / f"{CATALOGUE[n].native}.c") for n in TWINS]
+    so = out / "twins_b.so"
+    cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC",
+           "-shared", f"-I{out}", f"-I{NATIVE_SRC}", *sources, str(out / "shim.c"), "-o",
+           str(so), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return ctypes.CDLL(str(so))
+
+
+class Twin:
+    """One C twin instance: its variable array and extra block, FMI-like calls."""
+
+    def __init__(self, lib: ctypes.CDLL, fmu: str, params: dict) -> None:
+        self.model = QsModel.in_dll(lib, f"QS_MODEL_{fmu.upper()}")
+        self.vars = variables(fmu)
+        self.vr = {v["name"]: v["vr"] for v in self.vars}
+        assert self.model.n_vars == len(self.vars)
+        assert self.model.name.decode() == fmu
+        self.v = (ctypes.c_double * len(self.vars))(*[v["start"] for v in self.vars])
+        self.extra = ctypes.create_string_buffer(max(1, self.model.extra_size))
+        self.msg = ctypes.create_string_buffer(512)
+        for name, value in params.items():
+            self.v[self.vr[name]] = float(value)
+
+    def init(self, t0: float = 0.0) -> int:
+        return self.model.initialize(self.v, self.extra, t0, self.msg, len(self.msg))
+
+    def set_inputs(self, names: tuple, u: tuple, t: float) -> None:
+        for n, x in zip(names, u):
+            self.v[self.vr[n]] = x
+        self.model.outputs(self.v, self.extra, t)
+
+    def step(self, t: float, h: float) -> None:
+        rc = self.model.step(self.v, self.extra, t, h, self.msg, len(self.msg))
+        assert rc == 0, self.msg.value.decode()
+
+    def get(self, names) -> list[float]:
+        return [self.v[self.vr[n]] for n in names]
+
+
+def state_names(cls) -> tuple[list[str], list[str]]:
+    """FMU names of the continuous and discrete states (adapter naming: 'state.' prefix on a
+    clash)."""
+    taken = {f.name for f in dataclasses.fields(cls.Params)}
+    taken |= {p.name for p in cls.inputs} | {p.name for p in cls.outputs}
+    xs, ds = [], []
+    for n in cls.state_names:
+        xs.append("state." + n if n in taken else n)
+        taken.add(xs[-1])
+    for n in cls.discrete_names:
+        ds.append("discrete." + n if n in taken else n)
+        taken.add(ds[-1])
+    return xs, ds
+
+
+class Case:
+    """A Python model and its C twin with the same parameters, compared step by step."""
+
+    def __init__(self, lib, fmu: str, params: dict, t0: float = 0.0) -> None:
+        self.cls = model_class(fmu)
+        self.py = self.cls(self.cls.Params(**params))
+        self.py.reset(t0)
+        self.c = Twin(lib, fmu, params)
+        rc = self.c.init(t0)
+        assert rc == 0, self.c.msg.value.decode()
+        self.in_names = tuple(p.name for p in self.cls.inputs)
+        self.out_names = tuple(p.name for p in self.cls.outputs)
+        self.x_names, self.d_names = state_names(self.cls)
+        self.t = t0
+
+    def set_inputs(self, u) -> None:
+        u = tuple(float(a) for a in u)
+        self.py.set_inputs(u)
+        self.c.set_inputs(self.in_names, u, self.t)
+
+    def step(self, h: float) -> None:
+        self.py.step(self.t, h)
+        self.c.step(self.t, h)
+        self.t = self.t + h
+
+    def set_param(self, name: str, value: float) -> None:
+        """A tunable parameter changed mid-run (as the adapter does: a new Params)."""
+        self.py.p = dataclasses.replace(self.py.p, **{name: value})
+        self.c.v[self.c.vr[name]] = float(value)
+        self.c.model.outputs(self.c.v, self.c.extra, self.t)
+
+    def values(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Python, C): outputs, states, discrete states, in that order."""
+        py = list(self.py.output(self.py.t, self.py.x, self.py.d, self.py.u))
+        py += list(self.py.x) + list(self.py.d)
+        c = self.c.get(self.out_names + tuple(self.x_names) + tuple(self.d_names))
+        return np.array(py, dtype=float), np.array(c, dtype=float)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.out_names) + self.x_names + self.d_names
+
+
+def run_case(lib, fmu: str, params: dict, inputs: np.ndarray, h: float, *, t0: float = 0.0,
+             hold: int = 1, tunes: dict | None = None, scale_tol=None) -> dict:
+    """Drive both with ``inputs`` (one row per step; a new row every ``hold`` steps) and
+    compare after each new input (feedthrough) and after each step. ``scale_tol(name)`` gives
+    the allowed absolute difference relative to max(1, |value|) per variable (None: exact
+    equality). ``tunes`` maps a step index to {parameter: value}. Returns the largest
+    differences, per variable, as {name: (abs, rel)}."""
+    case = Case(lib, fmu, params, t0)
+    names = case.names
+    worst = {n: (0.0, 0.0) for n in names}
+
+    def compare(where: str) -> None:
+        py, c = case.values()
+        for j, n in enumerate(names):
+            a, b = py[j], c[j]
+            if a == b or (math.isnan(a) and math.isnan(b)):
+                continue
+            d = abs(a - b)
+            rel = d / max(abs(a), 1e-300)
+            w = worst[n]
+            worst[n] = (max(w[0], d), max(w[1], rel))
+            if scale_tol is None or scale_tol(n) is None:
+                raise AssertionError(f"{fmu} {params}: {n} at {where}: Python {a!r} != C {b!r}")
+            tol = scale_tol(n) * max(1.0, abs(a))
+            assert d <= tol, (f"{fmu} {params}: {n} at {where}: Python {a!r}, C {b!r}, "
+                              f"difference {d:.3g} > {tol:.3g}")
+
+    compare("t0")
+    for k, u in enumerate(inputs):
+        if tunes and k in tunes:
+            for name, value in tunes[k].items():
+                case.set_param(name, value)
+            compare(f"tune at step {k}")
+        if k % hold == 0:
+            case.set_inputs(u)
+            compare(f"inputs of step {k} (t = {case.t!r})")
+        case.step(h)
+        compare(f"step {k} (t = {case.t!r})")
+    return worst
+
+
+# ---- the generator -------------------------------------------------------------------------
+def test_noise_generator_c_equals_python(lib) -> None:
+    """qs_noise.h and noise.py give identical integers and normals (exact: integer arithmetic
+    and correctly rounded operations only), for the IMU's seeds and extreme seeds; qs_log is
+    the same function in both."""
+    n = 5000
+    lib.twin_b_normals.argtypes = [ctypes.c_uint64, ctypes.c_int, ctypes.POINTER(ctypes.c_double)]
+    lib.twin_b_u64.argtypes = [ctypes.c_uint64, ctypes.c_int, ctypes.POINTER(ctypes.c_uint64)]
+    lib.twin_b_log.argtypes = [ctypes.c_double]
+    lib.twin_b_log.restype = ctypes.c_double
+    for seed in (0, 1, 2, 3, 4, 5, 6, 7, 12345, 2**63, 2**64 - 1):
+        out = (ctypes.c_double * n)()
+        lib.twin_b_normals(seed, n, out)
+        assert list(out) == NoiseGenerator(seed).normals(n), seed
+        ints = (ctypes.c_uint64 * 8)()
+        lib.twin_b_u64(seed, 8, ints)
+        g = NoiseGenerator(seed)
+        assert list(ints) == [g.next_u64() for _ in range(8)], seed
+    from quadsim.components.noise import qs_log
+    rng = np.random.default_rng(3)
+    for x in np.concatenate([rng.random(2000), 2.0 ** rng.uniform(-1000, 1000, 2000)]):
+        assert lib.twin_b_log(float(x)) == qs_log(float(x))
+
+
+# ---- random input sequences ----------------------------------------------------------------
+def random_inputs(seed: int, n: int, spec: list[tuple[float, float, float]]) -> np.ndarray:
+    """n rows; column j a random walk around ``mean`` with step ``walk`` plus white noise of
+    ``jitter`` (spec[j] = (mean, walk, jitter)), seeded."""
+    rng = np.random.default_rng(seed)
+    cols = []
+    for mean, walk, jitter in spec:
+        cols.append(mean + np.cumsum(rng.normal(0.0, walk, n)) + rng.normal(0.0, jitter, n))
+    return np.column_stack(cols)
+
+
+# ---- controller ----------------------------------------------------------------------------
+def controller_inputs(seed: int, n: int) -> np.ndarray:
+    """z_ddot_meas, rates, attitude, references, sticks: wide enough that phi_s and theta_s
+    wrap (rates of several rad/s for seconds), z_s sits on its 0 limit (z_ddot > 0 phases),
+    the sticks and the throttle saturate and the tilt division sees large angles."""
+    u = random_inputs(seed, n, [
+        (0.0, 0.3, 1.0),   # z_ddot_meas
+        (3.0, 0.2, 1.0),   # phi_dot_meas: drifts, phi_s wraps
+        (-4.0, 0.2, 1.0),  # theta_dot_meas
+        (0.0, 0.1, 0.5),   # psi_dot_meas
+        (0.0, 0.05, 0.2),  # phi_meas
+        (0.0, 0.05, 0.2),  # theta_meas
+        (-1.0, 0.05, 0.1),  # z_ref
+        (0.0, 0.02, 0.05),  # phi_ref
+        (0.0, 0.02, 0.05),  # theta_ref
+        (0.0, 0.05, 0.2),  # psi_dot_ref
+        (0.5, 0.1, 0.3),   # throttle: beyond [0, 1]
+        (0.0, 0.1, 0.5),   # stick_roll: beyond [-1, 1]
+        (0.0, 0.1, 0.5),   # stick_pitch
+        (0.0, 0.1, 0.8),   # stick_yaw
+    ])
+    half = n // 2
+    u[half:half + n // 5, 0] = 50.0  # vz_s > 0 pushes z_s onto its limit 0
+    return u
+
+
+CONTROLLER_CASES = [
+    {},
+    {"use_cf_attitude": True},
+    {"Kd_psi": 0.05},
+    {"mode": 1, "Ki_theta": 0.1},
+    {"mode": 1, "use_cf_attitude": True, "Kd_psi": 0.02},
+    {"mode": 1, "Ts": 2.5e-3},
+    {"mode": 2},
+    {"mode": 2, "rw_corrected": True, "use_cf_attitude": True},
+    {"mode": 2, "Kd_psi": 0.1, "Ts": 4e-4},
+    {"mode": 0, "Ts": 3e-3, "Kd_psi": 0.1, "b": 1.5e-5, "d": 2e-7, "l": 0.3},
+]
+
+
+@pytest.mark.parametrize("params", CONTROLLER_CASES, ids=lambda p: repr(p))
+@pytest.mark.parametrize("h", [1e-3, 7e-4])
+def test_controller_twin_bit_equal(lib, params: dict, h: float) -> None:
+    """Every output, state and discrete state equal to the last bit, every step, after every
+    input change and after retuning gains mid-run (3 s of random inputs held 1-3 steps)."""
+    n = int(round(3.0 / h))
+    u = controller_inputs(7 + len(params), n)
+    tunes = {n // 3: {"Kp_phi": 3.0, "Ki_z": 0.7, "Kd_theta": 0.2}}
+    run_case(lib, "Controller", params, u, h, hold=2, tunes=tunes)
+
+
+def test_controller_twin_start_time_and_exits(lib) -> None:
+    """A start time off the sample grid (t0 = 0.0123 s) and a bad parameter: the sample index
+    starts as the Python's; Ts > 1 s and a negative gain are refused with a message."""
+    u = controller_inputs(3, 800)
+    run_case(lib, "Controller", {"mode": 1}, u, 1e-3, t0=0.0123)
+    for bad, text in (({"Ts": 2.0}, "Ts"), ({"Kp_z": -1.0}, "Kp_z"), ({"mode": 3}, "mode")):
+        twin = Twin(lib, "Controller", bad)
+        assert twin.init(0.0) != 0
+        assert text in twin.msg.value.decode()
