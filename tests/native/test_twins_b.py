@@ -37,7 +37,7 @@ from quadsim.components.catalogue import CATALOGUE, model_class
 from quadsim.components.noise import NoiseGenerator
 from quadsim.fmus.native import NATIVE_SRC, variables, write_headers
 
-TWINS = ("Controller",)
+TWINS = ("Sensor", "Controller")
 
 
 # ---- building and loading ----------------------------------------------------------------
@@ -314,5 +314,71 @@ def test_controller_twin_start_time_and_exits(lib) -> None:
     run_case(lib, "Controller", {"mode": 1}, u, 1e-3, t0=0.0123)
     for bad, text in (({"Ts": 2.0}, "Ts"), ({"Kp_z": -1.0}, "Kp_z"), ({"mode": 3}, "mode")):
         twin = Twin(lib, "Controller", bad)
+        assert twin.init(0.0) != 0
+        assert text in twin.msg.value.decode()
+
+
+# ---- sensor --------------------------------------------------------------------------------
+def sensor_inputs(seed: int, n: int) -> np.ndarray:
+    """Accelerations around (0, 0, g), rates drifting by several rad/s (the IMU's phi and theta
+    wrap, psi does not), plant angles beyond +-pi."""
+    return random_inputs(seed, n, [
+        (0.0, 0.2, 1.0), (0.0, 0.2, 1.0), (9.81, 0.2, 1.0),
+        (4.0, 0.1, 0.5), (-3.0, 0.1, 0.5), (2.0, 0.1, 0.5),
+        (0.0, 0.2, 0.3), (1.0, 0.2, 0.3), (-2.0, 0.2, 0.3)])
+
+
+SENSOR_CASES = [
+    {},
+    {"noise": True},
+    {"noise": True, "lag": True, "seed": 17},
+    {"noise": True, "noise_period": 2.5e-3, "noise_variance": 0.04},
+    {"noise": True, "noise_period": 4e-4, "lag": True, "lag_pole": 1000.0},
+    {"lag": True, "subtract": True, "X_dot_dot_bias": 0.1, "Y_dot_dot_bias": -0.2,
+     "Z_dot_dot_bias": 10.8, "Phi_dot_bias": 0.6, "Theta_dot_bias": 0.59,
+     "Psi_dot_bias": 0.61, "Accel_bias": 1.0, "Gyro_bias": 0.6},
+    {"subtract": True, "fix_gravity": True, "noise": True, "Z_dot_dot_bias": 1.0},
+    {"z_pass_through": False, "angles_from_plant": True, "noise": True},
+    {"cf_specific_force": True, "g": 9.7, "cf_T": 0.5},
+    {"angles_from_plant": True, "cf_specific_force": True, "lag": True},
+]
+ROTATIONS = [1, 2, 3]
+
+
+def sensor_tol(rotation: int):
+    """Exact for W-1; W-2 and W-3 (numpy products, module docstring): 1e-12 relative to
+    max(1, |value|), the measured largest difference over these runs being about 1e-14 (a
+    few ulp per rotation, carried by the integrals; nothing amplifies it: the filter and the
+    lags are stable, the position integrals accumulate it linearly over 2 s)."""
+    if rotation == 1:
+        return None
+    return lambda name: 1e-12
+
+
+@pytest.mark.parametrize("rotation", ROTATIONS)
+@pytest.mark.parametrize("params", SENSOR_CASES, ids=lambda p: repr(p))
+def test_sensor_twin(lib, params: dict, rotation: int) -> None:
+    """Every output, state and discrete state (held noise samples included) each step over
+    2 s of random inputs at h = 1 ms and h = 0.7 ms (noise instants inside the steps)."""
+    p = {**params, "rotation": rotation}
+    for h in (1e-3, 7e-4):
+        n = int(round(2.0 / h))
+        worst = run_case(lib, "Sensor", p, sensor_inputs(5 + rotation, n), h, hold=3,
+                         scale_tol=sensor_tol(rotation))
+        if rotation != 1:
+            MEASURED.setdefault(("Sensor", rotation), []).append(worst)
+
+
+MEASURED: dict = {}
+
+
+def test_sensor_twin_start_time_and_errors(lib) -> None:
+    """A start time off the noise grid gives the Python's sample index and draws; a negative
+    seed and an unknown rotation are refused with a message."""
+    run_case(lib, "Sensor", {"noise": True, "lag": True}, sensor_inputs(1, 500), 1e-3,
+             t0=0.0104)
+    for bad, text in (({"seed": -1}, "seed"), ({"rotation": 4}, "rotation"),
+                      ({"lag_pole": 0.0}, "lag_pole")):
+        twin = Twin(lib, "Sensor", bad)
         assert twin.init(0.0) != 0
         assert text in twin.msg.value.decode()
