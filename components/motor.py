@@ -66,6 +66,7 @@ import scipy.linalg
 
 from . import parameters as P
 from .base import Model, Port
+from .expm import expm
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices",
@@ -178,12 +179,18 @@ def lti_matrices(p: MotorParams, regime: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _discretise(A: np.ndarray, B: np.ndarray, h: float) -> tuple[tuple, tuple]:
-    """``Phi = expm(A h)`` and ``Gamma = int_0^h expm(A s) ds B`` as row-major float tuples."""
+    """``Phi = expm(A h)`` and ``Gamma = int_0^h expm(A s) ds B`` as row-major float tuples.
+
+    The exponential is :func:`quadsim.components.expm.expm` (scaling and squaring Pade in
+    plain float arithmetic), which the C twin reproduces bit for bit; it agrees with
+    ``scipy.linalg.expm`` to 2e-14 relative per entry and is the more accurate of the two on
+    these matrices (the expm module's docstring)."""
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
     M[:n, n:] = B
-    E = scipy.linalg.expm(M * h)
+    k = n + m
+    E = np.array(expm(k, (M * h).ravel().tolist())).reshape(k, k)
     return (tuple(float(v) for v in E[:n, :n].ravel()),
             tuple(float(v) for v in E[:n, n:].ravel()))
 
@@ -516,6 +523,9 @@ class Motor(Model):
         return x
 
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
-        """(omega, current, voltage) at the current state and inputs."""
+        """(omega, current, voltage) at the current state and inputs (with the present
+        parameters: a gain retuned since the last step counts at once)."""
+        if self._c_p is not self.p:
+            self._constants(self.p)
         v, i_out = self._drive(x[0], x[1], x[2], u)
         return (x[1], i_out, v)

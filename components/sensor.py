@@ -128,14 +128,31 @@ def world_to_body(rotation: int, phi: float, theta: float, psi: float,
         return float(a[0]), float(a[1]), float(a[2])
     if rotation == 1:
         return world_to_body_zyx(phi, theta, psi, a)
-    v: npt.NDArray[np.float64] = np.array(a, dtype=float)
-    if rotation == 2:
-        r = (Rx(phi) @ Ry(theta) @ Rz(psi)).T @ v
-    elif rotation == 3:
-        r = Rx(phi) @ Ry(theta) @ Rz(psi) @ v
-    else:
+    if rotation not in (2, 3):
         raise ValueError(f"world_to_body: unknown rotation {rotation!r}; expected {ROTATIONS}")
-    return float(r[0]), float(r[1]), float(r[2])
+    M = _rx_ry_rz(phi, theta, psi)
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    if rotation == 2:  # (Rx Ry Rz)^T a
+        return (M[0][0] * a0 + M[1][0] * a1 + M[2][0] * a2,
+                M[0][1] * a0 + M[1][1] * a1 + M[2][1] * a2,
+                M[0][2] * a0 + M[1][2] * a1 + M[2][2] * a2)
+    return (M[0][0] * a0 + M[0][1] * a1 + M[0][2] * a2,   # Rx Ry Rz a
+            M[1][0] * a0 + M[1][1] * a1 + M[1][2] * a2,
+            M[2][0] * a0 + M[2][1] * a1 + M[2][2] * a2)
+
+
+def _rx_ry_rz(phi: float, theta: float, psi: float) -> list[list[float]]:
+    """``Rx(phi) @ Ry(theta) @ Rz(psi)`` (frames.Rx, Ry, Rz) as plain float sums,
+    ``(Rx Ry) Rz`` with each entry summed over k = 0, 1, 2 in order. Written out rather than
+    left to numpy, whose matrix product (BLAS) has its own summation order and fused
+    multiply-adds: this way the C twin (components/native/sensor.c) computes the same bits."""
+    X = Rx(phi).tolist()
+    Y = Ry(theta).tolist()
+    Z = Rz(psi).tolist()
+    XY = [[X[i][0] * Y[0][j] + X[i][1] * Y[1][j] + X[i][2] * Y[2][j] for j in range(3)]
+          for i in range(3)]
+    return [[XY[i][0] * Z[0][j] + XY[i][1] * Z[1][j] + XY[i][2] * Z[2][j] for j in range(3)]
+            for i in range(3)]
 
 
 @dataclass(frozen=True)

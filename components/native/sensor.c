@@ -4,11 +4,7 @@
  * switches, quirks and floating-point operations in the same order. The noise comes from the
  * project's generator (qs_noise.h, the twin of components/noise.py), one stream per channel
  * seeded with seed_j + seed (seed_j = 1..6), so the same seed gives the same samples.
- *
- * Bit-equal to the Python except the rotations W-2 and W-3 at non-zero angles: the Python forms
- * them with numpy matrix products (BLAS, whose summation order and fused multiply-adds are its
- * own), the C with plain sums; the difference is a few ulp of the rotated vector
- * (tests/native/test_twins_b.py measures it). */
+ * Bit-equal to the Python in every variant (tests/native/test_twins_b.py). */
 #include "qs_model.h"
 #include "qs_noise.h"
 #include "qs_twin.h"
@@ -74,7 +70,7 @@ static void world_to_body(int rotation, double phi, double theta, double psi, co
         return;
     }
     {
-        /* M = Rx(phi) Ry(theta) Rz(psi) (frames.Rx, Ry, Rz); W-2: M^T a, W-3: M a */
+        /* M = (Rx(phi) Ry(theta)) Rz(psi) as sensor._rx_ry_rz sums it; W-2: M^T a, W-3: M a */
         const double c1 = cos(phi), s1 = sin(phi);
         const double c2 = cos(theta), s2 = sin(theta);
         const double c3 = cos(psi), s3 = sin(psi);

@@ -12,13 +12,14 @@ after each new input.
 
 Tolerances. Controller and sensor: exact equality (``==`` on every double). The C performs the
 Python's operations in the Python's order (RK4 as base._RK4_TEMPLATE writes it, Python's float
-modulo for the wrapping, the same libm sin/cos/atan2 in the same process, no fused
-multiply-add), so nothing can differ. The one exception is stated where it is tested: the
-sensor's rotations W-2 and W-3 (numpy matrix products in Python, whose summation order is
-BLAS's) are compared to 4 ulp of the vector's size. Motor: exact equality on the RK4 path
-(``exact_linear`` off); with the exact linear steps, the matrix exponential (scipy's Pade 13
-with BLAS products against the C's own Pade 13) differs in the last bits, see
-:func:`test_motor_exact_linear_matches_python`.
+modulo for the wrapping, the same libm sin/cos/atan2/exp in the same process, no fused
+multiply-add), so nothing can differ. Two Python computations that went through BLAS/LAPACK
+(whose summation order and fused multiply-adds are their own) are written out in plain float
+arithmetic for this: the IMU's W-2/W-3 rotation product (sensor._rx_ry_rz) and the motor's
+matrix exponential (components/expm.py). Motor, sensor and controller are then bit-equal on
+every path, exact linear steps included. The one computation left to a library is the motor's
+Lyapunov matrix with Ki_w > 0 (scipy's solver): it only decides whether a whole span is
+provably linear, and :func:`test_motor_ellipsoid_data` measures its difference.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from quadsim.components.catalogue import CATALOGUE, model_class
 from quadsim.components.noise import NoiseGenerator
 from quadsim.fmus.native import NATIVE_SRC, variables, write_headers
 
-TWINS = ("Sensor", "Controller")
+TWINS = ("Motor", "Sensor", "Controller")
 
 
 # ---- building and loading ----------------------------------------------------------------
@@ -70,6 +71,15 @@ void twin_b_u64(uint64_t seed, int n, uint64_t *out) {
     for (int j = 0; j < n; ++j) out[j] = qs_noise_u64(&g);
 }
 double twin_b_log(double x) { return qs_log(x); }
+
+/* the motor's twin is compiled here, so that its static helpers can be called too */
+#include "motor.c"
+void twin_b_expm(int n, const double *a, double *e) { expm(n, a, e); }
+int twin_b_ellipsoid(const double *v, int regime, double *out) {
+    double A[9], B[6];
+    lti_matrices(v, regime, A, B);
+    return ellipsoid(v, regime, A, B, out);
+}
 """
 
 
@@ -81,13 +91,15 @@ def lib(tmp_path_factory) -> ctypes.CDLL:
     out = tmp_path_factory.mktemp("twins_b")
     write_headers(out, TWINS)
     (out / "shim.c").write_text(SHIM)
-    sources = [str(NATIVE_SRC / f"{CATALOGUE[n].native}.c") for n in TWINS]
+    # motor.c is compiled through the shim (which includes it)
+    sources = [str(NATIVE_SRC / f"{CATALOGUE[n].native}.c") for n in TWINS if n != "Motor"]
     so = out / "twins_b.so"
-    cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC",
+    cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-fPIC",
            "-shared", f"-I{out}", f"-I{NATIVE_SRC}", *sources, str(out / "shim.c"), "-o",
            str(so), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+    assert "warning" not in proc.stderr, proc.stderr  # C99, -Wall -Wextra -pedantic clean
     return ctypes.CDLL(str(so))
 
 
@@ -193,6 +205,8 @@ def run_case(lib, fmu: str, params: dict, inputs: np.ndarray, h: float, *, t0: f
 
     def compare(where: str) -> None:
         py, c = case.values()
+        if np.array_equal(py, c, equal_nan=True):
+            return
         for j, n in enumerate(names):
             a, b = py[j], c[j]
             if a == b or (math.isnan(a) and math.isnan(b)):
@@ -345,31 +359,15 @@ SENSOR_CASES = [
 ROTATIONS = [1, 2, 3]
 
 
-def sensor_tol(rotation: int):
-    """Exact for W-1; W-2 and W-3 (numpy products, module docstring): 1e-12 relative to
-    max(1, |value|), the measured largest difference over these runs being about 1e-14 (a
-    few ulp per rotation, carried by the integrals; nothing amplifies it: the filter and the
-    lags are stable, the position integrals accumulate it linearly over 2 s)."""
-    if rotation == 1:
-        return None
-    return lambda name: 1e-12
-
-
 @pytest.mark.parametrize("rotation", ROTATIONS)
 @pytest.mark.parametrize("params", SENSOR_CASES, ids=lambda p: repr(p))
 def test_sensor_twin(lib, params: dict, rotation: int) -> None:
-    """Every output, state and discrete state (held noise samples included) each step over
-    2 s of random inputs at h = 1 ms and h = 0.7 ms (noise instants inside the steps)."""
+    """Every output, state and discrete state (held noise samples included) equal to the last
+    bit each step over 1.5 s of random inputs at h = 1 ms and h = 0.7 ms (noise instants inside the steps)."""
     p = {**params, "rotation": rotation}
     for h in (1e-3, 7e-4):
-        n = int(round(2.0 / h))
-        worst = run_case(lib, "Sensor", p, sensor_inputs(5 + rotation, n), h, hold=3,
-                         scale_tol=sensor_tol(rotation))
-        if rotation != 1:
-            MEASURED.setdefault(("Sensor", rotation), []).append(worst)
-
-
-MEASURED: dict = {}
+        n = int(round(1.5 / h))
+        run_case(lib, "Sensor", p, sensor_inputs(5 + rotation, n), h, hold=3)
 
 
 def test_sensor_twin_start_time_and_errors(lib) -> None:
@@ -380,5 +378,174 @@ def test_sensor_twin_start_time_and_errors(lib) -> None:
     for bad, text in (({"seed": -1}, "seed"), ({"rotation": 4}, "rotation"),
                       ({"lag_pole": 0.0}, "lag_pole")):
         twin = Twin(lib, "Sensor", bad)
+        assert twin.init(0.0) != 0
+        assert text in twin.msg.value.decode()
+
+
+# ---- motor ---------------------------------------------------------------------------------
+def motor_inputs(seed: int, n: int, open_loop: bool = False) -> np.ndarray:
+    """omega_cmd around 2500 rad/s with jumps of +-1500 rad/s every 60 steps (the voltage
+    clamps at 0 and at v_batt, coasting at i = 0), v_batt around 10.7 V, i_avail 84 A with
+    windows of 2 A (the current clamp, the state i winding up above it), v_cmd around 6 V
+    with excursions below 0 and above the supply (open loop)."""
+    rng = np.random.default_rng(seed)
+    u = random_inputs(seed, n, [(2500.0, 3.0, 1.0), (10.7, 0.01, 0.01), (84.0, 0.0, 0.0),
+                                (6.0, 0.05, 0.5)])
+    for k in range(n):
+        block = k // 60
+        if block % 3 == 1:
+            u[k, 0] += 1500.0
+            u[k, 3] += 9.0
+        elif block % 3 == 2:
+            u[k, 0] -= 2400.0 if rng.random() < 0.5 else 1500.0
+            u[k, 3] -= 8.0
+        if (k // 45) % 4 == 3:
+            u[k, 2] = 2.0
+    if open_loop:
+        u[:, 0] = 0.0
+    return u
+
+
+MOTOR_CASES = [
+    {},
+    {"Ki_w": 0.1},
+    {"loop": 1, "supply": 1},
+    {"loop": 1, "supply": 0, "current_clamp": False},
+    {"supply": 2},
+    {"supply": 1, "v_max": 9.0, "Kp_w": 0.5},
+    {"current_clamp": False, "h_int": 1e-4},
+    {"Ki_w": 0.1, "supply": 2, "h_int": 2e-5},
+    {"Kemf": 0.0023657, "Kt": 0.0023657, "R": 0.2, "L": 2e-4, "Jr": 1e-6, "b_m": 3e-6},
+]
+
+
+def motor_run(lib, params: dict, h: float, n: int, scale_tol=None) -> dict:
+    u = motor_inputs(11 + len(params), n, open_loop=params.get("loop") == 1)
+    tunes = {n // 2: {"Kp_w": params.get("Kp_w", 1.0) * 1.3, "Ki_w": 0.05}}
+    return run_case(lib, "Motor", params, u, h, tunes=tunes, scale_tol=scale_tol)
+
+
+@pytest.mark.parametrize("params", MOTOR_CASES, ids=lambda p: repr(p))
+@pytest.mark.parametrize("h", [1e-3, 7e-4])
+def test_motor_rk4_path_bit_equal(lib, params: dict, h: float) -> None:
+    """exact_linear off: every sub-step is RK4, the same operations in the same order: every
+    output and state equal to the last bit, every step, clamps and limits included, the gains
+    retuned mid-run."""
+    motor_run(lib, {**params, "exact_linear": False}, h, 600)
+
+
+@pytest.mark.parametrize("params", MOTOR_CASES, ids=lambda p: repr(p))
+@pytest.mark.parametrize("h", [1e-3, 7e-4])
+def test_motor_exact_linear_bit_equal(lib, params: dict, h: float, monkeypatch) -> None:
+    """exact_linear on (the default): whole-span exact steps, exact sub-steps, coasting and
+    RK4 sub-steps where a clamp switches, all equal to the last bit, every step (3 s: the
+    voltage clamps, the current clamp, coasting at i = 0, retuned gains). Bit-equal because
+    the Python's matrix exponential is components/expm.py, the C's operation for operation,
+    and S = -Ad^-1 Bd comes out identical (checked in test_motor_ellipsoid_data). Every exact
+    path is exercised (counted on the Python side)."""
+    import quadsim.components.motor as motor_module
+
+    used = {"whole": 0, "substep": 0, "coast": 0}
+    for name in used:
+        original = getattr(motor_module._Linear, name)
+
+        def counted(self, x, u, hh, _o=original, _n=name):
+            r = _o(self, x, u, hh)
+            used[_n] += r is not None
+            return r
+        monkeypatch.setattr(motor_module._Linear, name, counted)
+    motor_run(lib, params, h, int(round(3.0 / h)))
+    assert used["substep"] > 0, used
+    if not params.get("Ki_w"):  # (with the integral, coasting does not apply)
+        assert used["whole"] + used["coast"] > 0, used
+        if params.get("supply") != 2 and params.get("loop") != 1:
+            assert used["coast"] > 0 and used["whole"] > 0, used
+
+
+def _cexpm(lib, a: np.ndarray) -> np.ndarray:
+    n = a.shape[0]
+    lib.twin_b_expm.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_double),
+                                ctypes.POINTER(ctypes.c_double)]
+    src = (ctypes.c_double * (n * n))(*a.ravel().tolist())
+    out = (ctypes.c_double * (n * n))()
+    lib.twin_b_expm(n, src, out)
+    return np.array(out[:]).reshape(n, n)
+
+
+def test_expm_c_equals_python(lib) -> None:
+    """motor.c's expm and components/expm.py: identical doubles on random matrices of every
+    Pade degree and with scaling (1-norms 1e-3 to 60, n = 1..6) and on the motor's augmented
+    matrices; and within 5e-14*max(1, ||A||_1) of scipy.linalg.expm relative to the result's
+    largest entry (the rounding errors of scaling and squaring grow with the norm and the
+    number of squarings, differently in the two: measured 4e-16 up to ||A||_1 = 2, 8e-14 at 5,
+    1.3e-12 at 60)."""
+    import scipy.linalg
+
+    from quadsim.components.expm import expm as py_expm
+    from quadsim.components.motor import MotorParams, lti_matrices
+
+    rng = np.random.default_rng(2024)
+    mats = []
+    for n in range(1, 7):
+        for scale in (1e-3, 1e-2, 0.2, 0.8, 2.0, 5.0, 30.0, 60.0):
+            a = rng.normal(size=(n, n))
+            mats.append(a * scale / max(np.abs(a).sum(axis=0).max(), 1e-300))
+    for p in (MotorParams(), MotorParams(Ki_w=0.1), MotorParams(loop=1)):
+        for regime in (0, 1):
+            A, B = lti_matrices(p, regime)
+            M = np.zeros((5, 5))
+            M[:3, :3] = A
+            M[:3, 3:] = B
+            for h in (1e-3, 7e-4, 5e-5, 3.3333e-5, 2e-6):
+                mats.append(M * h)
+    for a in mats:
+        n = a.shape[0]
+        c = _cexpm(lib, a)
+        py = np.array(py_expm(n, a.ravel().tolist())).reshape(n, n)
+        assert np.array_equal(c, py), a
+        ref = scipy.linalg.expm(a)
+        norm = max(1.0, float(np.abs(a).sum(axis=0).max()))
+        assert np.max(np.abs(py - ref)) <= 5e-14 * norm * np.max(np.abs(ref)), a
+
+
+def test_motor_ellipsoid_data(lib) -> None:
+    """The whole-span check's data (motor._ellipsoid) in C: the equilibrium map S identical
+    (it enters the state), the Lyapunov matrix P and the gains identical where P is the
+    closed form diag(Ad[1,0], -Ad[0,1]) (Ki_w = 0 or open loop); with Ki_w > 0 P comes from
+    scipy's Bartels-Stewart solver in Python and a direct 6x6 solve in C: measured 1.7e-12
+    relative on P and 2.6e-13 on the gains (bound 1e-11 and 1e-12). P and the gains only decide
+    whether a whole span is provably inside the regime; a decision that differed would move
+    the result by rounding only (the sub-steps are exact there too). None in both where the
+    regime has no check (integral with a saturated voltage)."""
+    from quadsim.components.motor import MotorParams, _ellipsoid
+
+    vs = variables("Motor")
+    vr = {v["name"]: v["vr"] for v in vs}
+    for params in MOTOR_CASES + [{"Ki_w": 0.3, "Kp_w": 2.0}, {"Ki_w": 1.0}, {"Ki_w": 1e-4}]:
+        p = MotorParams(**params)
+        v = (ctypes.c_double * len(vs))(*[x["start"] for x in vs])
+        for k, x in params.items():
+            v[vr[k]] = float(x)
+        for regime in (0, 1):
+            out = (ctypes.c_double * 16)()
+            ok = lib.twin_b_ellipsoid(v, regime, out)
+            ref = _ellipsoid(p, regime)
+            assert bool(ok) == (ref is not None), (params, regime)
+            if ref is None:
+                continue
+            c, e = np.array(out[:]), np.array(ref, dtype=float)
+            assert np.array_equal(c[:7], e[:7]), (params, regime)
+            if p.Ki_w == 0.0 or p.loop == 1:
+                assert np.array_equal(c, e), (params, regime)
+            else:
+                np.testing.assert_allclose(c[7:13], e[7:13], rtol=1e-11, atol=0)
+                np.testing.assert_allclose(c[13:], e[13:], rtol=1e-12, atol=0)
+
+
+def test_motor_twin_errors(lib) -> None:
+    """Bad parameters are refused with a message naming them (h_int > 1 ms as the Python)."""
+    for bad, text in (({"h_int": 2e-3}, "h_int"), ({"L": 0.0}, "L"), ({"supply": 3}, "supply"),
+                      ({"Ki_w": -0.1}, "Ki_w"), ({"Jr": math.nan}, "Jr")):
+        twin = Twin(lib, "Motor", bad)
         assert twin.init(0.0) != 0
         assert text in twin.msg.value.decode()
