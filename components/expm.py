@@ -20,9 +20,9 @@ the motor's matrices (h = 2e-6 to 1e-3 s), against an exact rational evaluation:
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
-__all__ = ["expm", "lu_solve", "THETA", "PADE"]
+__all__ = ["PADE", "THETA", "expm", "lu_solve"]
 
 #: theta_m of Higham (2005), Table 2.3: the largest 1-norm for which r_m is accurate to
 #: double precision

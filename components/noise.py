@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["MASK64", "BLOCK", "splitmix64_seed", "qs_log", "NoiseGenerator"]
+__all__ = ["BLOCK", "MASK64", "NoiseGenerator", "qs_log", "splitmix64_seed"]
 
 MASK64 = 0xFFFFFFFFFFFFFFFF
 GOLDEN = 0x9E3779B97F4A7C15       # SplitMix64 increment
@@ -97,13 +97,13 @@ class NoiseGenerator:
         any integer (taken mod 2^64)
     """
 
-    __slots__ = ("s0", "s1", "s2", "s3", "_buf")
+    __slots__ = ("_buf", "s0", "s1", "s2", "s3")
 
     def __init__(self, seed: int) -> None:
         self.s0, self.s1, self.s2, self.s3 = splitmix64_seed(seed)
         self._buf: list[float] = []  # normals drawn ahead, next one last
 
-    def __deepcopy__(self, memo: dict) -> "NoiseGenerator":
+    def __deepcopy__(self, memo: dict) -> NoiseGenerator:
         g = NoiseGenerator.__new__(NoiseGenerator)
         g.s0, g.s1, g.s2, g.s3 = self.s0, self.s1, self.s2, self.s3
         g._buf = list(self._buf)

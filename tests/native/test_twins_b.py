@@ -29,7 +29,6 @@ import dataclasses
 import math
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,7 +96,7 @@ def lib(tmp_path_factory) -> ctypes.CDLL:
     cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-fPIC",
            "-shared", f"-I{out}", f"-I{NATIVE_SRC}", *sources, str(out / "shim.c"), "-o",
            str(so), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "warning" not in proc.stderr, proc.stderr  # C99, -Wall -Wextra -pedantic clean
     return ctypes.CDLL(str(so))
