@@ -20,8 +20,9 @@ where the bracketed terms apply with ``subtract`` (the un-biased model of 4.5). 
 ``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity
 otherwise (the closed loop comments it through). ``n_j`` is Gaussian noise with variance
 ``noise_variance``, drawn every ``noise_period`` and held (spec 1.3 Random Number) with ``noise``,
-0 otherwise. Channel j's generator is ``numpy.random.default_rng(seed_j + seed)`` with the spec's
-seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6.
+0 otherwise. Channel j's generator is the project's :class:`~.noise.NoiseGenerator` seeded with
+``seed_j + seed`` (the spec's seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6),
+defined operation by operation in :mod:`.noise` so that the C twin draws the same numbers.
 
 Sample-and-hold timing. ``update`` runs at the start of each interval (base.Model.step): at
 ``t_k = k*noise_period`` it makes sample k the held value for [t_k, t_k+1) and draws sample k+1
@@ -69,6 +70,7 @@ import numpy.typing as npt
 from . import parameters as P
 from .base import Model, Port
 from .frames import Rx, Ry, Rz, world_to_body_zyx, wrap
+from .noise import NoiseGenerator
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_procedure",
@@ -137,14 +139,31 @@ def world_to_body(rotation: int, phi: float, theta: float, psi: float,
         return float(a[0]), float(a[1]), float(a[2])
     if rotation == 1:
         return world_to_body_zyx(phi, theta, psi, a)
-    v: npt.NDArray[np.float64] = np.array(a, dtype=float)
-    if rotation == 2:
-        r = (Rx(phi) @ Ry(theta) @ Rz(psi)).T @ v
-    elif rotation == 3:
-        r = Rx(phi) @ Ry(theta) @ Rz(psi) @ v
-    else:
+    if rotation not in (2, 3):
         raise ValueError(f"world_to_body: unknown rotation {rotation!r}; expected {ROTATIONS}")
-    return float(r[0]), float(r[1]), float(r[2])
+    M = _rx_ry_rz(phi, theta, psi)
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    if rotation == 2:  # (Rx Ry Rz)^T a
+        return (M[0][0] * a0 + M[1][0] * a1 + M[2][0] * a2,
+                M[0][1] * a0 + M[1][1] * a1 + M[2][1] * a2,
+                M[0][2] * a0 + M[1][2] * a1 + M[2][2] * a2)
+    return (M[0][0] * a0 + M[0][1] * a1 + M[0][2] * a2,   # Rx Ry Rz a
+            M[1][0] * a0 + M[1][1] * a1 + M[1][2] * a2,
+            M[2][0] * a0 + M[2][1] * a1 + M[2][2] * a2)
+
+
+def _rx_ry_rz(phi: float, theta: float, psi: float) -> list[list[float]]:
+    """``Rx(phi) @ Ry(theta) @ Rz(psi)`` (frames.Rx, Ry, Rz) as plain float sums,
+    ``(Rx Ry) Rz`` with each entry summed over k = 0, 1, 2 in order. Written out rather than
+    left to numpy, whose matrix product (BLAS) has its own summation order and fused
+    multiply-adds: this way the C twin (components/native/sensor.c) computes the same bits."""
+    X = Rx(phi).tolist()
+    Y = Ry(theta).tolist()
+    Z = Rz(psi).tolist()
+    XY = [[X[i][0] * Y[0][j] + X[i][1] * Y[1][j] + X[i][2] * Y[2][j] for j in range(3)]
+          for i in range(3)]
+    return [[XY[i][0] * Z[0][j] + XY[i][1] * Z[1][j] + XY[i][2] * Z[2][j] for j in range(3)]
+            for i in range(3)]
 
 
 # ---- channel faults (module docstring) ---------------------------------------------------------
@@ -327,7 +346,7 @@ class Sensor(Model):
         """Initial state; new generators (seed_j + seed) and the first noise sample drawn."""
         super().reset(t0)
         p = self.p
-        self.rngs = [np.random.default_rng(s + int(p.seed)) for s in CHANNEL_SEEDS]
+        self.rngs = [NoiseGenerator(s + int(p.seed)) for s in CHANNEL_SEEDS]
         self.d[D_K] = float(self._next_sample - 1)
         if p.noise:
             self.d[D_NEXT:D_NEXT + 6] = self._draw()
@@ -335,7 +354,7 @@ class Sensor(Model):
     def _draw(self) -> list[float]:
         """One noise sample per channel, N(0, noise_variance)."""
         sigma = math.sqrt(self.p.noise_variance)
-        return [sigma * float(rng.standard_normal()) for rng in self.rngs]
+        return [sigma * rng.normal() for rng in self.rngs]
 
     # ---- the channels (written once) -----------------------------------------------------
     def _channels(self, x: Sequence[float], noise: Sequence[float], u: Sequence[float]
