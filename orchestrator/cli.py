@@ -126,7 +126,9 @@ class Progress:
 def add_build_arguments(parser: argparse.ArgumentParser) -> None:
     """``quadsim build [--out DIR]``."""
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="output folder (default: fmus/)")
+                        help="output folder (default: fmus/, with --native fmus/native/)")
+    parser.add_argument("--native", action="store_true",
+                        help="build the native (C) FMUs with the system's C compiler")
     parser.set_defaults(execute=run_build)
 
 
@@ -134,7 +136,9 @@ def run_build(args: argparse.Namespace) -> int:
     from quadsim.fmus.build import FMU_DIR, build_all
 
     out = args.out if args.out is not None else FMU_DIR
-    for path in build_all(out):
+    if args.native:
+        from quadsim.fmus.native import NATIVE_DIR, build_native
+    for path in (build_native(args.out or NATIVE_DIR) if args.native else build_all(out)):
         logger.info("built %s", path)
     return EXIT_OK
 
