@@ -1,0 +1,206 @@
+/* battery.c: C twin of quadsim.components.battery: coulomb counter with burst-current limit and
+ * the Shepherd/Tremblay generic lithium-ion voltage (N. Ferry, RIT MSc thesis 2017, the
+ * battery subsystem; O. Tremblay and L.-A. Dessaint, 2009). C99, libm only; the qs_model
+ * contract of qs_model.h.
+ *
+ * The same arithmetic as components/battery.py, operation for operation and in the same order,
+ * so that with the same inputs the states and outputs are bit-equal:
+ *
+ * Counter, sampled every counter_period at t_k = k*counter_period (integer k, Model.step):
+ *   S_k = S_{k-1} + (current_1 + current_2 + current_3 + current_4), n_k = n_{k-1} + 1;
+ *   Cap = Amps*3600/counter_period; i_avail = min(max(Cap - S_{k-1}, 0), PD*Amps) (the loop is
+ *   broken with the previous total); remaining = (Cap - S_k)*counter_period, before the clamp.
+ * Voltage: V = E0 - R_b*i_s, and with K != 0 the polarisation terms
+ *   - (K*Q/(Q - it) or, charging (i* < 0), K*Q/(it + 0.1*Q))*i* - K*Q/(Q - it)*it (it capped at
+ *   Q*(1 - 1e-9)), with A != 0 + A*exp(-B*it); A = E_full - E_exp, B = 3/Q_exp,
+ *   K = (E_full - E_nom + A*(exp(-B*Q_nom) - 1))*(Q - Q_nom)/Q_nom, E0 = E_full + K + R_b*i_nom - A.
+ * i_s: the running mean S_k/n_k with running_mean (the present total before the first sample),
+ *   else the present total current.
+ * States: it' = i_s/3600 (A.h, limited to [0, Q]: not integrated outward on a limit, clamped
+ *   after every RK4 sub-step), i*' = (i_s - i*)/response_time; it(t0) = (1 - soc0)*Q, i*(t0) = 0.
+ * soc = min(max(1 - it/Q, 0), 1).
+ *
+ * Parameter checks: the generic ones (positive, nonnegative, finite) run in the wrapper;
+ * initialize() adds the model's own: soc0 in [0, 1] (Battery.validate_params).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "qs_base.h"
+#include "qs_model.h"
+#include "battery_vr.h"
+
+#ifdef __clang__
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+#define SECONDS_PER_HOUR 3600.0
+#define CHARGE_BRANCH_FRACTION 0.1
+#define B_ZONE_FACTOR 3.0
+#define IT_GUARD 1e-9
+#define MAX_SUBSTEP 1e-3
+#define N_STATES 2
+
+/* the states and the discrete states are consecutive variables (it, i_star; S, S_prev, n) */
+typedef char battery_states_consecutive[(BATTERY_i_star == BATTERY_it + 1 &&
+                                         BATTERY_S_prev == BATTERY_S + 1 &&
+                                         BATTERY_n_samples == BATTERY_S + 2) ? 1 : -1];
+
+typedef struct battery_extra {
+    double E0, K, A, B, Q, R_b, cap, i_max, period, response_time;
+    int running_mean;
+    int64_t next_sample; /* index k of the next sample instant k*period (Model._next_sample) */
+} battery_extra;
+
+typedef struct battery_ctx {
+    const battery_extra *c;
+    double *v;
+} battery_ctx;
+
+static double total_current(const double *v)
+{
+    return v[BATTERY_current_1] + v[BATTERY_current_2] + v[BATTERY_current_3] +
+           v[BATTERY_current_4];
+}
+
+/* Battery._mean_current: S_k/(k + 1), the present current before the first sample */
+static double mean_current(const double *v, double i_total)
+{
+    return v[BATTERY_n_samples] > 0.0 ? v[BATTERY_S] / v[BATTERY_n_samples] : i_total;
+}
+
+/* battery.terminal_voltage */
+static double terminal_voltage(const battery_extra *c, double it, double i_star, double i)
+{
+    double v = c->E0 - c->R_b * i;
+    if (c->K != 0.0) {
+        double itc = qs_pymin(it, c->Q * (1.0 - IT_GUARD));
+        double k_dis = c->K * c->Q / (c->Q - itc);
+        double pol = i_star >= 0.0 ? k_dis : c->K * c->Q / (itc + CHARGE_BRANCH_FRACTION * c->Q);
+        v -= pol * i_star + k_dis * itc;
+    }
+    if (c->A != 0.0)
+        v += c->A * exp(-c->B * it);
+    return v;
+}
+
+/* Battery.derivatives */
+static void battery_deriv(void *ctx, double t, const double *x, double *dx)
+{
+    const battery_ctx *bc = (const battery_ctx *)ctx;
+    const battery_extra *c = bc->c;
+    double i_total = total_current(bc->v);
+    double i_s = c->running_mean ? mean_current(bc->v, i_total) : i_total;
+    double dit = i_s / SECONDS_PER_HOUR;
+    double it = x[0];
+    (void)t;
+    if ((it >= c->Q && dit > 0.0) || (it <= 0.0 && dit < 0.0))
+        dit = 0.0;
+    dx[0] = dit;
+    dx[1] = (i_s - x[1]) / c->response_time;
+}
+
+/* Battery.constrain: it within [0, Q] */
+static void battery_constrain(void *ctx, double *x)
+{
+    const battery_extra *c = ((const battery_ctx *)ctx)->c;
+    x[0] = qs_pymin(qs_pymax(x[0], 0.0), c->Q);
+}
+
+static void battery_integrate(void *ctx, double t, double span)
+{
+    battery_ctx *bc = (battery_ctx *)ctx;
+    qs_integrate(N_STATES, battery_deriv, battery_constrain, ctx, t, bc->v + BATTERY_it, span,
+                 MAX_SUBSTEP);
+}
+
+/* Battery.update: the coulomb counter sample */
+static void battery_update(void *ctx, double ts)
+{
+    double *v = ((battery_ctx *)ctx)->v;
+    double i_k = total_current(v);
+    double S = v[BATTERY_S];
+    (void)ts;
+    v[BATTERY_S] = S + i_k;
+    v[BATTERY_S_prev] = S;
+    v[BATTERY_n_samples] = v[BATTERY_n_samples] + 1.0;
+}
+
+/* Battery.output */
+static void battery_outputs(double *v, void *extra, double t)
+{
+    const battery_extra *c = (const battery_extra *)extra;
+    double i_total = total_current(v);
+    double i_mean = mean_current(v, i_total);
+    double i_s = c->running_mean ? i_mean : i_total;
+    double it = v[BATTERY_it];
+    (void)t;
+    v[BATTERY_v_batt] = terminal_voltage(c, it, v[BATTERY_i_star], i_s);
+    v[BATTERY_i_avail] = qs_pymin(qs_pymax(c->cap - v[BATTERY_S_prev], 0.0), c->i_max);
+    v[BATTERY_soc] = qs_pymin(qs_pymax(1.0 - it / c->Q, 0.0), 1.0);
+    v[BATTERY_i_total] = i_total;
+    v[BATTERY_i_mean] = i_mean;
+    v[BATTERY_remaining] = (c->cap - v[BATTERY_S]) * c->period;
+}
+
+static int battery_initialize(double *v, void *extra, double t0, char *msg, size_t msg_len)
+{
+    battery_extra *c = (battery_extra *)extra;
+    double soc0 = v[BATTERY_soc0];
+    double E_full = v[BATTERY_E_full], Q = v[BATTERY_Q], Q_nom = v[BATTERY_Q_nom];
+    if (!(0.0 <= soc0 && soc0 <= 1.0)) {
+        char num[64];
+        qs_format_double(num, sizeof num, soc0);
+        snprintf(msg, msg_len, "parameter soc0 = %s must be in [0, 1]", num);
+        return 1;
+    }
+    /* battery.shepherd_parameters */
+    c->A = E_full - v[BATTERY_E_exp];
+    c->B = B_ZONE_FACTOR / v[BATTERY_Q_exp];
+    c->K = (E_full - v[BATTERY_E_nom] + c->A * (exp(-c->B * Q_nom) - 1.0)) * (Q - Q_nom) / Q_nom;
+    c->E0 = E_full + c->K + v[BATTERY_R_b] * v[BATTERY_i_nom] - c->A;
+    c->Q = Q;
+    c->R_b = v[BATTERY_R_b];
+    c->period = v[BATTERY_counter_period];
+    c->cap = v[BATTERY_Amps] * SECONDS_PER_HOUR / c->period; /* battery.capacity */
+    c->i_max = v[BATTERY_PD] * v[BATTERY_Amps];
+    c->response_time = v[BATTERY_response_time];
+    c->running_mean = v[BATTERY_running_mean] != 0.0;
+    c->next_sample = qs_ceil_index(t0, c->period); /* Model._first_sample_index */
+    v[BATTERY_it] = (1.0 - soc0) * Q;
+    v[BATTERY_i_star] = 0.0;
+    v[BATTERY_S] = 0.0;
+    v[BATTERY_S_prev] = 0.0;
+    v[BATTERY_n_samples] = 0.0;
+    battery_outputs(v, extra, t0);
+    return 0;
+}
+
+static int battery_step(double *v, void *extra, double t, double h, char *msg, size_t msg_len)
+{
+    battery_extra *c = (battery_extra *)extra;
+    battery_ctx ctx;
+    int i;
+    ctx.c = c;
+    ctx.v = v;
+    qs_step_sampled(&ctx, t, h, c->period, &c->next_sample, battery_integrate, battery_update);
+    for (i = 0; i < N_STATES; ++i) {
+        if (!isfinite(v[BATTERY_it + i])) {
+            char num[64];
+            qs_format_double(num, sizeof num, v[BATTERY_it + i]);
+            snprintf(msg, msg_len, "state %s = %s is not a finite number",
+                     BATTERY_NAMES[BATTERY_it + i], num);
+            return 1;
+        }
+    }
+    battery_outputs(v, extra, t + h);
+    return 0;
+}
+
+const qs_model QS_MODEL_BATTERY = {
+    "Battery", BATTERY_N_VARS, sizeof(battery_extra), battery_initialize, battery_step,
+    battery_outputs,
+};
