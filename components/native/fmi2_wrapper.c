@@ -935,9 +935,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (qs_check_state(in, (const unsigned char *)serializedState, size,
                        "fmi2DeSerializeFMUstate"))
         return fmi2Error;
-    st = qs_new_state(size);
-    if (st == NULL)
-        return qs_fail(in, "fmi2DeSerializeFMUstate: out of memory");
+    st = qs_state_of(*FMUstate); /* a state of ours to reuse, as fmi2GetFMUstate does */
+    if (st == NULL || st->size != size) {
+        st = qs_new_state(size);
+        if (st == NULL)
+            return qs_fail(in, "fmi2DeSerializeFMUstate: out of memory");
+    }
     memcpy(st->data, serializedState, size);
     *FMUstate = st;
     return fmi2OK;
