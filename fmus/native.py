@@ -227,7 +227,7 @@ def glue_text(fmu: str, guid: str) -> str:
     return "\n".join(lines)
 
 
-def _twin_path(fmu: str, src: Path = None) -> Path:
+def _twin_path(fmu: str, src: Path | None = None) -> Path:
     return Path(src or NATIVE_SRC) / f"{CATALOGUE[fmu].native}.c"
 
 
@@ -336,7 +336,7 @@ def compile_sources(sources_dir: Path | str, out: Path | str, cc: str | None = N
         flags = [*CFLAGS, "-fPIC", "-shared", "-fvisibility=hidden"]
     cmd = [*cc.split(), *flags, "-I", str(src), *files, "-o", str(out), "-lm"]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
     except OSError as exc:
         raise NativeBuildError(f"cannot run the C compiler {cc}: {exc}; {INSTALL_HINT}") \
             from exc

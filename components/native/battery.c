@@ -13,7 +13,8 @@
  * Voltage: V = E0 - R_b*i_s, and with K != 0 the polarisation terms
  *   - (K*Q/(Q - it) or, charging (i* < 0), K*Q/(it + 0.1*Q))*i* - K*Q/(Q - it)*it (it capped at
  *   Q*(1 - 1e-9)), with A != 0 + A*exp(-B*it); A = E_full - E_exp, B = 3/Q_exp,
- *   K = (E_full - E_nom + A*(exp(-B*Q_nom) - 1))*(Q - Q_nom)/Q_nom, E0 = E_full + K + R_b*i_nom - A.
+ *   K = (E_full - E_nom + A*(exp(-B*Q_nom) - 1))*(Q - Q_nom)/Q_nom,
+ *   E0 = E_full + K + R_b*i_nom - A.
  * i_s: the running mean S_k/n_k with running_mean (the present total before the first sample),
  *   else the present total current.
  * States: it' = i_s/3600 (A.h, limited to [0, Q]: not integrated outward on a limit, clamped

@@ -123,13 +123,27 @@ typedef struct channel {
 
 /* profile index -> altitude, roll, pitch, yaw-rate channels (pilot.PROFILES) */
 static const channel PROFILE_TABLES[N_TABLE_PROFILES][4] = {
-    /* 0 input_signals */ {CH(INPUT_SIGNALS_Z), CH(ROLL_INPUT_SIGNALS), CH(PITCH_INPUT_SIGNALS), CH(YAW_PULSE)},
-    /* 1 circle */ {CH(CIRCLE_Z), CH(ROLL_CIRCLE), CH(PITCH_CIRCLE), CH(ZERO)},
-    /* 2 circle_positive */ {CH(ALT_POSITIVE_CLIMB), CH(ROLL_CIRCLE), CH(PITCH_CIRCLE), CH(ZERO)},
-    /* 3 input_signals1 */ {CH(INPUT_SIGNALS1_Z), CH(INPUT_SIGNALS1_ROLL), CH(INPUT_SIGNALS1_PITCH), CH(YAW_PULSE)},
-    /* 4 back_and_forth */ {CH(ALT_POSITIVE_CLIMB), CH(BACK_AND_FORTH_ROLL), CH(BACK_AND_FORTH_PITCH), CH(ZERO)},
-    /* 5 input_signals3 */ {CH(ALT_POSITIVE_CLIMB), CH(INPUT_SIGNALS3_ROLL), CH(INPUT_SIGNALS3_PITCH), CH(ZERO)},
-    /* 6 square */ {CH(SQUARE_Z), CH(ROLL_INPUT_SIGNALS), CH(PITCH_INPUT_SIGNALS), CH(YAW_PULSE)},
+    /* 0 input_signals */
+    {CH(INPUT_SIGNALS_Z), CH(ROLL_INPUT_SIGNALS),
+     CH(PITCH_INPUT_SIGNALS), CH(YAW_PULSE)},
+    /* 1 circle */
+    {CH(CIRCLE_Z), CH(ROLL_CIRCLE),
+     CH(PITCH_CIRCLE), CH(ZERO)},
+    /* 2 circle_positive */
+    {CH(ALT_POSITIVE_CLIMB), CH(ROLL_CIRCLE),
+     CH(PITCH_CIRCLE), CH(ZERO)},
+    /* 3 input_signals1 */
+    {CH(INPUT_SIGNALS1_Z), CH(INPUT_SIGNALS1_ROLL),
+     CH(INPUT_SIGNALS1_PITCH), CH(YAW_PULSE)},
+    /* 4 back_and_forth */
+    {CH(ALT_POSITIVE_CLIMB), CH(BACK_AND_FORTH_ROLL),
+     CH(BACK_AND_FORTH_PITCH), CH(ZERO)},
+    /* 5 input_signals3 */
+    {CH(ALT_POSITIVE_CLIMB), CH(INPUT_SIGNALS3_ROLL),
+     CH(INPUT_SIGNALS3_PITCH), CH(ZERO)},
+    /* 6 square */
+    {CH(SQUARE_Z), CH(ROLL_INPUT_SIGNALS),
+     CH(PITCH_INPUT_SIGNALS), CH(YAW_PULSE)},
 };
 
 /* pilot.evaluate: the piecewise-linear signal-builder value at t */

@@ -16,7 +16,6 @@ HERE = Path(__file__).resolve().parent
 def native_fmus(tmp_path_factory) -> dict[str, tuple[Path, Path]]:
     """FMU name -> (path of the built native FMU, the folder it is unpacked in)."""
     from native_helpers import twin_names, unzip
-
     from quadsim.fmus.native import build_native
 
     out = tmp_path_factory.mktemp("native")
@@ -34,6 +33,6 @@ def host_program(tmp_path_factory) -> Path:
     exe = tmp_path_factory.mktemp("host") / "host"
     cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(fmi_headers()),
            str(HERE / "host.c"), "-o", str(exe), "-ldl", "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe

@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
-
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.fmus.adapters import adapter_class
 
@@ -33,32 +32,56 @@ def unzip(fmu: Path, into: Path) -> Path:
     return into
 
 
+_LOGS: dict[str, list[tuple[int, str, str]]] = {}  # instance name -> its messages
+_LOGGER: Any = None
+
+
+def _dispatch(env: Any, name: Any, status: int, category: Any, message: Any) -> None:
+    log = _LOGS.get((name or b"").decode())
+    if log is not None:
+        log.append((status, (category or b"").decode(), (message or b"").decode()))
+
+
+def _logger() -> Any:
+    """One logger callback for the process: fmpy's logger proxy (which formats the variadic
+    message) keeps a single target, so the messages are dispatched by instance name."""
+    global _LOGGER
+    if _LOGGER is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+    return _LOGGER
+
+
 class NativeInstance:
     """One instance of a native FMU through fmpy's ``FMU2Slave``; ``messages`` holds what the
-    FMU logged, as ``(status, category, text)``."""
+    FMU logged, as ``(status, category, text)``. Instance names must be distinct among the
+    instances alive at one time (the messages are routed by name)."""
 
     def __init__(self, fmu: Path, unzipdir: Path, instance: str = "inst",
                  logging_on: bool = False) -> None:
         from fmpy import calloc, free, read_model_description
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+        )
         from fmpy.logging import addLoggerProxy
 
+        if instance in _LOGS:
+            raise ValueError(f"an instance named {instance!r} is alive already")
         self.md = read_model_description(str(fmu))
         self.vars = {v.name: v for v in self.md.modelVariables}
+        self.name = instance
         self.messages: list[tuple[int, str, str]] = []
-
-        def log(env: Any, name: Any, status: int, category: Any, message: Any) -> None:
-            self.messages.append((status, (category or b"").decode(),
-                                  (message or b"").decode()))
-
+        _LOGS[instance] = self.messages
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log)
+        cb.logger = _logger()
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(cb))
-        self._keep = (cb, log)
+        self._keep = cb
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=instance)
@@ -91,6 +114,7 @@ class NativeInstance:
         return [m for s, _, m in self.messages if s == 3]
 
     def close(self) -> None:
+        _LOGS.pop(self.name, None)
         self.fmu.freeInstance()
         self.fmu.freeLibrary()
 

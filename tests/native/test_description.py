@@ -9,7 +9,6 @@ from xml.etree.ElementTree import fromstring, tostring
 import pytest
 from fmpy.validation import validate_fmu
 from native_helpers import twin_names
-
 from quadsim.fmus.native import model_description_xml
 
 NAMES = twin_names()

@@ -25,7 +25,8 @@ def test_c_host_runs_the_fmu(name, native_fmus, host_program):
     _, vrs = real_vrs(md, ("output",))
     lib = unzipped / "binaries" / "linux64" / f"{name}.so"
     proc = subprocess.run([str(host_program), str(lib), md.guid, "1000", "0.001",
-                           *map(str, vrs)], capture_output=True, text=True, timeout=120)
+                           *map(str, vrs)], check=False, capture_output=True, text=True,
+                          timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.split("\n")[:len(vrs)]
     values = {int(vr): float(x) for vr, x in (line.split() for line in lines)}
@@ -35,17 +36,18 @@ def test_c_host_runs_the_fmu(name, native_fmus, host_program):
 
 def test_c_host_sees_a_wrong_guid(native_fmus, host_program):
     """The binary checks the GUID it is instantiated with (fmi2Instantiate returns NULL)."""
-    fmu, unzipped = native_fmus["Pilot"]
+    _, unzipped = native_fmus["Pilot"]
     lib = unzipped / "binaries" / "linux64" / "Pilot.so"
     proc = subprocess.run([str(host_program), str(lib), "not-the-guid", "1", "0.001"],
-                          capture_output=True, text=True, timeout=60)
+                          check=False, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1
     assert "fmi2Instantiate failed" in proc.stderr
     assert "does not match this binary" in proc.stderr
 
 
 def _dynamic_symbols(lib, *flags):
-    proc = subprocess.run(["nm", "-D", *flags, str(lib)], capture_output=True, text=True)
+    proc = subprocess.run(["nm", "-D", *flags, str(lib)], check=False, capture_output=True,
+                          text=True)
     assert proc.returncode == 0, proc.stderr
     return [line.split()[-1] for line in proc.stdout.splitlines() if line.strip()]
 
@@ -60,7 +62,8 @@ def test_no_python_symbol(name, native_fmus):
     assert symbols
     # the CPython API is Py*/_Py*; pythonfmu's binary needed _Py_NoneStruct
     assert not [s for s in symbols if re.match(r"_?Py", s) or "python" in s.lower()], symbols
-    needed = subprocess.run(["objdump", "-p", str(lib)], capture_output=True, text=True).stdout
+    needed = subprocess.run(["objdump", "-p", str(lib)], check=False, capture_output=True,
+                            text=True).stdout
     assert "python" not in needed.lower()
     defined = set(_dynamic_symbols(lib, "--defined-only"))
     fmi = {s for s in defined if s.startswith("fmi2")}
