@@ -58,8 +58,9 @@ class NativeInstance:
     FMU logged, as ``(status, category, text)``. Instance names must be distinct among the
     instances alive at one time (the messages are routed by name)."""
 
-    def __init__(self, fmu: Path, unzipdir: Path, instance: str = "inst",
-                 logging_on: bool = False) -> None:
+    def __init__(self, fmu: Path | None, unzipdir: Path, instance: str = "inst",
+                 logging_on: bool = False, guid: str | None = None,
+                 identifier: str | None = None) -> None:
         from fmpy import calloc, free, read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,
@@ -71,8 +72,9 @@ class NativeInstance:
 
         if instance in _LOGS:
             raise ValueError(f"an instance named {instance!r} is alive already")
-        self.md = read_model_description(str(fmu))
-        self.vars = {v.name: v for v in self.md.modelVariables}
+        # without an FMU file (a bare binary under unzipdir): the GUID and model identifier
+        self.md = read_model_description(str(fmu)) if fmu is not None else None
+        self.vars = {v.name: v for v in self.md.modelVariables} if self.md else {}
         self.name = instance
         self.messages: list[tuple[int, str, str]] = []
         _LOGS[instance] = self.messages
@@ -82,8 +84,8 @@ class NativeInstance:
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(cb))
         self._keep = cb
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+        self.fmu = FMU2Slave(guid=guid or self.md.guid, unzipDirectory=str(unzipdir),
+                             modelIdentifier=identifier or self.md.coSimulation.modelIdentifier,
                              instanceName=instance)
         self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
 

@@ -74,3 +74,29 @@ def test_guid_is_a_function_of_the_sources(native_fmus, tmp_path):
         gb = fromstring(b.read("modelDescription.xml")).get("guid")
         assert ga == gb
         assert ga.encode() in a.read("sources/qs_fmu_glue.c")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_win64_binary_exactly_when_mingw_is_installed(name, native_fmus):
+    """With x86_64-w64-mingw32-gcc on the PATH the FMU carries binaries/win64/<Name>.dll,
+    exporting the 34 FMI functions and importing only the Windows C runtime; without it there
+    is no win64 folder."""
+    import shutil
+    import subprocess
+
+    from quadsim.fmus.native import MINGW
+
+    fmu, unzipped = native_fmus[name]
+    dll = unzipped / "binaries" / "win64" / f"{name}.dll"
+    if shutil.which(MINGW) is None:
+        assert not (unzipped / "binaries" / "win64").exists()
+        return
+    objdump = shutil.which("x86_64-w64-mingw32-objdump") or "objdump"
+    text = subprocess.run([objdump, "-p", str(dll)], check=True, capture_output=True,
+                          text=True).stdout
+    exported = {line.split()[-1] for line in text.splitlines()
+                if line.strip().startswith("[") and "fmi2" in line}
+    assert len(exported) == 34
+    imported = {line.split(":")[1].strip().lower() for line in text.splitlines()
+                if "DLL Name:" in line}
+    assert imported <= {"kernel32.dll", "msvcrt.dll"}, imported
