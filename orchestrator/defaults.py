@@ -11,6 +11,7 @@ from pathlib import Path
 
 from quadsim.components.parameters import MACRO_STEP
 from quadsim.fmus.build import FMU_DIR as _FMU_DIR
+from quadsim.fmus.native import NATIVE_DIR as _NATIVE_FMU_DIR
 
 __all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
            "START_TIME", "STOP_TIME"]
@@ -42,5 +43,5 @@ FMU_DIR = _FMU_DIR
 """Where ``quadsim build`` writes the pythonfmu FMUs, relative to the working directory
 (defined by the FMU build, :data:`quadsim.fmus.build.FMU_DIR`)."""
 
-NATIVE_FMU_DIR = Path("fmus") / "native"
+NATIVE_FMU_DIR = _NATIVE_FMU_DIR
 """Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""
