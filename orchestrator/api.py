@@ -58,7 +58,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              progress: bool | Callable[[float], None] = False,
              record: Sequence[str] | None = None, record_every: int = 1,
              ssd: str | Path | None = None, observers: Sequence[Any] = (),
-             actions: Sequence[tuple[float, str, Any]] | None = None) -> np.ndarray:
+             actions: Sequence[tuple[float, str, Any]] | None = None,
+             native: bool = False, compiled: bool = False) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -76,7 +77,13 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     overrides : mapping, optional
         ``"instance.variable" -> value``, applied last
     in_process : bool
-        run the adapter classes in this process instead of the FMUs (the fast path)
+        run the pythonfmu adapter classes in this process instead of the FMUs
+    native : bool
+        run the native FMUs (the C twins as FMI 2.0 FMUs, ``./fmus/native``, built when
+        missing) through the same master
+    compiled : bool
+        run the C twins linked into this process, no FMI layer: the fastest path, bit for bit
+        what ``native`` gives
     fmu_dir : path, optional
         folder holding the FMUs (default: ``./fmus`` for the project's systems, the SSD's
         relative paths for yours)
@@ -112,8 +119,9 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
-                    record_every=record_every, actions=actions)
-    label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
+                    record_every=record_every, actions=actions, native=native,
+                    compiled=compiled)
+    label = f"{plan.label} ({plan.flavour})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)
     slaves = instantiate(plan)

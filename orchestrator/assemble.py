@@ -85,6 +85,10 @@ class Assembly:
         keep every n-th macro step
     in_process : bool
         adapters in this process instead of FMUs
+    flavour : str
+        what runs each component: ``pythonfmu`` (the FMUs of ``quadsim build``), ``native``
+        (the C twins' FMUs of ``quadsim build --native``), ``in-process`` (the pythonfmu
+        adapters in this process) or ``compiled`` (the C twins linked in, no FMI)
     fmus : dict
         instance -> FMU file (FMI path) ; adapters : instance -> catalogue name (in-process)
     variables : dict
@@ -108,6 +112,7 @@ class Assembly:
     record: list[str]
     record_every: int
     in_process: bool
+    flavour: str = "pythonfmu"
     fmus: dict[str, Path] = field(default_factory=dict)
     adapters: dict[str, str] = field(default_factory=dict)
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
@@ -167,6 +172,38 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
                 logger.warning("%s was built from other sources than this version (%s): "
                                "rebuild it with `quadsim build --out %s`", path,
                                ", ".join(stale[:3]), path.parent)
+
+
+def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
+    """Build the project's native FMUs that are missing from ``build_dir`` (default
+    ``./fmus/native``) or whose C sources differ from this version's."""
+    import zipfile
+
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.fmus import native
+
+    build_dir = Path(build_dir or Path.cwd() / defaults.NATIVE_FMU_DIR).resolve()
+    missing = []
+    for path in sorted(set(paths.values())):
+        ours = path.stem in CATALOGUE and path.resolve().parent == build_dir
+        if not path.is_file():
+            if not ours:
+                inst = next(i for i, p in paths.items() if p == path)
+                raise SspError(f"component {inst}: FMU file {path} not found")
+            missing.append(path.stem)
+        elif ours:
+            try:
+                with zipfile.ZipFile(path) as z:
+                    packed = {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
+                              if n.startswith("sources/") and n.count("/") == 1}
+            except (OSError, zipfile.BadZipFile):
+                packed = {}
+            current = {f.name: f.read_bytes() for f in native.source_files(path.stem)}
+            if any(packed.get(n) != b for n, b in current.items()):
+                missing.append(path.stem)
+    if missing:
+        logger.info("building native FMU(s) %s into %s", ", ".join(missing), build_dir)
+        native.build_native(build_dir, missing)
 
 
 def _is_pythonfmu(path: Path) -> bool:
@@ -331,6 +368,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              stop_time: float | None = None, step_size: float | None = None,
              algorithm: str | None = None, params: str | Path | None = None,
              overrides: Mapping[str, Any] | None = None, in_process: bool = False,
+             native: bool = False, compiled: bool = False,
              fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
              record_every: int = 1,
              actions: Sequence[tuple[float, str, Any]] | None = None) -> Assembly:
@@ -365,17 +403,23 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
                             f"{', '.join(defaults.ALGORITHMS)}")
 
+    if sum((in_process, native, compiled)) > 1:
+        raise ScenarioError("choose one of in-process, native and compiled")
+    flavour = ("in-process" if in_process else "native" if native else
+               "compiled" if compiled else "pythonfmu")
+    if native and fmu_dir is None and _is_project_system(system.path):
+        fmu_dir = Path.cwd() / defaults.NATIVE_FMU_DIR
     paths = fmu_paths(system, fmu_dir)
     variables: dict[str, dict[str, Variable]] = {}
     adapters: dict[str, str] = {}
-    if in_process:
+    if in_process or compiled:
         from quadsim.components.catalogue import CATALOGUE
 
         for name, comp in system.components.items():
             fmu = comp.source.stem
             if fmu not in CATALOGUE:
-                raise SspError(f"{system.filename}: component {name}: no in-process adapter for "
-                               f"FMU {fmu!r} (in-process runs need the project's own FMUs: "
+                raise SspError(f"{system.filename}: component {name}: no {flavour} model for "
+                               f"FMU {fmu!r} ({flavour} runs need the project's own FMUs: "
                                f"{', '.join(CATALOGUE)})")
             adapters[name] = fmu
             variables[name] = adapter_variables(fmu)
@@ -384,7 +428,10 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         from quadsim.orchestrator.cosim.slaves import read_description
         from quadsim.orchestrator.ssp import variables_of
 
-        ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+        if native:
+            ensure_native_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+        else:
+            ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
         # every connection checked against the model descriptions before any FMU is loaded
         descriptions = {name: read_description(paths[name], name) for name in system.components}
         check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
@@ -425,8 +472,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     connections=connections, events=events, t0=t0, stop_time=t_stop,
                     step_size=h, algorithm=algorithm, order=order,
                     decimation=system.decimation(h), record=list(record),
-                    record_every=record_every, in_process=in_process,
-                    fmus=paths if not in_process else {}, adapters=adapters,
+                    record_every=record_every, in_process=in_process, flavour=flavour,
+                    fmus=paths if not (in_process or compiled) else {}, adapters=adapters,
                     variables=variables, actions=timed)
 
 
@@ -442,6 +489,10 @@ def instantiate(assembly: Assembly) -> list[Any]:
                 from quadsim.fmus.adapters import adapter_class
 
                 slaves.append(LocalSlave(adapter_class(assembly.adapters[name]), name))
+            elif assembly.flavour == "compiled":
+                from quadsim.orchestrator.cosim.compiled import CompiledSlave
+
+                slaves.append(CompiledSlave(assembly.adapters[name], name))
             else:
                 slaves.append(FmuSlave(assembly.fmus[name], name))
         if assembly.events:

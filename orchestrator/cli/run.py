@@ -63,8 +63,14 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         "scenario, the scenario's values on your system (e.g. a copy of "
                         "ssp/quadcopter.ssd with your own FMU)")
     parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
-    parser.add_argument("--in-process", action="store_true",
-                        help="run the adapter classes in-process instead of the FMUs")
+    flavour = parser.add_mutually_exclusive_group()
+    flavour.add_argument("--in-process", action="store_true",
+                         help="run the pythonfmu adapter classes in-process instead of the FMUs")
+    flavour.add_argument("--native", action="store_true",
+                         help="run the native FMUs (C twins, fmus/native/, built when missing)")
+    flavour.add_argument("--compiled", action="store_true",
+                         help="run the C twins linked into this process (no FMI; the fastest, "
+                         "bit for bit what --native gives)")
     parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
                         help="folder of the built FMUs (default: fmus/)")
     parser.add_argument("--record-every", type=int, default=1, metavar="N",
@@ -92,7 +98,8 @@ def run_run(args: argparse.Namespace) -> int:
                                          else Path(output).parent)
     kwargs: dict[str, Any] = {
         "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
-        "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": output,
+        "in_process": args.in_process, "native": args.native, "compiled": args.compiled,
+        "fmu_dir": args.fmu_dir, "output": output,
         "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
         "actions": actions or None,
         "progress": False if args.quiet else ProgressDisplay(name),

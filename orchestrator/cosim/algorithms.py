@@ -39,6 +39,9 @@ class Plan:
     set_in: Callable[[], None] | None
     get_out: Callable[[], None] | None
     do_step: Callable[[float, float], Any]
+    in_names: Sequence[str] = ()   # the Real inputs, in the order of ``src``
+    out_names: Sequence[str] = ()  # the Real outputs, read into buffer[out_off:]
+    out_off: int = 0
 
 
 class Algorithm:

@@ -228,7 +228,8 @@ class Master:
                  order: Sequence[str] | None = None, record: Sequence[str] | None = None,
                  record_every: int = 1,
                  progress: Callable[[float], None] | None = None,
-                 actions: Sequence[tuple[float, str, str, Any]] = ()) -> None:
+                 actions: Sequence[tuple[float, str, str, Any]] = (),
+                 kernel: bool | None = None) -> None:
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
         if not (step_size > 0 and math.isfinite(step_size)):
@@ -247,6 +248,7 @@ class Master:
         self.t0 = float(t0)
         self.record_every = int(record_every)
         self.progress = progress
+        self.kernel = kernel
         self.actions = sorted((float(t), str(i), str(v), x) for t, i, v, x in actions)
         for t, inst, var, _ in self.actions:
             if inst not in self.by_name:
@@ -315,6 +317,66 @@ class Master:
                              f"{self.step_size!r} s steps")
         return n
 
+    def _use_kernel(self, plans: Sequence[Plan]) -> bool:
+        """Hand the loop to the C kernel: asked for (``kernel=True``), or by default when
+        every slave is a native FMU or a compiled twin and every value is Real."""
+        if self.kernel is False or not self._all_real:
+            return False
+        from quadsim.orchestrator.cosim.compiled import kernel_eligible
+
+        ok = kernel_eligible([p.slave for p in plans])
+        if self.kernel and not ok:
+            raise ValueError("the C kernel runs native FMUs and compiled twins only "
+                             "(Real connections)")
+        return ok
+
+    def _run_kernel(self, plans: Sequence[Plan], gs_plans: Sequence[Plan], outbuf: np.ndarray,
+                    rec_idx: np.ndarray, n_steps: int, due: list, watchers: Sequence[Any],
+                    progress: Callable[[float], None] | None) -> None:
+        """The step loop in C, in chunks: between chunks the actions, the progress and the
+        observers (rows handed over in blocks)."""
+        from quadsim.orchestrator.cosim.compiled import kernel_units, run_kernel, sync_back
+
+        units, keep = kernel_units(plans)
+        index = {p.name: j for j, p in enumerate(plans)}
+        order = [index[p.name] for p in gs_plans]
+        jacobi = self.algorithm == "jacobi"
+        h, t0, every = self.step_size, self.t0, self.record_every
+        chunk = max(1, -(-n_steps // PROGRESS_CALLS))
+        rows = np.empty((chunk // every + 2, 1 + len(rec_idx)), dtype=np.float64)
+        bounds = sorted({0, n_steps, *range(0, n_steps, chunk),
+                         *(min(a[0], n_steps) for a in due)})
+        ai = 0
+        try:
+            for k0, k1 in zip(bounds[:-1], bounds[1:]):
+                while ai < len(due) and due[ai][0] <= k0:
+                    _, inst, var, value = due[ai]
+                    sync_back(units, plans)
+                    self.by_name[inst].set_values({var: value})
+                    j = index[inst]
+                    if hasattr(plans[j].slave, "unit"):
+                        units[j].dirty = plans[j].slave.unit.dirty
+                    ai += 1
+                n, k_reached, error = run_kernel(units, plans, order, jacobi, outbuf, k0, k1,
+                                                 n_steps, t0, h, rec_idx, every, rows)
+                self._kernel_time = t0 + k_reached * h
+                if n:
+                    block = rows[:n]
+                    for w in watchers:
+                        sample_block = getattr(w, "sample_block", None)
+                        if sample_block is not None:
+                            sample_block(block)
+                        else:
+                            for r in block:
+                                w.sample(float(r[0]), r[1:], ())
+                if error is not None:
+                    raise error
+                if progress is not None:
+                    progress(k1 / n_steps)
+        finally:
+            sync_back(units, plans)
+            del keep
+
     def _check_types(self) -> None:
         """Both ends of every connection of one exchange type; raises ValueError."""
         for a, va, b, vb in self.connections:
@@ -348,6 +410,8 @@ class Master:
                     offset[(s.instance_name, v)] = i
                     i += 1
         outbuf = np.zeros(i, dtype=np.float64)
+        self._all_real = all(t == "Real" for t in types.values()) and all(
+            _type_of(self.by_name[b], vb) == "Real" for _, _, b, vb in self.connections)
         strings: dict[tuple[str, str], str] = {}
         self._strings = strings
         plans: list[Plan] = []
@@ -371,7 +435,8 @@ class Master:
                                                           outbuf, strings))
             n = self.decimation[name]
             plans.append(Plan(s, name, n, n * self.step_size, src, inbuf, set_in, get_out,
-                              s.do_step))
+                              s.do_step, [vb for vb, _ in real_in], real_out,
+                              offset[(name, real_out[0])] if real_out else 0))
         numeric = [k for k in self.record
                    if types[tuple(k.split(".", 1))] != "String"]  # type: ignore[index]
         rec_idx = np.array([offset[tuple(k.split(".", 1))] for k in numeric],  # type: ignore
@@ -512,6 +577,13 @@ class Master:
                    for ta, inst, var, value in self.actions]
             next_action = due[0][0] if due else n_steps + 1
             ai = 0
+            if self._use_kernel(plans):
+                algorithm = None
+                self._run_kernel(plans, gs_plans, outbuf, rec_idx, n_steps, due, watchers,
+                                 progress)
+                for w in watchers:
+                    w.finish(None)
+                return memory.results()
             for k in range(n_steps):
                 t = t0 + k * h
                 if k >= next_action:
@@ -537,6 +609,7 @@ class Master:
         except Exception as exc:
             if algorithm is not None and algorithm.current is not None:
                 current = algorithm.current
+            t = getattr(self, "_kernel_time", t)
             if isinstance(exc, SlaveError):
                 message = exc.detail  # the component is named by the SimulationError
                 component = exc.instance_name

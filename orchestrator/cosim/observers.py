@@ -95,6 +95,13 @@ class MemoryRecorder:
             self._strings.append(strings)
         self._n += 1
 
+    def sample_block(self, rows: np.ndarray, strings: Sequence[tuple[str, ...]] = ()) -> None:
+        """Many rows at once (time first), as the C kernel records them."""
+        n = len(rows)
+        self._rows[self._n:self._n + n] = rows
+        self._strings.extend(strings)
+        self._n += n
+
     def finish(self, error: BaseException | None) -> None:
         self.error = error
 
