@@ -13,7 +13,7 @@ from quadsim.components.parameters import MACRO_STEP
 from quadsim.fmus.build import FMU_DIR as _FMU_DIR
 
 __all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
-           "START_TIME", "STOP_TIME"]
+           "START_TIME", "STOP_TIME", "SWEEP_DIR"]
 
 STEP_SIZE = MACRO_STEP
 """s, the macro step when neither the command line nor the system gives one (1 ms, the thesis's
@@ -37,6 +37,10 @@ standard's own default)."""
 
 RESULTS_DIR = Path("results")
 """Where runs write by default, relative to the working directory."""
+
+SWEEP_DIR = Path("sweep_results")
+"""Where ``quadsim sweep`` writes by default (one folder per study), relative to the working
+directory."""
 
 FMU_DIR = _FMU_DIR
 """Where ``quadsim build`` writes the pythonfmu FMUs, relative to the working directory

@@ -7,10 +7,16 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.studies.sweep import (DEFAULT_OUT, TABLE_CSV, SpecError, load_spec,
-                                               run_sweep)
+from quadsim.orchestrator.cli.options import (EXIT_FAILURE, EXIT_OK, EXIT_SIGINT, EXIT_USAGE,
+                                              UsageError)
+from quadsim.orchestrator.studies.sweep import (DEFAULT_OUT, TABLE_CSV, SpecError,
+                                               SweepInterrupted, load_spec, run_sweep)
 
 logger = logging.getLogger("quadsim")
+
+#: option -> (attribute, smallest value allowed)
+COUNTS = {"--workers": ("workers", 1), "--max-runs": ("max_runs", 0),
+          "--progress-every": ("progress_every", 1)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,30 +27,48 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", type=Path, default=None,
                         help=f"output folder (default: {DEFAULT_OUT}/<spec name>)")
     parser.add_argument("--workers", metavar="N", type=int, default=None,
-                        help="LocalCluster worker processes (default: the CPU count)")
+                        help="LocalCluster worker processes, N >= 1 (default: the CPU count)")
     parser.add_argument("--max-runs", metavar="N", type=int, default=None,
-                        help="run at most N of the pending runs, then stop (resumable)")
+                        help="run at most N >= 0 of the pending runs, then stop (resumable); "
+                             "0 checks the study and runs nothing")
     parser.add_argument("--retry-failed", action="store_true",
                         help="rerun the runs recorded with an error")
     parser.add_argument("--progress-every", metavar="N", type=int, default=None,
-                        help="progress line every N runs (default: every 5 %%)")
+                        help="progress line every N >= 1 runs (default: every 5 %%)")
+
+
+def check_counts(args: argparse.Namespace) -> None:
+    """Raise :class:`UsageError` naming the option if a count is below its minimum."""
+    for option, (attr, low) in COUNTS.items():
+        value = getattr(args, attr, None)
+        if value is not None and value < low:
+            raise UsageError(f"{option} {value}: must be >= {low}")
 
 
 def _execute(args: argparse.Namespace) -> int:
-    """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 bad spec."""
+    """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 a bad
+    command line or spec (checked before any worker starts), 130 interrupted."""
+    check_counts(args)
     try:
         spec = load_spec(args.spec)
     except (OSError, SpecError) as exc:
         logger.error("%s", exc)
-        return 2
+        return EXIT_USAGE
     out = args.out if args.out is not None else Path(DEFAULT_OUT) / spec.name
-    result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
-                       max_runs=args.max_runs, retry_failed=args.retry_failed,
-                       progress_every=args.progress_every)
+    try:
+        result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
+                           max_runs=args.max_runs, retry_failed=args.retry_failed,
+                           progress_every=args.progress_every)
+    except SpecError as exc:
+        logger.error("%s", exc)
+        return EXIT_USAGE
+    except SweepInterrupted as exc:
+        logger.error("%s", exc)
+        return EXIT_SIGINT
     failed = int((result.table["error"] != "").sum()) if len(result.table) else 0
     logger.info("sweep %s: %d/%d runs in %s (%d failed); table %s", spec.name,
                 len(result.table), result.n_total, out, failed, out / TABLE_CSV)
-    return 1 if failed else 0
+    return EXIT_FAILURE if failed else EXIT_OK
 
 
 def register(subparsers: Any) -> None:

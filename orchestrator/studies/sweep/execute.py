@@ -1,0 +1,487 @@
+"""Execution on dask.distributed: one task per run, rows gathered as they complete.
+
+Before any worker starts, :func:`run_sweep` checks the study: the spec was checked when it was
+parsed; the run function then prepares (the FMI path builds missing FMUs once, in the client)
+and checks one run's set-up (:meth:`SimulateRun.check`: the scenario, every parameter name and
+the step through :func:`quadsim.orchestrator.assemble.assemble`, which reads the model
+descriptions and loads no FMU). A spec that names an unknown scenario, instance or variable
+fails there with one :class:`SpecError`, not once per run on the cluster.
+
+Runs are pulled from the lazy expansion as workers free up (at most ``IN_FLIGHT_PER_THREAD``
+tasks per worker thread queued), so ``max_runs`` applies before anything is expanded and a
+grid of any size costs memory only for the rows it has produced. A Ctrl-C (KeyboardInterrupt)
+stops the sweep: the rows gathered so far are written, pending tasks cancelled, the cluster
+closed, and :class:`SweepInterrupted` raised; the next call resumes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import logging
+import math
+import os
+import signal
+import socket
+import threading
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator
+
+import numpy as np
+
+from quadsim.orchestrator import defaults
+from quadsim.orchestrator.studies import metrics as _metrics
+from quadsim.orchestrator.studies.sweep.expansion import Expansion, Run, expand
+from quadsim.orchestrator.studies.sweep.plots import SUMMARY_PNG, plot_summary
+from quadsim.orchestrator.studies.sweep.spec import SpecError, SweepSpec
+from quadsim.orchestrator.studies.sweep.tables import (FIXED_COLUMNS, TAIL_COLUMNS, frame,
+                                                       nan_metrics, read_table, write_table)
+
+__all__ = ["RunFn", "RunFunction", "SimulateRun", "SweepResult", "SweepInterrupted",
+           "execute_run", "make_client", "close_client", "run_sweep", "FLUSH_INTERVAL",
+           "PROGRESS_FRACTION", "IN_FLIGHT_PER_THREAD"]
+
+logger = logging.getLogger("quadsim.orchestrator.studies.sweep")
+
+RunFn = Callable[[str, dict, "float | None", bool], np.ndarray]
+
+FLUSH_INTERVAL = 2.0        # s, longest time between two table writes while runs complete
+PROGRESS_FRACTION = 20      # default progress line every 1/20 of the runs
+IN_FLIGHT_PER_THREAD = 2    # tasks queued per worker thread: every worker has its next run
+                            # ready, and the expansion is pulled no further than that
+MIN_IN_FLIGHT = 4           # tasks queued when the scheduler reports no worker yet
+_DASK_LOGGERS = ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
+                 "distributed.worker", "distributed.http", "distributed.worker.state_machine")
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep stopped by Ctrl-C after saving its table (a rerun resumes it).
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+        the output folder
+    n_rows, n_total : int
+        rows in the table now, runs in the full expansion
+    """
+
+    def __init__(self, name: str, out_dir: Path, n_rows: int, n_total: int):
+        self.name, self.out_dir, self.n_rows, self.n_total = name, out_dir, n_rows, n_total
+        super().__init__(f"sweep {name} interrupted: {n_rows}/{n_total} runs in "
+                         f"{out_dir}; run it again to resume")
+
+
+class RunFunction:
+    """Base of the run functions that can prepare and check a sweep before workers start.
+
+    A plain callable ``run_fn(scenario, overrides, stop_time, in_process) -> structured array``
+    is a run function too; deriving from this class adds the two hooks :func:`run_sweep`
+    calls in the client, in this order, before it starts the cluster.
+    """
+
+    def prepare(self, scenario: str, in_process: bool) -> None:
+        """Make what every run needs and no worker should make (nothing here)."""
+
+    def check(self, spec: SweepSpec, run: Run) -> None:
+        """Raise :class:`SpecError` if ``run`` cannot be set up (nothing checked here)."""
+
+    def __call__(self, scenario: str, overrides: dict, stop_time: float | None,
+                 in_process: bool) -> np.ndarray:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class SimulateRun(RunFunction):
+    """The default run function: :func:`quadsim.orchestrator.api.simulate` with a fixed step and
+    exchange algorithm.
+
+    Called as ``run_fn(scenario, overrides, stop_time, in_process)``; picklable, so it travels
+    to the workers, and imports the API there. ``step_size`` None is the system's own step,
+    else :data:`quadsim.orchestrator.defaults.STEP_SIZE`.
+    """
+
+    step_size: float | None = None
+    algorithm: str = defaults.ALGORITHM
+    fmu_dir: str | None = None  # FMI path: the FMUs' folder (default: ./fmus)
+
+    def prepare(self, scenario: str, in_process: bool) -> None:
+        """Build the scenario's missing or stale FMUs, once, in the client (workers that each
+        rebuilt them would race on the files: "File is not a zip file" in half the runs of a
+        2-worker FMI sweep, measured)."""
+        if not in_process:
+            from quadsim.orchestrator.assemble import ScenarioError, prepare_fmus
+
+            try:
+                prepare_fmus(scenario, self.fmu_dir)
+            except ScenarioError as exc:
+                raise SpecError(f"{exc}") from None
+
+    def check(self, spec: SweepSpec, run: Run) -> None:
+        """Assemble ``run`` as a worker would (scenario, names, values, step, algorithm checked
+        against the model descriptions; no FMU loaded); a :class:`SpecError` naming the spec
+        file if it cannot be."""
+        from quadsim.orchestrator.assemble import ScenarioError, assemble
+
+        try:
+            assemble(spec.scenario, stop_time=spec.stop_time, step_size=self.step_size,
+                     algorithm=self.algorithm, overrides=dict(run.values),
+                     in_process=spec.in_process, fmu_dir=self.fmu_dir)
+        except ScenarioError as exc:
+            raise SpecError(f"{spec.source}: {exc}") from None
+
+    def __call__(self, scenario: str, overrides: dict, stop_time: float | None,
+                 in_process: bool) -> np.ndarray:
+        from quadsim.orchestrator.api import simulate  # in the worker: the FMU stack loads there
+        return simulate(scenario, stop_time=stop_time, step_size=self.step_size,
+                        algorithm=self.algorithm, overrides=overrides, in_process=in_process,
+                        fmu_dir=self.fmu_dir)
+
+
+def execute_run(run: Run, spec: SweepSpec, run_fn: RunFn) -> dict[str, Any]:
+    """Run one co-simulation and return its table row (never raises for a failed run).
+
+    Parameters
+    ----------
+    run : Run
+        the run
+    spec : SweepSpec
+        the study (scenario, stop time, path, windows, metrics kept)
+    run_fn : callable
+        ``run_fn(scenario, overrides, stop_time, in_process) -> structured array``
+
+    Returns
+    -------
+    dict
+        ``run_index, run_id, seed``, the parameter values, the kept metrics, ``wall_time`` (s),
+        ``error`` ("" on success, else ``"ExceptionType: message"``) and ``worker``
+        (``host:pid``)
+    """
+    keep = spec.metric_columns()
+    row: dict[str, Any] = {"run_index": run.index, "run_id": run.run_id, "seed": run.seed}
+    row.update(run.values)
+    t0 = time.perf_counter()
+    try:
+        results = run_fn(spec.scenario, dict(run.values), spec.stop_time, spec.in_process)
+        found = _metrics.flight_metrics(results, spec.windows)
+        row.update({k: found[k] for k in keep})
+        error = ""
+    except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
+        row.update(nan_metrics(keep))
+        error = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+    row["wall_time"] = time.perf_counter() - t0
+    row["error"] = error
+    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    return row
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        every row in the output table (previous and new), sorted by run_index
+    out_dir : pathlib.Path
+        output folder
+    n_total : int
+        runs in the full expansion
+    n_executed, n_skipped, n_failed : int
+        runs executed now, runs skipped because already in the table (when ``max_runs`` stopped
+        the expansion early: the table's rows found at their index), failed among the executed
+    elapsed : float
+        s, from the first submission to the last result (excludes cluster start-up)
+    """
+
+    table: Any
+    out_dir: Path
+    n_total: int
+    n_executed: int
+    n_skipped: int
+    n_failed: int
+    elapsed: float
+
+    @property
+    def throughput(self) -> float:
+        """Executed runs per second of :attr:`elapsed`."""
+        return self.n_executed / self.elapsed if self.elapsed > 0 else math.nan
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in this block (main thread only; elsewhere a no-op).
+
+    Worker processes started here inherit the ignored SIGINT (an ignored signal survives
+    fork and exec, and Python then installs no handler), so a Ctrl-C in the terminal, which
+    reaches the whole process group, interrupts only the client; the client then closes the
+    cluster. A Ctrl-C during the block itself is discarded."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _positive(name: str, value: int | None, low: int) -> None:
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                              or value < low):
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
+def make_client(scheduler: str | None = None, n_workers: int | None = None):
+    """A dask client: ``Client(scheduler)``, or a new LocalCluster of worker processes.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        address of a running scheduler (``tcp://host:8786``)
+    n_workers : int, optional
+        LocalCluster size, >= 1 (default ``os.cpu_count()``); one thread per worker process,
+        since each task is a CPU-bound Python co-simulation. The workers ignore SIGINT: a
+        Ctrl-C stops the client, which closes them.
+    """
+    _positive("n_workers", n_workers, 1)
+    from dask.distributed import Client, LocalCluster
+    if not logger.isEnabledFor(logging.DEBUG):
+        # the scheduler's and workers' life-cycle messages drown the sweep's own progress
+        for name in _DASK_LOGGERS:
+            logging.getLogger(name).setLevel(logging.WARNING)
+    if scheduler:
+        return Client(scheduler)
+    n = n_workers or os.cpu_count() or 1
+    with _sigint_ignored():
+        # no dashboard, and the scheduler's HTTP routes on a free port: a second sweep on the
+        # machine would otherwise warn "Port 8787 is already in use"
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR,
+                               scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+        return Client(cluster)
+
+
+def close_client(client) -> None:
+    """Close ``client`` and, if it owns one, its LocalCluster."""
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def _matching_rows(rows: Iterable[dict[str, Any]], runs: Expansion) -> int:
+    """Rows of the table that are runs of this expansion at their own index (one run computed
+    per row, none for the rest of the expansion)."""
+    n = 0
+    for r in rows:
+        try:
+            i = int(r["run_index"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if 0 <= i < len(runs) and runs[i].run_id == str(r["run_id"]):
+            n += 1
+    return n
+
+
+@dataclass
+class _Scan:
+    """What the walk through the expansion has seen so far."""
+
+    skipped: int = 0
+    repeats: int = 0
+    complete: bool = False
+
+
+def _pending(runs: Iterable[Run], done: set[str], found: set[str], scan: _Scan,
+             name: str) -> Iterator[Run]:
+    """The runs not in ``done``, lazily; a run repeating the values of an earlier one is
+    skipped with a warning."""
+    queued: set[str] = set()
+    for run in runs:
+        if run.run_id in done:
+            found.add(run.run_id)
+            scan.skipped += 1
+        elif run.run_id in queued:
+            scan.repeats += 1
+            logger.warning("sweep %s: run %d repeats the values of an earlier run, skipped",
+                           name, run.index)
+        else:
+            queued.add(run.run_id)
+            yield run
+    scan.complete = True
+
+
+def _window(client) -> int:
+    try:
+        threads = sum(client.nthreads().values())
+    except Exception:  # noqa: BLE001 - a scheduler that cannot say: the minimum
+        threads = 0
+    return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * threads)
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
+              scheduler: str | None = None, n_workers: int | None = None,
+              max_runs: int | None = None, run_fn: RunFn | None = None,
+              retry_failed: bool = False, progress_every: int | None = None,
+              plot: bool = True) -> SweepResult:
+    """Run (or resume) a sweep on dask.distributed and write its table.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        the study
+    out_dir : path
+        output folder (``results.parquet``, ``results.csv``, ``summary.png``)
+    client : dask.distributed.Client, optional
+        an existing client (not closed); else one is made with :func:`make_client`
+    scheduler, n_workers : optional
+        passed to :func:`make_client` when ``client`` is None (``n_workers`` >= 1)
+    max_runs : int, optional
+        execute at most this many (>= 0) of the pending runs (the rest stay pending for a
+        rerun); 0 checks the set-up and runs nothing
+    run_fn : callable, optional
+        ``run_fn(scenario, overrides, stop_time, in_process)``; default
+        :class:`SimulateRun` with the spec's step and algorithm
+    retry_failed : bool
+        rerun the runs recorded with an error
+    progress_every : int, optional
+        log a progress line every this many (>= 1) completed runs (default: N/20, at least 1)
+    plot : bool
+        write ``summary.png`` at the end
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ValueError
+        ``n_workers``, ``max_runs`` or ``progress_every`` out of range
+    SpecError
+        the run function's check of the first pending run failed (before any worker started)
+    SweepInterrupted
+        Ctrl-C: the table holds every row gathered until then, the cluster is closed
+    """
+    _positive("n_workers", n_workers, 1)
+    _positive("max_runs", max_runs, 0)
+    _positive("progress_every", progress_every, 1)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fn = run_fn if run_fn is not None else SimulateRun(spec.step_size, spec.algorithm)
+    runs = expand(spec)
+    columns = [*FIXED_COLUMNS, *spec.order, *spec.metric_columns(), *TAIL_COLUMNS]
+    previous = read_table(out)
+    rows: list[dict[str, Any]] = [] if previous is None else previous.to_dict("records")
+    if retry_failed:
+        rows = [r for r in rows if not r.get("error")]
+    done = {str(r["run_id"]) for r in rows}
+    matched = _matching_rows(rows, runs)
+    found: set[str] = set()
+    scan = _Scan()
+    source = _pending(runs, done, found, scan, spec.name)
+    first = next(source, None)
+    planned = 0 if first is None else max(1, len(runs) - matched)
+    if max_runs is not None:
+        planned = min(planned, max_runs)
+    logger.info("sweep %s: %d runs, %d already done, %d to run now", spec.name, len(runs),
+                matched, planned)
+    if first is not None and isinstance(fn, RunFunction):
+        fn.prepare(spec.scenario, spec.in_process)
+        fn.check(spec, first)
+    every = progress_every or max(1, planned // PROGRESS_FRACTION)
+    n_new = n_failed = 0
+    elapsed = 0.0
+    if first is not None and planned > 0:
+        queue: Iterator[Run] = itertools.chain([first], source)
+        if max_runs is not None:
+            queue = itertools.islice(queue, max_runs)
+        n_new, n_failed, elapsed = _execute(spec, fn, queue, rows, columns, out, client,
+                                            scheduler, n_workers, planned, every, len(runs))
+    table = frame(rows, columns)
+    if n_new == 0 and previous is None:
+        write_table(table, out)
+    n_skipped = scan.skipped if scan.complete else matched
+    stale = len(done - found) if scan.complete else 0
+    if stale:
+        logger.warning("sweep %s: %d row(s) in %s belong to another spec; kept", spec.name,
+                       stale, out)
+    if plot and len(table):
+        plot_summary(table, spec, out / SUMMARY_PNG)
+    return SweepResult(table=table, out_dir=out, n_total=len(runs), n_executed=n_new,
+                       n_skipped=n_skipped, n_failed=n_failed, elapsed=elapsed)
+
+
+def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[str, Any]],
+             columns: list[str], out: Path, client, scheduler: str | None,
+             n_workers: int | None, planned: int, every: int,
+             n_total: int) -> tuple[int, int, float]:
+    """Submit the runs of ``queue`` as workers free up, gather their rows into ``rows`` and
+    write the table; -> (runs executed, failed, elapsed s)."""
+    from dask.distributed import as_completed
+
+    own_client = client is None
+    in_flight: set[Any] = set()
+    n_new = n_failed = 0
+    elapsed = 0.0
+    interrupted = False
+    try:
+        if own_client:
+            client = make_client(scheduler, n_workers)
+        pool = as_completed()
+
+        def submit(run: Run) -> None:
+            fut = client.submit(execute_run, run, spec, fn, pure=False,
+                                key=f"sweep-{run.run_id}-{uuid.uuid4().hex[:8]}")
+            in_flight.add(fut)
+            pool.add(fut)
+
+        t0 = time.perf_counter()
+        for run in itertools.islice(queue, _window(client)):
+            submit(run)
+        last_flush = -math.inf
+        logged = 0
+        for fut in pool:
+            in_flight.discard(fut)
+            row = fut.result()
+            rows.append(row)
+            n_new += 1
+            nxt = next(queue, None)
+            if nxt is not None:
+                submit(nxt)
+            if row["error"]:
+                n_failed += 1
+                logger.warning("sweep %s: run %d (%s) failed: %s", spec.name,
+                               row["run_index"], row["run_id"], row["error"])
+            now = time.monotonic()
+            if now - last_flush >= FLUSH_INTERVAL:
+                write_table(frame(rows, columns), out)
+                last_flush = now
+            if n_new % every == 0 or n_new >= planned or not in_flight:
+                if logged != n_new:
+                    dt = time.perf_counter() - t0
+                    rate = n_new / dt if dt > 0 else math.nan
+                    left = max(0, planned - n_new)
+                    logger.info("sweep %s: %d/%d runs done (%d failed), %.2f runs/s, "
+                                "ETA %.0f s", spec.name, n_new, planned, n_failed, rate,
+                                left / rate if rate > 0 else math.nan)
+                    logged = n_new
+        elapsed = time.perf_counter() - t0
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        # the table first (a second Ctrl-C is ignored until the cluster is closed)
+        with _sigint_ignored():
+            write_table(frame(rows, columns), out)
+            for fut in in_flight:
+                fut.cancel()
+            if own_client and client is not None:
+                if interrupted:
+                    for name in _DASK_LOGGERS:  # the workers' farewells of a stopped sweep
+                        logging.getLogger(name).setLevel(logging.CRITICAL)
+                close_client(client)
+    if interrupted:
+        raise SweepInterrupted(spec.name, out, len(rows), n_total)
+    return n_new, n_failed, elapsed
