@@ -209,9 +209,9 @@ def test_setup_errors_before_any_worker(monkeypatch, tmp_path, changes, needle):
             "parameters": {"controller.Kp_z": [4.0, 5.0]}, **changes}
     spec = sweep.parse_spec(data, source="study.toml")
     with pytest.raises(sweep.SpecError, match=needle) as err:
-        sweep.run_sweep(spec, tmp_path, plot=False)
+        sweep.run_sweep(spec, tmp_path / "out", plot=False)
     assert str(err.value).startswith("study.toml: ")
-    assert not (tmp_path / sweep.TABLE_CSV).exists()
+    assert not (tmp_path / "out").exists()
 
 
 def _spec_file(tmp_path: Path, body: str) -> Path:
@@ -228,6 +228,7 @@ def test_cli_bad_spec_exits_2_with_one_line(tmp_path, capfd):
     problems = [line for line in err if not line.startswith("INFO ")]
     assert len(problems) == 1 and "plant.mass" in problems[0] and str(path) in problems[0]
     assert "Traceback" not in "\n".join(err)
+    assert not (tmp_path / "out").exists()  # checked before the folder, the cluster, any run
 
 
 @pytest.mark.parametrize("option, value", [("--workers", "0"), ("--workers", "-2"),

@@ -1,10 +1,10 @@
 """Execution on dask.distributed: one task per run, rows gathered as they complete.
 
 Before any worker starts, :func:`run_sweep` checks the study: the spec was checked when it was
-parsed; the run function then prepares (the FMI path builds missing FMUs once, in the client)
-and checks one run's set-up (:meth:`SimulateRun.check`: the scenario, every parameter name and
-the step through :func:`quadsim.orchestrator.assemble.assemble`, which reads the model
-descriptions and loads no FMU). A spec that names an unknown scenario, instance or variable
+parsed; the run function then checks one run's set-up (:meth:`SimulateRun.check`: the scenario,
+every parameter name and the step through :func:`quadsim.orchestrator.assemble.assemble`, which
+reads the model descriptions and loads no FMU) and prepares (the FMI path builds missing FMUs
+once, in the client). A spec that names an unknown scenario, instance or variable
 fails there with one :class:`SpecError`, not once per run on the cluster.
 
 Runs are pulled from the lazy expansion as workers free up (at most ``IN_FLIGHT_PER_THREAD``
@@ -79,7 +79,7 @@ class RunFunction:
 
     A plain callable ``run_fn(scenario, overrides, stop_time, in_process) -> structured array``
     is a run function too; deriving from this class adds the two hooks :func:`run_sweep`
-    calls in the client, in this order, before it starts the cluster.
+    calls in the client, ``check`` then ``prepare``, before it starts the cluster.
     """
 
     def prepare(self, scenario: str, in_process: bool) -> None:
@@ -306,8 +306,9 @@ def _pending(runs: Iterable[Run], done: set[str], found: set[str], scan: _Scan,
             scan.skipped += 1
         elif run.run_id in queued:
             scan.repeats += 1
-            logger.warning("sweep %s: run %d repeats the values of an earlier run, skipped",
-                           name, run.index)
+            if scan.repeats == 1:
+                logger.warning("sweep %s: run %d repeats the values of an earlier run, skipped "
+                               "(as every repeat; counted at the end)", name, run.index)
         else:
             queued.add(run.run_id)
             yield run
@@ -369,7 +370,6 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     _positive("max_runs", max_runs, 0)
     _positive("progress_every", progress_every, 1)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     fn = run_fn if run_fn is not None else SimulateRun(spec.step_size, spec.algorithm)
     runs = expand(spec)
     columns = [*FIXED_COLUMNS, *spec.order, *spec.metric_columns(), *TAIL_COLUMNS]
@@ -386,11 +386,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     planned = 0 if first is None else max(1, len(runs) - matched)
     if max_runs is not None:
         planned = min(planned, max_runs)
+    if first is not None and isinstance(fn, RunFunction):
+        fn.check(spec, first)
+        fn.prepare(spec.scenario, spec.in_process)
     logger.info("sweep %s: %d runs, %d already done, %d to run now", spec.name, len(runs),
                 matched, planned)
-    if first is not None and isinstance(fn, RunFunction):
-        fn.prepare(spec.scenario, spec.in_process)
-        fn.check(spec, first)
+    out.mkdir(parents=True, exist_ok=True)
     every = progress_every or max(1, planned // PROGRESS_FRACTION)
     n_new = n_failed = 0
     elapsed = 0.0
@@ -403,6 +404,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     table = frame(rows, columns)
     if n_new == 0 and previous is None:
         write_table(table, out)
+    if scan.repeats:
+        logger.warning("sweep %s: %d run(s) repeated the values of an earlier run and were "
+                       "skipped (n_samples > 1 with nothing random, or a grid value written "
+                       "twice)", spec.name, scan.repeats)
     n_skipped = scan.skipped if scan.complete else matched
     stale = len(done - found) if scan.complete else 0
     if stale:
@@ -459,15 +464,14 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
             if now - last_flush >= FLUSH_INTERVAL:
                 write_table(frame(rows, columns), out)
                 last_flush = now
-            if n_new % every == 0 or n_new >= planned or not in_flight:
-                if logged != n_new:
-                    dt = time.perf_counter() - t0
-                    rate = n_new / dt if dt > 0 else math.nan
-                    left = max(0, planned - n_new)
-                    logger.info("sweep %s: %d/%d runs done (%d failed), %.2f runs/s, "
-                                "ETA %.0f s", spec.name, n_new, planned, n_failed, rate,
-                                left / rate if rate > 0 else math.nan)
-                    logged = n_new
+            if logged != n_new and (n_new % every == 0 or n_new >= planned or not in_flight):
+                dt = time.perf_counter() - t0
+                rate = n_new / dt if dt > 0 else math.nan
+                left = max(0, planned - n_new)
+                logger.info("sweep %s: %d/%d runs done (%d failed), %.2f runs/s, ETA %.0f s",
+                            spec.name, n_new, planned, n_failed, rate,
+                            left / rate if rate > 0 else math.nan)
+                logged = n_new
         elapsed = time.perf_counter() - t0
     except KeyboardInterrupt:
         interrupted = True
@@ -478,10 +482,15 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
             for fut in in_flight:
                 fut.cancel()
             if own_client and client is not None:
+                levels = {name: logging.getLogger(name).level for name in _DASK_LOGGERS}
                 if interrupted:
                     for name in _DASK_LOGGERS:  # the workers' farewells of a stopped sweep
                         logging.getLogger(name).setLevel(logging.CRITICAL)
-                close_client(client)
+                try:
+                    close_client(client)
+                finally:
+                    for name, level in levels.items():
+                        logging.getLogger(name).setLevel(level)
     if interrupted:
         raise SweepInterrupted(spec.name, out, len(rows), n_total)
     return n_new, n_failed, elapsed
