@@ -464,6 +464,9 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
             if now - last_flush >= FLUSH_INTERVAL:
                 write_table(frame(rows, columns), out)
                 last_flush = now
+                # workers that joined a running scheduler since: give them runs too
+                for run in itertools.islice(queue, max(0, _window(client) - len(in_flight))):
+                    submit(run)
             if logged != n_new and (n_new % every == 0 or n_new >= planned or not in_flight):
                 dt = time.perf_counter() - t0
                 rate = n_new / dt if dt > 0 else math.nan
