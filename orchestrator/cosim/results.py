@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from .atomic import atomic_write
+from quadsim.orchestrator.atomic import atomic_write
 
 __all__ = ["Results", "read_csv", "INCOMPLETE_MARK", "incomplete_path"]
 
@@ -67,6 +67,19 @@ class Results:
         self.complete = complete
         self.reason = reason
 
+    def with_strings(self, names: Sequence[str], rows: Sequence[Sequence[str]]) -> "Results":
+        """These results with String columns ``names`` (one tuple of values per row) added
+        after the numeric ones, as ``object`` fields of the array."""
+        n = len(self.data)
+        dtype = np.dtype(list(self.data.dtype.descr) + [(c, object) for c in names])
+        data = np.empty(n, dtype=dtype)
+        for c in self.data.dtype.names:
+            data[c] = self.data[c]
+        for j, c in enumerate(names):
+            data[c] = [r[j] for r in rows[:n]] if rows else [""] * n
+        self.data = data
+        return self
+
     @classmethod
     def from_columns(cls, names: Sequence[str], values: npt.NDArray[np.float64],
                      complete: bool = True, reason: str = "") -> "Results":
@@ -103,12 +116,27 @@ class Results:
         buf = io.StringIO()
         if header_comment is not None:
             buf.write(header_comment + "\n")
+        if any(self.data.dtype[n] == object for n in self.names):
+            return buf.getvalue() + self._csv_with_strings()
         buf.write(",".join(self.names) + "\n")
         if len(self.data):
             table = self.data.view(np.float64).reshape(len(self.data), -1) \
                 if _all_float(self.data) else \
                 np.column_stack([self.data[n].astype(np.float64) for n in self.names])
             np.savetxt(buf, table, delimiter=",", fmt=f"%.{CSV_DIGITS}g")
+        return buf.getvalue()
+
+    def _csv_with_strings(self) -> str:
+        import csv
+
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.names)
+        text = [self.data.dtype[n] == object for n in self.names]
+        cols = [self.data[n] for n in self.names]
+        for i in range(len(self.data)):
+            w.writerow([str(c[i]) if is_text else f"{float(c[i]):.{CSV_DIGITS}g}"
+                        for c, is_text in zip(cols, text)])
         return buf.getvalue()
 
     def write_csv(self, path: str | os.PathLike) -> Path:
@@ -152,5 +180,23 @@ def read_csv(path: str | os.PathLike) -> np.ndarray:
     dtype = np.dtype([(n, np.float64) for n in names])
     if len(lines) == 1:
         return np.zeros(0, dtype=dtype)
-    table = np.loadtxt(lines[1:], delimiter=",", dtype=np.float64, ndmin=2)
+    try:
+        table = np.loadtxt(lines[1:], delimiter=",", dtype=np.float64, ndmin=2)
+    except ValueError:  # String columns (a system with String outputs): column by column
+        import csv
+
+        rows = list(csv.reader(lines[1:]))
+        columns = list(zip(*rows))
+        fields, values = [], []
+        for n, col in zip(names, columns):
+            try:
+                values.append(np.array([float(x) for x in col], dtype=np.float64))
+                fields.append((n, np.float64))
+            except ValueError:
+                values.append(np.array(col, dtype=object))
+                fields.append((n, object))
+        data = np.empty(len(rows), dtype=np.dtype(fields))
+        for (n, _), v in zip(fields, values):
+            data[n] = v
+        return data
     return np.ascontiguousarray(table).view(dtype).reshape(-1)
