@@ -103,3 +103,16 @@ def test_validate_with_nothing_to_check_is_an_error(installed, tmp_path: Path) -
     proc = subprocess.run([str(bindir / "quadsim"), "validate", str(tmp_path)], cwd=tmp_path,
                           capture_output=True, text=True, env=_clean_env(bindir), timeout=120)
     assert proc.returncode == 2 and "nothing to check" in proc.stderr
+
+
+def test_native_fmus_build_from_the_wheel(installed, tmp_path: Path) -> None:
+    """The wheel carries the C twins: ``quadsim build --native`` works from an empty folder and
+    writes under it, not into the installed package."""
+    bindir, site = installed
+    env = _clean_env(bindir)
+    work = tmp_path / "native"
+    work.mkdir()
+    _run([str(bindir / "quadsim"), "build", "--native"], cwd=work, env=env)
+    built = sorted(p.name for p in (work / "fmus" / "native").glob("*.fmu"))
+    assert {"Plant.fmu", "Battery.fmu", "Pilot.fmu"} <= set(built), built
+    assert not list((site / "quadsim").rglob("*.fmu"))
