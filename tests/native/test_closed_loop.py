@@ -1,0 +1,36 @@
+"""The native twins drop into the project's system: the default closed-loop flight with the
+native Plant, Battery and Pilot (and the pythonfmu FMUs of the other components) is the
+all-pythonfmu flight, bit for bit, on every recorded column.
+
+Measured over the thesis's whole 150 s flight (1 ms steps, 150 001 rows): no column differs in
+any bit. Here 3 s are flown (the spin-up, lift-off and the first reference changes), equality
+asserted on every column and row: the twins' arithmetic is the Python models' (see
+test_differential.py), and the exchange is the same master's.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from native_helpers import TWINS
+
+
+@pytest.mark.integration
+def test_mixed_flight_equals_the_pythonfmu_flight(native_fmus, tmp_path):
+    from quadsim.fmus.build import build_all
+    from quadsim.orchestrator.api import simulate
+
+    python_dir = tmp_path / "pythonfmu"
+    build_all(python_dir)
+    mixed_dir = tmp_path / "mixed"
+    shutil.copytree(python_dir, mixed_dir)
+    for name in TWINS:
+        shutil.copy(native_fmus[name][0], mixed_dir / f"{name}.fmu")
+    a = simulate(stop_time=3.0, fmu_dir=python_dir)
+    b = simulate(stop_time=3.0, fmu_dir=mixed_dir)
+    assert a.dtype.names == b.dtype.names and len(a) == len(b) == 3001
+    differing = [n for n in a.dtype.names if not np.array_equal(a[n], b[n])]
+    assert differing == []
+    assert a["plant.z"].min() < -0.1  # it flew
