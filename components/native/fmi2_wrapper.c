@@ -36,8 +36,9 @@
  *
  * Outputs. initialize() and step() set the outputs; when an input or tunable parameter changes
  * in stepComplete, the model's outputs() (direct feedthrough, may be NULL) runs before the
- * next fmi2Get*. In initializationMode a fmi2Get* runs the checks and initialize() on the
- * current parameters and inputs first, so the values read are those the FMU will start from.
+ * next fmi2Get* of an output or local. In initializationMode a fmi2Get* of an output or local
+ * runs the checks and initialize() on the current parameters and inputs first, so the values
+ * read are those the FMU will start from (parameters and inputs read back as set).
  *
  * fmi2DoStep(t, h) calls step(v, extra, t, h) with t the importer's communication point (as
  * the pythonfmu twin does); h <= 0 or a non-finite t or h is fmi2Error. The instance's time
@@ -313,9 +314,19 @@ static void qs_load_start(qs_instance *in)
     in->init_dirty = 1;
 }
 
-/* Before a get: bring outputs up to date (fmi2Error when they cannot be computed). */
-static fmi2Status qs_refresh(qs_instance *in, const char *call)
+/* Before a get of vr[0..nvr): bring the outputs and locals up to date when one of them is
+ * asked for (fmi2Error when they cannot be computed); parameters and inputs are read as set. */
+static fmi2Status qs_refresh(qs_instance *in, const fmi2ValueReference vr[], size_t nvr,
+                             const char *call)
 {
+    size_t i;
+    int computed = 0;
+    for (i = 0; i < nvr && !computed; ++i) {
+        char c = QS_FMU.causality[vr[i]];
+        computed = c == 'o' || c == 'l' || c == 'c';
+    }
+    if (!computed)
+        return fmi2OK;
     if (in->state == QS_INIT && in->init_dirty) {
         if (qs_prepare(in, in->v, in->extra))
             return qs_fail(in, "%s: %s", call, in->msg);
@@ -586,7 +597,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         return fmi2Error;
     if (nvr > 0 && value == NULL)
         return qs_fail(in, "fmi2GetReal: the value array is NULL");
-    if (qs_refresh(in, "fmi2GetReal") != fmi2OK)
+    if (qs_refresh(in, vr, nvr, "fmi2GetReal") != fmi2OK)
         return fmi2Error;
     for (i = 0; i < nvr; ++i)
         value[i] = in->v[vr[i]];
@@ -602,7 +613,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
         return fmi2Error;
     if (nvr > 0 && value == NULL)
         return qs_fail(in, "fmi2GetInteger: the value array is NULL");
-    if (qs_refresh(in, "fmi2GetInteger") != fmi2OK)
+    if (qs_refresh(in, vr, nvr, "fmi2GetInteger") != fmi2OK)
         return fmi2Error;
     for (i = 0; i < nvr; ++i)
         value[i] = (fmi2Integer)in->v[vr[i]];
@@ -618,7 +629,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         return fmi2Error;
     if (nvr > 0 && value == NULL)
         return qs_fail(in, "fmi2GetBoolean: the value array is NULL");
-    if (qs_refresh(in, "fmi2GetBoolean") != fmi2OK)
+    if (qs_refresh(in, vr, nvr, "fmi2GetBoolean") != fmi2OK)
         return fmi2Error;
     for (i = 0; i < nvr; ++i)
         value[i] = in->v[vr[i]] != 0.0 ? fmi2True : fmi2False;

@@ -7,7 +7,6 @@ import zipfile
 
 import pytest
 from native_helpers import twin_names
-
 from quadsim.fmus import native
 
 

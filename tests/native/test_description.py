@@ -86,7 +86,7 @@ def test_win64_binary_exactly_when_mingw_is_installed(name, native_fmus):
 
     from quadsim.fmus.native import MINGW
 
-    fmu, unzipped = native_fmus[name]
+    _, unzipped = native_fmus[name]
     dll = unzipped / "binaries" / "win64" / f"{name}.dll"
     if shutil.which(MINGW) is None:
         assert not (unzipped / "binaries" / "win64").exists()

@@ -330,3 +330,16 @@ def test_errors_are_logged_even_with_logging_off(native_fmus):
         inst.fmu.setDebugLogging(True, ["logStatusError", "logAll"])
     finally:
         inst.close()
+
+
+def test_initialisation_mode_reads(plant):
+    """In initialisation mode a parameter reads back as set, even one that will be refused;
+    an output is computed from the parameters, so then it cannot be (fmi2Error naming the
+    parameter)."""
+    fmu = plant.fmu
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    plant.set("m", -1.0)
+    assert fmu.getReal([plant.vr("m")]) == [-1.0]
+    _refused(plant, fmu.getReal, [plant.vr("z")],
+             expect=["plant: fmi2GetReal: parameter m = -1.0 must be > 0"])
