@@ -1,11 +1,12 @@
-"""The native twins drop into the project's system: the default closed-loop flight with the
-native Plant, Battery and Pilot (and the pythonfmu FMUs of the other components) is the
+"""The native twins drop into the project's system: the default closed-loop flight with every
+native FMU that has a C twin (and the pythonfmu FMU of any component without one) is the
 all-pythonfmu flight, bit for bit, on every recorded column.
 
-Measured over the thesis's whole 150 s flight (1 ms steps, 150 001 rows): no column differs in
-any bit. Here 3 s are flown (the spin-up, lift-off and the first reference changes), equality
-asserted on every column and row: the twins' arithmetic is the Python models' (see
-test_differential.py), and the exchange is the same master's.
+Measured over the thesis's whole 150 s flight (1 ms steps, 150 001 rows), with the six native
+twins and the pythonfmu Wind: no column differs in any bit (and with native Plant, Battery and
+Pilot only: none either). Here 3 s are flown (the spin-up, lift-off and the first reference
+changes), equality asserted on every column and row: the twins' arithmetic is the Python
+models' (test_differential.py, test_twins_b.py), and the exchange is the same master's.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import shutil
 
 import numpy as np
 import pytest
-from native_helpers import TWINS
 
 
 @pytest.mark.integration
@@ -26,8 +26,8 @@ def test_mixed_flight_equals_the_pythonfmu_flight(native_fmus, tmp_path):
     build_all(python_dir)
     mixed_dir = tmp_path / "mixed"
     shutil.copytree(python_dir, mixed_dir)
-    for name in TWINS:
-        shutil.copy(native_fmus[name][0], mixed_dir / f"{name}.fmu")
+    for name, (fmu, _) in native_fmus.items():
+        shutil.copy(fmu, mixed_dir / f"{name}.fmu")
     a = simulate(stop_time=3.0, fmu_dir=python_dir)
     b = simulate(stop_time=3.0, fmu_dir=mixed_dir)
     assert a.dtype.names == b.dtype.names and len(a) == len(b) == 3001
