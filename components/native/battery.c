@@ -21,8 +21,17 @@
  *   after every RK4 sub-step), i*' = (i_s - i*)/response_time; it(t0) = (1 - soc0)*Q, i*(t0) = 0.
  * soc = min(max(1 - it/Q, 0), 1).
  *
+ * Faults (tunable, 0 by default, which changes no bit): capacity_fade f multiplies the charges
+ *   Amps, Q, Q_nom, Q_exp by (1 - f) (battery.faded: the voltage model and the counter see the
+ *   faded cell; the burst limit PD*Amps stays the rated one; it(t0) uses the faded Q),
+ *   resistance_rise r makes the internal resistance R_b*(1 + r) in the terminal voltage (E0
+ *   keeps the rated R_b). Set mid-flight (fmi2SetReal in stepComplete), the constants are
+ *   recomputed before the next use, as the Python model recomputes them for its new parameter
+ *   set; the states stay.
+ *
  * Parameter checks: the generic ones (positive, nonnegative, finite) run in the wrapper;
- * initialize() adds the model's own: soc0 in [0, 1] (Battery.validate_params).
+ * initialize() adds the model's own (Battery.validate_params): soc0 in [0, 1], capacity_fade
+ * in [0, 1).
  */
 #include <math.h>
 #include <stddef.h>
@@ -52,6 +61,7 @@ typedef char battery_states_consecutive[(BATTERY_i_star == BATTERY_it + 1 &&
 
 typedef struct battery_extra {
     double E0, K, A, B, Q, R_b, cap, i_max, period, response_time;
+    double fade, rise; /* the fault values the constants were computed for */
     int running_mean;
     int64_t next_sample; /* index k of the next sample instant k*period (Model._next_sample) */
 } battery_extra;
@@ -131,10 +141,14 @@ static void battery_update(void *ctx, double ts)
 }
 
 /* Battery.output */
+static void battery_refresh(battery_extra *c, const double *v);
+
 static void battery_outputs(double *v, void *extra, double t)
 {
     const battery_extra *c = (const battery_extra *)extra;
-    double i_total = total_current(v);
+    double i_total;
+    battery_refresh((battery_extra *)extra, v);
+    i_total = total_current(v);
     double i_mean = mean_current(v, i_total);
     double i_s = c->running_mean ? i_mean : i_total;
     double it = v[BATTERY_it];
@@ -147,31 +161,61 @@ static void battery_outputs(double *v, void *extra, double t)
     v[BATTERY_remaining] = (c->cap - v[BATTERY_S]) * c->period;
 }
 
+/* Battery._constants: battery.shepherd_parameters of the faded cell (battery.faded), the faded
+ * Q, the raised R_b, the counter capacity and the burst limit, for the parameters in v */
+static void battery_constants(battery_extra *c, const double *v)
+{
+    double f = v[BATTERY_capacity_fade];
+    double Q = v[BATTERY_Q], Q_nom = v[BATTERY_Q_nom], Q_exp = v[BATTERY_Q_exp];
+    double E_full = v[BATTERY_E_full];
+    if (f != 0.0) { /* battery.faded (its Amps enters no constant: capacity fades the rated) */
+        double k = 1.0 - f;
+        Q = Q * k;
+        Q_nom = Q_nom * k;
+        Q_exp = Q_exp * k;
+    }
+    c->A = E_full - v[BATTERY_E_exp];
+    c->B = B_ZONE_FACTOR / Q_exp;
+    c->K = (E_full - v[BATTERY_E_nom] + c->A * (exp(-c->B * Q_nom) - 1.0)) * (Q - Q_nom) / Q_nom;
+    c->E0 = E_full + c->K + v[BATTERY_R_b] * v[BATTERY_i_nom] - c->A;
+    c->Q = Q;
+    c->R_b = v[BATTERY_R_b] * (1.0 + v[BATTERY_resistance_rise]);
+    c->period = v[BATTERY_counter_period];
+    /* battery.capacity: Amps*(1 - capacity_fade)*3600/counter_period */
+    c->cap = v[BATTERY_Amps] * (1.0 - f) * SECONDS_PER_HOUR / c->period;
+    c->i_max = v[BATTERY_PD] * v[BATTERY_Amps];
+    c->response_time = v[BATTERY_response_time];
+    c->running_mean = v[BATTERY_running_mean] != 0.0;
+    c->fade = f;
+    c->rise = v[BATTERY_resistance_rise];
+}
+
+/* the constants for the current fault values (a tunable change replaces them) */
+static void battery_refresh(battery_extra *c, const double *v)
+{
+    if (v[BATTERY_capacity_fade] != c->fade || v[BATTERY_resistance_rise] != c->rise)
+        battery_constants(c, v);
+}
+
 static int battery_initialize(double *v, void *extra, double t0, char *msg, size_t msg_len)
 {
     battery_extra *c = (battery_extra *)extra;
     double soc0 = v[BATTERY_soc0];
-    double E_full = v[BATTERY_E_full], Q = v[BATTERY_Q], Q_nom = v[BATTERY_Q_nom];
+    double fade = v[BATTERY_capacity_fade];
+    char num[64];
     if (!(0.0 <= soc0 && soc0 <= 1.0)) {
-        char num[64];
         qs_format_double(num, sizeof num, soc0);
         snprintf(msg, msg_len, "parameter soc0 = %s must be in [0, 1]", num);
         return 1;
     }
-    /* battery.shepherd_parameters */
-    c->A = E_full - v[BATTERY_E_exp];
-    c->B = B_ZONE_FACTOR / v[BATTERY_Q_exp];
-    c->K = (E_full - v[BATTERY_E_nom] + c->A * (exp(-c->B * Q_nom) - 1.0)) * (Q - Q_nom) / Q_nom;
-    c->E0 = E_full + c->K + v[BATTERY_R_b] * v[BATTERY_i_nom] - c->A;
-    c->Q = Q;
-    c->R_b = v[BATTERY_R_b];
-    c->period = v[BATTERY_counter_period];
-    c->cap = v[BATTERY_Amps] * SECONDS_PER_HOUR / c->period; /* battery.capacity */
-    c->i_max = v[BATTERY_PD] * v[BATTERY_Amps];
-    c->response_time = v[BATTERY_response_time];
-    c->running_mean = v[BATTERY_running_mean] != 0.0;
+    if (!(0.0 <= fade && fade < 1.0)) {
+        qs_format_double(num, sizeof num, fade);
+        snprintf(msg, msg_len, "parameter capacity_fade = %s must be in [0, 1)", num);
+        return 1;
+    }
+    battery_constants(c, v);
     c->next_sample = qs_ceil_index(t0, c->period); /* Model._first_sample_index */
-    v[BATTERY_it] = (1.0 - soc0) * Q;
+    v[BATTERY_it] = (1.0 - soc0) * c->Q; /* the faded Q */
     v[BATTERY_i_star] = 0.0;
     v[BATTERY_S] = 0.0;
     v[BATTERY_S_prev] = 0.0;
@@ -185,6 +229,7 @@ static int battery_step(double *v, void *extra, double t, double h, char *msg, s
     battery_extra *c = (battery_extra *)extra;
     battery_ctx ctx;
     int i;
+    battery_refresh(c, v);
     ctx.c = c;
     ctx.v = v;
     qs_step_sampled(&ctx, t, h, c->period, &c->next_sample, battery_integrate, battery_update);
