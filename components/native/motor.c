@@ -1,6 +1,7 @@
 /* motor.c: the C twin of components/motor.py (the brushless motor as a DC motor in a speed
  * loop or open loop, thesis section 3.5): the same loop, supply and current-clamp switches,
- * the same integrator limits, the same RK4 sub-steps (bit-equal to the Python), and the same
+ * the health input (a drive delivering a fraction of its voltage), the same integrator limits,
+ * the same RK4 sub-steps (bit-equal to the Python), and the same
  * exact linear stepping (`exact_linear`): between constraint switches x(t+h) = Phi x + Gamma u
  * from the matrix exponential of the augmented matrix [[A, B], [0, 0]] h, the whole span at
  * once where the Lyapunov-ellipsoid check proves the regime holds, else sub-step by sub-step
@@ -27,7 +28,7 @@
 enum { LOOP_SPEED = 0, LOOP_OPEN = 1 };
 enum { SUPPLY_BATTERY = 0, SUPPLY_FIXED = 1, SUPPLY_UNLIMITED = 2 };
 enum { REGIME_INTERIOR = 0, REGIME_FIXED_V = 1 };
-enum { NX = 3, NU = 4 };
+enum { NX = 3, NU = 5 };
 
 #define X0 MOTOR_i
 #if MOTOR_e_int != MOTOR_i + 2 || MOTOR_w != MOTOR_i + 1
@@ -38,7 +39,9 @@ enum { NX = 3, NU = 4 };
 #define LYAPUNOV_TOL 1e-12   /* motor.LYAPUNOV_TOL */
 #define N_CACHE 24           /* discretisations kept per regime (any number gives the same) */
 
-static const size_t INPUT_VR[NU] = {MOTOR_omega_cmd, MOTOR_v_batt, MOTOR_i_avail, MOTOR_v_cmd};
+static const size_t INPUT_VR[NU] = {MOTOR_omega_cmd, MOTOR_v_batt, MOTOR_i_avail, MOTOR_v_cmd,
+                                    MOTOR_health};
+#define HEALTHY 1.0 /* motor.HEALTHY: the health input of a nominal motor */
 
 /* one (Phi, Gamma) of a regime over a step: keyed by the exact step h (motor._Linear.discrete) */
 typedef struct disc {
@@ -89,7 +92,13 @@ static void constants(ctx *c, const double *v) {
     for (int j = 0; j < NU; ++j) c->u[j] = v[INPUT_VR[j]];
 }
 
-/* Motor._drive: applied voltage V and reported current i_out */
+/* motor.health_of: the health input clamped to [0, 1] */
+static double health_of(const double *u) {
+    const double h = u[4];
+    return h < 0.0 ? 0.0 : (h > HEALTHY ? HEALTHY : h);
+}
+
+/* Motor._drive: applied voltage V (health times the clamped voltage) and reported current */
 static void drive_out(const ctx *c, double i, double w, double e, double *v_out,
                       double *i_out) {
     const double *u = c->u;
@@ -100,6 +109,7 @@ static void drive_out(const ctx *c, double i, double w, double e, double *v_out,
         if (v < 0.0) v = 0.0;
         if (v > up) v = up;
     }
+    v = health_of(u) * v; /* a failing drive; 1.0*v is v to the bit */
     io = i > 0.0 ? i : 0.0;
     if (c->clamp && io > u[2]) io = u[2];
     *v_out = v;
@@ -481,7 +491,7 @@ static double lin_drive(const ctx *c, double w, double e) {
         const double up = c->supply == SUPPLY_BATTERY ? c->u[1] : c->v_max;
         v = v < 0.0 ? 0.0 : (v > up ? up : v);
     }
-    return v;
+    return health_of(c->u) * v;
 }
 
 /* _Linear.coast: exact state after h on the current limit i = 0; 0 when it does not apply */
@@ -601,6 +611,7 @@ static int substep(const ctx *c, const double *x, double h, double *out) {
 static void integrate(ctx *c, double t, double *x, double span) {
     const double h_int = c->v[MOTOR_h_int];
     int64_t n;
+    int healthy;
     double hs, xn[NX];
     if (c->v[MOTOR_exact_linear] == 0.0) {
         n = qs_substeps(span, h_int);
@@ -608,14 +619,15 @@ static void integrate(ctx *c, double t, double *x, double span) {
         return;
     }
     build_linear(c->v, c->ex);
-    if (x[0] > 0.0 ? whole(c, x, span, xn) : coast(c, x, span, xn)) {
+    healthy = c->u[4] == HEALTHY; /* else the linear regimes' matrices do not apply */
+    if (x[0] > 0.0 ? (healthy && whole(c, x, span, xn)) : coast(c, x, span, xn)) {
         memcpy(x, xn, sizeof xn);
         return;
     }
     n = qs_substeps(span, h_int);
     hs = span / (double)n;
     for (int64_t j = 0; j < n; ++j) {
-        if (x[0] > 0.0 ? substep(c, x, hs, xn) : coast(c, x, hs, xn))
+        if (x[0] > 0.0 ? (healthy && substep(c, x, hs, xn)) : coast(c, x, hs, xn))
             memcpy(x, xn, sizeof xn);
         else
             qs_rk4(derivatives, constrain, c, t + (double)j * hs, x, NX, hs);

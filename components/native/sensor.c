@@ -1,5 +1,6 @@
 /* sensor.c: the C twin of components/sensor.py (the IMU: world-to-body rotation W-1/W-2/W-3,
- * accelerometer and gyro channels with biases, lag and held Gaussian noise, the complementary
+ * accelerometer and gyro channels with biases, lag, held Gaussian noise and channel faults
+ * (bias step, stuck, dropout), the complementary
  * filter and the sensor-position integrals; thesis sections 3.8, 4.5, 4.6, 6), with the same
  * switches, quirks and floating-point operations in the same order. The noise comes from the
  * project's generator (qs_noise.h, the twin of components/noise.py), one stream per channel
@@ -35,6 +36,22 @@ static const size_t INPUT_VR[NU] = {SENSOR_x_ddot, SENSOR_y_ddot, SENSOR_z_ddot,
                                     SENSOR_phi_dot, SENSOR_theta_dot, SENSOR_psi_dot,
                                     SENSOR_phi, SENSOR_theta, SENSOR_psi};
 static const int CHANNEL_SEEDS[6] = {1, 2, 3, 4, 5, 6};
+/* the channel faults (sensor.channel_faults), per channel in output order */
+static const size_t BIAS_STEP_VR[6] = {SENSOR_bias_step_accel_x, SENSOR_bias_step_accel_y,
+                                       SENSOR_bias_step_accel_z, SENSOR_bias_step_gyro_phi_dot,
+                                       SENSOR_bias_step_gyro_theta_dot,
+                                       SENSOR_bias_step_gyro_psi_dot};
+static const size_t STUCK_VR[6] = {SENSOR_stuck_accel_x, SENSOR_stuck_accel_y,
+                                   SENSOR_stuck_accel_z, SENSOR_stuck_gyro_phi_dot,
+                                   SENSOR_stuck_gyro_theta_dot, SENSOR_stuck_gyro_psi_dot};
+static const size_t STUCK_VALUE_VR[6] = {SENSOR_stuck_value_accel_x, SENSOR_stuck_value_accel_y,
+                                         SENSOR_stuck_value_accel_z,
+                                         SENSOR_stuck_value_gyro_phi_dot,
+                                         SENSOR_stuck_value_gyro_theta_dot,
+                                         SENSOR_stuck_value_gyro_psi_dot};
+static const size_t DROPOUT_VR[6] = {SENSOR_dropout_accel_x, SENSOR_dropout_accel_y,
+                                     SENSOR_dropout_accel_z, SENSOR_dropout_gyro_phi_dot,
+                                     SENSOR_dropout_gyro_theta_dot, SENSOR_dropout_gyro_psi_dot};
 
 typedef struct sensor_extra {
     qs_noise rng[6];     /* one generator per channel */
@@ -128,6 +145,21 @@ static void channels(const double *v, const double *x, const double *noise, cons
         ch[3] -= P(Phi_dot_bias);
         ch[4] -= P(Theta_dot_bias);
         ch[5] -= P(Psi_dot_bias);
+    }
+    /* faults (tunable parameters, read each time): untouched when none is set */
+    {
+        int any = 0;
+        for (int j = 0; j < 6; ++j)
+            if (v[BIAS_STEP_VR[j]] != 0.0 || v[STUCK_VR[j]] != 0.0 || v[DROPOUT_VR[j]] != 0.0)
+                any = 1;
+        if (any) {
+            for (int j = 0; j < 6; ++j) {
+                double value = ch[j] + v[BIAS_STEP_VR[j]];
+                if (v[STUCK_VR[j]] != 0.0) value = v[STUCK_VALUE_VR[j]];
+                if (v[DROPOUT_VR[j]] != 0.0) value = 0.0;
+                ch[j] = value;
+            }
+        }
     }
 }
 
@@ -230,6 +262,12 @@ static int check_params(const double *v, char *msg, size_t len) {
                                    SENSOR_cf_specific_force};
     size_t j;
     if (qs_check_choice("rotation", P(rotation), 1, 3, msg, len)) return 1;
+    for (j = 0; j < 6; ++j)
+        if (qs_check_finite(SENSOR_NAMES[BIAS_STEP_VR[j]], v[BIAS_STEP_VR[j]], msg, len)
+            || qs_check_finite(SENSOR_NAMES[STUCK_VALUE_VR[j]], v[STUCK_VALUE_VR[j]], msg, len)
+            || qs_check_bool(SENSOR_NAMES[STUCK_VR[j]], v[STUCK_VR[j]], msg, len)
+            || qs_check_bool(SENSOR_NAMES[DROPOUT_VR[j]], v[DROPOUT_VR[j]], msg, len))
+            return 1;
     for (j = 0; j < sizeof bools / sizeof bools[0]; ++j)
         if (qs_check_bool(SENSOR_NAMES[bools[j]], v[bools[j]], msg, len)) return 1;
     for (j = 0; j < sizeof finite / sizeof finite[0]; ++j)

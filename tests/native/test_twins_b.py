@@ -548,3 +548,50 @@ def test_motor_twin_errors(lib) -> None:
         twin = Twin(lib, "Motor", bad)
         assert twin.init(0.0) != 0
         assert text in twin.msg.value.decode()
+
+
+def motor_health_inputs(seed: int, n: int) -> np.ndarray:
+    """The motor inputs with the fault input health: nominal 1.0, then windows of a weak drive
+    (0.6), a dead one (0), out-of-range values (clamped to [0, 1]: -0.3 and 1.4) and a
+    recovery."""
+    u = motor_inputs(seed, n)
+    health = np.ones(n)
+    pattern = (1.0, 0.6, 1.0, 0.0, 1.0, -0.3, 0.95, 1.4, 1.0)
+    for k in range(n):
+        health[k] = pattern[(k // 70) % len(pattern)]
+    return np.column_stack([u, health])
+
+
+@pytest.mark.parametrize("params", [{}, {"exact_linear": False}, {"Ki_w": 0.1},
+                                    {"loop": 1, "supply": 1}, {"supply": 2}],
+                         ids=lambda p: repr(p))
+def test_motor_health_bit_equal(lib, params: dict) -> None:
+    """The health input (a weak, dead, clamped and recovered drive): every output and state
+    equal to the last bit, every step; exact steps only while healthy or coasting, as the
+    Python."""
+    n = 2000
+    u = motor_health_inputs(5, n)
+    if params.get("loop") == 1:
+        u[:, 0] = 0.0
+    run_case(lib, "Motor", params, u, 1e-3, tunes={n // 2: {"Kp_w": 1.2}})
+
+
+def test_sensor_faults_bit_equal(lib) -> None:
+    """The channel faults (tunable): set at the start and switched mid-run (bias steps, stuck
+    channels, dropouts, cleared again), with noise, lag and the accel_z channel as z_ddot_ned;
+    every output and state equal to the last bit."""
+    n = 1500
+    u = sensor_inputs(9, n)
+    start = {"noise": True, "lag": True, "z_pass_through": False, "bias_step_gyro_psi_dot": 0.2,
+             "stuck_accel_y": True, "stuck_value_accel_y": -0.4}
+    tunes = {
+        300: {"bias_step_accel_x": 0.5, "stuck_gyro_phi_dot": True,
+              "stuck_value_gyro_phi_dot": 0.1, "stuck_accel_y": False},
+        700: {"dropout_accel_z": True, "dropout_gyro_theta_dot": True,
+              "bias_step_accel_z": -1.0},
+        1100: {"bias_step_accel_x": 0.0, "stuck_gyro_phi_dot": False, "dropout_accel_z": False,
+               "dropout_gyro_theta_dot": False, "bias_step_accel_z": 0.0,
+               "bias_step_gyro_psi_dot": 0.0},
+    }
+    for rotation in (1, 2):
+        run_case(lib, "Sensor", {**start, "rotation": rotation}, u, 1e-3, hold=2, tunes=tunes)
