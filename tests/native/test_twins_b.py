@@ -252,6 +252,14 @@ def test_noise_generator_c_equals_python(lib) -> None:
         lib.twin_b_u64(seed, 8, ints)
         g = NoiseGenerator(seed)
         assert list(ints) == [g.next_u64() for _ in range(8)], seed
+    # the known answers pinned in tests/components/test_noise.py, from the C side
+    out = (ctypes.c_double * 6)()
+    lib.twin_b_normals(1, 6, out)
+    assert list(out) == [1.884396104787977, 0.18978089448693036, 1.302090250702661,
+                         -1.9094343319583578, 0.43832091511541, -0.7923272422638171]
+    ints = (ctypes.c_uint64 * 2)()
+    lib.twin_b_u64(0, 2, ints)
+    assert list(ints) == [0x99EC5F36CB75F2B4, 0xBF6E1F784956452A]
     from quadsim.components.noise import qs_log
     rng = np.random.default_rng(3)
     for x in np.concatenate([rng.random(2000), 2.0 ** rng.uniform(-1000, 1000, 2000)]):
