@@ -603,3 +603,22 @@ def test_sensor_faults_bit_equal(lib) -> None:
     }
     for rotation in (1, 2):
         run_case(lib, "Sensor", {**start, "rotation": rotation}, u, 1e-3, hold=2, tunes=tunes)
+
+
+# ---- the six native FMUs in the closed loop ------------------------------------------------
+@pytest.mark.parametrize("scenario", ["closed_loop", "closed_loop_cf"])
+def test_native_flight_bit_equal_to_python(native_fmus, scenario: str) -> None:
+    """The thesis flight (and its noisy complementary-filter variant) through the six native
+    FMUs under the fmpy master equals the in-process Python flight on every recorded column,
+    to the last bit (2 s here; measured over the full 150 s of both scenarios: 0 of 61 columns
+    differ). Every twin is bit-equal to its model and the master exchanges the same doubles,
+    so any difference would be a twin that drifted from its model."""
+    from quadsim.orchestrator.api import simulate
+
+    assert {"Plant", "Motor", "Battery", "Sensor", "Controller", "Pilot"} <= set(native_fmus)
+    folder = next(iter(native_fmus.values()))[0].parent
+    nat = simulate(scenario, stop_time=2.0, fmu_dir=folder)
+    py = simulate(scenario, stop_time=2.0, in_process=True)
+    assert nat.dtype.names == py.dtype.names and len(nat) == len(py) == 2001
+    for name in py.dtype.names:
+        assert np.array_equal(np.asarray(nat[name]), np.asarray(py[name])), name
