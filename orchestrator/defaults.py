@@ -11,9 +11,10 @@ from pathlib import Path
 
 from quadsim.components.parameters import MACRO_STEP
 from quadsim.fmus.build import FMU_DIR as _FMU_DIR
+from quadsim.fmus.native import NATIVE_DIR as _NATIVE_FMU_DIR
 
 __all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
-           "START_TIME", "STOP_TIME", "MAX_STEPS", "MAX_RECORD_BYTES"]
+           "START_TIME", "STOP_TIME", "SWEEP_DIR", "MAX_STEPS", "MAX_RECORD_BYTES"]
 
 STEP_SIZE = MACRO_STEP
 """s, the macro step when neither the command line nor the system gives one (1 ms, the thesis's
@@ -38,11 +39,15 @@ standard's own default)."""
 RESULTS_DIR = Path("results")
 """Where runs write by default, relative to the working directory."""
 
+SWEEP_DIR = Path("sweep_results")
+"""Where ``quadsim sweep`` writes by default (one folder per study), relative to the working
+directory."""
+
 FMU_DIR = _FMU_DIR
 """Where ``quadsim build`` writes the pythonfmu FMUs, relative to the working directory
 (defined by the FMU build, :data:`quadsim.fmus.build.FMU_DIR`)."""
 
-NATIVE_FMU_DIR = Path("fmus") / "native"
+NATIVE_FMU_DIR = _NATIVE_FMU_DIR
 """Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""
 
 MAX_STEPS = 10**9
