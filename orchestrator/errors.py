@@ -14,7 +14,7 @@ that names the file, component, variable or time involved").
 ``ArchiveError``
     an FMU or SSP archive is not a sound ZIP file (truncated, a member outside it, a ZIP bomb)
 ``RunInterrupted``
-    a run stopped by SIGINT or SIGTERM (a :class:`BaseException`, as :class:`KeyboardInterrupt`);
+    a run stopped by SIGINT or SIGTERM (a :class:`KeyboardInterrupt`);
     carries the signal, the component, the time and the partial results
 ``ParameterError``
     re-exported from :mod:`quadsim.components.units` (an impossible parameter value)
@@ -94,11 +94,11 @@ class ArchiveError(ValueError):
     archive``)."""
 
 
-class RunInterrupted(BaseException):
+class RunInterrupted(KeyboardInterrupt):
     """A run stopped by a signal (SIGINT: Ctrl-C; SIGTERM), reported as such, not as a failure.
 
-    A :class:`BaseException` like :class:`KeyboardInterrupt`, so that code catching
-    ``Exception`` to carry on (a sweep's failed run) stops too.
+    A :class:`KeyboardInterrupt`, so that code catching ``Exception`` to carry on (a sweep's
+    failed run) stops too, and code that cleans up after a Ctrl-C does so.
 
     Attributes
     ----------

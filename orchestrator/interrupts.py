@@ -38,9 +38,11 @@ __all__ = ["Terminated", "State", "state", "installed", "deferred", "exit_status
            "signal_name", "raise_for"]
 
 
-class Terminated(BaseException):
+class Terminated(KeyboardInterrupt):
     """Raised by the SIGTERM handler outside a deferred section (SIGINT raises
-    :class:`KeyboardInterrupt`)."""
+    :class:`KeyboardInterrupt`). A subclass of :class:`KeyboardInterrupt`, so that code which
+    cleans up after a Ctrl-C (a sweep closing its cluster) does the same after SIGTERM; catch
+    it first to tell the two apart."""
 
 
 #: the signals handled, with the exit status of a command they stop

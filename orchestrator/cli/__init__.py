@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
 from typing import Sequence
 
@@ -113,12 +114,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         except RunInterrupted as exc:  # the run stopped at the end of a macro step
             _interrupted(str(exc))
             return exc.exit_status
-        except KeyboardInterrupt:
-            _interrupted("interrupted by SIGINT")
-            return EXIT_SIGINT
-        except interrupts.Terminated:
+        except interrupts.Terminated:  # (a KeyboardInterrupt: caught first)
             _interrupted("terminated by SIGTERM")
             return EXIT_SIGTERM
+        except KeyboardInterrupt:
+            if signals.received == signal.SIGTERM:  # e.g. a sweep's own interrupt report
+                return _signalled(signal.SIGTERM)
+            _interrupted("interrupted by SIGINT")
+            return EXIT_SIGINT
         except UsageError as exc:
             _error(str(exc))
             return EXIT_USAGE

@@ -659,15 +659,15 @@ class Master:
             for w in watchers:
                 w.finish(None)
             return memory.results()
-        except (Exception, KeyboardInterrupt, interrupts.Terminated, _Stop) as exc:
+        except (Exception, KeyboardInterrupt, _Stop) as exc:  # Terminated: a KeyboardInterrupt
             if algorithm is not None and algorithm.current is not None:
                 current = algorithm.current
             t = getattr(self, "_kernel_time", t)
             signum = signals.pending if signals.pending is not None else signals.received
-            if isinstance(exc, KeyboardInterrupt):
-                signum = signal.SIGINT if signum is None else signum
-            elif isinstance(exc, interrupts.Terminated):
+            if isinstance(exc, interrupts.Terminated):
                 signum = signal.SIGTERM
+            elif isinstance(exc, KeyboardInterrupt):
+                signum = signal.SIGINT if signum is None else signum
             if signum is not None and (signals.depth > 0 or not isinstance(exc, Exception)):
                 # an interrupt, wherever it landed (an FMU may have turned it into an error)
                 at_component, at_time = signals.at if signals.pending is not None \
