@@ -165,8 +165,10 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
     return path
 
 
-def build_one(name: str, out_dir: Path | str | None = None) -> Path:
-    """Build FMU ``name`` (a catalogue name) into ``out_dir`` (default ``./fmus``).
+def build_one(name: str, out_dir: Path | str | None = None,
+              project_dirs: Sequence[Path] = PROJECT_DIRS) -> Path:
+    """Build FMU ``name`` (a catalogue name) into ``out_dir`` (default ``./fmus``), from
+    ``project_dirs`` (default: this installation's ``components/`` and ``fmus/``).
 
     The FMU carries its own copy of the models as a package named for this build
     (``_quadsim_<name>_<digest>``) and a two-line script ``<name>_fmu_<digest>.py`` that
@@ -174,7 +176,7 @@ def build_one(name: str, out_dir: Path | str | None = None) -> Path:
     has imported or installed."""
     if name not in CATALOGUE:
         raise KeyError(f"unknown FMU {name!r}; known: {', '.join(CATALOGUE)}")
-    digest = source_digest(name)
+    digest = source_digest(name, project_dirs)
     package = f"{PACKAGE_PREFIX}{name.lower()}_{digest}"
     with tempfile.TemporaryDirectory(prefix="quadsim_script_") as tmp:
         script = Path(tmp) / f"{name.lower()}_fmu_{digest}.py"
@@ -188,10 +190,10 @@ def build_one(name: str, out_dir: Path | str | None = None) -> Path:
         stage.mkdir()
         # the builder imports the script to read the model description: the packed package
         # must be importable from the script's folder meanwhile
-        _stage(PROJECT_DIRS, Path(tmp), package)
+        _stage(project_dirs, Path(tmp), package)
         try:
             return build_script(script, Path(out_dir) if out_dir is not None else default_dir(),
-                                name=name, package=package)
+                                project_dirs, name=name, package=package)
         finally:
             for mod in [m for m in sys.modules if m == package or m.startswith(package + ".")
                         or m == script.stem]:

@@ -15,7 +15,7 @@ import pytest
 
 from quadsim.orchestrator.api import simulate
 from quadsim.orchestrator.cosim import master as master_module
-from quadsim.orchestrator.cosim.compiled import run_batch
+from quadsim.orchestrator.batch import run_batch
 from quadsim.orchestrator.errors import SimulationError
 
 pytestmark = pytest.mark.integration
