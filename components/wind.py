@@ -65,7 +65,8 @@ deviations; ``G`` is the Cholesky factor of ``I - Phi*Phi^T``:
 ``G11 = exp(-r)*sqrt(f)``, ``G21 = 2*r^2*exp(-r)/sqrt(f)``, ``G22 = exp(-r)*sqrt(4*r + f -
 4*r^4/f)`` with ``f = exp(2r) - 1 - 2r - 2r^2``, summed as its series for r <= 1/2). The five
 standard normals per sample are drawn in the order n0 (u), n1, n2 (v), n1, n2 (w) from one
-generator seeded with ``seed``; the initial states are drawn from the stationary distribution
+generator seeded with ``seed`` (the project's :class:`~.noise.NoiseGenerator`, as the IMU's: the
+same numbers in Python and in C); the initial states are drawn from the stationary distribution
 (the turbulence is statistically steady from the start).
 
 Sample-and-hold timing as the IMU's noise: ``update`` at t_k = k*T makes sample k current for
@@ -84,6 +85,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .base import Model, Port
+from .noise import NoiseGenerator
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["WindParams", "Wind", "dryden_low_altitude", "dryden_psd", "dryden_autocorrelation",
@@ -312,7 +314,7 @@ class Wind(Model):
         self._filters = discrete_filters(p.turbulence_period, *self.taus)
         self._heading = (math.cos(p.turbulence_heading), math.sin(p.turbulence_heading))
         super().reset(t0)
-        self.rng = np.random.default_rng(int(p.seed))
+        self.rng = NoiseGenerator(int(p.seed))
         self.d[D_K] = float(self._next_sample - 1)
         if p.turbulence:
             z0 = self._draw()  # stationary: every state has unit variance, no correlation
@@ -321,8 +323,7 @@ class Wind(Model):
 
     def _draw(self) -> list[float]:
         """The next five standard normals (order n0, then v's n1 n2, then w's n1 n2)."""
-        rng = self.rng
-        return [float(rng.standard_normal()) for _ in range(N_Z)]
+        return self.rng.normals(N_Z)
 
     def _advance(self, z: Sequence[float]) -> list[float]:
         """The filter states one sample period after ``z``."""
