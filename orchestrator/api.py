@@ -136,7 +136,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
         from quadsim.orchestrator.plots import write_plots
-        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0])
+        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0],
+                    scenario=sc, actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
     return results.data
 
 

@@ -415,7 +415,14 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                        for v in vs.values() if v.causality == "input"} - driven
         extra = set(scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
-    timed = _check_actions([*(sc.actions if sc is not None else ()), *(actions or ())],
+    planned = list(sc.actions if sc is not None else ())
+    late = [a for a in planned if float(a[0]) > t_stop]
+    if late:  # a run cut short ends before the scenario's fault: it runs without it
+        logger.warning("%s: the run ends at %g s, before the scenario's action%s %s", where,
+                       t_stop, "s" if len(late) > 1 else "",
+                       ", ".join(f"{t:g}:{k}={v!r}" for t, k, v in late))
+        planned = [a for a in planned if float(a[0]) <= t_stop]
+    timed = _check_actions([*planned, *(actions or ())],
                            variables, driven | set(scheduled), t0, t_stop, where)
     causal = causal_order(sc.system if sc is not None else None, system)
     order = None

@@ -287,17 +287,234 @@ def plot_commands(data, outdir: Path, title: str) -> list[Path]:
     ])
 
 
+# --------------------------------------------------------------------------------------------
+# wind and faults: plots that also read the scenario (its name, its fault values and actions)
+# --------------------------------------------------------------------------------------------
+#: parameter and input names that are faults (a value set from the start is a fault too)
+FAULT_NAMES = ("health", "bias_step_", "stuck_", "dropout_", "capacity_fade", "resistance_rise")
+#: line styles of the fault instants (one per action, cycled)
+_MARK_STYLES = (("k", "-."), ("tab:purple", ":"), ("tab:brown", "--"), ("0.4", (0, (5, 1, 1, 1))))
+
+
+def _is_fault(key: str) -> bool:
+    var = key.partition(".")[2]
+    return any(var == n or var.startswith(n) for n in FAULT_NAMES)
+
+
+def _scenario_title(title: str, scenario) -> str:
+    name = getattr(scenario, "name", "")
+    return f"{name}: {title}" if name and not title.startswith(name) else title
+
+
+def _tracking_panel(ax, t, data, actual: str, desired: str, label: str, sign: float) -> None:
+    """Desired (dashed) and actual (solid) of one tracked signal on ``ax``."""
+    if _has(data, desired):
+        ax.plot(t, sign * data[desired], "--", color="tab:red", lw=1.1, label="desired")
+    ax.plot(t, sign * data[actual], color="tab:blue", lw=1.0, label="actual")
+    ax.set_ylabel(label)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=7)
+
+
+_TRACKED = [("plant.z", "pilot.z_ref", "height -Z [m]", -1.0),
+            ("plant.phi", "pilot.phi_ref", "roll phi [rad]", 1.0),
+            ("plant.theta", "pilot.theta_ref", "pitch theta [rad]", 1.0),
+            ("plant.psi_dot", "pilot.psi_dot_ref", "yaw rate [rad/s]", 1.0)]
+
+
+def plot_wind(data: np.ndarray, outdir: Path, title: str, *, scenario=None,
+              actions=()) -> list[Path]:
+    """The wind beside the tracking (``wind.png``). Left: each wind component (the air's
+    velocity over the ground, NED, m/s) with the vehicle's ground velocity on the same axis,
+    then the horizontal drift; right: altitude, roll, pitch and yaw rate, desired vs actual."""
+    if not _has(data, "time", "wind.wind_x", "wind.wind_y", "wind.wind_z"):
+        return []
+    plt = _plt()
+    t = data["time"]
+    tracked = [p for p in _TRACKED if _has(data, p[0])]
+    rows = max(4, len(tracked))
+    fig, axes = plt.subplots(rows, 2, figsize=(13, 2.1 * rows), sharex=True, squeeze=False)
+    for ax, axis, name, vel in zip(axes[:3, 0], "xyz", ("north", "east", "down"),
+                                   ("plant.x_dot", "plant.y_dot", "plant.z_dot")):
+        ax.plot(t, data[f"wind.wind_{axis}"], color="tab:green", lw=1.0,
+                label=f"wind_{axis} (air)")
+        if _has(data, vel):
+            ax.plot(t, data[vel], "--", color="tab:blue", lw=1.0, label=f"{vel.split('.')[1]} "
+                    "(vehicle)")
+        ax.set_ylabel(f"{name} [m/s]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    ax = axes[3, 0]
+    if _has(data, "plant.x", "plant.y"):
+        ax.plot(t, data["plant.x"], color="tab:blue", lw=1.0, label="x north")
+        ax.plot(t, data["plant.y"], "--", color="tab:orange", lw=1.0, label="y east")
+        ax.legend(loc="upper left", fontsize=7)
+    ax.set_ylabel("position [m]")
+    ax.grid(True, alpha=0.3)
+    for ax in axes[4:, 0]:
+        ax.set_visible(False)
+    for ax, panel in zip(axes[:, 1], tracked):
+        _tracking_panel(ax, t, data, *panel)
+    for ax in axes[len(tracked):, 1]:
+        ax.set_visible(False)
+    _mark_actions(axes.ravel(), actions, data)
+    axes[0, 0].set_title("wind (air velocity over the ground) and vehicle ground velocity",
+                         fontsize=9)
+    axes[0, 1].set_title("tracking: desired vs actual", fontsize=9)
+    for ax in (axes[-1, 0], axes[-1, 1]):
+        ax.set_xlabel("time [s]")
+    fig.suptitle(_scenario_title(title, scenario))
+    fig.tight_layout()
+    return [_save(fig, outdir / "wind.png")]
+
+
+def _mark_actions(axes, actions, data) -> None:
+    """A vertical line at each action's time on every visible panel (labelled in the first)."""
+    if not len(data) or not actions:
+        return
+    t_end = float(data["time"][-1])
+    shown = [ax for ax in axes if ax.get_visible()]
+    for j, (t, key, value) in enumerate(a for a in actions if a[0] <= t_end):
+        color, style = _MARK_STYLES[j % len(_MARK_STYLES)]
+        for n, ax in enumerate(shown):
+            ax.axvline(t, color=color, ls=style, lw=1.2,
+                       label=f"{t:g} s: {key} = {value:g}" if n == 0 else None)
+    if shown:
+        shown[0].legend(loc="upper right", fontsize=7)
+
+
+def _fault_panels(data, families: set[str], faults) -> list[tuple[str, list]]:
+    """(ylabel, [(column, label, style, scale)]) panels for the families hit by faults."""
+    panels: list[tuple[str, list]] = []
+    failed = {k.split(".")[0] for _, k, _ in faults}
+    if "motor" in families:
+        lines = []
+        for i in range(1, 5):
+            m = f"motor{i}"
+            if _has(data, f"{m}.omega"):
+                hit = m in failed
+                lines.append((f"{m}.omega", m + (" (fault)" if hit else ""),
+                              dict(lw=1.8 if hit else 0.9, ls="-" if hit else
+                                   ("--", ":", "-.", (0, (3, 1, 1, 1)))[i - 1]), RAD_S_TO_RPM))
+        panels.append(("rotor speed [rpm]", lines))
+    if "imu" in families:
+        gyros = [(c, c.split(".")[1], dict(lw=0.9, ls=s), 1.0) for c, s in (
+            ("imu.gyro_phi_dot", "-"), ("imu.gyro_theta_dot", "--"), ("imu.gyro_psi_dot", ":"))
+            if _has(data, c)]
+        panels.append(("gyro [rad/s]", gyros))
+        panels.append(("roll [rad]", [
+            (c, lab, dict(lw=lw, ls=ls), 1.0) for c, lab, lw, ls in (
+                ("plant.phi", "true roll (plant)", 1.2, "-"),
+                ("imu.phi_cf", "filter roll (controller's)", 1.0, "--"))
+            if _has(data, c)]))
+        panels.append(("pitch [rad]", [
+            (c, lab, dict(lw=lw, ls=ls), 1.0) for c, lab, lw, ls in (
+                ("plant.theta", "true pitch (plant)", 1.2, "-"),
+                ("imu.theta_cf", "filter pitch (controller's)", 1.0, "--"))
+            if _has(data, c)]))
+        panels.append(("ground velocity [m/s]", [
+            (c, lab, dict(lw=1.0, ls=ls), 1.0) for c, lab, ls in (
+                ("plant.x_dot", "x_dot north", "-"), ("plant.y_dot", "y_dot east", "--"))
+            if _has(data, c)]))
+    if "battery" in families:
+        panels.append(("V_batt [V]", [("battery.v_batt", "v_batt", dict(lw=1.0), 1.0)]))
+        panels.append(("state of charge [%]", [("battery.soc", "soc", dict(lw=1.0,
+                                                color="tab:green"), 100.0)]))
+        panels.append(("current [A]", [
+            (c, lab, dict(lw=lw, ls=ls), 1.0) for c, lab, lw, ls in (
+                ("battery.i_total", "i_total (drawn)", 1.0, "-"),
+                ("battery.i_avail", "i_avail (allowed)", 1.0, "--")) if _has(data, c)]))
+    if "motor" in families or "imu" in families:
+        panels.append(("angle [rad]", [
+            (c, c.split(".")[1], dict(lw=1.0, ls=ls), 1.0) for c, ls in (
+                ("plant.phi", "-"), ("plant.theta", "--"), ("plant.psi", ":"))
+            if _has(data, c)]))
+    return [(lab, [ln for ln in lines if _has(data, ln[0])]) for lab, lines in panels
+            if any(_has(data, ln[0]) for ln in lines)]
+
+
+def plot_fault(data: np.ndarray, outdir: Path, title: str, *, scenario=None,
+               actions=()) -> list[Path]:
+    """The traces a fault affects, with the fault instant marked (``fault.png``): the faults
+    are the run's actions (the scenario's and ``--at`` ones: a vertical line each) and the
+    fault values the scenario sets from the start (named in the title). Panels by the faulted
+    instance: motors (every rotor speed, the failed one bold, and the attitude), the IMU (the
+    gyro channels, the true attitude against the filter's, the ground velocity), the battery
+    (voltage, state of charge, currents; the instant it runs out is marked); then the altitude
+    tracking."""
+    if not _has(data, "time"):
+        return []
+    timed = [(float(t), k, v) for t, k, v in actions]
+    start = [(None, k, v) for k, v in getattr(scenario, "overrides", {}).items()
+             if _is_fault(k)]
+    faults = [*timed, *start]
+    families = {k.split(".")[0].rstrip("0123456789") for _, k, _ in faults}
+    panels = _fault_panels(data, families, faults)
+    if _has(data, "plant.z"):
+        panels.append(("height -Z [m]", [("plant.z", "actual", dict(lw=1.0, color="tab:blue"),
+                                          -1.0)]
+                       + ([("pilot.z_ref", "desired", dict(lw=1.1, ls="--", color="tab:red"),
+                            -1.0)] if _has(data, "pilot.z_ref") else [])))
+    if not panels:
+        return []
+    plt = _plt()
+    t = data["time"]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.0 * len(panels) + 0.6), sharex=True,
+                             squeeze=False)
+    axes = axes[:, 0]
+    for ax, (ylabel, lines) in zip(axes, panels):
+        for col, label, style, scale in lines:
+            ax.plot(t, scale * data[col], label=label, **style)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize=7)
+    if "battery" in families and _has(data, "battery.soc"):
+        empty = np.nonzero(data["battery.soc"] <= 0.0)[0]
+        if len(empty):
+            te = float(t[empty[0]])
+            for ax in axes:
+                ax.axvline(te, color="tab:red", ls=":", lw=1.2)
+            axes[0].annotate(f"battery empty at {te:.1f} s", xy=(te, 0.5),
+                             xycoords=("data", "axes fraction"), xytext=(-6, 0),
+                             textcoords="offset points", ha="right", fontsize=8,
+                             color="tab:red")
+    t_end = float(t[-1]) if len(t) else 0.0
+    for j, (ta, key, value) in enumerate(a for a in timed if a[0] <= t_end):
+        color, style = _MARK_STYLES[j % len(_MARK_STYLES)]
+        for ax in axes:
+            ax.axvline(ta, color=color, ls=style, lw=1.3)
+        axes[0].annotate(f"{key} = {value:g} at {ta:g} s", xy=(ta, 1.0 - 0.12 * (j + 1)),
+                         xycoords=("data", "axes fraction"), xytext=(5, 0),
+                         textcoords="offset points", fontsize=8, color=color)
+    head = _scenario_title(title, scenario)
+    if start:
+        head += "\nfrom the start: " + ", ".join(f"{k} = {v:g}" for _, k, v in start)
+    axes[0].set_title(head, fontsize=10)
+    axes[-1].set_xlabel("time [s]")
+    return [_save(fig, outdir / "fault.png")]
+
+
+#: plot kinds that also take the scenario and the run's actions (keyword arguments)
+SCENARIO_PLOTS = {"wind": plot_wind, "fault": plot_fault}
+
 PLOTS: dict[str, Callable[[np.ndarray, Path, str], list[Path]]] = {
     "flight": plot_flight, "altitude": plot_altitude, "plant": plot_plant, "motor": plot_motor,
     "battery_replay": plot_battery_replay, "propulsion": plot_propulsion, "imu": plot_imu,
-    "cf": plot_cf, "commands": plot_commands,
+    "cf": plot_cf, "commands": plot_commands, **SCENARIO_PLOTS,
 }
 
 
-def write_plots(data: np.ndarray, kinds: tuple[str, ...], outdir: Path, title: str) -> list[Path]:
-    """Write every plot of ``kinds``; returns the files written."""
+def write_plots(data: np.ndarray, kinds: tuple[str, ...], outdir: Path, title: str, *,
+                scenario=None, actions=()) -> list[Path]:
+    """Write every plot of ``kinds``; returns the files written. The kinds of
+    :data:`SCENARIO_PLOTS` also get the scenario and the run's actions ``(t, "instance.variable",
+    value)``."""
     written: list[Path] = []
     for kind in kinds:
+        if kind in SCENARIO_PLOTS:
+            written += SCENARIO_PLOTS[kind](data, Path(outdir), title, scenario=scenario,
+                                            actions=actions)
+            continue
         written += PLOTS[kind](data, Path(outdir), title)
     for p in written:
         log.info("plot written: %s", p)

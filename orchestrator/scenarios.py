@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from quadsim.components import parameters as P
+from quadsim.components.sensor import CF_T
 
 Events = Callable[[], list[tuple[float, str, float]]]
 
@@ -237,5 +238,103 @@ _add(Scenario(
     events=_chirp_events,
     description="Complementary filter (0.5 rad/s) on a roll chirp: accelerometer below the "
                 "cut-off, gyro above (spec 6)", figures="Fig 3.13"))
+
+# --------------------------------------------------------------------------------------------
+# wind (system quadcopter_wind) and faults; the SI set, whose 0.1 kg/s drag the wind acts
+# through (the as-wired set has no drag: the air's motion would change nothing)
+# --------------------------------------------------------------------------------------------
+_NEW = "beyond the thesis"
+_SI = ("quadcopter_si.ssv",)
+_HOVER = {"pilot.profile": 7, "pilot.z_const": -1.0, **_CF}
+_WIND_PLOTS = ("wind", "flight")
+_FAULT_PLOTS = ("fault", "flight")
+#: the drag time constant m/k of the SI set, s (2.84 s)
+DRAG_TAU = P.MASS / P.AIR_DRAG_THESIS
+WIND_STEADY = 4.0  # m/s, north
+
+
+def lean_into(wind: float) -> float:
+    """Pitch (rad, nose up for a north wind) at which a hovering vehicle of the SI set holds
+    station in a steady wind (m/s): the thrust T balances weight and drag, T cos(theta) = m g
+    and T sin(theta) = k W, so tan(theta) = k W/(m g)."""
+    return math.atan(P.AIR_DRAG_THESIS * wind / (P.MASS * P.G))
+
+
+def _steady(lean: bool) -> dict[str, Any]:
+    ov = {**_HOVER, "wind.steady": True, "wind.steady_x": WIND_STEADY}
+    if lean:
+        ov["pilot.theta_const"] = lean_into(WIND_STEADY)
+    return ov
+
+
+_add(Scenario(
+    name="wind_steady", system="quadcopter_wind", stop_time=20.0, parameter_sets=_SI,
+    overrides=_steady(False), plots=_WIND_PLOTS, figures=_NEW,
+    description=f"Hover at 1 m, attitude level, in a steady {WIND_STEADY:g} m/s north wind: "
+                "with no position loop the drag carries the vehicle downwind, its ground speed "
+                f"rising to the wind's with m/k = {DRAG_TAU:.2f} s (SI set)"))
+_add(Scenario(
+    name="wind_steady_lean", system="quadcopter_wind", stop_time=20.0, parameter_sets=_SI,
+    overrides=_steady(True), plots=_WIND_PLOTS, figures=_NEW,
+    description=f"Hover at 1 m in the same {WIND_STEADY:g} m/s north wind, pitched up by "
+                f"atan(kW/mg) = {lean_into(WIND_STEADY):.4f} rad: the thrust balances the drag "
+                "and the vehicle holds station once the climb settles (SI set)"))
+GUSTS = {"x": (13.0, 5.0), "y": (27.0, 5.0), "z": (40.5, 2.0)}  # axis: start s, amplitude m/s
+GUST_LENGTH = 3.0  # s
+_add(Scenario(
+    name="wind_gust", system="quadcopter_wind", stop_time=60.0, parameter_sets=_SI,
+    overrides={**_CF, "wind.gust": True,
+               **{f"wind.gust_{k}_{a}": v for a, (t0, amp) in GUSTS.items()
+                  for k, v in (("start", t0), ("amplitude", amp), ("length", GUST_LENGTH))}},
+    plots=_WIND_PLOTS, figures=_NEW,
+    description="Default profile through 1-cosine gusts of 3 s (5 m/s north at 13 s, 5 m/s east "
+                "at 27 s, a 2 m/s downdraft at 40.5 s): the horizontal gusts push the vehicle "
+                "off its track, the downdraft dents the altitude (SI set)"))
+#: MIL-F-8785C wind speeds at 20 ft of light, moderate and severe turbulence, knots
+TURBULENCE_W20 = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
+KNOT = 1852.0 / 3600.0  # m/s
+
+
+def _turbulence(level: str) -> Scenario:
+    w20 = TURBULENCE_W20[level] * KNOT
+    return Scenario(
+        name=f"wind_turbulence_{level}", system="quadcopter_wind", stop_time=30.0,
+        parameter_sets=_SI, plots=_WIND_PLOTS, figures=_NEW,
+        overrides={**_HOVER, "wind.turbulence": True, "wind.wind_speed_20ft": w20,
+                   "wind.turbulence_airspeed": w20, "wind.seed": 7},
+        description=f"Hover at 1 m in {level} Dryden turbulence (MIL-F-8785C low altitude, "
+                    f"W20 = {TURBULENCE_W20[level]:g} kt, carried past at W20, no mean wind): "
+                    "the vertical gusts shake the altitude, the horizontal ones make the "
+                    "vehicle wander (SI set)")
+
+
+for _level in TURBULENCE_W20:
+    _add(_turbulence(_level))
+
+T_MOTOR_FAULT = 5.0  # s
+_add(Scenario(
+    name="motor_failure", system="quadcopter", stop_time=8.0, overrides=_HOVER,
+    actions=((T_MOTOR_FAULT, "motor1.health", 0.0),), plots=_FAULT_PLOTS, figures=_NEW,
+    description=f"Motor 1 lost in hover at {T_MOTOR_FAULT:g} s (health 0): its rotor spins "
+                f"down with J/b_m = {P.JR / P.B_M:.3f} s, the controller cuts the opposite rotor "
+                "to hold the attitude, the vehicle yaws away and falls"))
+T_GYRO_FAULT = 10.0   # s
+GYRO_BIAS_STEP = 0.05  # rad/s
+_add(Scenario(
+    name="gyro_bias_step", system="quadcopter", stop_time=60.0, parameter_sets=_SI,
+    overrides={**_HOVER, "controller.use_cf_attitude": True},
+    actions=((T_GYRO_FAULT, "imu.bias_step_gyro_phi_dot", GYRO_BIAS_STEP),),
+    plots=_FAULT_PLOTS, figures=_NEW,
+    description=f"Roll-gyro bias step of {GYRO_BIAS_STEP:g} rad/s at {T_GYRO_FAULT:g} s in "
+                "hover, the controller on the complementary filter's attitude: the filter "
+                "stays level while the true roll settles at -b*T_cf = "
+                f"{-GYRO_BIAS_STEP * CF_T:g} rad and the vehicle slides sideways (SI set)"))
+WEAK_BATTERY = {"battery.capacity_fade": 0.5, "battery.resistance_rise": 1.0}
+_add(Scenario(
+    name="weak_battery", system="quadcopter", stop_time=150.0,
+    overrides={"pilot.profile": 1, **_CF, **WEAK_BATTERY}, plots=_FAULT_PLOTS, figures=_NEW,
+    description="Circle profile on a worn battery (half the capacity, twice the internal "
+                "resistance): V_batt sags 1 V lower and the charge runs out at 134 s, before "
+                "the profile ends, and the vehicle falls"))
 
 DEFAULT = "closed_loop"

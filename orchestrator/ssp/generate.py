@@ -97,6 +97,17 @@ _register(SystemSpec(
     order=("pilot", "plant", "imu", "controller", "battery", "motor1", "motor2", "motor3",
            "motor4"),
 ))
+_QUAD = SYSTEMS["quadcopter"]
+_register(SystemSpec(
+    name="quadcopter_wind",
+    description="The quadcopter closed loop in moving air: the wind instance (steady wind, "
+                "gusts, Dryden turbulence) drives the plant's wind_x, wind_y, wind_z",
+    instances={**_QUAD.instances, "wind": "Wind"},
+    connections=_QUAD.connections + [(f"wind.wind_{a}", f"plant.wind_{a}") for a in "xyz"],
+    parameter_set=_QUAD.parameter_set,
+    # the wind first (no inputs: its outputs depend on time only), then the closed loop's order
+    order=("wind", *_QUAD.order),
+))
 _register(SystemSpec(
     name="ideal_loop",
     description="Closed loop without motors and battery (Optimal_PID model, spec 4.7): the "
