@@ -204,8 +204,8 @@ def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
     replayed current and the motor speed against the logged one."""
     if not _has(data, "battery.v_batt", "battery.i_total"):
         return []
-    from quadsim.orchestrator.thrust_stand import read_log
     from quadsim.orchestrator.scenarios import replay_rows
+    from quadsim.orchestrator.thrust_stand import read_log
 
     plt = _plt()
     log = read_log()
@@ -306,11 +306,29 @@ def _scenario_title(title: str, scenario) -> str:
     return f"{name}: {title}" if name and not title.startswith(name) else title
 
 
+#: a panel whose traces vary less than this is shown on a fixed span (no rounding noise)
+_FLAT = 1e-9
+
+
+def _tidy_ylim(ax, series, span: float = 0.05) -> None:
+    """A flat panel (every trace within :data:`_FLAT`) shows +-``span`` around its value
+    instead of autoscaling rounding noise (1e-17 rad) to the full height."""
+    values = [np.asarray(v, dtype=float) for v in series if len(v)]
+    if not values:
+        return
+    lo = min(float(np.min(v)) for v in values)
+    hi = max(float(np.max(v)) for v in values)
+    if hi - lo < _FLAT:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - span, mid + span)
+
+
 def _tracking_panel(ax, t, data, actual: str, desired: str, label: str, sign: float) -> None:
     """Desired (dashed) and actual (solid) of one tracked signal on ``ax``."""
     if _has(data, desired):
         ax.plot(t, sign * data[desired], "--", color="tab:red", lw=1.1, label="desired")
     ax.plot(t, sign * data[actual], color="tab:blue", lw=1.0, label="actual")
+    _tidy_ylim(ax, [sign * data[c] for c in (actual, desired) if _has(data, c)])
     ax.set_ylabel(label)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=7)
@@ -394,43 +412,88 @@ def _fault_panels(data, families: set[str], faults) -> list[tuple[str, list]]:
             if _has(data, f"{m}.omega"):
                 hit = m in failed
                 lines.append((f"{m}.omega", m + (" (fault)" if hit else ""),
-                              dict(lw=1.8 if hit else 0.9, ls="-" if hit else
-                                   ("--", ":", "-.", (0, (3, 1, 1, 1)))[i - 1]), RAD_S_TO_RPM))
+                              {"lw": 2.4 if hit else 0.9, "alpha": 0.55 if hit else 1.0,
+                                   "ls": "-" if hit else
+                                   ("--", ":", "-.", (0, (3, 1, 1, 1)))[i - 1]}, RAD_S_TO_RPM))
         panels.append(("rotor speed [rpm]", lines))
     if "imu" in families:
-        gyros = [(c, c.split(".")[1], dict(lw=0.9, ls=s), 1.0) for c, s in (
+        gyros = [(c, c.split(".")[1], {"lw": 0.9, "ls": s}, 1.0) for c, s in (
             ("imu.gyro_phi_dot", "-"), ("imu.gyro_theta_dot", "--"), ("imu.gyro_psi_dot", ":"))
             if _has(data, c)]
         panels.append(("gyro [rad/s]", gyros))
-        panels.append(("roll [rad]", [
-            (c, lab, dict(lw=lw, ls=ls), 1.0) for c, lab, lw, ls in (
-                ("plant.phi", "true roll (plant)", 1.2, "-"),
-                ("imu.phi_cf", "filter roll (controller's)", 1.0, "--"))
-            if _has(data, c)]))
-        panels.append(("pitch [rad]", [
-            (c, lab, dict(lw=lw, ls=ls), 1.0) for c, lab, lw, ls in (
-                ("plant.theta", "true pitch (plant)", 1.2, "-"),
-                ("imu.theta_cf", "filter pitch (controller's)", 1.0, "--"))
-            if _has(data, c)]))
+        keys = " ".join(k for _, k, _ in faults if k.startswith("imu."))
+        hit = [a for a, names in (("roll", ("phi", "accel_y")), ("pitch", ("theta", "accel_x")))
+               if any(n in keys for n in names)] or ["roll", "pitch"]
+        for axis, true, est in (("roll", "plant.phi", "imu.phi_cf"),
+                                ("pitch", "plant.theta", "imu.theta_cf")):
+            if axis in hit:
+                panels.append((f"{axis} [rad]", [
+                    (true, f"true {axis} (plant)", {"lw": 1.2, "ls": "-"}, 1.0),
+                    (est, f"filter {axis} (the controller's with use_cf_attitude)",
+                     {"lw": 1.0, "ls": "--"}, 1.0)]))
         panels.append(("ground velocity [m/s]", [
-            (c, lab, dict(lw=1.0, ls=ls), 1.0) for c, lab, ls in (
+            (c, lab, {"lw": 1.0, "ls": ls}, 1.0) for c, lab, ls in (
                 ("plant.x_dot", "x_dot north", "-"), ("plant.y_dot", "y_dot east", "--"))
             if _has(data, c)]))
     if "battery" in families:
-        panels.append(("V_batt [V]", [("battery.v_batt", "v_batt", dict(lw=1.0), 1.0)]))
-        panels.append(("state of charge [%]", [("battery.soc", "soc", dict(lw=1.0,
-                                                color="tab:green"), 100.0)]))
+        panels.append(("V_batt [V]", [("battery.v_batt", "v_batt", {"lw": 1.0}, 1.0)]))
+        panels.append(("state of charge [%]", [("battery.soc", "soc", {"lw": 1.0,
+                                                "color": "tab:green"}, 100.0)]))
         panels.append(("current [A]", [
-            (c, lab, dict(lw=lw, ls=ls), 1.0) for c, lab, lw, ls in (
+            (c, lab, {"lw": lw, "ls": ls}, 1.0) for c, lab, lw, ls in (
                 ("battery.i_total", "i_total (drawn)", 1.0, "-"),
                 ("battery.i_avail", "i_avail (allowed)", 1.0, "--")) if _has(data, c)]))
-    if "motor" in families or "imu" in families:
+    if "motor" in families:
         panels.append(("angle [rad]", [
-            (c, c.split(".")[1], dict(lw=1.0, ls=ls), 1.0) for c, ls in (
+            (c, c.split(".")[1], {"lw": 1.0, "ls": ls}, 1.0) for c, ls in (
                 ("plant.phi", "-"), ("plant.theta", "--"), ("plant.psi", ":"))
             if _has(data, c)]))
     return [(lab, [ln for ln in lines if _has(data, ln[0])]) for lab, lines in panels
             if any(_has(data, ln[0]) for ln in lines)]
+
+
+def _clip_spin_up(ax, t, series, settle: float = 1.0) -> None:
+    """Scale a battery panel to its values after ``settle`` s when the spin-up transient (the
+    four motors at the current clamp in the first second) would flatten it; say so."""
+    if not len(t) or float(t[-1]) <= 2.0 * settle:
+        return
+    after = t >= settle
+    lo = min(float(np.min(v[after])) for v in series)
+    hi = max(float(np.max(v[after])) for v in series)
+    full_lo = min(float(np.min(v)) for v in series)
+    full_hi = max(float(np.max(v)) for v in series)
+    pad = 0.1 * max(hi - lo, 0.5)
+    if full_lo < lo - 3 * pad or full_hi > hi + 3 * pad:
+        ax.set_ylim(lo - pad, hi + pad)
+        ax.annotate(f"spin-up transient in the first {settle:g} s off scale", xy=(0.01, 0.04),
+                    xycoords="axes fraction", fontsize=7, color="0.3")
+
+
+def _param(scenario, key: str, default: float) -> float:
+    return float(getattr(scenario, "overrides", {}).get(key, default))
+
+
+def _reference_curve(ax, ylabel: str, t, data, t_f: float, key: str, value, scenario) -> None:
+    """The closed form a fault follows, thin and black, on its panel: a dead motor's
+    spin-down w(t_f) exp(-(t - t_f) b_m/J); a gyro bias step's steady attitude -b*T_cf (the
+    controller holding the filter's angle at 0 while the accelerometer angle balances it)."""
+    from quadsim.components import parameters as P
+    from quadsim.components.sensor import CF_T
+
+    inst, _, var = key.partition(".")
+    if var == "health" and value == 0 and ylabel.startswith("rotor speed") \
+            and _has(data, f"{inst}.omega"):
+        tau = _param(scenario, f"{inst}.Jr", P.JR) / _param(scenario, f"{inst}.b_m", P.B_M)
+        k = int(np.searchsorted(t, t_f - 1e-9))
+        sel = t >= t[k]
+        ax.plot(t[sel], data[f"{inst}.omega"][k] * RAD_S_TO_RPM * np.exp(-(t[sel] - t[k]) / tau),
+                color="k", lw=1.0, ls=(0, (1, 2)), zorder=5,
+                label=f"w(t_f) exp(-(t - t_f) b_m/J), J/b_m = {tau:.3f} s")
+    axis = {"bias_step_gyro_phi_dot": "roll", "bias_step_gyro_theta_dot": "pitch"}.get(var)
+    if axis and ylabel.startswith(axis) and _param(scenario, "controller.use_cf_attitude", 0):
+        level = -float(value) * _param(scenario, f"{inst}.cf_T", CF_T)
+        ax.axhline(level, color="k", lw=0.8, ls=(0, (1, 2)),
+                   label=f"-b T_cf = {level:g} rad (steady)")
 
 
 def plot_fault(data: np.ndarray, outdir: Path, title: str, *, scenario=None,
@@ -451,9 +514,9 @@ def plot_fault(data: np.ndarray, outdir: Path, title: str, *, scenario=None,
     families = {k.split(".")[0].rstrip("0123456789") for _, k, _ in faults}
     panels = _fault_panels(data, families, faults)
     if _has(data, "plant.z"):
-        panels.append(("height -Z [m]", [("plant.z", "actual", dict(lw=1.0, color="tab:blue"),
+        panels.append(("height -Z [m]", [("plant.z", "actual", {"lw": 1.0, "color": "tab:blue"},
                                           -1.0)]
-                       + ([("pilot.z_ref", "desired", dict(lw=1.1, ls="--", color="tab:red"),
+                       + ([("pilot.z_ref", "desired", {"lw": 1.1, "ls": "--", "color": "tab:red"},
                             -1.0)] if _has(data, "pilot.z_ref") else [])))
     if not panels:
         return []
@@ -465,6 +528,11 @@ def plot_fault(data: np.ndarray, outdir: Path, title: str, *, scenario=None,
     for ax, (ylabel, lines) in zip(axes, panels):
         for col, label, style, scale in lines:
             ax.plot(t, scale * data[col], label=label, **style)
+        _tidy_ylim(ax, [scale * data[col] for col, _, _, scale in lines])
+        if ylabel.startswith(("V_batt", "current")):
+            _clip_spin_up(ax, t, [scale * data[col] for col, _, _, scale in lines])
+        for ta, key, value in timed:
+            _reference_curve(ax, ylabel, t, data, ta, key, value, scenario)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", fontsize=7)

@@ -279,16 +279,16 @@ _add(Scenario(
     description=f"Hover at 1 m in the same {WIND_STEADY:g} m/s north wind, pitched up by "
                 f"atan(kW/mg) = {lean_into(WIND_STEADY):.4f} rad: the thrust balances the drag "
                 "and the vehicle holds station once the climb settles (SI set)"))
-GUSTS = {"x": (13.0, 5.0), "y": (27.0, 5.0), "z": (40.5, 2.0)}  # axis: start s, amplitude m/s
+GUSTS = {"x": (13.0, 5.0), "y": (27.0, 5.0), "z": (40.5, 4.0)}  # axis: start s, amplitude m/s
 GUST_LENGTH = 3.0  # s
 _add(Scenario(
-    name="wind_gust", system="quadcopter_wind", stop_time=60.0, parameter_sets=_SI,
+    name="wind_gust", system="quadcopter_wind", stop_time=55.0, parameter_sets=_SI,
     overrides={**_CF, "wind.gust": True,
                **{f"wind.gust_{k}_{a}": v for a, (t0, amp) in GUSTS.items()
                   for k, v in (("start", t0), ("amplitude", amp), ("length", GUST_LENGTH))}},
     plots=_WIND_PLOTS, figures=_NEW,
     description="Default profile through 1-cosine gusts of 3 s (5 m/s north at 13 s, 5 m/s east "
-                "at 27 s, a 2 m/s downdraft at 40.5 s): the horizontal gusts push the vehicle "
+                "at 27 s, a 4 m/s downdraft at 40.5 s): the horizontal gusts push the vehicle "
                 "off its track, the downdraft dents the altitude (SI set)"))
 #: MIL-F-8785C wind speeds at 20 ft of light, moderate and severe turbulence, knots
 TURBULENCE_W20 = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
