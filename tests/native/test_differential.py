@@ -33,8 +33,10 @@ from native_helpers import NativeInstance, PythonInstance, first_difference, run
 def plant_inputs(rng: np.random.Generator, n: int) -> np.ndarray:
     """Rotor speeds (rad/s) over n steps of 1 ms: on the ground with negative speeds among
     them (saturation), lift-off, a descent back to the ground, then tumbling in roll, then in
-    pitch and yaw (the hover speed of the as-wired plant is about 2490 rad/s)."""
-    u = np.empty((n, 4))
+    pitch and yaw (the hover speed of the as-wired plant is about 2490 rad/s); then the wind
+    (m/s, uniform in [-3, 3] per axis and step: it acts through the linear drag)."""
+    u = np.empty((n, 7))
+    u[:, 4:] = rng.uniform(-3.0, 3.0, (n, 3))
     phases = [  # (fraction of n, low, high, per-rotor offset)
         (0.03, -300.0, 1500.0, (0, 0, 0, 0)),         # on the ground, speeds saturated at 0
         (0.15, 3200.0, 3500.0, (0, 0, 0, 0)),         # unwinding Z_dot, lift-off, climb
@@ -45,7 +47,7 @@ def plant_inputs(rng: np.random.Generator, n: int) -> np.ndarray:
     k = 0
     for i, (frac, lo, hi, offset) in enumerate(phases):
         m = n - k if i == len(phases) - 1 else int(frac * n)
-        u[k:k + m] = rng.uniform(lo, hi, (m, 4)) + np.array(offset, dtype=float)
+        u[k:k + m, :4] = rng.uniform(lo, hi, (m, 4)) + np.array(offset, dtype=float)
         k += m
     return u
 
@@ -143,6 +145,34 @@ def test_battery_is_bit_equal(case, native_fmus):
     else:  # charging: it reaches 0 (clamped), i* < 0 selects the charge branch
         assert soc[-1] == 1.0 and b[-1, col["it"]] == 0.0
         assert (b[:, col["i_star"]] < 0.0).any()
+
+
+def test_battery_faults_set_mid_flight(native_fmus):
+    """The tunable faults: a capacity fade and a resistance rise from the start, changed twice
+    during the run (fmi2SetReal in stepComplete); the C twin recomputes its constants as the
+    Python model does for its new parameter set, the states carry on."""
+    params = {"capacity_fade": 0.3, "resistance_rise": 0.5, "Amps": 3e-4, "PD": 1e6,
+              "Q": 0.02, "Q_nom": 0.015, "Q_exp": 0.005, "E_exp": 11.6}
+    changes = {800: {"capacity_fade": 0.6, "resistance_rise": 0.25},
+               2000: {"capacity_fade": 0.0, "resistance_rise": 0.0}}
+    rng = np.random.default_rng([2, 99])
+    n = 3000
+    inputs = rng.uniform(0.0, 8.0, (n, 4))
+    h = rng.uniform(2e-4, 2e-3, n)
+    fmu, unzipped = native_fmus["Battery"]
+    native = NativeInstance(fmu, unzipped, "battery")
+    try:
+        a, b, names = run_pair(native, PythonInstance("Battery", "battery"), params, inputs, h,
+                               changes=changes)
+    finally:
+        native.close()
+    assert np.array_equal(a, b), first_difference(a, b, names)
+    soc = b[:, names.index("soc")]
+    v = b[:, names.index("v_batt")]
+    # the SOC drops at once when more capacity fades, and rises when the fade is removed (row
+    # k is read after step k's changes, before the step)
+    assert soc[800] < soc[799] - 0.05 and soc[2000] > soc[1999] + 0.05
+    assert v[800] != v[799]
 
 
 # ---- pilot -----------------------------------------------------------------------------------
