@@ -184,3 +184,13 @@ def test_wind_and_fault_scenarios_run_through_their_event(name: str, fmu_dir: Pa
         # the counter sums the 1 ms samples of i_total (one sample of ~10 A = 0.01 A.s apart)
         drawn = float(np.sum(r["battery.i_total"]) * H)
         assert r["battery.remaining"][-1] == pytest.approx(capacity - drawn, abs=0.02)
+
+
+def test_a_run_cut_short_before_the_fault_runs_without_it(fmu_dir: Path, caplog) -> None:
+    """``--stop-time`` before a scenario's action: the run goes ahead without the fault and
+    says so (an ``--at`` outside the run stays an error: test_faults.py)."""
+    with caplog.at_level("WARNING"):
+        r = simulate("motor_failure", stop_time=0.05, fmu_dir=fmu_dir)
+    assert len(r["time"]) == 51
+    assert "before the scenario's action 5:motor1.health=0.0" in caplog.text
+    assert r["motor1.omega"][-1] == r["motor3.omega"][-1]
