@@ -293,3 +293,22 @@ def test_turbulence_state_save_and_restore() -> None:
         w.step(j * H, H)
         again.append(w.current_output())
     assert first == again
+
+
+def test_turbulence_draws_come_from_the_projects_generator() -> None:
+    """The five normals per sample are the project's generator's (components/noise.py, the
+    same bits in C), in the documented order: the stationary initial states are the first
+    five draws of NoiseGenerator(seed) and the next sample's innovations the following five."""
+    from quadsim.components.noise import NoiseGenerator
+    from quadsim.components.wind import D_CUR, D_NEXT, N_Z
+
+    p = WindParams(**TURB)
+    w = Wind(p)
+    ref = NoiseGenerator(p.seed).normals(2 * N_Z)
+    z0 = ref[:N_Z]
+    assert list(w.d[D_CUR:D_CUR + N_Z]) == z0
+    a_u, b_u, fv, fw = discrete_filters(p.turbulence_period, *w.taus)
+    n = ref[N_Z:]
+    assert w.d[D_NEXT] == a_u * z0[0] + b_u * n[0]
+    assert w.d[D_NEXT + 1] == fv[0] * z0[1] + fv[1] * z0[2] + fv[4] * n[1]
+    assert w.d[D_NEXT + 4] == fw[2] * z0[3] + fw[3] * z0[4] + (fw[5] * n[3] + fw[6] * n[4])
