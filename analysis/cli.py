@@ -97,8 +97,9 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
-    """Tune any gains through the in-process co-simulation of a scenario (the fast path)."""
-    from quadsim.orchestrator.api import simulate
+    """Tune any gains through co-simulations of a scenario (the compiled twins where they cover
+    the system, else the in-process adapters)."""
+    from quadsim.orchestrator.api import fast_path, simulate
 
     names = [n.strip() for n in (args.gains or DEFAULT_TUNE_GAINS).split(",") if n.strip()]
     try:
@@ -112,15 +113,20 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
     out_dir = _plots_dir(args, "tune")
     ok = True
     api_logger = logging.getLogger("quadsim.orchestrator.api")
+    fast = fast_path(args.scenario)
+    logger.info("tune %s: %s", args.scenario, "compiled C twins" if fast.get("compiled")
+                else "in-process adapters")
     for Q, R in cases:
         runs = [0]
 
         def run(scenario: str, overrides: Any = None, in_process: bool = True) -> Any:
+            # the fastest path here: the compiled C twins when they cover the system, else
+            # the in-process adapters (the same models; quadsim compare shows they agree)
             runs[0] += 1
             if runs[0] % TUNE_PROGRESS_EVERY == 0:
                 logger.info("tune %s (Q, R) = (%g, %g): %d runs", scenario, Q, R, runs[0])
-            return simulate(scenario, overrides=overrides, in_process=in_process,
-                            stop_time=args.stop_time)
+            return simulate(scenario, overrides=overrides, stop_time=args.stop_time,
+                            **(fast if in_process else {}))
 
         level = api_logger.level
         if getattr(args, "verbose", 0) < 2:  # one line per run only with -vv
@@ -143,7 +149,7 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
                 + ", ".join(f"{k} = {v:.4f}" for k, v in best.items())
                 + f", J = {res.fun:.4f} ({res.nfev} runs)"])
         stem = f"{args.scenario}_Q{Q:g}_R{R:g}"
-        simulate(args.scenario, overrides=best, in_process=True, stop_time=args.stop_time,
+        simulate(args.scenario, overrides=best, stop_time=args.stop_time, **fast,
                  output=out_dir / f"{stem}.csv", plots=out_dir / stem)
         logger.info("wrote %s.csv and its plots in %s", out_dir / stem, out_dir / stem)
     return 0 if ok else 1

@@ -32,7 +32,8 @@ from quadsim.orchestrator.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
            "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",
-           "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order"]
+           "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order",
+           "fast_path"]
 
 logger = logging.getLogger(__name__)
 
@@ -41,6 +42,27 @@ DEFAULT_ALGORITHM = defaults.ALGORITHM
 
 #: where ``quadsim run`` writes by default (relative to the working directory)
 RESULTS_DIR = defaults.RESULTS_DIR
+
+
+def fast_path(scenario_name: str | None = None, ssd: str | Path | None = None) -> dict:
+    """The keyword arguments of the fastest way to run a scenario here: ``{"compiled": True}``
+    when every component of its system has a C twin and a C compiler is at hand (studies:
+    sweeps, tuning), else ``{"in_process": True}``."""
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.fmus.native import NATIVE_SRC, NativeBuildError, find_compiler
+    from quadsim.orchestrator.ssp import read_ssd
+    from quadsim.ssp import SSP_DIR
+
+    sc = scenario(scenario_name)
+    system = read_ssd(Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd")
+    fmus = {c.source.stem for c in system.components.values()}
+    try:
+        find_compiler()
+    except NativeBuildError:
+        return {"in_process": True}
+    if all(f in CATALOGUE and (NATIVE_SRC / f"{CATALOGUE[f].native}.c").is_file() for f in fmus):
+        return {"compiled": True}
+    return {"in_process": True}
 
 
 def default_output(name: str, ssd: str | Path | None = None) -> Path:

@@ -289,3 +289,25 @@ def test_fmi_sweep_builds_the_fmus_once_before_the_workers(client, tmp_path):
         f"{n}.fmu" for n in ("Battery", "Controller", "Motor", "Pilot", "Plant", "Sensor"))
     for col in ("altitude_iae", "final_soc"):
         np.testing.assert_array_equal(table[False][col], table[True][col])
+
+
+def test_a_sweep_on_the_compiled_twins_equals_one_on_the_native_fmus(tmp_path):
+    """path = "compiled" (the default where every component has a C twin) and path =
+    "native" (the same C code as FMUs through fmpy) give the same metrics, bit for bit."""
+    from quadsim.orchestrator.studies.sweep.execute import SimulateRun
+
+    tables = {}
+    for path in ("compiled", "native"):
+        spec = sweep.parse_spec({
+            "name": path, "scenario": "closed_loop", "stop_time": 1.0, "path": path,
+            "parameters": {"controller.Kp_z": [4.0, 6.0]}}, source=f"{path}.toml")
+        assert spec.path == path
+        run = SimulateRun(spec.step_size, spec.algorithm, fmu_dir=str(tmp_path / "native"),
+                          path=path)
+        res = sweep.run_sweep(spec, tmp_path / path, run_fn=run, n_workers=1)
+        tables[path] = res.table.sort_values("controller.Kp_z").reset_index(drop=True)
+    a, b = tables["compiled"], tables["native"]
+    for col in ("altitude_rise_time", "final_soc", "max_tilt"):  # NaN: not reached in 1 s
+        np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy())
+    assert np.isfinite(a["final_soc"]).all()
+    assert (a["error"] == "").all()

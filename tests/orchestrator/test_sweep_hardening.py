@@ -303,7 +303,9 @@ def test_ctrl_c_on_the_cli(tmp_path):
     """Ctrl-C in a terminal (SIGINT to the whole process group, workers included) while the
     second of four runs is going: one line, exit 130, the finished run kept, no process left,
     and the same command resumes."""
+    # in-process runs (several seconds each: the compiled path would finish before the signal)
     path = _spec_file(tmp_path, 'scenario = "closed_loop"\nstop_time = 20.0\n'
+                                'path = "in-process"\n'
                                 '[parameters]\n"controller.Kp_z" = [4.0, 5.0, 6.0, 7.0]\n')
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "quadsim", "sweep", str(path), "--out", str(out),

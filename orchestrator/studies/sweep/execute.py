@@ -106,12 +106,22 @@ class SimulateRun(RunFunction):
     step_size: float | None = None
     algorithm: str = defaults.ALGORITHM
     fmu_dir: str | None = None  # FMI path: the FMUs' folder (default: ./fmus)
+    path: str = "auto"          # spec.path: compiled, in-process, fmi, native or auto
+
+    def _flavour(self, scenario: str, in_process: bool) -> dict:
+        if self.path == "auto":
+            if not in_process:
+                return {}
+            from quadsim.orchestrator.api import fast_path
+            return fast_path(scenario)
+        return {"compiled": {"compiled": True}, "in-process": {"in_process": True},
+                "native": {"native": True}, "fmi": {}}[self.path]
 
     def prepare(self, scenario: str, in_process: bool) -> None:
         """Build the scenario's missing or stale FMUs, once, in the client (workers that each
         rebuilt them would race on the files: "File is not a zip file" in half the runs of a
         2-worker FMI sweep, measured)."""
-        if not in_process:
+        if not self._flavour(scenario, in_process):
             from quadsim.orchestrator.assemble import ScenarioError, prepare_fmus
 
             try:
@@ -128,7 +138,7 @@ class SimulateRun(RunFunction):
         try:
             assemble(spec.scenario, stop_time=spec.stop_time, step_size=self.step_size,
                      algorithm=self.algorithm, overrides=dict(run.values),
-                     in_process=spec.in_process, fmu_dir=self.fmu_dir)
+                     fmu_dir=self.fmu_dir, **self._flavour(spec.scenario, spec.in_process))
         except ScenarioError as exc:
             raise SpecError(f"{spec.source}: {exc}") from None
 
@@ -136,8 +146,8 @@ class SimulateRun(RunFunction):
                  in_process: bool) -> np.ndarray:
         from quadsim.orchestrator.api import simulate  # in the worker: the FMU stack loads there
         return simulate(scenario, stop_time=stop_time, step_size=self.step_size,
-                        algorithm=self.algorithm, overrides=overrides, in_process=in_process,
-                        fmu_dir=self.fmu_dir)
+                        algorithm=self.algorithm, overrides=overrides, fmu_dir=self.fmu_dir,
+                        **self._flavour(scenario, in_process))
 
 
 def execute_run(run: Run, spec: SweepSpec, run_fn: RunFn) -> dict[str, Any]:
@@ -370,7 +380,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     _positive("max_runs", max_runs, 0)
     _positive("progress_every", progress_every, 1)
     out = Path(out_dir)
-    fn = run_fn if run_fn is not None else SimulateRun(spec.step_size, spec.algorithm)
+    fn = run_fn if run_fn is not None else SimulateRun(spec.step_size, spec.algorithm,
+                                                       path=spec.path)
     runs = expand(spec)
     columns = [*FIXED_COLUMNS, *spec.order, *spec.metric_columns(), *TAIL_COLUMNS]
     previous = read_table(out)

@@ -30,7 +30,8 @@ __all__ = ["SpecError", "Draw", "Linspace", "SweepSpec", "parse_spec", "load_spe
 
 PERCENT = 100.0             # relative draws are written in percent of the nominal value
 
-_TOP_KEYS = {"name", "scenario", "stop_time", "step_size", "algorithm", "in_process", "seed",
+PATHS = ("auto", "compiled", "in-process", "fmi", "native")
+_TOP_KEYS = {"path", "name", "scenario", "stop_time", "step_size", "algorithm", "in_process", "seed",
              "n_samples", "metrics", "parameters", "windows", "description"}
 _DISTS = {"normal": {"mean", "std"}, "uniform": {"low", "high", "percent"},
           "integers": {"low", "high"}, "run_seed": set()}
@@ -133,6 +134,11 @@ class SweepSpec:
         :data:`~quadsim.orchestrator.defaults.ALGORITHM`)
     in_process : bool
         in-process fast path (True) or the FMUs through fmpy
+    path : str
+        what runs the components: ``compiled`` (the C twins linked in), ``in-process`` (the
+        pythonfmu adapters), ``fmi`` (the pythonfmu FMUs), ``native`` (the native FMUs), or
+        ``auto`` (the default): compiled where every component has a C twin and a compiler is
+        at hand, else in-process (``in_process = false`` in the file means ``fmi``)
     seed : int
         top-level seed
     n_samples : int
@@ -155,6 +161,7 @@ class SweepSpec:
     step_size: float | None = None
     algorithm: str = defaults.ALGORITHM
     in_process: bool = True
+    path: str = "auto"
     seed: int = 0
     n_samples: int = 1
     constants: Mapping[str, Any] = field(default_factory=dict)
@@ -366,10 +373,16 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>",
     in_process = data.get("in_process", True)
     if not isinstance(in_process, bool):
         raise SpecError(f"{source}: in_process must be true or false, got {in_process!r}")
+    path = _string(data, "path", "auto" if in_process else "fmi", source)
+    if path not in PATHS:
+        raise SpecError(f"{source}: path {path!r} is not one of {', '.join(PATHS)}")
+    if "path" in data and "in_process" in data:
+        raise SpecError(f"{source}: give path or in_process, not both")
     return SweepSpec(
         name=_string(data, "name", name or "sweep", source),
         scenario=_string(data, "scenario", "closed_loop", source),
         stop_time=stop_time, step_size=step_size, algorithm=algorithm, in_process=in_process,
+        path=path,
         seed=seed, n_samples=n_samples, constants=constants, grid=grid, random=random,
         order=tuple(params), metrics=kept, windows=windows, source=source)
 
