@@ -593,7 +593,14 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         extra = set(scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
     check_horizon(t0, t_stop, h, columns=len(record), record_every=record_every)
-    timed = _check_actions([*(sc.actions if sc is not None else ()), *(actions or ())],
+    planned = list(sc.actions if sc is not None else ())
+    late = [a for a in planned if float(a[0]) > t_stop]
+    if late:  # a run cut short ends before the scenario's fault: it runs without it
+        logger.warning("%s: the run ends at %g s, before the scenario's action%s %s", where,
+                       t_stop, "s" if len(late) > 1 else "",
+                       ", ".join(f"{t:g}:{k}={v!r}" for t, k, v in late))
+        planned = [a for a in planned if float(a[0]) <= t_stop]
+    timed = _check_actions([*planned, *(actions or ())],
                            variables, driven | set(scheduled), t0, t_stop, where)
     causal = causal_order(sc.system if sc is not None else None, system)
     order = None
