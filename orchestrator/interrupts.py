@@ -31,11 +31,12 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator
+from typing import Any
 
-__all__ = ["Terminated", "State", "state", "installed", "deferred", "exit_status",
-           "signal_name", "raise_for"]
+__all__ = ["EXIT_STATUS", "State", "Terminated", "check_pending", "deferred", "exit_status",
+           "installed", "raise_for", "signal_name", "state"]
 
 
 class Terminated(KeyboardInterrupt):
@@ -100,7 +101,7 @@ def _handler(signum: int, frame: Any) -> None:
         state.pending = signum
         try:
             state.at = state.where() if state.where is not None else (None, None)
-        except Exception:  # never fail inside a signal handler
+        except Exception:  # noqa: BLE001 -- a signal handler must not raise its own error
             state.at = (None, None)
         return
     raise_for(signum)

@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
 from quadsim.orchestrator.errors import SlaveError, SspError
@@ -328,7 +327,7 @@ def test_zip_slip_in_an_archive_writes_nothing_outside(tmp_path: Path) -> None:
 @pytest.fixture
 def nothing_runs(monkeypatch: pytest.MonkeyPatch):
     """Fail the test if a run gets as far as loading an FMU."""
-    import quadsim.orchestrator.api as api
+    from quadsim.orchestrator import api
 
     def refuse(*args, **kwargs):
         raise AssertionError("a slave was instantiated: the value was not refused before "
@@ -336,26 +335,31 @@ def nothing_runs(monkeypatch: pytest.MonkeyPatch):
     monkeypatch.setattr(api, "instantiate", refuse)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--stop-time", "inf"], "the stop time (--stop-time) must be a finite number of seconds, "
-                             "got inf"),
-    (["--stop-time", "nan"], "the stop time (--stop-time) must be a finite number of seconds, "
-                             "got nan"),
-    (["--stop-time", "1e12"], "--stop-time 1e+12 s at --step-size 0.001 s is 1e+15 macro "
-                              "steps, more than the limit of 1e+09: shorten the run or "
-                              "lengthen the step"),
-    (["--step-size", "1e-9"], "--stop-time 150 s at --step-size 1e-09 s is 1.5e+11 macro "
-                              "steps, more than the limit of 1e+09: shorten the run or "
-                              "lengthen the step"),
-    (["--step-size", "0"], "the step size (--step-size) must be a positive number of seconds, "
-                           "got 0.0"),
-    (["--step-size", "-0.001"], "the step size (--step-size) must be a positive number of "
-                                "seconds, got -0.001"),
-    (["--stop-time", "-1"], "stop time -1.0 s (--stop-time) is before the start time 0.0 s"),
-    (["--stop-time", "0.0005"], "stop time 0.0005 s (--stop-time) is not t0 + an integer "
-                                "number of 0.001 s steps (--step-size)"),
-    (["--record-every", "0"], "--record-every must be a positive integer, got 0"),
-])
+LIMIT = "more than the limit of 1e+09: shorten the run or lengthen the step"
+HORIZONS = [  # (command-line values, the one error line)
+    (["--stop-time", "inf"],
+     "the stop time (--stop-time) must be a finite number of seconds, got inf"),
+    (["--stop-time", "nan"],
+     "the stop time (--stop-time) must be a finite number of seconds, got nan"),
+    (["--stop-time", "1e12"],
+     f"--stop-time 1e+12 s at --step-size 0.001 s is 1e+15 macro steps, {LIMIT}"),
+    (["--step-size", "1e-9"],
+     f"--stop-time 150 s at --step-size 1e-09 s is 1.5e+11 macro steps, {LIMIT}"),
+    (["--step-size", "0"],
+     "the step size (--step-size) must be a positive number of seconds, got 0.0"),
+    (["--step-size", "-0.001"],
+     "the step size (--step-size) must be a positive number of seconds, got -0.001"),
+    (["--stop-time", "-1"],
+     "stop time -1.0 s (--stop-time) is before the start time 0.0 s"),
+    (["--stop-time", "0.0005"],
+     ("stop time 0.0005 s (--stop-time) is not t0 + an integer number of 0.001 s steps "
+      "(--step-size)")),
+    (["--record-every", "0"],
+     "--record-every must be a positive integer, got 0"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), HORIZONS)
 def test_impossible_horizons_are_refused(args: list[str], message: str, fmu_dir: Path,
                                          tmp_path: Path, nothing_runs,
                                          capsys: pytest.CaptureFixture) -> None:
@@ -395,8 +399,8 @@ def test_a_zero_base_step_in_an_ssd_is_refused(fmu_dir: Path, tmp_path: Path, no
     ssd.write_text(text.replace('baseStepSize="0.001"', 'baseStepSize="0"'))
     status, line = _run(["run", "--ssd", str(ssd), "--no-plots", "--output",
                          str(tmp_path / "x.csv")], capsys)
-    assert (status, line) == (EXIT_FAILURE, "zero.ssd: baseStepSize must be a positive number "
-                                            "of seconds, got 0.0")
+    assert (status, line) == (EXIT_FAILURE, ("zero.ssd: baseStepSize must be a positive "
+                                             "number of seconds, got 0.0"))
 
 
 @pytest.mark.parametrize("value", ["nan", "inf"])
@@ -404,8 +408,8 @@ def test_truth_refuses_an_impossible_stop_time(value: str, tmp_path: Path,
                                                capsys: pytest.CaptureFixture) -> None:
     status, line = _run(["truth", "--stop-time", value, "--output", str(tmp_path / "t.csv")],
                         capsys)
-    assert (status, line) == (EXIT_FAILURE, "the stop time (--stop-time) must be a finite "
-                                            f"number of seconds, got {value}")
+    assert (status, line) == (EXIT_FAILURE, ("the stop time (--stop-time) must be a finite "
+                                             f"number of seconds, got {value}"))
 
 
 def test_setting_an_output_says_it_is_one(fmu_dir: Path, tmp_path: Path, nothing_runs,
@@ -504,18 +508,22 @@ def _signalled_run(signum: int, fmu_dir: Path, folder: Path, extra: list[str]
     return status, seen.decode(errors="replace").replace("\r\n", "\n"), tmp
 
 
-@pytest.mark.parametrize("signum, status, extra", [
-    (signal.SIGINT, 130, []), (signal.SIGINT, 130, []), (signal.SIGINT, 130, []),
-    (signal.SIGTERM, 143, []), (signal.SIGTERM, 143, []),
-    (signal.SIGINT, 130, ["--in-process"]), (signal.SIGTERM, 143, ["--in-process"]),
-])
-def test_a_signal_mid_run_is_reported_as_an_interrupt(signum: int, status: int, extra: list,
-                                                      fmu_dir: Path, tmp_path: Path) -> None:
+SIGNAL_RUNS = [  # (signal, exit status, extra options, how many times): the same every time
+    (signal.SIGINT, 130, (), 3), (signal.SIGTERM, 143, (), 2),
+    (signal.SIGINT, 130, ("--in-process",), 1), (signal.SIGTERM, 143, ("--in-process",), 1),
+]
+
+
+@pytest.mark.parametrize(("signum", "status", "extra", "repeat"),
+                         [(s, c, e, r) for s, c, e, n in SIGNAL_RUNS for r in range(n)])
+def test_a_signal_mid_run_is_reported_as_an_interrupt(signum: int, status: int, extra: tuple,
+                                                      repeat: int, fmu_dir: Path,
+                                                      tmp_path: Path) -> None:
     """Whatever the signal lands in (most of a run's time is inside FMU calls), the same
     outcome every time: one line saying interrupted, by what, at which time and component,
     where the partial rows are; those rows marked incomplete; the temporary folders of the
     extracted FMUs removed; exit 130 (SIGINT) or 143 (SIGTERM)."""
-    code, err, tmp = _signalled_run(signum, fmu_dir, tmp_path, extra)
+    code, err, tmp = _signalled_run(signum, fmu_dir, tmp_path, list(extra))
     name = signal.Signals(signum).name
     lines = [ln.strip("\r") for ln in err.split("\n") if ln.strip("\r").startswith("quadsim:")]
     assert code == status, err[-2000:]
@@ -532,3 +540,22 @@ def test_a_signal_mid_run_is_reported_as_an_interrupt(signum: int, status: int, 
     assert first.startswith(INCOMPLETE_MARK) and f"interrupted by {name}" in first
     assert not (tmp_path / "out" / "flight.csv").exists()
     assert list(tmp.iterdir()) == [], "temporary folders left behind"
+
+
+def test_a_native_fmu_refuses_a_wrong_guid(tmp_path: Path) -> None:
+    """The project's native Pilot.fmu with another GUID written into its model description:
+    its fmi2Instantiate refuses, and the one line says so with both GUIDs."""
+    from quadsim.fmus.native import build_one
+    from quadsim.orchestrator.cosim.slaves import FmuSlave
+
+    built = build_one("Pilot", tmp_path / "native")
+    wrong = f"{{{uuid.UUID(int=9)}}}"
+    evil = _copy_zip(built, tmp_path / "Pilot.fmu", lambda name, data: re.sub(
+        rb'guid="[^"]*"', f'guid="{wrong}"'.encode(), data, count=1)
+        if name == "modelDescription.xml" else data)
+    with pytest.raises(SlaveError) as info:
+        FmuSlave(evil, "pilot")
+    text = str(info.value)
+    assert text.startswith(f"pilot: Pilot.fmu: fmi2Instantiate refused the instance (its "
+                           f"modelDescription.xml declares guid '{wrong}'"), text
+    assert f"GUID {wrong} does not match this binary's" in text

@@ -19,7 +19,6 @@ import signal
 
 import numpy as np
 import pytest
-
 from quadsim.orchestrator import interrupts
 from quadsim.orchestrator.cosim.master import Master
 from quadsim.orchestrator.errors import RunInterrupted, SimulationError, SlaveError
@@ -72,7 +71,7 @@ class Ramp(_Base):
             if self.twice:  # a second signal raises at once; a pythonfmu FMU turns that
                 try:        # KeyboardInterrupt into an error status
                     signal.raise_signal(self.signum)
-                except BaseException as exc:
+                except KeyboardInterrupt as exc:
                     raise SlaveError(self.instance_name, f"do_step raised {type(exc).__name__}")
         self.k += 1
 
@@ -130,9 +129,8 @@ def test_nan_at_the_start_is_refused_before_any_step() -> None:
 def test_a_signal_inside_a_slave_call_is_an_interrupt(signum: int, status: int,
                                                       repeat: int) -> None:
     ramp, echo = Ramp(signal_at=5, signum=signum), Echo(strict=True)
-    with interrupts.deferred():
-        with pytest.raises(RunInterrupted) as info:
-            _master(ramp, echo).run(20 * H)
+    with interrupts.deferred(), pytest.raises(RunInterrupted) as info:
+        _master(ramp, echo).run(20 * H)
     err = info.value
     assert (err.signal_name, err.exit_status) == (signal.Signals(signum).name, status)
     assert (err.component, err.time) == ("ramp", 5 * H)
@@ -146,9 +144,8 @@ def test_a_signal_inside_a_slave_call_is_an_interrupt(signum: int, status: int,
 
 def test_a_second_signal_that_a_slave_turns_into_an_error_is_still_an_interrupt() -> None:
     ramp = Ramp(signal_at=2, twice=True)
-    with interrupts.deferred():
-        with pytest.raises(RunInterrupted) as info:
-            _master(ramp, Echo()).run(20 * H)
+    with interrupts.deferred(), pytest.raises(RunInterrupted) as info:
+        _master(ramp, Echo()).run(20 * H)
     assert (info.value.signal_name, info.value.component, info.value.time) == \
         ("SIGINT", "ramp", 2 * H)
 

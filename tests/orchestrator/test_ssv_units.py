@@ -14,7 +14,6 @@ import math
 from pathlib import Path
 
 import pytest
-
 from quadsim.orchestrator.assemble import assemble
 from quadsim.orchestrator.errors import SspError
 from quadsim.orchestrator.ssp.system import Variable, convert_units, read_ssv_units
