@@ -12,11 +12,13 @@ array: ``time`` then ``instance.variable``.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import signal
 import time as _time
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -171,14 +173,31 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     logger.info("%s: %.3g s simulated in %.3g s wall (%.1fx real time)", label, span, wall,
                 span / wall if wall > 0 else math.inf)
     if output is not None:
-        path = results.write_csv(output)
+        with _interrupt_names(f"writing {output}"):
+            path = results.write_csv(output)
         logger.info("results written to %s", path)
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
         from quadsim.orchestrator.plots import write_plots
-        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0],
-                    scenario=sc, actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
+        with _interrupt_names(f"drawing the plots in {plots}"):
+            write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0],
+                        scenario=sc,
+                        actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
     return results.data
+
+
+@contextlib.contextmanager
+def _interrupt_names(during: str) -> Iterator[None]:
+    """A SIGINT/SIGTERM in the body is reported with what was being done (the run itself has
+    finished; a file being written is not left half-written: :mod:`quadsim.orchestrator.atomic`)."""
+    try:
+        yield
+    except RunInterrupted:
+        raise
+    except KeyboardInterrupt as exc:  # interrupts.Terminated too
+        signum = signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
+        raise RunInterrupted(interrupts.signal_name(signum), interrupts.exit_status(signum),
+                             during=during) from None
 
 
 # --------------------------------------------------------------------------------------------

@@ -114,20 +114,26 @@ class RunInterrupted(KeyboardInterrupt):
         everything recorded up to the last completed macro step
     partial_path : path or None
         where those rows were written (set by :func:`quadsim.orchestrator.api.simulate`)
+    during : str or None
+        what was being done outside the run (``writing results/x.csv``)
     """
 
     def __init__(self, signal_name: str, exit_status: int, component: str | None = None,
-                 time: float | None = None, results: Any = None) -> None:
+                 time: float | None = None, results: Any = None,
+                 during: str | None = None) -> None:
         self.signal_name = signal_name
         self.exit_status = exit_status
         self.component = component
         self.time = time
         self.results = results
+        self.during = during
         self.partial_path: Any = None
         super().__init__(signal_name)
 
     def __str__(self) -> str:
         text = f"interrupted by {self.signal_name}"
+        if self.during:
+            text += f" while {self.during}"
         if self.time is not None:
             text += f" at t={self.time:.6g} s"
         if self.component:
