@@ -10,11 +10,12 @@ every vehicle through the whole run. Each vehicle's numbers are those of
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from quadsim.orchestrator.assemble import assemble, instantiate
+from quadsim.orchestrator.assemble import _check_keys, assemble, instantiate
 from quadsim.orchestrator.cosim.compiled import MESSAGE_BYTES, Unit, kernel_units, library
 from quadsim.orchestrator.cosim.master import Master
 from quadsim.orchestrator.errors import SlaveError
@@ -49,12 +50,15 @@ def run_batch(scenario: str | None = None, variants: Sequence[Mapping[str, Any]]
     if not variants:
         return []
     masters = []
+    base = assemble(scenario, stop_time=stop_time, compiled=True, record=record,
+                    record_every=record_every or 1, **assemble_kwargs)
+    if base.events or base.actions:
+        raise ValueError(f"{base.label}: a batch runs systems without scheduled inputs or "
+                         "actions (run those with simulate)")
+    where = f"{base.system.filename} (scenario {base.label})"
     for values in variants:
-        plan = assemble(scenario, stop_time=stop_time, compiled=True, record=record,
-                        overrides=values, record_every=record_every or 1, **assemble_kwargs)
-        if plan.events or plan.actions:
-            raise ValueError(f"{plan.label}: a batch runs systems without scheduled inputs or "
-                             "actions (run those with simulate)")
+        _check_keys(values, base.variables, where)
+        plan = dataclasses.replace(base, values={**base.values, **values})
         slaves = instantiate(plan)
         m = Master(slaves, plan.connections, plan.step_size, algorithm=plan.algorithm,
                    decimation=plan.decimation, t0=plan.t0, order=plan.order,

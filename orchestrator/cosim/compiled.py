@@ -21,6 +21,7 @@ compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import logging
 import math
@@ -147,6 +148,14 @@ def library(with_models: bool = True) -> ctypes.CDLL:
 # --------------------------------------------------------------------------------------------
 # compiled slaves
 # --------------------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
+def _variables(fmu: str) -> tuple[dict, ...]:
+    """The variables of ``fmu``'s model description (read once per process)."""
+    from quadsim.fmus.native import variables
+
+    return tuple(variables(fmu))
+
+
 class CompiledSlave:
     """A C twin in this process, with its pythonfmu twin's value references (no FMI layer).
 
@@ -159,8 +168,6 @@ class CompiledSlave:
     """
 
     def __init__(self, fmu: str, instance_name: str) -> None:
-        from quadsim.fmus.native import variables
-
         self.fmu = fmu
         self.instance_name = instance_name
         lib = library(True)
@@ -168,7 +175,7 @@ class CompiledSlave:
             self._model = QsModel.in_dll(lib, f"QS_MODEL_{fmu.upper()}")
         except ValueError:
             raise SlaveError(instance_name, f"{fmu} has no C twin in components/native") from None
-        vs = variables(fmu)
+        vs = _variables(fmu)
         self._vars = {v["name"]: (v["vr"], "Boolean" if v["type"] == "Boolean" else
                                   "Integer" if v["type"] in ("Integer", "Enumeration") else
                                   v["type"]) for v in vs}
