@@ -25,14 +25,15 @@ def native_fmus(tmp_path_factory) -> dict[str, tuple[Path, Path]]:
 
 @pytest.fixture(scope="session")
 def host_program(tmp_path_factory) -> Path:
-    """tests/native/host.c compiled with cc against fmpy's FMI 2.0 headers."""
+    """examples/c_host/host.c compiled with cc against fmpy's FMI 2.0 headers."""
     from quadsim.fmus.native import fmi_headers
 
     cc = shutil.which("cc") or shutil.which("gcc")
     assert cc, "the native tests need a C compiler (Debian: apt-get install gcc)"
     exe = tmp_path_factory.mktemp("host") / "host"
     cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(fmi_headers()),
-           str(HERE / "host.c"), "-o", str(exe), "-ldl", "-lm"]
+           str(HERE.parents[1] / "examples" / "c_host" / "host.c"), "-o", str(exe), "-ldl",
+           "-lm"]
     proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe

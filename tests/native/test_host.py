@@ -1,6 +1,6 @@
 """A plain C program loads every native FMU, steps it and exits 0; no binary needs Python.
 
-The host (tests/native/host.c) is compiled here with cc and ``dlopen``s
+The host (examples/c_host/host.c) is compiled here with cc and ``dlopen``s
 ``binaries/linux64/<Name>.so`` the way any FMI tool does: instantiate, set up, initialise, 1000
 steps of 1 ms, read every output after each step, terminate, free, close the library.
 """
