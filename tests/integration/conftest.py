@@ -3,7 +3,6 @@ into a temporary folder (``quadsim.fmus.build.build_all``), shared by every inte
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import pytest
@@ -17,15 +16,3 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("integration_fmus")
     build_all(out)
     return out
-
-
-@pytest.fixture(autouse=True)
-def _drop_cli_log_handler():
-    """``main`` installs a root stderr handler bound to this test's captured stream; remove it
-    afterwards so later tests do not write to a closed stream."""
-    root = logging.getLogger()
-    level = root.level
-    yield
-    for h in [h for h in root.handlers if getattr(h, "_quadsim", False)]:
-        root.removeHandler(h)
-    root.setLevel(level)
