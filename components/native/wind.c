@@ -1,0 +1,337 @@
+/* wind.c: the C twin of components/wind.py (the air velocity over the ground in NED: a steady
+ * wind, discrete 1-cosine gusts and Dryden turbulence after MIL-F-8785C 3.7.2.3 / 3.7.2.5 and
+ * MIL-HDBK-1797, low altitude). C99, libm only; the qs_model contract of qs_model.h.
+ *
+ * The same parameters, switches, outputs and discrete states as the Python model, and its
+ * floating-point operations in its order:
+ * - steady wind (tunable: read from the variable array at every output, so a change mid-run
+ *   takes effect at once), then each axis's gust added to it, then the turbulence rotated by
+ *   the heading, W = ((0 or steady) + gust) + turbulence;
+ * - gusts: (A/2)*(1 - cos(2*pi*s/L)) on [0, L], else 0 (shape 0), or (A/2)*(1 - cos(pi*s/L))
+ *   on [0, L], A after it (shape 1), 0 before the start;
+ * - turbulence: the low-altitude scales and intensities (h = max(altitude/ft, 10 ft)), the
+ *   time constants tau = L/V, the exact sampled filters at the period T with r = T/tau (first
+ *   order a = exp(-r), b = sqrt(-expm1(-2r)); second order Phi = exp(-r)*[[1+r, r], [-r, 1-r]]
+ *   and the Cholesky factor G of I - Phi*Phi^T, with f = exp(2r) - 1 - 2r - 2r^2 summed as its
+ *   series, smallest term first, for r <= 1/2), five standard normals per sample from the
+ *   project's generator (qs_noise.h) seeded with `seed`, in the order n0 (u), n1 n2 (v), n1 n2
+ *   (w), the stationary initial draw, and the IMU's sample-and-hold timing: update at t_k = k*T
+ *   makes sample k current and computes sample k+1 ahead; an output at an instant whose update
+ *   has not run yet (the end of a step) shows the sample due there.
+ * The libm functions (exp, expm1, sqrt, pow, sin, cos) are the ones Python's math module and
+ * float ** call in the same process, every other operation is a correctly rounded IEEE double
+ * operation, and no multiply-add is contracted: the results are the Python's to the bit
+ * (tests/native/test_wind_twin.py).
+ *
+ * Precomputed at initialize() into the extra block (they depend on fixed parameters only): the
+ * intensities, the filter coefficients and the heading's cosine and sine; the generator state
+ * and the next sample index live there too. No inputs; the outputs depend on time and the
+ * sampled states only, so outputs() (run after a tunable change) recomputes them at the current
+ * time. Where the Python model's reset raises (math.expm1 overflowing, a division by a zero
+ * f), initialize() refuses with the same cause. */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "qs_base.h"
+#include "qs_model.h"
+#include "qs_noise.h"
+#include "wind_vr.h"
+
+#ifdef __clang__
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+#define FOOT 0.3048          /* m per foot (exact) */
+#define H_MIN_FT 10.0        /* ft, the low-altitude forms' lowest height */
+#define H_MAX_FT 1000.0      /* ft, their highest */
+#define GUST_RAMP 1          /* MIL-F-8785C: 1-cosine ramp, then held */
+#define SERIES_MAX_R 0.5     /* r up to which f(r) is summed as its series */
+#define SERIES_TERMS 24      /* terms (2r)^k/k!, k = 3 .. 26 */
+#define SAMPLE_TOL 1e-9      /* fraction of the period, as base.Model */
+#define N_Z 5                /* filter states: u, v1, v2, w1, w2 */
+#define SQRT3 1.7320508075688772 /* math.sqrt(3.0), the same double */
+
+enum { D_K = 0, D_CUR = 1, D_NEXT = 6, ND = 11 };
+
+#define D0 WIND_last_sample
+#if WIND_turb_next_w2 != WIND_last_sample + 10 || WIND_turb_u != WIND_last_sample + 1
+#error "wind_vr.h: the discrete states are not in the model's order"
+#endif
+
+typedef struct wind_extra {
+    qs_noise rng;         /* the turbulence generator (seed) */
+    int64_t next_sample;  /* base.Model._next_sample */
+    double sigma[3];      /* sigma_u, sigma_v, sigma_w, m/s */
+    double a_u, b_u;      /* u: z' = a_u*z + b_u*n0 */
+    double fv[7], fw[7];  /* v, w: p11 p12 p21 p22 g11 g21 g22 */
+    double cos_h, sin_h;  /* cos and sin of turbulence_heading */
+} wind_extra;
+
+#define P(name) (v[WIND_##name])
+#define ON(name) (v[WIND_##name] != 0.0)
+
+/* wind.gust_profile: the gust s seconds after its start */
+static double gust_profile(double s, double amplitude, double length, int shape)
+{
+    if (s < 0.0)
+        return 0.0;
+    if (shape == GUST_RAMP) {
+        if (s > length)
+            return amplitude;
+        return 0.5 * amplitude * (1.0 - cos(QS_PI * s / length));
+    }
+    if (s > length)
+        return 0.0;
+    return 0.5 * amplitude * (1.0 - cos(2.0 * QS_PI * s / length));
+}
+
+/* wind._f_series: exp(2r) - 1 - 2r - 2r^2 without cancellation; 1 (with *f unset) where
+ * math.expm1 would raise (a finite argument whose result overflows) */
+static int f_series(double r, double *f)
+{
+    double terms[SERIES_TERMS];
+    double x, term, total;
+    int k, j;
+    if (r > SERIES_MAX_R) {
+        const double e = expm1(2.0 * r);
+        if (isinf(e) && isfinite(2.0 * r))
+            return 1;
+        *f = e - 2.0 * r - 2.0 * r * r;
+        return 0;
+    }
+    x = 2.0 * r;
+    term = x * x * x / 6.0; /* (2r)^3/3! */
+    terms[0] = term;
+    for (k = 4, j = 1; k < 3 + SERIES_TERMS; ++k, ++j) {
+        term = term * x / (double)k;
+        terms[j] = term;
+    }
+    total = 0.0;
+    for (j = SERIES_TERMS - 1; j >= 0; --j) /* smallest first */
+        total += terms[j];
+    *f = total;
+    return 0;
+}
+
+/* discrete_filters' second(tau): the second-order filter at the period T; nonzero with a
+ * message where the Python raises */
+static int second_order(double T, double tau, double *out, const char *axis, char *msg,
+                        size_t len)
+{
+    char num[64];
+    const double r = T / tau;
+    const double e = exp(-r);
+    double f, sf, g22;
+    if (f_series(r, &f)) {
+        qs_format_double(num, sizeof num, r);
+        snprintf(msg, len, "turbulence filter %s: T/tau = %s is too large (math.expm1(2*T/tau) "
+                 "overflows: math range error)", axis, num);
+        return 1;
+    }
+    sf = sqrt(f);
+    if (sf == 0.0) {
+        qs_format_double(num, sizeof num, r);
+        snprintf(msg, len, "turbulence filter %s: T/tau = %s is too small (f(T/tau) = 0: "
+                 "float division by zero)", axis, num);
+        return 1;
+    }
+    out[0] = e * (1.0 + r);
+    out[1] = e * r;
+    out[2] = -e * r;
+    out[3] = e * (1.0 - r);
+    out[4] = e * sf;
+    out[5] = 2.0 * r * r * e / sf;
+    g22 = 4.0 * r + f - 4.0 * pow(r, 4.0) / f;
+    if (g22 < 0.0) {
+        qs_format_double(num, sizeof num, r);
+        snprintf(msg, len, "turbulence filter %s: T/tau = %s gives a negative variance "
+                 "(math domain error)", axis, num);
+        return 1;
+    }
+    out[6] = e * sqrt(g22);
+    return 0;
+}
+
+/* Wind._draw + Wind._advance: the filter states one sample period after z */
+static void advance(wind_extra *ex, const double *z, double *out)
+{
+    const double *fv = ex->fv, *fw = ex->fw;
+    double n[N_Z];
+    int j;
+    for (j = 0; j < N_Z; ++j)
+        n[j] = qs_noise_normal(&ex->rng);
+    out[0] = ex->a_u * z[0] + ex->b_u * n[0];
+    out[1] = fv[0] * z[1] + fv[1] * z[2] + fv[4] * n[1];
+    out[2] = fv[2] * z[1] + fv[3] * z[2] + (fv[5] * n[1] + fv[6] * n[2]);
+    out[3] = fw[0] * z[3] + fw[1] * z[4] + fw[4] * n[3];
+    out[4] = fw[2] * z[3] + fw[3] * z[4] + (fw[5] * n[3] + fw[6] * n[4]);
+}
+
+/* Wind.output at t: steady + gust + turbulence (each if on) */
+static void wind_outputs(double *v, void *extra, double t)
+{
+    const wind_extra *ex = (const wind_extra *)extra;
+    const double *d = v + D0;
+    double wx = 0.0, wy = 0.0, wz = 0.0;
+    if (ON(steady)) {
+        wx = P(steady_x);
+        wy = P(steady_y);
+        wz = P(steady_z);
+    }
+    if (ON(gust)) {
+        const int shape = (int)P(gust_shape);
+        wx += gust_profile(t - P(gust_start_x), P(gust_amplitude_x), P(gust_length_x), shape);
+        wy += gust_profile(t - P(gust_start_y), P(gust_amplitude_y), P(gust_length_y), shape);
+        wz += gust_profile(t - P(gust_start_z), P(gust_amplitude_z), P(gust_length_z), shape);
+    }
+    if (ON(turbulence)) {
+        const double Ts = P(turbulence_period);
+        const double *z = d + D_CUR;
+        double tu, tv, tw;
+        if (t >= (d[D_K] + 1.0) * Ts - SAMPLE_TOL * Ts)
+            z = d + D_NEXT; /* the instant's sample, not yet committed */
+        /* Wind.turbulence_uvw */
+        tu = ex->sigma[0] * z[0];
+        tv = ex->sigma[1] * (0.5 * z[1] + 0.5 * SQRT3 * z[2]);
+        tw = ex->sigma[2] * (0.5 * z[3] + 0.5 * SQRT3 * z[4]);
+        wx += tu * ex->cos_h - tv * ex->sin_h;
+        wy += tu * ex->sin_h + tv * ex->cos_h;
+        wz += tw;
+    }
+    v[WIND_wind_x] = wx;
+    v[WIND_wind_y] = wy;
+    v[WIND_wind_z] = wz;
+}
+
+/* Wind.validate_params (the wrapper has made the generic checks of units.check_params) */
+static int check_params(const double *v, char *msg, size_t len)
+{
+    static const size_t bools[] = {WIND_steady, WIND_gust, WIND_turbulence};
+    char num[64], limit[64];
+    size_t j;
+    for (j = 0; j < sizeof bools / sizeof bools[0]; ++j)
+        if (v[bools[j]] != 0.0 && v[bools[j]] != 1.0) {
+            qs_format_double(num, sizeof num, v[bools[j]]);
+            snprintf(msg, len, "parameter %s = %s is not a Boolean (0 or 1)", WIND_NAMES[bools[j]],
+                     num);
+            return 1;
+        }
+    if (P(gust_shape) != 0.0 && P(gust_shape) != 1.0) {
+        qs_format_double(num, sizeof num, P(gust_shape));
+        snprintf(msg, len, "parameter gust_shape = %s is not one of 0 (1-cosine pulse (back to "
+                 "0 after the length)), 1 (MIL-F-8785C 1-cosine ramp, then held)", num);
+        return 1;
+    }
+    if (P(turbulence_altitude) > H_MAX_FT * FOOT) {
+        qs_format_double(num, sizeof num, P(turbulence_altitude));
+        qs_format_double(limit, sizeof limit, H_MAX_FT * FOOT);
+        snprintf(msg, len, "parameter turbulence_altitude = %s m is above the low-altitude "
+                 "model's 1000 ft (%s m)", num, limit);
+        return 1;
+    }
+    if (!isfinite(P(seed)) || P(seed) != floor(P(seed))) {
+        qs_format_double(num, sizeof num, P(seed));
+        snprintf(msg, len, "parameter seed = %s is not an integer", num);
+        return 1;
+    }
+    if (P(seed) < 0.0) {
+        snprintf(msg, len, "parameter seed = %lld must be >= 0", (long long)P(seed));
+        return 1;
+    }
+    return 0;
+}
+
+/* Wind.reset: the turbulence constants, a new generator, the stationary initial filter
+ * states and the sample after them; then the outputs at t0 */
+static int wind_initialize(double *v, void *extra, double t0, char *msg, size_t len)
+{
+    wind_extra *ex = (wind_extra *)extra;
+    double *d = v + D0;
+    double h, c, L_u, L_w, sigma_w, sigma_u, V, T, r;
+    int j;
+    if (check_params(v, msg, len))
+        return 1;
+    memset(ex, 0, sizeof *ex);
+    /* wind.dryden_low_altitude */
+    h = qs_pymax(P(turbulence_altitude) / FOOT, H_MIN_FT);
+    c = 0.177 + 0.000823 * h;
+    L_u = h / pow(c, 1.2) * FOOT;
+    L_w = h * FOOT;
+    sigma_w = 0.1 * P(wind_speed_20ft);
+    sigma_u = sigma_w / pow(c, 0.4);
+    ex->sigma[0] = sigma_u;
+    ex->sigma[1] = sigma_u;
+    ex->sigma[2] = sigma_w;
+    /* the time constants L/V and wind.discrete_filters at T (L_v = L_u) */
+    V = P(turbulence_airspeed);
+    T = P(turbulence_period);
+    r = T / (L_u / V);
+    ex->a_u = exp(-r);
+    ex->b_u = sqrt(-expm1(-2.0 * r));
+    if (second_order(T, L_u / V, ex->fv, "v", msg, len)
+        || second_order(T, L_w / V, ex->fw, "w", msg, len))
+        return 1;
+    ex->cos_h = cos(P(turbulence_heading));
+    ex->sin_h = sin(P(turbulence_heading));
+    /* base.Model.reset: the first sample index (only with a sampled part), zero states */
+    ex->next_sample = ON(turbulence) ? qs_ceil_index(t0, T) : 0;
+    qs_noise_seed(&ex->rng, (uint64_t)P(seed));
+    for (j = 0; j < ND; ++j)
+        d[j] = 0.0;
+    d[D_K] = (double)(ex->next_sample - 1);
+    if (ON(turbulence)) {
+        for (j = 0; j < N_Z; ++j) /* stationary: unit variance, no correlation */
+            d[D_CUR + j] = qs_noise_normal(&ex->rng);
+        advance(ex, d + D_CUR, d + D_NEXT);
+    }
+    wind_outputs(v, extra, t0);
+    return 0;
+}
+
+/* base.Model.step with no continuous state: the sample instants k*T in (t - tol, t + h - tol]
+ * each run Wind.update (the pre-computed sample becomes current, the next one is computed);
+ * then the outputs at t + h */
+static int wind_step(double *v, void *extra, double t, double h, char *msg, size_t len)
+{
+    wind_extra *ex = (wind_extra *)extra;
+    const double t_end = t + h;
+    double *d = v + D0;
+    int j;
+    if (ON(turbulence)) {
+        const double Ts = P(turbulence_period);
+        const double tol = 1e-9 * Ts;
+        int64_t k = ex->next_sample;
+        for (;;) {
+            const double ts = (double)k * Ts;
+            double cur[N_Z];
+            if (ts > t_end - tol)
+                break;
+            for (j = 0; j < N_Z; ++j)
+                cur[j] = d[D_NEXT + j];
+            for (j = 0; j < N_Z; ++j)
+                d[D_CUR + j] = cur[j];
+            advance(ex, cur, d + D_NEXT);
+            d[D_K] += 1.0;
+            ++k;
+        }
+        ex->next_sample = k;
+    }
+    wind_outputs(v, extra, t_end);
+    for (j = WIND_wind_x; j <= WIND_wind_z; ++j) {
+        if (!isfinite(v[j])) {
+            char num[64], when[64];
+            qs_format_double(num, sizeof num, v[j]);
+            qs_format_double(when, sizeof when, t_end);
+            snprintf(msg, len, "%s = %s is not finite at t = %s", WIND_NAMES[j], num, when);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+const qs_model QS_MODEL_WIND = {
+    "Wind", WIND_N_VARS, sizeof(wind_extra), wind_initialize, wind_step, wind_outputs,
+};
