@@ -87,8 +87,9 @@ _LIBS: dict[bool, ctypes.CDLL] = {}
 
 
 def library(with_models: bool = True) -> ctypes.CDLL:
-    """The loaded C library: the exchange kernel, and with ``with_models`` the six C twins
-    (``QS_MODEL_<NAME>`` symbols). Compiled once per source version and cached."""
+    """The loaded C library: the exchange kernel, and with ``with_models`` every C twin of the
+    catalogue (``QS_MODEL_<NAME>`` symbols: the thesis's six and the wind). Compiled once per
+    source version and cached."""
     if with_models in _LIBS:
         return _LIBS[with_models]
     from quadsim.components.catalogue import CATALOGUE

@@ -45,6 +45,43 @@ def test_compiled_equals_native_on_every_column(native_dir: Path, scenario: str,
     assert len(native) == 2001 and abs(native["plant.z"][-1]) > 0.1  # it flew
 
 
+#: the gust scenario with its gusts moved into the first seconds (they start at 13 s and later)
+EARLY_GUSTS = {"wind.gust_start_x": 0.4, "wind.gust_start_y": 0.9, "wind.gust_start_z": 1.5,
+               "wind.gust_length_x": 1.2, "wind.gust_length_y": 1.0, "wind.gust_length_z": 0.9}
+
+
+@pytest.mark.parametrize("scenario,overrides,algorithm", [
+    ("wind_gust", EARLY_GUSTS, "gauss-seidel"),
+    ("wind_gust", {**EARLY_GUSTS, "wind.gust_shape": 1}, "jacobi"),
+    ("wind_turbulence_moderate", {}, "gauss-seidel"),
+    ("wind_turbulence_moderate", {"wind.turbulence_period": 0.0025, "wind.seed": 4,
+                                  "wind.turbulence_heading": 1.1}, "jacobi")])
+def test_compiled_wind_equals_native_on_every_column(native_dir: Path, scenario: str,
+                                                     overrides: dict, algorithm: str) -> None:
+    """The quadcopter_wind system (ten components, the Wind twin among them): compiled and
+    native give the same doubles in every column, with the steady wind switched on and
+    changed mid-run (a tunable parameter set by the master between steps)."""
+    from quadsim.orchestrator.api import fast_path
+
+    assert fast_path(scenario) == {"compiled": True}  # every component has its C twin
+    actions = [(1.1, "wind.steady", True), (1.1, "wind.steady_x", 1.5),
+               (2.2, "wind.steady_x", -2.5)]
+    runs = [simulate(scenario, stop_time=3.0, algorithm=algorithm, overrides=overrides,
+                     actions=actions, **flavour)
+            for flavour in ({"native": True, "fmu_dir": native_dir}, {"compiled": True})]
+    assert _equal(*runs) == []
+    native = runs[0]
+    assert len(native) == 3001 and abs(native["plant.z"][-1]) > 0.1  # it flew
+    wx, t = native["wind.wind_x"], native["time"]
+    assert np.ptp(native["wind.wind_z"]) > 0.1  # the air moved
+    if scenario == "wind_gust":  # gust x over at 1.6 s (the ramp then holds its 5 m/s)
+        from quadsim.orchestrator.scenarios import GUSTS
+
+        held = GUSTS["x"][1] if overrides.get("wind.gust_shape") == 1 else 0.0
+        assert (wx[t > 2.2] == -2.5 + held).all()
+        assert (wx[(t > 1.65) & (t < 2.2)] == 1.5 + held).all()
+
+
 def test_the_c_kernel_equals_the_python_loop(native_dir: Path, monkeypatch) -> None:
     """The native FMUs under the master's Python loop and under its C kernel."""
     runs = {}
