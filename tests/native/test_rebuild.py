@@ -20,7 +20,12 @@ import numpy as np
 import pytest
 from native_helpers import NativeInstance, first_difference, run_pair, unzip
 
-INPUT_RANGES = {"Plant": (2000.0, 3000.0), "Battery": (0.0, 20.0), "Pilot": (0.0, 0.0)}
+INPUT_RANGES = {"Plant": (2000.0, 3000.0), "Battery": (0.0, 20.0), "Pilot": (0.0, 0.0),
+                "Wind": (0.0, 0.0)}
+PARAMS = {"Wind": {"steady": True, "steady_x": 1.0, "gust": True, "gust_start_y": 0.5,
+                   "gust_amplitude_y": 2.0, "turbulence": True, "turbulence_period": 0.002,
+                   "turbulence_heading": 0.3, "seed": 2}}
+"""parameters of the run (default: the FMU's): the wind's gust, turbulence and heading on"""
 
 
 def _rebuild(fmu, tmp_path):
@@ -56,13 +61,13 @@ def test_rebuilt_from_sources_gives_identical_results(name, native_fmus, tmp_pat
     rng = np.random.default_rng([4, sorted(INPUT_RANGES).index(name)])
     n = 3000
     lo, hi = INPUT_RANGES[name]
-    n_inputs = {"Plant": 4, "Battery": 4, "Pilot": 0}[name]
+    n_inputs = {"Plant": 4, "Battery": 4, "Pilot": 0, "Wind": 0}[name]
     inputs = rng.uniform(lo, hi, (n, n_inputs))
     h = rng.uniform(5e-4, 2e-3, n)
     a_inst = NativeInstance(fmu, unzipped, "a")
     b_inst = NativeInstance(rebuilt, unzip(rebuilt, tmp_path / "rebuilt_unzipped"), "b")
     try:
-        a, b, names = run_pair(a_inst, b_inst, {}, inputs, h)
+        a, b, names = run_pair(a_inst, b_inst, PARAMS.get(name, {}), inputs, h)
     finally:
         a_inst.close()
         b_inst.close()

@@ -36,7 +36,6 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from native_helpers import NativeInstance, PythonInstance, first_difference, run_pair, unzip
-
 from quadsim.components import wind as W
 from quadsim.fmus.native import NATIVE_SRC, write_headers
 
@@ -341,8 +340,8 @@ def test_state_round_trip(native_fmus, tmp_path) -> None:
 
 
 REFUSALS = [
-    ({"turbulence_altitude": 400.0}, "wind: parameter turbulence_altitude = 400.0 m is above "
-                                     "the low-altitude model's 1000 ft (304.8 m)"),
+    ({"turbulence_altitude": 400.0}, ("wind: parameter turbulence_altitude = 400.0 m is above "
+                                      "the low-altitude model's 1000 ft (304.8 m)")),
     ({"seed": -3}, "wind: parameter seed = -3 must be >= 0"),
     ({"turbulence_period": 0.0}, "wind: parameter turbulence_period = 0.0 must be > 0"),
     ({"gust_shape": 2}, "wind: parameter gust_shape = 2 is not one of 0 (1-cosine pulse"),
