@@ -16,3 +16,13 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("integration_fmus")
     build_all(out)
     return out
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Folder holding the native FMUs (the C twins), built once."""
+    from quadsim.fmus.native import build_native
+
+    out = tmp_path_factory.mktemp("integration_native")
+    build_native(out)
+    return out

@@ -66,3 +66,22 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
         a, b = cosim[key], float(ours[key][-1])
         # ~1 ulp of time difference per step (docstring); 1e-9 relative leaves a wide margin
         assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), (key, a, b)
+
+
+def test_libcosim_runs_the_native_fmus_as_our_master_does(native_fmu_dir: Path,
+                                                          tmp_path: Path) -> None:
+    """The worked example of the README: libcosim on a copy of ssp/quadcopter.ssd whose
+    fmus/ folder holds the native FMUs (no Python in them), against our Jacobi run of the same
+    native FMUs (same 1e-9 relative bound and reason as above)."""
+    ssp = tmp_path / "ssp"
+    ssp.mkdir()
+    for f in SSP_DIR.glob("quadcopter*.ss?"):
+        shutil.copy(f, ssp / f.name)
+    (tmp_path / "fmus").symlink_to(native_fmu_dir, target_is_directory=True)
+    cosim = libcosim_run(ssp / "quadcopter.ssd", STOP_TIME, CHECKED)
+    ours = simulate("closed_loop", stop_time=STOP_TIME, algorithm="jacobi", native=True,
+                    fmu_dir=native_fmu_dir, overrides={"imu.cf_specific_force": False})
+    assert ours["motor1.omega"][-1] > 1000.0
+    for key in CHECKED:
+        a, b = cosim[key], float(ours[key][-1])
+        assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), (key, a, b)
