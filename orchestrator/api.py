@@ -12,8 +12,10 @@ array: ``time`` then ``instance.variable``.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
+import re
 import time as _time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -26,13 +28,15 @@ from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, ca
                                            foreign_components, fmu_paths, instantiate,
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
+from quadsim.orchestrator.cosim.recorders import (read_results, recorder_for, results_format,
+                                                  run_metadata)
 from quadsim.orchestrator.cosim.signals import SignalSource
-from quadsim.orchestrator.errors import SimulationError
 from quadsim.orchestrator.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
            "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",
-           "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order"]
+           "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order",
+           "read_results"]
 
 logger = logging.getLogger(__name__)
 
@@ -43,10 +47,30 @@ DEFAULT_ALGORITHM = defaults.ALGORITHM
 RESULTS_DIR = defaults.RESULTS_DIR
 
 
-def default_output(name: str, ssd: str | Path | None = None) -> Path:
-    """``results/<scenario>/<scenario>.csv``; with a user's system file ``ssd``,
-    ``results/<scenario>_<ssd stem>/<scenario>.csv`` (the thesis flight's results stay)."""
+#: longest variant folder name before it is shortened with a hash of the full name
+VARIANT_NAME_MAX = 120
+_UNSAFE = re.compile(r"[^A-Za-z0-9._=+-]")
+
+
+def default_output(name: str, ssd: str | Path | None = None,
+                   variant: Sequence[str] | None = None, label: str | None = None) -> Path:
+    """Where a run writes when no output is given (runs never overwrite each other).
+
+    ``results/<scenario>/<scenario>.csv`` for the scenario's plain run; with a user's system
+    file ``ssd``, ``results/<scenario>_<ssd stem>/``; a variant (``variant``: what differs
+    from the plain run, e.g. ``["set_controller.Kp_z=4", "step=0.0005"]``) goes to
+    ``results/<base>__<part>__<part>/``, or with ``label`` to ``results/<base>__<label>/``.
+    Characters other than letters, digits and ``._=+-`` become ``_``; a name longer than
+    :data:`VARIANT_NAME_MAX` ends in a hash of the whole."""
     folder = name if ssd is None else f"{name}_{Path(ssd).stem}"
+    tail = label if label else "__".join(variant or ())
+    if tail:
+        tail = _UNSAFE.sub("_", tail)
+        full = f"{folder}__{tail}"
+        if len(full) > VARIANT_NAME_MAX:
+            digest = hashlib.sha1(full.encode()).hexdigest()[:10]
+            full = full[:VARIANT_NAME_MAX - 11] + "_" + digest
+        folder = full
     return RESULTS_DIR / folder / f"{name}.csv"
 
 
@@ -80,7 +104,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         folder holding the FMUs (default: ``./fmus`` for the project's systems, the SSD's
         relative paths for yours)
     output : path, optional
-        CSV file to write; on failure ``<stem>.incomplete.csv`` is written instead
+        results file; its extension chooses the format (``.csv`` with a ``.json`` sidecar,
+        ``.parquet``, ``.mat``: :mod:`quadsim.orchestrator.cosim.recorders`), written while
+        the run goes and renamed into place at the end; on failure or interrupt the rows so
+        far go to ``<stem>.incomplete.<ext>`` and an earlier file at ``output`` is untouched
     plots : path, optional
         folder for the scenario's plots
     progress : bool or callable
@@ -106,6 +133,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     SimulationError
         a component failed mid-run (``.results`` holds the rows up to then)
     """
+    if output is not None:
+        results_format(output)  # an unknown extension is refused before anything runs
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
@@ -113,28 +142,43 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)
+    recorder = None
+    if output is not None:
+        recorder = recorder_for(output, run_metadata(plan, params=params, overrides=overrides))
+    watchers = [*observers, *([recorder] if recorder is not None else [])]
     slaves = instantiate(plan)
     started = _time.perf_counter()
     try:
-        results = execute(plan, slaves, observers=observers, progress=reporter)
-    except SimulationError as exc:
-        if output is not None and exc.results is not None:
-            path = exc.results.write_incomplete(output, str(exc))
-            logger.error("partial results up to t = %.6g s written to %s",
-                         exc.results.last_time if len(exc.results) else 0.0, path)
+        results = execute(plan, slaves, observers=watchers, progress=reporter)
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()  # temporaries of a run that never reached finish()
+            _report_stopped(recorder)
         raise
     wall = _time.perf_counter() - started
     span = plan.stop_time - plan.t0
     logger.info("%s: %.3g s simulated in %.3g s wall (%.1fx real time)", label, span, wall,
                 span / wall if wall > 0 else math.inf)
-    if output is not None:
-        path = results.write_csv(output)
-        logger.info("results written to %s", path)
+    if recorder is not None:
+        logger.info("results written to %s", recorder.written)
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
         from quadsim.orchestrator.plots import write_plots
         write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0])
     return results.data
+
+
+def _report_stopped(recorder: Any) -> None:
+    """Say what a run that stopped early left on disk."""
+    status = recorder.final_status
+    if recorder.written is not None and status is not None:
+        logger.error("partial results (%d rows, up to t = %.6g s) written to %s", recorder.rows,
+                     status["end_time"] if status["end_time"] is not None else math.nan,
+                     recorder.written)
+    else:
+        logger.error("no results were written (the run stopped before its first row)")
+    if recorder.path.exists():
+        logger.warning("the earlier result %s is left as it was", recorder.path)
 
 
 # --------------------------------------------------------------------------------------------

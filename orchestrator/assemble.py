@@ -89,6 +89,9 @@ class Assembly:
         instance -> FMU file (FMI path) ; adapters : instance -> catalogue name (in-process)
     variables : dict
         instance -> {variable name: :class:`~quadsim.orchestrator.ssp.Variable`}
+    models : dict
+        instance -> ``{"file", "model", "guid", "transport", "descriptions"}`` from its model
+        description (the results files' metadata)
     """
 
     label: str
@@ -109,6 +112,7 @@ class Assembly:
     fmus: dict[str, Path] = field(default_factory=dict)
     adapters: dict[str, str] = field(default_factory=dict)
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
+    models: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def n_steps(self) -> int:
@@ -190,6 +194,25 @@ def adapter_variables(fmu: str) -> dict[str, Variable]:
         out[sv.get("name")] = Variable(sv.get("name"), sv.get("causality", "local"), typ.tag,
                                        unit, sv.get("variability"))
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def adapter_model(fmu: str) -> dict[str, Any]:
+    """Model name, GUID and variable descriptions of catalogue entry ``fmu``'s adapter."""
+    from quadsim.fmus.adapters import adapter_class
+
+    xml = adapter_class(fmu)(instance_name=fmu.lower()).to_xml()
+    return {"file": f"{fmu}.fmu", "model": xml.get("modelName"), "guid": xml.get("guid"),
+            "transport": "in-process",
+            "descriptions": {sv.get("name"): sv.get("description") or ""
+                             for sv in xml.iter("ScalarVariable")}}
+
+
+def description_model(path: Path, md: Any) -> dict[str, Any]:
+    """Model name, GUID and variable descriptions of an fmpy model description."""
+    return {"file": Path(path).name, "model": getattr(md, "modelName", None),
+            "guid": getattr(md, "guid", None), "transport": "FMI",
+            "descriptions": {v.name: v.description or "" for v in md.modelVariables}}
 
 
 def foreign_components(descriptions: Mapping[str, Any]) -> set[str]:
@@ -340,6 +363,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     paths = fmu_paths(system, fmu_dir)
     variables: dict[str, dict[str, Variable]] = {}
     adapters: dict[str, str] = {}
+    models: dict[str, dict[str, Any]] = {}
     if in_process:
         from quadsim.components.catalogue import CATALOGUE
 
@@ -351,6 +375,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                                f"{', '.join(CATALOGUE)})")
             adapters[name] = fmu
             variables[name] = adapter_variables(fmu)
+            models[name] = adapter_model(fmu)
         check(system, variables, check_files=False)
     else:
         from quadsim.orchestrator.cosim.slaves import read_description
@@ -362,6 +387,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
         values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
         variables = {name: variables_of(md) for name, md in descriptions.items()}
+        models = {name: description_model(paths[name], md) for name, md in descriptions.items()}
     _check_keys(values, variables, where)
 
     connections = [(c.start_element, c.start_connector, c.end_element, c.end_connector)
@@ -397,7 +423,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     decimation=system.decimation(h), record=list(record),
                     record_every=record_every, in_process=in_process,
                     fmus=paths if not in_process else {}, adapters=adapters,
-                    variables=variables)
+                    variables=variables, models=models)
 
 
 def instantiate(assembly: Assembly) -> list[Any]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -25,6 +25,34 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def project_units(columns: "Sequence[str]") -> dict[str, str]:
+    """Units of ``instance.variable`` columns of the project's own system (``plant.z`` -> m),
+    from the adapters' model descriptions, for results files that carry none (an older CSV
+    without its sidecar); ``time`` is in s. Columns it does not know are left out."""
+    from quadsim.orchestrator.assemble import adapter_variables
+    from quadsim.orchestrator.ssp.generate import SYSTEMS
+
+    instances = SYSTEMS["quadcopter"].instances
+    out = {"time": "s"} if "time" in columns else {}
+    for c in columns:
+        inst, _, var = c.partition(".")
+        fmu = instances.get(inst)
+        if fmu is None:
+            continue
+        v = adapter_variables(fmu).get(var)
+        if v is not None and v.unit:
+            out[c] = v.unit
+    return out
+
+
+def axis_label(column: str, units: "Mapping[str, str] | None", prefix: str = "") -> str:
+    """``plant.z [m]`` (``[-]`` for a dimensionless ``1``; no brackets when unknown)."""
+    unit = (units or {}).get(column, "")
+    if unit == "1":
+        unit = "-"
+    return f"{prefix}{column} [{unit}]" if unit else f"{prefix}{column}"
 
 
 def _has(data: np.ndarray, *names: str) -> bool:

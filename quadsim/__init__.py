@@ -11,14 +11,15 @@ The folders of the repository (``components/``, ``fmus/``, ``orchestrator/``, ``
 Most users need two calls::
 
     import quadsim
-    results = quadsim.simulate("closed_loop", stop_time=10.0)
+    results = quadsim.simulate("closed_loop", stop_time=10.0, output="run.parquet")
+    df = quadsim.read_results("run.parquet")   # pandas DataFrame, df.attrs["units"]
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["__version__", "simulate", "run_scenario"]
+__all__ = ["__version__", "simulate", "run_scenario", "read_results"]
 
 
 def _version() -> str:
@@ -39,4 +40,8 @@ def __getattr__(name: str) -> Any:
         from .orchestrator import api
 
         return getattr(api, name)
+    if name == "read_results":
+        from .orchestrator.cosim.recorders import read_results
+
+        return read_results
     raise AttributeError(f"module 'quadsim' has no attribute {name!r}")

@@ -1,4 +1,4 @@
-"""``quadsim compare A.csv B.csv``: two runs side by side."""
+"""``quadsim compare A B``: two runs side by side (``.csv``, ``.parquet`` or ``.mat``)."""
 
 from __future__ import annotations
 
@@ -8,21 +8,21 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.studies.compare import (TIME_TOL, _is_incomplete, aligned, differences,
-                                                 metrics_table, plot_compare, report_lines, span)
+from quadsim.orchestrator.studies.compare import (TIME_TOL, aligned, differences, metrics_table,
+                                                 plot_compare, report_lines, span)
 
 logger = logging.getLogger("quadsim")
 
 
 def register(subparsers: Any) -> None:
-    """Add ``quadsim compare A.csv B.csv``."""
+    """Add ``quadsim compare A B`` (any results format)."""
     parser = subparsers.add_parser(
-        "compare", help="compare two result CSVs (differences, metrics, overlay plots)",
+        "compare", help="compare two results files (differences, metrics, overlay plots)",
         description="Compare two result files: the largest and RMS difference of every common "
                     "column (B on A's time grid), the flight metrics of both, and overlay and "
                     "difference plots of the main flight variables.")
-    parser.add_argument("a", type=Path, metavar="A.csv", help="reference run")
-    parser.add_argument("b", type=Path, metavar="B.csv", help="compared run")
+    parser.add_argument("a", type=Path, metavar="A", help="reference run (.csv, .parquet or .mat)")
+    parser.add_argument("b", type=Path, metavar="B", help="compared run (.csv, .parquet or .mat)")
     parser.add_argument("--labels", default=None, metavar="A,B",
                         help="names in the report and plots (default: the file stems)")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
@@ -34,17 +34,22 @@ def register(subparsers: Any) -> None:
 
 
 def _execute(args: argparse.Namespace) -> int:
-    from quadsim.orchestrator.cosim.results import read_csv
+    from quadsim.orchestrator.cosim.recorders import read_results
 
-    runs = []
+    runs, units, incomplete = [], {}, []
     for path in (args.a, args.b):
         try:
-            runs.append(read_csv(path))
-        except (ValueError, IndexError) as exc:
-            logger.error("compare: %s is not a results CSV (%s)", path, exc)
+            df = read_results(path)
+        except Exception as exc:  # pandas, pyarrow and scipy raise their own types
+            logger.error("compare: %s is not a results file (%s)", path, exc)
             return 1
+        runs.append(_array(df))
+        for c, u in df.attrs.get("units", {}).items():
+            if u:
+                units.setdefault(c, u)
+        if not df.attrs.get("complete", True):
+            incomplete.append(path.name)
     a, b = runs
-    incomplete = [p.name for p in (args.a, args.b) if _is_incomplete(p)]
     labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
     if len(labels) != 2 or labels[0] == labels[1]:
         labels = (f"A ({args.a.name})", f"B ({args.b.name})")
@@ -68,7 +73,7 @@ def _execute(args: argparse.Namespace) -> int:
     for line in report_lines(diffs, how, metrics_table(a, b), labels):
         sys.stdout.write(line + "\n")
     if args.plots is not None:
-        for path in plot_compare(a, b, args.plots, labels, al):
+        for path in plot_compare(a, b, args.plots, labels, al, units=units):
             logger.info("plot written: %s", path)
     if args.tolerance is not None:
         if partial or incomplete:
@@ -81,3 +86,14 @@ def _execute(args: argparse.Namespace) -> int:
                          worst.column, worst.max_abs, worst.at_time, args.tolerance)
             return 1
     return 0
+
+
+def _array(df: Any) -> Any:
+    """A DataFrame of :func:`read_results` as the structured array the studies take."""
+    import numpy as np
+
+    fields = [(str(c), np.float64 if df[c].dtype.kind in "fiub" else object) for c in df.columns]
+    data = np.empty(len(df), dtype=np.dtype(fields))
+    for c, kind in fields:
+        data[c] = df[c].to_numpy(dtype=kind)
+    return data

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.cli.options import EXIT_OK, parse_set
+from quadsim.orchestrator.cli.options import EXIT_OK, UsageError, parse_set
 
 logger = logging.getLogger("quadsim")
 
@@ -49,8 +50,16 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                         dest="set_values", help="override one parameter or start value "
                         "(repeatable)")
-    parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
-                        help="results CSV (default: results/SCENARIO/SCENARIO.csv)")
+    parser.add_argument("--output", type=Path, default=None, metavar="FILE",
+                        help="results file; the extension chooses the format: .csv (with a "
+                        ".json sidecar of units and metadata), .parquet or .mat (default: "
+                        "results/SCENARIO/SCENARIO.csv for the scenario's plain run; a run with "
+                        "--set, --params, --step-size, --algorithm, --in-process, --ssd, "
+                        "--fmu-dir, --stop-time or --record-every writes to its own folder "
+                        "results/SCENARIO__<what differs>/)")
+    parser.add_argument("--label", default=None, metavar="NAME",
+                        help="name of this run's folder: results/SCENARIO__NAME/ (instead of "
+                        "the name made from the options that differ)")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
                         help="folder for the scenario's plots (default: the output's folder)")
     parser.add_argument("--ssd", type=Path, default=None, metavar="FILE.ssd",
@@ -70,19 +79,65 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(execute=run_run)
 
 
+LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._=+-]*")
+
+
+def variant_parts(args: argparse.Namespace) -> list[str]:
+    """What a run changes from the scenario's plain run, one short item per option (the
+    name of its results folder): ``set_<instance.variable>=<value>`` (sorted by name),
+    ``params_<file stem>``, ``step=<H>``, ``algorithm=<name>``, ``in-process``,
+    ``fmu-dir=<folder>``, ``stop=<S>``, ``every=<N>``. ``--ssd`` is in the base name."""
+    parts = []
+    if args.params is not None:
+        parts.append(f"params_{Path(args.params).stem}")
+    sets = {}
+    for item in args.set_values:
+        key, _, value = item.partition("=")
+        sets[key.strip()] = value.strip()
+    parts += [f"set_{k}={sets[k]}" for k in sorted(sets)]
+    if args.step_size is not None:
+        parts.append(f"step={args.step_size:g}")
+    if args.algorithm is not None:
+        parts.append(f"algorithm={args.algorithm}")
+    if args.in_process:
+        parts.append("in-process")
+    if args.fmu_dir is not None:
+        parts.append(f"fmu-dir={Path(args.fmu_dir).resolve().name}")
+    if args.stop_time is not None:
+        parts.append(f"stop={args.stop_time:g}")
+    if args.record_every != 1:
+        parts.append(f"every={args.record_every}")
+    return parts
+
+
 def run_run(args: argparse.Namespace) -> int:
     overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
-    from quadsim.orchestrator.api import RESULTS_DIR, default_output, run_scenario, scenario
+    from quadsim.orchestrator.cosim.recorders import ResultsFormatError, results_format
+
+    if args.output is not None:
+        try:
+            results_format(args.output)
+        except ResultsFormatError as exc:
+            raise UsageError(f"--output {exc}") from None
+    if args.label is not None and not LABEL.fullmatch(args.label):
+        raise UsageError(f"--label {args.label!r}: use letters, digits and ._=+- (a folder "
+                         "name under results/)")
+    from quadsim.orchestrator.api import default_output, run_scenario, scenario
     from quadsim.orchestrator.cosim.observers import ProgressDisplay
 
     generic = args.scenario is None and args.ssd is not None
+    variant = variant_parts(args)
     if generic:  # a system as it stands: results/<system file stem>/<stem>.csv
         name = Path(args.ssd).stem
-        output = args.output if args.output is not None else RESULTS_DIR / name / f"{name}.csv"
+        default = default_output(name, None, variant, args.label)
     else:
         sc = scenario(args.scenario)  # unknown scenario: one-line error before anything runs
         name = sc.name
-        output = args.output if args.output is not None else default_output(sc.name, args.ssd)
+        default = default_output(sc.name, args.ssd, variant, args.label)
+    output = args.output if args.output is not None else default
+    if args.output is None and (variant or args.label):
+        logger.info("a variant of the plain run: results go to %s/ (the plain run's stay in "
+                    "results/%s/)", default.parent, name)
     plots = None if args.no_plots else (args.plots if args.plots is not None
                                          else Path(output).parent)
     kwargs: dict[str, Any] = {

@@ -185,6 +185,18 @@ def _chain(*fns: Callable[[], None] | None) -> Callable[[], None] | None:
     return both
 
 
+def _tell_stop(watchers: Sequence[Any], t: float) -> None:
+    """Observers with a ``stopped(t)`` method learn the time a failed run reached (s): the
+    start of the step that failed (the recorders mark incomplete files with it)."""
+    for w in watchers:
+        fn = getattr(w, "stopped", None)
+        if fn is not None:
+            try:
+                fn(t)
+            except Exception as inner:
+                logger.warning("observer %r: stopped() failed: %s", w, inner)
+
+
 class Master:
     """Fixed-step master.
 
@@ -517,6 +529,7 @@ class Master:
                 message = f"{type(exc).__name__}: {exc}"
                 component = current
             if started:
+                _tell_stop(watchers, t)
                 for w in watchers:
                     try:
                         w.finish(exc)
@@ -528,6 +541,7 @@ class Master:
             raise SimulationError(component, t, message, partial) from exc
         except BaseException as exc:  # KeyboardInterrupt, SystemExit: observers learn of it
             if started:
+                _tell_stop(watchers, t)
                 for w in watchers:
                     try:
                         w.finish(exc)

@@ -69,7 +69,11 @@ class Observer(Protocol):
         String values."""
 
     def finish(self, error: BaseException | None) -> None:
-        """Called once at the end; ``error`` is what stopped the run early, else None."""
+        """Called once at the end; ``error`` is what stopped the run early, else None.
+
+        An observer may also define ``stopped(t)``: the master calls it just before
+        ``finish(error)`` of a run that stopped early, with the time the run reached (s).
+        The results files are observers too (:mod:`.recorders`)."""
 
 
 class MemoryRecorder:

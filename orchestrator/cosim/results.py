@@ -6,9 +6,9 @@ The columns are ``time`` (s) then one ``"instance.variable"`` column per recorde
 Files are written atomically: the CSV goes to a temporary file in the destination folder and is
 moved over the destination with :func:`os.replace`, so a reader never sees half a file. A run
 that stopped early is written by :meth:`Results.write_incomplete` to ``<stem>.incomplete.csv``
-whose first line is ``# INCOMPLETE: stopped at t=<time> : <reason>``; the complete-looking
-``<stem>.csv`` is removed if present, so a stale complete file cannot be mistaken for the
-failed run.
+whose first line is ``# INCOMPLETE: stopped at t=<time> : <reason>``; an earlier complete
+``<stem>.csv`` is left as it was (a failed run never destroys a good result). Runs write their
+files while they go, in any format, through :mod:`.recorders`.
 """
 
 from __future__ import annotations
@@ -150,14 +150,11 @@ class Results:
 
     def write_incomplete(self, path: str | os.PathLike, reason: str) -> Path:
         """Write ``<stem>.incomplete.csv`` beside ``path``, first line
-        ``# INCOMPLETE: stopped at t=<last time> : <reason>``; remove ``path`` if it exists."""
+        ``# INCOMPLETE: stopped at t=<last time> : <reason>``; ``path`` itself is untouched."""
         target = incomplete_path(path)
         reason_line = " ".join(str(reason).split())
         comment = f"{INCOMPLETE_MARK} stopped at t={self.last_time:.9g} : {reason_line}"
         _atomic_write(target, self._csv_text(comment))
-        complete = Path(path)
-        if complete.exists() and complete != target:
-            complete.unlink()
         return target
 
 

@@ -156,16 +156,20 @@ def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple]
 
 
 def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
-                 labels: tuple[str, str], al: Aligned | None = None) -> list[Path]:
+                 labels: tuple[str, str], al: Aligned | None = None,
+                 units: dict[str, str] | None = None) -> list[Path]:
     """``compare_overlay.png`` (A solid, B dashed) and ``compare_difference.png`` (B - A) of
-    the :data:`KEY_COLUMNS` both runs have; returns the files written."""
-    from quadsim.orchestrator.plots import _plt, _save
+    the :data:`KEY_COLUMNS` both runs have; returns the files written. ``units`` (column ->
+    unit, from the files) label the axes; columns of the project's system it lacks get their
+    unit from the model descriptions."""
+    from quadsim.orchestrator.plots import _plt, _save, axis_label, project_units
 
     al = al or aligned(a, b)
     t, b_on, keep = al.t, al.b_on, al.keep
     cols = [c for c in KEY_COLUMNS if c in b_on]
     if not cols:
         return []
+    units = {**project_units(cols), **{k: v for k, v in (units or {}).items() if v}}
     plt = _plt()
     files = []
     for stem, diff in (("compare_overlay", False), ("compare_difference", True)):
@@ -175,11 +179,11 @@ def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
             av = np.asarray(a[c], float)[keep]
             if diff:
                 ax.plot(t, b_on[c] - av, color="tab:purple", lw=1.0)
-                ax.set_ylabel(f"d {c}", fontsize=8)
+                ax.set_ylabel(axis_label(c, units, "\u0394 "), fontsize=8)
             else:
                 ax.plot(t, av, color="tab:blue", lw=1.2, label=labels[0])
                 ax.plot(t, b_on[c], "--", color="tab:orange", lw=1.2, label=labels[1])
-                ax.set_ylabel(c, fontsize=8)
+                ax.set_ylabel(axis_label(c, units), fontsize=8)
                 ax.legend(loc="upper right", fontsize=7)
             ax.grid(True, alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")
@@ -190,6 +194,7 @@ def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
 
 
 def _is_incomplete(path: Path) -> bool:
-    """The results writer marks a run that stopped early in its first line."""
-    with open(path, encoding="utf-8", errors="replace") as f:
-        return f.readline().startswith("# INCOMPLETE")
+    """The results writers mark a run that stopped early (any format)."""
+    from quadsim.orchestrator.cosim.recorders import is_incomplete
+
+    return is_incomplete(path)

@@ -147,4 +147,5 @@ def test_a_run_of_the_users_system_keeps_the_thesis_results(swapped_ssd: Path, t
     assert main(["run", "closed_loop", "--ssd", str(swapped_ssd), "--stop-time", "0.05",
                  "--no-plots", "--quiet"]) == 0
     written = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.csv"))
-    assert written == ["results/closed_loop_my_system/closed_loop.csv"]
+    # a variant (another system, a shorter horizon) never lands in results/closed_loop/
+    assert written == ["results/closed_loop_my_system__stop=0.05/closed_loop.csv"]

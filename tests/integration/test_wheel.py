@@ -85,13 +85,13 @@ def test_scenarios_run_from_an_empty_folder(installed, tmp_path: Path) -> None:
          cwd=work, env=env)
     for name in ("Plant", "Motor", "Battery", "Sensor", "Controller", "Pilot"):
         assert (work / "fmus" / f"{name}.fmu").is_file()
-    with open(work / "results" / "closed_loop" / "closed_loop.csv") as fh:
+    with open(work / "results" / "closed_loop__stop=2" / "closed_loop.csv") as fh:
         rows = list(csv.reader(fh))
     header, last = rows[0], rows[-1]
     assert header[0] == "time" and float(last[0]) == pytest.approx(2.0, abs=1e-12)
     # the basic thrust model: constant rotor speeds from rest, z falls by a closed form only
     # with drag; here just that it ran 1 s at 1 ms
-    with open(work / "results" / "basic_thrust" / "basic_thrust.csv") as fh:
+    with open(work / "results" / "basic_thrust__stop=1" / "basic_thrust.csv") as fh:
         assert sum(1 for _ in fh) == 1 + 1001
     after = sorted(p.relative_to(site) for p in (site / "quadsim").rglob("*")
                    if "__pycache__" not in p.parts)

@@ -26,14 +26,15 @@ def test_csv_round_trip_is_exact(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]  # no temporary left
 
 
-def test_incomplete_file_is_marked_and_replaces_the_complete_one(tmp_path):
+def test_incomplete_file_is_marked_and_keeps_the_complete_one(tmp_path):
     r = sample()
     r.write_csv(tmp_path / "run.csv")
+    good = (tmp_path / "run.csv").read_bytes()
     path = r.write_incomplete(tmp_path / "run.csv", "plant: z is NaN\nat step 3")
     assert path.name == "run.incomplete.csv"
     first = path.read_text().splitlines()[0]
     assert first == f"{INCOMPLETE_MARK} stopped at t=0.003 : plant: z is NaN at step 3"
-    assert not (tmp_path / "run.csv").exists()
+    assert (tmp_path / "run.csv").read_bytes() == good  # an earlier result is never touched
     assert np.array_equal(read_csv(path)["plant.z"], r["plant.z"])
     r.write_csv(tmp_path / "run.csv")  # a later complete run removes the stale marker file
     assert not path.exists()
