@@ -71,6 +71,8 @@ CSV_DIGITS = 17
 BLOCK_BYTES = 4 << 20
 #: fewest rows in a block
 MIN_BLOCK_ROWS = 64
+#: rows of CSV text formatted at once
+CSV_CHUNK_ROWS = 1024
 #: key of the metadata JSON in a Parquet file, and of the completion status
 PARQUET_KEY = b"quadsim"
 PARQUET_STATUS_KEY = b"quadsim.status"
@@ -407,8 +409,11 @@ class CsvRecorder(ResultsRecorder):
             for i, texts in enumerate(self._block_strings[:m]):
                 w.writerow([f"{v:.{CSV_DIGITS}g}" for v in block[:, i].tolist()]
                            + list(texts))
-        else:
-            self._fh.write((self._fmt * m) % tuple(block.T.ravel().tolist()))
+        else:  # formatted a slice at a time: the text of a slice is all that is held
+            fmt, fh = self._fmt, self._fh
+            for i in range(0, m, CSV_CHUNK_ROWS):
+                part = block[:, i:i + CSV_CHUNK_ROWS]
+                fh.write((fmt * part.shape[1]) % tuple(part.T.ravel().tolist()))
         self._block_strings.clear()
         self._fill = 0
 
@@ -514,7 +519,7 @@ class ParquetRecorder(ResultsRecorder):
 
 
 # ---- MAT-file level 5 (the documented MATLAB 5.0 format, little-endian, uncompressed) --------
-MI_INT8, MI_INT32, MI_UINT16, MI_UINT32, MI_DOUBLE, MI_MATRIX = 1, 5, 4, 6, 9, 14
+MI_INT8, MI_INT32, MI_UINT32, MI_DOUBLE, MI_MATRIX, MI_UTF8 = 1, 5, 6, 9, 14, 16
 MX_CELL, MX_STRUCT, MX_CHAR, MX_DOUBLE = 1, 2, 4, 6
 #: MATLAB's longest variable or field name (namelengthmax)
 MAT_NAME_MAX = 63
@@ -543,10 +548,10 @@ def _matrix(body: bytes) -> bytes:
 
 
 def _mat_char(text: str, name: str = "") -> bytes:
-    units = text.encode("utf-16-le")
-    n = len(units) // 2
-    dims = (1, n) if n else (0, 0)
-    return _matrix(_matrix_head(MX_CHAR, dims, name) + _element(MI_UINT16, units))
+    """A 1 x n char array, stored as UTF-8 (miUTF8, as MATLAB 7 writes text)."""
+    data = text.encode("utf-8")
+    dims = (1, len(text)) if text else (0, 0)
+    return _matrix(_matrix_head(MX_CHAR, dims, name) + _element(MI_UTF8, data))
 
 
 def _mat_struct(fields: Sequence[tuple[str, bytes]], name: str = "") -> bytes:
@@ -609,7 +614,7 @@ class MatRecorder(ResultsRecorder):
     MAT-file is written from them in chunks, then renamed."""
 
     extension = ".mat"
-    COPY_CHUNK = 1 << 20
+    COPY_CHUNK = 1 << 13  # rows copied at once (64 KiB)
 
     def _open(self, info: RunInfo) -> None:
         self._width = 1 + len(info.columns)
@@ -771,7 +776,7 @@ def write_results(results: Any, path: str | os.PathLike,
     """Write in-memory :class:`~quadsim.orchestrator.cosim.results.Results` (or a structured
     array, ``time`` first) to ``path`` in its format, through the same recorder a run uses;
     with ``error``, as the incomplete result of a run stopped by it. Returns the file."""
-    data = getattr(results, "data", results)
+    data = results if isinstance(results, np.ndarray) else results.data
     names = data.dtype.names
     numeric = [n for n in names[1:] if data.dtype[n] != object]
     texts = [n for n in names[1:] if data.dtype[n] == object]
@@ -817,6 +822,9 @@ def _read_csv_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
     if side.is_file():
         with open(side, encoding="utf-8") as fh:
             meta = json.load(fh)
+    for c, info in meta.get("columns", {}).items():
+        if info.get("type") == "String" and c in df.columns:  # "" is read as a missing value
+            df[c] = df[c].fillna("").astype(object)
     return df, meta, mark
 
 
@@ -841,6 +849,14 @@ def _read_parquet_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
     return table.to_pandas(), meta, mark
 
 
+def _mat_text(value: Any) -> str:
+    """A char cell of :func:`scipy.io.loadmat` (an empty char comes back as an empty array)."""
+    if isinstance(value, str):
+        return value
+    arr = np.asarray(value)
+    return "" if arr.size == 0 else str(arr.reshape(-1)[0])
+
+
 def _read_mat_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
     import pandas as pd
     from scipy.io import loadmat
@@ -860,9 +876,13 @@ def _read_mat_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
     for column, where in names.items():
         top, _, field = where.partition(".")
         value = mat[top][field] if field else mat[top]
-        arr = np.atleast_1d(np.asarray(value))
-        cols[column] = arr.astype(object) if arr.dtype.kind in "UO" else \
-            arr.astype(np.float64)
+        if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray)
+                                                 and value.dtype == object):
+            cols[column] = np.array([_mat_text(v) for v in value], dtype=object)
+        elif isinstance(value, str):  # a cell of one row
+            cols[column] = np.array([value], dtype=object)
+        else:
+            cols[column] = np.atleast_1d(np.asarray(value, dtype=np.float64))
     status = str(mat.get("status", ""))
     mark = status if status.startswith(INCOMPLETE_MARK) else None
     return pd.DataFrame(cols), meta, mark

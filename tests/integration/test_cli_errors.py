@@ -2,8 +2,9 @@
 
 Every failure must give a non-zero exit status, exactly one ``quadsim: error: ...`` line on
 stderr naming the file and element (or component, variable and time), and leave no result file
-that looks complete: no ``<out>.csv``; a run that fails part-way leaves ``<out>.incomplete.csv``
-whose first line starts ``# INCOMPLETE`` and whose rows end at the failure time.
+that looks complete: no new ``<out>.csv`` (an earlier one is left as it was); a run that fails
+part-way leaves ``<out>.incomplete.csv`` whose first line starts ``# INCOMPLETE`` and whose rows
+end at the failure time.
 
 Broken systems are small edits of ``ssp/quadcopter.ssd`` written into ``tmp_path``, with
 absolute FMU paths into the session's ``fmu_dir`` and an absolute parameter binding, run with
@@ -243,14 +244,14 @@ def test_non_finite_input_stops_the_run(fmu_dir: Path, tmp_path: Path,
     """plant.m = 5e-324 (the smallest positive double) turns the first thrust into inf/NaN
     accelerations; the IMU FMU refuses the non-finite input at the first exchange after t = 0."""
     out = tmp_path / "out.csv"
-    out.write_text("time\n0\n")  # a stale complete-looking file from an earlier run
+    out.write_text("time\n0\n")  # a complete file from an earlier run
     status, message = _run(["run", "--set", "plant.m=5e-324", "--fmu-dir", str(fmu_dir),
                             "--output", str(out), "--stop-time", "0.5", "--no-plots"], capsys)
     assert status == EXIT_FAILURE
     assert "imu" in message and "t=0.001 s" in message  # component and time
     assert "is not a finite number" in message  # the FMU's own message, with the variable
     assert "x_ddot" in message
-    assert not out.exists(), "the stale complete file must be removed"
+    assert out.read_text() == "time\n0\n", "an earlier result must be left as it was"
     first, t = _incomplete(out)
     assert first.startswith("# INCOMPLETE")
     assert "imu" in first
