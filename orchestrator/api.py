@@ -163,8 +163,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         logger.info("results written to %s", recorder.written)
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
-        from quadsim.orchestrator.plots import write_plots
-        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0])
+        from quadsim.orchestrator.plots import figure_title, write_plots
+        write_plots(results.data, sc.plots, Path(plots), figure_title(sc.name, sc.description))
     return results.data
 
 

@@ -55,6 +55,28 @@ def axis_label(column: str, units: "Mapping[str, str] | None", prefix: str = "")
     return f"{prefix}{column} [{unit}]" if unit else f"{prefix}{column}"
 
 
+#: (colour, line style, width) of traces that may lie on top of each other (the four motors
+#: in hover): the first is widest, so every later one stays visible on it
+OVERLAP_STYLES = (("tab:blue", "-", 2.6), ("tab:orange", "--", 1.9), ("tab:green", "-.", 1.4),
+                  ("tab:red", ":", 1.4), ("tab:purple", "-", 0.8), ("tab:brown", "--", 0.8))
+
+
+def overlap_style(i: int) -> dict:
+    """Line keywords of the ``i``-th of several traces that may coincide."""
+    color, ls, lw = OVERLAP_STYLES[i % len(OVERLAP_STYLES)]
+    return {"color": color, "linestyle": ls, "lw": lw, "zorder": 2 + i}
+
+
+def figure_title(name: str, description: str) -> str:
+    """A figure title naming the scenario: ``closed_loop: Closed loop X_config ...`` (the
+    description's head, without its references to the model specification)."""
+    import re
+
+    head = description.split(":")[0]
+    head = re.sub(r"\s*\((?:spec|Q\d)[^)]*\)", "", head).strip()
+    return f"{name}: {head}" if head else name
+
+
 def _has(data: np.ndarray, *names: str) -> bool:
     return all(n in data.dtype.names for n in names)
 
@@ -102,31 +124,51 @@ def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
     t = data["time"]
     motors = [f"motor{i}.omega" for i in range(1, 5) if _has(data, f"motor{i}.omega")]
     if motors:
-        fig, ax = plt.subplots(figsize=(9, 3.5))
-        for m in motors:
-            ax.plot(t, data[m] * RAD_S_TO_RPM, lw=0.9, label=m.split(".")[0])
-        ax.set_xlabel("time [s]")
+        rpm = {m: data[m] * RAD_S_TO_RPM for m in motors}
+        n_panels = 2 if len(motors) > 1 else 1
+        fig, axes = plt.subplots(n_panels, 1, figsize=(9, 2.0 + 2.2 * n_panels), sharex=True,
+                                 squeeze=False, height_ratios=[3, 2][:n_panels])
+        ax = axes[0, 0]
+        for i, m in enumerate(motors):  # the four traces coincide in hover: widest first
+            ax.plot(t, rpm[m], label=m.split(".")[0], **overlap_style(i))
         ax.set_ylabel("rotor speed [rpm]")
         ax.set_title(f"{title}: motor RPM")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper right", ncol=len(motors))
+        if n_panels == 2:
+            mean = np.mean([rpm[m] for m in motors], axis=0)
+            ax2 = axes[1, 0]
+            for i, m in enumerate(motors):
+                ax2.plot(t, rpm[m] - mean, label=m.split(".")[0], **overlap_style(i))
+            ax2.set_ylabel("minus mean of\nthe four [rpm]")
+            ax2.grid(True, alpha=0.3)
+            ax2.legend(fontsize=7, loc="upper right", ncol=len(motors))
+        axes[-1, 0].set_xlabel("time [s]")
         out.append(_save(fig, outdir / "motor_rpm.png"))
     if _has(data, "plant.x", "plant.y", "plant.z"):
-        fig = plt.figure(figsize=(13, 5.5))
+        fig = plt.figure(figsize=(13, 5.8))
         fig.subplots_adjust(wspace=0.4)
+        fig.suptitle(f"{title}: trajectory (NED; {float(t[0]):g} to {float(t[-1]):g} s)")
+        x, y, h = data["plant.x"], data["plant.y"], -data["plant.z"]
         ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-        ax3.plot(data["plant.x"], data["plant.y"], -data["plant.z"], lw=0.9)
+        ax3.plot(x, y, h, lw=0.9)
+        ax3.scatter([x[0]], [y[0]], [h[0]], color="tab:green", s=25, label="start")
+        ax3.scatter([x[-1]], [y[-1]], [h[-1]], color="tab:red", s=25, label="end")
         ax3.set_xlabel("X north [m]")
         ax3.set_ylabel("Y east [m]")
         ax3.set_zlabel("height -Z [m]")
         ax3.set_title("3-D trajectory")
+        ax3.legend(fontsize=8, loc="upper left")
         ax2 = fig.add_subplot(1, 2, 2)
-        ax2.plot(data["plant.y"], data["plant.x"], lw=0.9)
+        ax2.plot(y, x, lw=0.9)
+        ax2.plot([y[0]], [x[0]], "o", color="tab:green", ms=5, label="start")
+        ax2.plot([y[-1]], [x[-1]], "s", color="tab:red", ms=5, label="end")
         ax2.set_xlabel("Y east [m]")
         ax2.set_ylabel("X north [m]")
         ax2.set_title("top-down (north up)")
         ax2.set_aspect("equal", adjustable="datalim")
         ax2.grid(True, alpha=0.3)
+        ax2.legend(fontsize=8)
         out.append(_save(fig, outdir / "trajectory.png"))
     if _has(data, "battery.v_batt", "battery.soc"):
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True)
@@ -200,8 +242,9 @@ def _lines(data, outdir: Path, title: str, stem: str,
     fig, axes = plt.subplots(len(groups), 1, figsize=(9, 2.3 * len(groups)), sharex=True,
                              squeeze=False)
     for ax, (label, cols, scale) in zip(axes[:, 0], groups):
-        for c in cols:
-            ax.plot(data["time"], scale * data[c], lw=1.0, label=c)
+        for i, c in enumerate(cols):
+            style = overlap_style(i) if len(cols) > 1 else {"lw": 1.0}
+            ax.plot(data["time"], scale * data[c], label=c, **style)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
@@ -263,9 +306,10 @@ def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
 def plot_propulsion(data, outdir: Path, title: str) -> list[Path]:
     """Plant with motors and battery, open loop (spec 4.4, thesis Fig 2.60)."""
     return _lines(data, outdir, title, "propulsion", [
-        ("height [m]", ["plant.z"], 1.0),
+        ("Z (NED, down) [m]", ["plant.z"], 1.0),
         ("rotor speed [rpm]", [f"motor{i}.omega" for i in range(1, 5)], RAD_S_TO_RPM),
-        ("battery", ["battery.v_batt", "battery.soc"], 1.0),
+        ("V_batt [V]", ["battery.v_batt"], 1.0),
+        ("SOC [%]", ["battery.soc"], 100.0),
         ("available current [A]", ["battery.i_avail"], 1.0),
     ])
 

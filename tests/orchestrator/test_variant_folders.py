@@ -1,0 +1,91 @@
+"""Runs never overwrite each other silently (issue 13 item 2): where ``quadsim run`` writes.
+
+The plain run of a scenario writes ``results/<scenario>/<scenario>.csv``; a run with an option
+that changes its results writes ``results/<scenario>__<what differs>/`` (or ``__<label>``)
+unless ``--output`` says where. The folder rule is checked on the command line with the run
+itself replaced (no simulation); an in-process variant run then leaves a baseline byte for
+byte (the FMI baseline itself is in tests/integration/test_variant_runs.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from quadsim.orchestrator import api
+from quadsim.orchestrator.cli import main
+
+CASES = {
+    (): "results/closed_loop/closed_loop.csv",
+    ("--set", "controller.Kp_z=4"): "results/closed_loop__set_controller.Kp_z=4/closed_loop.csv",
+    ("--set", "controller.Kp_z=4", "--set", "battery.soc0=0.5"):
+        "results/closed_loop__set_battery.soc0=0.5__set_controller.Kp_z=4/closed_loop.csv",
+    ("--params", "ssp/quadcopter_si.ssv"):
+        "results/closed_loop__params_quadcopter_si/closed_loop.csv",
+    ("--step-size", "5e-4"): "results/closed_loop__step=0.0005/closed_loop.csv",
+    ("--algorithm", "jacobi"): "results/closed_loop__algorithm=jacobi/closed_loop.csv",
+    ("--in-process",): "results/closed_loop__in-process/closed_loop.csv",
+    ("--stop-time", "10"): "results/closed_loop__stop=10/closed_loop.csv",
+    ("--record-every", "10"): "results/closed_loop__every=10/closed_loop.csv",
+    ("--ssd", "my_system.ssd"): "results/closed_loop_my_system/closed_loop.csv",
+    ("--ssd", "my_system.ssd", "--in-process"):
+        "results/closed_loop_my_system__in-process/closed_loop.csv",
+    ("--set", "controller.Kp_z=4", "--label", "stiff"): "results/closed_loop__stiff/closed_loop.csv",
+    ("--label", "stiff"): "results/closed_loop__stiff/closed_loop.csv",
+    ("--set", "controller.Kp_z=4", "--output", "x/run.mat"): "x/run.mat",
+    ("--quiet", "--no-plots"): "results/closed_loop/closed_loop.csv",
+}
+
+
+@pytest.fixture
+def captured(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
+    calls: list[dict[str, Any]] = []
+
+    def fake_run_scenario(name: str | None, **kwargs: Any) -> dict:
+        calls.append({"name": name, **kwargs})
+        return {}
+
+    monkeypatch.setattr(api, "run_scenario", fake_run_scenario)
+    return calls
+
+
+@pytest.mark.parametrize("options", list(CASES), ids=[" ".join(c) or "plain" for c in CASES])
+def test_where_a_run_writes(options: tuple[str, ...], captured: list[dict[str, Any]]) -> None:
+    assert main(["run", "closed_loop", *options, "--quiet"]) == 0
+    assert Path(captured[0]["output"]).as_posix() == CASES[options]
+
+
+def test_a_long_variant_name_is_shortened_with_a_hash(captured: list[dict[str, Any]]) -> None:
+    gains = [f"controller.K{k}_{axis}" for k in "pid" for axis in ("z", "phi", "theta", "psi")]
+    sets = [x for g in gains for x in ("--set", f"{g}=1.5")]
+    assert main(["run", "closed_loop", *sets, "--quiet"]) == 0
+    folder = Path(captured[0]["output"]).parent.name
+    assert len(folder) == api.VARIANT_NAME_MAX and folder.startswith("closed_loop__set_")
+    other = [x for g in gains for x in ("--set", f"{g}=1.5" if g != gains[-1] else f"{g}=2")]
+    assert main(["run", "closed_loop", *other, "--quiet"]) == 0
+    assert Path(captured[1]["output"]).parent.name != folder  # the hash tells them apart
+
+
+@pytest.mark.parametrize("label", ["a/b", "..", "", "-x", "a b"])
+def test_a_label_must_be_a_plain_folder_name(label: str, captured: list[dict[str, Any]],
+                                             capsys: pytest.CaptureFixture) -> None:
+    assert main(["run", "--label", label, "--quiet"]) == 2
+    assert "--label" in capsys.readouterr().err
+    assert captured == []
+
+
+def test_a_variant_run_leaves_the_baseline_byte_identical(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    baseline = tmp_path / "results" / "closed_loop__in-process__stop=0.05"
+    # the in-process 50 ms run is the baseline here; the variant changes one gain
+    assert main(["run", "--in-process", "--stop-time", "0.05", "--no-plots", "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in baseline.iterdir()}
+    assert set(before) == {"closed_loop.csv", "closed_loop.json"}
+    assert main(["run", "--in-process", "--stop-time", "0.05", "--set", "controller.Kp_z=4",
+                 "--no-plots", "--quiet"]) == 0
+    assert {p.name: p.read_bytes() for p in baseline.iterdir()} == before
+    variant = tmp_path / "results" / "closed_loop__set_controller.Kp_z=4__in-process__stop=0.05"
+    assert (variant / "closed_loop.csv").read_bytes() != before["closed_loop.csv"]
