@@ -218,6 +218,91 @@ def _phase_deg(sys: Any, H: npt.ArrayLike) -> np.ndarray:
     return phase + 360.0 * np.round((-90.0 * at_origin - phase[0]) / 360.0)
 
 
+def _poly_text(c: Array) -> str:
+    """``s^2 + 1004 s + 8.304e+04`` of the coefficients ``c`` (highest power first)."""
+    c = np.asarray(c, dtype=float).ravel()
+    n = len(c) - 1
+    terms = []
+    for k, a in enumerate(c):
+        power = n - k
+        if a == 0.0:
+            continue
+        mag = f"{abs(a):.4g}"
+        var = "" if power == 0 else ("s" if power == 1 else f"s\u00b2" if power == 2
+                                     else f"s^{power}")
+        body = var if (var and mag == "1") else (f"{mag} {var}".strip())
+        terms.append(("- " if a < 0 else "+ ") + body)
+    text = " ".join(terms) or "0"
+    return text[2:] if text.startswith("+ ") else "-" + text[2:]
+
+
+def tf_text(sys: Any) -> str:
+    """A transfer function as one line: ``(0.001993 s + 3.111e+07)/(s² + 1004 s + 8.304e+04)``."""
+    num, den = (np.asarray(x, dtype=float).ravel() for x in control.tfdata(sys))
+    num = np.trim_zeros(num, "f")
+    n, d = _poly_text(num), _poly_text(den)
+    return f"({n})/({d})" if len(num) > 1 else f"{n}/({d})"
+
+
+#: pole-zero map: the view spans this many times the largest pole magnitude
+PZ_VIEW = 1.35
+
+
+def pz_plot(systems: dict, title: str, path: str | Path) -> Path:
+    """Pole-zero map of ``systems`` (label -> python-control system) scaled to the poles:
+    zeros outside the view (Tustin's at +-2/Ts, tf1's far zero) are drawn as arrows on the
+    edge, with their value. Returns ``path``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    poles = {k: np.asarray(control.poles(s)) for k, s in systems.items()}
+    zeros = {k: np.asarray(control.zeros(s)) for k, s in systems.items()}
+    every = np.concatenate(list(poles.values()))
+    r = PZ_VIEW * max(float(np.abs(every).max()), 1.0)
+    im = float(np.abs(every.imag).max())
+    x_lo, x_hi = -r, 0.3 * r
+    y_hi = PZ_VIEW * im if im > 0.1 * r else 0.3 * r
+    fig, ax = plt.subplots(figsize=(9, 6.5))
+    markers = ("x", "+", "1", "2")
+    for k, label in enumerate(systems):
+        color = f"C{k}"
+        ax.plot(poles[label].real, poles[label].imag, markers[k % 4], ms=12 - 2 * k, mew=2,
+                color=color, label=f"poles of {label}", linestyle="none")
+        inside = [z for z in zeros[label] if x_lo <= z.real <= x_hi and abs(z.imag) <= y_hi]
+        outside = [z for z in zeros[label] if z not in inside]
+        if inside:
+            ax.plot([z.real for z in inside], [z.imag for z in inside], "o", mfc="none",
+                    ms=9, color=color, label=f"zeros of {label}", linestyle="none")
+        for j, z in enumerate(outside):
+            x = min(max(z.real, x_lo), x_hi)
+            y = min(max(z.imag, -y_hi), y_hi)
+            arrow = ">" if z.real > x_hi else "<" if z.real < x_lo else "^" if y > 0 else "v"
+            if arrow in "<>":  # one system's arrows a little above the other's
+                y += 0.04 * y_hi * k
+            ax.plot([x], [y], arrow, ms=10, color=color, clip_on=False,
+                    label=f"zeros of {label.split(':')[0]} beyond the view"
+                    if j == 0 else None, linestyle="none")
+            dx = -8 if arrow == ">" else 8
+            ax.annotate(f"zero at {z.real:.4g} rad/s (off scale)", (x, y),
+                        xytext=(dx, 14 + 14 * (k + j)), textcoords="offset points",
+                        ha="right" if arrow == ">" else "left", fontsize=8, color=color)
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(-y_hi, y_hi)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.axhline(0, color="k", lw=0.4)
+    ax.set_xlabel("real part [rad/s]")
+    ax.set_ylabel("imaginary part [rad/s]")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def bode_plot(systems: dict, w: npt.ArrayLike, title: str, path: str | Path) -> Path:
     """Write a Bode plot (magnitude in dB, unwrapped phase in deg) of ``systems`` (label ->
     python-control system) over the frequencies ``w`` (rad/s) to ``path``; returns it."""
@@ -233,7 +318,7 @@ def bode_plot(systems: dict, w: npt.ArrayLike, title: str, path: str | Path) -> 
     ax1.set_ylabel("magnitude [dB]")
     ax1.set_title(title)
     ax1.grid(True, which="both", alpha=0.3)
-    ax1.legend()
+    ax1.legend(fontsize=7 if max(len(k) for k in systems) > 30 else None)
     ax2.set_ylabel("phase [deg]")
     ax2.set_xlabel("frequency [rad/s]")
     ax2.grid(True, which="both", alpha=0.3)
@@ -257,7 +342,12 @@ def plot_all(out_dir: str | Path, Kt: float = KT_LOG) -> list[Path]:
     G = ode_tf(p)
     T1 = tf1()
     ident = identify_step(p)
-    systems = {"ODE": G, "tf1": T1, "ARX+Tustin": ident.continuous}
+    systems = {
+        f"model ODE: {tf_text(G)}": G,
+        f"author's identified tf1 (MotorDynamics.m): {tf_text(T1)}": T1,
+        f"ARX [2 1 1] of a simulated step + inverse Tustin: {tf_text(ident.continuous)}":
+            ident.continuous,
+    }
     w = np.logspace(-1, 5, 600)
     files: list[Path] = []
 
@@ -265,39 +355,29 @@ def plot_all(out_dir: str | Path, Kt: float = KT_LOG) -> list[Path]:
         files.append(bode_plot(sys_map, w, title, out / name))
 
     def pzmap(sys_map: dict, title: str, name: str) -> None:
-        fig, ax = plt.subplots(figsize=(7, 5))
-        for k, (label, sys) in enumerate(sys_map.items()):
-            poles = np.asarray(control.poles(sys))
-            zeros = np.asarray(control.zeros(sys))
-            ax.plot(poles.real, poles.imag, "x", ms=9, color=f"C{k}", label=f"{label} poles")
-            if zeros.size:
-                finite = zeros[np.abs(zeros) < 1e6]
-                ax.plot(finite.real, finite.imag, "o", mfc="none", color=f"C{k}",
-                        label=f"{label} zeros")
-        ax.axvline(0, color="k", lw=0.8)
-        ax.set_xlabel("real [rad/s]")
-        ax.set_ylabel("imaginary [rad/s]")
-        ax.set_title(title)
-        ax.legend()
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=120)
-        plt.close(fig)
-        files.append(out / name)
+        files.append(pz_plot(sys_map, title, out / name))
 
-    bode(systems, f"motor open loop w/V (Kt = {Kt:g})", "fig2_42_bode_open_loop.png")
-    pzmap(systems, "motor open loop pole-zero map", "fig2_43_pzmap_open_loop.png")
-    closed = {k: closed_loop(v) for k, v in systems.items()}
-    bode(closed, "motor unity-feedback closed loop w/w_cmd", "fig2_47_bode_closed_loop.png")
-    pzmap(closed, "motor closed loop pole-zero map", "fig2_47_pzmap_closed_loop.png")
+    bode(systems, f"motor open loop \u03c9/V [(rad/s)/V] (Kt = {Kt:g} N.m/A)",
+         "fig2_42_bode_open_loop.png")
+    pzmap(systems, f"motor open loop \u03c9/V: poles and zeros (Kt = {Kt:g} N.m/A)",
+          "fig2_43_pzmap_open_loop.png")
+    closed = {}
+    for k, v in systems.items():
+        c = closed_loop(v)
+        closed[k.split(":")[0] + ", closed loop: " + tf_text(c)] = c
+    bode(closed, "motor unity-feedback closed loop \u03c9/\u03c9_cmd",
+         "fig2_47_bode_closed_loop.png")
+    pzmap(closed, "motor unity-feedback closed loop \u03c9/\u03c9_cmd: poles and zeros",
+          "fig2_47_pzmap_closed_loop.png")
     # step response of the model against tf1 (Fig 2.41)
     t, _, y = step_data(p, duration=0.1)
     _, y1 = control.step_response(T1, T=t)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     ax.plot(t, y, label="motor model, 1 V step")
-    ax.plot(t, np.asarray(y1).ravel(), "--", label="tf1")
+    ax.plot(t, np.asarray(y1).ravel(), "--", label=f"author's identified tf1: {tf_text(T1)}")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("omega [rad/s]")
-    ax.set_title("open-loop motor step")
+    ax.set_ylabel("rotor speed \u03c9 [rad/s]")
+    ax.set_title(f"open-loop motor, 1 V step (Kt = {Kt:g} N.m/A)")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "fig2_41_step.png", dpi=120)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -108,41 +109,69 @@ def plot_all(out_dir: str | Path) -> list[Path]:
     rpm = np.linspace(0.0, RPM_MAX, 401)
     files: list[Path] = []
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    T = np.linspace(0.0, 4.0 * hover_thrust_per_rotor(), 200)
-    ax.plot(T, induced_power(T), label="ideal induced power, 5-inch")
-    ax.axvline(hover_thrust_per_rotor(), color="k", ls=":", label="hover (0.071 kgf)")
+    g = P.G
+    T_hover = hover_thrust_per_rotor()
+    kgf_axis = (lambda n: n / g, lambda k: k * g)  # N <-> kgf with the scripts' g
+
+    def hover_line(ax: Any, vertical: bool = False) -> None:
+        text = (f"hover thrust per rotor {T_hover:.3f} N (= {T_hover / g:.4f} kgf, "
+                "a quarter of the thesis's weight)")
+        if vertical:
+            ax.axvline(T_hover, color="k", ls=":", label=text)
+        else:
+            ax.axhline(T_hover, color="k", ls=":", lw=0.9, label=text)
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    T = np.linspace(0.0, 4.0 * T_hover, 200)
+    ax.plot(T, induced_power(T), label="ideal induced power, 5-inch disc (momentum theory)")
+    hover_line(ax, vertical=True)
     ax.set_xlabel("thrust per rotor [N]")
-    ax.set_ylabel("power [W]")
-    ax.set_title("momentum theory: P = T^1.5/sqrt(2 rho A)")
-    ax.legend()
+    ax.set_ylabel("ideal induced power [W]")
+    ax.secondary_xaxis("top", functions=kgf_axis).set_xlabel("thrust per rotor [kgf]")
+    ax.set_title("power against thrust: P = T^1.5 / sqrt(2 rho A), rho = 1.225 kg/m3")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     files.append(out / "figA_6_power_vs_thrust.png")
     fig.savefig(files[-1], dpi=120)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for pitch in (3.0, 3.5, 4.0, 4.5, 5.0):
-        ax.plot(rpm, static_thrust_staples(rpm, 5.0, pitch), label=f"5x{pitch:g} in")
-    ax.plot(rpm, thrust_ct(rpm), "k--", label="C_T from the scripts' b")
-    ax.set_xlabel("speed [rpm]")
-    ax.set_ylabel("static thrust [N]")
-    ax.set_title("thrust against pitch (5-inch)")
-    ax.legend()
-    fig.tight_layout()
+    model = thrust_ct(rpm)
+    ratio = float(static_thrust_staples(RPM_MAX, 5.0, PITCH_DEFAULT) / thrust_ct(RPM_MAX))
+    n_hover = 60.0 * math.sqrt(T_hover / (thrust_coefficient() * RHO * D_5IN**4))
+    note = (f"Solid: Staples' static-thrust fit to measured propellers. Dashed: the thesis "
+            f"model's rotor, T = b \u03c9\u00b2 with the scripts' b = {P.B_THRUST:g} "
+            f"kgf/(rad/s)\u00b2\n(converted to N with g = {g:g}); it hovers at "
+            f"{n_hover:.0f} rpm and gives 1/{ratio:.1f} of the 5x{PITCH_DEFAULT:g} in "
+            "propeller's thrust at any speed (both grow as rpm\u00b2): the scripts' b is not "
+            "a 5-inch propeller's.")
+
+    def thrust_axes(ax: Any, title: str) -> None:
+        ax.plot(rpm, model, "k--", label="thesis model: T = b \u03c9\u00b2 (scripts' b)")
+        hover_line(ax)
+        ax.set_xlabel("speed [rpm]")
+        ax.set_ylabel("static thrust per rotor [N]")
+        ax.secondary_yaxis("right", functions=kgf_axis).set_ylabel("[kgf]")
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left")
+        ax.figure.text(0.01, 0.01, note, fontsize=7, va="bottom", wrap=True)
+        ax.figure.tight_layout(rect=(0, 0.1, 1, 1))
+
+    fig, ax = plt.subplots(figsize=(8, 5.6))
+    for i, pitch in enumerate((3.0, 3.5, 4.0, 4.5, 5.0)):
+        ax.plot(rpm, static_thrust_staples(rpm, 5.0, pitch), color=f"C{i}",
+                label=f"Staples, 5x{pitch:g} in")
+    thrust_axes(ax, "static thrust against pitch, 5-inch propellers")
     files.append(out / "figA_7_thrust_vs_pitch.png")
     fig.savefig(files[-1], dpi=120)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for diameter in (4.0, 5.0, 6.0, 7.0):
-        ax.plot(rpm, static_thrust_staples(rpm, diameter, PITCH_DEFAULT),
-                label=f"{diameter:g}x{PITCH_DEFAULT:g} in")
-    ax.set_xlabel("speed [rpm]")
-    ax.set_ylabel("static thrust [N]")
-    ax.set_title("thrust against diameter")
-    ax.legend()
-    fig.tight_layout()
+    fig, ax = plt.subplots(figsize=(8, 5.6))
+    for i, diameter in enumerate((4.0, 5.0, 6.0, 7.0)):
+        ax.plot(rpm, static_thrust_staples(rpm, diameter, PITCH_DEFAULT), color=f"C{i}",
+                label=f"Staples, {diameter:g}x{PITCH_DEFAULT:g} in")
+    thrust_axes(ax, f"static thrust against diameter, pitch {PITCH_DEFAULT:g} in")
     files.append(out / "figA_8_thrust_vs_diameter.png")
     fig.savefig(files[-1], dpi=120)
     plt.close(fig)
