@@ -3,7 +3,7 @@
     quadsim identify [CSV] [--plots DIR] [--ssv FILE]     spec 7 (thrust-stand log)
     quadsim motor-analysis [--plots DIR]                  spec 3.5.3, 4.2, 8
     quadsim tune [--q Q --r R | --all] [--plots DIR]      spec 4.7, 10.6
-    quadsim inertia                                       thesis appendix (reconstructed)
+    quadsim inertia [--plots DIR]                         thesis appendix (reconstructed)
     quadsim propeller [--plots DIR]                       thesis appendix (reconstructed)
     quadsim linearize [--plots DIR]                       hover linearisation and loop Bode plots
 
@@ -27,6 +27,8 @@ logger = logging.getLogger("quadsim.analysis")
 RESULTS_DIR = Path("results")
 #: ``quadsim tune --scenario``: a progress line every this many co-simulations
 TUNE_PROGRESS_EVERY = 20
+#: ``quadsim tune`` (1-D model, about 30 ms an evaluation): a progress line every this many
+TUNE_PROGRESS_EVERY_1D = 50
 #: ``quadsim tune --scenario``: the gains tuned by default (the altitude PI-D, spec 4.7)
 DEFAULT_TUNE_GAINS = "controller.Kp_z,controller.Ki_z,controller.Kd_z"
 
@@ -85,8 +87,11 @@ def _tune(args: argparse.Namespace) -> int:
                      "tuned, with its own gains and horizon)", ", ".join(given))
         return 2
     results = {}
-    for Q, R in cases:
-        res = T.tune_altitude(Q, R)
+    for i, (Q, R) in enumerate(cases, start=1):
+        logger.info("tune (Q, R) = (%g, %g), case %d of %d: Nelder-Mead from %s", Q, R, i,
+                    len(cases), list(T.X0))
+        res = T.tune_altitude(Q, R, progress=_tune_progress(f"tune (Q, R) = ({Q:g}, {R:g})",
+                                                            TUNE_PROGRESS_EVERY_1D))
         results[(Q, R)] = res
         gains = ", ".join(f"{v:.4f}" for v in res.x)
         report([f"(Q, R) = ({Q:g}, {R:g}): J(x0) = {res.fun0:.3f}, optimum [Kp, Ki, Kd] = "
@@ -94,6 +99,17 @@ def _tune(args: argparse.Namespace) -> int:
                 f"{'' if res.success else ', tolerance NOT met'})"])
     _report_files(T.plot_response(results, _plots_dir(args, "tune")))
     return 0 if all(r.success for r in results.values()) else 1
+
+
+def _tune_progress(label: str, every: int) -> Callable[[int, int, float], None]:
+    """A progress line every ``every`` cost evaluations (Nelder-Mead stops at its tolerance,
+    usually well before the budget)."""
+
+    def show(n: int, budget: int, best: float) -> None:
+        if n % every == 0:
+            logger.info("%s: %d evaluations (budget %d), best J so far %.4f", label, n, budget,
+                        best)
+    return show
 
 
 def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
@@ -112,13 +128,11 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
     out_dir = _plots_dir(args, "tune")
     ok = True
     api_logger = logging.getLogger("quadsim.orchestrator.api")
-    for Q, R in cases:
-        runs = [0]
+    for i, (Q, R) in enumerate(cases, start=1):
+        logger.info("tune %s (Q, R) = (%g, %g), case %d of %d: Nelder-Mead over %s from %s",
+                    args.scenario, Q, R, i, len(cases), ", ".join(names), x0)
 
         def run(scenario: str, overrides: Any = None, in_process: bool = True) -> Any:
-            runs[0] += 1
-            if runs[0] % TUNE_PROGRESS_EVERY == 0:
-                logger.info("tune %s (Q, R) = (%g, %g): %d runs", scenario, Q, R, runs[0])
             return simulate(scenario, overrides=overrides, in_process=in_process,
                             stop_time=args.stop_time)
 
@@ -128,7 +142,9 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
         try:
             res = T.tune(lambda x: T.closed_loop_cost(x, Q, R, simulate=run,
                                                       scenario=args.scenario,
-                                                      gain_names=names), x0)
+                                                      gain_names=names), x0,
+                         progress=_tune_progress(f"tune {args.scenario} (Q, R) = "
+                                                 f"({Q:g}, {R:g})", TUNE_PROGRESS_EVERY))
         finally:
             api_logger.setLevel(level)
         ok = ok and bool(res.success)
@@ -152,6 +168,7 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
 def _inertia(args: argparse.Namespace) -> int:
     from . import inertia
     report(inertia.report_lines())
+    _report_files(inertia.plot_all(_plots_dir(args, "inertia")))
     return 0
 
 
@@ -206,8 +223,8 @@ def register(subparsers: Any) -> None:
                    help="start point (default: 1 for every gain, as OptPID.m)")
     p.add_argument("--stop-time", type=float, default=None, metavar="S",
                    help="horizon of each run (default: the scenario's)")
-    _add(subparsers, "inertia", "moment-of-inertia estimate from component geometry", _inertia,
-         plots=False)
+    _add(subparsers, "inertia", "moment-of-inertia estimate from component geometry (and "
+         "inertia.png)", _inertia)
     _add(subparsers, "propeller", "propeller momentum-theory analysis (Figs A.6-A.8)",
          _propeller)
     _add(subparsers, "linearize", "hover linearisation and loop Bode plots", _linearize)

@@ -31,6 +31,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -40,7 +41,7 @@ from quadsim.components import parameters as P
 
 __all__ = ["Component", "cylinder", "cuboid", "rod", "point", "parallel_axis",
            "inertia_tensor", "centre_of_mass", "total_mass", "default_components",
-           "compare_with_scripts", "report_lines"]
+           "compare_with_scripts", "report_lines", "group_inertia", "plot_all"]
 
 logger = logging.getLogger(__name__)
 
@@ -165,3 +166,97 @@ def report_lines(parts: Sequence[Component] | None = None) -> list[str]:
         lines.append(f"  {k} = {c[k]:.4e} kg.m2  (scripts {ref[k]:.4e}, ratio "
                      f"{c[k + '_ratio']:.3f})")
     return lines
+
+
+#: component groups of :func:`plot_all`, by name prefix, with their colours
+GROUPS = (("body", "tab:gray"), ("arm", "tab:brown"), ("esc", "tab:purple"),
+          ("motor", "tab:blue"))
+
+
+def group_inertia(parts: Sequence[Component] | None = None) -> dict[str, Array]:
+    """Each group's share of the diagonal inertia about the vehicle's centre of mass, kg.m2
+    (shape=(3,): Ixx, Iyy, Izz); the shares add up to :func:`inertia_tensor`'s diagonal."""
+    parts = default_components() if parts is None else parts
+    origin = centre_of_mass(parts)
+    out: dict[str, Array] = {}
+    for prefix, _ in GROUPS:
+        mine = [p for p in parts if p.name.startswith(prefix)]
+        if mine:
+            out[prefix] = np.diag(inertia_tensor(mine, about=origin)).copy()
+    return out
+
+
+def plot_all(out_dir: str | Path, parts: Sequence[Component] | None = None) -> list[Path]:
+    """``inertia.png``: the assumed layout seen from above (to scale) and each group's share of
+    Ixx, Iyy, Izz against the scripts' values. Returns the files written."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    parts = default_components() if parts is None else parts
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    colours = dict(GROUPS)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 6),
+                                   gridspec_kw={"width_ratios": [1, 1.2]})
+    mm = 1e3
+    for p in parts:
+        x, y = p.position[0] * mm, p.position[1] * mm
+        group = next(g for g, _ in GROUPS if p.name.startswith(g))
+        c = colours[group]
+        if group == "motor":
+            ax1.add_patch(Circle((y, x), MOTOR_RADIUS * mm, color=c, alpha=0.8))
+        elif group == "arm":
+            ax1.plot([0, 2 * y], [0, 2 * x], color=c, lw=3, solid_capstyle="round")
+        elif group == "esc":
+            a, b = ESC_SIZE[0] * mm / 2, ESC_SIZE[1] * mm / 2
+            yaw = math.atan2(p.position[1], p.position[0])
+            u = np.array([math.cos(yaw), math.sin(yaw)])
+            v = np.array([-u[1], u[0]])
+            corners = [np.array([x, y]) + s * a * u + t * b * v
+                       for s, t in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+            ax1.add_patch(Polygon([(q[1], q[0]) for q in corners], color=c, alpha=0.9))
+        else:
+            w, h = BODY_SIZE[1] * mm, BODY_SIZE[0] * mm
+            ax1.add_patch(Rectangle((y - w / 2, x - h / 2), w, h, color=c, alpha=0.6))
+    reach = (P.ARM + MOTOR_RADIUS) * mm * 1.15
+    ax1.set_xlim(-reach, reach)
+    ax1.set_ylim(-reach, reach)
+    ax1.set_aspect("equal")
+    ax1.set_xlabel("Y east [mm]")
+    ax1.set_ylabel("X north (forward) [mm]")
+    ax1.grid(True, alpha=0.3)
+    ax1.set_title(f"assumed layout, from above ('x', arm {P.ARM * mm:.0f} mm, "
+                  f"{total_mass(parts) * 1e3:.0f} g)", fontsize=10)
+    for group, c in GROUPS:
+        ax1.plot([], [], "s", color=c, label=group + ("" if group == "body" else "s"))
+    ax1.legend(fontsize=8, loc="lower right")
+
+    shares = group_inertia(parts)
+    axes_names = ("Ixx", "Iyy", "Izz")
+    ref = (P.IXX, P.IYY, P.IZZ)
+    xs = np.arange(3)
+    bottom = np.zeros(3)
+    for group, c in GROUPS:
+        if group in shares:
+            ax2.bar(xs, shares[group], 0.5, bottom=bottom, color=c, label=group)
+            bottom += shares[group]
+    for i, (est, r) in enumerate(zip(bottom, ref)):
+        ax2.plot([i - 0.35, i + 0.35], [r, r], "k--", lw=1.5,
+                 label="the scripts' value (thesis)" if i == 0 else None)
+        ax2.annotate(f"{est:.3g}\n({est / r:.2f} of {r:.3g})", (i, est), xytext=(0, 4),
+                     textcoords="offset points", ha="center", fontsize=8)
+    ax2.set_xticks(xs, [f"{n}" for n in axes_names])
+    ax2.set_ylabel("moment of inertia about the centre of mass [kg.m2]")
+    ax2.set_title("each group's share, against the scripts' values", fontsize=10)
+    ax2.set_ylim(0, 1.15 * max(max(ref), float(bottom.max())))
+    ax2.grid(True, axis="y", alpha=0.3)
+    ax2.legend(fontsize=8, loc="upper left")
+    fig.suptitle("quadsim inertia: rigid-body estimate from an assumed component list "
+                 "(the thesis appendix is lost)")
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    path = out / "inertia.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]

@@ -107,7 +107,8 @@ def fminsearch_simplex(x0: Sequence[float]) -> Array:
 
 
 def tune(cost_fn: Callable[[Array], float], x0: Sequence[float] = X0, *,
-         xatol: float = TOL_X, fatol: float = TOL_FUN, max_iter: int | None = None) -> TuneResult:
+         xatol: float = TOL_X, fatol: float = TOL_FUN, max_iter: int | None = None,
+         progress: Callable[[int, int, float], None] | None = None) -> TuneResult:
     """Minimise ``cost_fn`` from ``x0`` with Nelder-Mead started as fminsearch (module docstring).
 
     Parameters
@@ -120,9 +121,20 @@ def tune(cost_fn: Callable[[Array], float], x0: Sequence[float] = X0, *,
         TolX and TolFun
     max_iter : int, optional
         iterations and evaluations budget; default 200*n
+    progress : callable, optional
+        ``progress(evaluations, budget, best cost so far)`` after every evaluation
     """
     x0 = np.asarray(x0, dtype=float)
     budget = max_iter if max_iter is not None else ITER_PER_DIM * x0.size
+    if progress is not None:
+        inner, seen = cost_fn, {"n": 0, "best": math.inf}
+
+        def cost_fn(x: Array) -> float:
+            value = float(inner(x))
+            seen["n"] += 1
+            seen["best"] = min(seen["best"], value)
+            progress(seen["n"], budget, seen["best"])
+            return value
     res = minimize(cost_fn, x0, method="Nelder-Mead",
                    options={"initial_simplex": fminsearch_simplex(x0), "xatol": xatol,
                             "fatol": fatol, "maxiter": budget, "maxfev": budget})
@@ -240,10 +252,14 @@ def closed_loop_cost(gains: Sequence[float], Q: float, R: float, *,
 
 
 def tune_altitude(Q: float = 1.0, R: float = 10.0, x0: Sequence[float] = X0, *,
-                  simulate: Callable[..., Any] | None = None, **kwargs: Any) -> TuneResult:
+                  simulate: Callable[..., Any] | None = None,
+                  progress: Callable[[int, int, float], None] | None = None,
+                  **kwargs: Any) -> TuneResult:
     """Tune the altitude PI-D for weights (Q, R): on the 1-D model by default, or through
-    ``simulate`` (see :func:`closed_loop_cost`; ``kwargs`` go there)."""
-    return tune(lambda x: closed_loop_cost(x, Q, R, simulate=simulate, **kwargs), x0)
+    ``simulate`` (see :func:`closed_loop_cost`; ``kwargs`` go there); ``progress`` as
+    :func:`tune`'s."""
+    return tune(lambda x: closed_loop_cost(x, Q, R, simulate=simulate, **kwargs), x0,
+                progress=progress)
 
 
 def plot_response(results: Mapping[tuple[float, float], TuneResult], out_dir: str | Path,

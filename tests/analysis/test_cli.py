@@ -43,8 +43,9 @@ def test_identify_bad_csv(tmp_path, capsys, caplog):
 def test_other_commands(tmp_path, capsys):
     rc, text = _run(["motor-analysis", "--plots", str(tmp_path / "m")], capsys)
     assert rc == 0 and "27.19 dB at 1000 rad/s" in text
-    rc, text = _run(["inertia"], capsys)
+    rc, text = _run(["inertia", "--plots", str(tmp_path / "i")], capsys)
     assert rc == 0 and "ratio" in text
+    assert (tmp_path / "i" / "inertia.png").is_file()
     rc, text = _run(["propeller", "--plots", str(tmp_path / "pr")], capsys)
     assert rc == 0 and "3.300 W" in text
     rc, text = _run(["linearize", "--plots", str(tmp_path / "l")], capsys)
@@ -57,11 +58,15 @@ def test_tune_parsing():
     assert _parser().parse_args(["tune", "--all"]).all
 
 
-def test_tune_runs(tmp_path, capsys):
+def test_tune_runs(tmp_path, capsys, caplog):
+    caplog.set_level("INFO", logger="quadsim.analysis")
     rc, text = _run(["tune", "--plots", str(tmp_path)], capsys)
     # the (1, 10) case of spec 10.6, printed to 4 / 3 decimals
     assert rc == 0 and "J(x0) = 46.608" in text and "0.6003" in text and "J = 44.607" in text
     assert (tmp_path / "tune_Q1_R10.png").exists()
+    # progress: the case, then a line every 50 evaluations with the best cost so far
+    assert "case 1 of 1" in caplog.text
+    assert "50 evaluations (budget 600), best J so far" in caplog.text
 
 
 def test_tune_options_that_need_a_scenario(capsys, caplog):

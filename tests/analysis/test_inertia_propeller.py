@@ -97,3 +97,12 @@ def test_thrust_coefficient_reproduces_b():
 def test_plots(tmp_path):
     files = Pr.plot_all(tmp_path)
     assert len(files) == 3 and all(f.stat().st_size > 1000 for f in files)
+
+
+def test_group_shares_add_up_to_the_inertia_tensor(tmp_path):
+    """The body, arm, ESC and motor shares about the vehicle's centre of mass sum to the
+    diagonal of the whole tensor (the parallel-axis sum is linear: rounding only)."""
+    parts = I.default_components()
+    total = sum(I.group_inertia(parts).values())
+    np.testing.assert_allclose(total, np.diag(I.inertia_tensor(parts)), rtol=1e-13)
+    assert [p.name for p in I.plot_all(tmp_path)] == ["inertia.png"]
