@@ -36,7 +36,7 @@ def register(subparsers: Any) -> None:
 def _execute(args: argparse.Namespace) -> int:
     from quadsim.orchestrator.cosim.recorders import read_results
 
-    runs, units, incomplete = [], {}, []
+    runs, units, incomplete, scenarios = [], {}, [], []
     for path in (args.a, args.b):
         try:
             df = read_results(path)
@@ -49,6 +49,7 @@ def _execute(args: argparse.Namespace) -> int:
                 units.setdefault(c, u)
         if not df.attrs.get("complete", True):
             incomplete.append(path.name)
+        scenarios.append(df.attrs.get("metadata", {}).get("scenario"))
     a, b = runs
     labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
     if len(labels) != 2 or labels[0] == labels[1]:
@@ -73,7 +74,8 @@ def _execute(args: argparse.Namespace) -> int:
     for line in report_lines(diffs, how, metrics_table(a, b), labels):
         sys.stdout.write(line + "\n")
     if args.plots is not None:
-        for path in plot_compare(a, b, args.plots, labels, al, units=units):
+        for path in plot_compare(a, b, args.plots, labels, al, units=units,
+                                 scenarios=tuple(scenarios)):
             logger.info("plot written: %s", path)
     if args.tolerance is not None:
         if partial or incomplete:

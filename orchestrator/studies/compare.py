@@ -21,7 +21,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["Aligned", "Difference", "aligned", "align", "span", "differences",
+__all__ = ["Aligned", "Difference", "Metric", "aligned", "align", "span", "differences",
            "metrics_table", "plot_compare"]
 
 #: the flight variables shown first in the report and drawn in the plots, when present
@@ -115,22 +115,51 @@ def differences(a: np.ndarray, b: np.ndarray, al: Aligned | None = None
     return out, al.how
 
 
+@dataclass(frozen=True)
+class Metric:
+    """A metric's value, and why it could not be computed when it is NaN."""
+
+    value: Any
+    reason: str = ""
+
+    def __str__(self) -> str:
+        return _fmt(self.value, self.reason)
+
+
 def metrics_table(a: np.ndarray, b: np.ndarray) -> list[tuple[str, Any, Any]]:
-    """``(metric, A, B)`` for every flight metric both runs have the columns for."""
-    from quadsim.orchestrator.studies.metrics import flight_metrics
+    """``(metric, A, B)`` for every flight metric both runs have the columns for; A and B are
+    :class:`Metric` (value and, when NaN, the reason)."""
+    from quadsim.orchestrator.studies.metrics import flight_metrics, nan_reasons
 
     if "plant.z" not in a.dtype.names or "plant.z" not in b.dtype.names:
         return []
     ma, mb = flight_metrics(a), flight_metrics(b)
-    return [(k, ma[k], mb[k]) for k in ma]
+    ra, rb = nan_reasons(a), nan_reasons(b)
+    return [(k, Metric(ma[k], ra.get(k, "")), Metric(mb[k], rb.get(k, ""))) for k in ma]
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: Any, reason: str = "") -> str:
+    if isinstance(v, Metric):
+        return str(v)
     if isinstance(v, (bool, np.bool_)):
         return str(bool(v))
     if isinstance(v, float) and math.isnan(v):
-        return "-"
+        return f"n/a: {reason}" if reason else "n/a"
     return f"{v:.6g}"
+
+
+#: unit of each loop's signal (the IAE is in it times s)
+LOOP_UNITS = {"altitude": "m", "roll": "rad", "pitch": "rad", "yaw_rate": "rad/s"}
+
+
+def metric_unit(name: str) -> str:
+    """The unit of a :func:`~quadsim.orchestrator.studies.metrics.flight_metrics` entry."""
+    for loop, unit in LOOP_UNITS.items():
+        if name.startswith(loop + "_"):
+            field = name[len(loop) + 1:]
+            return {"rise_time": "s", "settling_time": "s", "overshoot": "%",
+                    "iae": f"{unit}.s" if unit != "rad/s" else "rad"}.get(field, "")
+    return {"final_soc": "1", "max_tilt": "rad", "contact_time": "s"}.get(name, "-")
 
 
 def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple],
@@ -150,18 +179,21 @@ def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple]
         lines += [f"| {d.column} | {d.max_abs:.4g} | {d.at_time:.6g} | {d.rms:.4g} |"
                   for d in shown]
     if metrics:
-        lines += ["", f"| metric | {la} | {lb} |", "|---|---|---|"]
-        lines += [f"| {k} | {_fmt(va)} | {_fmt(vb)} |" for k, va, vb in metrics]
+        lines += ["", f"| metric | unit | {la} | {lb} |", "|---|---|---|---|"]
+        lines += [f"| {k} | {metric_unit(k)} | {_fmt(va)} | {_fmt(vb)} |"
+                  for k, va, vb in metrics]
     return lines
 
 
 def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
                  labels: tuple[str, str], al: Aligned | None = None,
-                 units: dict[str, str] | None = None) -> list[Path]:
+                 units: dict[str, str] | None = None,
+                 scenarios: tuple[str | None, str | None] = (None, None)) -> list[Path]:
     """``compare_overlay.png`` (A solid, B dashed) and ``compare_difference.png`` (B - A) of
     the :data:`KEY_COLUMNS` both runs have; returns the files written. ``units`` (column ->
     unit, from the files) label the axes; columns of the project's system it lacks get their
-    unit from the model descriptions."""
+    unit from the model descriptions. ``scenarios`` (from the files' metadata) head the
+    titles."""
     from quadsim.orchestrator.plots import _plt, _save, axis_label, project_units
 
     al = al or aligned(a, b)
@@ -187,8 +219,11 @@ def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
                 ax.legend(loc="upper right", fontsize=7)
             ax.grid(True, alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")
-        axes[0, 0].set_title(f"{labels[1]} - {labels[0]}" if diff
-                             else f"{labels[0]} vs {labels[1]}")
+        sa, sb = scenarios
+        head = (f"{sa}: " if sa == sb else f"{sa or '?'} vs {sb or '?'}: ") if (sa or sb) \
+            else ""
+        axes[0, 0].set_title(head + (f"difference {labels[1]} - {labels[0]} ({al.how})" if diff else f"{labels[0]} (solid) vs "
+                                     f"{labels[1]} (dashed)"))
         files.append(_save(fig, Path(out_dir) / f"{stem}.png"))
     return files
 

@@ -54,7 +54,7 @@ import numpy as np
 __all__ = [
     "RISE_LOW", "RISE_HIGH", "SETTLING_BAND", "LIFTOFF_HEIGHT", "GROUND_TOL",
     "LOOPS", "DEFAULT_WINDOWS", "StepMetrics", "step_metrics", "loop_metrics", "max_tilt",
-    "ground_contact", "flight_metrics", "metric_names",
+    "ground_contact", "flight_metrics", "metric_names", "nan_reasons",
 ]
 
 logger = logging.getLogger(__name__)
@@ -323,4 +323,72 @@ def flight_metrics(results: np.ndarray,
     out["contact_time"] = t_contact
     flipped = bool(np.isfinite(tilt) and tilt > FLIP_TILT)
     out["crashed"] = bool(contact or flipped or not finite)
+    return out
+
+
+def nan_reasons(results: np.ndarray, windows: Mapping[str, tuple[float, float]] | None = None
+                ) -> dict[str, str]:
+    """Why each metric of :func:`flight_metrics` that is NaN could not be computed.
+
+    Returns ``{metric name: reason}`` for the NaN metrics only, e.g. ``"no column
+    plant.psi_dot"``, ``"window 65-70 s starts after the run ends at 40 s"``, ``"never reached
+    90 % of the step"``, ``"still outside the 2 % band at the window's end (70 s)"``,
+    ``"no ground contact after lift-off"``."""
+    values = flight_metrics(results, windows)
+    win = dict(DEFAULT_WINDOWS)
+    win.update({k: (float(v[0]), float(v[1])) for k, v in (windows or {}).items()})
+    t = _column(results, "time")
+    out: dict[str, str] = {}
+    for loop, (actual, desired) in LOOPS.items():
+        names = [f"{loop}_{f}" for f in _STEP_FIELDS]
+        if not any(isinstance(values[n], float) and math.isnan(values[n]) for n in names):
+            continue
+        lo, hi = win[loop]
+        missing = [c for c in (actual, desired) if _column(results, c) is None]
+        general = None
+        if missing:
+            general = "no column " + " or ".join(missing)
+        elif t is None or t.size < 2:
+            general = "fewer than two rows"
+        elif lo > float(t[-1]):
+            general = (f"window {lo:g}-{hi:g} s starts after the run ends at "
+                       f"{float(t[-1]):g} s")
+        else:
+            mask = (t >= lo - 1e-12) & (t <= hi + 1e-12)
+            if np.count_nonzero(mask) < 2:
+                general = f"fewer than two rows in the window {lo:g}-{hi:g} s"
+            else:
+                y = _column(results, actual)[mask]  # type: ignore[index]
+                r = _column(results, desired)[mask]  # type: ignore[index]
+                amplitude = float(r[-1] - y[0])
+                if amplitude == 0.0:
+                    general = f"no step in the window {lo:g}-{hi:g} s (reference = start value)"
+                elif not math.isfinite(amplitude):
+                    general = "non-finite values in the window"
+        for n in names:
+            v = values[n]
+            if not (isinstance(v, float) and math.isnan(v)):
+                continue
+            if general is not None:
+                out[n] = general
+            elif n.endswith("rise_time"):
+                out[n] = (f"never reached {100 * RISE_HIGH:.0f} % of the step in "
+                          f"{lo:g}-{min(hi, float(t[-1])):g} s")  # type: ignore[index]
+            elif n.endswith("settling_time"):
+                out[n] = (f"still outside the {100 * SETTLING_BAND:g} % band at the window's "
+                          f"end ({min(hi, float(t[-1])):g} s)")  # type: ignore[index]
+            else:
+                out[n] = "not computable from these rows"
+    if isinstance(values["final_soc"], float) and math.isnan(values["final_soc"]):
+        out["final_soc"] = "no column battery.soc" if _column(results, "battery.soc") is None \
+            else "no rows"
+    if isinstance(values["max_tilt"], float) and math.isnan(values["max_tilt"]):
+        out["max_tilt"] = "no column plant.phi or plant.theta"
+    if isinstance(values["contact_time"], float) and math.isnan(values["contact_time"]):
+        if _column(results, "plant.z") is None:
+            out["contact_time"] = "no column plant.z"
+        elif not values["lifted_off"]:
+            out["contact_time"] = f"never lifted off (z above -{LIFTOFF_HEIGHT:g} m)"
+        else:
+            out["contact_time"] = "no ground contact after lift-off"
     return out

@@ -81,8 +81,31 @@ def test_flight_metrics_of_both_runs():
     runs = [_array(t, **{"plant.z": -(1 - np.exp(-t / tau)), "pilot.z_ref": -np.ones_like(t)})
             for tau in (0.2, 0.4)]
     rows = {k: (va, vb) for k, va, vb in compare.metrics_table(*runs)}
-    assert rows["altitude_rise_time"][0] == pytest.approx(0.2 * math.log(9), abs=1e-5)
-    assert rows["altitude_rise_time"][1] == pytest.approx(0.4 * math.log(9), abs=1e-5)
+    assert rows["altitude_rise_time"][0].value == pytest.approx(0.2 * math.log(9), abs=1e-5)
+    assert rows["altitude_rise_time"][1].value == pytest.approx(0.4 * math.log(9), abs=1e-5)
+
+
+def test_each_metric_that_cannot_be_computed_says_why():
+    """10 s records: the yaw-rate window (65-70 s) lies after their end, the roll columns are
+    missing, the second run climbs to half the reference only (never 90 %, never settled)."""
+    t = np.round(np.arange(0, 10001) * 1e-3, 12)
+    cols = {"pilot.z_ref": -np.ones_like(t), "plant.psi_dot": np.zeros_like(t),
+            "pilot.psi_dot_ref": np.ones_like(t)}
+    a = _array(t, **{"plant.z": -(1 - np.exp(-t / 0.2)), **cols})
+    b = _array(t, **{"plant.z": -0.5 * (1 - np.exp(-t / 0.2)), **cols})
+    rows = {k: (va, vb) for k, va, vb in compare.metrics_table(a, b)}
+    assert str(rows["yaw_rate_rise_time"][0]) == \
+        "n/a: window 65-70 s starts after the run ends at 10 s"
+    assert str(rows["roll_overshoot"][1]) == "n/a: no column plant.phi or pilot.phi_ref"
+    assert str(rows["altitude_rise_time"][1]) == "n/a: never reached 90 % of the step in 0-10 s"
+    assert str(rows["altitude_settling_time"][1]) == \
+        "n/a: still outside the 2 % band at the window's end (10 s)"
+    assert str(rows["final_soc"][0]) == "n/a: no column battery.soc"
+    assert str(rows["contact_time"][0]) == "n/a: no ground contact after lift-off"
+    assert str(rows["altitude_rise_time"][0]) == f"{0.2 * math.log(9):.6g}"
+    lines = compare.report_lines([], "same grid", list(zip(rows, *zip(*rows.values()))),
+                                 ("A", "B"))
+    assert not any(" - |" in line or "| - " in line for line in lines)
 
 
 def test_cli_report_plots_and_tolerance(tmp_path: Path, capsys: pytest.CaptureFixture,
