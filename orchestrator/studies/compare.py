@@ -159,7 +159,7 @@ def metric_unit(name: str) -> str:
             field = name[len(loop) + 1:]
             return {"rise_time": "s", "settling_time": "s", "overshoot": "%",
                     "iae": f"{unit}.s" if unit != "rad/s" else "rad"}.get(field, "")
-    return {"final_soc": "1", "max_tilt": "rad", "contact_time": "s"}.get(name, "-")
+    return {"final_soc": "1", "max_tilt": "rad", "contact_time": "s"}.get(name, "")
 
 
 def report_lines(diffs: Sequence[Difference], how: str, metrics: Sequence[tuple],
