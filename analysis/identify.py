@@ -368,12 +368,14 @@ def plot_all(path: str | Path | None, out_dir: str | Path) -> list[Path]:
     w = kept.omega[order]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
     ax1.plot(w, kept.thrust_kgf[order], ".", ms=2, label="measured")
-    ax1.plot(w, med["b"] * w**2, label=f"median b = {med['b']:.4e}")
-    ax1.plot(w, lsq["b"].slope * w**2, "--", label=f"least squares b = {lsq['b'].slope:.4e}")
-    ax1.plot(w, P.B_THRUST * w**2, ":", label=f"scripts b = {P.B_THRUST:.4e}")
+    b_unit = "kgf/(rad/s)\u00b2"
+    ax1.plot(w, med["b"] * w**2, label=f"median b = {med['b']:.4e} {b_unit}")
+    ax1.plot(w, lsq["b"].slope * w**2, "--",
+             label=f"least squares b = {lsq['b'].slope:.4e} {b_unit}")
+    ax1.plot(w, P.B_THRUST * w**2, ":", label=f"scripts' b = {P.B_THRUST:.4e} {b_unit}")
     ax1.set_xlabel("omega [rad/s]")
     ax1.set_ylabel("thrust [kgf]")
-    ax1.legend()
+    ax1.legend(fontsize=8)
     ax1.set_title("thrust: measured and b*omega^2")
     ax2.plot(kept.thrust_kgf, med["b"] * kept.omega**2, ".", ms=2)
     lim = [0, float(np.max(kept.thrust_kgf))]

@@ -142,9 +142,9 @@ def plot_all(out_dir: str | Path) -> list[Path]:
     note = (f"Solid: Staples' static-thrust fit to measured propellers. Dashed: the thesis "
             f"model's rotor, T = b \u03c9\u00b2 with the scripts' b = {P.B_THRUST:g} "
             f"kgf/(rad/s)\u00b2\n(converted to N with g = {g:g}); it hovers at "
-            f"{n_hover:.0f} rpm and gives 1/{ratio:.1f} of the 5x{PITCH_DEFAULT:g} in "
-            "propeller's thrust at any speed (both grow as rpm\u00b2): the scripts' b is not "
-            "a 5-inch propeller's.")
+            f"{n_hover:.0f} rpm and gives 1/{ratio:.1f} of Staples' 5x{PITCH_DEFAULT:g} in "
+            "thrust at any speed (both grow as rpm\u00b2). The thrust-stand log agrees with "
+            "the scripts' b (quadsim identify), not with Staples' fit.")
 
     def thrust_axes(ax: Any, title: str) -> None:
         ax.plot(rpm, model, "k--", label="thesis model: T = b \u03c9\u00b2 (scripts' b)")
