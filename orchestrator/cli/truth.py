@@ -7,7 +7,7 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.cli.options import parse_set
+from quadsim.orchestrator.cli.options import UsageError, parse_set
 from quadsim.orchestrator.cosim.observers import ProgressDisplay as Progress
 from quadsim.orchestrator.studies.truth import DEFAULT_STEP, WALL_PER_STEP, ground_truth
 
@@ -33,8 +33,9 @@ def register(subparsers: Any) -> None:
                         help="parameter set applied over the scenario's")
     parser.add_argument("--set", action="append", default=[], dest="set_values",
                         metavar="INSTANCE.VARIABLE=VALUE", help="override (repeatable)")
-    parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
-                        help="results CSV (default: results/SCENARIO/SCENARIO_truth.csv)")
+    parser.add_argument("--output", type=Path, default=None, metavar="FILE",
+                        help="results file, .csv, .parquet or .mat (default: "
+                        "results/SCENARIO/SCENARIO_truth.csv)")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(execute=_execute)
 
@@ -43,6 +44,13 @@ def _execute(args: argparse.Namespace) -> int:
     from quadsim.orchestrator.api import RESULTS_DIR, scenario
 
     overrides = parse_set(args.set_values)
+    if args.output is not None:
+        from quadsim.orchestrator.cosim.recorders import ResultsFormatError, results_format
+
+        try:
+            results_format(args.output)
+        except ResultsFormatError as exc:
+            raise UsageError(f"--output {exc}") from None
     sc = scenario(args.scenario)
     output = args.output if args.output is not None else \
         RESULTS_DIR / sc.name / f"{sc.name}_truth.csv"

@@ -457,7 +457,8 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     params, overrides, ssd
         as for :func:`quadsim.orchestrator.api.simulate`
     output : path, optional
-        CSV file to write (same columns as ``simulate``)
+        results file to write (same columns as ``simulate``; ``.csv``, ``.parquet`` or
+        ``.mat``, with the units)
     progress : callable, optional
         ``progress(fraction)``
 
@@ -479,6 +480,37 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     logger.info("ground truth %s: %.3g s simulated in %.3g s wall (%.3gx real time), h = %g s",
                 sc.name, t_stop, wall, t_stop / wall if wall > 0 else math.inf, step)
     if output is not None:
-        path = results.write_csv(output)
+        from quadsim.orchestrator.cosim.recorders import write_results
+
+        path = write_results(results, output, _truth_metadata(sc, system, values, events,
+                                                              results, step, h_rec, t_stop))
         logger.info("ground truth written to %s", path)
     return results.data
+
+
+def _truth_metadata(sc: Any, system: Any, values: Mapping[str, Any], events: Any,
+                    results: Any, step: float, record_step: float, t_stop: float
+                    ) -> dict[str, Any]:
+    """The results file's metadata (:mod:`quadsim.orchestrator.cosim.recorders`): units and
+    descriptions from the adapters' model descriptions."""
+    from quadsim import __version__
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.orchestrator.assemble import adapter_model, adapter_variables
+    from quadsim.orchestrator.cosim.recorders import _jsonable
+
+    columns: dict[str, dict[str, str]] = {}
+    for key in results.names[1:]:
+        inst, _, var = key.partition(".")
+        comp = system.components.get(inst)
+        fmu = comp.source.stem if comp is not None else None
+        if fmu in CATALOGUE:
+            v = adapter_variables(fmu).get(var)
+            columns[key] = {"unit": getattr(v, "unit", None) or "",
+                            "description": adapter_model(fmu)["descriptions"].get(var, "")}
+    return {"format": "quadsim-results", "project_version": __version__,
+            "scenario": sc.name, "scenario_description": sc.description,
+            "system": system.filename, "solver": "ground truth (monolithic RK4)",
+            "step_size": step, "record_step": record_step, "start_time": 0.0,
+            "stop_time": t_stop, "parameters": _jsonable(dict(values)),
+            "events": [[float(t), str(k), _jsonable(v)] for t, k, v in events],
+            "columns": columns}
