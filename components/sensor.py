@@ -20,8 +20,9 @@ where the bracketed terms apply with ``subtract`` (the un-biased model of 4.5). 
 ``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity
 otherwise (the closed loop comments it through). ``n_j`` is Gaussian noise with variance
 ``noise_variance``, drawn every ``noise_period`` and held (spec 1.3 Random Number) with ``noise``,
-0 otherwise. Channel j's generator is ``numpy.random.default_rng(seed_j + seed)`` with the spec's
-seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6.
+0 otherwise. Channel j's generator is the project's :class:`~.noise.NoiseGenerator` seeded with
+``seed_j + seed`` (the spec's seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6),
+defined operation by operation in :mod:`.noise` so that the C twin draws the same numbers.
 
 Sample-and-hold timing. ``update`` runs at the start of each interval (base.Model.step): at
 ``t_k = k*noise_period`` it makes sample k the held value for [t_k, t_k+1) and draws sample k+1
@@ -32,6 +33,17 @@ Simulink log at 1 ms reads it; the integrals over [t_k, t_k+1) see sample k.
 ``z_ddot_ned`` is the plant's NED z_ddot passed through (``z_pass_through``, as wired, Q8), or
 the accel_z channel. ``x_sensor`` and ``y_sensor`` are double integrals of accel_x and accel_y
 (the "sensor position" of 4.6).
+
+Faults (tunable parameters, so that a run may switch them mid-flight; all off by default), per
+channel c = accel_x, accel_y, accel_z, gyro_phi_dot, gyro_theta_dot, gyro_psi_dot, applied to
+the channel after its bias and noise, so the filter, the sensor positions and z_ddot_ned (when it
+is the accel_z channel) see them::
+
+    c = c + bias_step_c                 a bias that appears when the run sets it (m/s2, rad/s)
+    c = stuck_value_c   if stuck_c      the channel frozen at a value
+    c = 0               if dropout_c    the signal lost (reads 0; overrides the other two)
+
+With every fault off the channels are not touched (bit for bit the fault-free model).
 
 Complementary filter (spec 6), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per axis::
 
@@ -58,10 +70,11 @@ import numpy.typing as npt
 from . import parameters as P
 from .base import Model, Port
 from .frames import Rx, Ry, Rz, world_to_body_zyx, wrap
+from .noise import NoiseGenerator
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_procedure",
-           "CHANNEL_SEEDS", "BIAS_NAMES"]
+           "CHANNEL_SEEDS", "BIAS_NAMES", "FAULT_CHANNELS", "channel_faults", "apply_faults"]
 
 ROTATIONS = {1: "W-1: R_WB^T (Rz Ry Rx, closed loop)", 2: "W-2: (Rx Ry Rz)^T (biased Sensors)",
              3: "W-3: Rx Ry Rz (vectorized IMU)"}
@@ -126,14 +139,74 @@ def world_to_body(rotation: int, phi: float, theta: float, psi: float,
         return float(a[0]), float(a[1]), float(a[2])
     if rotation == 1:
         return world_to_body_zyx(phi, theta, psi, a)
-    v: npt.NDArray[np.float64] = np.array(a, dtype=float)
-    if rotation == 2:
-        r = (Rx(phi) @ Ry(theta) @ Rz(psi)).T @ v
-    elif rotation == 3:
-        r = Rx(phi) @ Ry(theta) @ Rz(psi) @ v
-    else:
+    if rotation not in (2, 3):
         raise ValueError(f"world_to_body: unknown rotation {rotation!r}; expected {ROTATIONS}")
-    return float(r[0]), float(r[1]), float(r[2])
+    M = _rx_ry_rz(phi, theta, psi)
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    if rotation == 2:  # (Rx Ry Rz)^T a
+        return (M[0][0] * a0 + M[1][0] * a1 + M[2][0] * a2,
+                M[0][1] * a0 + M[1][1] * a1 + M[2][1] * a2,
+                M[0][2] * a0 + M[1][2] * a1 + M[2][2] * a2)
+    return (M[0][0] * a0 + M[0][1] * a1 + M[0][2] * a2,   # Rx Ry Rz a
+            M[1][0] * a0 + M[1][1] * a1 + M[1][2] * a2,
+            M[2][0] * a0 + M[2][1] * a1 + M[2][2] * a2)
+
+
+def _rx_ry_rz(phi: float, theta: float, psi: float) -> list[list[float]]:
+    """``Rx(phi) @ Ry(theta) @ Rz(psi)`` (frames.Rx, Ry, Rz) as plain float sums,
+    ``(Rx Ry) Rz`` with each entry summed over k = 0, 1, 2 in order. Written out rather than
+    left to numpy, whose matrix product (BLAS) has its own summation order and fused
+    multiply-adds: this way the C twin (components/native/sensor.c) computes the same bits."""
+    X = Rx(phi).tolist()
+    Y = Ry(theta).tolist()
+    Z = Rz(psi).tolist()
+    XY = [[X[i][0] * Y[0][j] + X[i][1] * Y[1][j] + X[i][2] * Y[2][j] for j in range(3)]
+          for i in range(3)]
+    return [[XY[i][0] * Z[0][j] + XY[i][1] * Z[1][j] + XY[i][2] * Z[2][j] for j in range(3)]
+            for i in range(3)]
+
+
+# ---- channel faults (module docstring) ---------------------------------------------------------
+FAULT_CHANNELS = ("accel_x", "accel_y", "accel_z", "gyro_phi_dot", "gyro_theta_dot",
+                  "gyro_psi_dot")  # the six channels, in output order
+
+
+def _fault_bias(channel: str, unit: str) -> Any:
+    return si(0.0, unit, f"fault: bias step added to {channel}", source="fault model",
+              tunable=True)
+
+
+def _fault_switch(channel: str, text: str) -> Any:
+    return switch(False, f"fault: {channel} {text}", source="fault model", tunable=True)
+
+
+def _fault_value(channel: str, unit: str) -> Any:
+    return si(0.0, unit, f"fault: the value a stuck {channel} reads", source="fault model",
+              tunable=True)
+
+
+def channel_faults(p: Any) -> tuple | None:
+    """Per channel ``(bias_step, stuck, stuck_value, dropout)`` of the parameters ``p``, or
+    None when no fault is set (the channels are then left untouched)."""
+    faults = tuple((getattr(p, f"bias_step_{c}"), getattr(p, f"stuck_{c}"),
+                    getattr(p, f"stuck_value_{c}"), getattr(p, f"dropout_{c}"))
+                   for c in FAULT_CHANNELS)
+    if all(b == 0.0 and not s and not d for b, s, _, d in faults):
+        return None
+    return faults
+
+
+def apply_faults(ch: tuple, faults: tuple) -> tuple:
+    """The six channels with their faults (module docstring)."""
+    out = []
+    for value, (bias, stuck, stuck_value, dropout) in zip(ch, faults):
+        value = value + bias
+        if stuck:
+            value = stuck_value
+        if dropout:
+            value = 0.0
+        out.append(value)
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -177,6 +250,32 @@ class SensorParams:
                                      source="6")
     g: float = si(P.G, "m/s2", "gravity (cf_specific_force only)", positive=True,
                   source="1.2")
+    # ---- faults (module docstring; tunable: a run switches them mid-flight) ----------------
+    bias_step_accel_x: float = _fault_bias("accel_x", "m/s2")
+    bias_step_accel_y: float = _fault_bias("accel_y", "m/s2")
+    bias_step_accel_z: float = _fault_bias("accel_z", "m/s2")
+    bias_step_gyro_phi_dot: float = _fault_bias("gyro_phi_dot", "rad/s")
+    bias_step_gyro_theta_dot: float = _fault_bias("gyro_theta_dot", "rad/s")
+    bias_step_gyro_psi_dot: float = _fault_bias("gyro_psi_dot", "rad/s")
+    stuck_accel_x: bool = _fault_switch("accel_x", "stuck at stuck_value_accel_x")
+    stuck_accel_y: bool = _fault_switch("accel_y", "stuck at stuck_value_accel_y")
+    stuck_accel_z: bool = _fault_switch("accel_z", "stuck at stuck_value_accel_z")
+    stuck_gyro_phi_dot: bool = _fault_switch("gyro_phi_dot", "stuck at stuck_value_gyro_phi_dot")
+    stuck_gyro_theta_dot: bool = _fault_switch("gyro_theta_dot",
+                                               "stuck at stuck_value_gyro_theta_dot")
+    stuck_gyro_psi_dot: bool = _fault_switch("gyro_psi_dot", "stuck at stuck_value_gyro_psi_dot")
+    stuck_value_accel_x: float = _fault_value("accel_x", "m/s2")
+    stuck_value_accel_y: float = _fault_value("accel_y", "m/s2")
+    stuck_value_accel_z: float = _fault_value("accel_z", "m/s2")
+    stuck_value_gyro_phi_dot: float = _fault_value("gyro_phi_dot", "rad/s")
+    stuck_value_gyro_theta_dot: float = _fault_value("gyro_theta_dot", "rad/s")
+    stuck_value_gyro_psi_dot: float = _fault_value("gyro_psi_dot", "rad/s")
+    dropout_accel_x: bool = _fault_switch("accel_x", "drops out (reads 0)")
+    dropout_accel_y: bool = _fault_switch("accel_y", "drops out (reads 0)")
+    dropout_accel_z: bool = _fault_switch("accel_z", "drops out (reads 0)")
+    dropout_gyro_phi_dot: bool = _fault_switch("gyro_phi_dot", "drops out (reads 0)")
+    dropout_gyro_theta_dot: bool = _fault_switch("gyro_theta_dot", "drops out (reads 0)")
+    dropout_gyro_psi_dot: bool = _fault_switch("gyro_psi_dot", "drops out (reads 0)")
 
 
 class Sensor(Model):
@@ -221,6 +320,8 @@ class Sensor(Model):
         "phi_cf": (), "theta_cf": (), "x_sensor": (), "y_sensor": (),
     }
     max_substep = 1e-3
+    _faults_p: Any = None  # the parameter set self._faults was computed for
+    _faults: tuple | None = None
 
     def __init__(self, params: Any = None, name: str = "imu") -> None:
         super().__init__(params, name)
@@ -245,7 +346,7 @@ class Sensor(Model):
         """Initial state; new generators (seed_j + seed) and the first noise sample drawn."""
         super().reset(t0)
         p = self.p
-        self.rngs = [np.random.default_rng(s + int(p.seed)) for s in CHANNEL_SEEDS]
+        self.rngs = [NoiseGenerator(s + int(p.seed)) for s in CHANNEL_SEEDS]
         self.d[D_K] = float(self._next_sample - 1)
         if p.noise:
             self.d[D_NEXT:D_NEXT + 6] = self._draw()
@@ -253,7 +354,7 @@ class Sensor(Model):
     def _draw(self) -> list[float]:
         """One noise sample per channel, N(0, noise_variance)."""
         sigma = math.sqrt(self.p.noise_variance)
-        return [sigma * float(rng.standard_normal()) for rng in self.rngs]
+        return [sigma * rng.normal() for rng in self.rngs]
 
     # ---- the channels (written once) -----------------------------------------------------
     def _channels(self, x: Sequence[float], noise: Sequence[float], u: Sequence[float]
@@ -285,6 +386,11 @@ class Sensor(Model):
             gp -= p.Phi_dot_bias
             gt -= p.Theta_dot_bias
             gs -= p.Psi_dot_bias
+        if self._faults_p is not p:  # the fault set of these parameters (tunable: may change)
+            self._faults = channel_faults(p)
+            self._faults_p = p
+        if self._faults is not None:
+            return apply_faults((ax, ay, az, gp, gt, gs), self._faults), (phi, th, psi)
         return (ax, ay, az, gp, gt, gs), (phi, th, psi)
 
     def _cf_rates(self, x: Sequence[float], ch: Sequence[float],

@@ -85,10 +85,16 @@ class Assembly:
         keep every n-th macro step
     in_process : bool
         adapters in this process instead of FMUs
+    flavour : str
+        what runs each component: ``pythonfmu`` (the FMUs of ``quadsim build``), ``native``
+        (the C twins' FMUs of ``quadsim build --native``), ``in-process`` (the pythonfmu
+        adapters in this process) or ``compiled`` (the C twins linked in, no FMI)
     fmus : dict
         instance -> FMU file (FMI path) ; adapters : instance -> catalogue name (in-process)
     variables : dict
         instance -> {variable name: :class:`~quadsim.orchestrator.ssp.Variable`}
+    actions : list of tuple
+        ``(t, instance, variable, value)`` set during the run (the scenario's and ``--at``)
     models : dict
         instance -> ``{"file", "model", "guid", "transport", "descriptions"}`` from its model
         description (the results files' metadata)
@@ -109,9 +115,11 @@ class Assembly:
     record: list[str]
     record_every: int
     in_process: bool
+    flavour: str = "pythonfmu"
     fmus: dict[str, Path] = field(default_factory=dict)
     adapters: dict[str, str] = field(default_factory=dict)
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
+    actions: list[tuple[float, str, str, Any]] = field(default_factory=list)
     models: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
@@ -168,6 +176,38 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
                 logger.warning("%s was built from other sources than this version (%s): "
                                "rebuild it with `quadsim build --out %s`", path,
                                ", ".join(stale[:3]), path.parent)
+
+
+def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
+    """Build the project's native FMUs that are missing from ``build_dir`` (default
+    ``./fmus/native``) or whose C sources differ from this version's."""
+    import zipfile
+
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.fmus import native
+
+    build_dir = Path(build_dir or Path.cwd() / defaults.NATIVE_FMU_DIR).resolve()
+    missing = []
+    for path in sorted(set(paths.values())):
+        ours = path.stem in CATALOGUE and path.resolve().parent == build_dir
+        if not path.is_file():
+            if not ours:
+                inst = next(i for i, p in paths.items() if p == path)
+                raise SspError(f"component {inst}: FMU file {path} not found")
+            missing.append(path.stem)
+        elif ours:
+            try:
+                with zipfile.ZipFile(path) as z:
+                    packed = {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
+                              if n.startswith("sources/") and n.count("/") == 1}
+            except (OSError, zipfile.BadZipFile):
+                packed = {}
+            current = {f.name: f.read_bytes() for f in native.source_files(path.stem)}
+            if any(packed.get(n) != b for n, b in current.items()):
+                missing.append(path.stem)
+    if missing:
+        logger.info("building native FMU(s) %s into %s", ", ".join(missing), build_dir)
+        native.build_native(build_dir, missing)
 
 
 def _is_pythonfmu(path: Path) -> bool:
@@ -293,6 +333,30 @@ def _check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, 
                                 f"{', '.join(can)}")
 
 
+def _check_actions(actions: Sequence[tuple[float, str, Any]],
+                   variables: Mapping[str, Mapping[str, Variable]], driven: set[str],
+                   t0: float, t_stop: float, where: str) -> list[tuple[float, str, str, Any]]:
+    """``(t, "instance.variable", value)`` -> ``(t, instance, variable, value)``, each a
+    tunable parameter or an input no connection drives, at a time of the run."""
+    out = []
+    for t, key, value in actions:
+        _check_keys({key: None}, variables, f"{where}: --at {t:g}:{key}")
+        inst, _, var = key.partition(".")
+        v = variables[inst][var]
+        if v.causality == "parameter" and v.variability != "tunable":
+            raise ScenarioError(f"{where}: --at {t:g}:{key}: {var} is a fixed parameter of "
+                                f"{inst}; only tunable parameters and inputs change mid-run")
+        if key in driven:
+            raise ScenarioError(f"{where}: --at {t:g}:{key}: the input is driven by a "
+                                "connection (set the source, or disconnect it)")
+        t = float(t)
+        if not (math.isfinite(t) and t0 <= t <= t_stop):
+            raise ScenarioError(f"{where}: --at {t!r}:{key}: the time is outside the run "
+                                f"({t0:g} .. {t_stop:g} s)")
+        out.append((t, inst, var, value))
+    return sorted(out, key=lambda a: a[0])
+
+
 def _drop_foreign_set_values(values: Mapping[str, Any], descriptions: Mapping[str, Any],
                              explicit: set[str], paths: Mapping[str, Path]) -> dict[str, Any]:
     """``values`` without the parameter-set values meant for a project FMU that a swapped-in
@@ -327,8 +391,10 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              stop_time: float | None = None, step_size: float | None = None,
              algorithm: str | None = None, params: str | Path | None = None,
              overrides: Mapping[str, Any] | None = None, in_process: bool = False,
+             native: bool = False, compiled: bool = False,
              fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
-             record_every: int = 1) -> Assembly:
+             record_every: int = 1,
+             actions: Sequence[tuple[float, str, Any]] | None = None) -> Assembly:
     """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
 
     ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
@@ -360,18 +426,24 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
                             f"{', '.join(defaults.ALGORITHMS)}")
 
+    if sum((in_process, native, compiled)) > 1:
+        raise ScenarioError("choose one of in-process, native and compiled")
+    flavour = ("in-process" if in_process else "native" if native else
+               "compiled" if compiled else "pythonfmu")
+    if native and fmu_dir is None and _is_project_system(system.path):
+        fmu_dir = Path.cwd() / defaults.NATIVE_FMU_DIR
     paths = fmu_paths(system, fmu_dir)
     variables: dict[str, dict[str, Variable]] = {}
     adapters: dict[str, str] = {}
     models: dict[str, dict[str, Any]] = {}
-    if in_process:
+    if in_process or compiled:
         from quadsim.components.catalogue import CATALOGUE
 
         for name, comp in system.components.items():
             fmu = comp.source.stem
             if fmu not in CATALOGUE:
-                raise SspError(f"{system.filename}: component {name}: no in-process adapter for "
-                               f"FMU {fmu!r} (in-process runs need the project's own FMUs: "
+                raise SspError(f"{system.filename}: component {name}: no {flavour} model for "
+                               f"FMU {fmu!r} ({flavour} runs need the project's own FMUs: "
                                f"{', '.join(CATALOGUE)})")
             adapters[name] = fmu
             variables[name] = adapter_variables(fmu)
@@ -381,7 +453,10 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         from quadsim.orchestrator.cosim.slaves import read_description
         from quadsim.orchestrator.ssp import variables_of
 
-        ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+        if native:
+            ensure_native_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
+        else:
+            ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
         # every connection checked against the model descriptions before any FMU is loaded
         descriptions = {name: read_description(paths[name], name) for name in system.components}
         check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
@@ -413,6 +488,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                        for v in vs.values() if v.causality == "input"} - driven
         extra = set(scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
+    timed = _check_actions([*(sc.actions if sc is not None else ()), *(actions or ())],
+                           variables, driven | set(scheduled), t0, t_stop, where)
     causal = causal_order(sc.system if sc is not None else None, system)
     order = None
     if causal:
@@ -421,9 +498,9 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     connections=connections, events=events, t0=t0, stop_time=t_stop,
                     step_size=h, algorithm=algorithm, order=order,
                     decimation=system.decimation(h), record=list(record),
-                    record_every=record_every, in_process=in_process,
-                    fmus=paths if not in_process else {}, adapters=adapters,
-                    variables=variables, models=models)
+                    record_every=record_every, in_process=in_process, flavour=flavour,
+                    fmus=paths if not (in_process or compiled) else {}, adapters=adapters,
+                    variables=variables, actions=timed, models=models)
 
 
 def instantiate(assembly: Assembly) -> list[Any]:
@@ -438,6 +515,10 @@ def instantiate(assembly: Assembly) -> list[Any]:
                 from quadsim.fmus.adapters import adapter_class
 
                 slaves.append(LocalSlave(adapter_class(assembly.adapters[name]), name))
+            elif assembly.flavour == "compiled":
+                from quadsim.orchestrator.cosim.compiled import CompiledSlave
+
+                slaves.append(CompiledSlave(assembly.adapters[name], name))
             else:
                 slaves.append(FmuSlave(assembly.fmus[name], name))
         if assembly.events:
@@ -472,7 +553,7 @@ def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[An
                         algorithm=assembly.algorithm, decimation=assembly.decimation,
                         t0=assembly.t0, order=assembly.order, start_values=assembly.values,
                         record=assembly.record, record_every=assembly.record_every,
-                        progress=progress)
+                        progress=progress, actions=assembly.actions)
     except BaseException:
         release(slaves)
         raise

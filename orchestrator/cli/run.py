@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.cli.options import EXIT_OK, UsageError, parse_set
+from quadsim.orchestrator.cli.options import EXIT_OK, UsageError, parse_at, parse_set
 
 logger = logging.getLogger("quadsim")
 
@@ -54,12 +54,16 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="results file; the extension chooses the format: .csv (with a "
                         ".json sidecar of units and metadata), .parquet or .mat (default: "
                         "results/SCENARIO/SCENARIO.csv for the scenario's plain run; a run with "
-                        "--set, --params, --step-size, --algorithm, --in-process, --ssd, "
-                        "--fmu-dir, --stop-time or --record-every writes to its own folder "
-                        "results/SCENARIO__<what differs>/)")
+                        "--set, --params, --at, --step-size, --algorithm, --in-process, "
+                        "--native, --compiled, --ssd, --fmu-dir, --stop-time or --record-every "
+                        "writes to its own folder results/SCENARIO__<what differs>/)")
     parser.add_argument("--label", default=None, metavar="NAME",
                         help="name of this run's folder: results/SCENARIO__NAME/ (instead of "
                         "the name made from the options that differ)")
+    parser.add_argument("--at", action="append", default=[], dest="at_values",
+                        metavar="TIME:INSTANCE.VARIABLE=VALUE", help="change a tunable "
+                        "parameter or an undriven input during the run, e.g. a fault: "
+                        "60:motor1.health=0 (repeatable)")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR",
                         help="folder for the scenario's plots (default: the output's folder)")
     parser.add_argument("--ssd", type=Path, default=None, metavar="FILE.ssd",
@@ -68,8 +72,14 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         "scenario, the scenario's values on your system (e.g. a copy of "
                         "ssp/quadcopter.ssd with your own FMU)")
     parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
-    parser.add_argument("--in-process", action="store_true",
-                        help="run the adapter classes in-process instead of the FMUs")
+    flavour = parser.add_mutually_exclusive_group()
+    flavour.add_argument("--in-process", action="store_true",
+                         help="run the pythonfmu adapter classes in-process instead of the FMUs")
+    flavour.add_argument("--native", action="store_true",
+                         help="run the native FMUs (C twins, fmus/native/, built when missing)")
+    flavour.add_argument("--compiled", action="store_true",
+                         help="run the C twins linked into this process (no FMI; the fastest, "
+                         "bit for bit what --native gives)")
     parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
                         help="folder of the built FMUs (default: fmus/)")
     parser.add_argument("--record-every", type=int, default=1, metavar="N",
@@ -85,8 +95,9 @@ LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._=+-]*")
 def variant_parts(args: argparse.Namespace) -> list[str]:
     """What a run changes from the scenario's plain run, one short item per option (the
     name of its results folder): ``set_<instance.variable>=<value>`` (sorted by name),
-    ``params_<file stem>``, ``step=<H>``, ``algorithm=<name>``, ``in-process``,
-    ``fmu-dir=<folder>``, ``stop=<S>``, ``every=<N>``. ``--ssd`` is in the base name."""
+    ``params_<file stem>``, ``step=<H>``, ``algorithm=<name>``, ``at_<T>:<name>=<value>``,
+    ``in-process``, ``native``, ``compiled``, ``fmu-dir=<folder>``, ``stop=<S>``,
+    ``every=<N>``. ``--ssd`` is in the base name."""
     parts = []
     if args.params is not None:
         parts.append(f"params_{Path(args.params).stem}")
@@ -99,8 +110,13 @@ def variant_parts(args: argparse.Namespace) -> list[str]:
         parts.append(f"step={args.step_size:g}")
     if args.algorithm is not None:
         parts.append(f"algorithm={args.algorithm}")
+    parts += [f"at_{item.strip()}" for item in sorted(args.at_values)]
     if args.in_process:
         parts.append("in-process")
+    if getattr(args, "native", False):
+        parts.append("native")
+    if getattr(args, "compiled", False):
+        parts.append("compiled")
     if args.fmu_dir is not None:
         parts.append(f"fmu-dir={Path(args.fmu_dir).resolve().name}")
     if args.stop_time is not None:
@@ -112,6 +128,7 @@ def variant_parts(args: argparse.Namespace) -> list[str]:
 
 def run_run(args: argparse.Namespace) -> int:
     overrides = parse_set(args.set_values)  # before any heavy import: fast usage errors
+    actions = parse_at(args.at_values)
     from quadsim.orchestrator.cosim.recorders import ResultsFormatError, results_format
 
     if args.output is not None:
@@ -142,8 +159,10 @@ def run_run(args: argparse.Namespace) -> int:
                                          else Path(output).parent)
     kwargs: dict[str, Any] = {
         "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
-        "in_process": args.in_process, "fmu_dir": args.fmu_dir, "output": output,
+        "in_process": args.in_process, "native": args.native, "compiled": args.compiled,
+        "fmu_dir": args.fmu_dir, "output": output,
         "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
+        "actions": actions or None,
         "progress": False if args.quiet else ProgressDisplay(name),
     }
     if args.step_size is not None:

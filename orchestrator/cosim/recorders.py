@@ -210,6 +210,9 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
         "parameters": _jsonable(dict(assembly.values)),
         "events": [[float(t), str(target), _jsonable(value)]
                    for t, target, value in assembly.events],
+        "actions": [[float(a[0]), f"{a[1]}.{a[2]}", _jsonable(a[3])]
+                    for a in getattr(assembly, "actions", None) or ()],
+        "flavour": getattr(assembly, "flavour", None),
         "fmus": fmus,
         "columns": columns,
     }
