@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from quadsim.orchestrator.atomic import atomic_write
+from quadsim.orchestrator.plots import project_units
+from quadsim.orchestrator.studies.compare import metric_unit
 from quadsim.orchestrator.studies.sweep.spec import Draw, SweepSpec
 
 __all__ = ["plot_summary", "SUMMARY_PNG", "MAX_PLOT_METRICS", "MAX_PLOT_PARAMS",
@@ -24,6 +26,21 @@ DEFAULT_METRICS_PLOTTED = ("altitude_rise_time", "altitude_overshoot", "altitude
 def _numeric(series) -> bool:
     import pandas as pd
     return pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series)
+
+
+def _label(name: str, unit: str) -> str:
+    """``plant.m [kg]``; ``[-]`` for a dimensionless ``1``; no brackets when unknown."""
+    unit = "-" if unit == "1" else unit
+    return f"{name} [{unit}]" if unit else name
+
+
+def _param_units(params: list[str]) -> dict[str, str]:
+    """Units of the varied ``instance.variable`` parameters (the project's adapters' model
+    descriptions; a parameter they do not know is left without)."""
+    try:
+        return project_units(params)
+    except Exception:  # a foreign instance: no unit rather than no plot
+        return {}
 
 
 def plot_summary(table, spec: SweepSpec, path: str | os.PathLike) -> Path:
@@ -44,6 +61,7 @@ def plot_summary(table, spec: SweepSpec, path: str | os.PathLike) -> Path:
              and ok[m].notna().any()][:MAX_PLOT_METRICS]
     params = [p for p in spec.varied if p in ok.columns and _numeric(ok[p])
               and spec.random.get(p, Draw("normal", {})).dist != "run_seed"][:MAX_PLOT_PARAMS]
+    units = _param_units(params)
     nrows, ncols = max(1, len(shown)), len(params) + 1
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.2 * ncols, 2.4 * nrows), squeeze=False)
     crashed = (ok["crashed"].fillna(False).astype(bool).to_numpy() if "crashed" in ok.columns
@@ -68,17 +86,18 @@ def plot_summary(table, spec: SweepSpec, path: str | os.PathLike) -> Path:
             if lim is not None:
                 ax.set_ylim(*lim)
             ax.ticklabel_format(axis="y", useOffset=False)
-            ax.set_xlabel(p, fontsize=8)
-            ax.set_ylabel(m, fontsize=8)
+            ax.set_xlabel(_label(p, units.get(p, "")), fontsize=8)
+            ax.set_ylabel(_label(m, metric_unit(m)), fontsize=8)
         ax = axes[i][-1]
         ax.hist(flying, bins=max(5, int(math.sqrt(flying.size))) if flying.size else 5,
                 color="tab:gray")
         ax.ticklabel_format(axis="x", useOffset=False)
-        ax.set_xlabel(m + (" (not crashed)" if crashed.any() else ""), fontsize=8)
+        ax.set_xlabel(_label(m, metric_unit(m)) + (" (not crashed)" if crashed.any() else ""),
+                      fontsize=8)
         ax.set_ylabel("runs", fontsize=8)
     n_err = len(table) - len(ok)
-    fig.suptitle(f"{spec.name}: {len(ok)} runs ({n_err} failed, {int(crashed.sum())} crashed)",
-                 fontsize=10)
+    fig.suptitle(f"{spec.name} (scenario {spec.scenario}): {len(ok)} runs ({n_err} failed, "
+                 f"{int(crashed.sum())} crashed)", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
