@@ -82,12 +82,16 @@ def _has(data: np.ndarray, *names: str) -> bool:
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    tmp.replace(path)
-    _plt().close(fig)
-    return path
+    """Write the figure atomically (an interrupt leaves the earlier PNG or none, never half a
+    file or a temporary) and close it."""
+    from quadsim.orchestrator.atomic import atomic_write
+
+    try:
+        atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight",
+                                                         format="png"))
+    finally:
+        _plt().close(fig)
+    return Path(path)
 
 
 def _tracking(data, outdir: Path, title: str, stem: str,
