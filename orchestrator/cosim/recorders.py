@@ -310,8 +310,9 @@ class ResultsRecorder:
                 self._flush()
             if error is None:
                 self.written = self._complete()
-            else:
+            elif self.rows:
                 self.written = self._incomplete(error)
+            # a run stopped before its first row leaves nothing (no empty marked file)
         except BaseException:
             self._cleanup()
             raise

@@ -385,6 +385,15 @@ def test_sigterm_during_the_final_write_leaves_no_temporary(where: str, fmt: str
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
+def test_a_run_stopped_before_its_first_row_leaves_no_file(tmp_path: Path) -> None:
+    for fmt in FORMATS:
+        rec = R.recorder_for(tmp_path / f"x.{fmt}", META)
+        rec.start(RunInfo(("plant.z",), (), 0.0, STEP, 10, 1))
+        rec.finish(RuntimeError("initial exchange failed"))
+        assert rec.written is None
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_recorder_removes_its_temporaries_on_any_exception(tmp_path: Path) -> None:
     for fmt in FORMATS:
         rec = R.recorder_for(tmp_path / f"x.{fmt}", META)
