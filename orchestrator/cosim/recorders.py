@@ -45,6 +45,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import math
 import os
 import re
@@ -62,6 +63,8 @@ __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "C
            "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata",
            "write_results", "read_results", "read_array", "is_incomplete", "units_of",
            "INCOMPLETE_MARK"]
+
+logger = logging.getLogger(__name__)
 
 #: first characters of the line that marks an incomplete result (CSV first line, MAT status)
 INCOMPLETE_MARK = "# INCOMPLETE:"
@@ -499,8 +502,8 @@ class ParquetRecorder(ResultsRecorder):
             self._writer = None
             try:
                 writer.close()
-            except Exception:
-                pass
+            except Exception as exc:  # noqa: BLE001 (cleanup after an error must not hide it)
+                logger.debug("closing the Parquet writer of %s: %s", self.path, exc)
 
     def _finish_file(self, error: BaseException | None) -> dict[str, Any]:
         status = self.status(error)

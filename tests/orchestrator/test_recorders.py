@@ -379,7 +379,7 @@ def test_sigterm_during_the_final_write_leaves_no_temporary(where: str, fmt: str
     R.write_results(_sample(), out, META)  # an earlier complete result
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     done = subprocess.run([sys.executable, "-c", SIGTERM_SCRIPT, where, str(out)],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
     assert done.returncode == 143, done.stderr
     assert _leftovers(tmp_path) == [], "a hidden temporary file was left behind"
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
