@@ -40,8 +40,26 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(execute=_execute)
 
 
+def _default_output(args: argparse.Namespace, name: str) -> Path:
+    """``results/<scenario>/<scenario>_truth.csv`` for the scenario's own values and the
+    default step; a variant (``--set``, ``--params``, ``--step``, ``--record-step``,
+    ``--stop-time``) in ``results/<scenario>__<what differs>/``, as ``quadsim run`` does."""
+    from quadsim.orchestrator.api import default_output
+
+    parts = [] if args.params is None else [f"params_{Path(args.params).stem}"]
+    sets = dict(item.partition("=")[::2] for item in args.set_values)
+    parts += [f"set_{k.strip()}={v.strip()}" for k, v in sorted(sets.items())]
+    if args.step != DEFAULT_STEP:
+        parts.append(f"truth-step={args.step:g}")
+    if args.record_step is not None:
+        parts.append(f"record-step={args.record_step:g}")
+    if args.stop_time is not None:
+        parts.append(f"stop={args.stop_time:g}")
+    return default_output(name, None, parts).with_name(f"{name}_truth.csv")
+
+
 def _execute(args: argparse.Namespace) -> int:
-    from quadsim.orchestrator.api import RESULTS_DIR, scenario
+    from quadsim.orchestrator.api import scenario
 
     overrides = parse_set(args.set_values)
     if args.output is not None:
@@ -52,8 +70,7 @@ def _execute(args: argparse.Namespace) -> int:
         except ResultsFormatError as exc:
             raise UsageError(f"--output {exc}") from None
     sc = scenario(args.scenario)
-    output = args.output if args.output is not None else \
-        RESULTS_DIR / sc.name / f"{sc.name}_truth.csv"
+    output = args.output if args.output is not None else _default_output(args, sc.name)
     t_stop = args.stop_time if args.stop_time is not None else sc.stop_time
     n = int(round(t_stop / args.step))
     logger.info("ground truth of %s: %d RK4 steps of %g s over %g s (measured on 2 cores: "

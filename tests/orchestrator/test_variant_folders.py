@@ -89,3 +89,19 @@ def test_a_variant_run_leaves_the_baseline_byte_identical(tmp_path: Path,
     assert {p.name: p.read_bytes() for p in baseline.iterdir()} == before
     variant = tmp_path / "results" / "closed_loop__set_controller.Kp_z=4__in-process__stop=0.05"
     assert (variant / "closed_loop.csv").read_bytes() != before["closed_loop.csv"]
+
+
+@pytest.mark.parametrize("options,expected", [
+    ((), "results/closed_loop/closed_loop_truth.csv"),
+    (("--stop-time", "2"), "results/closed_loop__stop=2/closed_loop_truth.csv"),
+    (("--set", "plant.m=0.3", "--step", "1e-4"),
+     "results/closed_loop__set_plant.m=0.3__truth-step=0.0001/closed_loop_truth.csv"),
+])
+def test_where_the_ground_truth_writes(options: tuple[str, ...], expected: str,
+                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    from quadsim.orchestrator.cli import truth
+
+    calls: list[dict[str, Any]] = []
+    monkeypatch.setattr(truth, "ground_truth", lambda name, **kw: calls.append(kw))
+    assert main(["truth", "closed_loop", *options, "--quiet"]) == 0
+    assert Path(calls[0]["output"]).as_posix() == expected
