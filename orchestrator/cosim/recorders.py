@@ -542,6 +542,11 @@ def _element(kind: int, payload: bytes) -> bytes:
     return struct.pack("<II", kind, len(payload)) + payload + b"\0" * _pad(len(payload))
 
 
+def _field_name_length(width: int) -> bytes:
+    """A struct's field-name length in the small data element format (as MATLAB writes it)."""
+    return struct.pack("<HHi", MI_INT32, 4, width)
+
+
 def _matrix_head(cls: int, dims: Sequence[int], name: str = "") -> bytes:
     flags = _element(MI_UINT32, struct.pack("<II", cls, 0))
     return flags + _element(MI_INT32, struct.pack(f"<{len(dims)}i", *dims)) + \
@@ -566,7 +571,7 @@ def _mat_struct(fields: Sequence[tuple[str, bytes]], name: str = "") -> bytes:
     width = max((len(f) for f, _ in fields), default=0) + 1
     names = b"".join(f.encode("ascii").ljust(width, b"\0") for f, _ in fields)
     body = _matrix_head(MX_STRUCT, (1, 1), name) + \
-        _element(MI_INT32, struct.pack("<i", width)) + _element(MI_INT8, names)
+        _field_name_length(width) + _element(MI_INT8, names)
     return _matrix(body + b"".join(v for _, v in fields))
 
 
@@ -725,7 +730,7 @@ class MatRecorder(ResultsRecorder):
                 names = b"".join(layout[c][1].encode("ascii").ljust(width, b"\0")
                                  for c in cols)
                 body_head = _matrix_head(MX_STRUCT, (1, 1), struct_name) + \
-                    _element(MI_INT32, struct.pack("<i", width)) + _element(MI_INT8, names)
+                    _field_name_length(width) + _element(MI_INT8, names)
                 size = len(body_head) + sum(
                     _double_head(n)[1] if c in col_index else len(cells[c]) for c in cols)
                 if size > _U32_MAX:
