@@ -30,6 +30,7 @@ import signal
 import sys
 from typing import Sequence
 
+from quadsim.orchestrator import interrupts
 from quadsim.orchestrator.cli.options import (EXIT_FAILURE, EXIT_OK, EXIT_SIGINT,
                                               EXIT_SIGTERM, EXIT_USAGE, UsageError, parse_set,
                                               parse_value)

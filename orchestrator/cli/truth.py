@@ -7,7 +7,7 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.cli.options import parse_set
+from quadsim.orchestrator.cli.options import UsageError, parse_set
 from quadsim.orchestrator.cosim.observers import ProgressDisplay as Progress
 from quadsim.orchestrator.studies.truth import (DEFAULT_STEP, WALL_PER_STEP,
                                                 check_truth_horizon, ground_truth)
@@ -34,19 +34,44 @@ def register(subparsers: Any) -> None:
                         help="parameter set applied over the scenario's")
     parser.add_argument("--set", action="append", default=[], dest="set_values",
                         metavar="INSTANCE.VARIABLE=VALUE", help="override (repeatable)")
-    parser.add_argument("--output", type=Path, default=None, metavar="FILE.csv",
-                        help="results CSV (default: results/SCENARIO/SCENARIO_truth.csv)")
+    parser.add_argument("--output", type=Path, default=None, metavar="FILE",
+                        help="results file, .csv, .parquet or .mat (default: "
+                        "results/SCENARIO/SCENARIO_truth.csv)")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(execute=_execute)
 
 
+def _default_output(args: argparse.Namespace, name: str) -> Path:
+    """``results/<scenario>/<scenario>_truth.csv`` for the scenario's own values and the
+    default step; a variant (``--set``, ``--params``, ``--step``, ``--record-step``,
+    ``--stop-time``) in ``results/<scenario>__<what differs>/``, as ``quadsim run`` does."""
+    from quadsim.orchestrator.api import default_output
+
+    parts = [] if args.params is None else [f"params_{Path(args.params).stem}"]
+    sets = dict(item.partition("=")[::2] for item in args.set_values)
+    parts += [f"set_{k.strip()}={v.strip()}" for k, v in sorted(sets.items())]
+    if args.step != DEFAULT_STEP:
+        parts.append(f"truth-step={args.step:g}")
+    if args.record_step is not None:
+        parts.append(f"record-step={args.record_step:g}")
+    if args.stop_time is not None:
+        parts.append(f"stop={args.stop_time:g}")
+    return default_output(name, None, parts).with_name(f"{name}_truth.csv")
+
+
 def _execute(args: argparse.Namespace) -> int:
-    from quadsim.orchestrator.api import RESULTS_DIR, scenario
+    from quadsim.orchestrator.api import scenario
 
     overrides = parse_set(args.set_values)
+    if args.output is not None:
+        from quadsim.orchestrator.cosim.recorders import ResultsFormatError, results_format
+
+        try:
+            results_format(args.output)
+        except ResultsFormatError as exc:
+            raise UsageError(f"--output {exc}") from None
     sc = scenario(args.scenario)
-    output = args.output if args.output is not None else \
-        RESULTS_DIR / sc.name / f"{sc.name}_truth.csv"
+    output = args.output if args.output is not None else _default_output(args, sc.name)
     t_stop = args.stop_time if args.stop_time is not None else sc.stop_time
     n = check_truth_horizon(t_stop, args.step, args.record_step)
     logger.info("ground truth of %s: %d RK4 steps of %g s over %g s (measured on 2 cores: "

@@ -210,6 +210,18 @@ def _chain(*fns: Callable[[], None] | None) -> Callable[[], None] | None:
     return both
 
 
+def _tell_stop(watchers: Sequence[Any], t: float) -> None:
+    """Observers with a ``stopped(t)`` method learn the time a failed run reached (s): the
+    start of the step that failed (the recorders mark incomplete files with it)."""
+    for w in watchers:
+        fn = getattr(w, "stopped", None)
+        if fn is not None:
+            try:
+                fn(t)
+            except Exception as inner:
+                logger.warning("observer %r: stopped() failed: %s", w, inner)
+
+
 class Master:
     """Fixed-step master.
 
@@ -682,6 +694,7 @@ class Master:
                 component, message = self._explain(exc, current, outbuf, t)
                 error = exc
             if started:
+                _tell_stop(watchers, t)
                 for w in watchers:
                     try:
                         w.finish(error)
@@ -696,6 +709,7 @@ class Master:
             raise SimulationError(component, t, message, partial) from exc
         except BaseException as exc:  # SystemExit, GeneratorExit: observers learn of it
             if started:
+                _tell_stop(watchers, t)
                 for w in watchers:
                     try:
                         w.finish(exc)
