@@ -168,7 +168,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     SimulationError
         a component failed mid-run (``.results`` holds the rows up to then)
     """
-    if output is not None:
+    if output is not None and not Path(output).is_dir():
         results_format(output)  # an unknown extension is refused before anything runs
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,

@@ -131,7 +131,7 @@ def run_run(args: argparse.Namespace) -> int:
     actions = parse_at(args.at_values)
     from quadsim.orchestrator.cosim.recorders import ResultsFormatError, results_format
 
-    if args.output is not None:
+    if args.output is not None and not Path(args.output).is_dir():  # a folder: said later
         try:
             results_format(args.output)
         except ResultsFormatError as exc:

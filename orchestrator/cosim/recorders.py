@@ -161,14 +161,18 @@ def _jsonable(value: Any) -> Any:
 
 def _reason_of(error: BaseException) -> str:
     """One line saying why the run stopped."""
-    from quadsim.orchestrator.errors import SimulationError, SlaveError
+    from quadsim.orchestrator.errors import RunInterrupted, SimulationError, SlaveError
 
-    if isinstance(error, SlaveError):
+    if isinstance(error, RunInterrupted):
+        text = f"interrupted by {error.signal_name}"
+        if error.component:
+            text += f" (in component {error.component})"
+    elif isinstance(error, SlaveError):
         text = f"component {error.instance_name} failed: {error.detail}"
     elif isinstance(error, SimulationError):
         text = str(error)
     elif isinstance(error, KeyboardInterrupt):
-        text = "interrupted (SIGINT)"
+        text = "interrupted by SIGINT"
     elif not isinstance(error, Exception):
         text = f"interrupted ({type(error).__name__}{': ' + str(error) if str(error) else ''})"
     else:

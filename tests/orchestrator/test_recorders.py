@@ -345,8 +345,11 @@ SIGTERM_SCRIPT = textwrap.dedent("""
     where, out = sys.argv[1], sys.argv[2]
     if where == "final-write":  # the signal arrives while the finished file is being renamed
         real = R._publish
+        sent = []
         def publish(tmp, target):
-            os.kill(os.getpid(), signal.SIGTERM)
+            if not sent:  # one signal (a second one would stop the process at once)
+                sent.append(1)
+                os.kill(os.getpid(), signal.SIGTERM)
             real(tmp, target)
         R._publish = publish
     elif where == "mat-copy":  # ... or while the MAT-file is being assembled
@@ -365,8 +368,8 @@ SIGTERM_SCRIPT = textwrap.dedent("""
         R.MatRecorder._write_mat = write_mat
     try:
         quadsim.simulate("closed_loop", stop_time=0.2, in_process=True, output=out)
-    except Terminated:
-        sys.exit(143)
+    except (Terminated, KeyboardInterrupt):  # simulate defers signals during the run and
+        sys.exit(143)                        # raises RunInterrupted (a KeyboardInterrupt)
     sys.exit(0)
 """)
 
@@ -382,7 +385,13 @@ def test_sigterm_during_the_final_write_leaves_no_temporary(where: str, fmt: str
                           capture_output=True, text=True, check=False)
     assert done.returncode == 143, done.stderr
     assert _leftovers(tmp_path) == [], "a hidden temporary file was left behind"
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    if after != before:
+        # simulate defers a signal that lands in the final write until the write is done:
+        # then the new result is there whole (its rows and its metadata agree), never half
+        assert sorted(after) == sorted(before)
+        df = R.read_results(out)
+        assert df.attrs["complete"] and len(df) == 201 and df["time"].iloc[-1] == 0.2
 
 
 def test_a_run_stopped_before_its_first_row_leaves_no_file(tmp_path: Path) -> None:

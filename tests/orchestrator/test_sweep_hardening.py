@@ -327,6 +327,11 @@ def test_ctrl_c_on_the_cli(tmp_path):
     assert "Traceback" not in err and "distributed" not in err, err
     others = [line for line in lines if not line.startswith("INFO ")]
     assert len(others) == 1 and "interrupted" in others[0] and "resume" in others[0], err
+    # the client has exited; a worker of the closed cluster may still be on its way out (the
+    # nanny kills it within its own timeout, about 5 s measured): none may outlive 30 s
+    deadline = time.monotonic() + 30.0
+    while _live_processes(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
     assert _live_processes(proc.pid) == []
     kept = sweep.read_table(out)
     assert 1 <= len(kept) < 4 and (kept["error"] == "").all()
