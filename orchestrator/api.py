@@ -58,7 +58,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              progress: bool | Callable[[float], None] = False,
              record: Sequence[str] | None = None, record_every: int = 1,
              ssd: str | Path | None = None, observers: Sequence[Any] = (),
-             actions: Sequence[tuple[float, str, Any]] | None = None) -> np.ndarray:
+             actions: Sequence[tuple[float, str, Any]] | None = None,
+             coupling: str | None = None) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -97,6 +98,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         further observers of the recorded rows (:mod:`quadsim.orchestrator.cosim.observers`)
     actions : sequence of (t, "instance.variable", value), optional
         values changed during the run, after the scenario's own (faults: ``--at``)
+    coupling : {"zoh", "ramp"}, optional
+        default ``zoh``: every input held over the macro step; ``ramp``: the components faster
+        than the step (motors, battery) sub-stepped on ramped inputs
+        (:mod:`quadsim.orchestrator.coupling`)
 
     Returns
     -------
@@ -112,7 +117,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
-                    record_every=record_every, actions=actions)
+                    record_every=record_every, actions=actions, coupling=coupling)
     label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)

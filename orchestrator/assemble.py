@@ -26,6 +26,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from quadsim.orchestrator import defaults
+from quadsim.orchestrator.coupling import fast_loop
+from quadsim.orchestrator.cosim.algorithms import FastLoopSpec
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.errors import SspError
 from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS, Scenario
@@ -91,6 +93,9 @@ class Assembly:
         instance -> {variable name: :class:`~quadsim.orchestrator.ssp.Variable`}
     actions : list of tuple
         ``(t, instance, variable, value)`` set during the run (the scenario's and ``--at``)
+    coupling : str
+        ``zoh`` or ``ramp`` (:mod:`quadsim.orchestrator.coupling`); fast_loop : its fast loop
+        (None: every input held over the step)
     """
 
     label: str
@@ -112,6 +117,8 @@ class Assembly:
     adapters: dict[str, str] = field(default_factory=dict)
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
     actions: list[tuple[float, str, str, Any]] = field(default_factory=list)
+    coupling: str = defaults.COUPLING
+    fast_loop: FastLoopSpec | None = None
 
     @property
     def n_steps(self) -> int:
@@ -333,7 +340,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              overrides: Mapping[str, Any] | None = None, in_process: bool = False,
              fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
              record_every: int = 1,
-             actions: Sequence[tuple[float, str, Any]] | None = None) -> Assembly:
+             actions: Sequence[tuple[float, str, Any]] | None = None,
+             coupling: str | None = None) -> Assembly:
     """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
 
     ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
@@ -364,6 +372,10 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     if algorithm not in defaults.ALGORITHMS:
         raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
                             f"{', '.join(defaults.ALGORITHMS)}")
+    coupling = coupling or defaults.COUPLING
+    if coupling not in defaults.COUPLINGS:
+        raise ScenarioError(f"unknown coupling {coupling!r}; one of "
+                            f"{', '.join(defaults.COUPLINGS)}")
 
     paths = fmu_paths(system, fmu_dir)
     variables: dict[str, dict[str, Variable]] = {}
@@ -387,9 +399,11 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
         # every connection checked against the model descriptions before any FMU is loaded
         descriptions = {name: read_description(paths[name], name) for name in system.components}
-        check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
+        foreign = foreign_components(descriptions)
+        check(system, descriptions, check_files=False, foreign=foreign)
         values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
         variables = {name: variables_of(md) for name, md in descriptions.items()}
+        models = {n: md.modelName for n, md in descriptions.items() if n not in foreign}
     _check_keys(values, variables, where)
 
     connections = [(c.start_element, c.start_connector, c.end_element, c.end_connector)
@@ -427,7 +441,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     decimation=system.decimation(h), record=list(record),
                     record_every=record_every, in_process=in_process,
                     fmus=paths if not in_process else {}, adapters=adapters,
-                    variables=variables, actions=timed)
+                    variables=variables, actions=timed, coupling=coupling,
+                    fast_loop=fast_loop(coupling, system, adapters if in_process else models, h))
 
 
 def instantiate(assembly: Assembly) -> list[Any]:
@@ -476,7 +491,8 @@ def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[An
                         algorithm=assembly.algorithm, decimation=assembly.decimation,
                         t0=assembly.t0, order=assembly.order, start_values=assembly.values,
                         record=assembly.record, record_every=assembly.record_every,
-                        progress=progress, actions=assembly.actions)
+                        progress=progress, actions=assembly.actions,
+                        fast_loop=assembly.fast_loop)
     except BaseException:
         release(slaves)
         raise

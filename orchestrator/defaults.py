@@ -13,7 +13,7 @@ from quadsim.components.parameters import MACRO_STEP
 from quadsim.fmus.build import FMU_DIR as _FMU_DIR
 from quadsim.fmus.native import NATIVE_DIR as _NATIVE_FMU_DIR
 
-__all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
+__all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "COUPLING", "COUPLINGS", "RAMP_SUBSTEPS", "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR",
            "START_TIME", "STOP_TIME"]
 
 STEP_SIZE = MACRO_STEP
@@ -28,6 +28,18 @@ ALGORITHM = "gauss-seidel"
 altitude estimator then integrates the plant's acceleration of the same step, with no exchange
 delay: ten times more accurate in the altitude than Jacobi at 1 ms (README, "How the
 co-simulation is coupled")."""
+
+COUPLINGS = ("zoh", "ramp")
+"""How inputs behave over a macro step (:mod:`quadsim.orchestrator.coupling`): held (``zoh``),
+or, for the components faster than the step, ramps inside a sub-stepped fast loop (``ramp``)."""
+
+COUPLING = "zoh"
+"""The default coupling: the design card's zero-order hold of every input over the step."""
+
+RAMP_SUBSTEPS = 4
+"""Sub-steps of the ``ramp`` coupling's fast loop per macro step (0.25 ms at 1 ms): the
+smallest number that keeps the default flight's V_batt and charge within 0.5 % of the ground
+truth (README, "How the co-simulation is coupled")."""
 
 START_TIME = 0.0
 """s, when a system's DefaultExperiment has no startTime."""

@@ -44,6 +44,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
                         help="exchange scheme (default: gauss-seidel in the system's causal "
                         "order; see README)")
+    parser.add_argument("--coupling", choices=("zoh", "ramp"), default=None,
+                        help="zoh (default): every input held over the macro step; ramp: the "
+                        "motors and battery sub-stepped on ramps of the controller's commands "
+                        "(see README)")
     parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
                         help="parameter set applied over the scenario's")
     parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
@@ -101,6 +105,8 @@ def run_run(args: argparse.Namespace) -> int:
         kwargs["step_size"] = args.step_size
     if args.algorithm is not None:
         kwargs["algorithm"] = args.algorithm
+    if args.coupling is not None:
+        kwargs["coupling"] = args.coupling
     results = run_scenario(None if generic else name, **kwargs)
     for name, data in results.items():
         logger.info("%s: %d rows up to t = %.6g s", name, len(data),

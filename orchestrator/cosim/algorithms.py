@@ -14,6 +14,13 @@ Gauss-Seidel
 
 Multirate: a slave with decimation ``n`` steps at ``k % n == 0`` over ``n*h`` with its inputs
 held, and publishes its outputs at the end of macro step ``k + n - 1``.
+
+Couplings: both schemes above hold every input constant over the macro step (the zero-order
+hold of the design card, coupling ``zoh``). :class:`FastLoop` (coupling ``ramp``) is the one
+alternative: the same scheme for every slave but a *fast loop* of slaves (the motors and the
+battery), which it steps ``N`` times per macro step, exchanging among themselves at every
+sub-step, with their inputs from outside the loop as first-order holds (ramps) over the macro
+step instead of constants.
 """
 
 from __future__ import annotations
@@ -23,7 +30,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-__all__ = ["Plan", "Algorithm", "Jacobi", "GaussSeidel", "ALGORITHMS"]
+__all__ = ["Plan", "Algorithm", "Jacobi", "GaussSeidel", "ALGORITHMS", "FastLoopSpec",
+           "FastLoop"]
 
 
 @dataclass
@@ -39,6 +47,7 @@ class Plan:
     set_in: Callable[[], None] | None
     get_out: Callable[[], None] | None
     do_step: Callable[[float, float], Any]
+    sources: tuple[str, ...] = ()   # instance feeding each Real input (same order as src)
 
 
 class Algorithm:
@@ -114,3 +123,167 @@ class GaussSeidel(Algorithm):
 
 ALGORITHMS: dict[str, type[Algorithm]] = {cls.name: cls for cls in (Jacobi, GaussSeidel)}
 """Name (``--algorithm``) -> class."""
+
+
+@dataclass(frozen=True)
+class FastLoopSpec:
+    """What :class:`FastLoop` sub-steps: made by the assembly, read by the master.
+
+    Attributes
+    ----------
+    instances : tuple of str
+        the slaves of the fast loop (decimation 1 each)
+    substeps : int
+        sub-steps per macro step, N >= 1 (each of h/N)
+    hold : tuple of str
+        sources whose outputs the loop holds instead of ramping (piecewise-constant signals:
+        the scheduled inputs' signal source)
+    """
+
+    instances: tuple[str, ...]
+    substeps: int = 4
+    hold: tuple[str, ...] = ()
+
+
+class FastLoop(Algorithm):
+    """The base scheme (Jacobi or Gauss-Seidel) at h, with a fast loop stepped at h/N inside.
+
+    Every slave outside the loop exchanges exactly as under the base scheme. The loop's
+    slaves step ``N`` times over ``h/N`` per macro step and exchange among themselves after
+    every sub-step (in the base scheme's way: Gauss-Seidel in ``order``, Jacobi on the
+    previous sub-step's outputs). An input of the loop driven from outside it is a ramp, a
+    first-order hold over the macro step, sampled at the end of each sub-step
+    (``theta = (j + 1)/N``)::
+
+        u(t_k + theta*h) = y_k + theta*(y_{k+1} - y_k)          source already stepped
+        u(t_k + theta*h) = y_k + theta*(y_k - y_{k-1})          otherwise (extrapolated)
+
+    Under Gauss-Seidel a source earlier in the order than the loop has already published
+    ``y_{k+1}`` (the controller's commands in the quadcopter): the ramp interpolates between
+    two values the zero-order hold would use one at a time. Under Jacobi, or for a source
+    later in the order, it extrapolates to first order from the last two communication
+    points (the first step holds). Sources in ``spec.hold`` and decimated sources are held.
+
+    The loop runs at the position of its first member in ``order`` (Gauss-Seidel) or after the
+    other slaves have stepped (Jacobi). A slave that steps before it (the plant, on the motor
+    speeds) would hold the loop's output ``y_k`` over its step, half a step late on average;
+    it gets the mean of the same first-order extrapolation over its step instead, the
+    midpoint value ``y_k + (y_k - y_{k-1})/2`` (``y_k`` on the first step). A slave after the
+    loop in the Gauss-Seidel order reads the loop's fresh ``y_{k+1}``, as usual.
+
+    While the loop runs, the ramped entries of the output buffer hold the ramp's value; the
+    true outputs are put back before anyone else reads them (the results are the slaves'
+    outputs at the communication points).
+    """
+
+    name = "fast-loop"
+
+    def __init__(self, plans: Sequence[Plan], order: Sequence[Plan],
+                 take: Callable[..., Any], *, base: str, buffer: np.ndarray,
+                 spec: FastLoopSpec, step_size: float) -> None:
+        super().__init__(plans, order, take)
+        if base not in ALGORITHMS:
+            raise ValueError(f"fast loop: unknown base algorithm {base!r}")
+        n = int(spec.substeps)
+        if n != spec.substeps or n < 1:
+            raise ValueError(f"fast loop: substeps must be a positive integer, got "
+                             f"{spec.substeps!r}")
+        by_name = {p.name: p for p in self.plans}
+        fast = set(spec.instances)
+        unknown = sorted(fast - by_name.keys())
+        if unknown:
+            raise ValueError(f"fast loop: no instance {', '.join(unknown)}")
+        for name in sorted(fast):
+            if by_name[name].n != 1:
+                raise ValueError(f"fast loop: {name} has decimation {by_name[name].n}; the "
+                                 "loop's slaves step at every macro step")
+        self.gauss_seidel = base == GaussSeidel.name
+        self.buffer = buffer
+        self.substeps = n
+        self.hs = step_size / n
+        members = [p for p in self.order if p.name in fast]
+        first = next((i for i, p in enumerate(self.order) if p.name in fast), len(self.order))
+        outside = [p for p in self.order if p.name not in fast]
+        if self.gauss_seidel:
+            before = [p for p in self.order[:first] if p.name not in fast]
+            after = [p for p in self.order[first:] if p.name not in fast]
+        else:
+            before, after = outside, []
+        self._before, self._members, self._after = before, members, after
+        stepped_first = {p.name for p in before} if self.gauss_seidel else set()
+        ramped: dict[int, bool] = {}  # output-buffer index -> interpolate (else extrapolate)
+        for p in members:
+            for idx, src in zip(p.src.tolist(), p.sources):
+                if src in fast or src in spec.hold or src not in by_name or by_name[src].n != 1:
+                    continue
+                ramped[idx] = src in stepped_first
+        # slaves stepping before the loop: their inputs from it, extrapolated to mid-step
+        self._midpoint: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for p in before:
+            pos = [i for i, src in enumerate(p.sources) if src in fast]
+            if pos:
+                self._midpoint[p.name] = (np.array(pos, dtype=np.int64), p.src[pos])
+        self._previous: dict[str, np.ndarray] = {}
+        self._idx = np.array(sorted(ramped), dtype=np.int64)
+        self._interp = np.array([ramped[i] for i in sorted(ramped)], dtype=bool)
+        self._last: np.ndarray | None = None  # ramped outputs at the previous macro step
+        self._thetas = [(j + 1) / n for j in range(n)]
+
+    def _step_one(self, p: Plan, k: int, t: float) -> None:
+        """One slave outside the loop, as the base scheme steps it."""
+        self.current = p.name
+        if k % p.n == 0:
+            if p.set_in is not None:
+                self.take(p.src, out=p.inbuf)
+                mid = self._midpoint.get(p.name)
+                if mid is not None:
+                    pos, idx = mid
+                    y_k = self.buffer.take(idx)
+                    y_prev = self._previous.get(p.name, y_k)
+                    p.inbuf[pos] = y_k + 0.5 * (y_k - y_prev)
+                    self._previous[p.name] = y_k
+                p.set_in()
+            p.do_step(t, p.h)
+        if self.gauss_seidel and p.get_out is not None and (k + 1) % p.n == 0:
+            p.get_out()
+
+    def step(self, k: int, t: float) -> None:
+        take, buf, idx = self.take, self.buffer, self._idx
+        y_k = buf.take(idx)
+        for p in self._before:
+            self._step_one(p, k, t)
+        # ---- the fast loop: N sub-steps, ramped inputs written into the buffer meanwhile
+        y_now = buf.take(idx)
+        y_prev = self._last if self._last is not None else y_k
+        slope = np.where(self._interp, y_now - y_k, y_k - y_prev)
+        self._last = y_k
+        hs = self.hs
+        members = self._members
+        for j, theta in enumerate(self._thetas):
+            if len(idx):
+                buf[idx] = y_k + theta * slope
+            ts = t + j * hs
+            for p in members:
+                self.current = p.name
+                if p.set_in is not None:
+                    take(p.src, out=p.inbuf)
+                    p.set_in()
+                p.do_step(ts, hs)
+                if self.gauss_seidel and p.get_out is not None:
+                    p.get_out()
+            if not self.gauss_seidel:
+                for p in members:
+                    if p.get_out is not None:
+                        self.current = p.name
+                        p.get_out()
+        if len(idx):
+            buf[idx] = y_now
+        for p in self._after:
+            self._step_one(p, k, t)
+        if not self.gauss_seidel:
+            k1 = k + 1
+            for p in self._before:
+                if p.get_out is not None and k1 % p.n == 0:
+                    self.current = p.name
+                    p.get_out()
+        self.current = None

@@ -44,6 +44,13 @@ Multirate
     outputs are published at the end of macro step ``k + n_s - 1``, i.e. at its own
     communication point ``t_{k+n_s}``.
 
+Couplings
+    by default every input is held over the macro step (``zoh``). With ``fast_loop``
+    (coupling ``ramp``, :class:`~quadsim.orchestrator.cosim.algorithms.FastLoop`) a set of
+    slaves steps N times per macro step, exchanging among themselves at every sub-step, on
+    ramps of their inputs from the others; the communication with the others, the results
+    grid and the actions stay at ``t_k``.
+
 Initial exchange
     after every slave has left initialisation, the outputs at ``t0`` are read, then, in the
     Gauss-Seidel order, each slave's inputs are set from its sources and its outputs re-read
@@ -79,7 +86,7 @@ import numpy as np
 
 from quadsim.orchestrator import defaults
 from quadsim.orchestrator.cosim.algorithms import ALGORITHMS as _ALGORITHM_CLASSES
-from quadsim.orchestrator.cosim.algorithms import Plan
+from quadsim.orchestrator.cosim.algorithms import FastLoop, FastLoopSpec, Plan
 from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
 from quadsim.orchestrator.cosim.protocol import Slave, exchange_type
 from quadsim.orchestrator.cosim.results import Results
@@ -220,6 +227,9 @@ class Master:
         values set during the run (faults, parameter changes): at the first communication
         point ``t_k >= t`` (to 1e-9 s), before that macro step's exchange, with the slave's
         ``set_values`` (a tunable parameter or an input that no connection drives)
+    fast_loop : FastLoopSpec, optional
+        the ``ramp`` coupling (:class:`.algorithms.FastLoop`): these slaves step N times per
+        macro step on ramped inputs; None (default): every input held over the step (``zoh``)
     """
 
     def __init__(self, slaves: Sequence[Any], connections: Iterable[Any], step_size: float,
@@ -228,7 +238,8 @@ class Master:
                  order: Sequence[str] | None = None, record: Sequence[str] | None = None,
                  record_every: int = 1,
                  progress: Callable[[float], None] | None = None,
-                 actions: Sequence[tuple[float, str, str, Any]] = ()) -> None:
+                 actions: Sequence[tuple[float, str, str, Any]] = (),
+                 fast_loop: FastLoopSpec | None = None) -> None:
         if algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
         if not (step_size > 0 and math.isfinite(step_size)):
@@ -247,6 +258,11 @@ class Master:
         self.t0 = float(t0)
         self.record_every = int(record_every)
         self.progress = progress
+        self.fast_loop = fast_loop
+        if fast_loop is not None:
+            missing = sorted(set(fast_loop.instances) - self.by_name.keys())
+            if missing:
+                raise ValueError(f"fast loop: no instance {', '.join(missing)}")
         self.actions = sorted((float(t), str(i), str(v), x) for t, i, v, x in actions)
         for t, inst, var, _ in self.actions:
             if inst not in self.by_name:
@@ -371,7 +387,8 @@ class Master:
                                                           outbuf, strings))
             n = self.decimation[name]
             plans.append(Plan(s, name, n, n * self.step_size, src, inbuf, set_in, get_out,
-                              s.do_step))
+                              s.do_step, tuple(a for _, a, va in ins
+                                               if types[(a, va)] == "Real")))
         numeric = [k for k in self.record
                    if types[tuple(k.split(".", 1))] != "String"]  # type: ignore[index]
         rec_idx = np.array([offset[tuple(k.split(".", 1))] for k in numeric],  # type: ignore
@@ -505,7 +522,11 @@ class Master:
             current = None
             progress = self.progress
             report_every = max(1, -(-n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
-            algorithm = _ALGORITHM_CLASSES[self.algorithm](plans, gs_plans, take)
+            if self.fast_loop is None:
+                algorithm = _ALGORITHM_CLASSES[self.algorithm](plans, gs_plans, take)
+            else:
+                algorithm = FastLoop(plans, gs_plans, take, base=self.algorithm, buffer=outbuf,
+                                     spec=self.fast_loop, step_size=h)
             step = algorithm.step
             # actions: the macro step at whose start each one applies
             due = [(max(0, math.ceil((ta - t0) / h - ACTION_TOLERANCE / h)), inst, var, value)
