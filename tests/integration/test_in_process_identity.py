@@ -3,7 +3,7 @@
 Both runs go through :func:`quadsim.orchestrator.api.simulate` with the same scenario, SSD, parameters
 and master; only the transport differs (fmpy + pythonfmu C wrapper vs the adapter classes called
 in this process). The CSV files they write are compared byte for byte, for both exchange
-algorithms: any difference in a single float would change at least one character of the
+algorithms (and the ``ramp`` coupling, whose sub-steps go through the same transports): any difference in a single float would change at least one character of the
 17-significant-digit CSV text.
 """
 
@@ -21,14 +21,16 @@ pytestmark = pytest.mark.integration
 STOP_TIME = 0.5  # s: 500 macro steps, through the spin-up (every component active)
 
 
-@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
-def test_in_process_csv_equals_fmi_csv(fmu_dir: Path, tmp_path: Path, algorithm: str) -> None:
+@pytest.mark.parametrize("algorithm,coupling", [("jacobi", "zoh"), ("gauss-seidel", "zoh"),
+                                                ("gauss-seidel", "ramp")])
+def test_in_process_csv_equals_fmi_csv(fmu_dir: Path, tmp_path: Path, algorithm: str,
+                                       coupling: str) -> None:
     fmi_csv = tmp_path / f"fmi_{algorithm}.csv"
     local_csv = tmp_path / f"local_{algorithm}.csv"
     fmi = simulate("closed_loop", stop_time=STOP_TIME, algorithm=algorithm, fmu_dir=fmu_dir,
-                   output=fmi_csv)
+                   output=fmi_csv, coupling=coupling)
     local = simulate("closed_loop", stop_time=STOP_TIME, algorithm=algorithm, in_process=True,
-                     output=local_csv)
+                     output=local_csv, coupling=coupling)
     # the run really moved (a comparison of two idle runs would prove nothing): the motors
     # spin up to about 2500 rad/s within 0.5 s (spec 10.4 hover speed 2491 rad/s)
     assert fmi["motor1.omega"][-1] > 1000.0

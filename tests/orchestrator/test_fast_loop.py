@@ -161,3 +161,40 @@ def test_loop_members_must_step_every_macro_step():
         m.run(2 * H)
     with pytest.raises(ValueError, match="no instance motor9"):
         Master([clock], [], H, fast_loop=FastLoopSpec(("motor9",)))
+
+
+# ---- the assembly's choice and the option (in process: no FMU is built or loaded)
+def test_the_quadcopters_fast_loop_is_the_motors_and_the_battery():
+    from quadsim.orchestrator.assemble import assemble
+
+    plan = assemble("closed_loop", in_process=True, coupling="ramp")
+    # the motors integrate at 50 us < 1 ms; the battery exchanges with them both ways
+    assert plan.fast_loop == FastLoopSpec(("motor1", "motor2", "motor3", "motor4", "battery"),
+                                          4, hold=("signals",))
+    assert plan.coupling == "ramp"
+    zoh = assemble("closed_loop", in_process=True)
+    assert zoh.coupling == "zoh" and zoh.fast_loop is None
+    # a system with no component faster than the step: the ramp is the hold (no loop)
+    assert assemble("optimal_pid", in_process=True, coupling="ramp").fast_loop is None
+
+
+def test_an_unknown_coupling_is_refused_before_the_run():
+    from quadsim.orchestrator.assemble import ScenarioError, assemble
+    from quadsim.orchestrator.cli import main
+
+    with pytest.raises(ScenarioError, match="unknown coupling 'foh'.*zoh, ramp"):
+        assemble("closed_loop", in_process=True, coupling="foh")
+    assert main(["run", "--coupling", "foh"]) == 2  # a usage error
+
+
+def test_zoh_is_the_default_bit_for_bit_and_ramp_runs_through_the_api():
+    from quadsim.orchestrator.api import simulate
+
+    default = simulate("closed_loop", stop_time=0.2, in_process=True)
+    zoh = simulate("closed_loop", stop_time=0.2, in_process=True, coupling="zoh")
+    for name in default.dtype.names:
+        assert np.array_equal(default[name], zoh[name]), name
+    ramp = simulate("closed_loop", stop_time=0.2, in_process=True, coupling="ramp")
+    assert ramp.dtype.names == default.dtype.names
+    assert np.array_equal(ramp["time"], default["time"])  # the 1 ms results grid
+    assert not np.array_equal(ramp["plant.z_dot"], default["plant.z_dot"])
