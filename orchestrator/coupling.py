@@ -8,15 +8,18 @@ ramp
     the components whose dynamics are faster than the macro step step N times per macro step
     (h/N, :data:`quadsim.orchestrator.defaults.RAMP_SUBSTEPS`), exchanging among themselves at
     every sub-step, and see their inputs from the rest of the system as ramps (first-order
-    holds) over the macro step instead of constants
+    holds) over the macro step instead of constants; a component that steps before the loop
+    (the plant, on the motor speeds) gets the loop's outputs extrapolated to the middle of its
+    step instead of their value at its start
     (:class:`quadsim.orchestrator.cosim.algorithms.FastLoop`). The exchange with the other
     components, the results grid and the faults (``--at``) stay at the macro step.
 
 The fast loop is decided here, from the models: a project component whose model integrates
-with internal steps shorter than the macro step (``Model.max_substep < h``: the motor's 50 us for
-its 920 Hz speed loop, thesis section 3.5) is fast, and so is every component that exchanges
-with a fast one in both directions (the battery: the motors' currents in, the voltage and the
-current limit out). In the quadcopter the loop is the four motors and the battery, and the
+with internal steps shorter than the loop's sub-step (``Model.max_substep < h/N``: the motor's
+50 us for its 920 Hz speed loop, thesis section 3.5; every other model steps at up to 1 ms, so
+at a 4 ms macro step the plant is not sub-stepped either) is fast, and so is every component
+that exchanges with a fast one in both directions (the battery: the motors' currents in, the
+voltage and the current limit out). In the quadcopter the loop is the four motors and the battery, and the
 ramps are the controller's speed commands. A component that is not one of the project's
 (a user's FMU) is never fast: the master cannot know its dynamics. The scheduled inputs'
 signal source is piecewise constant: it is held, never ramped.
@@ -25,8 +28,23 @@ Why: the thesis wires the controller to the motors continuously. Held over 1 ms,
 command is a staircase that the 920 Hz speed loop chases within each step (with the voltage
 clamped to [0, v_batt] and the current to i >= 0), so the motors draw another current than
 under a continuous command: against the monolithic ground truth the default flight at 1 ms
-shows V_batt 1.5 % high at 1 s and the charge drawn 12 % low; with ``ramp`` both are within
-0.5 % (README, "How the co-simulation is coupled"; ``benchmarks/error_study.py``).
+draws 12.6 % less charge by 1 s (V_batt, which follows the running mean of the current, 1.5 %
+high) and 3.7 % less by 30 s. With ``ramp`` V_batt stays within 0.37 % of the truth over
+0..30 s and the charge drawn within 0.33 % over 1..30 s, for 1.7 times the CPU time; a 0.25 ms
+macro step costs 4 times and leaves the charge 1.25 % off (``benchmarks/error_study.py``;
+``tests/integration/test_coupling_accuracy.py``).
+
+When each is right
+------------------
+``ramp`` for currents, charge and battery voltage with the continuous controller (the thesis's
+X_config wiring, the default flight). ``zoh`` where the thesis itself samples and holds: the
+digital controller (``controller.mode = 1``, whose attitude commands are held over its 1 ms
+period), the stick inputs, scheduled steps; and for systems of other FMUs (never sub-stepped:
+their dynamics are unknown here). Neither coupling changes the controller's own exchange at the
+macro step: under Gauss-Seidel it still reads the pilot's reference of ``t_{k+1}`` over the step
+(the 60 s altitude step one step early), and within the first second, where the charge drawn is
+small, the spin-up's current burst is timed to within a millisecond (the charge up to 4 %,
+0.4 A.s, off at 0.87 s).
 """
 
 from __future__ import annotations
@@ -47,7 +65,7 @@ COUPLINGS = defaults.COUPLINGS
 
 
 def fast_components(models: Mapping[str, str], step_size: float) -> set[str]:
-    """Instances whose model integrates with internal steps shorter than ``step_size``.
+    """Instances whose model integrates with internal steps shorter than ``step_size`` (s).
 
     ``models`` maps instance -> catalogue name (the project's components only)."""
     from quadsim.components.catalogue import model_class
@@ -75,8 +93,8 @@ def fast_loop(coupling: str, system: System, models: Mapping[str, str],
     Returns
     -------
     FastLoopSpec or None
-        None for ``zoh``, and for ``ramp`` when no component is faster than the macro step
-        (the coupling is then the zero-order hold; logged)
+        None for ``zoh``, and for ``ramp`` when no component integrates with steps shorter
+        than h/N (the coupling is then the zero-order hold; logged)
 
     Raises
     ------
@@ -87,13 +105,13 @@ def fast_loop(coupling: str, system: System, models: Mapping[str, str],
         raise ValueError(f"unknown coupling {coupling!r}; one of {', '.join(COUPLINGS)}")
     if coupling == "zoh":
         return None
-    fast = fast_components(models, step_size)
+    n = int(substeps or defaults.RAMP_SUBSTEPS)
+    fast = fast_components(models, step_size / n)
     edges = {(c.start_element, c.end_element) for c in system.connections}
     partners = {b for a, b in edges if a in fast and (b, a) in edges}
     loop = [name for name in system.components if name in fast | partners]
     if not loop:
-        logger.info("%s: no component is faster than the %g s macro step; the ramp coupling "
-                    "is the zero-order hold here", system.filename, step_size)
+        logger.info("%s: no component integrates with steps shorter than %g s; the ramp "
+                    "coupling is the zero-order hold here", system.filename, step_size / n)
         return None
-    return FastLoopSpec(tuple(loop), int(substeps or defaults.RAMP_SUBSTEPS),
-                        hold=(SignalSource.instance_name,))
+    return FastLoopSpec(tuple(loop), n, hold=(SignalSource.instance_name,))

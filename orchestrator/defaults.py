@@ -39,7 +39,10 @@ COUPLING = "zoh"
 RAMP_SUBSTEPS = 4
 """Sub-steps of the ``ramp`` coupling's fast loop per macro step (0.25 ms at 1 ms): the
 smallest number that keeps the default flight's V_batt and charge within 0.5 % of the ground
-truth (README, "How the co-simulation is coupled")."""
+truth over 30 s (2 leaves the charge 4.2 % off at 1 s; 8 costs 1.6 times as much and is closer
+in V_batt, 0.15 %, and after 5 s, but 0.8 % off in the charge at 1 s, where the controller's
+1 ms timing of the spin-up's current burst dominates: README, "How the co-simulation is
+coupled")."""
 
 START_TIME = 0.0
 """s, when a system's DefaultExperiment has no startTime."""

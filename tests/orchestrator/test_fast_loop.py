@@ -174,7 +174,14 @@ def test_the_quadcopters_fast_loop_is_the_motors_and_the_battery():
     assert plan.coupling == "ramp"
     zoh = assemble("closed_loop", in_process=True)
     assert zoh.coupling == "zoh" and zoh.fast_loop is None
-    # a system with no component faster than the step: the ramp is the hold (no loop)
+    # the rule is the sub-step h/N: at 4 ms (1 ms sub-steps) the plant, IMU and controller,
+    # which integrate at up to 1 ms, stay out; at 0.1 ms (25 us) even the motor's 50 us is not
+    # shorter, and the ramp is the hold (no loop)
+    assert assemble("closed_loop", in_process=True, coupling="ramp",
+                    step_size=4e-3).fast_loop.instances == plan.fast_loop.instances
+    assert assemble("closed_loop", in_process=True, coupling="ramp",
+                    step_size=1e-4).fast_loop is None
+    # a system with no motor: no loop either
     assert assemble("optimal_pid", in_process=True, coupling="ramp").fast_loop is None
 
 
