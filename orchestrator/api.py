@@ -32,7 +32,8 @@ from quadsim.orchestrator.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
            "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",
-           "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order"]
+           "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order",
+           "fast_path"]
 
 logger = logging.getLogger(__name__)
 
@@ -41,6 +42,27 @@ DEFAULT_ALGORITHM = defaults.ALGORITHM
 
 #: where ``quadsim run`` writes by default (relative to the working directory)
 RESULTS_DIR = defaults.RESULTS_DIR
+
+
+def fast_path(scenario_name: str | None = None, ssd: str | Path | None = None) -> dict:
+    """The keyword arguments of the fastest way to run a scenario here: ``{"compiled": True}``
+    when every component of its system has a C twin and a C compiler is at hand (studies:
+    sweeps, tuning), else ``{"in_process": True}``."""
+    from quadsim.components.catalogue import CATALOGUE
+    from quadsim.fmus.native import NATIVE_SRC, NativeBuildError, find_compiler
+    from quadsim.orchestrator.ssp import read_ssd
+    from quadsim.ssp import SSP_DIR
+
+    sc = scenario(scenario_name)
+    system = read_ssd(Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd")
+    fmus = {c.source.stem for c in system.components.values()}
+    try:
+        find_compiler()
+    except NativeBuildError:
+        return {"in_process": True}
+    if all(f in CATALOGUE and (NATIVE_SRC / f"{CATALOGUE[f].native}.c").is_file() for f in fmus):
+        return {"compiled": True}
+    return {"in_process": True}
 
 
 def default_output(name: str, ssd: str | Path | None = None) -> Path:
@@ -59,6 +81,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              record: Sequence[str] | None = None, record_every: int = 1,
              ssd: str | Path | None = None, observers: Sequence[Any] = (),
              actions: Sequence[tuple[float, str, Any]] | None = None,
+             native: bool = False, compiled: bool = False,
              coupling: str | None = None) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
@@ -77,7 +100,13 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     overrides : mapping, optional
         ``"instance.variable" -> value``, applied last
     in_process : bool
-        run the adapter classes in this process instead of the FMUs (the fast path)
+        run the pythonfmu adapter classes in this process instead of the FMUs
+    native : bool
+        run the native FMUs (the C twins as FMI 2.0 FMUs, ``./fmus/native``, built when
+        missing) through the same master
+    compiled : bool
+        run the C twins linked into this process, no FMI layer: the fastest path, bit for bit
+        what ``native`` gives
     fmu_dir : path, optional
         folder holding the FMUs (default: ``./fmus`` for the project's systems, the SSD's
         relative paths for yours)
@@ -117,8 +146,9 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
-                    record_every=record_every, actions=actions, coupling=coupling)
-    label = f"{plan.label} ({'in-process' if in_process else 'FMI'})"
+                    record_every=record_every, actions=actions, native=native,
+                    compiled=compiled, coupling=coupling)
+    label = f"{plan.label} ({plan.flavour})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)
     slaves = instantiate(plan)
@@ -141,7 +171,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
         from quadsim.orchestrator.plots import write_plots
-        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0])
+        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0],
+                    scenario=sc, actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
     return results.data
 
 

@@ -11,9 +11,12 @@
  *   '+' (configuration 1, thesis 2.4-2.7): U1 = b*sum, U2 = b*(s4 - s2), U3 = b*(s1 - s3),
  *       U4 = d*(-s1 + s2 - s3 + s4);
  *   z_up (Model_with_Battery_X): U2 and U3 with the opposite sign (OC-C).
- * Translation, NED (T-A): X'' = a*(sf*sp - cf*cp*st) - (Ax/m)*X', Y'' = a*(sf*cp + cf*sp*st) -
- *   (Ay/m)*Y', Z'' = g - a*ct*cf - (Ay/m)*Z' (Az/m with drag_z_uses_Az), a = U1/m; z_up (T-C):
- *   X'' = a*(sf*sp + cf*cp*st), Y'' = a*(-sf*cp + cf*sp*st), Z'' = -g + a*ct*cf, no drag.
+ * Translation, NED (T-A): X'' = a*(sf*sp - cf*cp*st) - (Ax/m)*(X' - W_x),
+ *   Y'' = a*(sf*cp + cf*sp*st) - (Ay/m)*(Y' - W_y), Z'' = g - a*ct*cf - (Ay/m)*(Z' - W_z)
+ *   (Az/m with drag_z_uses_Az), a = U1/m, W = (wind_x, wind_y, wind_z) the air's velocity over
+ *   the ground (the drag acts on the air-relative velocity; 0 by default, and v - 0.0 is v);
+ *   z_up (T-C): X'' = a*(sf*sp + cf*cp*st), Y'' = a*(-sf*cp + cf*sp*st), Z'' = -g + a*ct*cf,
+ *   no drag (so no wind).
  * Rotation: phi'' = (theta'*psi'*(Iyy - Izz) + s*Jr*theta'*Wr + l*U2)/Ixx,
  *   theta'' = (phi'*psi'*(Izz - Ixx) - s*Jr*phi'*Wr + l*U3)/Iyy,
  *   psi'' = (phi'*theta'*(Ixx - Iyy) + U4)/Izz, s = +1 as wired, -1 with gyro_textbook.
@@ -58,6 +61,7 @@ typedef struct plant_extra {
 typedef struct plant_ctx {
     const plant_extra *c;
     double U[5]; /* U1, U2, U3, U4, Wr of the held inputs */
+    double W[3]; /* the held wind inputs */
 } plant_ctx;
 
 /* mixer.mix (and flip_roll_pitch with z_up) */
@@ -99,7 +103,8 @@ static void mixer(const plant_extra *c, const double *v, double *U)
 }
 
 /* Plant._rates: the whole right-hand side */
-static void rates(const plant_extra *c, const double *U, const double *x, double *dx)
+static void rates(const plant_extra *c, const double *U, const double *W, const double *x,
+                  double *dx)
 {
     const double U1 = U[0], U2 = U[1], U3 = U[2], U4 = U[3], Wr = U[4];
     const double xd = x[IXD], yd = x[IYD], zd = x[IZD];
@@ -119,9 +124,9 @@ static void rates(const plant_extra *c, const double *U, const double *x, double
         on_ground = z <= GROUND;
         outward = -1.0;
     } else {
-        xdd = a * (sf * sp - cf * cp * st) - c->ax_m * xd;
-        ydd = a * (sf * cp + cf * sp * st) - c->ay_m * yd;
-        zdd = c->g - a * ct * cf - c->az_m * zd;
+        xdd = a * (sf * sp - cf * cp * st) - c->ax_m * (xd - W[0]);
+        ydd = a * (sf * cp + cf * sp * st) - c->ay_m * (yd - W[1]);
+        zdd = c->g - a * ct * cf - c->az_m * (zd - W[2]);
         on_ground = z >= GROUND;
         outward = 1.0;
     }
@@ -146,7 +151,7 @@ static void plant_deriv(void *ctx, double t, const double *x, double *dx)
 {
     const plant_ctx *pc = (const plant_ctx *)ctx;
     (void)t;
-    rates(pc->c, pc->U, x, dx);
+    rates(pc->c, pc->U, pc->W, x, dx);
 }
 
 /* Plant.constrain: ground limit on Z, wrapping of phi, theta (and psi with wrap_psi) */
@@ -189,7 +194,8 @@ static void plant_outputs(double *v, void *extra, double t)
         azz = v[PLANT_accel_avg_z];
     } else {
         double dx[N_STATES];
-        rates(c, U, x, dx);
+        const double W[3] = {v[PLANT_wind_x], v[PLANT_wind_y], v[PLANT_wind_z]};
+        rates(c, U, W, x, dx);
         axx = dx[IXD];
         ayy = dx[IYD];
         azz = dx[IZD];
@@ -264,6 +270,9 @@ static int plant_step(double *v, void *extra, double t, double h, char *msg, siz
     int i;
     ctx.c = (const plant_extra *)extra;
     mixer(ctx.c, v, ctx.U);
+    ctx.W[0] = v[PLANT_wind_x];
+    ctx.W[1] = v[PLANT_wind_y];
+    ctx.W[2] = v[PLANT_wind_z];
     memcpy(x, v + PLANT_state_x, sizeof x);
     vx = x[IXD];
     vy = x[IYD];

@@ -47,7 +47,10 @@ class Plan:
     set_in: Callable[[], None] | None
     get_out: Callable[[], None] | None
     do_step: Callable[[float, float], Any]
-    sources: tuple[str, ...] = ()   # instance feeding each Real input (same order as src)
+    in_names: Sequence[str] = ()   # the Real inputs, in the order of ``src``
+    out_names: Sequence[str] = ()  # the Real outputs, read into buffer[out_off:]
+    out_off: int = 0
+    sources: tuple[str, ...] = ()  # instance feeding each Real input (same order as src)
 
 
 class Algorithm:

@@ -252,6 +252,14 @@ def test_noise_generator_c_equals_python(lib) -> None:
         lib.twin_b_u64(seed, 8, ints)
         g = NoiseGenerator(seed)
         assert list(ints) == [g.next_u64() for _ in range(8)], seed
+    # the known answers pinned in tests/components/test_noise.py, from the C side
+    out = (ctypes.c_double * 6)()
+    lib.twin_b_normals(1, 6, out)
+    assert list(out) == [1.884396104787977, 0.18978089448693036, 1.302090250702661,
+                         -1.9094343319583578, 0.43832091511541, -0.7923272422638171]
+    ints = (ctypes.c_uint64 * 2)()
+    lib.twin_b_u64(0, 2, ints)
+    assert list(ints) == [0x99EC5F36CB75F2B4, 0xBF6E1F784956452A]
     from quadsim.components.noise import qs_log
     rng = np.random.default_rng(3)
     for x in np.concatenate([rng.random(2000), 2.0 ** rng.uniform(-1000, 1000, 2000)]):
@@ -548,3 +556,69 @@ def test_motor_twin_errors(lib) -> None:
         twin = Twin(lib, "Motor", bad)
         assert twin.init(0.0) != 0
         assert text in twin.msg.value.decode()
+
+
+def motor_health_inputs(seed: int, n: int) -> np.ndarray:
+    """The motor inputs with the fault input health: nominal 1.0, then windows of a weak drive
+    (0.6), a dead one (0), out-of-range values (clamped to [0, 1]: -0.3 and 1.4) and a
+    recovery."""
+    u = motor_inputs(seed, n)
+    health = np.ones(n)
+    pattern = (1.0, 0.6, 1.0, 0.0, 1.0, -0.3, 0.95, 1.4, 1.0)
+    for k in range(n):
+        health[k] = pattern[(k // 70) % len(pattern)]
+    return np.column_stack([u, health])
+
+
+@pytest.mark.parametrize("params", [{}, {"exact_linear": False}, {"Ki_w": 0.1},
+                                    {"loop": 1, "supply": 1}, {"supply": 2}],
+                         ids=lambda p: repr(p))
+def test_motor_health_bit_equal(lib, params: dict) -> None:
+    """The health input (a weak, dead, clamped and recovered drive): every output and state
+    equal to the last bit, every step; exact steps only while healthy or coasting, as the
+    Python."""
+    n = 2000
+    u = motor_health_inputs(5, n)
+    if params.get("loop") == 1:
+        u[:, 0] = 0.0
+    run_case(lib, "Motor", params, u, 1e-3, tunes={n // 2: {"Kp_w": 1.2}})
+
+
+def test_sensor_faults_bit_equal(lib) -> None:
+    """The channel faults (tunable): set at the start and switched mid-run (bias steps, stuck
+    channels, dropouts, cleared again), with noise, lag and the accel_z channel as z_ddot_ned;
+    every output and state equal to the last bit."""
+    n = 1500
+    u = sensor_inputs(9, n)
+    start = {"noise": True, "lag": True, "z_pass_through": False, "bias_step_gyro_psi_dot": 0.2,
+             "stuck_accel_y": True, "stuck_value_accel_y": -0.4}
+    tunes = {
+        300: {"bias_step_accel_x": 0.5, "stuck_gyro_phi_dot": True,
+              "stuck_value_gyro_phi_dot": 0.1, "stuck_accel_y": False},
+        700: {"dropout_accel_z": True, "dropout_gyro_theta_dot": True,
+              "bias_step_accel_z": -1.0},
+        1100: {"bias_step_accel_x": 0.0, "stuck_gyro_phi_dot": False, "dropout_accel_z": False,
+               "dropout_gyro_theta_dot": False, "bias_step_accel_z": 0.0,
+               "bias_step_gyro_psi_dot": 0.0},
+    }
+    for rotation in (1, 2):
+        run_case(lib, "Sensor", {**start, "rotation": rotation}, u, 1e-3, hold=2, tunes=tunes)
+
+
+# ---- the six native FMUs in the closed loop ------------------------------------------------
+@pytest.mark.parametrize("scenario", ["closed_loop", "closed_loop_cf"])
+def test_native_flight_bit_equal_to_python(native_fmus, scenario: str) -> None:
+    """The thesis flight (and its noisy complementary-filter variant) through the six native
+    FMUs under the fmpy master equals the in-process Python flight on every recorded column,
+    to the last bit (2 s here; measured over the full 150 s of both scenarios: 0 of 61 columns
+    differ). Every twin is bit-equal to its model and the master exchanges the same doubles,
+    so any difference would be a twin that drifted from its model."""
+    from quadsim.orchestrator.api import simulate
+
+    assert {"Plant", "Motor", "Battery", "Sensor", "Controller", "Pilot"} <= set(native_fmus)
+    folder = next(iter(native_fmus.values()))[0].parent
+    nat = simulate(scenario, stop_time=2.0, fmu_dir=folder)
+    py = simulate(scenario, stop_time=2.0, in_process=True)
+    assert nat.dtype.names == py.dtype.names and len(nat) == len(py) == 2001
+    for name in py.dtype.names:
+        assert np.array_equal(np.asarray(nat[name]), np.asarray(py[name])), name
