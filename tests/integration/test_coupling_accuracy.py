@@ -14,8 +14,9 @@ to the FMI path, test_in_process_identity.py). Compared at every macro step with
 * ``zoh`` (the default) still shows the measured gap: V_batt 1.47 % high and the charge 12.6 %
   low at 1 s.
 
-Why the tolerance holds. Measured against a finer truth (RK4 at 5e-5 s), the ramp's largest
-errors are 0.371 % in V_batt (at 0.869 s, the spin-up) and 0.326 % in Q (at 1 s; 0.26 % after
+Why the tolerance holds. Measured against a finer truth (RK4 at 5e-5 s, itself within 0.006 %
+in V_batt and 0.032 % in Q of a 2.5e-5 s truth over 0..3 s, where both are largest), the ramp's
+largest errors are 0.371 % in V_batt (at 0.869 s, the spin-up) and 0.326 % in Q (at 1 s; 0.26 % after
 5 s). This test's truth runs at TRUTH_STEP = 1e-4 s (10 RK4 steps per macro step) to keep the
 test near a minute; its own difference from the 5e-5 s truth is at most 0.028 % in V_batt and
 0.131 % in Q from 1 s (0.030 % from 5 s), and against it the ramp's errors are 0.392 % and
