@@ -27,6 +27,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from quadsim.orchestrator import defaults
+from quadsim.orchestrator.coupling import fast_loop
+from quadsim.orchestrator.cosim.algorithms import FastLoopSpec
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.errors import SspError
 from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS, Scenario
@@ -100,6 +102,9 @@ class Assembly:
     models : dict
         instance -> ``{"file", "model", "guid", "transport", "descriptions"}`` from its model
         description (the results files' metadata)
+    coupling : str
+        ``zoh`` or ``ramp`` (:mod:`quadsim.orchestrator.coupling`); fast_loop : its fast loop
+        (None: every input held over the step)
     """
 
     label: str
@@ -123,6 +128,8 @@ class Assembly:
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
     actions: list[tuple[float, str, str, Any]] = field(default_factory=list)
     models: dict[str, dict[str, Any]] = field(default_factory=dict)
+    coupling: str = defaults.COUPLING
+    fast_loop: FastLoopSpec | None = None
 
     @property
     def n_steps(self) -> int:
@@ -521,7 +528,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              native: bool = False, compiled: bool = False,
              fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
              record_every: int = 1,
-             actions: Sequence[tuple[float, str, Any]] | None = None) -> Assembly:
+             actions: Sequence[tuple[float, str, Any]] | None = None,
+             coupling: str | None = None) -> Assembly:
     """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
 
     ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
@@ -554,6 +562,10 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     if algorithm not in defaults.ALGORITHMS:
         raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
                             f"{', '.join(defaults.ALGORITHMS)}")
+    coupling = coupling or defaults.COUPLING
+    if coupling not in defaults.COUPLINGS:
+        raise ScenarioError(f"unknown coupling {coupling!r}; one of "
+                            f"{', '.join(defaults.COUPLINGS)}")
 
     if sum((in_process, native, compiled)) > 1:
         raise ScenarioError("choose one of in-process, native and compiled")
@@ -588,10 +600,13 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
             ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
         # every connection checked against the model descriptions before any FMU is loaded
         descriptions = {name: read_description(paths[name], name) for name in system.components}
-        check(system, descriptions, check_files=False, foreign=foreign_components(descriptions))
+        foreign = foreign_components(descriptions)
+        check(system, descriptions, check_files=False, foreign=foreign)
         values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
         variables = {name: variables_of(md) for name, md in descriptions.items()}
         models = {name: description_model(paths[name], md) for name, md in descriptions.items()}
+        model_names = {n: md.modelName for n, md in descriptions.items()
+                       if n not in foreign}
     _check_keys(values, variables, where)
     values = convert_units(values, units, variables)
 
@@ -638,7 +653,9 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     decimation=system.decimation(h), record=list(record),
                     record_every=record_every, in_process=in_process, flavour=flavour,
                     fmus=paths if not (in_process or compiled) else {}, adapters=adapters,
-                    variables=variables, actions=timed, models=models)
+                    variables=variables, actions=timed, models=models, coupling=coupling,
+                    fast_loop=fast_loop(coupling, system,
+                                        adapters if in_process or compiled else model_names, h))
 
 
 def instantiate(assembly: Assembly) -> list[Any]:
@@ -694,7 +711,8 @@ def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[An
                         algorithm=assembly.algorithm, decimation=assembly.decimation,
                         t0=assembly.t0, order=assembly.order, start_values=assembly.values,
                         record=assembly.record, record_every=assembly.record_every,
-                        progress=progress, actions=assembly.actions)
+                        progress=progress, actions=assembly.actions,
+                        fast_loop=assembly.fast_loop)
     except BaseException:
         release(slaves)
         raise
