@@ -577,6 +577,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     variables: dict[str, dict[str, Variable]] = {}
     adapters: dict[str, str] = {}
     models: dict[str, dict[str, Any]] = {}
+    model_names: dict[str, str] = {}
     if in_process or compiled:
         from quadsim.components.catalogue import CATALOGUE
 
