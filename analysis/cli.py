@@ -83,8 +83,9 @@ def _tune(args: argparse.Namespace) -> int:
     given = [o for o, v in (("--gains", args.gains), ("--x0", args.x0),
                             ("--stop-time", args.stop_time)) if v is not None]
     if given:
-        logger.error("%s need(s) --scenario (without it the 1-D altitude model of spec 10.6 is "
-                     "tuned, with its own gains and horizon)", ", ".join(given))
+        logger.error("%s need(s) --scenario (without it the 1-D altitude reduction of the "
+                     "Optimal_PID model is tuned, with its own gains and horizon)",
+                     ", ".join(given))
         return 2
     results = {}
     for i, (Q, R) in enumerate(cases, start=1):
@@ -205,15 +206,15 @@ def _add(subparsers: Any, name: str, text: str, handler: Callable[[argparse.Name
 def register(subparsers: Any) -> None:
     """Add the analysis subcommands to an ``argparse`` subparsers object."""
     p = _add(subparsers, "identify", "identify the propulsion and battery from the thrust-stand "
-             "log (spec 7)", _identify)
+             "log (thesis Figs 2.8-2.10, 2.36-2.37, 2.58)", _identify)
     p.add_argument("csv", nargs="?", default=None, metavar="CSV",
                    help="thrust-stand CSV (default: the packaged ravvenlabs log)")
     p.add_argument("--ssv", metavar="FILE", default=None,
                    help="where to write the identified values as an SSP parameter set "
                    "(default: identified.ssv in the plots folder)")
     _add(subparsers, "motor-analysis", "motor transfer functions, ARX identification, Bode and "
-         "pole-zero plots (spec 3.5, 4.2)", _motor)
-    p = _add(subparsers, "tune", "optimal PI-D of the altitude loop by Nelder-Mead (spec 4.7)",
+         "pole-zero plots (Motor_Model, MotorDynamics.m)", _motor)
+    p = _add(subparsers, "tune", "optimal PI-D of the altitude loop by Nelder-Mead (as OptPID.m)",
              _tune)
     p.add_argument("--q", type=float, default=1.0, help="tracking weight Q (default 1)")
     p.add_argument("--r", type=float, default=10.0, help="thrust weight R (default 10)")
@@ -221,7 +222,8 @@ def register(subparsers: Any) -> None:
                    help="the thesis's three cases (1, 1), (2, 1), (1, 10)")
     p.add_argument("--scenario", default=None, metavar="NAME",
                    help="tune through the in-process co-simulation of this scenario (e.g. "
-                   "optimal_pid, closed_loop) instead of the 1-D model of spec 10.6")
+                   "optimal_pid, closed_loop) instead of the 1-D altitude reduction of the "
+                   "Optimal_PID model")
     p.add_argument("--gains", default=None, metavar="A,B,C",
                    help="the instance.variable parameters to tune (with --scenario; default: "
                    f"the altitude PI-D, {DEFAULT_TUNE_GAINS})")

@@ -299,19 +299,19 @@ def report_lines(ident: Identification) -> list[str]:
     m, f, bat = ident.medians, ident.fits, ident.battery
     return [
         f"log: {ident.path} ({ident.n_rows} rows, {ident.n_trimmed} after trimming)",
-        "medians (spec 7.2):",
+        "medians (MotorDynamics.m's method):",
         f"  d   = {m['d']:.10e} N.m/(rad/s)^2",
         f"  b   = {m['b']:.10e} kgf/(rad/s)^2  ({m['b'] * P.G:.6e} N/(rad/s)^2)",
         f"  b_m = {m['b_m']:.10e} N.m.s/rad",
         f"  Kt  = {m['Kt']:.10e} N.m/A",
-        "least squares (spec 7.3):",
+        "least squares (not in the thesis scripts):",
         f"  thrust = b*w^2:     b = {f['b'].slope:.6e}  R^2 = {f['b'].r2:.6f}",
         f"  thrust = b*w^2 + c: b = {f['b_affine'].slope:.6e}  c = {f['b_affine'].intercept:.4e}",
         f"  -torque = d*w^2:    d = {f['d'].slope:.6e}",
         f"  -torque = d*w^2 + c: d = {f['d_affine'].slope:.6e}  c = {f['d_affine'].intercept:.4e}",
         f"  -torque = Kt*i:     Kt = {f['Kt'].slope:.6e}",
         f"  -torque = b_m*w:    b_m = {f['b_m'].slope:.6e}",
-        f"battery (spec 7.4, rows 1..{bat.n_rows}): E = {bat.E:.4f} V, "
+        f"battery (least squares, rows 1..{bat.n_rows} as Battery_Dynamics.m): E = {bat.E:.4f} V, "
         f"R_int = {bat.R_int:.5f} Ohm, rms {bat.rms:.4f} V",
         f"battery replay V = {block_open_circuit_voltage():.3f} - {R_B_BLOCK}*I: "
         f"rms {ident.replay_rms:.4f} V",

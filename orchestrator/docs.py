@@ -16,7 +16,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 def scenario_table() -> str:
     from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS
 
-    rows = ["| scenario | system | stop | what it runs (spec section) | thesis figures |",
+    rows = ["| scenario | system | stop | what it runs (thesis source) | thesis figures |",
             "|---|---|---|---|---|"]
     for name, s in SCENARIOS.items():
         default = " (default)" if name == DEFAULT else ""

@@ -28,7 +28,7 @@ class Scenario:
     name : str
         command-line name
     description : str
-        one line, with the spec section
+        one line, with the thesis model or section
     figures : str
         the thesis figures it reproduces
     system : str
@@ -70,7 +70,8 @@ def _basic(case: str, speeds: tuple[float, float, float, float], arm: float, fig
     return Scenario(
         name=f"basic_{case}", system="plant", stop_time=30.0, overrides=ov, plots=("plant",),
         description=f"Basic open-loop {case} model, constant rotor speeds {speeds} rad/s, "
-                    f"l = {arm} m (spec 4.1, 10.1)", figures=fig)
+                    f"l = {arm} m (thesis Basic_Simulink_Model/{case.capitalize()})",
+        figures=fig)
 
 
 def _motor_pi_events() -> list[tuple[float, str, float]]:
@@ -140,45 +141,52 @@ _CF = {"imu.cf_specific_force": True}
 
 _add(Scenario(
     name="closed_loop", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS, overrides=_CF,
-    description="Closed loop X_config with the 'Input Signals' profile (spec 4.6, 10.4): "
-                "the default",
+    description="Closed loop of the thesis's Controller_Plant X_config model with its "
+                "'Input Signals' profile: the default",
     figures="Figs 4.11-4.19"))
 _add(Scenario(
     name="circle", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
     overrides={"pilot.profile": 1, **_CF},
-    description="Closed loop X_config flying the 'Circle' profile (spec 5.4)", figures="Fig 4.30"))
+    description="Closed loop X_config flying the 'Circle' profile (the negative-altitude "
+                "circle of the discrete and vectorized models)", figures="Fig 4.30"))
 _add(Scenario(
     name="closed_loop_cf", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
     overrides={**_CF, "controller.use_cf_attitude": True, "imu.noise": True, "imu.seed": 0},
     description="Default flight with the controller's attitude from the complementary filter "
-                "(0.5 rad/s) on noisy sensors instead of the integrated gyro (thesis 3.3, spec 6)",
+                "(0.5 rad/s) on noisy sensors instead of the integrated gyro (thesis section 3.3)",
     figures="thesis section 3.3 (no figure)"))
 _add(Scenario(
     name="closed_loop_si", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
     parameter_sets=("quadcopter_si.ssv",), overrides=_CF,
-    description="Default flight with the physically consistent SI set (spec Q1 fix, 0.1 kg/s drag)",
+    description="Default flight with the physically consistent SI set (the thesis scripts give "
+                "b in kgf/(rad/s)^2 and m = weight/g; this set uses N and the real mass) and "
+                "0.1 kg/s drag",
     figures="Figs 4.11-4.19 (SI variant)"))
 _add(Scenario(
     name="discrete", system="quadcopter", stop_time=150.0, plots=_FLIGHT_PLOTS,
     overrides={"controller.mode": 1, "controller.Ki_theta": 0.1, "pilot.profile": 1, **_CF},
-    description="Digital controller: 1 ms incremental roll/pitch/yaw PIDs, Circle profile "
-                "(spec 4.9, Q12 pitch Ki = 0.1)", figures="Fig 5.5"))
+    description="Digital controller (Digital_Controller_Plant): 1 ms incremental roll/pitch/yaw "
+                "PIDs, Circle profile, pitch Ki = 0.1 as in its script", figures="Fig 5.5"))
 _add(Scenario(
     name="optimal_pid", system="ideal_loop", stop_time=5.0, plots=("altitude",),
     overrides={"pilot.profile": 7, "pilot.z_const": -1.0, "controller.Kp_z": 0.6003,
                "controller.Ki_z": 0.6642, "controller.Kd_z": 0.1963},
-    description="Optimal-PID plant (no motors, no battery) at the (Q, R) = (1, 10) optimum of "
-                "spec 10.6 (spec 4.7); `quadsim tune` finds the gains", figures="Figs 4.23-4.25"))
+    description="Optimal_PID plant (no motors, no battery) at the (Q, R) = (1, 10) optimum of "
+                "OptPID.m's cost on the 1-D altitude loop; `quadsim tune` finds the gains",
+    figures="Figs 4.23-4.25"))
 _add(Scenario(
     name="stick", system="stick", stop_time=20.0, plots=("commands",),
     overrides={"controller.mode": 2, "pilot.throttle_const": 0.25},
     description="Real-world stick controller, throttle 0.25, as wired: -1955.58 rad/s on every "
-                "rotor (spec 4.10, 10.7, Q13/Q14)", figures="RW_Simulink_Controller scope"))
+                "rotor (RW_Simulink_Controller: a positive throttle gives negative speeds, and "
+                "the yaw-stick scaling acts on the gyro rate)",
+    figures="RW_Simulink_Controller scope"))
 _add(Scenario(
     name="stick_corrected", system="stick", stop_time=20.0, plots=("commands",),
     overrides={"controller.mode": 2, "pilot.throttle_const": 0.25, "controller.rw_corrected": True},
-    description="Real-world stick controller with the Q13/Q14 corrections: +1955.58 rad/s "
-                "(spec 4.10, 10.7)", figures="RW_Simulink_Controller scope (corrected)"))
+    description="Real-world stick controller with the throttle sign and the yaw-stick scaling "
+                "corrected: +1955.58 rad/s (RW_Simulink_Controller)",
+    figures="RW_Simulink_Controller scope (corrected)"))
 _add(_basic("thrust", (2500.0, 2500.0, 2500.0, 2500.0), P.ARM, "Fig 2.31"))
 _add(_basic("roll", (2500.1, 2500.0, 2500.0, 2500.1), P.ARM_ROLL_YAW, "Fig 2.32"))
 _add(_basic("pitch", (2500.0, 2500.0, 2500.1, 2500.1), P.ARM, "Fig 2.33"))
@@ -186,47 +194,51 @@ _add(_basic("yaw", (2525.0, 2500.0, 2525.0, 2500.0), P.ARM_ROLL_YAW, "Fig 2.34")
 _add(Scenario(
     name="motor_open_loop", system="motor", stop_time=0.2, plots=("motor",),
     overrides={"motor.loop": 1, "motor.v_cmd": 1.0, "motor.Kt": P.KT_LOG_MEDIAN},
-    description="Open-loop motor, 1 V step, Kt = 0.0023657 (spec 4.2 loop 1, 10.2)",
+    description="Open-loop motor, 1 V step, Kt = 0.0023657 (Motor_Dynamics.slx loop 1)",
     figures="Fig 2.39"))
 _add(Scenario(
     name="motor_speed_loop", system="motor", stop_time=0.05, plots=("motor",),
     overrides={"motor.supply": 2, "motor.omega_cmd": 1000.0, "motor.Kt": P.KT_LOG_MEDIAN,
                "motor.current_clamp": False},
     description="Motor in unity speed feedback, 1000 rad/s step, no voltage limit: the i >= 0 "
-                "limit dominates (spec 4.2 loop 2, 10.2)", figures="Fig 2.48"))
+                "limit dominates (Motor_Dynamics.slx loop 2)", figures="Fig 2.48"))
 _add(Scenario(
     name="motor_pi_loop", system="motor", stop_time=4.0, plots=("motor",),
     overrides={"motor.supply": 1, "motor.Ki_w": 0.1, "motor.omega_cmd": 1000.0,
                "motor.Kt": P.KT_LOG_MEDIAN, "motor.current_clamp": False},
     events=_motor_pi_events,
-    description="PI speed loop with the 12 V limit, 1000 -> 500 rad/s at 2 s (spec 4.2 loop 3, "
-                "10.2)", figures="Fig 2.48 (PI)"))
+    description="PI speed loop with the 12 V limit, 1000 -> 500 rad/s at 2 s "
+                "(Motor_Dynamics.slx loop 3)", figures="Fig 2.48 (PI)"))
 _add(Scenario(
     name="battery_replay", system="motor_battery", stop_time=50.0, plots=("battery_replay",),
     overrides={"battery.running_mean": False},
     events=_battery_replay_events,
     description="Battery_Motor replay of the thrust-stand log: motor command and battery "
-                "current from the log (spec 4.3, 10.3)", figures="Fig 2.58"))
+                "current from the log (Battery_Motor.slx, Battery_Dynamics.m)",
+    figures="Fig 2.58"))
 _add(Scenario(
     name="propulsion_open_loop", system="propulsion", stop_time=400.0, plots=("propulsion",),
     overrides={**{f"motor{i}.omega_cmd": 2000.0 for i in range(1, 5)},
                "plant.z_up": True, "plant.wrap_psi": True, "battery.E_full": 11.75,
                "battery.E_exp": 11.75, "battery.R_b": 0.08},
     description="Model_with_Battery_X as saved: Z-up, 2000 rad/s on every rotor, below hover: "
-                "it never lifts off; the battery runs out at 333.5 s (spec 4.4, Q7, Q26)",
+                "it never lifts off; the battery runs out at 333.5 s (the thesis's Fig 2.60 "
+                "does not match the model as saved)",
     figures="Fig 2.60 (as saved)"))
 _add(Scenario(
     name="hover_drain", system="quadcopter", stop_time=300.0, plots=_FLIGHT_PLOTS,
     overrides={"pilot.profile": 7, "pilot.z_const": -1.0, **_CF},
     description="Closed-loop hover at 1 m until the battery's coulomb counter runs out "
-                "(267 s at 9.44 A) and the vehicle drops (thesis Fig 2.60, spec 10.3)",
+                "(267 s at 9.44 A) and the vehicle drops (thesis Fig 2.60)",
     figures="Fig 2.60"))
 _add(Scenario(
     name="sensors", system="imu", stop_time=50.0, plots=("imu",),
     overrides={"imu.z_ddot": P.G, "imu.noise": True, "imu.lag": True, "imu.rotation": 2,
                "imu.Gyro_bias": 0.6, "imu.Accel_bias": 1.0},
     post="bias_procedure",
-    description="IMU biased, then un-biased with the two-run bias procedure (spec 4.5, 10.5, Q9)",
+    description="IMU biased, then un-biased with the two-run bias procedure (Sensors models, "
+                "Model_W_MD_Sensors.m; as wired, the un-biased accelerometer Z subtracts "
+                "gravity twice)",
     figures="Figs 3.5-3.9"))
 _add(Scenario(
     name="cf_chirp", system="imu", stop_time=60.0, plots=("cf",),
@@ -237,7 +249,7 @@ _add(Scenario(
                "imu.Gyro_bias": 0.02, "imu.seed": 0},
     events=_chirp_events,
     description="Complementary filter (0.5 rad/s) on a roll chirp: accelerometer below the "
-                "cut-off, gyro above (spec 6)", figures="Fig 3.13"))
+                "cut-off, gyro above (thesis section 3.3)", figures="Fig 3.13"))
 
 # --------------------------------------------------------------------------------------------
 # wind (system quadcopter_wind) and faults; the SI set, whose 0.1 kg/s drag the wind acts

@@ -81,7 +81,7 @@ def _register(spec: SystemSpec) -> SystemSpec:
 
 _register(SystemSpec(
     name="quadcopter",
-    description="Closed loop of the thesis's Controller_Plant X_config model (spec 4.6): "
+    description="Closed loop of the thesis's Controller_Plant X_config model: "
                 "pilot -> controller -> motors -> plant -> imu -> controller, motors <-> battery",
     instances={"pilot": "Pilot", "controller": "Controller", "motor1": "Motor", "motor2": "Motor",
                "motor3": "Motor", "motor4": "Motor", "battery": "Battery", "plant": "Plant",
@@ -110,7 +110,7 @@ _register(SystemSpec(
 ))
 _register(SystemSpec(
     name="ideal_loop",
-    description="Closed loop without motors and battery (Optimal_PID model, spec 4.7): the "
+    description="Closed loop without motors and battery (the thesis's Optimal_PID model): the "
                 "controller's speed commands drive the plant's rotors directly (OC-A)",
     instances={"pilot": "Pilot", "controller": "Controller", "plant": "Plant", "imu": "Sensor"},
     connections=_PILOT_TO_CONTROLLER
@@ -121,8 +121,8 @@ _register(SystemSpec(
 ))
 _register(SystemSpec(
     name="propulsion",
-    description="Plant with four motors and the battery, open loop (spec 4.4): constant speed "
-                "commands set as the motors' omega_cmd start values",
+    description="Plant with four motors and the battery, open loop (Model_with_Battery_X): "
+                "constant speed commands set as the motors' omega_cmd start values",
     instances={"motor1": "Motor", "motor2": "Motor", "motor3": "Motor", "motor4": "Motor",
                "battery": "Battery", "plant": "Plant"},
     connections=[c for i in range(1, 5) for c in _rotor(i)],
@@ -131,22 +131,23 @@ _register(SystemSpec(
 ))
 _register(SystemSpec(
     name="plant", description="The rigid-body plant alone, rotor speeds held at their start "
-                              "values (basic models, spec 4.1)",
+                              "values (the thesis's Basic_Simulink_Model models)",
     instances={"plant": "Plant"}, connections=[], stop_time=30.0))
 _register(SystemSpec(
-    name="motor", description="One motor alone (Motor_Model, spec 4.2)",
+    name="motor", description="One motor alone (Motor_Model, Motor_Dynamics.slx)",
     instances={"motor": "Motor"}, connections=[], stop_time=0.2))
 _register(SystemSpec(
     name="motor_battery",
-    description="One motor fed by the battery (Battery_Motor replay, spec 4.3)",
+    description="One motor fed by the battery (Battery_Motor.slx replay)",
     instances={"motor": "Motor", "battery": "Battery"},
     connections=[("battery.v_batt", "motor.v_batt"), ("battery.i_avail", "motor.i_avail")],
     stop_time=50.0))
 _register(SystemSpec(
-    name="imu", description="The IMU alone, at rest (Sensors models, spec 4.5)",
+    name="imu", description="The IMU alone, at rest (the thesis's Sensors models)",
     instances={"imu": "Sensor"}, connections=[], stop_time=50.0))
 _register(SystemSpec(
-    name="stick", description="Real-world stick controller without a plant (spec 4.10)",
+    name="stick",
+    description="Real-world stick controller without a plant (RW_Simulink_Controller)",
     instances={"pilot": "Pilot", "controller": "Controller"},
     connections=_PILOT_TO_CONTROLLER, stop_time=20.0))
 
@@ -287,10 +288,12 @@ def files() -> dict[str, str]:
     values, units = parameter_values(quad)
     out["quadcopter_thesis.ssv"] = render_ssv(
         "thesis", values, units,
-        "As-wired thesis scripts (spec 2.1): reproduces the thesis figures")
+        "As-wired thesis scripts (the values of the MATLAB scripts): reproduces the thesis "
+        "figures")
     values, units = parameter_values(quad, si_changes())
     out["quadcopter_si.ssv"] = render_ssv(
-        "si", values, units, "Physically consistent SI set (spec Q1 fix): b in N/(rad/s)^2, "
+        "si", values, units, "Physically consistent SI set (the thesis scripts give b in "
+        "kgf/(rad/s)^2 and m = weight/g; this set uses N and the real mass): b in N/(rad/s)^2, "
         "m = 0.284 kg, air drag 0.1 kg/s (thesis Table 2.3)")
     return out
 
