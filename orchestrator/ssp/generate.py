@@ -288,8 +288,7 @@ def files() -> dict[str, str]:
     values, units = parameter_values(quad)
     out["quadcopter_thesis.ssv"] = render_ssv(
         "thesis", values, units,
-        "As-wired thesis scripts (the values of the MATLAB scripts): reproduces the thesis "
-        "figures")
+        "As-wired values of the thesis's MATLAB scripts: reproduces the thesis figures")
     values, units = parameter_values(quad, si_changes())
     out["quadcopter_si.ssv"] = render_ssv(
         "si", values, units, "Physically consistent SI set (the thesis scripts give b in "
