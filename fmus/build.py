@@ -106,7 +106,7 @@ def _umask() -> int:
 
 
 def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PROJECT_DIRS,
-                 name: str | None = None, package: str = "quadsim") -> Path:
+                 name: str | None = None, package: str | None = None) -> Path:
     """Build the FMU of one adapter ``script`` into ``out_dir`` (``<name>.fmu``).
 
     Parameters
@@ -119,9 +119,11 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
         folders packed into ``resources/<package>/`` (default: ``components/`` and ``fmus/``)
     name : str, optional
         FMU file stem; default: the slave class name (pythonfmu's model identifier)
-    package : str
-        name of the packed package (default ``quadsim``, for a script of your own that imports
-        ``quadsim.components``; :func:`build_one` uses a name unique to the build)
+    package : str, optional
+        name of the packed package; default a name private to the script and the sources
+        (``_quadsim_<script>_<digest>``), so that the FMU never shadows an installed
+        ``quadsim`` in its host (a script of yours that imports ``quadsim.components`` then
+        uses the host's; pass ``package="quadsim"`` for an FMU that must carry its own)
 
     Returns
     -------
@@ -131,6 +133,8 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
     from pythonfmu.builder import FmuBuilder
 
     script = Path(script).resolve()
+    if package is None:
+        package = f"{PACKAGE_PREFIX}{script.stem.lower()}_{source_digest(script.stem, project_dirs)}"
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{name}.fmu" if name else out_dir

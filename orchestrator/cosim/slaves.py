@@ -144,6 +144,19 @@ def _preimport_adapter(unzipdir: str) -> bool:
     return True
 
 
+def _forget_resources(unzipdir: str) -> None:
+    """Take a pythonfmu FMU's ``resources`` folder off ``sys.path`` again once it is loaded.
+
+    pythonfmu 0.7 prepends it when it instantiates and never removes it; left there, it shadows
+    installed packages for every later import in this process and in the processes it spawns
+    (multiprocessing hands its ``sys.path`` to a child: measured, a Dask worker imported an
+    FMU's packed copy instead of the installed project). The FMU's modules are imported by
+    then and find their own files through their packages' paths."""
+    resources = str(Path(unzipdir) / "resources")
+    while resources in sys.path:
+        sys.path.remove(resources)
+
+
 def read_description(fmu_path: str | os.PathLike, instance_name: str) -> Any:
     """The model description of a co-simulation FMU, or :class:`SlaveError` naming the
     instance and the file (missing, unreadable, or without a co-simulation interface)."""
@@ -234,10 +247,12 @@ class FmuSlave:
         try:
             fmu.instantiate(visible=visible, callbacks=callbacks, loggingOn=logging_on)
         except Exception as exc:  # fmi2Instantiate returned NULL
+            _forget_resources(unzipdir)
             raise SlaveError(instance_name, f"{self.fmu_path.name}: fmi2Instantiate refused "
                              f"the instance (its modelDescription.xml declares guid "
                              f"'{md.guid}'; an FMU whose binary was built with another GUID "
                              f"refuses it)", self.messages) from exc
+        _forget_resources(unzipdir)
         self._fmu = fmu
         self._c = fmu.component
         f = fmu._functions  # the ctypes functions fmpy loaded, with argtypes set

@@ -314,7 +314,7 @@ def test_interrupt_keeps_the_rows_so_far(tmp_path: Path) -> None:
     df = quadsim.read_results(tmp_path / "run.incomplete.mat")
     # the interrupt came in the observer before the recorder got the 0.1 s row
     assert df["time"].iloc[-1] == pytest.approx(0.099, abs=1e-12) and len(df) == 100
-    assert "interrupted (SIGINT)" in df.attrs["stopped"]
+    assert "interrupted by SIGINT" in df.attrs["stopped"]
     assert _leftovers(tmp_path) == []
 
 
