@@ -115,6 +115,7 @@ class FmuInputError(ValueError):
     the instance and the value."""
 
 
+@functools.lru_cache(maxsize=1)
 def _project_version() -> str | None:
     try:
         from importlib.metadata import PackageNotFoundError, version

@@ -36,6 +36,7 @@ Built FMUs go under the working directory (default ``fmus/native``), never into 
 from __future__ import annotations
 
 import argparse
+import functools
 import datetime
 import hashlib
 import logging
@@ -80,7 +81,18 @@ def model_description_xml(fmu: str) -> Element:
     return adapter_class(fmu)(instance_name=fmu.lower()).to_xml()
 
 
+@functools.lru_cache(maxsize=None)
+def _variables(fmu: str) -> tuple[dict, ...]:
+    return tuple(_read_variables(fmu))
+
+
 def variables(fmu: str) -> list[dict]:
+    """Every ScalarVariable of ``fmu`` in value-reference order (read once per process; the
+    dicts are copies): name, vr, type, causality, variability, start (float, NaN when none)."""
+    return [dict(v) for v in _variables(fmu)]
+
+
+def _read_variables(fmu: str) -> list[dict]:
     """Every ScalarVariable of ``fmu`` in value-reference order: name, vr, type, causality,
     variability, start (float, NaN when none)."""
     out = []
