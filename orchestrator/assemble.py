@@ -159,6 +159,21 @@ def fmu_paths(system: System, fmu_dir: str | Path | None = None) -> dict[str, Pa
     return out
 
 
+def _project_fmus(paths: Mapping[str, Path], build_dir: Path) -> list[tuple[Path, bool]]:
+    """Each FMU file once, with whether it is one of the project's in ``build_dir`` (which a
+    run builds when missing); a missing file that is not is an error naming the component."""
+    from quadsim.components.catalogue import CATALOGUE
+
+    out = []
+    for path in sorted(set(paths.values())):
+        ours = path.stem in CATALOGUE and path.resolve().parent == build_dir
+        if not path.is_file() and not ours:
+            inst = next(i for i, p in paths.items() if p == path)
+            raise SspError(f"component {inst}: FMU file {path} not found")
+        out.append((path, ours))
+    return out
+
+
 def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
     """Build the project's own FMUs that are missing from ``build_dir`` (default: ``./fmus``)
     or built from other sources, so that a first ``quadsim run`` needs no separate
@@ -167,12 +182,8 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
     from quadsim.fmus.build import build_one, stale_sources
 
     build_dir = Path(build_dir or Path.cwd() / defaults.FMU_DIR).resolve()
-    for path in sorted(set(paths.values())):
-        ours = path.stem in CATALOGUE and path.resolve().parent == build_dir
+    for path, ours in _project_fmus(paths, build_dir):
         if not path.is_file():
-            if not ours:
-                inst = next(i for i, p in paths.items() if p == path)
-                raise SspError(f"component {inst}: FMU file {path} not found")
             logger.info("building missing FMU %s", path)
             build_one(path.stem, path.parent)
         elif path.stem in CATALOGUE and _is_pythonfmu(path):
@@ -192,17 +203,12 @@ def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None)
     ``./fmus/native``) or whose C sources differ from this version's."""
     import zipfile
 
-    from quadsim.components.catalogue import CATALOGUE
     from quadsim.fmus import native
 
     build_dir = Path(build_dir or Path.cwd() / defaults.NATIVE_FMU_DIR).resolve()
     missing = []
-    for path in sorted(set(paths.values())):
-        ours = path.stem in CATALOGUE and path.resolve().parent == build_dir
+    for path, ours in _project_fmus(paths, build_dir):
         if not path.is_file():
-            if not ours:
-                inst = next(i for i, p in paths.items() if p == path)
-                raise SspError(f"component {inst}: FMU file {path} not found")
             missing.append(path.stem)
         elif ours:
             try:

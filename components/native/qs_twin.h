@@ -17,54 +17,14 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-#define QS_PI 3.141592653589793          /* math.pi */
-#define QS_TWO_PI (2.0 * QS_PI)          /* frames.TWO_PI */
+#include "qs_base.h"  /* qs_pymod, qs_wrap, QS_PI, QS_MAX_STATES, the RK4 step: one copy */
+
 #define QS_SAMPLE_TOL 1e-9               /* fraction of a sample period (base.Model) */
-#define QS_MAX_STATES 16                 /* longest continuous state of these twins */
 
-/* Python's float modulo a % b for b > 0: fmod, moved into [0, b) (CPython's float_rem). */
-static inline double qs_pymod(double a, double b) {
-    double m = fmod(a, b);
-    if (m != 0.0) {
-        if ((b < 0.0) != (m < 0.0)) m += b;
-    } else {
-        m = copysign(0.0, b);
-    }
-    return m;
-}
-
-/* frames.wrap: an angle in [-pi, pi). */
-static inline double qs_wrap(double a) {
-    double r = qs_pymod(a + QS_PI, QS_TWO_PI) - QS_PI;
-    if (r >= QS_PI) r -= QS_TWO_PI;
-    return r;
-}
-
-/* x' = f(ctx, t, x) -> dx (n values). */
-typedef void (*qs_deriv_fn)(void *ctx, double t, const double *x, double *dx);
-/* projection after a sub-step (limits, wrapping); may be NULL */
-typedef void (*qs_constrain_fn)(void *ctx, double *x);
-
-/* One classical RK4 step of n states over h from (t, x), in place; the arithmetic of
- * base._RK4_TEMPLATE: stage points x + (h/2)*k, x + h*k3, the update
- * x + h/6*(k1 + 2*k2 + 2*k3 + k4) left to right, then constrain. */
+/* One classical RK4 step (qs_base.h's qs_rk4_step, in this header's argument order). */
 static inline void qs_rk4(qs_deriv_fn f, qs_constrain_fn constrain, void *ctx, double t,
                           double *x, size_t n, double h) {
-    double a[QS_MAX_STATES], b[QS_MAX_STATES], c[QS_MAX_STATES], e[QS_MAX_STATES];
-    double y[QS_MAX_STATES];
-    const double hh = 0.5 * h;
-    const double th = t + hh;
-    const double h6 = h / 6.0;
-    size_t i;
-    f(ctx, t, x, a);
-    for (i = 0; i < n; ++i) y[i] = x[i] + hh * a[i];
-    f(ctx, th, y, b);
-    for (i = 0; i < n; ++i) y[i] = x[i] + hh * b[i];
-    f(ctx, th, y, c);
-    for (i = 0; i < n; ++i) y[i] = x[i] + h * c[i];
-    f(ctx, t + h, y, e);
-    for (i = 0; i < n; ++i) x[i] = x[i] + h6 * (a[i] + 2.0 * b[i] + 2.0 * c[i] + e[i]);
-    if (constrain) constrain(ctx, x);
+    qs_rk4_step(n, f, constrain, ctx, t, x, h);
 }
 
 /* base.Model.rk4_substeps: n sub-steps of hs, sub-step j starting at t + j*hs. */
