@@ -25,7 +25,8 @@ class ParameterError(ValueError):
 
 
 def si(default: float, unit: str, text: str, *, positive: bool = False,
-       nonnegative: bool = False, source: str = "") -> Any:
+       nonnegative: bool = False, min: float | None = None, max: float | None = None,
+       source: str = "") -> Any:
     """A real-valued field with its unit, description and constraints.
 
     Parameters
@@ -35,28 +36,42 @@ def si(default: float, unit: str, text: str, *, positive: bool = False,
     unit : str
         unit string (FMI convention, e.g. ``"kg.m2"``); ``"1"`` for dimensionless
     text : str
-        one-line description
+        one-line description, in plain words (it is the FMU variable's description)
     positive, nonnegative : bool
         constraint checked by :func:`check_params`
+    min, max : float, optional
+        the range in which the model is physically and numerically meaningful, in ``unit``
+        (inclusive); checked by :func:`check_params` and declared as the FMU variable's
+        ``min``/``max``. The default must lie inside it.
     source : str
-        where the value comes from (spec section), shown in generated docs
+        where the value comes from (a section of the project's engineering notes), for the
+        developers; not shown to users
     """
-    return dataclasses.field(default=float(default), metadata={
+    default = float(default)
+    if (min is not None and default < min) or (max is not None and default > max):
+        raise ValueError(f"default {default!r} outside [{min}, {max}] ({text})")
+    return dataclasses.field(default=default, metadata={
         "unit": unit, "description": text, "positive": positive,
-        "nonnegative": nonnegative, "source": source, "kind": "real"})
+        "nonnegative": nonnegative, "min": None if min is None else float(min),
+        "max": None if max is None else float(max), "source": source, "kind": "real"})
 
 
 def switch(default: bool, text: str, *, source: str = "") -> Any:
-    """A boolean switch (a quirk of spec section 9 or an on/off feature)."""
+    """A boolean switch (a quirk of the thesis model that can be corrected, or an on/off
+    feature)."""
     return dataclasses.field(default=bool(default), metadata={
         "unit": "", "description": text, "source": source, "kind": "bool"})
 
 
-def choice(default: int, text: str, options: dict[int, str], *, source: str = "") -> Any:
-    """An integer selector; ``options`` maps each allowed value to its meaning."""
+def choice(default: int, text: str, options: dict[int, str], *, source: str = "",
+           labels: dict[int, str] | None = None, min: int | None = None,
+           max: int | None = None) -> Any:
+    """An integer selector; ``options`` maps each allowed value to its meaning (an empty
+    ``options``: any integer in [``min``, ``max``]). ``labels`` gives each option a short
+    identifier (the FMU's Enumeration item names; default: made from the meaning)."""
     return dataclasses.field(default=int(default), metadata={
         "unit": "", "description": text, "source": source, "kind": "int",
-        "options": dict(options)})
+        "options": dict(options), "labels": dict(labels or {}), "min": min, "max": max})
 
 
 def fields_of(cls_or_obj: Any) -> list[dataclasses.Field]:
@@ -65,9 +80,11 @@ def fields_of(cls_or_obj: Any) -> list[dataclasses.Field]:
 
 
 def check_params(params: Any, owner: str = "") -> None:
-    """Raise :class:`ParameterError` for a non-finite, non-positive or unknown value.
+    """Raise :class:`ParameterError` for a non-finite, non-positive, out-of-range or unknown
+    value.
 
-    ``owner`` (an FMU or instance name) prefixes the message.
+    ``owner`` (an FMU or instance name) prefixes the message, which names the parameter, the
+    value, the unit and the allowed range.
     """
     prefix = f"{owner}: " if owner else ""
     for f in dataclasses.fields(params):
@@ -81,9 +98,25 @@ def check_params(params: Any, owner: str = "") -> None:
                 raise ParameterError(f"{prefix}parameter {f.name} = {value!r} must be > 0")
             if f.metadata.get("nonnegative") and not value >= 0:
                 raise ParameterError(f"{prefix}parameter {f.name} = {value!r} must be >= 0")
+            _check_range(prefix, f, value, f.metadata.get("unit") or "1")
         elif kind == "int":
             options = f.metadata.get("options") or {}
             if options and int(value) not in options:
                 allowed = ", ".join(f"{k} ({v})" for k, v in options.items())
                 raise ParameterError(
                     f"{prefix}parameter {f.name} = {value!r} is not one of {allowed}")
+            _check_range(prefix, f, value, "")
+
+
+def _check_range(prefix: str, f: dataclasses.Field, value: float, unit: str) -> None:
+    """:class:`ParameterError` if ``value`` lies outside the field's [min, max]."""
+    lo, hi = f.metadata.get("min"), f.metadata.get("max")
+    if (lo is None or value >= lo) and (hi is None or value <= hi):
+        return
+    u = f" {unit}" if unit and unit != "1" else ""
+    bound = (f"at least {lo!r}{u}" if hi is None else f"at most {hi!r}{u}" if lo is None
+             else f"between {lo!r} and {hi!r}{u}")
+    raise ParameterError(
+        f"{prefix}parameter {f.name} = {value!r}{u} is out of range: it must be {bound} "
+        f"({f.metadata.get('description') or f.name}); outside that range the model is not "
+        "physically meaningful and its numbers are not trustworthy")

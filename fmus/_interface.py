@@ -42,17 +42,60 @@ Call sequence (FMI 2.0 standard, section 4.2.4) and what each call does here:
   per-variable lookup, type check and getter call; the values and checks are the same, other
   variables (parameters, states) go through pythonfmu's per-variable path;
 - ``fmi2Get/SetFMUstate``: the complete ``Model.get_state()`` (integrator states, held samples,
-  random generators, sample counters), the input buffer and the parameters; serialisable
-  (pickle).
+  random generators, sample counters), the input buffer, the parameters and the call phase;
+- ``fmi2SerializeFMUstate``/``fmi2DeSerializeFMUstate``: that state in the data-only format of
+  :mod:`._state` (magic, format version, the FMU's GUID, a JSON payload of plain numbers, and a
+  SHA-256 checksum). Reading it creates plain data only (no pickle, no code); a state of another
+  FMU (GUID), a truncated, corrupt or modified one, or one whose content does not fit this model
+  is refused and changes nothing.
 
-Errors. pythonfmu 0.7's C wrapper turns *any* Python exception into ``fmi2Fatal`` and releases
-the Python instance (``handle_py_exception`` in its ``PySlaveInstance``); the exception text
-itself is lost on the way ("unknown error"). The adapter therefore first sends its message
-through the FMI logger callback with status ``fmi2Error`` (category ``logStatusError``), then
-raises :class:`FmuInputError` or ``units.ParameterError``. The importer sees the message only
-if it instantiated with ``loggingOn=True`` and did not restrict the debug-log categories. The
-call itself returns ``fmi2Fatal``, not ``fmi2Error``: with this pythonfmu binary, no Python
-code can make a ``fmi2Set*``/``fmi2DoStep`` call return ``fmi2Error``.
+The FMI 2.0 call sequence is enforced (standard, section 4.2.4, the co-simulation state
+machine). Phases: *instantiated* (after ``fmi2Instantiate``), *initialisation*
+(``fmi2EnterInitializationMode``), *stepping* (``fmi2ExitInitializationMode``), *terminated*
+(``fmi2Terminate``). Refused, with a message naming the instance, the call and what is wrong:
+
+- ``fmi2SetupExperiment``/``fmi2EnterInitializationMode`` other than once, in *instantiated*;
+  ``fmi2ExitInitializationMode`` outside *initialisation*;
+- ``fmi2DoStep`` outside *stepping* (before initialisation, after terminate); a step size that
+  is zero, negative or not finite; a communication point that is not finite;
+- ``fmi2Get*`` in *instantiated* (no values exist before initialisation mode);
+- ``fmi2Set*`` in *terminated*; on an output or local variable; on a fixed parameter in
+  *stepping*; a NaN or infinite Real input or parameter;
+- any call with a value reference the FMU does not have, or of the wrong type
+  (``fmi2SetReal`` on an Integer);
+- ``fmi2DoStep`` that leaves a state non-finite (the step that made it so is named).
+
+A refused call changes nothing; the instance stays usable (an importer may continue from a
+state restored with ``fmi2SetFMUstate``, or free it).
+
+Status codes. pythonfmu 0.7's C wrapper (``libpythonfmu-export.so``, class
+``PySlaveInstance``) calls the Python method, and turns *any* Python exception into a
+``pythonfmu::fatal_error`` (``handle_py_exception``: "Fatal py exception encountered: [call]
+PyObject_CallMethod" plus ``repr`` of the exception), which its FMI functions return as
+``fmi2Fatal``. Python code cannot raise the other C++ exceptions those functions map to
+``fmi2Error``. So, with this binary, no refused call can return ``fmi2Error``. Exactly:
+
+- ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``, ``fmi2ExitInitializationMode``,
+  ``fmi2Terminate``, ``fmi2GetReal``, ``fmi2GetInteger``, ``fmi2GetBoolean``, ``fmi2GetString``,
+  ``fmi2SetReal``, ``fmi2SetInteger``, ``fmi2SetBoolean``, ``fmi2SetString``,
+  ``fmi2GetFMUstate``, ``fmi2SetFMUstate``, ``fmi2SerializedFMUstateSize``,
+  ``fmi2SerializeFMUstate`` and ``fmi2DeSerializeFMUstate`` return ``fmi2OK`` or
+  ``fmi2Fatal``, never ``fmi2Error``;
+- ``fmi2DoStep`` returns ``fmi2OK``, ``fmi2Discard`` (the Python method returned False) or
+  ``fmi2Fatal``; the adapter never returns False (a refused step is not a partial step), so it
+  returns ``fmi2OK`` or ``fmi2Fatal``;
+- ``fmi2Reset``, ``fmi2FreeInstance``, ``fmi2SetDebugLogging`` and ``fmi2FreeFMUstate`` never
+  reach the adapter's checks (the C wrapper handles them); ``fmi2GetDirectionalDerivative``,
+  ``fmi2SetRealInputDerivatives``, ``fmi2GetRealOutputDerivatives``, ``fmi2CancelStep``,
+  ``fmi2GetStatus`` and the ``fmi2Get*Status`` other than ``fmi2LastSuccessfulTime`` return
+  ``fmi2Error`` from the C wrapper itself.
+
+Every refused call therefore does two things: it sends its message through the FMI logger
+callback with status ``fmi2Error`` (category ``logStatusError``; seen if the importer
+instantiated with ``loggingOn=True``), and it raises an exception whose ``repr`` is that same
+message, so the wrapper's ``fmi2Fatal`` log line ends with the plain message, not Python
+internals. In-process (:class:`quadsim.orchestrator.slaves.LocalSlave`) the exception itself is
+the error. The native twins return ``fmi2Error`` for the same calls.
 
 XML. pythonfmu 0.7 writes neither units nor ``<UnitDefinitions>`` nor ``<InitialUnknowns>``;
 :meth:`ComponentSlave.to_xml` adds them (FMI 2.0 sections 2.2.2, 2.2.8): ``unit`` on every
@@ -72,26 +115,32 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import logging
 import math
 import operator
-import pickle
+import re
 import sys
+import uuid
+import weakref
+from pathlib import Path
 from typing import Any, Callable, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.fmi2slave import Fmi2Slave
-from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable
+from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 
 from ..components.base import Model
 from ..components.units import ParameterError, check_params, fields_of
 
-from ._units import base_unit
+from ._state import Omitted, StateFormatError, decode_state, encode_state
+from ._units import base_unit, display_units
 
-__all__ = ["ComponentSlave", "FmuInputError", "GAIN_PREFIXES", "STATE_PREFIX",
-           "DISCRETE_PREFIX", "DEFAULT_STEP_SIZE", "FMI_ENTRY_POINTS"]
+__all__ = ["ComponentSlave", "FmuInputError", "FmuCallError", "GAIN_PREFIXES", "STATE_PREFIX",
+           "DISCRETE_PREFIX", "DEFAULT_STEP_SIZE", "DEFAULT_STOP_TIME", "FMI_ENTRY_POINTS",
+           "INSTANTIATED", "INITIALIZATION", "STEPPING", "TERMINATED", "plain_text"]
 
 logger = logging.getLogger(__name__)
 
@@ -103,6 +152,14 @@ STATE_PREFIX = "state."
 DISCRETE_PREFIX = "discrete."
 DIMENSIONLESS = "1"
 DEFAULT_STEP_SIZE = 1e-3  # s, the thesis logging and digital-controller period (DESIGN.md 4)
+DEFAULT_STOP_TIME = 150.0  # s, the thesis's closed-loop flight (its reference profiles end there)
+GUID_NAMESPACE = uuid.UUID("5d1c2f0e-8a4b-5c3e-9f61-0b7a2e4d9c13")
+"""Namespace of the FMUs' name-based GUIDs (:meth:`ComponentSlave.fmu_guid`)."""
+PACKED_PACKAGE = re.compile(r"_quadsim_[a-z0-9]+_([0-9a-f]{12})")
+# call phases of the FMI 2.0 co-simulation state machine (module docstring)
+INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED = range(4)
+PHASE_TEXT = ("before fmi2EnterInitializationMode", "in initialisation mode",
+              "after initialisation", "after fmi2Terminate")
 MAX_VR_PLANS = 64  # memoised value-reference lists per instance (get and set, each)
 AUTHOR = "quadsim contributors; models after N. Ferry, RIT MSc thesis (2017)"
 LICENSE = "BSD-3-Clause"
@@ -111,6 +168,46 @@ LICENSE = "BSD-3-Clause"
 class FmuInputError(ValueError):
     """An input value the model cannot use (NaN or infinite); the message names the variable,
     the instance and the value."""
+
+    def __repr__(self) -> str:  # pythonfmu's C wrapper logs repr(exception): the plain message
+        return str(self)
+
+
+class FmuCallError(FmuInputError):
+    """A call the FMI 2.0 state machine does not allow here (wrong phase, bad step size,
+    unknown value reference, wrong type, a variable that cannot be set); the message names the
+    instance, the call and what is wrong."""
+
+
+def plain_text(text: str | None) -> str | None:
+    """``text`` without references to sections of a document users do not have: ``(Q8)``,
+    ``(spec 3.7)``, ``, Q13`` and the like are removed, the rest kept."""
+    if not text:
+        return text
+    ref = r"(?:spec\s+)?(?:Q\d+|\d+(?:\.\d+)*(?:\([a-z]\))?)"
+    out = re.sub(rf"\s*\((?:{ref}(?:\s*(?:,|;|and|to)\s*{ref})*)\)", "", text)
+    out = re.sub(rf"[,;]\s*{ref}(?=[),;]|$)", "", out)
+    return re.sub(r"\s{2,}", " ", out).strip()
+
+
+@functools.lru_cache(maxsize=None)
+def _code_digest() -> str:
+    """12 hex digits naming the code of this copy of the adapter: the digest in the packed
+    package's name inside a built FMU (``_quadsim_motor_<digest>``, see fmus/build.py), else a
+    SHA-256 over this copy's ``components/`` and ``fmus/`` sources."""
+    top = __name__.split(".")[0]
+    m = PACKED_PACKAGE.fullmatch(top)
+    if m:
+        return m.group(1)
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256((_project_version() or "").encode())
+    for d in ("components", "fmus"):
+        for f in sorted((root / d).rglob("*.py")):
+            if "__pycache__" in f.parts:
+                continue
+            h.update(f.relative_to(root).as_posix().encode() + b"\0")
+            h.update(f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def _project_version() -> str | None:
@@ -156,6 +253,48 @@ def _hold_module_dict(module_name: str) -> None:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
 
 
+ROTOR_SPEED = re.compile(r"omega(_cmd)?(_\d)?$|w$")
+"""Names of the rotor-speed variables (shown in rpm): ``omega``, ``omega_1``..``omega_4``,
+``omega_cmd``, ``omega_cmd_1``.., and the motor's speed state ``w``."""
+
+
+def _item_name(text: str, value: int) -> str:
+    """An Enumeration item name from an option's description: its words before any
+    parenthesis, lower case, joined by underscores (``"speed loop"`` -> ``speed_loop``)."""
+    words = re.findall(r"[A-Za-z0-9]+", text.split("(")[0])
+    return "_".join(w.lower() for w in words) or f"value_{value}"
+
+
+def _conforms(live: Any, saved: Any, depth: int = 0) -> str:
+    """Why ``saved`` (a value read back from a serialized state) cannot stand for ``live`` (the
+    model's value of the same attribute now), or "" if it can: the same container types and
+    lengths, numbers for numbers, generators of the same kind. ``None`` and parameter sets
+    (caches keyed by the parameters) may stand for each other; omitted caches stand for any."""
+    if isinstance(saved, Omitted) or live is saved:
+        return ""
+    if depth > 8:
+        return ""
+    if live is None or saved is None or dataclasses.is_dataclass(live):
+        ok = saved is None or live is None or type(saved) is type(live)
+        return "" if ok else f"{type(saved).__name__} where the model has {type(live).__name__}"
+    if type(live) is not type(saved):
+        return f"{type(saved).__name__} where the model has {type(live).__name__}"
+    if isinstance(live, (list, tuple)):
+        if len(live) != len(saved):
+            return f"{len(saved)} entries where the model has {len(live)}"
+        for a, b in zip(live, saved):
+            problem = _conforms(a, b, depth + 1)
+            if problem:
+                return problem
+    elif isinstance(live, dict):
+        if set(live) != set(saved):
+            return "its keys differ from the model's"
+    elif type(live).__name__ == "Generator":
+        if type(live.bit_generator) is not type(saved.bit_generator):
+            return "a random generator of another kind"
+    return ""
+
+
 class ComponentSlave(Fmi2Slave):
     """A :class:`quadsim.components.base.Model` subclass exposed as an FMI 2.0 co-simulation slave.
 
@@ -173,27 +312,50 @@ class ComponentSlave(Fmi2Slave):
     model_class: ClassVar[type[Model]]
     author = AUTHOR
     license = LICENSE
-    default_experiment = DefaultExperiment(start_time=0.0, step_size=DEFAULT_STEP_SIZE)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=DEFAULT_STOP_TIME,
+                                           step_size=DEFAULT_STEP_SIZE)
+    fmu_description: ClassVar[str | None] = None
+    """The model description's ``description`` (default: the model docstring's summary)."""
+    variable_bounds: ClassVar[dict[str, tuple[float | None, float | None]]] = {}
+    """Inputs, outputs and states -> (min, max) declared in the model description (None: no
+    bound); parameters take theirs from the ``Params`` field metadata. The model class may add
+    to them with its own ``bounds`` attribute."""
+    variable_descriptions: ClassVar[dict[str, str]] = {}
+    """Variable name -> description replacing the model's (for text that needs a rewording)."""
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         _hold_module_dict(cls.__module__)
+        cls._wrapped_instances = weakref.WeakSet()  # this class's instances under the C wrapper
+
+    @classmethod
+    def fmu_guid(cls) -> str:
+        """The FMU's GUID: a name-based UUID (RFC 4122 version 5) of the model identifier and
+        the digest of the code it runs, so the model description and the running code agree on
+        it (a serialized state records it) and every change of the code changes it."""
+        return str(uuid.uuid5(GUID_NAMESPACE, f"{cls.__name__}/{_code_digest()}"))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._wrapped = "logger" in kwargs  # created by pythonfmu's C wrapper (not in-process)
+        if self._wrapped:
+            type(self)._wrapped_instances.add(self)
         mc = self.model_class
+        self.guid = self.fmu_guid()
         if getattr(type(self), "description", None) is None:
             module = sys.modules.get(mc.__module__)
-            self.description = _first_line(mc.__doc__) or _first_line(
-                getattr(module, "__doc__", None))
+            self.description = plain_text(
+                self.fmu_description or _first_line(mc.__doc__)
+                or _first_line(getattr(module, "__doc__", None)))
         self.version = _project_version()
         self.model: Model = mc(name=self.instance_name)
         self._pending: dict[str, Any] = {}
         self._u: list[float] = [float(port.start) for port in mc.inputs]
         self._y: tuple | None = None
         self._start_time = 0.0
-        self._initialized = False
+        self._phase = INSTANTIATED
+        self._describing = False  # to_xml reads start values before initialisation
+        self._experiment_set = False
         self._units: dict[str, str] = {}
         self._names: dict[str, str] = {}
         self._input_names = tuple(port.name for port in mc.inputs)
@@ -224,13 +386,9 @@ class ComponentSlave(Fmi2Slave):
             kind = f.metadata.get("kind", "real")
             tunable = f.name.startswith(GAIN_PREFIXES)
             variability = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
-            text = f.metadata.get("description") or f.name
-            source = f.metadata.get("source")
-            if source:
-                text = f"{text} (spec {source})" if source[0].isdigit() else f"{text} ({source})"
-            options = f.metadata.get("options")
-            if options:
-                text += "; " + ", ".join(f"{k} = {v}" for k, v in options.items())
+            # the description in plain words (the sources are sections of the project's
+            # engineering notes, which users do not have: they are not appended)
+            text = self._description(f.name, f.metadata.get("description") or f.name)
             common = dict(causality=Fmi2Causality.parameter, variability=variability,
                           description=text, getter=self._param_getter(f.name),
                           setter=self._param_setter(f.name, kind, tunable))
@@ -244,13 +402,15 @@ class ComponentSlave(Fmi2Slave):
     def _register_ports(self) -> None:
         for j, port in enumerate(self.model_class.inputs):
             self._add(Real(port.name, causality=Fmi2Causality.input,
-                           variability=Fmi2Variability.continuous, description=port.description,
+                           variability=Fmi2Variability.continuous,
+                           description=self._description(port.name, port.description),
                            getter=self._input_getter(j), setter=self._input_setter(j)),
                       port.unit)
         for j, port in enumerate(self.model_class.outputs):
             self._add(Real(port.name, causality=Fmi2Causality.output,
                            variability=Fmi2Variability.continuous,
-                           initial=Fmi2Initial.calculated, description=port.description,
+                           initial=Fmi2Initial.calculated,
+                           description=self._description(port.name, port.description),
                            getter=self._output_getter(j)),
                       port.unit)
 
@@ -268,11 +428,17 @@ class ComponentSlave(Fmi2Slave):
                  "d", Fmi2Variability.discrete, "discrete")):
             units += (DIMENSIONLESS,) * (len(names) - len(units))
             for j, name in enumerate(names):
-                self._add(Real(self._local_name(prefix, name), causality=Fmi2Causality.local,
+                local = self._local_name(prefix, name)
+                self._add(Real(local, causality=Fmi2Causality.local,
                                variability=variability, initial=Fmi2Initial.calculated,
-                               description=f"{kind} state {name}",
+                               description=self._description(local, f"{kind} state {name}"),
                                getter=self._state_getter(attr, j)),
                           units[j])
+
+    def _description(self, name: str, text: str) -> str:
+        """The description of variable ``name``: the adapter's rewording if it has one, else
+        ``text`` without references to documents users do not have."""
+        return self.variable_descriptions.get(name) or plain_text(text) or name
 
     # ---- getters / setters (closures over one index or name) -----------------------------
     def _param_getter(self, name: str) -> Callable[[], Any]:
@@ -285,10 +451,13 @@ class ComponentSlave(Fmi2Slave):
 
         def set_(value: Any) -> None:
             value = convert(value)
-            if self._initialized:
+            if kind == "real" and not math.isfinite(value):
+                self._fail(FmuInputError(f"{self.instance_name}: parameter {name} = {value!r} "
+                                         "is not a finite number"))
+            if self._phase >= STEPPING:
                 # only tunable parameters may change after initialisation (FMI 2.0, 2.2.7)
                 if not tunable:
-                    self._fail(FmuInputError(
+                    self._fail(FmuCallError(
                         f"{self.instance_name}: parameter {name} is fixed and cannot be set "
                         f"to {value!r} after initialisation"))
                 p = dataclasses.replace(self.model.p, **{name: value})
@@ -372,14 +541,16 @@ class ComponentSlave(Fmi2Slave):
 
     def get_real(self, vrs: list[int]) -> list[float]:
         """``fmi2GetReal``: outputs from the cached output tuple by precomputed index; any
-        other variable through pythonfmu's per-variable getters (same values)."""
+        other variable through the per-variable getters (same values)."""
         try:
+            if self._phase == INSTANTIATED and not self._describing:
+                self._refuse_get("fmi2GetReal")
             try:
                 pick = self._pickers[tuple(vrs)]
             except KeyError:
                 pick = self._output_picker(vrs)
             if pick is None:
-                return super().get_real(vrs)
+                return [float(v.getter()) for v in self._lookup("fmi2GetReal", vrs, Real)]
             y = self._y
             if y is None:
                 y = self._y = self._compute_outputs()
@@ -391,31 +562,123 @@ class ComponentSlave(Fmi2Slave):
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         """``fmi2SetReal``: inputs into the input buffer by precomputed index (the checks of
         the per-variable setter: finite values; outputs recomputed only if a value
-        changed); any other variable through pythonfmu's per-variable setters."""
+        changed); any other variable through the per-variable setters. A refused call
+        changes nothing."""
         try:
+            if self._phase == TERMINATED:
+                self._refuse_set("fmi2SetReal")
             try:
                 idx = self._set_plans[tuple(vrs)]
             except KeyError:
                 idx = self._plan(self._set_plans, vrs, self._input_vr)
             if idx is None:
-                super().set_real(vrs, values)
+                self._set_each("fmi2SetReal", vrs, values, Real)
                 return
             u = self._u
-            changed = False
+            undo: list[tuple[int, float]] = []
             for j, value in zip(idx, values):
                 value = float(value)
                 if value != u[j]:  # NaN always differs, so it is always checked
                     if not math.isfinite(value):
+                        for k, old in undo:  # a refused call changes nothing
+                            u[k] = old
                         self._fail(FmuInputError(
                             f"{self.instance_name}: input {self._input_names[j]} = {value!r} "
                             "is not a finite number"))
+                    undo.append((j, u[j]))
                     u[j] = value
-                    changed = True
-            if changed:
+            if undo:
                 self._y = None
         except BaseException as exc:  # the entry-point guard (_entry_point), inline
             self._before_fatal("set_real", exc)
             raise
+
+    # ---- the other value calls (parameters, states; pythonfmu's per-variable path) ---------
+    _KIND_NAMES = {Real: "Real", Integer: "Integer", Boolean: "Boolean", String: "String"}
+
+    def _lookup(self, call: str, vrs: Any, kind: type) -> list[ScalarVariable]:
+        """The variables of ``vrs``; :class:`FmuCallError` for a value reference the FMU does
+        not have or a variable of another type than ``kind``."""
+        out = []
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if var is None:
+                self._fail(FmuCallError(
+                    f"{self.instance_name}: {call}: no variable has value reference {vr!r} "
+                    f"(this FMU's value references are 0 to {len(self.vars) - 1})"))
+            if not isinstance(var, kind):
+                have = next((n for t, n in self._KIND_NAMES.items() if isinstance(var, t)), "?")
+                self._fail(FmuCallError(
+                    f"{self.instance_name}: {call}: variable {var.name} (value reference {vr}) "
+                    f"is {'an' if have[0] in 'AEIOU' else 'a'} {have}, not "
+                    f"{'an' if self._KIND_NAMES[kind][0] in 'AEIOU' else 'a'} "
+                    f"{self._KIND_NAMES[kind]}"))
+            out.append(var)
+        return out
+
+    def _refuse_get(self, call: str) -> None:
+        self._fail(FmuCallError(
+            f"{self.instance_name}: {call} called {PHASE_TEXT[self._phase]}: values exist from "
+            "initialisation mode on (call fmi2EnterInitializationMode first)"))
+
+    def _refuse_set(self, call: str) -> None:
+        self._fail(FmuCallError(f"{self.instance_name}: {call} called after fmi2Terminate: no "
+                                "variable can be set any more"))
+
+    def _set_each(self, call: str, vrs: Any, values: Any, kind: type) -> None:
+        """Set ``vrs`` one by one after checking them all (a refused call changes nothing,
+        except a parameter check that only the setter can make)."""
+        if self._phase == TERMINATED:
+            self._refuse_set(call)
+        variables = self._lookup(call, vrs, kind)
+        for var in variables:
+            causality = var.causality
+            if causality in (Fmi2Causality.output, Fmi2Causality.local) or var.setter is None:
+                what = "an output" if causality == Fmi2Causality.output else "a state"
+                settable = ", ".join(v.name for v in self.vars.values()
+                                     if v.causality in (Fmi2Causality.parameter,
+                                                        Fmi2Causality.input)
+                                     and isinstance(v, kind))
+                self._fail(FmuCallError(
+                    f"{self.instance_name}: {call}: {var.name} is {what} and cannot be set; "
+                    f"the {self._KIND_NAMES[kind]} variables that can be set are: "
+                    f"{settable or 'none'}"))
+            if (self._phase >= STEPPING and causality == Fmi2Causality.parameter
+                    and var.variability != Fmi2Variability.tunable):
+                self._fail(FmuCallError(
+                    f"{self.instance_name}: parameter {var.name} is fixed and cannot be set "
+                    "after initialisation (only the tunable gains can)"))
+        if kind is Real:
+            for var, value in zip(variables, values):
+                if not math.isfinite(float(value)):
+                    what = "input" if var.causality == Fmi2Causality.input else "parameter"
+                    self._fail(FmuInputError(f"{self.instance_name}: {what} {var.name} = "
+                                             f"{float(value)!r} is not a finite number"))
+        for var, value in zip(variables, values):
+            var.setter(value)
+
+    def _get_each(self, call: str, vrs: Any, kind: type, convert: Callable) -> list:
+        if self._phase == INSTANTIATED and not self._describing:
+            self._refuse_get(call)
+        return [convert(v.getter()) for v in self._lookup(call, vrs, kind)]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._get_each("fmi2GetInteger", vrs, Integer, int)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._get_each("fmi2GetBoolean", vrs, Boolean, bool)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        return self._get_each("fmi2GetString", vrs, String, str)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set_each("fmi2SetInteger", vrs, values, Integer)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._set_each("fmi2SetBoolean", vrs, values, Boolean)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._set_each("fmi2SetString", vrs, values, String)
 
     # ---- model calls -------------------------------------------------------------------
     def _compute_outputs(self) -> tuple:
@@ -472,13 +735,36 @@ class ComponentSlave(Fmi2Slave):
         return self._y
 
     # ---- FMI calls ---------------------------------------------------------------------
+    def _require(self, call: str, *phases: int) -> None:
+        """:class:`FmuCallError` unless the instance is in one of ``phases``."""
+        if self._phase not in phases:
+            hint = {INSTANTIATED: "", TERMINATED: " (the instance has terminated: free it or "
+                                                  "reset it)"}.get(self._phase, "")
+            if self._phase < STEPPING and STEPPING in phases:
+                hint = (" (call fmi2EnterInitializationMode and fmi2ExitInitializationMode "
+                        "first)")
+            self._fail(FmuCallError(f"{self.instance_name}: {call} called "
+                                    f"{PHASE_TEXT[self._phase]}: not allowed{hint}"))
+
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
+        self._require("fmi2SetupExperiment", INSTANTIATED)
+        if self._experiment_set:
+            self._fail(FmuCallError(f"{self.instance_name}: fmi2SetupExperiment called twice"))
+        if not math.isfinite(float(start_time)):
+            self._fail(FmuCallError(f"{self.instance_name}: fmi2SetupExperiment: the start "
+                                    f"time {start_time!r} is not a finite number"))
         self._start_time = float(start_time)
+        self._experiment_set = True
         self.model.reset(self._start_time)
         self._y = None
 
+    def enter_initialization_mode(self) -> None:
+        self._require("fmi2EnterInitializationMode", INSTANTIATED)
+        self._phase = INITIALIZATION
+
     def exit_initialization_mode(self) -> None:
+        self._require("fmi2ExitInitializationMode", INITIALIZATION)
         p = dataclasses.replace(self.model.p, **self._pending)
         self._check(p)
         try:
@@ -488,10 +774,18 @@ class ComponentSlave(Fmi2Slave):
         self.model.reset(self._start_time)
         self._pending.clear()
         self._y = None
-        self._initialized = True
+        self._phase = STEPPING
+
+    def terminate(self) -> None:
+        self._require("fmi2Terminate", STEPPING)
+        self._phase = TERMINATED
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
+            if self._phase != STEPPING:
+                self._require("fmi2DoStep", STEPPING)
+            if not (step_size > 0.0 and step_size < math.inf) or current_time - current_time:
+                self._refuse_step(current_time, step_size)
             m = self.model
             m.set_inputs(self._u)
             try:
@@ -502,70 +796,255 @@ class ComponentSlave(Fmi2Slave):
                 exc.fmu_reported = True  # type: ignore[attr-defined]
                 raise
             self._y = None
+            total = sum(m.x) + sum(m.d)  # NaN or infinite if any state is
+            if total - total != 0.0:
+                self._non_finite_state(current_time, step_size)
             return True
         except BaseException as exc:  # the entry-point guard (_entry_point), inline
             self._before_fatal("do_step", exc)
             raise
 
+    def _refuse_step(self, t: float, h: float) -> None:
+        if not math.isfinite(t):
+            what = f"the communication point t = {t!r} is not a finite number"
+        else:
+            what = (f"the step size h = {h!r} s is not positive" if not h > 0.0
+                    else f"the step size h = {h!r} s is not finite")
+        self._fail(FmuCallError(f"{self.instance_name}: fmi2DoStep(t={t!r}, h={h!r}) refused: "
+                                f"{what}; the communication step must be a positive, finite "
+                                "number of seconds"))
+
+    def _non_finite_state(self, t: float, h: float) -> None:
+        """Name the first state the step from ``t`` made NaN or infinite, and raise."""
+        m = self.model
+        names = [*((n, v) for n, v in zip(self.model_class.state_names, m.x)),
+                 *((n, v) for n, v in zip(self.model_class.discrete_names, m.d))]
+        bad = [f"{n} = {v!r}" for n, v in names if not math.isfinite(v)]
+        self._fail(FmuCallError(
+            f"{self.instance_name}: the step from t = {t!r} s to {t + h!r} s made the state "
+            f"non-finite ({', '.join(bad[:4])}{', ...' if len(bad) > 4 else ''}): the "
+            "parameters or inputs are outside the range where the model means something"))
+
     # ---- FMU state ---------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
         return {"model": self.model.get_state(), "params": self.model.p,
                 "pending": dict(self._pending), "u": list(self._u),
-                "start_time": self._start_time, "initialized": self._initialized}
+                "start_time": self._start_time, "phase": self._phase,
+                "experiment_set": self._experiment_set}
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        self.model.set_state(state["model"])
-        self.model.p = state["params"]
+    def _set_fmu_state(self, state: Any) -> None:
+        """Restore a state of :meth:`_get_fmu_state` (or one read back by
+        :meth:`_fmu_state_from_bytes`), after checking it fits this model: nothing is changed
+        if it does not."""
+        self._check_state(state)
+        model_state = {k: v for k, v in state["model"].items() if not isinstance(v, Omitted)}
+        p = state["params"]
+        if p is not self.model.p:  # a state of other parameters: the model's caches go
+            self.model = self.model_class(p, name=self.instance_name)
+        self.model.set_state(model_state)
+        self.model.p = p
         self._pending = dict(state["pending"])
         self._u = list(state["u"])
         self._start_time = state["start_time"]
-        self._initialized = state["initialized"]
+        self._phase = state["phase"]
+        self._experiment_set = state["experiment_set"]
         self._y = None
 
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    STATE_KEYS = ("model", "params", "pending", "u", "start_time", "phase", "experiment_set")
 
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        return pickle.loads(state)
+    def _check_state(self, state: Any) -> None:
+        """:class:`quadsim.fmus._state.StateFormatError` unless ``state`` has this model's shape:
+        the keys of :meth:`_get_fmu_state`, this model's attributes with values of the types
+        and lengths they have now, valid parameters, finite inputs."""
+        name = self.instance_name
+
+        def bad(what: str) -> None:
+            self._fail(StateFormatError(f"{name}: the FMU state does not fit this "
+                                        f"{self.model_class.__name__} model: {what}"))
+
+        if not isinstance(state, dict) or set(state) != set(self.STATE_KEYS):
+            bad("not a state of this adapter (its entries differ)")
+        if not isinstance(state["params"], self.model_class.Params):
+            bad("no parameter set of this model")
+        try:
+            check_params(state["params"], name)
+            self.model.validate_params(state["params"])
+        except ParameterError as exc:
+            bad(str(exc))
+        if state["phase"] not in (INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED) \
+                or type(state["phase"]) is not int:
+            bad(f"an unknown call phase {state['phase']!r}")
+        if type(state["experiment_set"]) is not bool:
+            bad("a malformed experiment flag")
+        if type(state["start_time"]) is not float or not math.isfinite(state["start_time"]):
+            bad("a start time that is not a finite number")
+        u = state["u"]
+        if (not isinstance(u, list) or len(u) != len(self._u)
+                or not all(type(v) is float and math.isfinite(v) for v in u)):
+            bad(f"the inputs are not {len(self._u)} finite numbers")
+        pending = state["pending"]
+        fields = {f.name for f in fields_of(self.model_class.Params)}
+        if not isinstance(pending, dict) or not set(pending) <= fields:
+            bad("pending values of unknown parameters")
+        live = self.model.get_state()
+        saved = state["model"]
+        if not isinstance(saved, dict) or set(saved) != set(live):
+            bad("its model attributes differ from this model's")
+        for key, value in saved.items():
+            problem = _conforms(live[key], value)
+            if problem:
+                bad(f"attribute {key}: {problem}")
+
+    @classmethod
+    def _fmu_state_to_bytes(cls, state: dict[str, Any]) -> bytes:
+        """``fmi2SerializeFMUstate``: the data-only format of :mod:`._state`."""
+        return encode_state(state, cls.fmu_guid(), cls.model_class.Params)
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, data: bytes) -> dict[str, Any]:
+        """``fmi2DeSerializeFMUstate``: the state in ``data``, or
+        :class:`quadsim.fmus._state.StateFormatError` (reported through the FMI logger of the
+        instance this call came through) for a state of another FMU, a truncated, corrupt or
+        modified one, or one this format cannot hold. Nothing but plain data is created."""
+        try:
+            return decode_state(data, cls.fmu_guid(), cls.model_class.Params)
+        except Exception as exc:
+            message = f"fmi2DeSerializeFMUstate refused the state: {exc}"
+            # pythonfmu calls this on the class: report through (and balance the references
+            # of) the instance(s) this class was created for (one per fmi2Instantiate)
+            owners = list(cls.__dict__.get("_wrapped_instances", ()))
+            error = StateFormatError(message if not owners else
+                                     f"{owners[0].instance_name}: {message}")
+            for inst in owners:
+                inst._report(str(error))
+            if owners:
+                import ctypes
+
+                ctypes.pythonapi.Py_IncRef(ctypes.py_object(cls))
+                for inst in owners:
+                    for obj in (inst, inst.log_queue):
+                        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+            else:
+                logger.error("%s", error)
+            raise error from None
 
     # ---- model description -------------------------------------------------------------
     def to_xml(self, model_options: dict[str, Any] | None = None) -> Element:
         """The model description, completed to pass ``fmpy.validation.validate_fmu``."""
         options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
                    **(model_options or {})}
-        root = super().to_xml(options)
-        self._add_units(root)
+        self._describing = True  # pythonfmu reads the start values through get_*
+        try:
+            root = super().to_xml(options)
+        finally:
+            self._describing = False
+        self._complete_variables(root)
         self._add_model_structure(root)
         return root
 
-    def _add_units(self, root: Element) -> None:
-        """``unit`` (and an exactly round-tripping ``start``) on every Real, and the
-        ``<UnitDefinitions>`` of the units used."""
+    def _bounds(self) -> dict[str, tuple[float | None, float | None]]:
+        """Variable name -> (min, max): parameters from their field metadata, the other
+        variables from :attr:`variable_bounds` and the model's optional ``bounds``."""
+        out = {**self.variable_bounds, **getattr(self.model_class, "bounds", {})}
+        for f in fields_of(self.model_class.Params):
+            lo, hi = f.metadata.get("min"), f.metadata.get("max")
+            if lo is None and f.metadata.get("nonnegative"):
+                lo = 0.0
+            if lo is not None or hi is not None:
+                out[f.name] = (lo, hi)
+        return out
+
+    @staticmethod
+    def display_unit(name: str, unit: str) -> str | None:
+        """The display unit of variable ``name`` in ``unit``: rotor speeds (``omega*``, the
+        motor's state ``w``) in rpm, other angular rates in deg/s, angles in deg, charges in
+        mA.h; None for the other units."""
+        choices = dict(display_units(unit))
+        if not choices:
+            return None
+        if unit == "rad/s":
+            return "rpm" if ROTOR_SPEED.match(name) else "deg/s"
+        return next(iter(choices))
+
+    def _enumerations(self) -> dict[str, tuple[str, str, list[tuple[str, int, str]]]]:
+        """Integer parameter -> (type name, description, items (name, value, description)) for
+        every ``choice`` field with named options."""
+        out = {}
+        model = self.model_class.__name__
+        for f in fields_of(self.model_class.Params):
+            options = f.metadata.get("options")
+            if f.metadata.get("kind") != "int" or not options:
+                continue
+            labels = f.metadata.get("labels") or {}
+            items = [(labels.get(k) or _item_name(v, k), int(k), plain_text(v) or str(v))
+                     for k, v in sorted(options.items())]
+            text = self._description(f.name, f.metadata.get("description") or f.name)
+            out[f.name] = (f"{model}.{f.name}", text, items)
+        return out
+
+    def _complete_variables(self, root: Element) -> None:
+        """``unit``, ``displayUnit``, ``min``/``max`` (and an exactly round-tripping
+        ``start``) on every Real; Enumeration types for the choice parameters; and the
+        ``<UnitDefinitions>`` (with display units) and ``<TypeDefinitions>`` they use."""
         variables = root.find("ModelVariables")
         by_name = {v.name: v for v in self.vars.values()}
+        bounds = self._bounds()
+        enums = self._enumerations()
         for sv in variables.findall("ScalarVariable"):
+            name = sv.get("name")
             real = sv.find("Real")
             if real is not None:
-                real.set("unit", self._units[sv.get("name")])
+                unit = self._units[name]
+                real.set("unit", unit)
+                shown = self.display_unit(name, unit)
+                if shown is not None:
+                    real.set("displayUnit", shown)
                 if real.get("start") is not None:
                     # pythonfmu writes 16 significant digits; repr round-trips exactly
-                    real.set("start", repr(float(by_name[sv.get("name")].start)))
-        used = sorted(set(self._units.values()))
-        if not used:
-            return
-        defs = Element("UnitDefinitions")
-        for name in used:
-            unit = SubElement(defs, "Unit", {"name": name})
-            bu = base_unit(name)
-            if bu is not None:
-                SubElement(unit, "BaseUnit", bu.attributes())
-            else:
-                logger.warning("unit %r has no base-unit decomposition", name)
+                    real.set("start", repr(float(by_name[name].start)))
+            integer = sv.find("Integer")
+            if integer is not None and name in enums:
+                # an Enumeration is set and read with fmi2SetInteger/fmi2GetInteger
+                sv.remove(integer)
+                attrib = {"declaredType": enums[name][0]}
+                if integer.get("start") is not None:
+                    attrib["start"] = integer.get("start")
+                SubElement(sv, "Enumeration", attrib)
+            typed = real if real is not None else (
+                integer if integer is not None and name not in enums else None)
+            lo, hi = bounds.get(name, (None, None))
+            if typed is not None:
+                fmt = repr if real is not None else (lambda v: str(int(v)))
+                if lo is not None:
+                    typed.set("min", fmt(float(lo) if real is not None else lo))
+                if hi is not None:
+                    typed.set("max", fmt(float(hi) if real is not None else hi))
         # schema order: ModelExchange?, CoSimulation?, UnitDefinitions?, TypeDefinitions?, ...
         position = list(root).index(root.find("CoSimulation")) + 1
-        root.insert(position, defs)
+        used = sorted(set(self._units.values()))
+        if used:
+            defs = Element("UnitDefinitions")
+            for name in used:
+                unit = SubElement(defs, "Unit", {"name": name})
+                bu = base_unit(name)
+                if bu is not None:
+                    SubElement(unit, "BaseUnit", bu.attributes())
+                else:
+                    logger.warning("unit %r has no base-unit decomposition", name)
+                for shown, factor in display_units(name):
+                    SubElement(unit, "DisplayUnit", {"name": shown, "factor": repr(factor)})
+            root.insert(position, defs)
+            position += 1
+        if enums:
+            types = Element("TypeDefinitions")
+            for type_name, text, items in enums.values():
+                simple = SubElement(types, "SimpleType", {"name": type_name,
+                                                          "description": text})
+                enum = SubElement(simple, "Enumeration")
+                for item, value, about in items:
+                    SubElement(enum, "Item", {"name": item, "value": str(value),
+                                              "description": about})
+            root.insert(position, types)
 
     def _add_model_structure(self, root: Element) -> None:
         structure = root.find("ModelStructure")

@@ -20,7 +20,8 @@ import math
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["BASE_NAMES", "SYMBOLS", "BaseUnit", "base_unit", "UnitSyntaxError"]
+__all__ = ["BASE_NAMES", "SYMBOLS", "BaseUnit", "base_unit", "UnitSyntaxError",
+           "DISPLAY_UNITS", "display_units"]
 
 BASE_NAMES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 """The FMI 2.0 BaseUnit exponent attributes, in the standard's order."""
@@ -179,3 +180,22 @@ def base_unit(unit: str) -> BaseUnit | None:
     if parser.peek() is not None:
         raise UnitSyntaxError(f"unit {unit!r}: trailing {parser.toks[parser.i:]!r}")
     return value
+
+
+RAD_TO_DEG = 180.0 / math.pi       # deg per rad
+RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)  # rpm per rad/s (one revolution is 2*pi rad, a minute 60 s)
+
+DISPLAY_UNITS: dict[str, tuple[tuple[str, float], ...]] = {
+    "rad": (("deg", RAD_TO_DEG),),
+    "rad/s": (("rpm", RAD_S_TO_RPM), ("deg/s", RAD_TO_DEG)),
+    "rad/s2": (("deg/s2", RAD_TO_DEG),),
+    "A.h": (("mA.h", 1e3),),
+}
+"""Unit -> its ``<DisplayUnit>`` entries (name, factor), FMI 2.0 section 2.2.2: a tool shows
+``factor * value`` (offset 0) in the display unit. Angles in degrees, rotor speeds in
+revolutions per minute, charges in mA.h (the battery's data-sheet unit)."""
+
+
+def display_units(unit: str) -> tuple[tuple[str, float], ...]:
+    """The display units (name, factor) of ``unit`` (empty when it has none)."""
+    return DISPLAY_UNITS.get(unit, ())

@@ -13,7 +13,61 @@ from functools import lru_cache
 from ..components.catalogue import CATALOGUE, model_class
 from ._interface import ComponentSlave
 
-__all__ = ["adapter_class"]
+__all__ = ["adapter_class", "DESCRIPTIONS", "VARIABLE_BOUNDS", "VARIABLE_DESCRIPTIONS"]
+
+DESCRIPTIONS: dict[str, str] = {
+    "Plant": "Quadcopter rigid body in a north-east-down frame: rotor speeds to thrust and "
+             "torques (x configuration), translational and rotational dynamics, after "
+             "N. Ferry's RIT thesis (2017), chapter 2",
+    "Motor": "Brushless rotor motor modelled as a DC motor (winding current and rotor speed) "
+             "in a unity speed loop, fed by the battery, after N. Ferry's RIT thesis (2017), "
+             "section 2.4",
+    "Battery": "Three-cell lithium-polymer battery: coulomb counter summed every 1 ms, "
+               "Shepherd/Tremblay terminal voltage and the current it allows, after "
+               "N. Ferry's RIT thesis (2017), section 2.5",
+    "Sensor": "Inertial measurement unit: accelerometer and gyro channels in the body frame "
+              "with optional bias, noise and lag, and a complementary filter for roll and "
+              "pitch, after N. Ferry's RIT thesis (2017), chapter 3",
+    "Controller": "Flight controller: altitude, roll, pitch and yaw-rate PID loops and the "
+                  "inverse mixer to four rotor-speed commands (continuous, 1 ms discrete, or "
+                  "stick mode), after N. Ferry's RIT thesis (2017), chapter 4",
+    "Pilot": "Reference generator: the altitude, attitude and yaw-rate demand profiles of the "
+             "thesis flights, constant or step demands, or constant stick positions",
+}
+"""FMU name -> the model description's ``description``: what the FMU is, in plain words."""
+
+VARIABLE_BOUNDS: dict[str, dict[str, tuple[float | None, float | None]]] = {
+    # the motor's current and speed integrators are limited at 0 (they cannot run backwards:
+    # the drive cannot brake) and the reported current is clamped at 0
+    "Motor": {"omega": (0.0, None), "current": (0.0, None), "i": (0.0, None),
+              "w": (0.0, None)},
+    # stick positions: throttle from idle (0) to full (1), the other sticks centred at 0
+    "Pilot": {"throttle": (0.0, 1.0), "stick_roll": (-1.0, 1.0), "stick_pitch": (-1.0, 1.0),
+              "stick_yaw": (-1.0, 1.0)},
+    "Controller": {"throttle": (0.0, 1.0), "stick_roll": (-1.0, 1.0),
+                   "stick_pitch": (-1.0, 1.0), "stick_yaw": (-1.0, 1.0)},
+}
+"""FMU name -> input, output or state -> (min, max) its model description declares, where the
+physics bounds the variable whatever the parameters (parameters take their bounds from the
+``Params`` field metadata, :func:`quadsim.components.units.si`)."""
+
+VARIABLE_DESCRIPTIONS: dict[str, dict[str, str]] = {
+    "Plant": {
+        "U1": "total thrust b*(w1^2 + w2^2 + w3^2 + w4^2), in kgf as the thesis scripts "
+              "compute it (b was identified from thrust in grams-force)",
+        "U2": "roll input of the mixer (the roll torque is l*U2)",
+        "U3": "pitch input of the mixer (the pitch torque is l*U3)",
+    },
+    "Sensor": {
+        "z_ddot_ned": "vertical acceleration passed to the altitude loop: the plant's NED "
+                      "z_ddot as the thesis model wires it, or the accel_z channel",
+    },
+    "Controller": {
+        "thrust_cmd": "saturated altitude thrust term min(u_z, 0), at most 0 (the quantity "
+                      "the optimal-PID cost integrates)",
+    },
+}
+"""FMU name -> variable -> description replacing the model's short text."""
 
 
 @lru_cache(maxsize=None)
@@ -22,8 +76,11 @@ def adapter_class(fmu: str) -> type[ComponentSlave]:
     model = model_class(fmu)
     doc = (f"FMU adapter: {model.__module__}.{model.__name__} as ``{fmu}.fmu``. Every variable, "
            "unit and check comes from the model and ``ComponentSlave``.")
-    cls = type(fmu, (ComponentSlave,), {"model_class": model, "__doc__": doc,
-                                        "__module__": __name__})
+    cls = type(fmu, (ComponentSlave,), {
+        "model_class": model, "__doc__": doc, "__module__": __name__,
+        "fmu_description": DESCRIPTIONS.get(fmu),
+        "variable_bounds": VARIABLE_BOUNDS.get(fmu, {}),
+        "variable_descriptions": VARIABLE_DESCRIPTIONS.get(fmu, {})})
     cls.__qualname__ = fmu
     return cls
 
