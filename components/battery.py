@@ -67,28 +67,37 @@ IIT, ISTAR = 0, 1             # continuous state indices: it (A.h), i* (A)
 class BatteryParams:
     """Battery parameters (spec 2.1, 3.6 table; the Battery_Motor / X_config set)."""
 
-    Amps: float = si(P.CAPACITY_AH, "A.h", "counter capacity (C/1000)", positive=True,
-                     source="2.1, 3.6(a)")
-    PD: float = si(P.PEAK_C, "1/h", "peak (burst) discharge rating; limit PD*Amps",
-                   nonnegative=True, source="2.1, 3.6(a)")
-    E_full: float = si(11.7, "V", "fully charged voltage", positive=True, source="3.6(b)")
-    E_nom: float = si(11.1, "V", "nominal voltage", positive=True, source="3.6(b)")
+    Amps: float = si(P.CAPACITY_AH, "A.h", "capacity the coulomb counter counts down from "
+                     "(700 mAh)", positive=True, min=1e-4, max=1e3, source="2.1, 3.6(a)")
+    PD: float = si(P.PEAK_C, "1/h", "peak (burst) discharge rating in C; the current allowed "
+                   "is PD*Amps", nonnegative=True, max=1e4, source="2.1, 3.6(a)")
+    E_full: float = si(11.7, "V", "fully charged voltage", positive=True, min=0.1, max=1e3,
+                       source="3.6(b)")
+    E_nom: float = si(11.1, "V", "nominal voltage", positive=True, min=0.1, max=1e3,
+                      source="3.6(b)")
     E_exp: float = si(11.7, "V", "voltage at the end of the exponential zone", positive=True,
-                      source="3.6(b)")
+                      min=0.1, max=1e3, source="3.6(b)")
     Q_exp: float = si(0.5, "A.h", "charge at the end of the exponential zone", positive=True,
+                      min=1e-4, max=1e3, source="3.6(b)")
+    Q: float = si(0.7, "A.h", "maximum capacity", positive=True, min=1e-4, max=1e3,
+                  source="3.6(b)")
+    Q_nom: float = si(0.7, "A.h", "capacity at nominal voltage", positive=True, min=1e-4,
+                      max=1e3, source="3.6(b)")
+    R_b: float = si(0.11, "Ohm", "internal resistance (fitted to the thrust-stand log)",
+                    positive=True, min=1e-6, max=100.0, source="3.6(b), 7.4")
+    i_nom: float = si(0.7, "A", "nominal discharge current", nonnegative=True, max=1e4,
                       source="3.6(b)")
-    Q: float = si(0.7, "A.h", "maximum capacity", positive=True, source="3.6(b)")
-    Q_nom: float = si(0.7, "A.h", "capacity at nominal voltage", positive=True, source="3.6(b)")
-    R_b: float = si(0.11, "Ohm", "internal resistance", positive=True, source="3.6(b), 7.4")
-    i_nom: float = si(0.7, "A", "nominal discharge current", nonnegative=True, source="3.6(b)")
-    soc0: float = si(1.0, "1", "initial state of charge (fraction)", nonnegative=True,
-                     source="3.6(b)")
-    counter_period: float = si(P.COUNTER_PERIOD, "s", "coulomb counter and mean sample period",
-                               positive=True, source="3.6(a)")
-    running_mean: bool = switch(True, "the voltage sees the running mean of the samples "
-                                "(X_config); off: the instantaneous current", source="3.6(b)")
+    soc0: float = si(1.0, "1", "initial state of charge (fraction, 1 = full)", nonnegative=True,
+                     min=0.0, max=1.0, source="3.6(b)")
+    counter_period: float = si(P.COUNTER_PERIOD, "s", "period of the coulomb counter and of "
+                               "the current samples the voltage averages (1 ms: 1000 Hz, "
+                               "thesis section 2.5.2)", positive=True, min=1e-6, max=1.0,
+                               source="3.6(a)")
+    running_mean: bool = switch(True, "the voltage sees the running mean of the current "
+                                "samples (the closed-loop model); off: the instantaneous "
+                                "current", source="3.6(b)")
     response_time: float = si(1.0, "s", "time constant of the filtered current i*",
-                              positive=True, source="3.6(b)")
+                              positive=True, min=1e-6, max=1e6, source="3.6(b)")
 
 
 def shepherd_parameters(p: BatteryParams) -> tuple[float, float, float, float]:

@@ -79,8 +79,9 @@ __all__ = ["ControllerParams", "Controller", "pid_increment", "MODES", "CONTINUO
            "STICK"]
 
 CONTINUOUS, DISCRETE, STICK = 0, 1, 2
-MODES = {CONTINUOUS: "continuous PI-D (3.7)", DISCRETE: "discrete 1 ms attitude loops (4.9)",
-         STICK: "stick inputs (4.10)"}
+MODES = {CONTINUOUS: "continuous PI-D loops on the reference profiles",
+         DISCRETE: "attitude loops as 1 ms discrete PIDs (the digital controller)",
+         STICK: "stick inputs: throttle, roll, pitch and yaw sticks (the real-world controller)"}
 
 # stick mapping (spec 4.10)
 THROTTLE_FULL_THRUST = 0.7        # kgf, total thrust at full throttle
@@ -142,7 +143,7 @@ def pid_increment(u_prev: float, s_k: float, s_km1: float, s_km2: float, e_k: fl
 
 
 def _gain(default: float, text: str) -> Any:
-    return si(default, "1", text, nonnegative=True, source="3.7, Tables 4.2, 4.3")
+    return si(default, "1", text, nonnegative=True, max=1e6, source="3.7, Tables 4.2, 4.3")
 
 
 @dataclass(frozen=True)
@@ -151,28 +152,34 @@ class ControllerParams:
 
     Kp_z: float = _gain(5.8, "altitude proportional gain")
     Ki_z: float = _gain(0.5, "altitude integral gain")
-    Kd_z: float = _gain(2.0, "altitude derivative gain (on vz_s)")
+    Kd_z: float = _gain(2.0, "altitude derivative gain (on the estimated vertical velocity)")
     Kp_phi: float = _gain(2.0, "roll proportional gain")
     Ki_phi: float = _gain(2.0, "roll integral gain")
     Kd_phi: float = _gain(0.1, "roll derivative gain (on the measured rate)")
     Kp_theta: float = _gain(2.0, "pitch proportional gain")
-    Ki_theta: float = _gain(2.0, "pitch integral gain (0.1 in the discrete model, Q12)")
+    Ki_theta: float = _gain(2.0, "pitch integral gain (0.1 in the thesis's discrete model)")
     Kd_theta: float = _gain(0.1, "pitch derivative gain (on the measured rate)")
     Kp_psi: float = _gain(0.1, "yaw-rate proportional gain")
     Ki_psi: float = _gain(0.1, "yaw-rate integral gain")
     Kd_psi: float = _gain(0.0, "yaw-rate derivative gain (on the error)")
-    b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient (as wired, Q1)",
-                  positive=True, source="1.2, 2.1")
-    d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag (yaw torque) coefficient", positive=True,
+    b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient of the inverse mixer; in kgf "
+                  "as the thesis scripts identified it (the SI parameter set gives it in N)",
+                  positive=True, min=1e-12, max=1e-3, source="1.2, 2.1")
+    d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag coefficient of the inverse mixer: rotor yaw "
+                  "torque per squared speed", positive=True, min=1e-15, max=1e-3,
                   source="2.1")
-    l: float = si(P.ARM, "m", "rotor axis to centre distance", positive=True, source="2.1")
-    mode: int = choice(CONTINUOUS, "controller structure", MODES, source="3.7, 4.9, 4.10")
-    Ts: float = si(TS_DISCRETE, "s", "sample period of the discrete parts", positive=True,
-                   source="4.9")
+    l: float = si(P.ARM, "m", "distance from the rotor axis to the centre of the vehicle",
+                  positive=True, min=1e-3, max=10.0, source="2.1")
+    mode: int = choice(CONTINUOUS, "controller structure", MODES, source="3.7, 4.9, 4.10",
+                       labels={CONTINUOUS: "continuous", DISCRETE: "discrete",
+                               STICK: "stick"})
+    Ts: float = si(TS_DISCRETE, "s", "sample period of the discrete controller",
+                   positive=True, min=1e-6, max=1.0, source="4.9")
     use_cf_attitude: bool = switch(False, "attitude from phi_meas/theta_meas (complementary "
                                    "filter) instead of the integrated gyro rates", source="6")
-    rw_corrected: bool = switch(False, "stick mode: positive throttle thrust and the yaw scaling "
-                                "on the stick (Q13, Q14 fixes)", source="4.10, Q13, Q14")
+    rw_corrected: bool = switch(False, "correction of the stick mode: positive thrust for a "
+                                "positive throttle and the yaw scaling applied to the stick; "
+                                "off: as the thesis model", source="4.10, Q13, Q14")
 
 
 def _port(name: str, unit: str, text: str) -> Port:

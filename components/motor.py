@@ -62,7 +62,6 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-import scipy.linalg
 
 from . import parameters as P
 from .base import Model, Port
@@ -91,30 +90,48 @@ LYAPUNOV_TOL = 1e-12  # relative: A'P + PA may exceed 0 by this much of ||P A|| 
 class MotorParams:
     """Motor parameters (spec 2.1, Table 2.9; loop and supply variants of spec 3.5, 4.2)."""
 
-    Jr: float = si(P.JR, "kg.m2", "rotor (motor + propeller) inertia", positive=True,
-                   source="2.1")
-    b_m: float = si(P.B_M, "N.m.s/rad", "viscous damping", positive=True, source="2.1")
-    R: float = si(P.R_MOTOR, "Ohm", "winding resistance", positive=True, source="2.1")
-    L: float = si(P.L_MOTOR, "H", "winding inductance", positive=True, source="2.1")
-    Kemf: float = si(P.KEMF, "V.s/rad", "back-EMF constant", positive=True, source="2.1")
-    Kt: float = si(P.KT, "N.m/A", "torque constant", positive=True, source="2.1, Q19")
-    loop: int = choice(LOOP_SPEED, "voltage source", {LOOP_SPEED: "speed loop",
-                                                      LOOP_OPEN: "open loop (v_cmd)"},
-                       source="3.5.1, 3.5.3")
-    Kp_w: float = si(1.0, "V.s/rad", "speed-loop proportional gain (unity feedback)",
-                     nonnegative=True, source="3.5.1")
-    Ki_w: float = si(0.0, "V/rad", "speed-loop integral gain (0.1 in Motor_Model loop 3)",
-                     nonnegative=True, source="4.2")
+    Jr: float = si(P.JR, "kg.m2", "rotor inertia, motor and propeller", positive=True,
+                   min=1e-10, max=1e-2, source="2.1")
+    b_m: float = si(P.B_M, "N.m.s/rad", "viscous damping of the rotor", positive=True,
+                    min=1e-10, max=1.0, source="2.1")
+    R: float = si(P.R_MOTOR, "Ohm", "winding resistance", positive=True, min=1e-4, max=100.0,
+                  source="2.1")
+    L: float = si(P.L_MOTOR, "H", "winding inductance", positive=True, min=1e-8, max=10.0,
+                  source="2.1")
+    Kemf: float = si(P.KEMF, "V.s/rad", "back-EMF constant", positive=True, min=1e-6, max=10.0,
+                     source="2.1")
+    Kt: float = si(P.KT, "N.m/A", "torque constant (the thesis scripts set it equal to Kemf; "
+                   "the thrust-stand log gives 0.0023657)", positive=True, min=1e-6, max=10.0,
+                   source="2.1, Q19")
+    loop: int = choice(LOOP_SPEED, "what sets the motor voltage: the speed loop, or the "
+                       "v_cmd input (open loop)",
+                       {LOOP_SPEED: "speed loop: the speed error drives the voltage",
+                        LOOP_OPEN: "open loop: the voltage is the v_cmd input"},
+                       source="3.5.1, 3.5.3",
+                       labels={LOOP_SPEED: "speed_loop", LOOP_OPEN: "open_loop"})
+    Kp_w: float = si(1.0, "V.s/rad", "speed-loop proportional gain (1: the speed error in rad/s "
+                     "is applied as volts, as in the thesis)", nonnegative=True, max=1e3,
+                     source="3.5.1")
+    Ki_w: float = si(0.0, "V/rad", "speed-loop integral gain (0.1 in the thesis's open-loop "
+                     "motor study)", nonnegative=True, max=1e6, source="4.2")
     supply: int = choice(SUPPLY_BATTERY, "voltage limit",
-                         {SUPPLY_BATTERY: "battery [0, v_batt]", SUPPLY_FIXED: "fixed [0, v_max]",
-                          SUPPLY_UNLIMITED: "unlimited"}, source="3.5.1, 3.5.2, 4.2")
-    v_max: float = si(P.V_MOTOR_MAX, "V", "fixed supply voltage (supply = 1)", positive=True,
-                      source="3.5.2")
-    current_clamp: bool = switch(True, "clamp the current to [0, i_avail] (M-B); off: >= 0 only",
+                         {SUPPLY_BATTERY: "battery: the voltage is kept in [0, v_batt]",
+                          SUPPLY_FIXED: "fixed supply: the voltage is kept in [0, v_max]",
+                          SUPPLY_UNLIMITED: "unlimited: the voltage is not limited"},
+                         source="3.5.1, 3.5.2, 4.2",
+                         labels={SUPPLY_BATTERY: "battery", SUPPLY_FIXED: "fixed",
+                                 SUPPLY_UNLIMITED: "unlimited"})
+    v_max: float = si(P.V_MOTOR_MAX, "V", "fixed supply voltage (used when supply = fixed)",
+                      positive=True, max=1e4, source="3.5.2")
+    current_clamp: bool = switch(True, "clamp the reported current to [0, i_avail] (the "
+                                 "battery-fed motor); off: only to >= 0",
                                  source="3.5.1, 3.5.2")
-    h_int: float = si(H_INT_DEFAULT, "s", "internal RK4 step", positive=True, source="3.5.4")
+    h_int: float = si(H_INT_DEFAULT, "s", "internal integration step (the speed loop rings at "
+                      "about 920 Hz, so it must stay well below 1 ms)", positive=True, min=1e-8,
+                      max=1e-3, source="3.5.4")
     exact_linear: bool = switch(True, "exact (matrix-exponential) steps where the motor is "
-                                "linear; off: RK4 sub-steps only", source="3.5.4")
+                                "linear; off: fourth-order Runge-Kutta sub-steps only",
+                                source="3.5.4")
 
 
 def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
@@ -177,13 +194,60 @@ def lti_matrices(p: MotorParams, regime: int) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
+PADE_ORDER = 6  # degree of the diagonal Pade approximant of expm
+PADE_THETA = 0.5  # 1-norm up to which the [6/6] approximant is exact to double precision
+_PADE = tuple(math.factorial(2 * PADE_ORDER - k) * math.factorial(PADE_ORDER)
+              / (math.factorial(2 * PADE_ORDER) * math.factorial(k)
+                 * math.factorial(PADE_ORDER - k)) for k in range(PADE_ORDER + 1))
+
+
+def expm(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring with the [6/6] Pade approximant (numpy
+    only; Moler and Van Loan's "Nineteen dubious ways", method 3).
+
+    ``M`` is scaled by ``2**-s`` (exact) until its 1-norm is at most :data:`PADE_THETA`, where
+    the truncation error of the approximant, about ``||M||**13 / 1.5e17`` relative, is below the
+    double-precision rounding; the result is squared ``s`` times. Over the motor's parameter
+    ranges it agrees with ``scipy.linalg.expm`` to the relative difference
+    tests/components/test_motor_expm.py measures.
+    """
+    M = np.asarray(M, dtype=float)
+    norm = float(np.max(np.sum(np.abs(M), axis=0))) if M.size else 0.0
+    s = 0
+    if norm > PADE_THETA:
+        s = int(math.ceil(math.log2(norm / PADE_THETA)))
+    A = M * 2.0 ** -s
+    n = A.shape[0]
+    eye = np.eye(n)
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    c = _PADE
+    U = A @ (c[1] * eye + c[3] * A2 + c[5] * A4)
+    V = c[0] * eye + c[2] * A2 + c[4] * A4 + c[6] * A6
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def solve_lyapunov(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """``X`` with ``A X + X A' = Q`` (the continuous Lyapunov equation, as
+    ``scipy.linalg.solve_continuous_lyapunov(A, Q)``), by the Kronecker form
+    ``(A (x) I + I (x) A) vec(X) = vec(Q)`` (row-major vec; n <= 3 here, a 9x9 system)."""
+    n = A.shape[0]
+    eye = np.eye(n)
+    K = np.kron(A, eye) + np.kron(eye, A)
+    return np.linalg.solve(K, np.asarray(Q, dtype=float).ravel()).reshape(n, n)
+
+
 def _discretise(A: np.ndarray, B: np.ndarray, h: float) -> tuple[tuple, tuple]:
     """``Phi = expm(A h)`` and ``Gamma = int_0^h expm(A s) ds B`` as row-major float tuples."""
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
     M[:n, n:] = B
-    E = scipy.linalg.expm(M * h)
+    E = expm(M * h)
     return (tuple(float(v) for v in E[:n, :n].ravel()),
             tuple(float(v) for v in E[:n, n:].ravel()))
 
@@ -211,7 +275,7 @@ def _ellipsoid(p: MotorParams, regime: int) -> tuple | None:
         P = np.diag([Ad[1, 0], -Ad[0, 1]])
     else:
         scale = np.diag(1.0 / np.maximum(np.abs(np.diag(Ad)), 1.0))
-        P = scipy.linalg.solve_continuous_lyapunov(Ad.T, -scale)
+        P = solve_lyapunov(Ad.T, -scale)
         P = 0.5 * (P + P.T)
     lyap = Ad.T @ P + P @ Ad
     if (np.min(np.linalg.eigvalsh(P)) <= 0.0
@@ -398,6 +462,51 @@ def _linear_of(p: MotorParams) -> _Linear:
     return lin
 
 
+def _fast_eigenvalues(p: MotorParams) -> list[complex]:
+    """Eigenvalues of the motor's linear regimes (speed loop closed, voltage held), the
+    current clamped one included (its only dynamics is the rotor's -b_m/Jr)."""
+    out: list[complex] = [complex(-p.b_m / p.Jr)]
+    for regime in (REGIME_INTERIOR, REGIME_FIXED_V):
+        A, _ = lti_matrices(p, regime)
+        with np.errstate(all="ignore"):
+            if np.all(np.isfinite(A)):
+                out.extend(complex(v) for v in np.linalg.eigvals(A))
+            else:
+                out.append(complex(-math.inf))
+    return out
+
+
+def _rk4_stable(lambdas: Sequence[complex], h: float) -> bool:
+    """``|1 + z + z^2/2 + z^3/6 + z^4/24| <= 1`` for ``z = h*lambda``, every stable lambda
+    (a physically unstable eigenvalue, Re >= 0, is not the integrator's problem)."""
+    for lam in lambdas:
+        if not (lam.real < 0.0):
+            if math.isinf(lam.real) or math.isnan(lam.real):
+                return False
+            continue
+        z = h * lam
+        if abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) > 1.0 + 1e-12:
+            return False
+    return True
+
+
+def _largest_stable_step(lambdas: Sequence[complex]) -> float:
+    """The largest h (to 1 %) for which :func:`_rk4_stable` holds (bisection in log h)."""
+    finite = [lam for lam in lambdas if math.isfinite(lam.real) and math.isfinite(lam.imag)]
+    if len(finite) < len(lambdas) or not finite:
+        return 0.0
+    lo, hi = 1e-300, 1.0
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        if _rk4_stable(finite, mid):
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1.01:
+            break
+    return lo
+
+
 class Motor(Model):
     """DC motor with speed loop (spec 3.5; instances ``motor1`` .. ``motor4``).
 
@@ -426,10 +535,29 @@ class Motor(Model):
     max_substep = H_INT_DEFAULT
 
     def validate_params(self, p: Any) -> None:
-        """Check the internal step against the speed-loop ring (spec 3.5.4)."""
+        """Check the internal step against the motor's fastest dynamics (spec 3.5.4).
+
+        The RK4 sub-steps of ``h_int`` (used wherever a clamp switches, and everywhere with
+        ``exact_linear`` off) are stable only if ``|R(h_int*lambda)| <= 1`` for every
+        eigenvalue lambda of the linear regimes, R the RK4 stability polynomial. The
+        electrical time constant L/R and the speed-loop ring (Kp_w*Kt/(L*Jr)) set the fastest
+        eigenvalues: ``L = 1e-300`` makes them about -1e299/s, and the sub-steps would blow up
+        to inf/NaN. Refused with the largest stable step named.
+        """
         if p.h_int > 1e-3:
             raise ParameterError(f"{self.name}: parameter h_int = {p.h_int!r} must be <= 1e-3 s "
-                                 "(spec 3.5.4 recommends <= 1e-4 s)")
+                                 "(the speed loop rings at about 920 Hz; <= 1e-4 s is advised)")
+        lambdas = _fast_eigenvalues(p)
+        if _rk4_stable(lambdas, p.h_int):
+            return
+        fastest = max(lambdas, key=abs)
+        h_max = _largest_stable_step(lambdas)
+        raise ParameterError(
+            f"{self.name}: parameters L = {p.L!r} H, R = {p.R!r} Ohm, Jr = {p.Jr!r} kg.m2, "
+            f"Kp_w = {p.Kp_w!r} give dynamics faster than the internal step h_int = "
+            f"{p.h_int!r} s can follow (electrical time constant L/R = {p.L / p.R:.3g} s, "
+            f"fastest eigenvalue {fastest:.3g}/s): the integration would be unstable; use "
+            f"h_int <= {h_max:.3g} s or physically meaningful parameters")
 
     def substep_for(self, p: Any) -> float:
         """The internal RK4 step is the parameter ``h_int``."""

@@ -34,6 +34,7 @@ The pilot has no state and no inputs: its outputs depend on time only.
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -176,19 +177,41 @@ def _table_values(tables: tuple, t: float) -> tuple[float, float, float, float]:
 class PilotParams:
     """Pilot parameters: profile choice, constant/step references, stick constants."""
 
-    profile: int = choice(0, "reference profile (spec 5)", PROFILE_NAMES, source="5")
-    z_const: float = si(-1.0, "m", "altitude demand of the constant/step profiles (NED)",
-                        source="4.7")
-    phi_const: float = si(0.0, "rad", "roll demand of the constant/step profiles")
-    theta_const: float = si(0.0, "rad", "pitch demand of the constant/step profiles")
-    psi_dot_const: float = si(0.0, "rad/s", "yaw-rate demand of the constant/step profiles")
-    t_step: float = si(0.0, "s", "time of the step profile's jump (right-continuous)",
-                       nonnegative=True)
-    throttle_const: float = si(0.0, "1", "throttle stick, 0..1 (the RW scenario uses 0.25)",
+    profile: int = choice(0, "reference profile: the thesis flights' demand profiles, or "
+                          "constant or step demands",
+                          {0: "the demands of the thesis's closed-loop flight (its signal "
+                              "builder 'Input Signals', 150 s)",
+                           1: "a circle at negative (NED: upward) altitude, as in the "
+                              "thesis's digital and vectorized models",
+                           2: "the same circle at positive altitude (the closed-loop model's "
+                              "unconnected 'Circle')",
+                           3: "the closed-loop model's unconnected 'Input Signals1' demands",
+                           4: "the vectorized model's 'Back and Forth' demands",
+                           5: "the vectorized model's 'Input Signals3' demands",
+                           6: "the vectorized model's 'Square' demands (positive altitude)",
+                           CONSTANT: "constant demands z_const, phi_const, theta_const and "
+                                     "psi_dot_const",
+                           STEP: "a step from 0 to the constant demands at t_step"},
+                          source="5", labels=PROFILE_NAMES)
+    z_const: float = si(-1.0, "m", "altitude demand of the constant and step profiles (NED: "
+                        "negative is up)", min=-1e4, max=1e4, source="4.7")
+    phi_const: float = si(0.0, "rad", "roll demand of the constant and step profiles",
+                          min=-math.pi, max=math.pi)
+    theta_const: float = si(0.0, "rad", "pitch demand of the constant and step profiles",
+                            min=-math.pi, max=math.pi)
+    psi_dot_const: float = si(0.0, "rad/s", "yaw-rate demand of the constant and step "
+                              "profiles", min=-100.0, max=100.0)
+    t_step: float = si(0.0, "s", "time of the step profile's jump (the new value holds from "
+                       "then on)", nonnegative=True)
+    throttle_const: float = si(0.0, "1", "throttle stick, 0 (idle) to 1 (full); 0.25 in the "
+                               "thesis's real-world controller run", min=0.0, max=1.0,
                                source="4.10")
-    stick_roll_const: float = si(0.0, "1", "roll stick, -1..1", source="4.10")
-    stick_pitch_const: float = si(0.0, "1", "pitch stick, -1..1", source="4.10")
-    stick_yaw_const: float = si(0.0, "1", "yaw stick, -1..1", source="4.10")
+    stick_roll_const: float = si(0.0, "1", "roll stick, -1 to 1", min=-1.0, max=1.0,
+                                 source="4.10")
+    stick_pitch_const: float = si(0.0, "1", "pitch stick, -1 to 1", min=-1.0, max=1.0,
+                                  source="4.10")
+    stick_yaw_const: float = si(0.0, "1", "yaw stick, -1 to 1", min=-1.0, max=1.0,
+                                source="4.10")
 
 
 def reference(profile: int | str, t: float, params: PilotParams | None = None

@@ -58,7 +58,7 @@ from typing import Sequence
 from . import parameters as P
 from .base import Model, Port
 from .frames import wrap
-from .mixer import CONFIG_X, CONFIGURATIONS, flip_roll_pitch, mix
+from .mixer import CONFIG_PLUS, CONFIG_X, CONFIGURATIONS, flip_roll_pitch, mix
 from .units import choice, si, switch
 
 __all__ = ["PlantParams", "Plant", "STATE_NAMES"]
@@ -78,39 +78,56 @@ ACCEL_INSTANT = 1       # accelerations published as the right-hand side at t+h
 class PlantParams:
     """Plant parameters (spec 2.1; switches of spec 9)."""
 
-    Ixx: float = si(P.IXX, "kg.m2", "moment of inertia about X", positive=True, source="2.1")
-    Iyy: float = si(P.IYY, "kg.m2", "moment of inertia about Y", positive=True, source="2.1")
-    Izz: float = si(P.IZZ, "kg.m2", "moment of inertia about Z", positive=True, source="2.1")
-    Jr: float = si(P.JR, "kg.m2", "rotor inertia (gyroscopic term)", nonnegative=True,
-                   source="2.1")
-    b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient (as wired, Q1)",
-                  positive=True, source="1.2, 2.1")
-    d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag (yaw torque) coefficient", nonnegative=True,
-                  source="2.1")
-    l: float = si(P.ARM, "m", "rotor axis to centre distance", positive=True,
-                  source="2.1, Q22")
-    g: float = si(P.G, "m/s2", "gravity", positive=True, source="1.2, Q28")
-    m: float = si(P.M_AS_WIRED, "kg", "mass as used, weight/g as wired (Q1)", positive=True,
+    Ixx: float = si(P.IXX, "kg.m2", "moment of inertia about the body X (roll) axis",
+                    positive=True, min=1e-6, max=1e3, source="2.1")
+    Iyy: float = si(P.IYY, "kg.m2", "moment of inertia about the body Y (pitch) axis",
+                    positive=True, min=1e-6, max=1e3, source="2.1")
+    Izz: float = si(P.IZZ, "kg.m2", "moment of inertia about the body Z (yaw) axis",
+                    positive=True, min=1e-6, max=1e3, source="2.1")
+    Jr: float = si(P.JR, "kg.m2", "rotor inertia, motor and propeller (gyroscopic term)",
+                   nonnegative=True, max=1.0, source="2.1")
+    b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient: rotor thrust per squared "
+                  "speed; the thesis scripts identified it from thrust in grams-force, so it is "
+                  "in kgf (the SI parameter set gives it in N)", positive=True, min=1e-12,
+                  max=1e-3, source="1.2, 2.1")
+    d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag coefficient: rotor yaw torque per squared "
+                  "speed", nonnegative=True, max=1e-3, source="2.1")
+    l: float = si(P.ARM, "m", "distance from the rotor axis to the centre of the vehicle",
+                  positive=True, min=1e-3, max=10.0, source="2.1, Q22")
+    g: float = si(P.G, "m/s2", "gravitational acceleration", positive=True, min=0.1, max=100.0,
+                  source="1.2, Q28")
+    m: float = si(P.M_AS_WIRED, "kg", "mass as the thesis scripts use it: weight/g = "
+                  "0.284/9.81, which makes the kgf thrust give the right acceleration (the SI "
+                  "set uses 0.284 kg with b in N)", positive=True, min=1e-4, max=1e4,
                   source="1.2")
-    Ax: float = si(0.0, "kg/s", "linear air drag along X", nonnegative=True, source="2.1, Q23")
-    Ay: float = si(0.0, "kg/s", "linear air drag along Y (also Z as wired, Q2)",
-                   nonnegative=True, source="2.1, Q2")
-    Az: float = si(0.0, "kg/s", "linear air drag along Z (used with drag_z_uses_Az)",
-                   nonnegative=True, source="2.1, Q2")
-    configuration: int = choice(CONFIG_X, "rotor configuration", CONFIGURATIONS,
-                                source="3.1, 4.7")
-    z_up: bool = switch(False, "Model_with_Battery_X variant: OC-C mixer, T-C accelerations, "
-                        "Z up and Z >= 0", source="3.1, 3.2, 4.4, Q7")
-    wrap_psi: bool = switch(False, "wrap psi to [-pi, pi) (the thesis text; Model_with_Battery_X)",
+    Ax: float = si(0.0, "kg/s", "linear air drag along X", nonnegative=True, max=1e3,
+                   source="2.1, Q23")
+    Ay: float = si(0.0, "kg/s", "linear air drag along Y (the thesis model also applies it "
+                   "along Z)", nonnegative=True, max=1e3, source="2.1, Q2")
+    Az: float = si(0.0, "kg/s", "linear air drag along Z (used when drag_z_uses_Az is on)",
+                   nonnegative=True, max=1e3, source="2.1, Q2")
+    configuration: int = choice(CONFIG_X, "rotor configuration: x (the thesis scripts) or + "
+                                "(thesis section 2.1)", CONFIGURATIONS, source="3.1, 4.7",
+                                labels={CONFIG_X: "x", CONFIG_PLUS: "plus"})
+    z_up: bool = switch(False, "the variant with Z pointing up (Model_with_Battery_X): "
+                        "opposite roll and pitch mixer signs, Z >= 0 above the ground",
+                        source="3.1, 3.2, 4.4, Q7")
+    wrap_psi: bool = switch(False, "wrap the yaw angle psi to [-pi, pi) as the thesis text "
+                            "does; off: psi is not wrapped, as in the closed-loop model",
                             source="3.4, Q5")
-    drag_z_uses_Az: bool = switch(False, "Z drag uses Az instead of Ay (Q2 fix)", source="Q2")
-    limit_z_dot: bool = switch(False, "no Z_dot windup on the ground (Q6 fix)", source="Q6")
-    gyro_textbook: bool = switch(False, "textbook gyroscopic signs (-Jr in roll, +Jr in pitch)",
-                                 source="3.3, Q3")
+    drag_z_uses_Az: bool = switch(False, "correction: the Z air drag uses Az; off: it uses Ay "
+                                  "as the thesis model is wired", source="Q2")
+    limit_z_dot: bool = switch(False, "correction: no downward velocity builds up while the "
+                               "vehicle rests on the ground; off: as the thesis model "
+                               "(the velocity winds up)", source="Q6")
+    gyro_textbook: bool = switch(False, "textbook gyroscopic signs (-Jr in roll, +Jr in "
+                                 "pitch); off: the signs of the thesis model", source="3.3, Q3")
     accel_output: int = choice(ACCEL_STEP_AVERAGE, "what the acceleration outputs carry after a "
                                "step", {ACCEL_STEP_AVERAGE: "step average (velocity change / h)",
                                         ACCEL_INSTANT: "instantaneous value at the step's end"},
-                               source="co-simulation coupling (README, spec 4.6)")
+                               source="co-simulation coupling (README, spec 4.6)",
+                               labels={ACCEL_STEP_AVERAGE: "step_average",
+                                       ACCEL_INSTANT: "instantaneous"})
 
 
 def _port(name: str, unit: str, text: str) -> Port:

@@ -140,43 +140,59 @@ def world_to_body(rotation: int, phi: float, theta: float, psi: float,
 class SensorParams:
     """IMU parameters (spec 3.8, 4.5, 6; switches of Q8, Q9, Q10)."""
 
-    rotation: int = choice(1, "world-to-body rotation variant", ROTATIONS, source="3.8, Q10")
-    noise: bool = switch(False, "Gaussian noise on (commented out in the closed loop)",
-                         source="3.8")
-    lag: bool = switch(False, "lag_pole/(s+lag_pole) on each channel (commented through in the "
-                       "closed loop)", source="3.8")
-    lag_pole: float = si(LAG_POLE, "1/s", "lag pole", positive=True, source="3.8")
-    noise_variance: float = si(NOISE_VARIANCE, "1", "noise variance (unit of the channel "
-                               "squared)", nonnegative=True, source="3.8")
-    noise_period: float = si(NOISE_PERIOD, "s", "noise sample period", positive=True,
+    rotation: int = choice(1, "how the world-frame acceleration is rotated into the body "
+                           "frame",
+                           {1: "transpose of R_WB, Z-Y-X Euler angles (the closed loop)",
+                            2: "transpose of Rx Ry Rz (the thesis's biased sensor study)",
+                            3: "Rx Ry Rz (the vectorized model)"}, source="3.8, Q10",
+                           labels={1: "zyx_transposed", 2: "xyz_transposed", 3: "xyz"})
+    noise: bool = switch(False, "Gaussian noise on the channels (off in the thesis's closed "
+                         "loop)", source="3.8")
+    lag: bool = switch(False, "first-order lag lag_pole/(s + lag_pole) on each channel (off "
+                       "in the thesis's closed loop)", source="3.8")
+    lag_pole: float = si(LAG_POLE, "1/s", "pole of the channel lag", positive=True, min=1e-3,
+                         max=1e5, source="3.8")
+    noise_variance: float = si(NOISE_VARIANCE, "1", "noise variance (in the channel's unit "
+                               "squared)", nonnegative=True, max=1e4, source="3.8")
+    noise_period: float = si(NOISE_PERIOD, "s", "time between noise samples (each is held "
+                             "until the next)", positive=True, min=1e-6, max=10.0,
                              source="3.8")
-    seed: int = choice(0, "added to the channel seeds 1..6 (seed_j + seed)", {}, source="3.8")
-    Accel_bias: float = si(0.0, "m/s2", "accelerometer bias added (1 in the Sensors script)",
-                           source="2.1, 4.5")
-    Gyro_bias: float = si(0.0, "rad/s", "gyro bias added (0.6 in the Sensors script)",
-                          source="2.1, 4.5")
-    subtract: bool = switch(False, "un-biased model: subtract the *_bias terms and Grav_bias",
-                            source="4.5")
-    X_dot_dot_bias: float = si(0.0, "m/s2", "accel X bias to subtract", source="4.5")
-    Y_dot_dot_bias: float = si(0.0, "m/s2", "accel Y bias to subtract", source="4.5")
-    Z_dot_dot_bias: float = si(0.0, "m/s2", "accel Z bias to subtract", source="4.5")
-    Phi_dot_bias: float = si(0.0, "rad/s", "gyro roll-rate bias to subtract", source="4.5")
-    Theta_dot_bias: float = si(0.0, "rad/s", "gyro pitch-rate bias to subtract", source="4.5")
-    Psi_dot_bias: float = si(0.0, "rad/s", "gyro yaw-rate bias to subtract", source="4.5")
-    Grav_bias: float = si(P.G, "m/s2", "gravity to subtract from accel Z", source="2.1, 4.5")
-    fix_gravity: bool = switch(False, "with subtract: add Grav_bias back instead of removing "
-                               "gravity twice (Q9 fix)", source="Q9")
-    z_pass_through: bool = switch(True, "z_ddot_ned is the plant's NED z_ddot (as wired, Q8); "
-                                  "False: the accel_z channel", source="4.6, Q8")
+    seed: int = choice(0, "added to the channel seeds 1 to 6 of the six noise generators", {},
+                       source="3.8", min=0)
+    Accel_bias: float = si(0.0, "m/s2", "bias added to every accelerometer channel (1 in the "
+                           "thesis's sensor study)", min=-1e3, max=1e3, source="2.1, 4.5")
+    Gyro_bias: float = si(0.0, "rad/s", "bias added to every gyro channel (0.6 in the thesis's "
+                          "sensor study)", min=-1e3, max=1e3, source="2.1, 4.5")
+    subtract: bool = switch(False, "the un-biased model: subtract the measured biases below "
+                            "and Grav_bias", source="4.5")
+    X_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer X bias to subtract", min=-1e3,
+                               max=1e3, source="4.5")
+    Y_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer Y bias to subtract", min=-1e3,
+                               max=1e3, source="4.5")
+    Z_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer Z bias to subtract", min=-1e3,
+                               max=1e3, source="4.5")
+    Phi_dot_bias: float = si(0.0, "rad/s", "gyro roll-rate bias to subtract", min=-1e3,
+                             max=1e3, source="4.5")
+    Theta_dot_bias: float = si(0.0, "rad/s", "gyro pitch-rate bias to subtract", min=-1e3,
+                               max=1e3, source="4.5")
+    Psi_dot_bias: float = si(0.0, "rad/s", "gyro yaw-rate bias to subtract", min=-1e3,
+                             max=1e3, source="4.5")
+    Grav_bias: float = si(P.G, "m/s2", "gravity to subtract from accelerometer Z", min=-1e3,
+                          max=1e3, source="2.1, 4.5")
+    fix_gravity: bool = switch(False, "correction, with subtract: add Grav_bias back instead of "
+                               "removing gravity twice as the thesis model does", source="Q9")
+    z_pass_through: bool = switch(True, "z_ddot_ned is the plant's NED z_ddot, as the thesis "
+                                  "model is wired; off: the accelerometer Z channel",
+                                  source="4.6, Q8")
     angles_from_plant: bool = switch(False, "rotate with the plant's phi, theta, psi instead of "
                                      "the IMU's integrated angles", source="3.8, Q8")
-    cf_T: float = si(CF_T, "s", "complementary filter time constant (1/cut-off)",
-                     positive=True, source="6")
-    cf_specific_force: bool = switch(False, "complementary filter on R^T(0,0,g) - accel (the "
-                                     "sensed gravity) instead of the accel channels",
-                                     source="6")
-    g: float = si(P.G, "m/s2", "gravity (cf_specific_force only)", positive=True,
-                  source="1.2")
+    cf_T: float = si(CF_T, "s", "complementary filter time constant (1/cut-off frequency)",
+                     positive=True, min=1e-3, max=1e6, source="6")
+    cf_specific_force: bool = switch(False, "complementary filter on the sensed gravity "
+                                     "direction R^T(0,0,g) - accel instead of the "
+                                     "accelerometer channels", source="6")
+    g: float = si(P.G, "m/s2", "gravitational acceleration (used with cf_specific_force)",
+                  positive=True, min=0.1, max=100.0, source="1.2")
 
 
 class Sensor(Model):

@@ -888,10 +888,14 @@ class ComponentSlave(Fmi2Slave):
             bad("pending values of unknown parameters")
         live = self.model.get_state()
         saved = state["model"]
-        if not isinstance(saved, dict) or set(saved) != set(live):
+        # the public attributes (time, states, inputs, generators, ...) must match; private
+        # ones are caches a model may create on first use, so either side may lack them
+        public = {k for k in live if not k.startswith("_")}
+        if not isinstance(saved, dict) or not all(isinstance(k, str) for k in saved) \
+                or {k for k in saved if not k.startswith("_")} != public:
             bad("its model attributes differ from this model's")
         for key, value in saved.items():
-            problem = _conforms(live[key], value)
+            problem = _conforms(live[key], value) if key in live else ""
             if problem:
                 bad(f"attribute {key}: {problem}")
 

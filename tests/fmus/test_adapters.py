@@ -39,7 +39,10 @@ def test_xml_causality_variability_units(name):
         variability = "tunable" if f.name.startswith(GAIN_PREFIXES) else "fixed"
         assert (sv.get("causality"), sv.get("variability")) == ("parameter", variability)
         kind = f.metadata.get("kind", "real")
-        assert sv[0].tag == {"real": "Real", "int": "Integer", "bool": "Boolean"}[kind]
+        expected = {"real": "Real", "int": "Integer", "bool": "Boolean"}[kind]
+        if kind == "int" and f.metadata.get("options"):
+            expected = "Enumeration"  # a choice with named options (set as an Integer)
+        assert sv[0].tag == expected
         if kind == "real":
             assert sv[0].get("unit") == (f.metadata["unit"] or "1")
             assert float(sv[0].get("start")) == f.default  # 16 significant digits: exact
