@@ -93,8 +93,10 @@ PyObject_CallMethod" plus ``repr`` of the exception), which its FMI functions re
 Every refused call therefore does two things: it sends its message through the FMI logger
 callback with status ``fmi2Error`` (category ``logStatusError``; seen if the importer
 instantiated with ``loggingOn=True``), and it raises an exception whose ``repr`` is that same
-message, so the wrapper's ``fmi2Fatal`` log line ends with the plain message, not Python
-internals. In-process (:class:`quadsim.orchestrator.slaves.LocalSlave`) the exception itself is
+message. The wrapper then logs its own ``fmi2Fatal`` line, "Fatal py exception encountered:
+[call] PyObject_CallMethod" and "unknown error" (measured: its handler flushes the log queue
+through the Python C API before it fetches the exception, which loses it), so the line to read
+is the ``fmi2Error`` one; neither contains Python internals. In-process (:class:`quadsim.orchestrator.slaves.LocalSlave`) the exception itself is
 the error. The native twins return ``fmi2Error`` for the same calls.
 
 XML. pythonfmu 0.7 writes neither units nor ``<UnitDefinitions>`` nor ``<InitialUnknowns>``;
@@ -740,9 +742,11 @@ class ComponentSlave(Fmi2Slave):
         if self._phase not in phases:
             hint = {INSTANTIATED: "", TERMINATED: " (the instance has terminated: free it or "
                                                   "reset it)"}.get(self._phase, "")
-            if self._phase < STEPPING and STEPPING in phases:
+            if self._phase == INSTANTIATED and STEPPING in phases:
                 hint = (" (call fmi2EnterInitializationMode and fmi2ExitInitializationMode "
                         "first)")
+            elif self._phase == INITIALIZATION and STEPPING in phases:
+                hint = " (call fmi2ExitInitializationMode first)"
             self._fail(FmuCallError(f"{self.instance_name}: {call} called "
                                     f"{PHASE_TEXT[self._phase]}: not allowed{hint}"))
 
