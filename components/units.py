@@ -14,7 +14,8 @@ import dataclasses
 import math
 from typing import Any
 
-__all__ = ["si", "switch", "choice", "fields_of", "check_params", "ParameterError"]
+__all__ = ["si", "switch", "choice", "fields_of", "is_tunable", "check_params",
+           "ParameterError"]
 
 
 class ParameterError(ValueError):
@@ -26,7 +27,7 @@ class ParameterError(ValueError):
 
 def si(default: float, unit: str, text: str, *, positive: bool = False,
        nonnegative: bool = False, min: float | None = None, max: float | None = None,
-       source: str = "") -> Any:
+       source: str = "", tunable: bool = False) -> Any:
     """A real-valued field with its unit, description and constraints.
 
     Parameters
@@ -46,6 +47,9 @@ def si(default: float, unit: str, text: str, *, positive: bool = False,
     source : str
         where the value comes from (a section of the project's engineering notes), for the
         developers; not shown to users
+    tunable : bool
+        the value may change during a run (a fault or a wind that a run switches mid-flight):
+        FMI variability ``tunable`` instead of ``fixed``
     """
     default = float(default)
     if (min is not None and default < min) or (max is not None and default > max):
@@ -53,30 +57,38 @@ def si(default: float, unit: str, text: str, *, positive: bool = False,
     return dataclasses.field(default=default, metadata={
         "unit": unit, "description": text, "positive": positive,
         "nonnegative": nonnegative, "min": None if min is None else float(min),
-        "max": None if max is None else float(max), "source": source, "kind": "real"})
+        "max": None if max is None else float(max), "source": source, "kind": "real",
+        "tunable": tunable})
 
 
-def switch(default: bool, text: str, *, source: str = "") -> Any:
+def switch(default: bool, text: str, *, source: str = "", tunable: bool = False) -> Any:
     """A boolean switch (a quirk of the thesis model that can be corrected, or an on/off
-    feature)."""
+    feature); ``tunable`` as :func:`si`."""
     return dataclasses.field(default=bool(default), metadata={
-        "unit": "", "description": text, "source": source, "kind": "bool"})
+        "unit": "", "description": text, "source": source, "kind": "bool", "tunable": tunable})
 
 
 def choice(default: int, text: str, options: dict[int, str], *, source: str = "",
            labels: dict[int, str] | None = None, min: int | None = None,
-           max: int | None = None) -> Any:
+           max: int | None = None, tunable: bool = False) -> Any:
     """An integer selector; ``options`` maps each allowed value to its meaning (an empty
     ``options``: any integer in [``min``, ``max``]). ``labels`` gives each option a short
-    identifier (the FMU's Enumeration item names; default: made from the meaning)."""
+    identifier (the FMU's Enumeration item names; default: made from the meaning);
+    ``tunable`` as :func:`si`."""
     return dataclasses.field(default=int(default), metadata={
         "unit": "", "description": text, "source": source, "kind": "int",
-        "options": dict(options), "labels": dict(labels or {}), "min": min, "max": max})
+        "options": dict(options), "labels": dict(labels or {}), "min": min, "max": max,
+        "tunable": tunable})
 
 
 def fields_of(cls_or_obj: Any) -> list[dataclasses.Field]:
     """The dataclass fields of a parameter class, in declaration order."""
     return list(dataclasses.fields(cls_or_obj))
+
+
+def is_tunable(f: dataclasses.Field) -> bool:
+    """Whether a parameter field was declared ``tunable`` (may change during a run)."""
+    return bool(f.metadata.get("tunable", False))
 
 
 def check_params(params: Any, owner: str = "") -> None:

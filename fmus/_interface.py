@@ -135,7 +135,7 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 
 from ..components.base import Model
-from ..components.units import ParameterError, check_params, fields_of
+from ..components.units import ParameterError, check_params, fields_of, is_tunable
 
 from ._state import Omitted, StateFormatError, decode_state, encode_state
 from ._units import base_unit, display_units
@@ -148,7 +148,9 @@ logger = logging.getLogger(__name__)
 
 GAIN_PREFIXES = ("Kp_", "Ki_", "Kd_")
 """Parameters with these name prefixes are controller gains: variability ``tunable``
-(STYLE.md section 3: a gain is tunable because the tuning tools retune it)."""
+(STYLE.md section 3: a gain is tunable because the tuning tools retune it). A parameter declared
+``tunable`` in its field metadata (``units.si(..., tunable=True)``: a fault or a wind that a run
+changes mid-flight) is tunable too."""
 
 STATE_PREFIX = "state."
 DISCRETE_PREFIX = "discrete."
@@ -186,7 +188,7 @@ def plain_text(text: str | None) -> str | None:
     ``(spec 3.7)``, ``, Q13`` and the like are removed, the rest kept."""
     if not text:
         return text
-    ref = r"(?:spec\s+)?(?:Q\d+|\d+(?:\.\d+)*(?:\([a-z]\))?)"
+    ref = r"(?:spec\s+)?(?:Q\d+|\d{1,2}(?:\.\d+)*(?:\([a-z]\))?)"  # not a year: (2017)
     out = re.sub(rf"\s*\((?:{ref}(?:\s*(?:,|;|and|to)\s*{ref})*)\)", "", text)
     out = re.sub(rf"[,;]\s*{ref}(?=[),;]|$)", "", out)
     return re.sub(r"\s{2,}", " ", out).strip()
@@ -386,7 +388,7 @@ class ComponentSlave(Fmi2Slave):
     def _register_parameters(self) -> None:
         for f in fields_of(self.model_class.Params):
             kind = f.metadata.get("kind", "real")
-            tunable = f.name.startswith(GAIN_PREFIXES)
+            tunable = f.name.startswith(GAIN_PREFIXES) or is_tunable(f)
             variability = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
             # the description in plain words (the sources are sections of the project's
             # engineering notes, which users do not have: they are not appended)
