@@ -126,9 +126,8 @@ def _check_range(prefix: str, f: dataclasses.Field, value: float, unit: str) -> 
     if (lo is None or value >= lo) and (hi is None or value <= hi):
         return
     u = f" {unit}" if unit and unit != "1" else ""
-    bound = (f"at least {lo!r}{u}" if hi is None else f"at most {hi!r}{u}" if lo is None
-             else f"between {lo!r} and {hi!r}{u}")
+    bound = (f">= {lo!r}{u}" if hi is None else f"<= {hi!r}{u}" if lo is None
+             else f"in [{lo!r}, {hi!r}]{u}")
     raise ParameterError(
-        f"{prefix}parameter {f.name} = {value!r}{u} is out of range: it must be {bound} "
-        f"({f.metadata.get('description') or f.name}); outside that range the model is not "
-        "physically meaningful and its numbers are not trustworthy")
+        f"{prefix}parameter {f.name} = {value!r}{u} is out of range: it must be {bound}, the "
+        "range in which the model is physically meaningful")

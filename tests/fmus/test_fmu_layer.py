@@ -348,13 +348,14 @@ def test_non_finite_state_names_the_component_and_step():
 
 # ---- 3. parameters that make a model meaningless -------------------------------------------
 @pytest.mark.parametrize("name, param, value, words", [
-    ("Plant", "Ixx", 1e-300, "parameter Ixx = 1e-300 kg.m2 is out of range: it must be "
-                             "between 1e-06 and 1000.0 kg.m2"),
+    ("Plant", "Ixx", 1e-300, "parameter Ixx = 1e-300 kg.m2 is out of range: it must be in "
+                             "[1e-06, 1000.0] kg.m2, the range in which the model is "
+                             "physically meaningful"),
     ("Plant", "m", 1e9, "parameter m = 1000000000.0 kg is out of range"),
     ("Motor", "L", 1e-300, "parameter L = 1e-300 H is out of range"),
     ("Motor", "L", 1e-6, "give dynamics faster than the internal step h_int = 5e-05 s"),
-    ("Pilot", "throttle_const", 1.5, "must be between 0.0 and 1.0"),
-    ("Battery", "soc0", 1.2, "must be between 0.0 and 1.0"),
+    ("Pilot", "throttle_const", 1.5, "must be in [0.0, 1.0]"),
+    ("Battery", "soc0", 1.2, "must be in [0.0, 1.0]"),
 ])
 def test_meaningless_parameters_refused_at_initialisation(name, param, value, words):
     s = adapter_class(name)(instance_name="x")

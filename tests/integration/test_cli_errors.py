@@ -198,7 +198,7 @@ BAD_SETS = {
     "nosuch.m=1": (EXIT_FAILURE, ("nosuch.m", "no instance")),
     "plant.nosuch=1": (EXIT_FAILURE, ("plant", "nosuch")),
     "imu.noise=maybe": (EXIT_USAGE, ("imu.noise", "maybe")),
-    "pilot.profile=1.5": (EXIT_FAILURE, ("pilot", "profile", "Integer", "1.5")),
+    "pilot.profile=1.5": (EXIT_FAILURE, ("pilot", "profile", "Enumeration", "1.5")),
 }
 
 
@@ -240,30 +240,28 @@ def _incomplete(out: Path) -> tuple[str, np.ndarray]:
 
 def test_non_finite_input_stops_the_run(fmu_dir: Path, tmp_path: Path,
                                         capsys: pytest.CaptureFixture[str]) -> None:
-    """plant.m = 5e-324 (the smallest positive double) turns the first thrust into inf/NaN
-    accelerations; the IMU FMU refuses the non-finite input at the first exchange after t = 0."""
+    """A stuck gyro reading 1e308 rad/s (a sensor fault) drives the controller's speed
+    commands to -inf; the motor FMU refuses the non-finite input at the initial exchange."""
     out = tmp_path / "out.csv"
     out.write_text("time\n0\n")  # a stale complete-looking file from an earlier run
-    status, message = _run(["run", "--set", "plant.m=5e-324", "--fmu-dir", str(fmu_dir),
+    status, message = _run(["run", "--set", "imu.stuck_gyro_phi_dot=true", "--set",
+                            "imu.stuck_value_gyro_phi_dot=1e308", "--fmu-dir", str(fmu_dir),
                             "--output", str(out), "--stop-time", "0.5", "--no-plots"], capsys)
     assert status == EXIT_FAILURE
-    assert "imu" in message and "t=0.001 s" in message  # component and time
+    assert "motor1" in message and "t=0 s" in message  # component and time
     assert "is not a finite number" in message  # the FMU's own message, with the variable
-    assert "x_ddot" in message
+    assert "omega_cmd" in message
     assert not out.exists(), "the stale complete file must be removed"
     first, t = _incomplete(out)
     assert first.startswith("# INCOMPLETE")
-    assert "imu" in first
-    # rows up to the failure time (t = 1 ms), no further
-    assert float(t[-1]) == pytest.approx(STEP, abs=1e-12)
+    assert "motor1" in first
 
 
 @pytest.fixture(scope="module")
 def plant_failure(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory
                   ) -> tuple[int, str, Path]:
-    """plant.Ixx = 5e-324: the rotors stay balanced (U2 = 0 exactly) until the roll reference
-    starts at 2 s; the first nonzero roll torque gives an infinite rate and the plant's doStep
-    raises (ValueError: math domain error) at t = 2.001 s."""
+    """plant.Ixx = 5e-324: a moment of inertia no rigid body has (it made the roll rate
+    infinite at the first roll torque); refused when the plant leaves initialisation."""
     out = tmp_path_factory.mktemp("plant_failure") / "out.csv"
     buf = io.StringIO()
     with redirect_stderr(buf):
@@ -278,21 +276,21 @@ def plant_failure(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory
 
 
 def test_fmu_failure_mid_run_keeps_results_up_to_then(plant_failure) -> None:
+    """(Since the parameter ranges, this failure happens before the first step.)"""
     status, message, out = plant_failure
     assert status == EXIT_FAILURE
-    assert "plant" in message and "t=2.001 s" in message
+    assert "plant" in message and "t=0 s" in message
+    assert "fmi2ExitInitializationMode" in message
     assert not out.exists()
     first, t = _incomplete(out)
-    assert first.startswith("# INCOMPLETE") and "t=2.001" in first
-    assert float(t[0]) == 0.0
-    # every step up to the failure, then nothing: 2001 steps of 1 ms (integer ticks)
-    assert len(t) == 2002
-    assert float(t[-1]) == pytest.approx(2.001, abs=1e-12)
+    assert first.startswith("# INCOMPLETE")
+    assert len(t) <= 1  # no step was taken
 
 
 def test_fmu_failure_mid_run_reports_the_fmus_own_message(plant_failure) -> None:
     _status, message, _out = plant_failure
-    assert "math domain error" in message
+    assert "parameter Ixx = 5e-324 kg.m2 is out of range: it must be in [1e-06, 1000.0] kg.m2" \
+        in message
 
 
 def test_exit_status_of_the_console_command(fmu_dir: Path, tmp_path: Path) -> None:
