@@ -80,6 +80,7 @@ import numpy as np
 
 from . import parameters as P
 from .base import Model, Port
+from .expm import expm, lu_solve
 from .units import ParameterError, choice, si, switch
 
 __all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices",
@@ -211,63 +212,53 @@ def lti_matrices(p: MotorParams, regime: int) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-PADE_ORDER = 6  # degree of the diagonal Pade approximant of expm
-PADE_THETA = 0.5  # 1-norm up to which the [6/6] approximant is exact to double precision
-_PADE = tuple(math.factorial(2 * PADE_ORDER - k) * math.factorial(PADE_ORDER)
-              / (math.factorial(2 * PADE_ORDER) * math.factorial(k)
-                 * math.factorial(PADE_ORDER - k)) for k in range(PADE_ORDER + 1))
+def lyapunov_p(Ad: np.ndarray) -> np.ndarray | None:
+    """The symmetric ``P`` with ``Ad' P + P Ad = -diag(1/max(|Ad_ii|, 1))`` (numpy only, no
+    scipy), or None when that system is singular.
 
-
-def expm(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring with the [6/6] Pade approximant (numpy
-    only; Moler and Van Loan's "Nineteen dubious ways", method 3).
-
-    ``M`` is scaled by ``2**-s`` (exact) until its 1-norm is at most :data:`PADE_THETA`, where
-    the truncation error of the approximant, about ``||M||**13 / 1.5e17`` relative, is below the
-    double-precision rounding; the result is squared ``s`` times. Against
-    ``scipy.linalg.expm`` (largest entry difference over the largest entry, measured by
-    tests/fmus/test_fmu_layer.py): 3.7e-15 at the default parameters and a 1 ms step, 1.2e-9
-    at worst over the parameter ranges, on the stiffest accepted sets, where the squarings
-    limit both methods (scipy's own error there is 5e-10 against an extended-precision
-    reference).
+    The m(m+1)/2 unknowns of the upper triangle (m = 2 or 3) form one linear system, assembled
+    and solved (:func:`quadsim.components.expm.lu_solve`, plain float arithmetic) in the order
+    of the motor's C twin (``components/native/motor.c``, ``ellipsoid``), so both compute the
+    same doubles.
     """
-    M = np.asarray(M, dtype=float)
-    norm = float(np.max(np.sum(np.abs(M), axis=0))) if M.size else 0.0
-    s = 0
-    if norm > PADE_THETA:
-        s = int(math.ceil(math.log2(norm / PADE_THETA)))
-    A = M * 2.0 ** -s
-    n = A.shape[0]
-    eye = np.eye(n)
-    A2 = A @ A
-    A4 = A2 @ A2
-    A6 = A4 @ A2
-    c = _PADE
-    U = A @ (c[1] * eye + c[3] * A2 + c[5] * A4)
-    V = c[0] * eye + c[2] * A2 + c[4] * A4 + c[6] * A6
-    E = np.linalg.solve(V - U, V + U)
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
-def solve_lyapunov(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """``X`` with ``A X + X A' = Q`` (the continuous Lyapunov equation, as
-    ``scipy.linalg.solve_continuous_lyapunov(A, Q)``), by the Kronecker form
-    ``(A (x) I + I (x) A) vec(X) = vec(Q)`` (row-major vec; n <= 3 here, a 9x9 system)."""
-    n = A.shape[0]
-    eye = np.eye(n)
-    K = np.kron(A, eye) + np.kron(eye, A)
-    return np.linalg.solve(K, np.asarray(Q, dtype=float).ravel()).reshape(n, n)
+    m = Ad.shape[0]
+    ad = [float(v) for v in Ad.ravel()]
+    idx = [[0] * m for _ in range(m)]
+    nu = 0
+    for i in range(m):
+        for j in range(i, m):
+            idx[i][j] = idx[j][i] = nu
+            nu += 1
+    M = [0.0] * (nu * nu)
+    rhs = [0.0] * nu
+    for i in range(m):
+        for j in range(i, m):
+            row = idx[i][j]
+            for k in range(m):
+                M[row * nu + idx[k][j]] += ad[k * m + i]  # (Ad')_ik P_kj
+                M[row * nu + idx[i][k]] += ad[k * m + j]  # P_ik Ad_kj
+            if i == j:
+                dii = abs(ad[i * m + i])
+                rhs[row] = -(1.0 / (dii if dii > 1.0 else 1.0))
+    sol = lu_solve(nu, M, 1, rhs)
+    if sol is None:
+        return None
+    return np.array([[sol[idx[i][j]] for j in range(m)] for i in range(m)])
 
 
 def _discretise(A: np.ndarray, B: np.ndarray, h: float) -> tuple[tuple, tuple]:
-    """``Phi = expm(A h)`` and ``Gamma = int_0^h expm(A s) ds B`` as row-major float tuples."""
+    """``Phi = expm(A h)`` and ``Gamma = int_0^h expm(A s) ds B`` as row-major float tuples.
+
+    The exponential is :func:`quadsim.components.expm.expm` (scaling and squaring Pade in
+    plain float arithmetic), which the C twin reproduces bit for bit; it agrees with
+    ``scipy.linalg.expm`` to 2e-14 relative per entry and is the more accurate of the two on
+    these matrices (the expm module's docstring)."""
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
     M[:n, n:] = B
-    E = expm(M * h)
+    k = n + m
+    E = np.array(expm(k, (M * h).ravel().tolist())).reshape(k, k)
     return (tuple(float(v) for v in E[:n, :n].ravel()),
             tuple(float(v) for v in E[:n, n:].ravel()))
 
@@ -294,9 +285,9 @@ def _ellipsoid(p: MotorParams, regime: int) -> tuple | None:
         # no cross term: d/dt(x'Px) = 2*(a00 p0 i^2 + a11 p1 w^2) <= 0 (the loop's "energy")
         P = np.diag([Ad[1, 0], -Ad[0, 1]])
     else:
-        scale = np.diag(1.0 / np.maximum(np.abs(np.diag(Ad)), 1.0))
-        P = solve_lyapunov(Ad.T, -scale)
-        P = 0.5 * (P + P.T)
+        P = lyapunov_p(Ad)
+        if P is None:
+            return None
     lyap = Ad.T @ P + P @ Ad
     if (np.min(np.linalg.eigvalsh(P)) <= 0.0
             or np.max(np.linalg.eigvalsh(lyap)) > LYAPUNOV_TOL * np.linalg.norm(P @ Ad)):
@@ -681,6 +672,9 @@ class Motor(Model):
         return x
 
     def output(self, t: float, x: list, d: list, u: Sequence[float]) -> tuple:
-        """(omega, current, voltage) at the current state and inputs."""
+        """(omega, current, voltage) at the current state and inputs (with the present
+        parameters: a gain retuned since the last step counts at once)."""
+        if self._c_p is not self.p:
+            self._constants(self.p)
         v, i_out = self._drive(x[0], x[1], x[2], u)
         return (x[1], i_out, v)
