@@ -85,7 +85,7 @@ class BatteryParams:
     Amps: float = si(P.CAPACITY_AH, "A.h", "capacity the coulomb counter counts down from "
                      "(700 mAh)", positive=True, min=1e-4, max=1e3, source="2.1, 3.6(a)")
     PD: float = si(P.PEAK_C, "1/h", "peak (burst) discharge rating in C; the current allowed "
-                   "is PD*Amps", nonnegative=True, max=1e4, source="2.1, 3.6(a)")
+                   "is PD*Amps", nonnegative=True, source="2.1, 3.6(a)")
     E_full: float = si(11.7, "V", "fully charged voltage", positive=True, min=0.1, max=1e3,
                        source="3.6(b)")
     E_nom: float = si(11.1, "V", "nominal voltage", positive=True, min=0.1, max=1e3,
@@ -102,8 +102,8 @@ class BatteryParams:
                     positive=True, min=1e-6, max=100.0, source="3.6(b), 7.4")
     i_nom: float = si(0.7, "A", "nominal discharge current", nonnegative=True, max=1e4,
                       source="3.6(b)")
-    soc0: float = si(1.0, "1", "initial state of charge (fraction, 1 = full)", nonnegative=True,
-                     min=0.0, max=1.0, source="3.6(b)")
+    soc0: float = si(1.0, "1", "initial state of charge (fraction, 1 = full; the model checks "
+                     "it is in [0, 1])", nonnegative=True, source="3.6(b)")
     counter_period: float = si(P.COUNTER_PERIOD, "s", "period of the coulomb counter and of "
                                "the current samples the voltage averages (1 ms: 1000 Hz, "
                                "thesis section 2.5.2)", positive=True, min=1e-6, max=1.0,

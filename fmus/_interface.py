@@ -958,6 +958,8 @@ class ComponentSlave(Fmi2Slave):
         out = {**self.variable_bounds, **getattr(self.model_class, "bounds", {})}
         for f in fields_of(self.model_class.Params):
             lo, hi = f.metadata.get("min"), f.metadata.get("max")
+            if lo is None and hi is None and f.name in out:
+                continue  # declared by the adapter (a bound the model checks itself)
             if lo is None and f.metadata.get("nonnegative"):
                 lo = 0.0
             if lo is not None or hi is not None:

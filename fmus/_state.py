@@ -28,6 +28,9 @@ The payload is JSON in which every value is a JSON number, string, boolean, null
 ``{"$a": [dtype, shape, [values]]}``  a numpy array (numeric dtypes only)
 ``{"$g": [bit_generator, state]}``  a ``numpy.random.Generator`` (state: its
                    ``bit_generator.state`` dict, integers of any size)
+``{"$n": [s0, s1, s2, s3, [normals]]}``  the project's noise generator
+                   (:class:`quadsim.components.noise.NoiseGenerator`: its four 64-bit words
+                   and the normal deviates it has drawn ahead)
 ``{"$p": [class name, {field: value}]}``  a parameter set (only the FMU's own class)
 ``{"$o": type name}``  an omitted value: a cache derived from the parameters (for
                    instance the motor's matrix-exponential tables), rebuilt after a restore
@@ -49,6 +52,8 @@ import struct
 from typing import Any, Callable
 
 import numpy as np
+
+from ..components.noise import NoiseGenerator
 
 __all__ = ["MAGIC", "FORMAT_VERSION", "StateFormatError", "Omitted", "OMITTED", "encode_state",
            "decode_state", "MAX_STATE_BYTES"]
@@ -108,6 +113,9 @@ def _encoder(params_type: type | None) -> Callable[[Any], Any]:
             if name not in BIT_GENERATORS:
                 raise TypeError(f"cannot serialize a Generator of {name}")
             return {"$g": [name, enc(bg.state)]}
+        if type(v) is NoiseGenerator:
+            s0, s1, s2, s3, buf = v.__getstate__()
+            return {"$n": [s0, s1, s2, s3, [enc(float(x)) for x in buf]]}
         if isinstance(v, np.ndarray) and v.dtype.kind in NUMERIC_KINDS:
             return {"$a": [v.dtype.str, list(v.shape), [enc(x.item()) for x in v.ravel()]]}
         if isinstance(v, np.generic) and v.dtype.kind in NUMERIC_KINDS:
@@ -174,6 +182,17 @@ def _decoder(params_type: type | None) -> Callable[[Any, int], Any]:
             except (TypeError, ValueError, KeyError) as exc:
                 raise StateFormatError(f"a bad {name} generator state: {exc}") from None
             return np.random.Generator(bg)
+        if tag == "$n":
+            _expect(isinstance(body, list) and len(body) == 5 and isinstance(body[4], list),
+                    "a malformed noise generator")
+            words = body[:4]
+            _expect(all(type(w) is int and 0 <= w < 2 ** 64 for w in words),
+                    "a noise generator whose state words are not 64-bit integers")
+            buf = [_number(x) for x in body[4]]
+            _expect(all(type(x) is float for x in buf), "a noise generator with bad deviates")
+            g = NoiseGenerator.__new__(NoiseGenerator)
+            g.__setstate__((*words, buf))
+            return g
         if tag == "$p":
             _expect(isinstance(body, list) and len(body) == 2 and isinstance(body[1], dict),
                     "a malformed parameter set")

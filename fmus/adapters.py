@@ -44,12 +44,15 @@ VARIABLE_BOUNDS: dict[str, dict[str, tuple[float | None, float | None]]] = {
     # stick positions: throttle from idle (0) to full (1), the other sticks centred at 0
     "Pilot": {"throttle": (0.0, 1.0), "stick_roll": (-1.0, 1.0), "stick_pitch": (-1.0, 1.0),
               "stick_yaw": (-1.0, 1.0)},
+    # a fraction (Battery.validate_params refuses others, with the message the C twin has)
+    "Battery": {"soc0": (0.0, 1.0)},
     "Controller": {"throttle": (0.0, 1.0), "stick_roll": (-1.0, 1.0),
                    "stick_pitch": (-1.0, 1.0), "stick_yaw": (-1.0, 1.0)},
 }
 """FMU name -> input, output or state -> (min, max) its model description declares, where the
-physics bounds the variable whatever the parameters (parameters take their bounds from the
-``Params`` field metadata, :func:`quadsim.components.units.si`)."""
+physics bounds the variable whatever the parameters. Parameters take their bounds from the
+``Params`` field metadata (:func:`quadsim.components.units.si`); the one exception is the
+battery's ``soc0``, which its model checks itself."""
 
 VARIABLE_DESCRIPTIONS: dict[str, dict[str, str]] = {
     "Plant": {

@@ -355,7 +355,7 @@ def test_non_finite_state_names_the_component_and_step():
     ("Motor", "L", 1e-300, "parameter L = 1e-300 H is out of range"),
     ("Motor", "L", 1e-6, "give dynamics faster than the internal step h_int = 5e-05 s"),
     ("Pilot", "throttle_const", 1.5, "must be in [0.0, 1.0]"),
-    ("Battery", "soc0", 1.2, "must be in [0.0, 1.0]"),
+    ("Battery", "soc0", 1.2, "parameter soc0 = 1.2 must be in [0, 1]"),
 ])
 def test_meaningless_parameters_refused_at_initialisation(name, param, value, words):
     s = adapter_class(name)(instance_name="x")
@@ -444,9 +444,10 @@ def test_model_descriptions_carry_the_new_fields(fmu_dir):
         if "rad" in units:
             assert units["rad"]["deg"] == pytest.approx(RAD_TO_DEG, rel=1e-15)
         model = CATALOGUE[name].model_class()
+        declared = adapter_class(name).variable_bounds
         for f in dataclasses.fields(model.Params):
             v = vs[f.name]
-            lo, hi = f.metadata.get("min"), f.metadata.get("max")
+            lo, hi = declared.get(f.name, (f.metadata.get("min"), f.metadata.get("max")))
             if f.metadata.get("kind") == "real":
                 assert v.min == (None if lo is None and not f.metadata.get("nonnegative")
                                  else repr(lo if lo is not None else 0.0)), f.name

@@ -94,7 +94,8 @@ class NativeInstance:
 
     def set(self, name: str, value: Any) -> None:
         v = self.vars[name]
-        getattr(self.fmu, "set" + v.type)([v.valueReference], [value])
+        kind = "Integer" if v.type == "Enumeration" else v.type  # set with fmi2SetInteger
+        getattr(self.fmu, "set" + kind)([v.valueReference], [value])
 
     def set_reals(self, vrs: Sequence[int], values: Iterable[float]) -> None:
         self.fmu.setReal(list(vrs), [float(x) for x in values])

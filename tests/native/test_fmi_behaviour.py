@@ -182,7 +182,8 @@ PARAMETER_REFUSALS = [
                                    "value at the step's end)"),
     ("Battery", {"soc0": 1.5}, "battery: parameter soc0 = 1.5 must be in [0, 1]"),
     ("Battery", {"Q": 0.0}, "battery: parameter Q = 0.0 must be > 0"),
-    ("Pilot", {"profile": 42}, "pilot: parameter profile = 42 is not one of 0 (input_signals)"),
+    ("Pilot", {"profile": 42}, "pilot: parameter profile = 42 is not one of 0 (the demands of "
+                               "the thesis's closed-loop flight"),
 ]
 
 
