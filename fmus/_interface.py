@@ -83,7 +83,8 @@ PyObject_CallMethod" plus ``repr`` of the exception), which its FMI functions re
   ``fmi2Fatal``, never ``fmi2Error``;
 - ``fmi2DoStep`` returns ``fmi2OK``, ``fmi2Discard`` (the Python method returned False) or
   ``fmi2Fatal``; the adapter never returns False (a refused step is not a partial step), so it
-  returns ``fmi2OK`` or ``fmi2Fatal``;
+  returns ``fmi2OK`` or ``fmi2Fatal``. (Measured with a probe FMU built by pythonfmu 0.7:
+  ``do_step`` returning False gives status 2, ``setup_experiment`` raising gives 4.)
 - ``fmi2Reset``, ``fmi2FreeInstance``, ``fmi2SetDebugLogging`` and ``fmi2FreeFMUstate`` never
   reach the adapter's checks (the C wrapper handles them); ``fmi2GetDirectionalDerivative``,
   ``fmi2SetRealInputDerivatives``, ``fmi2GetRealOutputDerivatives``, ``fmi2CancelStep``,
@@ -100,10 +101,30 @@ is the ``fmi2Error`` one; neither contains Python internals. In-process (:class:
 the error. The native twins return ``fmi2Error`` for the same calls.
 
 XML. pythonfmu 0.7 writes neither units nor ``<UnitDefinitions>`` nor ``<InitialUnknowns>``;
-:meth:`ComponentSlave.to_xml` adds them (FMI 2.0 sections 2.2.2, 2.2.8): ``unit`` on every
-Real, a ``<Unit>`` with ``<BaseUnit>`` exponents per unit used (:mod:`quadsim.fmus._units`), output
-dependencies on the inputs (the model's optional ``feedthrough`` mapping, else every input:
-a conservative, always-correct declaration), and one ``<InitialUnknowns>`` entry per output.
+:meth:`ComponentSlave.to_xml` adds them (FMI 2.0 sections 2.2.2 to 2.2.8):
+
+- ``unit`` on every Real, a ``<Unit>`` with ``<BaseUnit>`` exponents per unit used
+  (:mod:`quadsim.fmus._units`) and its ``<DisplayUnit>`` entries (``deg`` for ``rad``; ``rpm``
+  and ``deg/s`` for ``rad/s``; ``deg/s2``; ``mA.h`` for ``A.h``), and ``displayUnit`` on the
+  Reals: rotor speeds (``omega*``, the motor's ``w``) in rpm, other angular rates in deg/s,
+  angles in deg, charges in mA.h;
+- ``min``/``max``: on parameters from the ``Params`` field metadata (``units.si(min=, max=)``,
+  ``nonnegative`` as ``min="0.0"``), the same bounds ``units.check_params`` enforces; on ports
+  and states from :attr:`ComponentSlave.variable_bounds` (``quadsim.fmus.adapters``);
+- ``<TypeDefinitions>``: one Enumeration ``<SimpleType name="Model.field">`` per ``choice``
+  parameter with named options, whose variable is an ``<Enumeration declaredType=...>`` (set
+  and read with ``fmi2SetInteger``/``fmi2GetInteger``, the same value references);
+- ``<DefaultExperiment startTime="0.0" stopTime="150.0" stepSize="0.001">`` (the thesis's
+  flight and its 1 ms logging period);
+- descriptions in plain words (:func:`plain_text`, the adapter's rewordings), the FMU's own
+  from :attr:`ComponentSlave.fmu_description`;
+- output dependencies on the inputs (the model's optional ``feedthrough`` mapping, else every
+  input: a conservative, always-correct declaration), and one ``<InitialUnknowns>`` entry per
+  output.
+
+The GUID is name-based (:meth:`ComponentSlave.fmu_guid`): the same for every instance and for
+the model description, and different for every other code (pythonfmu's own is a new
+``uuid1`` per instance, which no running instance could compare a state's GUID with).
 
 Several instances. pythonfmu 0.7's C wrapper over-releases the adapter module's dict once per
 ``fmi2Instantiate`` (a second instance then crashed the process); :func:`_hold_module_dict`
