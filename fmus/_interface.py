@@ -47,7 +47,10 @@ Call sequence (FMI 2.0 standard, section 4.2.4) and what each call does here:
   :mod:`._state` (magic, format version, the FMU's GUID, a JSON payload of plain numbers, and a
   SHA-256 checksum). Reading it creates plain data only (no pickle, no code); a state of another
   FMU (GUID), a truncated, corrupt or modified one, or one whose content does not fit this model
-  is refused and changes nothing.
+  is refused and changes nothing. pythonfmu calls the reading on the class, not the instance,
+  and which instance asked cannot be told there; so ``fmi2DeSerializeFMUstate`` returns a
+  marker, and the ``fmi2SetFMUstate`` that would apply it fails, naming the instance and the
+  reason (in-process, the reading itself raises).
 
 The FMI 2.0 call sequence is enforced (standard, section 4.2.4, the co-simulation state
 machine). Phases: *instantiated* (after ``fmi2Instantiate``), *initialisation*
@@ -288,6 +291,17 @@ def _item_name(text: str, value: int) -> str:
     parenthesis, lower case, joined by underscores (``"speed loop"`` -> ``speed_loop``)."""
     words = re.findall(r"[A-Za-z0-9]+", text.split("(")[0])
     return "_".join(w.lower() for w in words) or f"value_{value}"
+
+
+class RefusedState:
+    """What ``fmi2DeSerializeFMUstate`` returns for bytes it refused when it cannot tell which
+    instance asked (see :meth:`ComponentSlave._fmu_state_from_bytes`): ``fmi2SetFMUstate``
+    with it is refused with ``reason``, and nothing is applied."""
+
+    __slots__ = ("reason",)
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
 
 
 def _conforms(live: Any, saved: Any, depth: int = 0) -> str:
@@ -889,6 +903,9 @@ class ComponentSlave(Fmi2Slave):
             self._fail(StateFormatError(f"{name}: the FMU state does not fit this "
                                         f"{self.model_class.__name__} model: {what}"))
 
+        if isinstance(state, RefusedState):
+            self._fail(StateFormatError(f"{name}: fmi2SetFMUstate refused the state: "
+                                        f"{state.reason}"))
         if not isinstance(state, dict) or set(state) != set(self.STATE_KEYS):
             bad("not a state of this adapter (its entries differ)")
         if not isinstance(state["params"], self.model_class.Params):
@@ -929,6 +946,8 @@ class ComponentSlave(Fmi2Slave):
     @classmethod
     def _fmu_state_to_bytes(cls, state: dict[str, Any]) -> bytes:
         """``fmi2SerializeFMUstate``: the data-only format of :mod:`._state`."""
+        if isinstance(state, RefusedState):
+            return b""  # (no exception here: see _fmu_state_from_bytes) read back: refused
         return encode_state(state, cls.fmu_guid(), cls.model_class.Params)
 
     @classmethod
@@ -940,24 +959,21 @@ class ComponentSlave(Fmi2Slave):
         try:
             return decode_state(data, cls.fmu_guid(), cls.model_class.Params)
         except Exception as exc:
-            message = f"fmi2DeSerializeFMUstate refused the state: {exc}"
-            # pythonfmu calls this on the class: report through (and balance the references
-            # of) the instance(s) this class was created for (one per fmi2Instantiate)
-            owners = list(cls.__dict__.get("_wrapped_instances", ()))
-            error = StateFormatError(message if not owners else
-                                     f"{owners[0].instance_name}: {message}")
-            for inst in owners:
-                inst._report(str(error))
-            if owners:
-                import ctypes
-
-                ctypes.pythonapi.Py_IncRef(ctypes.py_object(cls))
-                for inst in owners:
-                    for obj in (inst, inst.log_queue):
-                        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
-            else:
-                logger.error("%s", error)
-            raise error from None
+            reason = str(exc)
+        # pythonfmu calls this on the class, not on the instance the call came through, and
+        # which instance that was cannot be told from here (measured with pythonfmu 0.7: the
+        # class's instances, and the log queue the wrapper flushes, need not be the caller's).
+        # A message queued on the wrong instance would reach another importer's log, and the
+        # wrapper's error path would release another instance's references. So under the C
+        # wrapper the refusal is returned as a marker that fmi2SetFMUstate, which comes
+        # through the instance, refuses with this reason (:meth:`_check_state`). In-process
+        # there is no wrapper: the call raises.
+        if cls.__dict__.get("_wrapped_instances"):
+            logger.error("fmi2DeSerializeFMUstate: refused state: %s", reason)
+            return RefusedState(reason)
+        message = f"fmi2DeSerializeFMUstate refused the state: {reason}"
+        logger.error("%s", message)
+        raise StateFormatError(message)
 
     # ---- model description -------------------------------------------------------------
     def to_xml(self, model_options: dict[str, Any] | None = None) -> Element:

@@ -111,7 +111,7 @@ def _encoder(params_type: type | None) -> Callable[[Any], Any]:
             bg = v.bit_generator
             name = type(bg).__name__
             if name not in BIT_GENERATORS:
-                raise TypeError(f"cannot serialize a Generator of {name}")
+                return {"$o": f"Generator({name})"}
             return {"$g": [name, enc(bg.state)]}
         if type(v) is NoiseGenerator:
             s0, s1, s2, s3, buf = v.__getstate__()

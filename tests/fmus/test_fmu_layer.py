@@ -150,6 +150,34 @@ def test_hostile_states_refused_in_process(tmp_path):
     assert not (tmp_path / "marker").exists()
 
 
+@pytest.mark.parametrize("payload, words", [
+    ({"$g": ["os.system", {}]}, "unknown bit generator 'os.system'"),
+    ({"$p": ["PlantParams", {}]}, "a parameter set of another model ('PlantParams')"),
+    ({"$a": ["O", [1], [1]]}, "non-numeric dtype 'O'"),
+    ({"$a": ["<f8", [3], [1.0]]}, "size does not fit its shape"),
+    ({"$x": 1}, "unknown tag '$x'"),
+    ({"a": 1, "b": 2}, "without exactly one tag"),
+    ({"$n": [1, 2, 3, 2 ** 64, []]}, "not 64-bit integers"),
+    ({"$f": "1e999"}, "bad non-finite float"),
+])
+def test_crafted_payloads_in_a_valid_frame_refused(payload, words):
+    """Payloads that try to name code or objects (a callable, another class, an object
+    array) decode to an error, never to an object."""
+    import json
+
+    cls = adapter_class("Motor")
+    blob = framed(json.dumps(payload).encode(), cls.fmu_guid())
+    with pytest.raises(_state.StateFormatError, match=re.escape(words)):
+        cls._fmu_state_from_bytes(blob)
+
+
+def test_deeply_nested_payload_refused():
+    cls = adapter_class("Motor")
+    blob = framed(b"[" * 100000 + b"]" * 100000, cls.fmu_guid())
+    with pytest.raises(_state.StateFormatError, match="nests too deeply|not valid"):
+        cls._fmu_state_from_bytes(blob)
+
+
 def test_state_of_another_shape_refused_and_nothing_changed():
     """A well-formed state whose content does not fit the model (a JSON payload made by hand
     with the right frame): refused, and the instance is unchanged."""
@@ -170,9 +198,12 @@ def test_state_of_another_shape_refused_and_nothing_changed():
 
 
 def test_hostile_states_through_fmpy(fmu_dir, tmp_path):
-    """Each hostile state given to fmi2DeSerializeFMUstate of the built Motor.fmu: the call
-    fails (fmi2Fatal: pythonfmu 0.7 cannot return fmi2Error), the reason is logged with status
-    fmi2Error, and the shell command of the pickle never runs."""
+    """Each hostile state given to the built Motor.fmu: refused (fmi2Fatal: pythonfmu 0.7 cannot
+    return fmi2Error) with the reason logged with status fmi2Error and the instance named, and
+    the shell command of the pickle never runs. fmi2DeSerializeFMUstate returns a marker (the
+    class-level call cannot tell which instance asked, fmus/_interface.py) and the
+    fmi2SetFMUstate that would apply it is the call that fails; with one and with two Motor
+    instances alive."""
     md = fmpy.read_model_description(str(fmu_path(fmu_dir, "Motor")))
     blobs = []
     for name in ("Motor", "Plant"):
@@ -180,16 +211,25 @@ def test_hostile_states_through_fmpy(fmu_dir, tmp_path):
         fmu.exit_init()
         blobs.append(fmu.slave.serializeFMUstate(fmu.slave.getFMUstate()))
         fmu.close()
-    for label, blob, words in hostile_states(tmp_path, blobs[0], md.guid, blobs[1]):
+    other = None
+    states = hostile_states(tmp_path, blobs[0], md.guid, blobs[1])
+    for n, (label, blob, words) in enumerate(states):
+        if n == len(states) // 2:  # from here on a second Motor instance is alive
+            other = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor9")
+            other.exit_init()
         fmu = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor1")
         fmu.exit_init()
+        state = fmu.slave.deSerializeFMUstate(blob)  # the marker
+        assert fmu.slave.serializeFMUstate(state) == b""  # a refused state stays refused
         with pytest.raises(FMICallException) as info:
-            fmu.slave.deSerializeFMUstate(blob)
+            fmu.slave.setFMUstate(state)
         assert info.value.status == FMI2_FATAL, label
         errors = [m for s, c, m in fmu.messages if s == FMI2_ERROR]
         assert len(errors) == 1 and words in errors[0], (label, fmu.messages)
-        assert errors[0].startswith("motor1: fmi2DeSerializeFMUstate refused the state: ")
+        assert errors[0].startswith("motor1: fmi2SetFMUstate refused the state: "), errors[0]
         fmu.slave.freeInstance()
+    if other is not None:
+        other.close()
     assert not (tmp_path / "marker").exists()
 
 
