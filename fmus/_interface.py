@@ -212,7 +212,10 @@ def plain_text(text: str | None) -> str | None:
     ``(spec 3.7)``, ``, Q13`` and the like are removed, the rest kept."""
     if not text:
         return text
-    ref = r"(?:spec\s+)?(?:Q\d+|\d{1,2}(?:\.\d+)*(?:\([a-z]\))?)"  # not a year: (2017)
+    # Q-numbers, "spec 3", and dotted section numbers (3.7, 3.6(b)); not plain numbers
+    # ("(0,0,g)", "min(u, 0)") nor years ("(2017)")
+    ref = (r"(?:Q\d+|spec\s+\d{1,2}(?:\.\d+)*(?:\([a-z]\))?"
+           r"|\d{1,2}\.\d+(?:\.\d+)*(?:\([a-z]\))?)")
     out = re.sub(rf"\s*\((?:{ref}(?:\s*(?:,|;|and|to)\s*{ref})*)\)", "", text)
     out = re.sub(rf"[,;]\s*{ref}(?=[),;]|$)", "", out)
     return re.sub(r"\s{2,}", " ", out).strip()

@@ -635,3 +635,20 @@ def test_motor_runs_without_scipy():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert float(out.stdout) > 1000.0  # the rotor spun up towards the command
+
+
+@pytest.mark.parametrize("text, plain", [
+    ("acceleration to the altitude loop (Q8)", "acceleration to the altitude loop"),
+    ("total thrust (as wired, Q1)", "total thrust (as wired)"),
+    ("continuous PI-D (3.7)", "continuous PI-D"),
+    ("internal resistance (spec 3.6(b), 7.4)", "internal resistance"),
+    ("a stick; Q13", "a stick"),
+    # kept: formulas, plain numbers and years are not references
+    ("R^T(0,0,g) - accel", "R^T(0,0,g) - accel"),
+    ("min(u_z_c, 0) (<= 0; -4*b*T)", "min(u_z_c, 0) (<= 0; -4*b*T)"),
+    ("after N. Ferry's RIT thesis (2017)", "after N. Ferry's RIT thesis (2017)"),
+])
+def test_plain_text_removes_only_document_references(text, plain):
+    from quadsim.fmus._interface import plain_text
+
+    assert plain_text(text) == plain
