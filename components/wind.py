@@ -125,25 +125,26 @@ class WindParams:
     gust_shape: int = choice(GUST_PULSE, "gust shape",
                              {GUST_PULSE: "1-cosine pulse (back to 0 after the length)",
                               GUST_RAMP: "MIL-F-8785C 1-cosine ramp, then held"},
-                             source="MIL-F-8785C 3.7.2.5")
+                             source="MIL-F-8785C 3.7.2.5",
+                             labels={GUST_PULSE: "pulse", GUST_RAMP: "ramp"})
     gust_start_x: float = si(10.0, "s", "gust start time, north", source="wind model")
     gust_length_x: float = si(2.0, "s", "gust length (time), north", positive=True,
-                              source="MIL-F-8785C 3.7.2.5")
+                              min=1e-3, max=1e4, source="MIL-F-8785C 3.7.2.5")
     gust_amplitude_x: float = si(0.0, "m/s", "gust amplitude, north",
                                  source="MIL-F-8785C 3.7.2.5")
     gust_start_y: float = si(10.0, "s", "gust start time, east", source="wind model")
     gust_length_y: float = si(2.0, "s", "gust length (time), east", positive=True,
-                              source="MIL-F-8785C 3.7.2.5")
+                              min=1e-3, max=1e4, source="MIL-F-8785C 3.7.2.5")
     gust_amplitude_y: float = si(0.0, "m/s", "gust amplitude, east",
                                  source="MIL-F-8785C 3.7.2.5")
     gust_start_z: float = si(10.0, "s", "gust start time, down", source="wind model")
     gust_length_z: float = si(2.0, "s", "gust length (time), down", positive=True,
-                              source="MIL-F-8785C 3.7.2.5")
+                              min=1e-3, max=1e4, source="MIL-F-8785C 3.7.2.5")
     gust_amplitude_z: float = si(0.0, "m/s", "gust amplitude, down",
                                  source="MIL-F-8785C 3.7.2.5")
     turbulence: bool = switch(False, "Dryden turbulence on", source="MIL-F-8785C 3.7.2.3")
     wind_speed_20ft: float = si(W20_LIGHT, "m/s", "wind speed at 20 ft, W20 (15/30/45 kt: "
-                                "light/moderate/severe)", positive=True,
+                                "light/moderate/severe)", positive=True, min=0.01, max=100.0,
                                 source="MIL-F-8785C 3.7.2.3")
     turbulence_altitude: float = si(H_MIN_FT * FOOT, "m", "height above ground for the "
                                     "scales and intensities (10 ft to 1000 ft; below 10 ft the "
@@ -151,11 +152,13 @@ class WindParams:
                                     source="MIL-F-8785C 3.7.2.3")
     turbulence_airspeed: float = si(W20_LIGHT, "m/s", "speed of the frozen turbulence past "
                                     "the vehicle (airspeed; in hover the mean wind speed)",
-                                    positive=True, source="MIL-F-8785C 3.7.2.3")
+                                    positive=True, min=0.01, max=1e3,
+                                    source="MIL-F-8785C 3.7.2.3")
     turbulence_heading: float = si(0.0, "rad", "direction of the longitudinal turbulence "
                                    "axis u, from north towards east", source="wind model")
     turbulence_period: float = si(0.01, "s", "sample period of the discretised turbulence "
-                                  "filters", positive=True, source="wind model")
+                                  "filters", positive=True, min=1e-4, max=1.0,
+                                  source="wind model")
     seed: int = choice(7, "seed of the turbulence generator", {}, source="wind model")
 
 
