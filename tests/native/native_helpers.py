@@ -165,11 +165,13 @@ def real_vrs(md: Any, causalities: Sequence[str]) -> tuple[list[str], list[int]]
 
 def run_pair(native: NativeInstance, python: PythonInstance | NativeInstance,
              params: dict[str, Any], inputs: np.ndarray, steps: np.ndarray, t0: float = 0.0,
-             times: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+             times: np.ndarray | None = None, changes: dict[int, dict[str, Any]] | None = None
+             ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Drive both instances with the same parameters, inputs (one row per step, the model's
     input order) and step sizes; return every output and local after initialisation and after
     each step, as (native, python) arrays of shape (steps + 1, variables), and the names.
-    The communication points are t0 + h_0 + ... (summed in order), or ``times[k]``."""
+    The communication points are t0 + h_0 + ... (summed in order), or ``times[k]``;
+    ``changes[k]`` (tunable parameter -> value) is set in both before step k's inputs."""
     names, out_vrs = real_vrs(native.md, ("output", "local"))
     _, in_vrs = real_vrs(native.md, ("input",))
     a_rows, b_rows = [], []
@@ -181,6 +183,9 @@ def run_pair(native: NativeInstance, python: PythonInstance | NativeInstance,
     for k, h in enumerate(steps):
         if times is not None:
             t = float(times[k])
+        for name, value in (changes or {}).get(k, {}).items():
+            native.set(name, value)
+            python.set(name, value)
         if in_vrs:
             native.set_reals(in_vrs, inputs[k])
             python.set_reals(in_vrs, inputs[k])
