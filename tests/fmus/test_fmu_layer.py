@@ -433,8 +433,8 @@ def test_every_default_and_parameter_set_is_valid():
     from quadsim.orchestrator.scenarios import SCENARIOS
     from quadsim.orchestrator.ssp.system import read_ssv
 
-    fmu_of = {"plant": "Plant", "battery": "Battery", "imu": "Sensor", "controller":
-              "Controller", "pilot": "Pilot", "motor": "Motor"}
+    fmu_of = {name.lower(): name for name in CATALOGUE}  # instance (without digits) -> FMU
+    fmu_of["imu"] = "Sensor"
     values: dict[str, dict] = {}
     for ssv in sorted((REPO / "ssp").glob("*.ssv")):
         for key, value in read_ssv(ssv).items():
