@@ -12,22 +12,25 @@ array: ``time`` then ``instance.variable``.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import signal
 import time as _time
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
 from quadsim.orchestrator import defaults
 from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, causal_order,
-                                           collect_values, ensure_fmus, execute,
+                                           check_writable, collect_values, ensure_fmus, execute,
                                            foreign_components, fmu_paths, instantiate,
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
 from quadsim.orchestrator.cosim.signals import SignalSource
-from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator import interrupts
+from quadsim.orchestrator.errors import RunInterrupted, SimulationError
 from quadsim.orchestrator.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
@@ -143,32 +146,58 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
                     record_every=record_every, actions=actions, native=native,
                     compiled=compiled)
+    if output is not None:  # an unwritable output is found now, not after the run
+        check_writable(output)
+    if plots is not None and plan.scenario is not None and plan.scenario.plots:
+        check_writable(Path(plots) / ".plots", "--plots")
     label = f"{plan.label} ({plan.flavour})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
         else (progress or None)
-    slaves = instantiate(plan)
     started = _time.perf_counter()
     try:
-        results = execute(plan, slaves, observers=observers, progress=reporter)
+        with interrupts.deferred():  # a signal inside an FMU call stops the run at the step's end
+            slaves = instantiate(plan)
+            results = execute(plan, slaves, observers=observers, progress=reporter)
     except SimulationError as exc:
         if output is not None and exc.results is not None:
             path = exc.results.write_incomplete(output, str(exc))
             logger.error("partial results up to t = %.6g s written to %s",
                          exc.results.last_time if len(exc.results) else 0.0, path)
         raise
+    except RunInterrupted as exc:  # the rows so far, marked incomplete, beside the output
+        if output is not None and exc.results is not None:
+            exc.partial_path = exc.results.write_incomplete(output, str(exc))
+        raise
     wall = _time.perf_counter() - started
     span = plan.stop_time - plan.t0
     logger.info("%s: %.3g s simulated in %.3g s wall (%.1fx real time)", label, span, wall,
                 span / wall if wall > 0 else math.inf)
     if output is not None:
-        path = results.write_csv(output)
+        with _interrupt_names(f"writing {output}"):
+            path = results.write_csv(output)
         logger.info("results written to %s", path)
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
         from quadsim.orchestrator.plots import write_plots
-        write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0],
-                    scenario=sc, actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
+        with _interrupt_names(f"drawing the plots in {plots}"):
+            write_plots(results.data, sc.plots, Path(plots), sc.description.split(":")[0],
+                        scenario=sc,
+                        actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
     return results.data
+
+
+@contextlib.contextmanager
+def _interrupt_names(during: str) -> Iterator[None]:
+    """A SIGINT/SIGTERM in the body is reported with what was being done (the run itself has
+    finished; a file being written is not left half-written: :mod:`quadsim.orchestrator.atomic`)."""
+    try:
+        yield
+    except RunInterrupted:
+        raise
+    except KeyboardInterrupt as exc:  # interrupts.Terminated too
+        signum = signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
+        raise RunInterrupted(interrupts.signal_name(signum), interrupts.exit_status(signum),
+                             during=during) from None
 
 
 # --------------------------------------------------------------------------------------------
