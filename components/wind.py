@@ -159,8 +159,7 @@ class WindParams:
     turbulence_heading: float = si(0.0, "rad", "direction of the longitudinal turbulence "
                                    "axis u, from north towards east", source="wind model")
     turbulence_period: float = si(0.01, "s", "sample period of the discretised turbulence "
-                                  "filters", positive=True, min=1e-4, max=1.0,
-                                  source="wind model")
+                                  "filters", positive=True, min=1e-4, source="wind model")
     seed: int = choice(7, "seed of the turbulence generator", {}, source="wind model")
 
 

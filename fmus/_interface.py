@@ -65,8 +65,10 @@ machine). Phases: *instantiated* (after ``fmi2Instantiate``), *initialisation*
 - ``fmi2Set*`` in *terminated*; on an output or local variable; on a fixed parameter in
   *stepping*; a NaN or infinite Real input or parameter;
 - any call with a value reference the FMU does not have, or of the wrong type
-  (``fmi2SetReal`` on an Integer);
-- ``fmi2DoStep`` that leaves a state non-finite (the step that made it so is named).
+  (``fmi2SetReal`` on an Integer).
+
+(A step that makes an output non-finite is not refused here: the master names the component
+whose output became non-finite, and the receiving FMU refuses the non-finite input.)
 
 A refused call changes nothing; the instance stays usable (an importer may continue from a
 state restored with ``fmi2SetFMUstate``, or free it).
@@ -840,9 +842,6 @@ class ComponentSlave(Fmi2Slave):
                 exc.fmu_reported = True  # type: ignore[attr-defined]
                 raise
             self._y = None
-            total = sum(m.x) + sum(m.d)  # NaN or infinite if any state is
-            if total - total != 0.0:
-                self._non_finite_state(current_time, step_size)
             return True
         except BaseException as exc:  # the entry-point guard (_entry_point), inline
             self._before_fatal("do_step", exc)
@@ -857,17 +856,6 @@ class ComponentSlave(Fmi2Slave):
         self._fail(FmuCallError(f"{self.instance_name}: fmi2DoStep(t={t!r}, h={h!r}) refused: "
                                 f"{what}; the communication step must be a positive, finite "
                                 "number of seconds"))
-
-    def _non_finite_state(self, t: float, h: float) -> None:
-        """Name the first state the step from ``t`` made NaN or infinite, and raise."""
-        m = self.model
-        names = [*((n, v) for n, v in zip(self.model_class.state_names, m.x)),
-                 *((n, v) for n, v in zip(self.model_class.discrete_names, m.d))]
-        bad = [f"{n} = {v!r}" for n, v in names if not math.isfinite(v)]
-        self._fail(FmuCallError(
-            f"{self.instance_name}: the step from t = {t!r} s to {t + h!r} s made the state "
-            f"non-finite ({', '.join(bad[:4])}{', ...' if len(bad) > 4 else ''}): the "
-            "parameters or inputs are outside the range where the model means something"))
 
     # ---- FMU state ---------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:

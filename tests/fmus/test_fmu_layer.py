@@ -377,15 +377,6 @@ def test_refused_calls_change_nothing_in_process():
         s.terminate()
 
 
-def test_non_finite_state_names_the_component_and_step():
-    s, vr = started("Plant")
-    s.model.x[9] = 1e308  # phi_dot at the edge of the doubles: the next step overflows
-    s.model.x[10] = 1e308
-    with pytest.raises(FmuCallError, match=r"plant: the step from t = 0.0 s to 0.001 s made "
-                                           r"the state non-finite \(state_"):
-        s.do_step(0.0, H)
-
-
 # ---- 3. parameters that make a model meaningless -------------------------------------------
 @pytest.mark.parametrize("name, param, value, words", [
     ("Plant", "Ixx", 1e-300, "parameter Ixx = 1e-300 kg.m2 is out of range: it must be in "
