@@ -2,8 +2,9 @@
 
 Every failure must give a non-zero exit status, exactly one ``quadsim: error: ...`` line on
 stderr naming the file and element (or component, variable and time), and leave no result file
-that looks complete: no ``<out>.csv``; a run that fails part-way leaves ``<out>.incomplete.csv``
-whose first line starts ``# INCOMPLETE`` and whose rows end at the failure time.
+that looks complete: no new ``<out>.csv`` (an earlier one is left as it was); a run that fails
+part-way leaves ``<out>.incomplete.csv`` whose first line starts ``# INCOMPLETE`` and whose rows
+end at the failure time.
 
 Broken systems are small edits of ``ssp/quadcopter.ssd`` written into ``tmp_path``, with
 absolute FMU paths into the session's ``fmu_dir`` and an absolute parameter binding, run with
@@ -243,7 +244,7 @@ def test_non_finite_input_stops_the_run(fmu_dir: Path, tmp_path: Path,
     """A stuck gyro reading 1e308 rad/s (a sensor fault) drives the controller's speed
     commands to -inf; the motor FMU refuses the non-finite input at the initial exchange."""
     out = tmp_path / "out.csv"
-    out.write_text("time\n0\n")  # a stale complete-looking file from an earlier run
+    out.write_text("time\n0\n")  # a complete file from an earlier run
     status, message = _run(["run", "--set", "imu.stuck_gyro_phi_dot=true", "--set",
                             "imu.stuck_value_gyro_phi_dot=1e308", "--fmu-dir", str(fmu_dir),
                             "--output", str(out), "--stop-time", "0.5", "--no-plots"], capsys)
@@ -251,10 +252,9 @@ def test_non_finite_input_stops_the_run(fmu_dir: Path, tmp_path: Path,
     assert "motor1" in message and "t=0 s" in message  # component and time
     assert "is not a finite number" in message  # the FMU's own message, with the variable
     assert "omega_cmd" in message
-    assert not out.exists(), "the stale complete file must be removed"
-    first, t = _incomplete(out)
-    assert first.startswith("# INCOMPLETE")
-    assert "motor1" in first
+    assert out.read_text() == "time\n0\n", "an earlier result must be left as it was"
+    # it failed at the initial exchange, before the first row: no partial file either
+    assert not out.with_name(out.stem + ".incomplete.csv").exists()
 
 
 @pytest.fixture(scope="module")
@@ -282,9 +282,8 @@ def test_fmu_failure_mid_run_keeps_results_up_to_then(plant_failure) -> None:
     assert "plant" in message and "t=0 s" in message
     assert "fmi2ExitInitializationMode" in message
     assert not out.exists()
-    first, t = _incomplete(out)
-    assert first.startswith("# INCOMPLETE")
-    assert len(t) <= 1  # no step was taken
+    # no step was taken, no row recorded: no partial file
+    assert not out.with_name(out.stem + ".incomplete.csv").exists()
 
 
 def test_fmu_failure_mid_run_reports_the_fmus_own_message(plant_failure) -> None:
