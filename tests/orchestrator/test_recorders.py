@@ -29,10 +29,12 @@ from quadsim.orchestrator.cosim.results import Results
 FORMATS = ("csv", "parquet", "mat")
 #: closed-loop horizon of the in-process runs, s (2 s: the roll reference starts at 2 s)
 GOOD_STOP = 2.5
-#: plant.Ixx = 5e-324 (smallest positive double): the rotors stay balanced (U2 = 0 exactly)
-#: until the roll reference starts at 2 s; the first roll torque gives an infinite rate and the
-#: plant's step raises at t = 2.001 s (tests/integration/test_cli_errors.py, same failure)
-FAIL_AT = 2.001
+#: a failure at 2 s: the IMU's roll gyro is stuck (at 0) from the start and its stuck value
+#: jumps to 1e308 rad/s at 2 s; its complementary filter then turns NaN and the controller
+#: refuses the input (an absurd parameter such as plant.Ixx = 5e-324 is refused before the run)
+FAIL_OVERRIDES = {"imu.stuck_gyro_phi_dot": True}
+FAIL_ACTIONS = [(2.0, "imu.stuck_value_gyro_phi_dot", 1e308)]
+FAIL_AT = 2.0
 STEP = 1e-3
 
 
@@ -267,17 +269,17 @@ def test_failed_run_keeps_the_good_file_and_marks_its_own(fmt: str, tmp_path: Pa
     out = tmp_path / f"closed_loop.{fmt}"
     quadsim.simulate("closed_loop", stop_time=GOOD_STOP, in_process=True, output=out)
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    with pytest.raises(SimulationError, match="plant"):
+    with pytest.raises(SimulationError, match="imu"):
         quadsim.simulate("closed_loop", stop_time=GOOD_STOP, in_process=True, output=out,
-                         overrides={"plant.Ixx": 5e-324})
+                         overrides=FAIL_OVERRIDES, actions=FAIL_ACTIONS)
     for name, data in before.items():  # the good run's file (and sidecar) byte for byte
         assert (tmp_path / name).read_bytes() == data, name
     partial = tmp_path / f"closed_loop.incomplete.{fmt}"
     df = quadsim.read_results(partial)
     assert df.attrs["complete"] is False
     assert df.attrs["stopped"].startswith(f"{R.INCOMPLETE_MARK} stopped at t={FAIL_AT:g} :")
-    assert "plant" in df.attrs["stopped"]
-    # every step up to the failure, integer ticks: 0, 1 ms, ..., 2.001 s
+    assert "controller" in df.attrs["stopped"]
+    # every step up to the failure, integer ticks: 0, 1 ms, ..., 2 s
     assert len(df) == round(FAIL_AT / STEP) + 1
     assert df["time"].iloc[-1] == pytest.approx(FAIL_AT, abs=1e-12)
     assert df.attrs["units"]["plant.z"] == "m"
