@@ -108,7 +108,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              record: Sequence[str] | None = None, record_every: int = 1,
              ssd: str | Path | None = None, observers: Sequence[Any] = (),
              actions: Sequence[tuple[float, str, Any]] | None = None,
-             native: bool = False, compiled: bool = False) -> np.ndarray:
+             native: bool = False, compiled: bool = False,
+             coupling: str | None = None) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -156,6 +157,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         further observers of the recorded rows (:mod:`quadsim.orchestrator.cosim.observers`)
     actions : sequence of (t, "instance.variable", value), optional
         values changed during the run, after the scenario's own (faults: ``--at``)
+    coupling : {"zoh", "ramp"}, optional
+        default ``zoh``: every input held over the macro step; ``ramp``: the components faster
+        than the step (motors, battery) sub-stepped on ramped inputs
+        (:mod:`quadsim.orchestrator.coupling`)
 
     Returns
     -------
@@ -168,13 +173,13 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     SimulationError
         a component failed mid-run (``.results`` holds the rows up to then)
     """
-    if output is not None:
+    if output is not None and not Path(output).is_dir():
         results_format(output)  # an unknown extension is refused before anything runs
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
                     record_every=record_every, actions=actions, native=native,
-                    compiled=compiled)
+                    compiled=compiled, coupling=coupling)
     if output is not None:  # an unwritable output is found now, not after the run
         check_writable(output)
     if plots is not None and plan.scenario is not None and plan.scenario.plots:

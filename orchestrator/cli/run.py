@@ -45,6 +45,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
                         help="exchange scheme (default: gauss-seidel in the system's causal "
                         "order; see README)")
+    parser.add_argument("--coupling", choices=("zoh", "ramp"), default=None,
+                        help="zoh (default): every input held over the macro step; ramp: the "
+                        "motors and battery sub-stepped on ramps of the controller's commands "
+                        "(see README)")
     parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
                         help="parameter set applied over the scenario's")
     parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
@@ -131,7 +135,7 @@ def run_run(args: argparse.Namespace) -> int:
     actions = parse_at(args.at_values)
     from quadsim.orchestrator.cosim.recorders import ResultsFormatError, results_format
 
-    if args.output is not None:
+    if args.output is not None and not Path(args.output).is_dir():  # a folder: said later
         try:
             results_format(args.output)
         except ResultsFormatError as exc:
@@ -169,6 +173,8 @@ def run_run(args: argparse.Namespace) -> int:
         kwargs["step_size"] = args.step_size
     if args.algorithm is not None:
         kwargs["algorithm"] = args.algorithm
+    if args.coupling is not None:
+        kwargs["coupling"] = args.coupling
     try:
         results = run_scenario(None if generic else name, **kwargs)
     finally:  # a run stopped part-way ends the progress line before the message
