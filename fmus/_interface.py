@@ -243,6 +243,7 @@ def _code_digest() -> str:
     return h.hexdigest()[:12]
 
 
+@functools.lru_cache(maxsize=1)
 def _project_version() -> str | None:
     try:
         from importlib.metadata import PackageNotFoundError, version
