@@ -43,6 +43,8 @@ def markdown(name: str, root: Element) -> str:
     if root.get("description"):
         lines += [root.get("description"), ""]
     variables = root.find("ModelVariables")
+    items = {t.get("name"): {i.get("value"): i.get("name") for i in t.iter("Item")}
+             for t in root.iter("SimpleType")}
     for title, causality in SECTIONS:
         rows = [sv for sv in variables if sv.get("causality") == causality]
         if not rows:
@@ -54,10 +56,16 @@ def markdown(name: str, root: Element) -> str:
             unit = typed.get("unit") or ("bool" if typed.tag == "Boolean" else
                                          "int" if typed.tag == "Integer" else "")
             start = typed.get("start", "")
+            text = sv.get("description") or ""
+            if typed.tag == "Enumeration":  # the value and its item name; the items
+                unit = "enum"
+                named = items.get(typed.get("declaredType"), {})
+                start = f"{start} ({named[start]})" if start in named else start
+                text += "; " + ", ".join(f"{v} = {n}" for v, n in named.items())
             if causality == "parameter" and sv.get("variability") == "tunable":
                 start += " (tunable)"
             lines.append(f"| `{sv.get('name')}` | {_cell(unit)} | {_cell(start)} | "
-                         f"{_cell(sv.get('description'))} |")
+                         f"{_cell(text)} |")
         lines.append("")
     return "\n".join(lines)
 
