@@ -23,6 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 FOLDERS = {"quadsim": "quadsim", "quadsim.components": "components", "quadsim.fmus": "fmus",
            "quadsim.orchestrator": "orchestrator", "quadsim.analysis": "analysis",
            "quadsim.ssp": "ssp"}
+#: folders without __init__.py that ship as (data) packages
+DATA_PACKAGES = {"quadsim.components.native", "quadsim.orchestrator.data"}
 #: layer -> the layers it must not import (components <- fmus <- orchestrator <- analysis)
 FORBIDDEN = {
     "quadsim.components": ("quadsim.fmus", "quadsim.orchestrator", "quadsim.analysis"),
@@ -130,4 +132,8 @@ def test_pyproject_lists_every_package() -> None:
         for init in (ROOT / folder).rglob("__init__.py"):
             rel = init.parent.relative_to(ROOT / folder)
             found.add(".".join([pkg, *rel.parts]))
+    # data-only folders shipped as packages (no __init__.py): the C twins' sources
+    found |= DATA_PACKAGES
     assert sorted(conf["packages"]) == sorted(found)
+    for pkg in DATA_PACKAGES:
+        assert pkg in conf["package-data"], pkg
