@@ -89,10 +89,21 @@ def test_scenarios_run_from_an_empty_folder(installed, tmp_path: Path) -> None:
         rows = list(csv.reader(fh))
     header, last = rows[0], rows[-1]
     assert header[0] == "time" and float(last[0]) == pytest.approx(2.0, abs=1e-12)
-    # the basic thrust model: constant rotor speeds from rest, z falls by a closed form only
-    # with drag; here just that it ran 1 s at 1 ms
+    # the installed copy computes what this checkout's models compute (same code, same
+    # doubles: exact); tests/components checks those numbers against the thesis's values
+    from quadsim.orchestrator.api import simulate
+
     with open(work / "results" / "basic_thrust__stop=1" / "basic_thrust.csv") as fh:
-        assert sum(1 for _ in fh) == 1 + 1001
+        rows = list(csv.reader(fh))
+    assert len(rows) == 1 + 1001
+    ours = simulate("basic_thrust", stop_time=1.0, in_process=True)
+    got = dict(zip(rows[0], rows[-1]))
+    for col in ("plant.z", "plant.z_dot", "plant.phi"):
+        assert float(got[col]) == float(ours[col][-1]), col
+    assert float(got["plant.z"]) != 0.0  # it moved: not an idle comparison
+    # and the closed loop is at its 1 m reference at 2 s (NED: z < 0 is up; the thesis model
+    # gives -0.995 m there, this project -0.9954 m: 0.01 m separates a working loop from none)
+    assert float(last[header.index("plant.z")]) == pytest.approx(-1.0, abs=0.01)
     after = sorted(p.relative_to(site) for p in (site / "quadsim").rglob("*")
                    if "__pycache__" not in p.parts)
     assert after == before, "a run wrote into site-packages"
