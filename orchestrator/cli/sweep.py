@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.cli.options import (EXIT_FAILURE, EXIT_OK, EXIT_SIGINT, EXIT_USAGE,
-                                              UsageError)
+from quadsim.orchestrator.cli.options import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError
 from quadsim.orchestrator.studies.sweep import (DEFAULT_OUT, TABLE_CSV, SpecError,
                                                SweepInterrupted, load_spec, run_sweep)
 
@@ -47,7 +47,8 @@ def check_counts(args: argparse.Namespace) -> None:
 
 def _execute(args: argparse.Namespace) -> int:
     """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 a bad
-    command line or spec (checked before any worker starts), 130 interrupted."""
+    command line or spec (checked before any worker starts), 130 interrupted by Ctrl-C
+    (SIGINT), 143 by SIGTERM (one line: the signal, the runs finished, how to resume)."""
     check_counts(args)
     try:
         spec = load_spec(args.spec)
@@ -63,8 +64,8 @@ def _execute(args: argparse.Namespace) -> int:
         logger.error("%s", exc)
         return EXIT_USAGE
     except SweepInterrupted as exc:
-        logger.error("%s", exc)
-        return EXIT_SIGINT
+        sys.stderr.write(f"quadsim: {exc}\n")
+        return exc.exit_status
     failed = int((result.table["error"] != "").sum()) if len(result.table) else 0
     logger.info("sweep %s: %d/%d runs in %s (%d failed); table %s", spec.name,
                 len(result.table), result.n_total, out, failed, out / TABLE_CSV)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -19,6 +20,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from quadsim.orchestrator import defaults
@@ -298,44 +300,110 @@ def _live_processes(pgid: int) -> list[int]:
     return alive
 
 
-@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process groups from /proc")
-def test_ctrl_c_on_the_cli(tmp_path):
-    """Ctrl-C in a terminal (SIGINT to the whole process group, workers included) while the
-    second of four runs is going: one line, exit 130, the finished run kept, no process left,
-    and the same command resumes."""
-    # in-process runs (several seconds each: the compiled path would finish before the signal)
-    path = _spec_file(tmp_path, 'scenario = "closed_loop"\nstop_time = 20.0\n'
-                                'path = "in-process"\n'
+def _signal_a_cli_sweep(tmp_path: Path, signum: int, stop_time: float
+                        ) -> tuple[subprocess.CompletedProcess, list[str], Path, Path]:
+    """Start ``quadsim sweep`` (four in-process closed-loop runs of ``stop_time``, one worker,
+    its own session and TMPDIR), wait until the table holds the first run, send ``signum`` to
+    the whole process group (workers included, as a terminal's Ctrl-C or a service manager's
+    stop does) and wait for it to end; -> (the finished process, its command, the output
+    folder, its TMPDIR). Only the generous timeouts are times: the signal is sent when the file
+    is there, whenever that is."""
+    path = _spec_file(tmp_path, f'name = "stopped"\nscenario = "closed_loop"\n'
+                                f'stop_time = {stop_time}\npath = "in-process"\n'
                                 '[parameters]\n"controller.Kp_z" = [4.0, 5.0, 6.0, 7.0]\n')
     out = tmp_path / "out"
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
     cmd = [sys.executable, "-m", "quadsim", "sweep", str(path), "--out", str(out),
            "--workers", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, cwd=tmp_path)
+                            start_new_session=True, cwd=tmp_path, env=env)
     try:
-        # the table appears when the first run is gathered; three runs of 20 s are left
-        while not (out / sweep.TABLE_CSV).exists() and proc.poll() is None:
+        # the table appears when the first run is gathered; three runs are left
+        deadline = time.monotonic() + 300.0
+        while (not (out / sweep.TABLE_CSV).exists() and proc.poll() is None
+               and time.monotonic() < deadline):
             time.sleep(0.05)
         assert proc.poll() is None, proc.communicate()
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, signum)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
-    lines = err.strip().splitlines()
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "distributed" not in err, err
-    others = [line for line in lines if not line.startswith("INFO ")]
-    assert len(others) == 1 and "interrupted" in others[0] and "resume" in others[0], err
     # the client has exited; a worker of the closed cluster may still be on its way out (the
     # nanny kills it within its own timeout, about 5 s measured): none may outlive 30 s
     deadline = time.monotonic() + 30.0
     while _live_processes(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert _live_processes(proc.pid) == []
+    done = subprocess.CompletedProcess(cmd, proc.returncode, "", err)
+    return done, cmd, out, tmp
+
+
+def _one_line(err: str) -> str:
+    """The one line of stderr that is not progress (INFO), checked to be the only one."""
+    assert "Traceback" not in err and "distributed" not in err, err
+    others = [line for line in err.strip().splitlines() if not line.startswith("INFO ")]
+    assert len(others) == 1, err
+    return others[0]
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process groups from /proc")
+def test_ctrl_c_on_the_cli(tmp_path):
+    """Ctrl-C in a terminal (SIGINT to the whole process group, workers included) while the
+    second of four runs is going: one line, exit 130, the finished run kept, no process and no
+    temporary folder left, and the same command resumes."""
+    # in-process runs (several seconds each: the compiled path would finish before the signal)
+    res, cmd, out, tmp = _signal_a_cli_sweep(tmp_path, signal.SIGINT, 20.0)
+    assert res.returncode == 130, res.stderr
+    line = _one_line(res.stderr)
+    assert "interrupted by SIGINT" in line and "resume" in line, line
     kept = sweep.read_table(out)
     assert 1 <= len(kept) < 4 and (kept["error"] == "").all()
+    assert list(tmp.iterdir()) == [] and not list(out.glob(".*.partial"))
     # the same command resumes: the kept runs are found (--max-runs 0: checked, none run)
     res = subprocess.run([*cmd, "--max-runs", "0"], capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert f"{len(kept)} already done" in res.stderr
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process groups from /proc")
+def test_sigterm_on_the_cli(client, tmp_path):
+    """SIGTERM to the process group (what a service manager's stop or ``kill -TERM -PGID``
+    sends) while the second of four runs is going: handled as Ctrl-C is, with its own status.
+    One line naming the signal and the runs finished, exit 143, the finished runs' table kept
+    whole (both files complete, no temporary file beside them), every worker gone, the sweep's
+    TMPDIR empty (the cluster's scratch folder removed); the same command then runs exactly the
+    missing runs, and its table's metrics equal those of an uninterrupted sweep of the same
+    spec, bit for bit (an in-process run is deterministic: nothing in it depends on the worker
+    or the order of the runs)."""
+    res, cmd, out, tmp = _signal_a_cli_sweep(tmp_path, signal.SIGTERM, 10.0)
+    assert res.returncode == 143, res.stderr
+    line = _one_line(res.stderr)
+    m = re.fullmatch(r"quadsim: sweep stopped interrupted by SIGTERM: (\d)/4 runs finished, "
+                     rf"table in {re.escape(str(out))}; run it again to resume", line)
+    assert m, line
+    kept = sweep.read_table(out)  # the Parquet file
+    assert len(kept) == int(m[1]) and 1 <= len(kept) < 4 and (kept["error"] == "").all()
+    csv = pd.read_csv(out / sweep.TABLE_CSV, dtype={"run_id": str})
+    assert list(csv["run_id"]) == list(kept["run_id"])  # both files: the same runs
+    assert list(tmp.iterdir()) == [], "temporary folders left behind"
+    assert sorted(p.name for p in out.iterdir()) == [sweep.TABLE_CSV, sweep.TABLE_PARQUET]
+    # the same command resumes and completes
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env,
+                           timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"4 runs, {len(kept)} already done, {4 - len(kept)} to run now" in again.stderr
+    assert list(tmp.iterdir()) == []
+    resumed = sweep.read_table(out)
+    spec = sweep.load_spec(tmp_path / "study.toml")
+    whole = sweep.run_sweep(spec, tmp_path / "whole", client=client, plot=False).table
+    assert list(resumed["run_id"]) == list(whole["run_id"]) and len(whole) == 4
+    assert (resumed["error"] == "").all() and (whole["error"] == "").all()
+    metrics = spec.metric_columns()
+    pd.testing.assert_frame_equal(resumed[metrics], whole[metrics], check_exact=True)
+    # the kept rows were not rerun: their wall times and workers are the first command's
+    first = resumed.set_index("run_id").loc[list(kept["run_id"])]
+    np.testing.assert_array_equal(first["wall_time"], kept["wall_time"])

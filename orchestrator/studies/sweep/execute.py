@@ -9,9 +9,14 @@ fails there with one :class:`SpecError`, not once per run on the cluster.
 
 Runs are pulled from the lazy expansion as workers free up (at most ``IN_FLIGHT_PER_THREAD``
 tasks per worker thread queued), so ``max_runs`` applies before anything is expanded and a
-grid of any size costs memory only for the rows it has produced. A Ctrl-C (KeyboardInterrupt)
-stops the sweep: the rows gathered so far are written, pending tasks cancelled, the cluster
-closed, and :class:`SweepInterrupted` raised; the next call resumes.
+grid of any size costs memory only for the rows it has produced. A Ctrl-C (SIGINT) or a SIGTERM
+stops the sweep the same way: the rows gathered so far are written (atomically), pending tasks
+cancelled, the cluster closed, its scratch folder removed, and :class:`SweepInterrupted` raised
+naming the signal; the next call resumes. The LocalCluster's worker processes ignore both
+signals (a signal sent to the whole process group, as a terminal's Ctrl-C or a service
+manager's stop, reaches only the client, which closes them), and write their temporary files in
+the cluster's own scratch folder, so a worker stopped in the middle of a run leaves nothing in
+the system's temporary folder.
 """
 
 from __future__ import annotations
@@ -21,8 +26,10 @@ import itertools
 import logging
 import math
 import os
+import shutil
 import signal
 import socket
+import tempfile
 import threading
 import time
 import uuid
@@ -32,7 +39,7 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from quadsim.orchestrator import defaults
+from quadsim.orchestrator import defaults, interrupts
 from quadsim.orchestrator.studies import metrics as _metrics
 from quadsim.orchestrator.studies.sweep.expansion import Expansion, Run, expand
 from quadsim.orchestrator.studies.sweep.plots import SUMMARY_PNG, plot_summary
@@ -58,20 +65,28 @@ _DASK_LOGGERS = ("distributed", "distributed.scheduler", "distributed.nanny", "d
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """A sweep stopped by Ctrl-C after saving its table (a rerun resumes it).
+    """A sweep stopped by Ctrl-C (SIGINT) or SIGTERM after saving its table (a rerun resumes it).
 
     Attributes
     ----------
     out_dir : pathlib.Path
         the output folder
     n_rows, n_total : int
-        rows in the table now, runs in the full expansion
+        rows in the table now (runs finished, this call's and earlier ones), runs in the full
+        expansion
+    signal_name : str
+        ``SIGINT`` or ``SIGTERM``
+    exit_status : int
+        130 (SIGINT) or 143 (SIGTERM), as :func:`quadsim.orchestrator.interrupts.exit_status`
     """
 
-    def __init__(self, name: str, out_dir: Path, n_rows: int, n_total: int):
+    def __init__(self, name: str, out_dir: Path, n_rows: int, n_total: int,
+                 signum: int = signal.SIGINT):
         self.name, self.out_dir, self.n_rows, self.n_total = name, out_dir, n_rows, n_total
-        super().__init__(f"sweep {name} interrupted: {n_rows}/{n_total} runs in "
-                         f"{out_dir}; run it again to resume")
+        self.signal_name = interrupts.signal_name(signum)
+        self.exit_status = interrupts.exit_status(signum)
+        super().__init__(f"sweep {name} interrupted by {self.signal_name}: {n_rows}/{n_total} "
+                         f"runs finished, table in {out_dir}; run it again to resume")
 
 
 class RunFunction:
@@ -220,22 +235,29 @@ class SweepResult:
         return self.n_executed / self.elapsed if self.elapsed > 0 else math.nan
 
 
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored in this block (main thread only; elsewhere a no-op).
+#: what stops a sweep: ignored by its LocalCluster's workers and while it saves and closes
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    Worker processes started here inherit the ignored SIGINT (an ignored signal survives
-    fork and exec, and Python then installs no handler), so a Ctrl-C in the terminal, which
-    reaches the whole process group, interrupts only the client; the client then closes the
-    cluster. A Ctrl-C during the block itself is discarded."""
+
+@contextlib.contextmanager
+def _signals_ignored() -> Iterator[None]:
+    """SIGINT and SIGTERM ignored in this block (main thread only; elsewhere a no-op).
+
+    Worker processes started here inherit the ignored signals (an ignored signal survives
+    fork and exec, and Python then installs no handler), so a Ctrl-C in the terminal or a
+    SIGTERM to the process group reaches only the client; the client then closes the cluster
+    (the nanny stops a busy worker with SIGKILL after its timeout). A signal during the block
+    itself is discarded: the cluster's start-up, and the final save and close, which a second
+    signal must not cut short."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 def _positive(name: str, value: int | None, low: int) -> None:
@@ -253,8 +275,10 @@ def make_client(scheduler: str | None = None, n_workers: int | None = None):
         address of a running scheduler (``tcp://host:8786``)
     n_workers : int, optional
         LocalCluster size, >= 1 (default ``os.cpu_count()``); one thread per worker process,
-        since each task is a CPU-bound Python co-simulation. The workers ignore SIGINT: a
-        Ctrl-C stops the client, which closes them.
+        since each task is a CPU-bound Python co-simulation. The workers ignore SIGINT and
+        SIGTERM: a signal stops the client, which closes them. Their scratch space and
+        temporary files (``TMPDIR``: the FMUs a run unpacks) are in one new folder, removed by
+        :func:`close_client`.
     """
     _positive("n_workers", n_workers, 1)
     from dask.distributed import Client, LocalCluster
@@ -265,21 +289,39 @@ def make_client(scheduler: str | None = None, n_workers: int | None = None):
     if scheduler:
         return Client(scheduler)
     n = n_workers or os.cpu_count() or 1
-    with _sigint_ignored():
-        # no dashboard, and the scheduler's HTTP routes on a free port: a second sweep on the
-        # machine would otherwise warn "Port 8787 is already in use"
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
-        return Client(cluster)
+    scratch = Path(tempfile.mkdtemp(prefix="quadsim-sweep-"))
+    try:
+        (scratch / "tmp").mkdir()
+        with _signals_ignored():
+            # no dashboard, and the scheduler's HTTP routes on a free port: a second sweep on
+            # the machine would otherwise warn "Port 8787 is already in use"
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR,
+                                   local_directory=str(scratch),
+                                   env={"TMPDIR": str(scratch / "tmp")},
+                                   scheduler_kwargs={"dashboard": False,
+                                                     "dashboard_address": ":0",
+                                                     "local_directory": str(scratch)})
+            client = Client(cluster)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
+    client._quadsim_scratch = scratch  # type: ignore[attr-defined]
+    return client
 
 
 def close_client(client) -> None:
-    """Close ``client`` and, if it owns one, its LocalCluster."""
+    """Close ``client`` and, if it owns one, its LocalCluster, and remove the cluster's
+    scratch folder (:func:`make_client`)."""
     cluster = getattr(client, "cluster", None)
-    client.close()
-    if cluster is not None:
-        cluster.close()
+    scratch = getattr(client, "_quadsim_scratch", None)
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    finally:
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
 
 
 def _matching_rows(rows: Iterable[dict[str, Any]], runs: Expansion) -> int:
@@ -374,7 +416,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     SpecError
         the run function's check of the first pending run failed (before any worker started)
     SweepInterrupted
-        Ctrl-C: the table holds every row gathered until then, the cluster is closed
+        Ctrl-C (SIGINT) or SIGTERM: the table holds every row gathered until then, the cluster
+        is closed
     """
     _positive("n_workers", n_workers, 1)
     _positive("max_runs", max_runs, 0)
@@ -436,13 +479,25 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
              n_total: int) -> tuple[int, int, float]:
     """Submit the runs of ``queue`` as workers free up, gather their rows into ``rows`` and
     write the table; -> (runs executed, failed, elapsed s)."""
+    # SIGTERM raises Terminated (not the default: death without a word) also when the sweep was
+    # started from Python; under ``quadsim`` the handlers are installed already
+    with interrupts.installed():
+        return _gather(spec, fn, queue, rows, columns, out, client, scheduler, n_workers,
+                       planned, every, n_total)
+
+
+def _gather(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[str, Any]],
+            columns: list[str], out: Path, client, scheduler: str | None,
+            n_workers: int | None, planned: int, every: int,
+            n_total: int) -> tuple[int, int, float]:
+    """The body of :func:`_execute`, with the signal handlers installed."""
     from dask.distributed import as_completed
 
     own_client = client is None
     in_flight: set[Any] = set()
     n_new = n_failed = 0
     elapsed = 0.0
-    interrupted = False
+    interrupted: int | None = None  # the signal that stopped the sweep
     try:
         if own_client:
             client = make_client(scheduler, n_workers)
@@ -487,17 +542,17 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
                             left / rate if rate > 0 else math.nan)
                 logged = n_new
         elapsed = time.perf_counter() - t0
-    except KeyboardInterrupt:
-        interrupted = True
+    except KeyboardInterrupt as exc:
+        interrupted = signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
     finally:
-        # the table first (a second Ctrl-C is ignored until the cluster is closed)
-        with _sigint_ignored():
+        # the table first (a second signal is ignored until the cluster is closed)
+        with _signals_ignored():
             write_table(frame(rows, columns), out)
             for fut in in_flight:
                 fut.cancel()
             if own_client and client is not None:
                 levels = {name: logging.getLogger(name).level for name in _DASK_LOGGERS}
-                if interrupted:
+                if interrupted is not None:
                     for name in _DASK_LOGGERS:  # the workers' farewells of a stopped sweep
                         logging.getLogger(name).setLevel(logging.CRITICAL)
                 try:
@@ -505,6 +560,6 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
                 finally:
                     for name, level in levels.items():
                         logging.getLogger(name).setLevel(level)
-    if interrupted:
-        raise SweepInterrupted(spec.name, out, len(rows), n_total)
+    if interrupted is not None:
+        raise SweepInterrupted(spec.name, out, len(rows), n_total, interrupted)
     return n_new, n_failed, elapsed
