@@ -15,7 +15,7 @@ import math
 from typing import Any
 
 __all__ = ["si", "switch", "choice", "fields_of", "is_tunable", "check_params",
-           "ParameterError"]
+           "range_text", "ParameterError"]
 
 
 class ParameterError(ValueError):
@@ -110,24 +110,36 @@ def check_params(params: Any, owner: str = "") -> None:
                 raise ParameterError(f"{prefix}parameter {f.name} = {value!r} must be > 0")
             if f.metadata.get("nonnegative") and not value >= 0:
                 raise ParameterError(f"{prefix}parameter {f.name} = {value!r} must be >= 0")
-            _check_range(prefix, f, value, f.metadata.get("unit") or "1")
+            _check_range(prefix, f, value)
         elif kind == "int":
             options = f.metadata.get("options") or {}
             if options and int(value) not in options:
                 allowed = ", ".join(f"{k} ({v})" for k, v in options.items())
                 raise ParameterError(
                     f"{prefix}parameter {f.name} = {value!r} is not one of {allowed}")
-            _check_range(prefix, f, value, "")
+            _check_range(prefix, f, value)
 
 
-def _check_range(prefix: str, f: dataclasses.Field, value: float, unit: str) -> None:
+def range_text(f: dataclasses.Field) -> str | None:
+    """What follows ``parameter <name> = <value>`` when a value lies outside the field's
+    [min, max] (its unit, then why and the range), or None if the field has no range.
+
+    One text for every copy of the check: :func:`check_params` here, and the native FMUs'
+    wrapper, whose tables are generated from this metadata (``quadsim.fmus.native``)."""
+    lo, hi = f.metadata.get("min"), f.metadata.get("max")
+    if lo is None and hi is None:
+        return None
+    unit = (f.metadata.get("unit") or "1") if f.metadata.get("kind", "real") == "real" else ""
+    u = f" {unit}" if unit and unit != "1" else ""
+    bound = (f">= {lo!r}{u}" if hi is None else f"<= {hi!r}{u}" if lo is None
+             else f"in [{lo!r}, {hi!r}]{u}")
+    return (f"{u} is out of range: it must be {bound}, the range in which the model is "
+            "physically meaningful")
+
+
+def _check_range(prefix: str, f: dataclasses.Field, value: float) -> None:
     """:class:`ParameterError` if ``value`` lies outside the field's [min, max]."""
     lo, hi = f.metadata.get("min"), f.metadata.get("max")
     if (lo is None or value >= lo) and (hi is None or value <= hi):
         return
-    u = f" {unit}" if unit and unit != "1" else ""
-    bound = (f">= {lo!r}{u}" if hi is None else f"<= {hi!r}{u}" if lo is None
-             else f"in [{lo!r}, {hi!r}]{u}")
-    raise ParameterError(
-        f"{prefix}parameter {f.name} = {value!r}{u} is out of range: it must be {bound}, the "
-        "range in which the model is physically meaningful")
+    raise ParameterError(f"{prefix}parameter {f.name} = {value!r}{range_text(f)}")

@@ -26,7 +26,8 @@
  *
  * Parameters. At fmi2ExitInitializationMode the generic checks of
  * quadsim.components.units.check_params run first (every Real parameter finite, '> 0' and
- * '>= 0' constraints, Integer choices; the tables come from the Python parameter metadata),
+ * '>= 0' constraints, Integer choices, each parameter's [min, max] range with the Python
+ * message's words; the tables come from the Python parameter metadata),
  * then the model's initialize(), which checks the rest (the Python model's validate_params),
  * precomputes its constants and sets the initial states and outputs. A refusal is fmi2Error
  * with "<instance>: <message>". A tunable parameter set in stepComplete is checked the same
@@ -250,7 +251,15 @@ static int qs_in_options(const char *list, double value)
     return 0;
 }
 
-/* The generic parameter checks (quadsim.components.units.check_params) on array v. */
+/* Is parameter vr's value x outside its [min, max] (qs_fmu.h)? */
+static int qs_out_of_range(size_t vr, double x)
+{
+    return QS_FMU.range_text != NULL && QS_FMU.range_text[vr] != NULL &&
+           (x < QS_FMU.minimum[vr] || x > QS_FMU.maximum[vr]);
+}
+
+/* The generic parameter checks (quadsim.components.units.check_params) on array v, in the
+ * same order for each parameter: finite, sign, choice, range. */
 static int qs_check_parameters(const double *v, char *msg, size_t len)
 {
     size_t vr;
@@ -276,11 +285,22 @@ static int qs_check_parameters(const double *v, char *msg, size_t len)
                 snprintf(msg, len, "parameter %s = %s must be >= 0", QS_FMU.names[vr], num);
                 return 1;
             }
-        } else if ((t == 'I' || t == 'E') && QS_FMU.options && QS_FMU.options[vr] &&
-                   !qs_in_options(QS_FMU.options[vr], x)) {
-            snprintf(msg, len, "parameter %s = %lld is not one of %s", QS_FMU.names[vr],
-                     (long long)x, QS_FMU.option_text[vr] ? QS_FMU.option_text[vr] : "");
-            return 1;
+            if (qs_out_of_range(vr, x)) {
+                snprintf(msg, len, "parameter %s = %s%s", QS_FMU.names[vr], num,
+                         QS_FMU.range_text[vr]);
+                return 1;
+            }
+        } else if (t == 'I' || t == 'E') {
+            if (QS_FMU.options && QS_FMU.options[vr] && !qs_in_options(QS_FMU.options[vr], x)) {
+                snprintf(msg, len, "parameter %s = %lld is not one of %s", QS_FMU.names[vr],
+                         (long long)x, QS_FMU.option_text[vr] ? QS_FMU.option_text[vr] : "");
+                return 1;
+            }
+            if (qs_out_of_range(vr, x)) {
+                snprintf(msg, len, "parameter %s = %lld%s", QS_FMU.names[vr], (long long)x,
+                         QS_FMU.range_text[vr]);
+                return 1;
+            }
         }
     }
     return 0;

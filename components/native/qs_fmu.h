@@ -29,12 +29,19 @@ typedef struct qs_fmu {
     const char *const *names;      /* variable names, for messages */
     /* The generic parameter checks of quadsim.components.units.check_params, per variable:
      * '+' must be > 0, '0' must be >= 0, '.' no sign constraint (every Real parameter must
-     * be finite). */
+     * be finite), then the range below. */
     const char *constraint;
     /* Integer choices: per variable NULL or the allowed values ("0,1") and their text for the
      * message ("0 (x), 1 (+)"). */
     const char *const *options;
     const char *const *option_text;
+    /* Ranges (units.si(min=, max=), units.choice(min=, max=)): per variable the smallest and
+     * largest value allowed (-INFINITY / INFINITY: no bound) and NULL (no range) or the text
+     * of the refusal after "parameter <name> = <value>" (units.range_text: the unit, the
+     * range and why). NULL tables (a hand-written table that ends before them): no ranges. */
+    const double *minimum;
+    const double *maximum;
+    const char *const *range_text;
 } qs_fmu;
 
 extern const qs_fmu QS_FMU;

@@ -59,5 +59,6 @@ static const char *const OPTIONS[7] = {NULL, NULL, NULL, NULL, NULL, "0,1", NULL
 static const char *const OPTION_TEXT[7] = {NULL, NULL, NULL, NULL, NULL, "0 (off), 1 (on)",
                                            NULL};
 
+/* no ranges (NULL tables): the toy's parameters are checked by sign and choice only */
 const qs_fmu QS_FMU = {&QS_MODEL_TOY, "toy-guid", 7, START, "RRRRRIB", "ppiolpp", "tfccdff",
-                       NAMES, "+0.....", OPTIONS, OPTION_TEXT};
+                       NAMES, "+0.....", OPTIONS, OPTION_TEXT, NULL, NULL, NULL};
