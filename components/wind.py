@@ -86,10 +86,10 @@ import numpy as np
 
 from .base import Model, Port
 from .noise import NoiseGenerator
-from .units import ParameterError, choice, si, switch
+from .units import ParameterError, check_params, choice, si, switch
 
 __all__ = ["WindParams", "Wind", "dryden_low_altitude", "dryden_psd", "dryden_autocorrelation",
-           "gust_profile", "discrete_filters", "KNOT", "FOOT", "GUST_PULSE", "GUST_RAMP"]
+           "gust_profile", "discrete_filters", "KNOT", "FOOT", "GUST_PULSE", "GUST_RAMP", "R_MAX"]
 
 KNOT = 1852.0 / 3600.0     # m/s per knot (exact)
 FOOT = 0.3048              # m per foot (exact)
@@ -100,6 +100,9 @@ GUST_PULSE = 0             # 1-cosine pulse, back to 0 after the length
 GUST_RAMP = 1              # MIL-F-8785C: 1-cosine ramp, then held
 SERIES_MAX_R = 0.5         # r = T/tau up to which f(r) is summed as its series
 SERIES_TERMS = 24          # terms (2r)^k/k!, k = 3 .. 26: below 1e-17 relative for r <= 1/2
+R_MAX = 350.0              # largest r = T/tau of a second-order filter: exp(2r) overflows a
+                           # double beyond r = 354.89 (math.expm1 raises), and long before
+                           # that the samples are independent (exp(-r) < 1e-17 for r > 40)
 SQRT3 = math.sqrt(3.0)
 SAMPLE_TOL = 1e-9          # fraction of the period, as base.Model
 AXES = ("x", "y", "z")
@@ -295,18 +298,46 @@ class Wind(Model):
         return self.p.turbulence_period if self.p.turbulence else None
 
     def validate_params(self, p: Any) -> None:
-        """The low-altitude forms hold up to 1000 ft; the seed must be >= 0."""
+        """The low-altitude forms hold up to 1000 ft; the seed must be >= 0; the sample period
+        spans at most :data:`R_MAX` time constants of the lateral and vertical filters (after
+        ``units.check_params``: the ranges make every time constant positive and finite)."""
         if p.turbulence_altitude > H_MAX_FT * FOOT:
             raise ParameterError(f"{self.name}: parameter turbulence_altitude = "
                                  f"{p.turbulence_altitude!r} m is above the low-altitude "
                                  f"model's 1000 ft ({H_MAX_FT * FOOT} m)")
         if int(p.seed) < 0:
             raise ParameterError(f"{self.name}: parameter seed = {p.seed!r} must be >= 0")
+        self._check_sampling(p)
+
+    def _check_sampling(self, p: Any) -> None:
+        """:class:`ParameterError` if r = T/tau of the v or w filter (tau = L/V, computed as in
+        :meth:`reset`) exceeds :data:`R_MAX`: the exact sampled filters need exp(2r), which
+        overflows a double beyond r = 354.9 (checked whether the turbulence is on or not, as
+        the ranges are, since :meth:`reset` computes the filters in both cases)."""
+        _, L_v, L_w, _, _, _ = dryden_low_altitude(p.turbulence_altitude, p.wind_speed_20ft)
+        V, T = p.turbulence_airspeed, p.turbulence_period
+        tau_v, tau_w = L_v / V, L_w / V
+        # the filter with the shorter time constant (w below 1000 ft, where L_w < L_v) bounds T
+        axis, tau = ("w", tau_w) if tau_w < tau_v else ("v", tau_v)
+        r = T / tau
+        if not r <= R_MAX:
+            raise ParameterError(
+                f"{self.name}: parameter turbulence_period = {T!r} s is too long for "
+                f"turbulence_airspeed = {V!r} m/s at turbulence_altitude = "
+                f"{p.turbulence_altitude!r} m: it spans {r!r} time constants of the {axis} "
+                f"turbulence filter (L_{axis}/V = {tau!r} s), more than the {R_MAX!r} its "
+                f"sampled form can be computed for: use turbulence_period <= {R_MAX * tau!r} s "
+                "or a lower turbulence_airspeed")
 
     def reset(self, t0: float = 0.0) -> None:
         """Initial state: the turbulence constants, a new generator, the stationary initial
-        filter states and the sample after them."""
+        filter states and the sample after them. The parameters are checked first
+        (``units.check_params`` and :meth:`validate_params`, as at construction, for a ``p``
+        replaced since): an impossible combination is a :class:`ParameterError` naming the
+        parameters, never an arithmetic error of the filters."""
         p = self.p
+        check_params(p, self.name)
+        self.validate_params(p)
         L_u, L_v, L_w, s_u, s_v, s_w = dryden_low_altitude(p.turbulence_altitude,
                                                            p.wind_speed_20ft)
         V = p.turbulence_airspeed

@@ -27,8 +27,11 @@
  * intensities, the filter coefficients and the heading's cosine and sine; the generator state
  * and the next sample index live there too. No inputs; the outputs depend on time and the
  * sampled states only, so outputs() (run after a tunable change) recomputes them at the current
- * time. Where the Python model's reset raises (math.expm1 overflowing, a division by a zero
- * f), initialize() refuses with the same cause. */
+ * time. The parameters are refused where the Python model's validate_params refuses them,
+ * with its words: the altitude above 1000 ft, a negative seed, and a sample period spanning
+ * more than R_MAX time constants of the v or w filter (exp(2r) would overflow). The filters'
+ * own refusals below (f overflowing or zero, a negative variance) are a second line that those
+ * checks and the parameter ranges leave unreachable. */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -50,6 +53,7 @@
 #define GUST_RAMP 1          /* MIL-F-8785C: 1-cosine ramp, then held */
 #define SERIES_MAX_R 0.5     /* r up to which f(r) is summed as its series */
 #define SERIES_TERMS 24      /* terms (2r)^k/k!, k = 3 .. 26 */
+#define R_MAX 350.0          /* wind.R_MAX: largest T/tau of a second-order filter */
 #define SAMPLE_TOL 1e-9      /* fraction of the period, as base.Model */
 #define N_Z 5                /* filter states: u, v1, v2, w1, w2 */
 #define SQRT3 1.7320508075688772 /* math.sqrt(3.0), the same double */
@@ -206,6 +210,48 @@ static void wind_outputs(double *v, void *extra, double t)
     v[WIND_wind_z] = wz;
 }
 
+/* wind.dryden_low_altitude's scale lengths L_u (= L_v) and L_w, m */
+static void low_altitude_scales(double altitude, double *L_u, double *L_w)
+{
+    const double h = qs_pymax(altitude / FOOT, H_MIN_FT);
+    const double c = 0.177 + 0.000823 * h;
+    *L_u = h / pow(c, 1.2) * FOOT;
+    *L_w = h * FOOT;
+}
+
+/* Wind._check_sampling: T/tau of the filter with the shorter time constant <= R_MAX */
+static int check_sampling(const double *v, char *msg, size_t len)
+{
+    char t_[64], v_[64], h_[64], r_[64], tau_[64], rmax_[64], tmax_[64];
+    double L_u, L_w, tau_v, tau_w, tau, r;
+    const double V = P(turbulence_airspeed), T = P(turbulence_period);
+    const char *axis = "v";
+    low_altitude_scales(P(turbulence_altitude), &L_u, &L_w);
+    tau_v = L_u / V;
+    tau_w = L_w / V;
+    tau = tau_v;
+    if (tau_w < tau_v) {
+        axis = "w";
+        tau = tau_w;
+    }
+    r = T / tau;
+    if (r <= R_MAX)
+        return 0;
+    qs_format_double(t_, sizeof t_, T);
+    qs_format_double(v_, sizeof v_, V);
+    qs_format_double(h_, sizeof h_, P(turbulence_altitude));
+    qs_format_double(r_, sizeof r_, r);
+    qs_format_double(tau_, sizeof tau_, tau);
+    qs_format_double(rmax_, sizeof rmax_, R_MAX);
+    qs_format_double(tmax_, sizeof tmax_, R_MAX * tau);
+    snprintf(msg, len, "parameter turbulence_period = %s s is too long for turbulence_airspeed "
+             "= %s m/s at turbulence_altitude = %s m: it spans %s time constants of the %s "
+             "turbulence filter (L_%s/V = %s s), more than the %s its sampled form can be "
+             "computed for: use turbulence_period <= %s s or a lower turbulence_airspeed",
+             t_, v_, h_, r_, axis, axis, tau_, rmax_, tmax_);
+    return 1;
+}
+
 /* Wind.validate_params (the wrapper has made the generic checks of units.check_params) */
 static int check_params(const double *v, char *msg, size_t len)
 {
@@ -241,7 +287,7 @@ static int check_params(const double *v, char *msg, size_t len)
         snprintf(msg, len, "parameter seed = %lld must be >= 0", (long long)P(seed));
         return 1;
     }
-    return 0;
+    return check_sampling(v, msg, len);
 }
 
 /* Wind.reset: the turbulence constants, a new generator, the stationary initial filter
@@ -258,8 +304,7 @@ static int wind_initialize(double *v, void *extra, double t0, char *msg, size_t 
     /* wind.dryden_low_altitude */
     h = qs_pymax(P(turbulence_altitude) / FOOT, H_MIN_FT);
     c = 0.177 + 0.000823 * h;
-    L_u = h / pow(c, 1.2) * FOOT;
-    L_w = h * FOOT;
+    low_altitude_scales(P(turbulence_altitude), &L_u, &L_w);
     sigma_w = 0.1 * P(wind_speed_20ft);
     sigma_u = sigma_w / pow(c, 0.4);
     ex->sigma[0] = sigma_u;

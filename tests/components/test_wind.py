@@ -3,7 +3,9 @@ turbulence's variance, autocorrelation and spectrum against MIL-F-8785C."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -312,3 +314,79 @@ def test_turbulence_draws_come_from_the_projects_generator() -> None:
     assert w.d[D_NEXT] == a_u * z0[0] + b_u * n[0]
     assert w.d[D_NEXT + 1] == fv[0] * z0[1] + fv[1] * z0[2] + fv[4] * n[1]
     assert w.d[D_NEXT + 4] == fw[2] * z0[3] + fw[3] * z0[4] + (fw[5] * n[3] + fw[6] * n[4])
+
+
+# ---- impossible turbulence parameters ------------------------------------------------------
+# (period s, airspeed m/s, altitude m, turbulence on): the sampled filters need exp(2 T/tau),
+# which overflows a double beyond T/tau = 354.89 (math.expm1 raised OverflowError in reset, the
+# turbulence on or off); tau = L/V is smallest for w (L_w = h < L_v below 1000 ft)
+OVERLONG = [(10.0, 1000.0, 0.0, False), (10.0, 1000.0, 0.0, True), (1e6, KNOT * 15.0, 0.0, False),
+            (1e300, 0.01, 304.8, True), (4000.0, 100.0, 304.8, False), (1.17, 1000.0, 0.0, True)]
+
+
+@pytest.mark.parametrize("T, V, h, on", OVERLONG)
+def test_an_overlong_turbulence_period_is_a_parameter_error(T, V, h, on) -> None:
+    from quadsim.components.units import ParameterError
+    from quadsim.components.wind import R_MAX
+
+    params = WindParams(turbulence_period=T, turbulence_airspeed=V, turbulence_altitude=h,
+                        turbulence=on)
+    with pytest.raises(ParameterError) as info:
+        Wind(params)
+    text = str(info.value)
+    assert text.startswith(f"wind: parameter turbulence_period = {T!r} s is too long for "
+                           f"turbulence_airspeed = {V!r} m/s at turbulence_altitude = {h!r} m")
+    _, L_v, L_w, _, _, _ = dryden_low_altitude(h, params.wind_speed_20ft)
+    tau = min(L_v, L_w) / V
+    assert f"more than the {R_MAX!r}" in text and f"<= {R_MAX * tau!r} s" in text
+    assert T / tau > R_MAX
+
+
+def test_the_refusal_bound_lies_below_the_overflow() -> None:
+    """R_MAX = 350 < 354.89, where exp(2r) leaves the doubles; at R_MAX the filters are finite
+    and keep the stationary variance: Phi Phi^T + G G^T = I to 1e-12 (each entry is e^-r
+    times O(r): rounding of ~1e-16 relative)."""
+    from quadsim.components.wind import R_MAX
+
+    math.expm1(2.0 * R_MAX)  # finite
+    with pytest.raises(OverflowError):
+        math.expm1(2.0 * 354.9)
+    for T_over_tau in (R_MAX, 3.3e-9):  # the largest allowed, the smallest the ranges allow
+        _, _, fv, _ = discrete_filters(T_over_tau, 1.0, 1.0, 1.0)
+        p11, p12, p21, p22, g11, g21, g22 = fv
+        Phi = np.array([[p11, p12], [p21, p22]])
+        G = np.array([[g11, 0.0], [g21, g22]])
+        np.testing.assert_allclose(Phi @ Phi.T + G @ G.T, np.eye(2), rtol=0, atol=1e-12)
+
+
+def test_the_ranges_keep_every_time_constant_computable() -> None:
+    """Within the declared ranges the smallest T/tau is T_min V_min / L_max = 1e-4 * 0.01 /
+    304.8 = 3.3e-9, far above where f(r) ~ 4r^3/3 would underflow to 0 (r ~ 1e-103): the
+    other end needs no refusal of its own."""
+    f = {f.name: f.metadata for f in dataclasses.fields(WindParams)}
+    r_min = (f["turbulence_period"]["min"] * f["turbulence_airspeed"]["min"]
+             / (1000.0 * FOOT))
+    assert r_min == pytest.approx(3.28e-9, rel=1e-2)
+    Wind(WindParams(turbulence_period=f["turbulence_period"]["min"],
+                    turbulence_airspeed=f["turbulence_airspeed"]["min"],
+                    turbulence_altitude=1000.0 * FOOT, turbulence=True))
+
+
+@pytest.mark.parametrize("changes, needle", [
+    ({"turbulence_airspeed": 0.0}, "turbulence_airspeed = 0.0 must be > 0"),   # was 1/0
+    ({"turbulence_period": 1e6}, "turbulence_period = 1000000.0 s is too long"),  # was overflow
+    ({"turbulence_airspeed": math.nan}, "turbulence_airspeed = nan is not a finite number"),
+])
+def test_reset_checks_parameters_replaced_since_construction(changes, needle) -> None:
+    """``Wind.reset`` on a ``p`` replaced after construction: a ParameterError naming the
+    parameter (before: ZeroDivisionError for a zero airspeed, OverflowError for a long
+    period), and nothing of the old state is lost before it."""
+    from quadsim.components.units import ParameterError
+
+    wind = Wind(WindParams(turbulence=True))
+    wind.reset(0.0)
+    filters = wind._filters
+    wind.p = dataclasses.replace(wind.p, **changes)
+    with pytest.raises(ParameterError, match=re.escape(needle)):
+        wind.reset(0.0)
+    assert wind._filters == filters

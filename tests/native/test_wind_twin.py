@@ -153,16 +153,58 @@ def test_constants_bit_equal(lib, params) -> None:
     assert list(consts) == expected
 
 
-def test_filter_overflow_is_refused_like_the_python(lib) -> None:
-    """Where the Python's reset raises (math.expm1 overflows for T/tau > 354.9), the twin's
-    initialise refuses, naming the cause."""
-    params = {"turbulence_period": 400.0, "turbulence_airspeed": 100.0}
-    with pytest.raises(OverflowError, match="math range error"):
+OVERLONG_PERIODS = [  # (parameters, filter named): T/tau beyond wind.R_MAX = 350
+    ({"turbulence_period": 400.0, "turbulence_airspeed": 100.0}, "w"),   # r = 13123 (10 ft)
+    ({"turbulence_period": 10.0, "turbulence_airspeed": 1000.0}, "w"),   # r = 3281
+    ({"turbulence_period": 1e6}, "w"),                  # the default airspeed, r = 2.5e6
+    ({"turbulence_period": 1e300, "turbulence": True}, "w"),  # r = 1e300/tau_w = 2.5e300
+    ({"turbulence_period": 4000.0, "turbulence_airspeed": 100.0,  # 1000 ft: L_v = L_w
+      "turbulence_altitude": 304.8}, "v"),
+]
+
+
+@pytest.mark.parametrize("params, axis", OVERLONG_PERIODS)
+def test_an_overlong_period_is_refused_like_the_python(lib, params, axis) -> None:
+    """Where the sampled filters cannot be computed (exp(2 T/tau) overflows a double beyond
+    T/tau = 354.9; R_MAX = 350), the Python model refuses with a ParameterError naming the
+    period, the airspeed and the altitude (not the OverflowError of math.expm1), and the
+    twin's initialise refuses with the same text: the same r, tau and largest period, as the
+    same doubles."""
+    from quadsim.components.units import ParameterError
+
+    with pytest.raises(ParameterError) as info:
         W.Wind(W.WindParams(**params))
-    msg = ctypes.create_string_buffer(256)
+    text = str(info.value)
+    assert text.startswith("wind: parameter turbulence_period = ")
+    for name in ("turbulence_airspeed", "turbulence_altitude", f"the {axis} turbulence filter"):
+        assert name in text, text
+    msg = ctypes.create_string_buffer(1024)
     consts = (D * 21)()
     assert lib.wt_init(_variable_array(params), 0.0, consts, msg, len(msg)) == 1
-    assert "math range error" in msg.value.decode()
+    assert f"wind: {msg.value.decode()}" == text
+
+
+def test_the_longest_period_is_allowed_in_both(lib) -> None:
+    """The largest period the refusal suggests runs (in Python and in C, to the same
+    constants); the next double refuses in both."""
+    from quadsim.components.units import ParameterError
+
+    base = {"turbulence_airspeed": 1000.0, "turbulence": True}
+    with pytest.raises(ParameterError) as info:
+        W.Wind(W.WindParams(turbulence_period=10.0, **base))
+    longest = float(str(info.value).split("turbulence_period <= ")[1].split(" s")[0])
+    assert longest == pytest.approx(W.R_MAX * W.FOOT * 10.0 / 1000.0, rel=1e-15)
+    params = {"turbulence_period": longest, **base}
+    py = W.Wind(W.WindParams(**params))
+    consts = (D * 21)()
+    msg = ctypes.create_string_buffer(1024)
+    assert lib.wt_init(_variable_array(params), 0.0, consts, msg, len(msg)) == 0, msg.value
+    a_u, b_u, fv, fw = py._filters
+    assert list(consts) == [*py.sigmas, a_u, b_u, *fv, *fw, *py._heading]
+    beyond = {**params, "turbulence_period": math.nextafter(longest, math.inf)}
+    with pytest.raises(ParameterError):
+        W.Wind(W.WindParams(**beyond))
+    assert lib.wt_init(_variable_array(beyond), 0.0, consts, msg, len(msg)) == 1
 
 
 # ---- (2) the native FMU against the pythonfmu adapter ----------------------------------------
@@ -346,6 +388,11 @@ REFUSALS = [
     ({"turbulence_period": 0.0}, "wind: parameter turbulence_period = 0.0 must be > 0"),
     ({"gust_shape": 2}, "wind: parameter gust_shape = 2 is not one of 0 (1-cosine pulse"),
     ({"turbulence_altitude": -1.0}, "wind: parameter turbulence_altitude = -1.0 must be >= 0"),
+    ({"turbulence_period": 10.0, "turbulence_airspeed": 1000.0},
+     "wind: parameter turbulence_period = 10.0 s is too long for turbulence_airspeed = 1000.0 "
+     "m/s at turbulence_altitude = 3.048 m: it spans 3280.8398950131236 time constants of the "
+     "w turbulence filter (L_w/V = 0.003048 s), more than the 350.0 its sampled form can be "
+     "computed for: use turbulence_period <= 1.0668 s or a lower turbulence_airspeed"),
 ]
 
 
