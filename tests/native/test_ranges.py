@@ -221,6 +221,6 @@ def test_the_cli_says_the_same_on_every_path(native_fmus, tmp_path, capsys):
     assert len(lines_n) == 1 and len(lines_p) == 1, (lines_n, lines_p)
     assert lines_n[0] == ("quadsim: error: component motor1 failed at t=0 s: Motor.fmu: "
                           f"fmi2ExitInitializationMode returned error: [error] {why}")
-    assert lines_p[0].startswith("quadsim: error: component motor1 failed at t=0 s: ")
-    assert why in lines_p[0]
+    assert lines_p[0] == ("quadsim: error: component motor1 failed at t=0 s: Motor: "
+                          f"exit_initialization_mode raised ParameterError: {why}")  # once
     assert not (tmp_path / "n" / "x.csv").exists() and not (tmp_path / "p" / "x.csv").exists()
