@@ -25,7 +25,6 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from native_helpers import NativeInstance, twin_names
-
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.components.units import ParameterError, range_text
 from quadsim.fmus import native
@@ -41,7 +40,7 @@ def _field(fmu: str, name: str) -> dataclasses.Field:
 
 def _table(text: str, name: str) -> list[str]:
     """The entries of the glue's ``static const ... NAME[...] = { ... };`` table."""
-    m = re.search(rf"{name}\[\w+\] = {{\n(.*?)\n}};", text, re.S)
+    m = re.search(rf"{name}\[\w+\] = {{\n(.*?)\n}};", text, re.DOTALL)
     assert m, name
     return [e.strip() for e in m[1].split(",\n")]
 

@@ -389,10 +389,10 @@ REFUSALS = [
     ({"gust_shape": 2}, "wind: parameter gust_shape = 2 is not one of 0 (1-cosine pulse"),
     ({"turbulence_altitude": -1.0}, "wind: parameter turbulence_altitude = -1.0 must be >= 0"),
     ({"turbulence_period": 10.0, "turbulence_airspeed": 1000.0},
-     "wind: parameter turbulence_period = 10.0 s is too long for turbulence_airspeed = 1000.0 "
-     "m/s at turbulence_altitude = 3.048 m: it spans 3280.8398950131236 time constants of the "
-     "w turbulence filter (L_w/V = 0.003048 s), more than the 350.0 its sampled form can be "
-     "computed for: use turbulence_period <= 1.0668 s or a lower turbulence_airspeed"),
+     ("wind: parameter turbulence_period = 10.0 s is too long for turbulence_airspeed = 1000.0 "
+      "m/s at turbulence_altitude = 3.048 m: it spans 3280.8398950131236 time constants of the "
+      "w turbulence filter (L_w/V = 0.003048 s), more than the 350.0 its sampled form can be "
+      "computed for: use turbulence_period <= 1.0668 s or a lower turbulence_airspeed")),
 ]
 
 

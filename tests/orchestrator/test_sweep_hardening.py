@@ -51,13 +51,14 @@ def first_order_run(scenario: str, overrides: dict, stop_time: float,
 
 def interrupting_run(scenario: str, overrides: dict, stop_time: float,
                      in_process: bool) -> np.ndarray:
-    """:func:`first_order_run`, except that the run with ``plant.tau == 0.3`` sends SIGINT to the
-    client process (``test.client_pid``) the first time it runs (marker file
-    ``test.marker``), as a Ctrl-C in the middle of a sweep would."""
+    """:func:`first_order_run`, except that the run with ``plant.tau == 0.3`` sends SIGINT (or
+    ``test.signal``) to the client process (``test.client_pid``) the first time it runs (marker
+    file ``test.marker``), as a Ctrl-C in the middle of a sweep would."""
     marker = Path(overrides["test.marker"])
     if overrides["plant.tau"] == 0.3 and not marker.exists():
         marker.write_text("sent")
-        os.kill(int(overrides["test.client_pid"]), signal.SIGINT)
+        os.kill(int(overrides["test.client_pid"]),
+                int(overrides.get("test.signal", signal.SIGINT)))
     return first_order_run(scenario, overrides, stop_time, in_process)
 
 
@@ -256,21 +257,27 @@ def test_api_impossible_counts(tmp_path):
 INTERRUPT_TAUS = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
 
 
-def _interrupt_spec(marker: Path) -> sweep.SweepSpec:
+def _interrupt_spec(marker: Path, signum: int = signal.SIGINT) -> sweep.SweepSpec:
     return sweep.parse_spec({
         "name": "interrupted", "scenario": "analytic", "stop_time": STOP,
         "parameters": {"plant.tau": INTERRUPT_TAUS, "test.client_pid": os.getpid(),
-                       "test.marker": str(marker)},
+                       "test.marker": str(marker), "test.signal": int(signum)},
         "windows": {"altitude": [0.0, STOP]}, "metrics": ["altitude_rise_time", "altitude_iae"]})
 
 
-def test_interrupt_keeps_the_table_and_resumes(client, tmp_path):
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_interrupt_keeps_the_table_and_resumes(client, tmp_path, signum, status):
+    """From Python (no ``quadsim`` handlers installed: SIGTERM would otherwise kill the
+    process), both signals stop the sweep with SweepInterrupted naming the signal."""
     marker = tmp_path / "sent"
-    spec = _interrupt_spec(marker)
+    spec = _interrupt_spec(marker, signum)
     out = tmp_path / "out"
     with pytest.raises(sweep.SweepInterrupted) as stop:
         sweep.run_sweep(spec, out, client=client, run_fn=interrupting_run, plot=False)
     assert marker.exists()
+    assert (stop.value.signal_name, stop.value.exit_status) == (signal.Signals(signum).name,
+                                                                status)
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # the handlers put back
     kept = sweep.read_table(out)
     assert stop.value.n_rows == len(kept) < len(INTERRUPT_TAUS) and stop.value.n_total == 6
     assert (kept["error"] == "").all()
@@ -281,7 +288,29 @@ def test_interrupt_keeps_the_table_and_resumes(client, tmp_path):
                             plot=False)
     assert list(rest.table["run_id"]) == list(whole.table["run_id"])
     np.testing.assert_array_equal(rest.table["altitude_iae"], whole.table["altitude_iae"])
-    assert not list(out.glob(".*.tmp"))  # no temporary file left behind
+    assert not list(out.glob(".*.partial"))  # no temporary file left behind (atomic_write's)
+
+
+def test_a_signal_outside_the_wait_is_held_to_the_next_safe_point():
+    """While the client is not waiting for a result (submitting, writing the table), a signal
+    is only recorded; the loop's next check raises it. While waiting, it is raised at once."""
+    from quadsim.orchestrator.interrupts import Terminated
+
+    with sweep_execute._SafePoints() as stop:
+        signal.raise_signal(signal.SIGTERM)  # its handler has run when this returns
+        assert stop.pending == signal.SIGTERM  # not raised here
+        with pytest.raises(Terminated):
+            stop.check()
+
+    class Waiting:
+        def __next__(self):
+            signal.raise_signal(signal.SIGINT)
+            raise AssertionError("the signal was not raised while waiting")
+
+    with sweep_execute._SafePoints() as stop:
+        with pytest.raises(KeyboardInterrupt):
+            stop.next(Waiting())
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
 def _live_processes(pgid: int) -> list[int]:
@@ -363,7 +392,8 @@ def test_ctrl_c_on_the_cli(tmp_path):
     assert 1 <= len(kept) < 4 and (kept["error"] == "").all()
     assert list(tmp.iterdir()) == [] and not list(out.glob(".*.partial"))
     # the same command resumes: the kept runs are found (--max-runs 0: checked, none run)
-    res = subprocess.run([*cmd, "--max-runs", "0"], capture_output=True, text=True, cwd=tmp_path)
+    res = subprocess.run([*cmd, "--max-runs", "0"], capture_output=True, text=True, cwd=tmp_path,
+                         check=False)
     assert res.returncode == 0, res.stderr
     assert f"{len(kept)} already done" in res.stderr
 
@@ -393,7 +423,7 @@ def test_sigterm_on_the_cli(client, tmp_path):
     # the same command resumes and completes
     env = {**os.environ, "TMPDIR": str(tmp)}
     again = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env,
-                           timeout=600)
+                           timeout=600, check=False)
     assert again.returncode == 0, again.stderr
     assert f"4 runs, {len(kept)} already done, {4 - len(kept)} to run now" in again.stderr
     assert list(tmp.iterdir()) == []

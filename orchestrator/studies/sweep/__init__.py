@@ -47,8 +47,8 @@ The package, one module per concern:
   :func:`quadsim.orchestrator.studies.metrics.flight_metrics`, ``wall_time`` (s) and ``error``
   (empty when the run succeeded; an exception becomes its ``"Type: message"`` and NaN metrics,
   the sweep goes on). A rerun skips every run_id already in the table (``retry_failed`` reruns
-  the failed ones); Ctrl-C saves the table, closes the cluster and raises
-  :class:`SweepInterrupted`.
+  the failed ones); Ctrl-C or SIGTERM saves the table, closes the cluster (whose workers
+  ignore both signals) and raises :class:`SweepInterrupted` naming the signal.
 - :mod:`.tables`: ``results.parquet`` + ``results.csv``, rewritten atomically at most every
   ``FLUSH_INTERVAL`` s, at the end and on an interruption.
 - :mod:`.plots`: ``summary.png``, each metric against each varied parameter, plus a histogram.

@@ -473,24 +473,63 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
                        n_skipped=n_skipped, n_failed=n_failed, elapsed=elapsed)
 
 
+class _SafePoints:
+    """SIGINT and SIGTERM while the client gathers results (main thread only).
+
+    A signal is raised (:class:`KeyboardInterrupt`, or
+    :class:`~quadsim.orchestrator.interrupts.Terminated` for SIGTERM) at once while the loop
+    waits for the next finished run, inside ``as_completed``'s wait, where nothing is half done;
+    anywhere else (submitting a task, reading a result, writing the table, logging) it is only
+    recorded and raised at the loop's next :meth:`check`, so it never lands inside a dask call
+    that would leave the client's state half-changed. Works whether or not ``quadsim``'s
+    handlers (:func:`quadsim.orchestrator.interrupts.installed`) are there: a sweep started
+    from Python is stopped by SIGTERM the same way, not killed without a word."""
+
+    def __init__(self) -> None:
+        self.pending: int | None = None
+        self.waiting = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _SafePoints:
+        if threading.current_thread() is threading.main_thread():
+            self._old = {s: signal.signal(s, self._handler) for s in STOP_SIGNALS}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        interrupts.state.received = signum
+        if self.waiting:
+            self.waiting = False
+            interrupts.raise_for(signum)
+        if self.pending is None:
+            self.pending = signum
+
+    def check(self) -> None:
+        """Raise a signal recorded since the last check."""
+        if self.pending is not None:
+            interrupts.raise_for(self.pending)
+
+    def next(self, pool: Any) -> Any:
+        """The next finished future of ``pool`` (None when there is none left); a signal that
+        arrives while waiting for it is raised there."""
+        self.check()
+        self.waiting = True
+        try:
+            return next(pool, None)
+        finally:
+            self.waiting = False
+
+
 def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[str, Any]],
              columns: list[str], out: Path, client, scheduler: str | None,
              n_workers: int | None, planned: int, every: int,
              n_total: int) -> tuple[int, int, float]:
     """Submit the runs of ``queue`` as workers free up, gather their rows into ``rows`` and
-    write the table; -> (runs executed, failed, elapsed s)."""
-    # SIGTERM raises Terminated (not the default: death without a word) also when the sweep was
-    # started from Python; under ``quadsim`` the handlers are installed already
-    with interrupts.installed():
-        return _gather(spec, fn, queue, rows, columns, out, client, scheduler, n_workers,
-                       planned, every, n_total)
-
-
-def _gather(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[str, Any]],
-            columns: list[str], out: Path, client, scheduler: str | None,
-            n_workers: int | None, planned: int, every: int,
-            n_total: int) -> tuple[int, int, float]:
-    """The body of :func:`_execute`, with the signal handlers installed."""
+    write the table; -> (runs executed, failed, elapsed s). A signal stops it at a safe point
+    (:class:`_SafePoints`)."""
     from dask.distributed import as_completed
 
     own_client = client is None
@@ -498,9 +537,12 @@ def _gather(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[st
     n_new = n_failed = 0
     elapsed = 0.0
     interrupted: int | None = None  # the signal that stopped the sweep
+    stack = contextlib.ExitStack()
+    stop = _SafePoints()
     try:
         if own_client:
             client = make_client(scheduler, n_workers)
+        stack.enter_context(stop)
         pool = as_completed()
 
         def submit(run: Run) -> None:
@@ -514,7 +556,7 @@ def _gather(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[st
             submit(run)
         last_flush = -math.inf
         logged = 0
-        for fut in pool:
+        while (fut := stop.next(pool)) is not None:
             in_flight.discard(fut)
             row = fut.result()
             rows.append(row)
@@ -560,6 +602,9 @@ def _gather(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[st
                 finally:
                     for name, level in levels.items():
                         logging.getLogger(name).setLevel(level)
+        stack.close()  # the handlers of before the sweep
+    if interrupted is None and stop.pending is not None:  # arrived in the last moments
+        interrupted = stop.pending
     if interrupted is not None:
         raise SweepInterrupted(spec.name, out, len(rows), n_total, interrupted)
     return n_new, n_failed, elapsed
