@@ -59,12 +59,20 @@ computed once per parameter set, regime and step length):
    c'x (V_c, i, w); this is a guarantee, not a sample;
 2. otherwise sub-step by sub-step (the ``h_int`` grid), exact when the regime holds strictly at
    the start and at the end of the sub-step, else one RK4 sub-step there (spec 3.5.4), which
-   also handles the limits i = 0, w = 0 and the current clamp.
+   also handles the switches between regimes and the limit w = 0.
 
-With ``health`` < 1 the exact update is used only while the motor coasts (i = 0, the case of
-a dead motor); elsewhere the sub-steps are RK4. With ``exact_linear = False`` every sub-step is
-RK4 (the reference path). The two agree to the
-RK4 truncation error (tests/components/test_motor.py states the measured level).
+Two more regimes are stepped exactly, the whole span at once where they hold throughout, else
+per sub-step: coasting on the current's limit i = 0 (the drive cannot push current, the rotor
+decays as ``exp(-b_m t/Jr)``: a dead motor), and the current clamp ``i > i_avail`` (the rotor
+sees the constant current i_avail and relaxes to ``Kt*i_avail/b_m``, the state i integrates the
+voltage balance in closed form; a drained battery, i_avail = 0, sits there for the rest of the
+flight). A weak drive (0 < health < 1) is the nominal motor with Kp_w, Ki_w, v_max and the
+commanded voltages scaled by health, since ``health*min(max(V_c, 0), V_up) =
+min(max(health*V_c, 0), health*V_up)``: it steps exactly with that motor's matrices. So the
+cost of a step stays flat whatever the state: RK4 sub-steps are left only where a regime
+switches inside a step. With ``exact_linear = False`` every sub-step is RK4 (the reference
+path). The two agree to the RK4 truncation error (tests/components/test_motor_exact.py states
+the measured levels).
 
 Defaults: the thesis scripts (spec 2.1), Kt = Kemf = 0.00255 (MotorDynamics.m uses
 Kt = 0.0023657, Q19).
@@ -73,7 +81,7 @@ Kt = 0.0023657, Q19).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -326,6 +334,10 @@ class _Linear:
         self.integrates = p.Ki_w != 0.0 and not self.open_loop
         self.kemf = p.Kemf
         self.b_over_j = p.b_m / p.Jr
+        self.kt = p.Kt
+        self.b_m = p.b_m
+        self.r = p.R
+        self.inv_l = 1.0 / p.L
         self.decay: dict[float, float] = {}
 
     def __deepcopy__(self, memo: dict) -> "_Linear":
@@ -433,6 +445,64 @@ class _Linear:
         return [iss + f0 * d0 + f1 * d1 + f2 * d2,
                 wss + f3 * d0 + f4 * d1 + f5 * d2,
                 ess + f6 * d0 + f7 * d1 + f8 * d2]
+
+    def clamped(self, x: list, u: Sequence[float], h: float) -> list | None:
+        """Exact state after ``h`` on the current clamp (``i > i_avail``, reported current
+        ``i_avail``): None unless it holds at both ends and in between.
+
+        On the clamp the rotor sees the constant current ``i_avail``, so
+        ``w(t) = w_ss + (w0 - w_ss) exp(-b_m t/Jr)`` with ``w_ss = Kt i_avail/b_m``, whatever
+        the state ``i`` does; ``i`` integrates ``(V - Kemf w - R i_avail)/L``. Without the
+        integral (Ki_w = 0, or open loop) V is a constant (open loop, or the speed error pinned
+        at 0 or at V_up) or ``health*Kp_w*(w_cmd - w)`` between the limits, monotone in w and
+        so in t: the ends decide which, and di/dt is affine in w, so i is monotone or has an
+        interior maximum unless di/dt rises through 0 (then None). This is the regime of a
+        drained battery (i_avail = 0), where the state i winds up (as wired) and the sub-steps
+        would otherwise all be RK4."""
+        ia = u[2]
+        i0, w0, e = x
+        if not self.clamp or not (i0 > ia) or not (ia >= 0.0) or self.integrates or w0 < 0.0:
+            return None
+        a = self.b_over_j
+        wss = self.kt * ia / self.b_m
+        decay = math.exp(-a * h)
+        w1 = wss + (w0 - wss) * decay
+        # int_0^h w dt
+        wint = wss * h - (w0 - wss) * math.expm1(-a * h) / a
+        health = health_of(u)
+        if self.open_loop:
+            vint = self.drive(w0, e, u) * h
+            g = 0.0
+        else:
+            kp = self.kp
+            wc = u[0]
+            vc0 = kp * (wc - w0)
+            vc1 = kp * (wc - w1)
+            up = u[1] if self.supply == SUPPLY_BATTERY else self.v_max
+            if not self.limited or (0.0 < vc0 < up and 0.0 < vc1 < up):
+                g = health * kp  # V = g*(w_cmd - w)
+                vint = g * (wc * h - wint)
+            elif (vc0 >= up and vc1 >= up) or (vc0 <= 0.0 and vc1 <= 0.0):
+                vint = self.drive(w0, e, u) * h
+                g = 0.0
+            else:
+                return None
+        kemf = self.kemf
+        ri = self.r * ia
+        inv_l = self.inv_l
+        i1 = i0 + (vint - kemf * wint - ri * h) * inv_l
+        if not (i1 > ia):
+            return None
+        if g == 0.0:
+            v = vint / h
+            di0 = v - kemf * w0 - ri
+            di1 = v - kemf * w1 - ri
+        else:
+            di0 = g * (u[0] - w0) - kemf * w0 - ri
+            di1 = g * (u[0] - w1) - kemf * w1 - ri
+        if di0 < 0.0 < di1:
+            return None  # i falls, then rises: its minimum lies inside the step
+        return [i1, w1, e]
 
     def substep(self, x: list, u: Sequence[float], h: float) -> list | None:
         """Exact state after ``h`` if the regime holds strictly at both ends; else None."""
@@ -587,6 +657,9 @@ class Motor(Model):
         self._constants(self.p)
         self._lin: _Linear | None = None  # built at the first exact step
         self._lin_p: MotorParams | None = None  # the parameters self._lin was looked up for
+        self._weak_p: MotorParams | None = None  # the parameters and health of _weak_lin
+        self._weak_health = HEALTHY
+        self._weak_lin: _Linear | None = None
         super().reset(t0)
 
     def _constants(self, p: MotorParams) -> None:
@@ -642,9 +715,21 @@ class Motor(Model):
         if self._lin_p is not p:
             lin = self._lin = _linear_of(p)
             self._lin_p = p
-        healthy = u[IHEALTH] == HEALTHY  # else the linear regimes' matrices do not apply
+        # a weak drive (0 < health < 1) is the nominal motor with the gains, the voltage
+        # limit and the commanded voltages scaled by health (V = health*min(max(V_c, 0), V_up)
+        # = min(max(health*V_c, 0), health*V_up)): its own linear data, the inputs scaled
+        health = health_of(u)
+        if health == HEALTHY:
+            lin_x, u_x = lin, u
+        elif health > 0.0:
+            lin_x = self._weak_linear(p, health)
+            u_x = (u[0], health * u[1], u[2], health * u[3], HEALTHY)
+        else:
+            lin_x = u_x = None  # a dead drive: coasting, the clamp, RK4
         if x[0] > 0.0:
-            x_end = lin.whole(x, u, span) if healthy else None
+            x_end = lin_x.whole(x, u_x, span) if lin_x is not None else None
+            if x_end is None:
+                x_end = lin.clamped(x, u, span)
         else:
             x_end = lin.coast(x, u, span)
         if x_end is not None:
@@ -653,15 +738,28 @@ class Motor(Model):
         if n < 1:
             n = 1
         hs = span / n
-        substep = lin.substep
+        substep = lin_x.substep if lin_x is not None else None
+        clamped = lin.clamped
         coast = lin.coast
         for j in range(n):
             if x[0] > 0.0:
-                xn = substep(x, u, hs) if healthy else None
+                xn = substep(x, u_x, hs) if lin_x is not None else None
+                if xn is None:
+                    xn = clamped(x, u, hs)
             else:
                 xn = coast(x, u, hs)
             x = xn if xn is not None else self.rk4_substeps(t + j * hs, x, d, u, 1, hs)
         return x
+
+    def _weak_linear(self, p: MotorParams, health: float) -> _Linear:
+        """The :class:`_Linear` of the nominal motor equivalent to ``p`` with a drive of
+        ``health`` (0 < health < 1): Kp_w, Ki_w and v_max scaled by ``health``."""
+        if self._weak_p is not p or self._weak_health != health:
+            self._weak_lin = _linear_of(replace(p, Kp_w=p.Kp_w * health, Ki_w=p.Ki_w * health,
+                                                v_max=p.v_max * health))
+            self._weak_p = p
+            self._weak_health = health
+        return self._weak_lin
 
     def constrain(self, x: list) -> list:
         """i >= 0 and w >= 0 (integrator limits)."""

@@ -5,8 +5,10 @@
  * exact linear stepping (`exact_linear`): between constraint switches x(t+h) = Phi x + Gamma u
  * from the matrix exponential of the augmented matrix [[A, B], [0, 0]] h, the whole span at
  * once where the Lyapunov-ellipsoid check proves the regime holds, else sub-step by sub-step
- * (exact where the regime holds at both ends, coasting at i = 0, RK4 elsewhere). See the Python
- * module's docstring for the equations and the checks.
+ * (exact where the regime holds at both ends, coasting at i = 0, exact on the current clamp,
+ * RK4 elsewhere); a weak drive steps as the nominal motor with its gains, v_max and commanded
+ * voltages scaled by health. See the Python module's docstring for the equations and the
+ * checks.
  *
  * Where the two flavours cannot be bit-equal: the matrix exponential (scipy.linalg.expm,
  * Pade 13 with BLAS products and LAPACK solves, against the scaling-and-squaring Pade
@@ -51,8 +53,9 @@ typedef struct disc {
 } disc;
 
 typedef struct motor_extra {
-    /* the parameter values the data below was built for (Kp_w, Ki_w are tunable) */
-    double built_kp, built_ki;
+    /* the parameter values the data below was built for (Kp_w, Ki_w are tunable; a weak
+     * drive scales them and v_max) */
+    double built_kp, built_ki, built_vmax;
     int32_t built;
     int32_t ell_ok[2];
     int32_t n_cache[2], next_slot[2];
@@ -435,7 +438,9 @@ static int ellipsoid(const double *v, int regime, const double *A3, const double
 
 /* (re)build the linear data when the parameters it depends on changed (the tunable gains) */
 static void build_linear(const double *v, motor_extra *ex) {
-    if (ex->built && ex->built_kp == v[MOTOR_Kp_w] && ex->built_ki == v[MOTOR_Ki_w]) return;
+    if (ex->built && ex->built_kp == v[MOTOR_Kp_w] && ex->built_ki == v[MOTOR_Ki_w]
+        && ex->built_vmax == v[MOTOR_v_max])
+        return;
     for (int r = 0; r < 2; ++r) {
         lti_matrices(v, r, ex->A[r], ex->B[r]);
         ex->ell_ok[r] = ellipsoid(v, r, ex->A[r], ex->B[r], ex->ell[r]);
@@ -444,6 +449,7 @@ static void build_linear(const double *v, motor_extra *ex) {
     }
     ex->built_kp = v[MOTOR_Kp_w];
     ex->built_ki = v[MOTOR_Ki_w];
+    ex->built_vmax = v[MOTOR_v_max];
     ex->built = 1;
 }
 
@@ -575,6 +581,57 @@ static int whole(const ctx *c, const double *x, double span, double *out) {
     return 1;
 }
 
+/* _Linear.clamped: the exact state after h on the current clamp (i > i_avail, the rotor sees
+ * the constant current i_avail); 0 unless it holds at both ends and in between */
+static int clamped(const ctx *c, const double *x, double h, double *out) {
+    const double *u = c->u;
+    const double ia = u[2], i0 = x[0], w0 = x[1], e = x[2];
+    const int integrates = c->has_int && !c->open_loop;
+    double a, wss, decay, w1, wint, health, vint, g, kemf, ri, inv_l, i1, di0, di1;
+    if (!c->clamp || !(i0 > ia) || !(ia >= 0.0) || integrates || w0 < 0.0) return 0;
+    a = c->b_m / c->v[MOTOR_Jr];
+    wss = c->kt * ia / c->b_m;
+    decay = exp(-a * h);
+    w1 = wss + (w0 - wss) * decay;
+    wint = wss * h - (w0 - wss) * expm1(-a * h) / a; /* int_0^h w dt */
+    health = health_of(u);
+    if (c->open_loop) {
+        vint = lin_drive(c, w0, e) * h;
+        g = 0.0;
+    } else {
+        const double kp = c->kp, wc = u[0];
+        const double vc0 = kp * (wc - w0), vc1 = kp * (wc - w1);
+        const double up = c->supply == SUPPLY_BATTERY ? u[1] : c->v_max;
+        if (!c->limited || (0.0 < vc0 && vc0 < up && 0.0 < vc1 && vc1 < up)) {
+            g = health * kp; /* V = g*(w_cmd - w) */
+            vint = g * (wc * h - wint);
+        } else if ((vc0 >= up && vc1 >= up) || (vc0 <= 0.0 && vc1 <= 0.0)) {
+            vint = lin_drive(c, w0, e) * h;
+            g = 0.0;
+        } else {
+            return 0;
+        }
+    }
+    kemf = c->kemf;
+    ri = c->r * ia;
+    inv_l = c->inv_l;
+    i1 = i0 + (vint - kemf * wint - ri * h) * inv_l;
+    if (!(i1 > ia)) return 0;
+    if (g == 0.0) {
+        const double v = vint / h;
+        di0 = v - kemf * w0 - ri;
+        di1 = v - kemf * w1 - ri;
+    } else {
+        di0 = g * (u[0] - w0) - kemf * w0 - ri;
+        di1 = g * (u[0] - w1) - kemf * w1 - ri;
+    }
+    if (di0 < 0.0 && 0.0 < di1) return 0; /* i falls, then rises: its minimum lies inside */
+    out[0] = i1;
+    out[1] = w1;
+    out[2] = e;
+    return 1;
+}
+
 /* _Linear.substep: the exact state after h if the regime holds strictly at both ends */
 static int substep(const ctx *c, const double *x, double h, double *out) {
     const double i = x[0], w = x[1], e = x[2];
@@ -611,23 +668,45 @@ static int substep(const ctx *c, const double *x, double h, double *out) {
 static void integrate(ctx *c, double t, double *x, double span) {
     const double h_int = c->v[MOTOR_h_int];
     int64_t n;
-    int healthy;
-    double hs, xn[NX];
+    double health, hs, xn[NX], vw[MOTOR_N_VARS];
+    ctx cw;
+    const ctx *cx;
     if (c->v[MOTOR_exact_linear] == 0.0) {
         n = qs_substeps(span, h_int);
         qs_rk4_substeps(derivatives, constrain, c, t, x, NX, n, span / (double)n);
         return;
     }
-    build_linear(c->v, c->ex);
-    healthy = c->u[4] == HEALTHY; /* else the linear regimes' matrices do not apply */
-    if (x[0] > 0.0 ? (healthy && whole(c, x, span, xn)) : coast(c, x, span, xn)) {
+    /* a weak drive (0 < health < 1) is the nominal motor with Kp_w, Ki_w, v_max and the
+     * commanded voltages scaled by health (Motor.integrate): its own linear data */
+    health = health_of(c->u);
+    if (health == HEALTHY) {
+        build_linear(c->v, c->ex);
+        cx = c;
+    } else if (health > 0.0) {
+        memcpy(vw, c->v, sizeof vw);
+        vw[MOTOR_Kp_w] = c->v[MOTOR_Kp_w] * health;
+        vw[MOTOR_Ki_w] = c->v[MOTOR_Ki_w] * health;
+        vw[MOTOR_v_max] = c->v[MOTOR_v_max] * health;
+        vw[MOTOR_v_batt] = health * c->u[1];
+        vw[MOTOR_v_cmd] = health * c->u[3];
+        vw[MOTOR_health] = HEALTHY;
+        constants(&cw, vw);
+        cw.ex = c->ex;
+        build_linear(vw, cw.ex);
+        cx = &cw;
+    } else {
+        cx = NULL; /* a dead drive: coasting, the clamp, RK4 */
+    }
+    if (x[0] > 0.0 ? ((cx && whole(cx, x, span, xn)) || clamped(c, x, span, xn))
+                   : coast(c, x, span, xn)) {
         memcpy(x, xn, sizeof xn);
         return;
     }
     n = qs_substeps(span, h_int);
     hs = span / (double)n;
     for (int64_t j = 0; j < n; ++j) {
-        if (x[0] > 0.0 ? (healthy && substep(c, x, hs, xn)) : coast(c, x, hs, xn))
+        if (x[0] > 0.0 ? ((cx && substep(cx, x, hs, xn)) || clamped(c, x, hs, xn))
+                       : coast(c, x, hs, xn))
             memcpy(x, xn, sizeof xn);
         else
             qs_rk4(derivatives, constrain, c, t + (double)j * hs, x, NX, hs);

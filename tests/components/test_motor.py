@@ -241,3 +241,67 @@ def test_state_save_restore_is_exact() -> None:
     m.set_state(saved)
     _advance(m, 0.005, 0.010, H)
     assert (list(m.x), m.current_output()) == first
+
+
+def _rk4_count(monkeypatch) -> dict:
+    """Count the RK4 sub-steps the motors take (components/base.Model.rk4_substeps)."""
+    from quadsim.components import base
+    count = {"n": 0}
+    original = base.Model.rk4_substeps
+
+    def counted(self, t, x, d, u, n, hs):
+        if isinstance(self, Motor):
+            count["n"] += n
+        return original(self, t, x, d, u, n, hs)
+    monkeypatch.setattr(base.Model, "rk4_substeps", counted)
+    return count
+
+
+def test_drained_battery_clamp_is_exact_closed_form(monkeypatch) -> None:
+    """A drained battery (i_avail = 0 A) with the speed error pinned at V_up: the rotor sees no
+    current and coasts, w(t) = w0*exp(-t*b_m/Jr), while the state i winds up as
+    i(t) = i0 + (V_up*t - Kemf*w0*(Jr/b_m)*(1 - exp(-t*b_m/Jr)))/L (as wired). The clamped
+    regime is stepped exactly (no RK4 sub-step at all), so after 2 s (2000 steps) the states
+    equal the closed form to rounding: 1e-12 relative (each step adds a few ulp to a value
+    that grows to 4e4 A)."""
+    count = _rk4_count(monkeypatch)
+    p = MotorParams()
+    m = Motor(p)
+    w0, i0 = 1500.0, 3.0
+    m.x = [i0, w0, 0.0]
+    m.set_inputs(_inputs(w_cmd=2000.0, i_avail=0.0))
+    _advance(m, 0.0, 2.0, H)
+    t = 2.0
+    a = p.b_m / p.Jr
+    w = w0 * math.exp(-a * t)
+    i = i0 + (V_BATT * t - p.Kemf * w0 * (1.0 - math.exp(-a * t)) / a) / p.L
+    assert m.x[1] == pytest.approx(w, rel=1e-12)
+    assert m.x[0] == pytest.approx(i, rel=1e-12)
+    omega, current, voltage = m.current_output()
+    assert current == 0.0 and voltage == V_BATT
+    assert count["n"] == 0
+
+
+@pytest.mark.parametrize("w0, inputs", [
+    (1500.0, dict(w_cmd=2000.0, i_avail=1.0)),  # clamp at 1 A, V pinned at v_batt
+    (2500.0, dict(w_cmd=2510.0, i_avail=1.0, v_batt=30.0)),  # V_c between the limits, then
+    #                                                          pinned as the rotor slows
+    (2500.0, dict(w_cmd=900.0, i_avail=0.0)),   # drained, V = 0: i falls to its limit 0
+])
+def test_clamped_exact_equals_rk4_reference(w0: float, inputs: dict) -> None:
+    """The exact steps on the current clamp against the all-RK4 reference path
+    (exact_linear = False, 5e-5 s sub-steps) over 1 s from a spun-up motor, through the
+    regime's every case (V pinned at v_batt, V_c between the limits, V = 0, the current's
+    limit i = 0 and coasting): on the clamp w is a first-order decay with the rotor's 0.27 s
+    time constant and i its integral, where RK4's truncation error at h*b_m/Jr = 1.9e-4 is
+    below 1e-16 per step, so the two agree to rounding: measured 2e-14 relative, asserted
+    1e-12 on states that wind up to 2e5 A."""
+    runs = []
+    for exact in (True, False):
+        m = Motor(MotorParams(exact_linear=exact))
+        m.x = [4.0, w0, 0.0]
+        m.set_inputs(_inputs(**inputs))
+        _advance(m, 0.0, 1.0, H)
+        runs.append(list(m.x))
+    assert runs[0][1] == pytest.approx(runs[1][1], rel=1e-12)
+    assert runs[0][0] == pytest.approx(runs[1][0], rel=1e-12)

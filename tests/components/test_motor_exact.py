@@ -95,3 +95,41 @@ def test_exact_step_is_the_linear_solution(regime: int) -> None:
     # the same expm, applied as x_ss + Phi (x - x_ss): rounding level
     assert m.x == pytest.approx(list(ref), rel=1e-12, abs=1e-12)
     assert math.isfinite(m.current_output()[2])
+
+
+@pytest.mark.parametrize("health", [0.6, 0.3])
+def test_weak_drive_exact_agrees_with_rk4(health: float, monkeypatch) -> None:
+    """A weak drive (health < 1) is the nominal motor with Kp_w, Ki_w, v_max and the
+    commanded voltages scaled by health, so it steps exactly too (its own matrices). On the
+    closed-loop-like inputs: the exact path, RK4 at h_int and RK4 at a tenth of it (the
+    reference). Measured: at health 0.6 the exact result is 4e-4 rad/s from RK4's, whose own
+    error is 0.037 rad/s (made at the clamp switches, RK4 on both paths); at 0.3 (no clamp
+    switches) it is 1e-7 rad/s from the reference, RK4 2e-6."""
+    inputs = [u + (health,) for u in _sequence(np.random.default_rng(SEED))]
+    used = {"weak": 0}
+    original = motor_module._Linear.substep
+    original_whole = motor_module._Linear.whole
+
+    def counted(self, x, u, h, _o=original):
+        r = _o(self, x, u, h)
+        used["weak"] += r is not None and self.kp != 1.0
+        return r
+
+    def counted_whole(self, x, u, h, _o=original_whole):
+        r = _o(self, x, u, h)
+        used["weak"] += r is not None and self.kp != 1.0
+        return r
+    monkeypatch.setattr(motor_module._Linear, "substep", counted)
+    monkeypatch.setattr(motor_module._Linear, "whole", counted_whole)
+    exact = _run(MotorParams(), inputs)
+    rk4 = _run(MotorParams(exact_linear=False), inputs)
+    fine = _run(MotorParams(exact_linear=False, h_int=5e-6), inputs)
+    assert used["weak"] > N_STEPS // 3
+    d_exact = np.max(np.abs(exact - rk4), axis=0)
+    d_rk4 = np.max(np.abs(rk4 - fine), axis=0)
+    d_fine = np.max(np.abs(exact - fine), axis=0)
+    # never further from the fine reference than RK4 at h_int (1 % slack), and either almost
+    # RK4's result (the error is made at the clamp switches, where both take RK4 sub-steps)
+    # or far closer to the reference (where the linear stretches dominate)
+    assert np.all(d_fine[:2] <= 1.01 * d_rk4[:2])
+    assert np.all(np.minimum(d_exact, d_fine)[:2] < 0.1 * d_rk4[:2])

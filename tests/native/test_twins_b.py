@@ -393,7 +393,8 @@ def test_sensor_twin_start_time_and_errors(lib) -> None:
 def motor_inputs(seed: int, n: int, open_loop: bool = False) -> np.ndarray:
     """omega_cmd around 2500 rad/s with jumps of +-1500 rad/s every 60 steps (the voltage
     clamps at 0 and at v_batt, coasting at i = 0), v_batt around 10.7 V, i_avail 84 A with
-    windows of 2 A (the current clamp, the state i winding up above it), v_cmd around 6 V
+    windows of 2 A, and of 1.5 A or 0 A (a drained battery) in the second half of each high
+    command (the current clamp, the state i winding up above it), v_cmd around 6 V
     with excursions below 0 and above the supply (open loop)."""
     rng = np.random.default_rng(seed)
     u = random_inputs(seed, n, [(2500.0, 3.0, 1.0), (10.7, 0.01, 0.01), (84.0, 0.0, 0.0),
@@ -408,6 +409,8 @@ def motor_inputs(seed: int, n: int, open_loop: bool = False) -> np.ndarray:
             u[k, 3] -= 8.0
         if (k // 45) % 4 == 3:
             u[k, 2] = 2.0
+        if block % 3 == 1 and k % 60 >= 30:  # a drained (0 A) or nearly drained battery
+            u[k, 2] = 0.0 if (block // 3) % 2 else 1.5
     if open_loop:
         u[:, 0] = 0.0
     return u
@@ -444,15 +447,15 @@ def test_motor_rk4_path_bit_equal(lib, params: dict, h: float) -> None:
 @pytest.mark.parametrize("params", MOTOR_CASES, ids=lambda p: repr(p))
 @pytest.mark.parametrize("h", [1e-3, 7e-4])
 def test_motor_exact_linear_bit_equal(lib, params: dict, h: float, monkeypatch) -> None:
-    """exact_linear on (the default): whole-span exact steps, exact sub-steps, coasting and
-    RK4 sub-steps where a clamp switches, all equal to the last bit, every step (3 s: the
+    """exact_linear on (the default): whole-span exact steps, exact sub-steps, coasting, exact
+    steps on the current clamp and RK4 sub-steps where a clamp switches, all equal to the last bit, every step (3 s: the
     voltage clamps, the current clamp, coasting at i = 0, retuned gains). Bit-equal because
     the Python's matrix exponential is components/expm.py, the C's operation for operation,
     and S = -Ad^-1 Bd comes out identical (checked in test_motor_ellipsoid_data). Every exact
     path is exercised (counted on the Python side)."""
     import quadsim.components.motor as motor_module
 
-    used = {"whole": 0, "substep": 0, "coast": 0}
+    used = {"whole": 0, "substep": 0, "coast": 0, "clamped": 0}
     for name in used:
         original = getattr(motor_module._Linear, name)
 
@@ -467,6 +470,8 @@ def test_motor_exact_linear_bit_equal(lib, params: dict, h: float, monkeypatch) 
         assert used["whole"] + used["coast"] > 0, used
         if params.get("supply") != 2 and params.get("loop") != 1:
             assert used["coast"] > 0 and used["whole"] > 0, used
+        if params.get("current_clamp", True):  # the 2 A windows of i_avail: i winds up above
+            assert used["clamped"] > 0, used
 
 
 def _cexpm(lib, a: np.ndarray) -> np.ndarray:
@@ -573,15 +578,28 @@ def motor_health_inputs(seed: int, n: int) -> np.ndarray:
 @pytest.mark.parametrize("params", [{}, {"exact_linear": False}, {"Ki_w": 0.1},
                                     {"loop": 1, "supply": 1}, {"supply": 2}],
                          ids=lambda p: repr(p))
-def test_motor_health_bit_equal(lib, params: dict) -> None:
+def test_motor_health_bit_equal(lib, params: dict, monkeypatch) -> None:
     """The health input (a weak, dead, clamped and recovered drive): every output and state
-    equal to the last bit, every step; exact steps only while healthy or coasting, as the
-    Python."""
+    equal to the last bit, every step; a weak drive steps exactly as the nominal motor with
+    its gains, voltage limit and commanded voltages scaled by health (counted: exact
+    sub-steps of the weak drive's linear data are taken)."""
+    import quadsim.components.motor as motor_module
+
+    weak = {"exact": 0}
+    original = motor_module._Linear.substep
+
+    def counted(self, x, uu, hh):
+        r = original(self, x, uu, hh)
+        weak["exact"] += r is not None and self.v_max != params.get("v_max", 12.0)
+        return r
+    monkeypatch.setattr(motor_module._Linear, "substep", counted)
     n = 2000
     u = motor_health_inputs(5, n)
     if params.get("loop") == 1:
         u[:, 0] = 0.0
     run_case(lib, "Motor", params, u, 1e-3, tunes={n // 2: {"Kp_w": 1.2}})
+    if params.get("exact_linear", True):
+        assert weak["exact"] > 0
 
 
 def test_sensor_faults_bit_equal(lib) -> None:
