@@ -38,6 +38,23 @@ class SspError(ValueError):
     """
 
 
+#: the line pythonfmu 0.7's C wrapper logs for any exception of its Python slave; it says
+#: nothing the slave's own message (logged just before) does not (quadsim.fmus._interface)
+PYTHONFMU_GENERIC = "Fatal py exception encountered"
+
+
+def _informative(message: str, fmu_messages: Sequence[str]) -> list[str]:
+    """The FMU's messages worth showing after ``message``: not empty, not already in it, and
+    without pythonfmu's generic fatal line when the FMU said more."""
+    shown = []
+    for m in fmu_messages:
+        text = m.strip()
+        if text and text not in message and text not in shown:
+            shown.append(text)
+    specific = [m for m in shown if PYTHONFMU_GENERIC not in m]
+    return specific if specific else shown
+
+
 class SlaveError(RuntimeError):
     """A slave call failed.
 
@@ -56,8 +73,9 @@ class SlaveError(RuntimeError):
         self.instance_name = instance_name
         self.fmu_messages = list(fmu_messages)
         detail = message
-        if self.fmu_messages:
-            detail += ": " + " | ".join(self.fmu_messages[-3:])
+        shown = _informative(message, self.fmu_messages)
+        if shown:
+            detail += ": " + " | ".join(shown[-3:])
         #: the message without the instance name (for reports that name it already)
         self.detail = detail
         super().__init__(f"{instance_name}: {detail}")

@@ -77,19 +77,61 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _configure_logging(verbosity: int, quiet: bool) -> None:
+class _HeldFmuErrors(logging.Filter):
+    """Holds the FMUs' error records back until the command ends.
+
+    A component that refuses a value logs it (through the FMI logger callback, and in
+    pythonfmu's own Python), then fails; the command's last line names the component, the
+    time and that same message. :meth:`release` prints the held records the last line does
+    not already say (pythonfmu 0.7's generic "Fatal py exception encountered" line never, when
+    there is a last line), so a failure reads as one line, not three copies of it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.held: list[logging.LogRecord] = []
+
+    @staticmethod
+    def _from_fmu(name: str) -> bool:
+        return name.endswith("fmus._interface") or name == "quadsim.orchestrator.cosim.slaves"
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno >= logging.ERROR and self._from_fmu(record.name):
+            self.held.append(record)
+            return False
+        return True
+
+    def release(self, handler: logging.Handler, final: str = "") -> None:
+        from quadsim.orchestrator.errors import PYTHONFMU_GENERIC
+
+        held, self.held = self.held, []
+        final = " ".join(final.split())
+        for record in held:
+            text = " ".join(record.getMessage().split())
+            said = text.split(": ", 1)[-1]
+            if final and (said in final or text in final or PYTHONFMU_GENERIC in text):
+                continue
+            handler.emit(record)
+
+
+def _configure_logging(verbosity: int, quiet: bool) -> tuple[logging.Handler, _HeldFmuErrors]:
     level = logging.DEBUG if verbosity >= 2 else logging.INFO if verbosity == 1 or not quiet \
         else logging.WARNING
     root = logging.getLogger()
-    if not any(getattr(h, "_quadsim", False) for h in root.handlers):
+    handler = next((h for h in root.handlers if getattr(h, "_quadsim", False)), None)
+    if handler is None:
         handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
         handler._quadsim = True  # type: ignore[attr-defined]
         root.addHandler(handler)
+    held = next((f for f in handler.filters if isinstance(f, _HeldFmuErrors)), None)
+    if held is None:
+        held = _HeldFmuErrors()
+        handler.addFilter(held)
     root.setLevel(level)
+    return handler, held
 
 
-def _error(message: str) -> None:
+def _report_error(message: str) -> None:
     sys.stderr.write(f"{PROG}: error: {' '.join(str(message).split())}\n")
 
 
@@ -108,10 +150,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "execute", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
-    _configure_logging(args.verbose, getattr(args, "quiet", False))
+    handler, held = _configure_logging(args.verbose, getattr(args, "quiet", False))
+
+    def _error(message: str) -> None:
+        held.release(handler, str(message))
+        _report_error(message)
+
     with interrupts.installed() as signals:
         try:
-            return int(args.execute(args) or EXIT_OK)
+            status = int(args.execute(args) or EXIT_OK)
+            held.release(handler)
+            return status
         except RunInterrupted as exc:  # the run stopped at the end of a macro step
             _interrupted(str(exc))
             return exc.exit_status
@@ -137,6 +186,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if signals.received is not None:
                 return _signalled(signals.received)
             raise
+        finally:
+            held.release(handler)  # whatever was not said yet (an interrupt, a traceback)
 
 
 def _interrupted(message: str) -> None:
