@@ -344,3 +344,28 @@ def test_validate_reports_a_file_that_is_not_xml(fmu_dir: Path, tmp_path: Path,
     lines = capsys.readouterr().out.splitlines()
     assert status == len(lines) == 1
     assert lines[0].startswith("broken.ssd: ") and "XML" in lines[0]
+
+
+@pytest.mark.parametrize("flag", ["--in-process", None])
+def test_a_refused_parameter_is_said_once(flag: str | None, fmu_dir: Path,
+                                          tmp_path: Path) -> None:
+    """A component refusing a value at initialisation (``plant.Ixx=1e-300``, outside the
+    range its metadata declares) logs the refusal and fails; stderr says it once, in the
+    ``quadsim: error:`` line that names the component and the time, without pythonfmu's
+    generic "Fatal py exception encountered" line (the FMU path) or a second copy of the
+    message (the in-process path)."""
+    out = tmp_path / "out.csv"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "quadsim", "run", "closed_loop", "--set", "plant.Ixx=1e-300",
+           "--fmu-dir", str(fmu_dir), "--output", str(out), "--quiet", "--no-plots",
+           "--stop-time", "0.1"] + ([flag] if flag else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path,
+                          timeout=120)
+    assert proc.returncode == EXIT_FAILURE
+    errors = [line for line in proc.stderr.splitlines() if line.startswith(ERROR_PREFIX)]
+    assert len(errors) == 1, proc.stderr
+    assert errors[0].startswith(ERROR_PREFIX + "component plant failed at t=0 s"), errors[0]
+    said = "parameter Ixx = 1e-300 kg.m2 is out of range"
+    assert proc.stderr.count(said) == 1, proc.stderr
+    assert "Fatal py exception" not in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.exists()
