@@ -504,10 +504,8 @@ class LocalSlave:
     def _wrap(self, call: str, exc: BaseException) -> SlaveError:
         if isinstance(exc, SlaveError):
             return exc
-        # the adapter logs the text of the exception it raises: said once, not twice
-        logged = [m for m in self._messages() if m != str(exc)]
         return SlaveError(self.instance_name, f"{self._label}: {call} raised "
-                          f"{type(exc).__name__}: {exc}", logged)
+                          f"{type(exc).__name__}: {exc}", self._messages())
 
     def _guard(self, call: str, fn: Callable[..., Any], *args: Any) -> Any:
         try:
