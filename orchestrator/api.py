@@ -30,8 +30,8 @@ from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, ca
                                            foreign_components, fmu_paths, instantiate,
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
-from quadsim.orchestrator.cosim.recorders import (read_results, recorder_for, results_format,
-                                                  run_metadata)
+from quadsim.orchestrator.cosim.recorders import (read_array, read_results, recorder_for,
+                                                  results_format, run_metadata)
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator import interrupts
 from quadsim.orchestrator.errors import RunInterrupted
@@ -109,7 +109,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              ssd: str | Path | None = None, observers: Sequence[Any] = (),
              actions: Sequence[tuple[float, str, Any]] | None = None,
              native: bool = False, compiled: bool = False,
-             coupling: str | None = None) -> np.ndarray:
+             coupling: str | None = None, keep_rows: bool = True) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -161,10 +161,16 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         default ``zoh``: every input held over the macro step; ``ramp``: the components faster
         than the step (motors, battery) sub-stepped on ramped inputs
         (:mod:`quadsim.orchestrator.coupling`)
+    keep_rows : bool
+        True (default): every recorded row is kept in memory and returned; False (needs
+        ``output``): the rows go to the file only, so memory stays flat whatever the horizon,
+        the plots are drawn from the file read back after the run, and the returned array is
+        the last row (read the file for the others: :func:`read_results`)
 
     Returns
     -------
-    numpy structured array, ``time`` then ``instance.variable`` columns
+    numpy structured array, ``time`` then ``instance.variable`` columns (one row with
+    ``keep_rows=False``)
 
     Raises
     ------
@@ -175,6 +181,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     """
     if output is not None and not Path(output).is_dir():
         results_format(output)  # an unknown extension is refused before anything runs
+    if not keep_rows and output is None:
+        raise ValueError("keep_rows=False needs an output file (the rows would go nowhere)")
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
@@ -195,7 +203,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     try:
         with interrupts.deferred():  # a signal inside an FMU call stops the run at the step's end
             slaves = instantiate(plan)
-            results = execute(plan, slaves, observers=watchers, progress=reporter)
+            results = execute(plan, slaves, observers=watchers, progress=reporter,
+                              keep_rows=keep_rows)
     except BaseException as exc:
         if recorder is not None:
             recorder.abort()  # temporaries of a run that never reached finish()
@@ -208,12 +217,14 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     logger.info("%s: %.3g s simulated in %.3g s wall (%.1fx real time)", label, span, wall,
                 span / wall if wall > 0 else math.inf)
     if recorder is not None:
-        logger.info("results written to %s", recorder.written)
+        logger.info("results written to %s (%d rows)", recorder.written, recorder.rows)
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
         from quadsim.orchestrator.plots import figure_title, write_plots
         with _interrupt_names(f"drawing the plots in {plots}"):
-            write_plots(results.data, sc.plots, Path(plots), figure_title(sc.name, sc.description),
+            data = results.data if keep_rows or recorder is None else \
+                read_array(recorder.written)  # the file, after the run
+            write_plots(data, sc.plots, Path(plots), figure_title(sc.name, sc.description),
                         scenario=sc,
                         actions=[(t, f"{i}.{v}", x) for t, i, v, x in plan.actions])
     return results.data
@@ -286,7 +297,11 @@ def _bias_procedure(sc: Scenario, output, plots, **kwargs: Any) -> dict[str, np.
     biased = simulate(sc.name, output=_sibling(output, "biased"),
                       plots=None if plots is None else Path(plots) / "biased",
                       overrides=user, **kwargs)
-    means = {param: float(np.mean(biased[col])) for col, param in BIAS_CHANNELS.items()}
+    if not kwargs.get("keep_rows", True):  # the means need every row: from the file
+        biased_rows = read_array(_sibling(output, "biased"))
+    else:
+        biased_rows = biased
+    means = {param: float(np.mean(biased_rows[col])) for col, param in BIAS_CHANNELS.items()}
     for param, value in means.items():
         logger.info("bias estimate %s = %.6f", param, value)
     unbiased_overrides = {**means, "imu.subtract": True, "imu.rotation": 1, **user}

@@ -708,9 +708,10 @@ def release(slaves: Sequence[Any]) -> None:
 
 
 def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[Any] = (),
-            progress: Any = None) -> Any:
+            progress: Any = None, keep_rows: bool = True) -> Any:
     """Step 3: run the master over ``slaves``; returns its :class:`Results` (raises
-    :class:`~quadsim.orchestrator.errors.SimulationError` carrying the partial results)."""
+    :class:`~quadsim.orchestrator.errors.SimulationError` carrying the partial results).
+    ``keep_rows=False``: only the last row is kept in memory (the observers get them all)."""
     from quadsim.orchestrator.cosim.master import Master
 
     try:
@@ -723,4 +724,4 @@ def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[An
     except BaseException:
         release(slaves)
         raise
-    return master.run(assembly.stop_time, observers)
+    return master.run(assembly.stop_time, observers, keep_rows=keep_rows)

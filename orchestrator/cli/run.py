@@ -168,6 +168,8 @@ def run_run(args: argparse.Namespace) -> int:
         "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
         "actions": actions or None,
         "progress": False if args.quiet else ProgressDisplay(name),
+        # the rows go to the file only: memory stays flat however long the flight
+        "keep_rows": False,
     }
     if args.step_size is not None:
         kwargs["step_size"] = args.step_size
@@ -181,8 +183,7 @@ def run_run(args: argparse.Namespace) -> int:
         if kwargs["progress"]:
             kwargs["progress"].close()
     for name, data in results.items():
-        logger.info("%s: %d rows up to t = %.6g s", name, len(data),
-                    float(data["time"][-1]) if len(data) else 0.0)
+        logger.info("%s: up to t = %.6g s", name, float(data["time"][-1]) if len(data) else 0.0)
     logger.info("results in %s%s", Path(output).parent,
                 "" if plots is None else f", plots in {plots}")
     return EXIT_OK

@@ -86,7 +86,8 @@ Types
 
 Observers
     the rows go to the run's observers (:mod:`.observers`): a :class:`MemoryRecorder` (the
-    returned :class:`Results`) and any others given to :meth:`Master.run`.
+    returned :class:`Results`: every row, or with ``keep_rows=False`` the last one, for a run
+    whose rows go to a file) and any others given to :meth:`Master.run`.
 """
 
 from __future__ import annotations
@@ -564,11 +565,13 @@ class Master:
                     outbuf[dst] = values
         return fetch
 
-    def run(self, stop_time: float, observers: Sequence[Any] = ()) -> Results:
+    def run(self, stop_time: float, observers: Sequence[Any] = (),
+            keep_rows: bool = True) -> Results:
         """Run from t0 to ``stop_time`` (s) and return the recorded :class:`Results`.
 
         ``observers`` (:mod:`.observers`) receive every recorded row besides the master's own
-        :class:`MemoryRecorder`.
+        :class:`MemoryRecorder`; with ``keep_rows=False`` that one keeps only the last row
+        (the results are then the final row: the observers have the others).
 
         Raises
         ------
@@ -586,7 +589,7 @@ class Master:
         h = self.step_size
         t0 = self.t0
         every = self.record_every
-        memory = MemoryRecorder()
+        memory = MemoryRecorder(keep_rows)
         watchers = [memory, *observers]
         current: str | None = None
         algorithm = None

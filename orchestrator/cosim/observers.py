@@ -6,7 +6,8 @@ last one), ``finish`` once, with the exception that stopped the run or None. A n
 format or a live plot is a new observer; the master's loop does not change.
 
 - :class:`MemoryRecorder`: rows in a preallocated array, the :class:`~.results.Results` that
-  :meth:`Master.run` returns.
+  :meth:`Master.run` returns; with ``keep_rows=False`` only the last row (a run whose rows go
+  to a file: memory stays flat whatever the horizon).
 - :class:`ProgressDisplay`: the one progress display of the command line (a percentage updated
   in place on a terminal, a line every quarter otherwise), called with the fraction done.
 """
@@ -77,31 +78,51 @@ class Observer(Protocol):
 
 
 class MemoryRecorder:
-    """Keeps every row in memory (preallocated for the whole run)."""
+    """Keeps the rows in memory: every row (preallocated for the whole run), or with
+    ``keep_rows=False`` the last one only (its memory is one row, whatever the horizon)."""
 
-    def __init__(self) -> None:
+    def __init__(self, keep_rows: bool = True) -> None:
+        self.keep_rows = bool(keep_rows)
         self.info: RunInfo | None = None
         self._rows: np.ndarray = np.zeros((0, 1))
         self._strings: list[tuple[str, ...]] = []
         self._n = 0
+        self.rows = 0  # rows seen (kept or not)
         self.error: BaseException | None = None
 
     def start(self, info: RunInfo) -> None:
         self.info = info
-        self._rows = np.empty((info.n_rows, 1 + len(info.columns)), dtype=np.float64)
+        n = info.n_rows if self.keep_rows else 1
+        self._rows = np.empty((n, 1 + len(info.columns)), dtype=np.float64)
         self._n = 0
+        self.rows = 0
 
     def sample(self, t: float, row: np.ndarray, strings: tuple[str, ...]) -> None:
-        r = self._rows[self._n]
+        if self.keep_rows:
+            r = self._rows[self._n]
+            self._n += 1
+            if strings:
+                self._strings.append(strings)
+        else:
+            r = self._rows[0]
+            self._n = 1
+            if strings:
+                self._strings[:] = [strings]
         r[0] = t
         r[1:] = row
-        if strings:
-            self._strings.append(strings)
-        self._n += 1
+        self.rows += 1
 
     def sample_block(self, rows: np.ndarray, strings: Sequence[tuple[str, ...]] = ()) -> None:
         """Many rows at once (time first), as the C kernel records them."""
         n = len(rows)
+        self.rows += n
+        if not self.keep_rows:
+            if n:
+                self._rows[0] = rows[-1]
+                self._n = 1
+                if strings:
+                    self._strings[:] = [strings[-1]]
+            return
         self._rows[self._n:self._n + n] = rows
         self._strings.extend(strings)
         self._n += n
@@ -110,7 +131,8 @@ class MemoryRecorder:
         self.error = error
 
     def results(self, reason: str = "") -> Results:
-        """The rows recorded so far (complete unless the run failed)."""
+        """The rows recorded so far (complete unless the run failed); with
+        ``keep_rows=False`` the last row."""
         info = self.info
         columns = info.columns if info is not None else ()
         complete = self.error is None

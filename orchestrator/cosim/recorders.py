@@ -2,7 +2,7 @@
 
 A recorder is an observer of the master (:mod:`.observers`): ``start`` opens a temporary file
 beside the target (``.<name>.<random>.partial``, same folder, so the last step is one rename on
-one file system), ``sample`` copies each row into a block of a few MiB, and every full block
+one file system), ``sample`` copies each row into a block of 1 MiB, and every full block
 goes to the temporary file. Memory is the block, whatever the length of the run. ``finish``:
 
 - complete run: the temporary file becomes the target with one :func:`os.replace` (the sidecar
@@ -70,12 +70,14 @@ logger = logging.getLogger(__name__)
 INCOMPLETE_MARK = "# INCOMPLETE:"
 #: significant digits of a CSV value (float64 round trip needs 17)
 CSV_DIGITS = 17
-#: bytes of rows held in memory before they go to the file
-BLOCK_BYTES = 4 << 20
+#: bytes of rows held in memory before they go to the file (the recorder's memory: its pages
+#: are touched as the first block fills, then reused)
+BLOCK_BYTES = 1 << 20
 #: fewest rows in a block
 MIN_BLOCK_ROWS = 64
-#: rows of CSV text formatted at once
-CSV_CHUNK_ROWS = 1024
+#: rows of CSV text formatted at once (their Python floats and text, about 60 B a value, are
+#: the transient memory of a flush)
+CSV_CHUNK_ROWS = 128
 #: key of the metadata JSON in a Parquet file, and of the completion status
 PARQUET_KEY = b"quadsim"
 PARQUET_STATUS_KEY = b"quadsim.status"
