@@ -58,6 +58,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.cosim.observers import RunInfo
+from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",
            "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata",
@@ -66,10 +67,9 @@ __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "C
 
 logger = logging.getLogger(__name__)
 
-#: first characters of the line that marks an incomplete result (CSV first line, MAT status)
-INCOMPLETE_MARK = "# INCOMPLETE:"
-#: significant digits of a CSV value (float64 round trip needs 17)
-CSV_DIGITS = 17
+# INCOMPLETE_MARK (the first characters of the line that marks an incomplete result: a CSV's
+# first line, a MAT-file's status), CSV_DIGITS (17: an exact float64 round trip) and
+# incomplete_path come from .results, which the readers share
 #: bytes of rows held in memory before they go to the file (the recorder's memory: its pages
 #: are touched as the first block fills, then reused)
 BLOCK_BYTES = 1 << 20
@@ -99,12 +99,6 @@ def results_format(path: str | os.PathLike) -> str:
             f"{path}: unknown results format {suffix or '(no extension)'!r}; the output's "
             "extension chooses it: .csv (with a .json sidecar), .parquet or .mat")
     return fmt
-
-
-def incomplete_path(path: str | os.PathLike) -> Path:
-    """``dir/<stem>.incomplete.<ext>`` for ``dir/<stem>.<ext>``."""
-    p = Path(path)
-    return p.with_name(p.stem + ".incomplete" + (p.suffix or ".csv"))
 
 
 def sidecar_path(path: str | os.PathLike) -> Path:

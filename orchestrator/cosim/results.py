@@ -1,19 +1,18 @@
-"""Simulation results: a structured numpy array with ``time`` first, and its CSV form.
+"""Simulation results: a structured numpy array with ``time`` first, and the CSV's layout.
 
 The columns are ``time`` (s) then one ``"instance.variable"`` column per recorded variable
 (``plant.z``, ``motor1.omega``, ...), in the units of the FMU variables (DESIGN.md section 5).
 
-Files are written atomically: the CSV goes to a temporary file in the destination folder and is
-moved over the destination with :func:`os.replace`, so a reader never sees half a file. A run
-that stopped early is written by :meth:`Results.write_incomplete` to ``<stem>.incomplete.csv``
-whose first line is ``# INCOMPLETE: stopped at t=<time> : <reason>``; an earlier complete
-``<stem>.csv`` is left as it was (a failed run never destroys a good result). Runs write their
-files while they go, in any format, through :mod:`.recorders`.
+Files are written by one writer, :mod:`.recorders` (a run streams its rows into it; in-memory
+results go through :func:`~.recorders.write_results`): atomic, 17 significant digits, a run
+that stopped early in ``<stem>.incomplete.csv`` whose first line is
+``# INCOMPLETE: stopped at t=<time> : <reason>``, an earlier complete ``<stem>.csv`` left as
+it was. This module holds what that layout shares with readers (:data:`INCOMPLETE_MARK`,
+:data:`CSV_DIGITS`, :func:`incomplete_path`) and :func:`read_csv`.
 """
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 from typing import Sequence
@@ -21,9 +20,7 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from quadsim.orchestrator.atomic import atomic_write
-
-__all__ = ["Results", "read_csv", "INCOMPLETE_MARK", "incomplete_path"]
+__all__ = ["Results", "read_csv", "INCOMPLETE_MARK", "CSV_DIGITS", "incomplete_path"]
 
 #: first characters of the comment line that marks an incomplete results file
 INCOMPLETE_MARK = "# INCOMPLETE:"
@@ -32,17 +29,9 @@ CSV_DIGITS = 17
 
 
 def incomplete_path(path: str | os.PathLike) -> Path:
-    """``dir/<stem>.incomplete.csv`` for ``dir/<stem>.csv``."""
+    """``dir/<stem>.incomplete.<ext>`` for ``dir/<stem>.<ext>`` (``.csv`` without one)."""
     p = Path(path)
     return p.with_name(p.stem + ".incomplete" + (p.suffix or ".csv"))
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    def write(tmp: Path) -> None:
-        with open(tmp, "w", newline="\n") as fh:
-            fh.write(text)
-
-    atomic_write(path, write)
 
 
 class Results:
@@ -58,6 +47,7 @@ class Results:
         why the run stopped (empty when complete)
 
     Indexing ``results["plant.z"]`` returns the column; ``len(results)`` the number of rows.
+    Written to a file (any format) by :func:`quadsim.orchestrator.cosim.recorders.write_results`.
     """
 
     def __init__(self, data: np.ndarray, complete: bool = True, reason: str = "") -> None:
@@ -111,56 +101,6 @@ class Results:
 
     def __len__(self) -> int:
         return len(self.data)
-
-    def _csv_text(self, header_comment: str | None = None) -> str:
-        buf = io.StringIO()
-        if header_comment is not None:
-            buf.write(header_comment + "\n")
-        if any(self.data.dtype[n] == object for n in self.names):
-            return buf.getvalue() + self._csv_with_strings()
-        buf.write(",".join(self.names) + "\n")
-        if len(self.data):
-            table = self.data.view(np.float64).reshape(len(self.data), -1) \
-                if _all_float(self.data) else \
-                np.column_stack([self.data[n].astype(np.float64) for n in self.names])
-            np.savetxt(buf, table, delimiter=",", fmt=f"%.{CSV_DIGITS}g")
-        return buf.getvalue()
-
-    def _csv_with_strings(self) -> str:
-        import csv
-
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(self.names)
-        text = [self.data.dtype[n] == object for n in self.names]
-        cols = [self.data[n] for n in self.names]
-        for i in range(len(self.data)):
-            w.writerow([str(c[i]) if is_text else f"{float(c[i]):.{CSV_DIGITS}g}"
-                        for c, is_text in zip(cols, text)])
-        return buf.getvalue()
-
-    def write_csv(self, path: str | os.PathLike) -> Path:
-        """Write the CSV atomically (header line of names, then one row per record)."""
-        path = Path(path)
-        _atomic_write(path, self._csv_text())
-        stale = incomplete_path(path)
-        if stale.exists():
-            stale.unlink()
-        return path
-
-    def write_incomplete(self, path: str | os.PathLike, reason: str) -> Path:
-        """Write ``<stem>.incomplete.csv`` beside ``path``, first line
-        ``# INCOMPLETE: stopped at t=<last time> : <reason>``; ``path`` itself is untouched."""
-        target = incomplete_path(path)
-        reason_line = " ".join(str(reason).split())
-        comment = f"{INCOMPLETE_MARK} stopped at t={self.last_time:.9g} : {reason_line}"
-        _atomic_write(target, self._csv_text(comment))
-        return target
-
-
-def _all_float(data: np.ndarray) -> bool:
-    return all(data.dtype[n] == np.float64 for n in data.dtype.names) and \
-        data.dtype.itemsize == 8 * len(data.dtype.names) and data.flags.c_contiguous
 
 
 def read_csv(path: str | os.PathLike) -> np.ndarray:

@@ -127,14 +127,69 @@ def test_string_columns_in_every_format(tmp_path: Path) -> None:
         assert np.array_equal(df["c.n"].to_numpy(), t * 2), fmt
 
 
-def test_csv_is_the_same_bytes_as_before_and_has_a_sidecar(tmp_path: Path) -> None:
+def _csv_lines(r: Results) -> list[str]:
+    """The CSV layout written out independently: the header of names, then each row's
+    values with 17 significant digits (``%.17g``: float64 exactly), comma separated."""
+    return [",".join(r.names)] + [",".join(f"{float(v):.17g}" for v in row)
+                                  for row in r.data.tolist()]
+
+
+def test_csv_is_the_documented_text_and_has_a_sidecar(tmp_path: Path) -> None:
     r = _sample(50)
-    old = r.write_csv(tmp_path / "old.csv")
     new = R.write_results(r, tmp_path / "new.csv", META)
-    assert new.read_bytes() == old.read_bytes()
+    assert new.read_text() == "\n".join(_csv_lines(r)) + "\n"
+    assert new.read_bytes().count(b"\r") == 0  # LF line ends on every platform
     side = json.loads((tmp_path / "new.json").read_text())
-    assert side["columns"]["plant.z"]["unit"] == "m"
+    assert side["columns"]["time"] == {"unit": "s", "description": "time"}
+    assert side["columns"]["plant.z"] == {"unit": "m", "description": "altitude, NED"}
+    assert side["columns"]["motor1.omega"]["unit"] == "rad/s"
     assert side["status"] == {"complete": True, "rows": 50, "end_time": 49 * STEP, "reason": ""}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.csv", "new.json"]
+
+
+def test_incomplete_csv_is_marked_with_the_time_reached_and_keeps_the_good_one(
+        tmp_path: Path) -> None:
+    """Rows recorded every 10 steps; the run stops at 0.047 s, past its last row (0.04 s):
+    the mark says where the run got to, the rows are those recorded, the earlier complete
+    file and its sidecar are untouched; a later complete run removes the marked pair."""
+    good = R.write_results(_sample(4), tmp_path / "run.csv", META)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    r = _sample(50)
+    rows = r.data[::10]  # t = 0, 0.01, ..., 0.04 s
+    rec = R.recorder_for(tmp_path / "run.csv", META)
+    rec.start(RunInfo(("plant.z", "motor1.omega"), (), 0.0, STEP, 60, 10))
+    for row in rows.tolist():
+        rec.sample(row[0], np.array(row[1:]), ())
+    rec.stopped(0.047)
+    rec.finish(RuntimeError("plant: z is NaN\nat step 47"))
+    partial = tmp_path / "run.incomplete.csv"
+    assert rec.written == partial
+    mark = f"{R.INCOMPLETE_MARK} stopped at t=0.047 : RuntimeError: plant: z is NaN at step 47"
+    kept = Results(rows)
+    assert partial.read_text() == "\n".join([mark] + _csv_lines(kept)) + "\n"
+    side = json.loads((tmp_path / "run.incomplete.json").read_text())
+    assert side["status"] == {"complete": False, "rows": 5, "end_time": 0.047,
+                              "reason": "RuntimeError: plant: z is NaN at step 47",
+                              "mark": mark}
+    for name, data in before.items():  # the earlier complete result, byte for byte
+        assert (tmp_path / name).read_bytes() == data, name
+    assert R.is_incomplete(partial) and not R.is_incomplete(good)
+    back = R.read_array(partial)
+    for n in r.names:
+        assert np.array_equal(back[n], rows[n]), n
+    R.write_results(r, tmp_path / "run.csv", META)  # a later complete run
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]
+
+
+def test_run_stopped_before_its_first_row_leaves_nothing(tmp_path: Path) -> None:
+    good = R.write_results(_sample(3), tmp_path / "run.csv", META)
+    before = good.read_bytes()
+    rec = R.recorder_for(good, META)
+    rec.start(RunInfo(("plant.z", "motor1.omega"), (), 0.0, STEP, 10, 1))
+    rec.stopped(0.0)
+    rec.finish(KeyboardInterrupt())
+    assert rec.written is None and good.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -228,7 +283,7 @@ MEMORY_SCRIPT = textwrap.dedent("""
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(peak, (after - before) * 1024)
 """)
-#: block of the memory test, bytes (the default is 4 MiB; smaller keeps the test short)
+#: block of the memory test, bytes (the default is 1 MiB; smaller keeps the test short)
 TEST_BLOCK = 64 << 10
 
 

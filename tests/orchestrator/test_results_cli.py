@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from quadsim.orchestrator.cli import main, parse_set
+from quadsim.orchestrator.cosim.recorders import write_results
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK, Results, read_csv
+from quadsim.orchestrator.errors import SimulationError
 
 
 def sample() -> Results:
@@ -18,26 +20,28 @@ def sample() -> Results:
 
 def test_csv_round_trip_is_exact(tmp_path):
     r = sample()
-    path = r.write_csv(tmp_path / "run.csv")
+    path = write_results(r, tmp_path / "run.csv")
     back = read_csv(path)
     assert back.dtype.names == ("time", "plant.z", "motor1.omega")
     for n in back.dtype.names:  # 17 significant digits round-trip float64 exactly
         assert np.array_equal(back[n], r[n])
-    assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]  # no temporary
 
 
 def test_incomplete_file_is_marked_and_keeps_the_complete_one(tmp_path):
     r = sample()
-    r.write_csv(tmp_path / "run.csv")
+    write_results(r, tmp_path / "run.csv")
     good = (tmp_path / "run.csv").read_bytes()
-    path = r.write_incomplete(tmp_path / "run.csv", "plant: z is NaN\nat step 3")
+    path = write_results(r, tmp_path / "run.csv",
+                         error=SimulationError("plant", 0.003, "z is NaN\nat step 3"))
     assert path.name == "run.incomplete.csv"
     first = path.read_text().splitlines()[0]
-    assert first == f"{INCOMPLETE_MARK} stopped at t=0.003 : plant: z is NaN at step 3"
+    assert first.startswith(f"{INCOMPLETE_MARK} stopped at t=0.003 : ")
+    assert "\n" not in first and first.endswith("z is NaN at step 3")  # one line
     assert (tmp_path / "run.csv").read_bytes() == good  # an earlier result is never touched
     assert np.array_equal(read_csv(path)["plant.z"], r["plant.z"])
-    r.write_csv(tmp_path / "run.csv")  # a later complete run removes the stale marker file
-    assert not path.exists()
+    write_results(r, tmp_path / "run.csv")  # a later complete run removes the stale marker file
+    assert not path.exists() and not path.with_suffix(".json").exists()
 
 
 @pytest.mark.parametrize("item", ["plantIxx=1", "plant.Ixx", "plant.Ixx=", ".Ixx=1",
