@@ -28,9 +28,9 @@ def model_description(name: str, fmu_dir: Path | None = None) -> Element:
 
         with zipfile.ZipFile(Path(fmu_dir) / f"{name}.fmu") as zf:
             return fromstring(zf.read("modelDescription.xml"))
-    from .adapters import adapter_class
+    from .adapters import model_description as adapter_description
 
-    return adapter_class(name)(instance_name=name.lower()).to_xml()
+    return adapter_description(name)
 
 
 def _cell(text: str | None) -> str:

@@ -75,10 +75,11 @@ VARIABILITY_CODES = {"constant": "k", "fixed": "f", "tunable": "t", "discrete": 
 
 
 def model_description_xml(fmu: str) -> Element:
-    """The pythonfmu adapter's model description of catalogue entry ``fmu``."""
-    from .adapters import adapter_class
+    """The pythonfmu adapter's model description of catalogue entry ``fmu`` (a fresh tree of
+    the one :mod:`.adapters` makes per process)."""
+    from .adapters import model_description
 
-    return adapter_class(fmu)(instance_name=fmu.lower()).to_xml()
+    return model_description(fmu)
 
 
 @functools.lru_cache(maxsize=None)
@@ -94,22 +95,22 @@ def variables(fmu: str) -> list[dict]:
 
 def _read_variables(fmu: str) -> list[dict]:
     """Every ScalarVariable of ``fmu`` in value-reference order: name, vr, type, causality,
-    variability, start (float, NaN when none)."""
+    variability, start (float, NaN when none), from :func:`.adapters.scalar_variables`."""
+    from .adapters import scalar_variables
+
     out = []
-    for sv in model_description_xml(fmu).iter("ScalarVariable"):
-        typ = next(iter(sv))
-        start = typ.get("start")
+    for v in scalar_variables(fmu):
+        start = v.start
         if start is None:
             value = math.nan
-        elif typ.tag == "Boolean":
+        elif v.type == "Boolean":
             value = 1.0 if start in ("true", "1") else 0.0
-        elif typ.tag == "String":
+        elif v.type == "String":
             value = math.nan
         else:
             value = float(start)
-        out.append({"name": sv.get("name"), "vr": int(sv.get("valueReference")),
-                    "type": typ.tag, "causality": sv.get("causality", "local"),
-                    "variability": sv.get("variability", "continuous"), "start": value})
+        out.append({"name": v.name, "vr": v.vr, "type": v.type, "causality": v.causality,
+                    "variability": v.variability or "continuous", "start": value})
     out.sort(key=lambda v: v["vr"])
     if [v["vr"] for v in out] != list(range(len(out))):
         raise ValueError(f"{fmu}: value references are not 0..{len(out) - 1}")

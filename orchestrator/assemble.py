@@ -244,30 +244,22 @@ def _is_pythonfmu(path: Path) -> bool:
 
 @functools.lru_cache(maxsize=None)
 def adapter_variables(fmu: str) -> dict[str, Variable]:
-    """The variables of catalogue entry ``fmu``'s adapter (its model description, in process)."""
-    from quadsim.fmus.adapters import adapter_class
+    """The variables of catalogue entry ``fmu``'s adapter (its model description, in process,
+    read once: :func:`quadsim.fmus.adapters.scalar_variables`)."""
+    from quadsim.fmus.adapters import scalar_variables
 
-    xml = adapter_class(fmu)(instance_name=fmu.lower()).to_xml()
-    units = {}
-    out: dict[str, Variable] = {}
-    for sv in xml.iter("ScalarVariable"):
-        typ = next(iter(sv))
-        unit = typ.get("unit") or units.get(typ.get("declaredType"))
-        out[sv.get("name")] = Variable(sv.get("name"), sv.get("causality", "local"), typ.tag,
-                                       unit, sv.get("variability"))
-    return out
+    return {v.name: Variable(v.name, v.causality, v.type, v.unit, v.variability)
+            for v in scalar_variables(fmu)}
 
 
 @functools.lru_cache(maxsize=None)
 def adapter_model(fmu: str) -> dict[str, Any]:
     """Model name, GUID and variable descriptions of catalogue entry ``fmu``'s adapter."""
-    from quadsim.fmus.adapters import adapter_class
+    from quadsim.fmus.adapters import model_identity, scalar_variables
 
-    xml = adapter_class(fmu)(instance_name=fmu.lower()).to_xml()
-    return {"file": f"{fmu}.fmu", "model": xml.get("modelName"), "guid": xml.get("guid"),
-            "transport": "in-process",
-            "descriptions": {sv.get("name"): sv.get("description") or ""
-                             for sv in xml.iter("ScalarVariable")}}
+    model, guid = model_identity(fmu)
+    return {"file": f"{fmu}.fmu", "model": model, "guid": guid, "transport": "in-process",
+            "descriptions": {v.name: v.description for v in scalar_variables(fmu)}}
 
 
 def description_model(path: Path, md: Any) -> dict[str, Any]:
