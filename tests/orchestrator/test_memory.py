@@ -12,6 +12,7 @@ from __future__ import annotations
 import tracemalloc
 
 import numpy as np
+import pytest
 
 from quadsim.orchestrator.cosim import recorders as R
 from quadsim.orchestrator.cosim.master import Master
@@ -110,3 +111,30 @@ def test_recorder_block_is_bounded_by_construction(tmp_path):
                                n_steps + 1)
         finally:
             rec.abort()
+
+
+def test_simulate_without_rows_writes_the_same_file_and_returns_the_last_row(tmp_path):
+    """``keep_rows=False`` (what ``quadsim run`` passes): the same file byte for byte, the
+    last row returned, the plots drawn from the file read back."""
+    import quadsim
+    from quadsim.orchestrator.api import simulate
+
+    kept = simulate("closed_loop", stop_time=0.05, in_process=True,
+                    output=tmp_path / "kept" / "run.csv")
+    last = simulate("closed_loop", stop_time=0.05, in_process=True, keep_rows=False,
+                    output=tmp_path / "flat" / "run.csv", plots=tmp_path / "plots")
+    assert (tmp_path / "flat" / "run.csv").read_bytes() == \
+        (tmp_path / "kept" / "run.csv").read_bytes()
+    assert len(kept) == 51 and len(last) == 1
+    assert last.dtype == kept.dtype and last[0].tolist() == kept[-1].tolist()
+    back = quadsim.read_results(tmp_path / "flat" / "run.csv")
+    assert back["time"].iloc[-1] == last["time"][0]
+    drawn = sorted(p.suffix for p in (tmp_path / "plots").iterdir())
+    assert drawn and set(drawn) == {".png"}, drawn
+
+
+def test_keep_rows_false_needs_a_file():
+    from quadsim.orchestrator.api import simulate
+
+    with pytest.raises(ValueError, match="needs an output file"):
+        simulate("closed_loop", stop_time=0.01, in_process=True, keep_rows=False)
