@@ -52,7 +52,7 @@ def _status() -> dict[str, float]:
 
 def child(spec: dict) -> None:
     """One run of the command line in this process; prints the readings as one JSON line."""
-    import quadsim.orchestrator.cosim.observers as observers
+    from quadsim.orchestrator.cosim import observers
 
     readings: dict[str, dict[str, float]] = {}
 
