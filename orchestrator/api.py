@@ -177,7 +177,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     ScenarioError, SspError
         bad scenario, override, SSD/SSV or FMU
     SimulationError
-        a component failed mid-run (``.results`` holds the rows up to then)
+        a component failed mid-run (``.results`` holds the rows up to then: the last one
+        with ``keep_rows=False``, the file the others)
     """
     if output is not None and not Path(output).is_dir():
         results_format(output)  # an unknown extension is refused before anything runs

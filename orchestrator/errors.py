@@ -111,7 +111,8 @@ class RunInterrupted(KeyboardInterrupt):
     time : float or None
         communication point of the macro step during which it arrived, s
     results : Results or None
-        everything recorded up to the last completed macro step
+        everything recorded up to the last completed macro step (the last row of a run that
+        kept no rows in memory: ``keep_rows=False``)
     partial_path : path or None
         where those rows were written (set by :func:`quadsim.orchestrator.api.simulate`)
     during : str or None
