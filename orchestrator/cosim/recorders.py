@@ -76,8 +76,9 @@ BLOCK_BYTES = 1 << 20
 #: fewest rows in a block
 MIN_BLOCK_ROWS = 64
 #: rows of CSV text formatted at once (their Python floats and text, about 60 B a value, are
-#: the transient memory of a flush)
-CSV_CHUNK_ROWS = 128
+#: the transient memory of a flush; at 128 rows the allocator's heap settled some 5 MiB higher
+#: over a long run at every row, at 32 about 1 MiB, at the same speed: bench_memory.py)
+CSV_CHUNK_ROWS = 32
 #: key of the metadata JSON in a Parquet file, and of the completion status
 PARQUET_KEY = b"quadsim"
 PARQUET_STATUS_KEY = b"quadsim.status"
