@@ -138,3 +138,19 @@ def test_keep_rows_false_needs_a_file():
 
     with pytest.raises(ValueError, match="needs an output file"):
         simulate("closed_loop", stop_time=0.01, in_process=True, keep_rows=False)
+
+
+def test_the_command_line_keeps_no_rows_in_memory(monkeypatch, tmp_path):
+    from quadsim.orchestrator import api
+    from quadsim.orchestrator.cli import main
+
+    seen = {}
+
+    def fake_run_scenario(name, **kwargs):
+        seen.update(kwargs, name=name)
+        return {name: np.zeros(1, dtype=[("time", np.float64)])}
+
+    monkeypatch.setattr(api, "run_scenario", fake_run_scenario)
+    assert main(["run", "closed_loop", "--output", str(tmp_path / "x.csv"), "--no-plots",
+                 "--quiet"]) == 0
+    assert seen["name"] == "closed_loop" and seen["keep_rows"] is False
