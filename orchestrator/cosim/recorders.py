@@ -2,7 +2,7 @@
 
 A recorder is an observer of the master (:mod:`.observers`): ``start`` opens a temporary file
 beside the target (``.<name>.<random>.partial``, same folder, so the last step is one rename on
-one file system), ``sample`` copies each row into a block of a few MiB, and every full block
+one file system), ``sample`` copies each row into a block of 1 MiB, and every full block
 goes to the temporary file. Memory is the block, whatever the length of the run. ``finish``:
 
 - complete run: the temporary file becomes the target with one :func:`os.replace` (the sidecar
@@ -58,6 +58,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.cosim.observers import RunInfo
+from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",
            "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata",
@@ -66,16 +67,18 @@ __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "C
 
 logger = logging.getLogger(__name__)
 
-#: first characters of the line that marks an incomplete result (CSV first line, MAT status)
-INCOMPLETE_MARK = "# INCOMPLETE:"
-#: significant digits of a CSV value (float64 round trip needs 17)
-CSV_DIGITS = 17
-#: bytes of rows held in memory before they go to the file
-BLOCK_BYTES = 4 << 20
+# INCOMPLETE_MARK (the first characters of the line that marks an incomplete result: a CSV's
+# first line, a MAT-file's status), CSV_DIGITS (17: an exact float64 round trip) and
+# incomplete_path come from .results, which the readers share
+#: bytes of rows held in memory before they go to the file (the recorder's memory: its pages
+#: are touched as the first block fills, then reused)
+BLOCK_BYTES = 1 << 20
 #: fewest rows in a block
 MIN_BLOCK_ROWS = 64
-#: rows of CSV text formatted at once
-CSV_CHUNK_ROWS = 1024
+#: rows of CSV text formatted at once (their Python floats and text, about 60 B a value, are
+#: the transient memory of a flush; at 128 rows the allocator's heap settled some 5 MiB higher
+#: over a long run at every row, at 32 about 1 MiB, at the same speed: bench_memory.py)
+CSV_CHUNK_ROWS = 32
 #: key of the metadata JSON in a Parquet file, and of the completion status
 PARQUET_KEY = b"quadsim"
 PARQUET_STATUS_KEY = b"quadsim.status"
@@ -97,12 +100,6 @@ def results_format(path: str | os.PathLike) -> str:
             f"{path}: unknown results format {suffix or '(no extension)'!r}; the output's "
             "extension chooses it: .csv (with a .json sidecar), .parquet or .mat")
     return fmt
-
-
-def incomplete_path(path: str | os.PathLike) -> Path:
-    """``dir/<stem>.incomplete.<ext>`` for ``dir/<stem>.<ext>``."""
-    p = Path(path)
-    return p.with_name(p.stem + ".incomplete" + (p.suffix or ".csv"))
 
 
 def sidecar_path(path: str | os.PathLike) -> Path:
