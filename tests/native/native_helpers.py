@@ -207,3 +207,20 @@ def first_difference(a: np.ndarray, b: np.ndarray, names: Sequence[str]) -> str:
     k, j = np.argwhere(diff)[0]
     return (f"{int(diff.sum())} values differ; first at row {k}, {names[j]}: native "
             f"{a[k, j]!r}, python {b[k, j]!r}")
+
+
+def python_refusal(fmu: str, instance: str, params: dict) -> str:
+    """The pythonfmu adapter's ParameterError text at fmi2ExitInitializationMode with
+    ``params`` set in initialisation mode (what the native FMU must say in the same words)."""
+    import pytest
+    from quadsim.components.units import ParameterError
+
+    py = adapter_class(fmu)(instance_name=instance)
+    py.setup_experiment(0.0)
+    py.enter_initialization_mode()
+    for k, v in params.items():
+        var = next(x for x in py.vars.values() if x.name == k)
+        getattr(py, f"set_{type(var).__name__.lower()}")([var.value_reference], [v])
+    with pytest.raises(ParameterError) as info:
+        py.exit_initialization_mode()
+    return str(info.value)

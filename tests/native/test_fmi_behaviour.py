@@ -11,7 +11,7 @@ import struct
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from native_helpers import NativeInstance
+from native_helpers import NativeInstance, python_refusal
 
 FMI2_ERROR = 3
 HEADER = 104  # bytes before the variable array in a serialised state
@@ -192,9 +192,6 @@ def test_bad_parameter_is_refused_at_exit_of_initialisation(name, params, messag
                                                             native_fmus):
     """The message is the Python twin's ParameterError text (units.check_params or the
     model's validate_params), prefixed with the instance name."""
-    from quadsim.components.units import ParameterError
-    from quadsim.fmus.adapters import adapter_class
-
     fmu, unzipped = native_fmus[name]
     inst = NativeInstance(fmu, unzipped, name.lower())
     try:
@@ -207,15 +204,7 @@ def test_bad_parameter_is_refused_at_exit_of_initialisation(name, params, messag
     finally:
         inst.close()
     # the Python twin refuses with the same words
-    py = adapter_class(name)(instance_name=name.lower())
-    py.setup_experiment(0.0)
-    py.enter_initialization_mode()
-    for k, v in params.items():
-        var = next(x for x in py.vars.values() if x.name == k)
-        getattr(py, f"set_{type(var).__name__.lower()}")([var.value_reference], [v])
-    with pytest.raises(ParameterError) as info:
-        py.exit_initialization_mode()
-    assert text == str(info.value)
+    assert text == python_refusal(name, name.lower(), params)
 
 
 def test_non_finite_parameter_is_refused(plant):

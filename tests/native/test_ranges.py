@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from native_helpers import NativeInstance, twin_names
+from native_helpers import NativeInstance, python_refusal, twin_names
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.components.units import ParameterError, range_text
 from quadsim.fmus import native
@@ -90,15 +90,7 @@ OUT_OF_RANGE = [
 
 def _python_refusal(fmu: str, instance: str, params: dict) -> str:
     """The pythonfmu adapter's ParameterError text at fmi2ExitInitializationMode."""
-    py = adapter_class(fmu)(instance_name=instance)
-    py.setup_experiment(0.0)
-    py.enter_initialization_mode()
-    for k, v in params.items():
-        var = next(x for x in py.vars.values() if x.name == k)
-        getattr(py, f"set_{type(var).__name__.lower()}")([var.value_reference], [v])
-    with pytest.raises(ParameterError) as info:
-        py.exit_initialization_mode()
-    return str(info.value)
+    return python_refusal(fmu, instance, params)
 
 
 @pytest.mark.parametrize("fmu, name, value", OUT_OF_RANGE)
