@@ -183,7 +183,8 @@ def run_run(args: argparse.Namespace) -> int:
         if kwargs["progress"]:
             kwargs["progress"].close()
     for name, data in results.items():
-        logger.info("%s: up to t = %.6g s", name, float(data["time"][-1]) if len(data) else 0.0)
+        logger.info("%s: simulated to t = %.6g s", name,
+                    float(data["time"][-1]) if len(data) else 0.0)
     logger.info("results in %s%s", Path(output).parent,
                 "" if plots is None else f", plots in {plots}")
     return EXIT_OK
