@@ -26,7 +26,8 @@ import numpy as np
 
 from quadsim.orchestrator import defaults
 from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, causal_order,
-                                           check_writable, collect_values, ensure_fmus, execute,
+                                           check_space, check_writable, collect_values,
+                                           ensure_fmus, execute, recorded_rows,
                                            foreign_components, fmu_paths, instantiate,
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay
@@ -188,9 +189,11 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
                     algorithm=algorithm, params=params, overrides=overrides,
                     in_process=in_process, fmu_dir=fmu_dir, record=record,
                     record_every=record_every, actions=actions, native=native,
-                    compiled=compiled, coupling=coupling)
-    if output is not None:  # an unwritable output is found now, not after the run
+                    compiled=compiled, coupling=coupling,
+                    rows_in_memory=keep_rows or plots is not None)  # (plots read the file)
+    if output is not None:  # an unwritable or too small output is found now, not after the run
         check_writable(output)
+        check_space(output, recorded_rows(plan), len(plan.record), plan.record_every)
     if plots is not None and plan.scenario is not None and plan.scenario.plots:
         check_writable(Path(plots) / ".plots", "--plots")
     label = f"{plan.label} ({plan.flavour})"

@@ -431,7 +431,7 @@ def _size(n: float) -> str:
 def check_horizon(t0: float, stop_time: float, step: float, *, columns: int,
                   record_every: int = 1, stop_option: str = "--stop-time",
                   step_option: str = "--step-size", steps_name: str = "macro steps",
-                  record_step: float | None = None) -> int:
+                  record_step: float | None = None, in_memory: bool = True) -> int:
     """Check a run's horizon before anything runs; returns its number of steps.
 
     Parameters
@@ -446,6 +446,10 @@ def check_horizon(t0: float, stop_time: float, step: float, *, columns: int,
         how messages name the options and the steps (``--stop-time``, ``--step-size``)
     record_step : float, optional
         s, the recording period when it is not ``record_every`` steps (the ground truth)
+    in_memory : bool
+        the rows will be held in memory (during the run, or read back for plots); False: they
+        go to a file only, and the memory limit does not apply (:func:`check_space` checks
+        the disk)
 
     Raises
     ------
@@ -479,7 +483,7 @@ def check_horizon(t0: float, stop_time: float, step: float, *, columns: int,
     span_rows = (stop_time - t0) / period
     rows = 1 + math.ceil(span_rows / record_every - STEP_COUNT_TOLERANCE)
     need = rows * (columns + 1) * 8
-    if need > defaults.MAX_RECORD_BYTES:
+    if in_memory and need > defaults.MAX_RECORD_BYTES:
         fit = math.ceil(record_every * need / defaults.MAX_RECORD_BYTES)
         raise ScenarioError(f"recording {rows:.4g} rows x {columns + 1} columns needs "
                             f"{_size(need)} of memory, more than the limit of "
@@ -516,6 +520,43 @@ def check_writable(path: str | Path, what: str = "--output") -> Path:
     return path
 
 
+#: bytes per recorded value a results file takes at the least (a CSV value is 1 to 24
+#: characters and a comma; Parquet and MAT-files compress): the disk check's low estimate
+MIN_BYTES_PER_VALUE = {"csv": 8, "parquet": 2, "mat": 2}
+
+
+def recorded_rows(assembly: "Assembly") -> int:
+    """Rows a complete run of ``assembly`` records (t0, every ``record_every``-th macro step
+    and the stop time)."""
+    from quadsim.orchestrator.cosim.master import STEP_COUNT_TOLERANCE
+
+    n = (assembly.stop_time - assembly.t0) / assembly.step_size
+    return 1 + math.ceil(n / assembly.record_every - STEP_COUNT_TOLERANCE)
+
+
+def check_space(path: str | Path, rows: int, columns: int, record_every: int = 1,
+                what: str = "--output") -> None:
+    """Refuse a results file that cannot fit on its disk before the run starts: ``rows`` x
+    ``columns`` values at the format's least bytes per value (:data:`MIN_BYTES_PER_VALUE`)
+    against the free space of the folder (checked by :func:`check_writable` first). Raises
+    :class:`ScenarioError` with the estimate, the free space and the ``--record-every``
+    that fits."""
+    import shutil
+
+    from quadsim.orchestrator.cosim.recorders import results_format
+
+    path = Path(path)
+    per_value = MIN_BYTES_PER_VALUE[results_format(path)]
+    need = rows * (columns + 1) * per_value
+    free = shutil.disk_usage(path.parent).free
+    if need > free:
+        fit = math.ceil(record_every * need / max(free, 1))
+        raise ScenarioError(f"{what} {path}: {rows:.4g} rows x {columns + 1} columns take at "
+                            f"least {_size(need)}, more than the {_size(free)} free in "
+                            f"{path.parent}: keep fewer rows with --record-every {fit} or "
+                            "more, or shorten the run")
+
+
 # --------------------------------------------------------------------------------------------
 # the three steps
 # --------------------------------------------------------------------------------------------
@@ -527,11 +568,12 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
              record_every: int = 1,
              actions: Sequence[tuple[float, str, Any]] | None = None,
-             coupling: str | None = None) -> Assembly:
+             coupling: str | None = None, rows_in_memory: bool = True) -> Assembly:
     """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
 
     ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
-    default scenario (``closed_loop``)."""
+    default scenario (``closed_loop``). ``rows_in_memory`` False: the recorded rows go to a
+    file only (the memory limit on them does not apply)."""
     sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
     units: dict[str, tuple[str, str]] = {}
@@ -555,7 +597,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
         t_stop = defaults.STOP_TIME
         logger.info("%s has no stopTime in its DefaultExperiment: running to %g s",
                     system.filename, t_stop)
-    check_horizon(t0, t_stop, h, columns=0, record_every=record_every)  # before any build
+    check_horizon(t0, t_stop, h, columns=0, record_every=record_every,  # before any build
+                  in_memory=rows_in_memory)
     algorithm = algorithm or defaults.ALGORITHM
     if algorithm not in defaults.ALGORITHMS:
         raise ScenarioError(f"unknown algorithm {algorithm!r}; one of "
@@ -632,7 +675,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                        for v in vs.values() if v.causality == "input"} - driven
         extra = set(scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
-    check_horizon(t0, t_stop, h, columns=len(record), record_every=record_every)
+    check_horizon(t0, t_stop, h, columns=len(record), record_every=record_every,
+                  in_memory=rows_in_memory)
     planned = list(sc.actions if sc is not None else ())
     late = [a for a in planned if float(a[0]) > t_stop]
     if late:  # a run cut short ends before the scenario's fault: it runs without it

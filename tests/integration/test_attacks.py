@@ -372,10 +372,11 @@ def test_impossible_horizons_are_refused(args: list[str], message: str, fmu_dir:
 
 def test_the_memory_a_recording_needs_is_checked(fmu_dir: Path, tmp_path: Path, nothing_runs,
                                                  capsys: pytest.CaptureFixture) -> None:
-    """10000 s at 1 ms: 1e7 rows of the closed loop's columns, more than 4 GiB; the message
-    says how much and the --record-every that fits, with which the run is accepted."""
+    """10000 s at 1 ms: 1e7 rows of the closed loop's columns, more than 4 GiB, which the
+    plots would read back into memory; the message says how much and the --record-every that
+    fits, with which the run is accepted."""
     status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "10000",
-                         "--no-plots", "--output", str(tmp_path / "x.csv")], capsys)
+                         "--output", str(tmp_path / "x.csv")], capsys)
     m = re.fullmatch(r"recording 1e\+07 rows x (\d+) columns needs ([\d.]+) GiB of memory, "
                      r"more than the limit of 4 GiB: keep fewer rows with --record-every "
                      r"(\d+) or more, or shorten the run", line)
@@ -386,7 +387,44 @@ def test_the_memory_a_recording_needs_is_checked(fmu_dir: Path, tmp_path: Path, 
     # with that --record-every the horizon passes the check: the run reaches the FMUs
     with pytest.raises(AssertionError, match="a slave was instantiated"):
         main(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "10000", "--record-every",
-              str(every), "--no-plots", "--quiet", "--output", str(tmp_path / "x.csv")])
+              str(every), "--quiet", "--output", str(tmp_path / "x.csv")])
+    # without plots the rows go to the file only (quadsim run keeps none in memory): the
+    # memory limit does not apply, the run reaches the FMUs
+    with pytest.raises(AssertionError, match="a slave was instantiated"):
+        main(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "10000", "--no-plots",
+              "--quiet", "--output", str(tmp_path / "x.csv")])
+
+
+@pytest.mark.parametrize("suffix, per_value", [(".csv", 8), (".parquet", 2), (".mat", 2)])
+def test_a_results_file_that_cannot_fit_on_its_disk_is_refused(
+        suffix: str, per_value: int, fmu_dir: Path, tmp_path: Path, nothing_runs,
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
+    """The disk of the output folder reports 100 MiB free (shutil.disk_usage, replaced: the
+    one value a test cannot set on a real disk); 1000 s at 1 ms is 1e6 rows of the closed
+    loop's columns, at least 8 bytes a value in CSV (2 in the compressed formats): refused
+    before the run with the estimate, the free space and the --record-every that fits; with
+    that --record-every the run reaches the FMUs."""
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    free = 100 * 2**20
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10 * free, 9 * free, free))
+    out = tmp_path / f"x{suffix}"
+    status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "1000",
+                         "--no-plots", "--output", str(out)], capsys)
+    m = re.fullmatch(rf"--output {re.escape(str(out))}: 1e\+06 rows x (\d+) columns take at "
+                     rf"least ([\d.]+) MiB, more than the 100 MiB free in "
+                     rf"{re.escape(str(tmp_path))}: keep fewer rows with --record-every "
+                     rf"(\d+) or more, or shorten the run", line)
+    assert status == EXIT_FAILURE and m, line
+    columns, need, every = int(m[1]), float(m[2]), int(m[3])
+    assert need == pytest.approx((10**6 + 1) * columns * per_value / 2**20, rel=5e-3)  # 3 digits
+    assert every == int(np.ceil((10**6 + 1) * columns * per_value / free))
+    assert not out.exists()
+    with pytest.raises(AssertionError, match="a slave was instantiated"):
+        main(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "1000", "--record-every",
+              str(every), "--no-plots", "--quiet", "--output", str(out)])
 
 
 def test_a_zero_base_step_in_an_ssd_is_refused(fmu_dir: Path, tmp_path: Path, nothing_runs,
