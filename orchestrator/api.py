@@ -255,6 +255,9 @@ def _report_stopped(recorder: Any) -> None:
         logger.error("partial results (%d rows, up to t = %.6g s) written to %s", recorder.rows,
                      status["end_time"] if status["end_time"] is not None else math.nan,
                      recorder.written)
+    elif recorder.rows:
+        logger.error("no results were written: the %d rows so far went with the file",
+                     recorder.rows)
     else:
         logger.error("no results were written (the run stopped before its first row)")
     if recorder.path.exists():

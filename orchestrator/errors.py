@@ -81,6 +81,11 @@ class SlaveError(RuntimeError):
         super().__init__(f"{instance_name}: {detail}")
 
 
+class ResultsWriteError(OSError):
+    """The results file could not be written (a full disk, a folder removed during the run):
+    the message names the file and the reason."""
+
+
 class SimulationError(RuntimeError):
     """A co-simulation run stopped before its stop time.
 
@@ -102,8 +107,8 @@ class SimulationError(RuntimeError):
         self.time = time
         self.fmu_message = fmu_message
         self.results = results
-        where = f"component {component}" if component else "master"
-        super().__init__(f"{where} failed at t={time:.6g} s: {fmu_message}")
+        where = f"component {component} failed" if component else "the run stopped"
+        super().__init__(f"{where} at t={time:.6g} s: {fmu_message}")
 
 
 class ArchiveError(ValueError):

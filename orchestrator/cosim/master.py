@@ -106,7 +106,8 @@ from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
 from quadsim.orchestrator.cosim.protocol import Slave, exchange_type
 from quadsim.orchestrator.cosim.results import Results
 from quadsim.orchestrator import interrupts
-from quadsim.orchestrator.errors import RunInterrupted, SimulationError, SlaveError
+from quadsim.orchestrator.errors import (ResultsWriteError, RunInterrupted, SimulationError,
+                                         SlaveError)
 
 __all__ = ["Slave", "Master", "ALGORITHMS", "gauss_seidel_order", "parse_connection"]
 
@@ -760,6 +761,8 @@ class Master:
             component: str | None = exc.instance_name
         elif isinstance(exc, _NonFinite):
             message, component = "", current
+        elif isinstance(exc, ResultsWriteError):
+            return None, exc.strerror or str(exc)  # the file, not a component
         else:
             message = f"{type(exc).__name__}: {exc}"
             component = current

@@ -42,6 +42,7 @@ name, GUID), every column's unit and description, and the completion status.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -53,12 +54,13 @@ import shutil
 import struct
 import tempfile
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
+from quadsim.orchestrator.errors import ResultsWriteError
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",
            "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata",
@@ -282,7 +284,8 @@ class ResultsRecorder:
         self._block = np.empty((width, rows), dtype=np.float64)
         self._fill = 0
         try:
-            self._open(info)
+            with self._writing():
+                self._open(info)
         except BaseException:
             self._cleanup()
             raise
@@ -298,7 +301,8 @@ class ResultsRecorder:
         self.rows += 1
         self.last_time = t
         if self._fill == block.shape[1]:
-            self._flush()
+            with self._writing():
+                self._flush()
 
     def stopped(self, t: float) -> None:
         """The master says where a run that stops early got to (s)."""
@@ -310,13 +314,15 @@ class ResultsRecorder:
         self._closed = True
         self.final_status = self.status(error)
         try:
-            if self._fill:
-                self._flush()
-            if error is None:
-                self.written = self._complete()
-            elif self.rows:
-                self.written = self._incomplete(error)
-            # a run stopped before its first row leaves nothing (no empty marked file)
+            with self._writing():
+                if self._fill and not isinstance(error, ResultsWriteError):
+                    self._flush()
+                if error is None:
+                    self.written = self._complete()
+                elif self.rows and not isinstance(error, ResultsWriteError):
+                    self.written = self._incomplete(error)
+            # a run stopped before its first row leaves nothing (no empty marked file), nor
+            # one whose file could not be written (its rows so far are lost with it)
         except BaseException:
             self._cleanup()
             raise
@@ -328,6 +334,17 @@ class ResultsRecorder:
         self._cleanup()
 
     # ---- shared helpers ------------------------------------------------------------------
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """An OSError while writing becomes a :class:`ResultsWriteError` naming the file."""
+        try:
+            yield
+        except ResultsWriteError:
+            raise
+        except OSError as exc:
+            raise ResultsWriteError(exc.errno, f"results file {self.path}: cannot write: "
+                                    f"{exc.strerror or exc}") from exc
+
     @property
     def names(self) -> list[str]:
         info = self.info

@@ -597,3 +597,48 @@ def test_a_native_fmu_refuses_a_wrong_guid(tmp_path: Path) -> None:
     assert text.startswith(f"pilot: Pilot.fmu: fmi2Instantiate refused the instance (its "
                            f"modelDescription.xml declares guid '{wrong}'"), text
     assert f"GUID {wrong} does not match this binary's" in text
+
+
+class _FullDisk:
+    """A file handle on a disk that fills after ``room`` characters (OSError ENOSPC, as a full
+    disk gives); everything else goes to the real file."""
+
+    def __init__(self, fh, room: int) -> None:
+        self._fh, self._room = fh, room
+
+    def write(self, text: str) -> int:
+        if len(text) > self._room:
+            import errno
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self._room -= len(text)
+        return self._fh.write(text)
+
+    def __getattr__(self, name: str):
+        return getattr(self._fh, name)
+
+
+def test_a_disk_that_fills_during_the_run_is_one_line(fmu_dir: Path, tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture) -> None:
+    """The disk fills after 1 MB of CSV, in the middle of a 3 s in-process run (the first
+    block of rows is written at about 2 s): one line naming the file and the reason, exit 1,
+    no temporary file left, the earlier complete result at that path untouched."""
+    from quadsim.orchestrator.cosim import recorders
+
+    out = tmp_path / "x.csv"
+    assert main(["run", "--in-process", "--stop-time", "0.01", "--no-plots", "--quiet",
+                 "--output", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    original = recorders.CsvRecorder._open
+
+    def open_on_a_small_disk(self, info):
+        original(self, info)
+        self._fh = _FullDisk(self._fh, 10**6)
+    monkeypatch.setattr(recorders.CsvRecorder, "_open", open_on_a_small_disk)
+    status, line = _run(["run", "--in-process", "--stop-time", "3", "--no-plots", "--output",
+                         str(out)], capsys)
+    m = re.fullmatch(rf"the run stopped at t=([\d.]+) s: results file {re.escape(str(out))}: "
+                     r"cannot write: No space left on device", line)
+    assert status == EXIT_FAILURE and m, line
+    assert 1.0 < float(m[1]) < 3.0  # mid-run, when the first block was written
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
