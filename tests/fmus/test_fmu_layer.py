@@ -82,6 +82,34 @@ def test_state_bytes_round_trip_is_bit_identical():
     assert len({tuple(y) for y in first}) > 1  # the outputs moved
 
 
+def run_motor(s, vr, k0, k1):
+    """Steps k0..k1-1 of a weak motor (health 0.6) spinning up, its battery drained from step
+    60 on (i_avail = 0: the current clamp); the outputs after each."""
+    ins = [vr[n] for n in ("omega_cmd", "v_batt", "i_avail", "health")]
+    outs = [vr[n] for n in ("omega", "current", "voltage")]
+    ys = []
+    for k in range(k0, k1):
+        s.set_real(ins, [2500.0, 11.0, 84.0 if k < 60 else 0.0, 0.6])
+        s.do_step(k * H, H)
+        ys.append(s.get_real(outs))
+    return ys
+
+
+def test_weak_motor_state_bytes_round_trip_is_bit_identical():
+    """The motor's exact steps keep data of their own (a weak drive's linear regimes): a
+    state serialized mid-run and restored into a fresh instance continues to the last bit,
+    through the drained battery's clamp."""
+    s, vr = started("Motor")
+    run_motor(s, vr, 0, 40)
+    blob = type(s)._fmu_state_to_bytes(s._get_fmu_state())
+    first = run_motor(s, vr, 40, 120)
+    other, vr2 = started("Motor")
+    other._set_fmu_state(type(other)._fmu_state_from_bytes(blob))
+    second = run_motor(other, vr2, 40, 120)
+    assert first == second
+    assert first[-1][1] == 0.0 and first[10][1] > 0.0  # the clamp was reached
+
+
 def test_state_round_trip_every_component():
     for name in CATALOGUE:
         s, vr = started(name)
