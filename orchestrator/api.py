@@ -27,10 +27,10 @@ import numpy as np
 from quadsim.orchestrator import defaults
 from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, causal_order,
                                            check_space, check_writable, collect_values,
-                                           ensure_fmus, execute, recorded_rows,
+                                           ensure_fmus, execute,
                                            foreign_components, fmu_paths, instantiate,
                                            prepare_fmus, scenario)
-from quadsim.orchestrator.cosim.observers import ProgressDisplay
+from quadsim.orchestrator.cosim.observers import ProgressDisplay, rows_recorded
 from quadsim.orchestrator.cosim.recorders import (read_array, read_results, recorder_for,
                                                   results_format, run_metadata)
 from quadsim.orchestrator.cosim.signals import SignalSource
@@ -193,7 +193,8 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
                     rows_in_memory=keep_rows or plots is not None)  # (plots read the file)
     if output is not None:  # an unwritable or too small output is found now, not after the run
         check_writable(output)
-        check_space(output, recorded_rows(plan), len(plan.record), plan.record_every)
+        check_space(output, rows_recorded(plan.n_steps, plan.record_every), len(plan.record),
+                    plan.record_every)
     if plots is not None and plan.scenario is not None and plan.scenario.plots:
         check_writable(Path(plots) / ".plots", "--plots")
     label = f"{plan.label} ({plan.flavour})"

@@ -525,15 +525,6 @@ def check_writable(path: str | Path, what: str = "--output") -> Path:
 MIN_BYTES_PER_VALUE = {"csv": 8, "parquet": 2, "mat": 2}
 
 
-def recorded_rows(assembly: "Assembly") -> int:
-    """Rows a complete run of ``assembly`` records (t0, every ``record_every``-th macro step
-    and the stop time)."""
-    from quadsim.orchestrator.cosim.master import STEP_COUNT_TOLERANCE
-
-    n = (assembly.stop_time - assembly.t0) / assembly.step_size
-    return 1 + math.ceil(n / assembly.record_every - STEP_COUNT_TOLERANCE)
-
-
 def check_space(path: str | Path, rows: int, columns: int, record_every: int = 1,
                 what: str = "--output") -> None:
     """Refuse a results file that cannot fit on its disk before the run starts: ``rows`` x

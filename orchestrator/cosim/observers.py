@@ -23,7 +23,7 @@ import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
 
-__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay"]
+__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "rows_recorded"]
 
 
 @dataclass(frozen=True)
@@ -55,8 +55,13 @@ class RunInfo:
     @property
     def n_rows(self) -> int:
         """Rows of a complete run (the ``t0`` row included)."""
-        n, every = self.n_steps, self.record_every
-        return 1 + n // every + (1 if n % every else 0)
+        return rows_recorded(self.n_steps, self.record_every)
+
+
+def rows_recorded(n_steps: int, record_every: int) -> int:
+    """Rows a complete run of ``n_steps`` macro steps records: t0, every ``record_every``-th
+    step and the last one."""
+    return 1 + n_steps // record_every + (1 if n_steps % record_every else 0)
 
 
 class Observer(Protocol):

@@ -243,34 +243,20 @@ def test_state_save_restore_is_exact() -> None:
     assert (list(m.x), m.current_output()) == first
 
 
-def _rk4_count(monkeypatch) -> dict:
-    """Count the RK4 sub-steps the motors take (components/base.Model.rk4_substeps)."""
-    from quadsim.components import base
-    count = {"n": 0}
-    original = base.Model.rk4_substeps
-
-    def counted(self, t, x, d, u, n, hs):
-        if isinstance(self, Motor):
-            count["n"] += n
-        return original(self, t, x, d, u, n, hs)
-    monkeypatch.setattr(base.Model, "rk4_substeps", counted)
-    return count
-
-
-def test_drained_battery_clamp_is_exact_closed_form(monkeypatch) -> None:
+def test_drained_battery_clamp_is_exact_closed_form(motor_rk4_counter) -> None:
     """A drained battery (i_avail = 0 A) with the speed error pinned at V_up: the rotor sees no
     current and coasts, w(t) = w0*exp(-t*b_m/Jr), while the state i winds up as
     i(t) = i0 + (V_up*t - Kemf*w0*(Jr/b_m)*(1 - exp(-t*b_m/Jr)))/L (as wired). The clamped
     regime is stepped exactly (no RK4 sub-step at all), so after 2 s (2000 steps) the states
     equal the closed form to rounding: 1e-12 relative (each step adds a few ulp to a value
     that grows to 4e4 A)."""
-    count = _rk4_count(monkeypatch)
     p = MotorParams()
     m = Motor(p)
     w0, i0 = 1500.0, 3.0
     m.x = [i0, w0, 0.0]
     m.set_inputs(_inputs(w_cmd=2000.0, i_avail=0.0))
-    _advance(m, 0.0, 2.0, H)
+    with motor_rk4_counter() as counts:
+        _advance(m, 0.0, 2.0, H)
     t = 2.0
     a = p.b_m / p.Jr
     w = w0 * math.exp(-a * t)
@@ -279,7 +265,7 @@ def test_drained_battery_clamp_is_exact_closed_form(monkeypatch) -> None:
     assert m.x[0] == pytest.approx(i, rel=1e-12)
     omega, current, voltage = m.current_output()
     assert current == 0.0 and voltage == V_BATT
-    assert count["n"] == 0
+    assert sum(n for _, n in counts) == 0
 
 
 @pytest.mark.parametrize("w0, inputs", [

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-import quadsim.components.motor as motor_module
 from quadsim.components.motor import (LOOP_OPEN, REGIME_FIXED_V, REGIME_INTERIOR, SUPPLY_FIXED, Motor,
                               MotorParams, lti_matrices)
 
@@ -46,17 +45,9 @@ def _run(p: MotorParams, inputs) -> np.ndarray:
     return np.array(rows)
 
 
-def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(monkeypatch) -> None:
+def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(exact_steps) -> None:
     inputs = _sequence(np.random.default_rng(SEED))
-    used = {"whole": 0, "substep": 0, "coast": 0}
-    for name in used:
-        original = getattr(motor_module._Linear, name)
-
-        def counted(self, x, u, h, _o=original, _n=name):
-            r = _o(self, x, u, h)
-            used[_n] += r is not None
-            return r
-        monkeypatch.setattr(motor_module._Linear, name, counted)
+    used = exact_steps(("whole", "substep", "coast"))
     exact = _run(MotorParams(), inputs)
     rk4 = _run(MotorParams(exact_linear=False), inputs)
     fine = _run(MotorParams(exact_linear=False, h_int=5e-6), inputs)
@@ -98,7 +89,7 @@ def test_exact_step_is_the_linear_solution(regime: int) -> None:
 
 
 @pytest.mark.parametrize("health", [0.6, 0.3])
-def test_weak_drive_exact_agrees_with_rk4(health: float, monkeypatch) -> None:
+def test_weak_drive_exact_agrees_with_rk4(health: float, exact_steps) -> None:
     """A weak drive (health < 1) is the nominal motor with Kp_w, Ki_w, v_max and the
     commanded voltages scaled by health, so it steps exactly too (its own matrices). On the
     closed-loop-like inputs: the exact path, RK4 at h_int and RK4 at a tenth of it (the
@@ -106,25 +97,11 @@ def test_weak_drive_exact_agrees_with_rk4(health: float, monkeypatch) -> None:
     error is 0.037 rad/s (made at the clamp switches, RK4 on both paths); at 0.3 (no clamp
     switches) it is 1e-7 rad/s from the reference, RK4 2e-6."""
     inputs = [u + (health,) for u in _sequence(np.random.default_rng(SEED))]
-    used = {"weak": 0}
-    original = motor_module._Linear.substep
-    original_whole = motor_module._Linear.whole
-
-    def counted(self, x, u, h, _o=original):
-        r = _o(self, x, u, h)
-        used["weak"] += r is not None and self.kp != 1.0
-        return r
-
-    def counted_whole(self, x, u, h, _o=original_whole):
-        r = _o(self, x, u, h)
-        used["weak"] += r is not None and self.kp != 1.0
-        return r
-    monkeypatch.setattr(motor_module._Linear, "substep", counted)
-    monkeypatch.setattr(motor_module._Linear, "whole", counted_whole)
+    weak = exact_steps(("whole", "substep"), keep=lambda lin: lin.kp != 1.0)
     exact = _run(MotorParams(), inputs)
     rk4 = _run(MotorParams(exact_linear=False), inputs)
     fine = _run(MotorParams(exact_linear=False, h_int=5e-6), inputs)
-    assert used["weak"] > N_STEPS // 3
+    assert weak["whole"] + weak["substep"] > N_STEPS // 3
     d_exact = np.max(np.abs(exact - rk4), axis=0)
     d_rk4 = np.max(np.abs(rk4 - fine), axis=0)
     d_fine = np.max(np.abs(exact - fine), axis=0)

@@ -12,9 +12,8 @@ counts the work instead: the RK4 sub-steps the motors take.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from quadsim.components import base
-from quadsim.components.motor import Motor
 from quadsim.orchestrator.api import simulate
 
 STOP = 6.0          # s
@@ -22,26 +21,24 @@ FADE = 0.99         # the largest fade the battery accepts: the counter empties 
 SUBSTEPS_PER_SECOND = 4 * 20 * 1000  # four motors, 20 sub-steps of 50 us per 1 ms step
 
 
-def _drained_hover(monkeypatch, **kwargs):
-    counts: list[tuple[float, int]] = []
-    original = base.Model.rk4_substeps
+RECORD = ["battery.i_avail", "motor1.current", "plant.z"]
 
-    def counted(self, t, x, d, u, n, hs):
-        if isinstance(self, Motor):
-            counts.append((t, n))
-        return original(self, t, x, d, u, n, hs)
-    monkeypatch.setattr(base.Model, "rk4_substeps", counted)
-    res = simulate("hover_drain", stop_time=STOP, overrides={"battery.capacity_fade": FADE},
-                   record=["battery.i_avail", "motor1.current", "plant.z"], **kwargs)
+
+@pytest.fixture(scope="module")
+def drained_in_process(motor_rk4_counter):
+    """The in-process drained hover and the motors' RK4 sub-steps on the way."""
+    with motor_rk4_counter() as counts:
+        res = simulate("hover_drain", stop_time=STOP, in_process=True,
+                       overrides={"battery.capacity_fade": FADE}, record=RECORD)
     return res, counts
 
 
-def test_a_drained_battery_takes_no_rk4_substeps(monkeypatch) -> None:
+def test_a_drained_battery_takes_no_rk4_substeps(drained_in_process) -> None:
     """In-process hover_drain on a battery faded to 1 % of its capacity: the counter
     empties within the run; from 0.2 s after that to the end, the motors take (almost) no
     RK4 sub-step: at most 20 per simulated second (the step where a clamp switches, such as
     the touchdown), against the 80 000 per second of all-RK4 stepping."""
-    res, counts = _drained_hover(monkeypatch, in_process=True)
+    res, counts = drained_in_process
     t = np.asarray(res["time"])
     drained = np.asarray(res["battery.i_avail"]) <= 0.0
     assert drained.any() and not drained[0]
@@ -54,13 +51,13 @@ def test_a_drained_battery_takes_no_rk4_substeps(monkeypatch) -> None:
     assert rk4 <= 20 * seconds, (rk4, seconds, SUBSTEPS_PER_SECOND * seconds)
 
 
-def test_the_compiled_twins_equal_the_python_on_a_drained_battery(monkeypatch) -> None:
+def test_the_compiled_twins_equal_the_python_on_a_drained_battery(drained_in_process) -> None:
     """The same drained flight through the C twins linked in (``--compiled``) equals the
     in-process Python models on every recorded column to the last bit: the twins step the
     clamped regime with the same operations in the same order."""
-    py, _ = _drained_hover(monkeypatch, in_process=True)
+    py, _ = drained_in_process
     c = simulate("hover_drain", stop_time=STOP, overrides={"battery.capacity_fade": FADE},
-                 record=["battery.i_avail", "motor1.current", "plant.z"], compiled=True)
+                 record=RECORD, compiled=True)
     assert py.dtype.names == c.dtype.names
     for name in py.dtype.names:
         assert np.array_equal(np.asarray(py[name]), np.asarray(c[name])), name

@@ -446,24 +446,14 @@ def test_motor_rk4_path_bit_equal(lib, params: dict, h: float) -> None:
 
 @pytest.mark.parametrize("params", MOTOR_CASES, ids=lambda p: repr(p))
 @pytest.mark.parametrize("h", [1e-3, 7e-4])
-def test_motor_exact_linear_bit_equal(lib, params: dict, h: float, monkeypatch) -> None:
+def test_motor_exact_linear_bit_equal(lib, params: dict, h: float, exact_steps) -> None:
     """exact_linear on (the default): whole-span exact steps, exact sub-steps, coasting, exact
     steps on the current clamp and RK4 sub-steps where a clamp switches, all equal to the last bit, every step (3 s: the
     voltage clamps, the current clamp, coasting at i = 0, retuned gains). Bit-equal because
     the Python's matrix exponential is components/expm.py, the C's operation for operation,
     and S = -Ad^-1 Bd comes out identical (checked in test_motor_ellipsoid_data). Every exact
     path is exercised (counted on the Python side)."""
-    import quadsim.components.motor as motor_module
-
-    used = {"whole": 0, "substep": 0, "coast": 0, "clamped": 0}
-    for name in used:
-        original = getattr(motor_module._Linear, name)
-
-        def counted(self, x, u, hh, _o=original, _n=name):
-            r = _o(self, x, u, hh)
-            used[_n] += r is not None
-            return r
-        monkeypatch.setattr(motor_module._Linear, name, counted)
+    used = exact_steps(("whole", "substep", "coast", "clamped"))
     motor_run(lib, params, h, int(round(3.0 / h)))
     assert used["substep"] > 0, used
     if not params.get("Ki_w"):  # (with the integral, coasting does not apply)
@@ -578,28 +568,19 @@ def motor_health_inputs(seed: int, n: int) -> np.ndarray:
 @pytest.mark.parametrize("params", [{}, {"exact_linear": False}, {"Ki_w": 0.1},
                                     {"loop": 1, "supply": 1}, {"supply": 2}],
                          ids=lambda p: repr(p))
-def test_motor_health_bit_equal(lib, params: dict, monkeypatch) -> None:
+def test_motor_health_bit_equal(lib, params: dict, exact_steps) -> None:
     """The health input (a weak, dead, clamped and recovered drive): every output and state
     equal to the last bit, every step; a weak drive steps exactly as the nominal motor with
     its gains, voltage limit and commanded voltages scaled by health (counted: exact
     sub-steps of the weak drive's linear data are taken)."""
-    import quadsim.components.motor as motor_module
-
-    weak = {"exact": 0}
-    original = motor_module._Linear.substep
-
-    def counted(self, x, uu, hh):
-        r = original(self, x, uu, hh)
-        weak["exact"] += r is not None and self.v_max != params.get("v_max", 12.0)
-        return r
-    monkeypatch.setattr(motor_module._Linear, "substep", counted)
+    weak = exact_steps(("substep",), keep=lambda lin: lin.v_max != params.get("v_max", 12.0))
     n = 2000
     u = motor_health_inputs(5, n)
     if params.get("loop") == 1:
         u[:, 0] = 0.0
     run_case(lib, "Motor", params, u, 1e-3, tunes={n // 2: {"Kp_w": 1.2}})
     if params.get("exact_linear", True):
-        assert weak["exact"] > 0
+        assert weak["substep"] > 0
 
 
 def test_sensor_faults_bit_equal(lib) -> None:
