@@ -150,7 +150,18 @@ def test_a_second_signal_that_a_slave_turns_into_an_error_is_still_an_interrupt(
         ("SIGINT", "ramp", 2 * H)
 
 
-def test_keyboard_interrupt_without_the_handlers_keeps_the_partial_results() -> None:
+@pytest.fixture
+def python_sigint_handler():
+    """Python's own SIGINT handler for the test, whatever the process inherited (a test run
+    started in the background, or under nohup, begins with SIGINT ignored, and Python then
+    installs no handler)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_keyboard_interrupt_without_the_handlers_keeps_the_partial_results(
+        python_sigint_handler) -> None:
     """Outside :func:`interrupts.deferred` (Python's own SIGINT handler), the interrupt
     still stops the run as one, with the rows of the completed steps."""
     ramp = Ramp(signal_at=3)
