@@ -116,7 +116,7 @@ def _tune_progress(label: str, every: int) -> Callable[[int, int, float], None]:
 def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
     """Tune any gains through co-simulations of a scenario (the compiled twins where they cover
     the system, else the in-process adapters)."""
-    from quadsim.orchestrator.api import fast_path, simulate
+    from quadsim.orchestrator.application.api import fast_path, simulate
 
     names = [n.strip() for n in (args.gains or DEFAULT_TUNE_GAINS).split(",") if n.strip()]
     try:
@@ -129,7 +129,7 @@ def _tune_scenario(args: argparse.Namespace, cases: list, T: Any) -> int:
         return 2
     out_dir = _plots_dir(args, "tune")
     ok = True
-    api_logger = logging.getLogger("quadsim.orchestrator.api")
+    api_logger = logging.getLogger("quadsim.orchestrator.application.api")
     fast = fast_path(args.scenario)
     logger.info("tune %s: %s", args.scenario, "compiled C twins" if fast.get("compiled")
                 else "in-process adapters")

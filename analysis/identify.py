@@ -1,7 +1,7 @@
 """Propulsion and battery identification from the thrust-stand log (spec section 7, 4.3).
 
-The log (``orchestrator/data/Continuous_2017-11-01_145046_10inc_0to2000andBack.csv``, BSD-3-Clause,
-Copyright (c) 2021, ravvenlabs; see ``orchestrator/data/README.md``) is read by column *name*, so the
+The log (``orchestrator/application/data/Continuous_2017-11-01_145046_10inc_0to2000andBack.csv``, BSD-3-Clause,
+Copyright (c) 2021, ravvenlabs; see ``orchestrator/application/data/README.md``) is read by column *name*, so the
 column order of another export does not matter.
 
 Per-row quantities on the trimmed rows (spec 7.1: 1-based rows 1000 .. N-1000), with
@@ -36,7 +36,7 @@ import numpy.typing as npt
 from quadsim.components import parameters as P
 from quadsim.fmus._units import base_unit
 from quadsim.orchestrator.ssp.namespaces import NS
-from quadsim.orchestrator.thrust_stand import (DEFAULT_LOG_NAME, GF_TO_KGF, REQUIRED_COLUMNS,  # noqa: F401
+from quadsim.orchestrator.application.thrust_stand import (DEFAULT_LOG_NAME, GF_TO_KGF, REQUIRED_COLUMNS,  # noqa: F401
                                               RPM_TO_RAD_S, IdentificationError,
                                               ThrustStandLog, default_log_path, read_log)
 

@@ -230,7 +230,7 @@ def closed_loop_cost(gains: Sequence[float], Q: float, R: float, *,
     simulate : callable, optional
         ``simulate(scenario, overrides=..., in_process=True)`` returning a structured array with
         the columns ``time``, ``plant.z``, ``pilot.z_ref`` and ``controller.thrust_cmd``
-        (``quadsim.orchestrator.api.simulate``); if None, the 1-D model of spec 10.6 is used
+        (``quadsim.orchestrator.application.api.simulate``); if None, the 1-D model of spec 10.6 is used
     scenario : str
         scenario name passed to ``simulate``
     gain_names : sequence of str

@@ -55,7 +55,7 @@ class WallClock:
 
 def child(path: str, horizon: float) -> dict:
     """One run in this process: the per-window costs as a dict."""
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     fade = 1.0 - (horizon / 3.0) / HOVER_DRAIN_EMPTY
     kwargs = {"in_process": path == "in-process", "native": path == "native",

@@ -77,7 +77,7 @@ def measure(kind: str, horizon: float, dirs: dict) -> dict:
 
 def _run(kind: str, horizon: float, dirs: dict, res: dict | None = None):
     """One run of ``kind``; returns its results (None for libcosim)."""
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     res = res if res is not None else {}
     if kind == "pythonfmu":
@@ -100,7 +100,7 @@ def _run(kind: str, horizon: float, dirs: dict, res: dict | None = None):
         n = int(round(horizon / STEP))
         r = simulate("closed_loop", stop_time=horizon, compiled=True, record_every=n)
     elif kind == "batch":
-        from quadsim.orchestrator.batch import run_batch
+        from quadsim.orchestrator.application.batch import run_batch
 
         variants = [{"imu.seed": 1 + i} for i in range(BATCH_VEHICLES)]
         out = run_batch("closed_loop", variants, stop_time=horizon)

@@ -4,7 +4,7 @@ and both couplings.
 For the default scenario (closed_loop) the co-simulation is run with macro steps
 4, 2, 1, 0.5 and 0.25 ms, Jacobi and Gauss-Seidel, each coupling of ``--coupling`` (``zoh``:
 every input held over the step; ``ramp``: the motors and the battery sub-stepped on ramps of
-the controller's commands, :mod:`quadsim.orchestrator.coupling`), on the in-process path
+the controller's commands, :mod:`quadsim.orchestrator.application.coupling`), on the in-process path
 (bit-identical to the FMI path, tests/integration/test_in_process_identity.py), and compared
 with :func:`quadsim.orchestrator.studies.truth.ground_truth` (RK4 at ``--truth-step``, default
 2.5e-5 s, recorded every 0.25 ms).
@@ -44,7 +44,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from quadsim.orchestrator.api import simulate  # noqa: E402
+from quadsim.orchestrator.application.api import simulate  # noqa: E402
 from quadsim.orchestrator.studies.truth import ground_truth  # noqa: E402
 
 logger = logging.getLogger("error_study")

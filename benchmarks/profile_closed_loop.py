@@ -1,6 +1,6 @@
 """Where the time of a closed-loop co-simulation goes, per component and per call.
 
-For the default closed loop (``quadsim.orchestrator.api.simulate("closed_loop", ...)``, Jacobi by
+For the default closed loop (``quadsim.orchestrator.application.api.simulate("closed_loop", ...)``, Jacobi by
 default, 1 ms macro step), in-process (``LocalSlave``) and through the FMUs (fmpy
 ``FmuSlave``), this script reports:
 
@@ -36,7 +36,7 @@ from collections import defaultdict
 from typing import Any, Callable, Iterator
 
 from quadsim.orchestrator.cosim import master as master_module
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 
 logger = logging.getLogger("profile_closed_loop")
 

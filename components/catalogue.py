@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-__all__ = ["Entry", "CATALOGUE", "model_class", "names"]
+__all__ = ["Entry", "CATALOGUE", "model_class", "names", "FMU_DIR", "NATIVE_FMU_DIR"]
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,12 @@ CATALOGUE: dict[str, Entry] = {
     )
 }
 """FMU name -> :class:`Entry`, in build order."""
+
+FMU_DIR = Path("fmus")
+"""Where ``quadsim build`` writes the pythonfmu FMUs, relative to the working directory."""
+
+NATIVE_FMU_DIR = FMU_DIR / "native"
+"""Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""
 
 
 def names() -> list[str]:

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from ..components import catalogue as _catalogue
 from ..components.catalogue import CATALOGUE
 
 __all__ = ["FMUS", "FMU_DIR", "PROJECT_DIRS", "build_one", "build_all", "validate_all",
@@ -45,7 +46,7 @@ if not COMPONENTS_DIR.is_dir():  # installed: quadsim/components beside quadsim/
 PROJECT_DIRS = (COMPONENTS_DIR, SOURCE_DIR)
 """Folders packed into every FMU's ``resources`` (as ``<package>/components``,
 ``<package>/fmus``)."""
-FMU_DIR = Path("fmus")
+FMU_DIR = _catalogue.FMU_DIR
 """Default output folder, relative to the working directory (never the installed package)."""
 EXCLUDE = ("__pycache__", "*.pyc", "*.fmu", "built", "native", "*.so", "*.o")
 PACKAGE_PREFIX = "_quadsim_"

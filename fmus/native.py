@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import Sequence
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from ..components import catalogue as _catalogue
 from ..components.catalogue import CATALOGUE
 
 __all__ = ["NATIVE_SRC", "NATIVE_DIR", "NativeBuildError", "model_description_xml", "variables",
@@ -162,7 +163,7 @@ def write_headers(out_dir: Path | str, names: Sequence[str] | None = None) -> li
     return paths
 
 
-NATIVE_DIR = Path("fmus") / "native"
+NATIVE_DIR = _catalogue.NATIVE_FMU_DIR
 """Default output folder of the native FMUs, relative to the working directory."""
 WRAPPER = "fmi2_wrapper.c"
 GLUE = "qs_fmu_glue.c"

@@ -18,7 +18,7 @@ inside the handlers, so ``quadsim --help`` is fast. Logging goes to stderr; prog
 percentage updated in place on a terminal, a few lines otherwise). A failure prints one line,
 ``quadsim: error: <message>``, and exits 1 (2 for a malformed command line, as argparse does).
 Ctrl-C (SIGINT) and SIGTERM print one line, ``quadsim: interrupted by SIGINT at t=... s (in
-component ...)``, and exit 130 and 143 (:mod:`quadsim.orchestrator.interrupts`).
+component ...)``, and exit 130 and 143 (:mod:`quadsim.orchestrator.base.interrupts`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import signal
 import sys
 from typing import Sequence
 
-from quadsim.orchestrator import interrupts
+from quadsim.orchestrator.base import interrupts
 from quadsim.orchestrator.cli.options import (EXIT_FAILURE, EXIT_OK, EXIT_SIGINT,
                                               EXIT_SIGTERM, EXIT_USAGE, UsageError, parse_set,
                                               parse_value)
@@ -101,7 +101,7 @@ class _HeldFmuErrors(logging.Filter):
         return True
 
     def release(self, handler: logging.Handler, final: str = "") -> None:
-        from quadsim.orchestrator.errors import PYTHONFMU_GENERIC
+        from quadsim.orchestrator.base.errors import PYTHONFMU_GENERIC
 
         held, self.held = self.held, []
         final = " ".join(final.split())
@@ -138,8 +138,8 @@ def _report_error(message: str) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``quadsim`` console script; returns the exit status."""
     from quadsim.components.units import ParameterError
-    from quadsim.orchestrator import interrupts
-    from quadsim.orchestrator.errors import (RunInterrupted, SimulationError, SlaveError,
+    from quadsim.orchestrator.base import interrupts
+    from quadsim.orchestrator.base.errors import (RunInterrupted, SimulationError, SlaveError,
                                              SspError)
 
     parser = build_parser()

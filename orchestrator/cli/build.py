@@ -60,8 +60,8 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
     """
     from fmpy.validation import validate_fmu
 
-    from quadsim.orchestrator.api import foreign_components
-    from quadsim.orchestrator.errors import ArchiveError, SspError
+    from quadsim.orchestrator.application.api import foreign_components
+    from quadsim.orchestrator.base.errors import ArchiveError, SspError
     from quadsim.orchestrator.ssp import check, model_description_of, read_ssd
     from quadsim.orchestrator.ssp.extraction import check_archive
 
@@ -136,7 +136,7 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
 def run_validate(args: argparse.Namespace) -> int:
     from quadsim.fmus.build import FMU_DIR
 
-    from quadsim.orchestrator.errors import SspError
+    from quadsim.orchestrator.base.errors import SspError
     from quadsim.orchestrator.ssp.archive import RESOURCES, extract_ssp
 
     def archive(path: Path) -> list[str]:  # its own FMUs and its SystemStructure.ssd

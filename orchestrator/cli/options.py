@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
+from quadsim.orchestrator.base.errors import UsageError
+
 __all__ = ["parse_at", "EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_SIGINT", "EXIT_SIGTERM",
            "MAX_EXIT_STATUS", "UsageError", "parse_value", "parse_set"]
 
@@ -20,10 +22,6 @@ EXIT_SIGTERM = 143
 """terminated (SIGTERM)"""
 MAX_EXIT_STATUS = 255
 """``quadsim validate`` exits with the number of problems, capped here"""
-
-
-class UsageError(ValueError):
-    """A malformed command-line value (exit status 2)."""
 
 
 def parse_value(text: str) -> bool | int | float:

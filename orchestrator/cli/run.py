@@ -20,7 +20,7 @@ def add_scenarios_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_scenarios(args: argparse.Namespace) -> int:
-    from quadsim.orchestrator.scenarios import SCENARIOS
+    from quadsim.orchestrator.application.scenarios import SCENARIOS
 
     width = max((len(n) for n in SCENARIOS), default=0)
     for name, sc in SCENARIOS.items():
@@ -143,7 +143,7 @@ def run_run(args: argparse.Namespace) -> int:
     if args.label is not None and not LABEL.fullmatch(args.label):
         raise UsageError(f"--label {args.label!r}: use letters, digits and ._=+- (a folder "
                          "name under results/)")
-    from quadsim.orchestrator.api import default_output, run_scenario, scenario
+    from quadsim.orchestrator.application.api import default_output, run_scenario, scenario
     from quadsim.orchestrator.cosim.observers import ProgressDisplay
 
     generic = args.scenario is None and args.ssd is not None

@@ -31,7 +31,7 @@ def add_export_ssp_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_export_ssp(args: argparse.Namespace) -> int:
-    from quadsim.orchestrator.api import ensure_fmus, fmu_paths, foreign_components
+    from quadsim.orchestrator.application.api import ensure_fmus, fmu_paths, foreign_components
     from quadsim.orchestrator.cosim.slaves import read_description
     from quadsim.orchestrator.ssp.archive import write_ssp
     from quadsim.orchestrator.ssp import check, read_ssd

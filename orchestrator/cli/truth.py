@@ -45,7 +45,7 @@ def _default_output(args: argparse.Namespace, name: str) -> Path:
     """``results/<scenario>/<scenario>_truth.csv`` for the scenario's own values and the
     default step; a variant (``--set``, ``--params``, ``--step``, ``--record-step``,
     ``--stop-time``) in ``results/<scenario>__<what differs>/``, as ``quadsim run`` does."""
-    from quadsim.orchestrator.api import default_output
+    from quadsim.orchestrator.application.api import default_output
 
     parts = [] if args.params is None else [f"params_{Path(args.params).stem}"]
     sets = dict(item.partition("=")[::2] for item in args.set_values)
@@ -60,7 +60,7 @@ def _default_output(args: argparse.Namespace, name: str) -> Path:
 
 
 def _execute(args: argparse.Namespace) -> int:
-    from quadsim.orchestrator.api import scenario
+    from quadsim.orchestrator.application.api import scenario
 
     overrides = parse_set(args.set_values)
     if args.output is not None:

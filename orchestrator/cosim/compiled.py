@@ -14,7 +14,7 @@ compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim
   with no FMI layer: its variables in a numpy array indexed by value reference, the same
   ``initialize``/``step``/``outputs`` calls the FMI wrapper makes. ``quadsim run --compiled``
   runs a scenario with these under the same master (and kernel): bit for bit what
-  ``quadsim run --native`` gives. :func:`quadsim.orchestrator.batch.run_batch` steps many
+  ``quadsim run --native`` gives. :func:`quadsim.orchestrator.application.batch.run_batch` steps many
   independent vehicles in one call.
 """
 
@@ -33,7 +33,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from quadsim.orchestrator.errors import SlaveError
+from quadsim.orchestrator.base.errors import SlaveError
 
 __all__ = ["library", "CompiledSlave", "kernel_eligible", "kernel_units", "run_kernel",
            "CompileError", "Unit", "MESSAGE_BYTES"]

@@ -72,9 +72,9 @@ Non-finite outputs
     fmi2Error), the producer is still the one named, and the consumer's refusal follows.
 
 Signals
-    SIGINT and SIGTERM (:mod:`quadsim.orchestrator.interrupts`): a signal that arrives during
+    SIGINT and SIGTERM (:mod:`quadsim.orchestrator.base.interrupts`): a signal that arrives during
     a macro step, even inside an FMU call, is acted on at the end of that step; the run stops
-    with :class:`~quadsim.orchestrator.errors.RunInterrupted` (the component and time it
+    with :class:`~quadsim.orchestrator.base.errors.RunInterrupted` (the component and time it
     arrived at, the partial results), never as a component failure.
 
 Types
@@ -99,14 +99,14 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from quadsim.orchestrator import defaults
+from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.cosim.algorithms import ALGORITHMS as _ALGORITHM_CLASSES
 from quadsim.orchestrator.cosim.algorithms import FastLoop, FastLoopSpec, Plan
 from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
 from quadsim.orchestrator.cosim.protocol import Slave, exchange_type
 from quadsim.orchestrator.cosim.results import Results
-from quadsim.orchestrator import interrupts
-from quadsim.orchestrator.errors import (ResultsWriteError, RunInterrupted, SimulationError,
+from quadsim.orchestrator.base import interrupts
+from quadsim.orchestrator.base.errors import (ResultsWriteError, RunInterrupted, SimulationError,
                                          SlaveError)
 
 __all__ = ["Slave", "Master", "ALGORITHMS", "gauss_seidel_order", "parse_connection"]
@@ -245,7 +245,7 @@ class Master:
     step_size : float
         macro step h, s (> 0)
     algorithm : {"jacobi", "gauss-seidel"}
-        exchange scheme (:mod:`.algorithms`; default :data:`quadsim.orchestrator.defaults.ALGORITHM`)
+        exchange scheme (:mod:`.algorithms`; default :data:`quadsim.orchestrator.base.defaults.ALGORITHM`)
     decimation : mapping of str to int, optional
         instance -> integer factor n >= 1 (communication step n*h); default 1
     t0 : float
@@ -580,7 +580,7 @@ class Master:
             a slave or the master failed, or an output became non-finite (NaN, inf: the
             component that produced it is named); ``.results`` holds the rows recorded so far
         RunInterrupted
-            SIGINT or SIGTERM arrived (:mod:`quadsim.orchestrator.interrupts`): the run stops
+            SIGINT or SIGTERM arrived (:mod:`quadsim.orchestrator.base.interrupts`): the run stops
             at the end of the macro step during which it arrived; ``.results`` as above
         ValueError
             ``stop_time`` is not t0 plus an integer number of macro steps, or a connection

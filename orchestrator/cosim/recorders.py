@@ -60,7 +60,7 @@ import numpy as np
 
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
-from quadsim.orchestrator.errors import ResultsWriteError
+from quadsim.orchestrator.base.errors import ResultsWriteError
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",
            "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata",
@@ -160,7 +160,7 @@ def _jsonable(value: Any) -> Any:
 
 def _reason_of(error: BaseException) -> str:
     """One line saying why the run stopped."""
-    from quadsim.orchestrator.errors import RunInterrupted, SimulationError, SlaveError
+    from quadsim.orchestrator.base.errors import RunInterrupted, SimulationError, SlaveError
 
     if isinstance(error, RunInterrupted):
         text = f"interrupted by {error.signal_name}"
@@ -184,7 +184,7 @@ def _reason_of(error: BaseException) -> str:
 # --------------------------------------------------------------------------------------------
 def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
                  overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The metadata of a run from its :class:`~quadsim.orchestrator.assemble.Assembly`:
+    """The metadata of a run from its :class:`~quadsim.orchestrator.application.assemble.Assembly`:
     project version, scenario, system, step, algorithm, horizon, values used, events, FMUs and
     the unit and description of every recorded column."""
     from quadsim import __version__

@@ -35,7 +35,7 @@ import numpy as np
 
 from quadsim.orchestrator.cosim import pythonfmu_exit
 from quadsim.orchestrator.cosim.protocol import exchange_type
-from quadsim.orchestrator.errors import ArchiveError, SlaveError
+from quadsim.orchestrator.base.errors import ArchiveError, SlaveError
 from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
 from quadsim.orchestrator.ssp.system import model_description_of
 

@@ -3,7 +3,7 @@
 ``read_ssd(path)`` reads an ``.ssd`` file or an ``.ssp`` archive; ``read_ssv(path)`` a parameter
 set; ``check(system, descriptions)`` checks a system against its FMUs' model descriptions.
 Modules: :mod:`.system` (the data model, reader, checks, writer), :mod:`.archive` (``.ssp``
-archives), :mod:`.generate` (the project's own ``ssp/`` files), :mod:`.extraction` (unpacking
+archives), :mod:`.extraction` (unpacking
 cache), :mod:`.namespaces`, :mod:`.units` (parameter-value units).
 """
 

@@ -18,8 +18,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 from lxml import etree
 
-from quadsim.orchestrator.atomic import atomic_write
-from quadsim.orchestrator.errors import ArchiveError, SspError
+from quadsim.orchestrator.base.atomic import atomic_write
+from quadsim.orchestrator.base.errors import ArchiveError, SspError
 from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
 
 __all__ = ["ARCHIVE_SSD", "RESOURCES", "write_ssp", "extract_ssp"]

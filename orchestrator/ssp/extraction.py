@@ -32,7 +32,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 from typing import Callable
 
-from quadsim.orchestrator.errors import ArchiveError
+from quadsim.orchestrator.base.errors import ArchiveError
 
 __all__ = ["ExtractionCache", "check_archive", "safe_extract", "MAX_UNPACKED_BYTES",
            "MAX_RATIO", "RATIO_FLOOR_BYTES"]

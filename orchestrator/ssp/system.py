@@ -48,7 +48,7 @@ from typing import Any, Iterable, Mapping
 
 from lxml import etree
 
-from quadsim.orchestrator.errors import SspError
+from quadsim.orchestrator.base.errors import SspError
 
 __all__ = [
     "NS", "OSP_NS", "OSP_ANNOTATION", "Connector", "Component", "Connection", "System",
@@ -652,7 +652,7 @@ def model_description_of(fmu: str | os.PathLike) -> Any:
 
     The FMU is checked as an archive first
     (:func:`quadsim.orchestrator.ssp.extraction.check_archive`: not a ZIP, truncated, a
-    member outside it, a ZIP bomb raise :class:`~quadsim.orchestrator.errors.ArchiveError`)."""
+    member outside it, a ZIP bomb raise :class:`~quadsim.orchestrator.base.errors.ArchiveError`)."""
     from quadsim.orchestrator.ssp.extraction import check_archive
 
     p = os.path.abspath(fmu)
@@ -679,7 +679,7 @@ def check(system: System, model_descriptions: Mapping[str, Any] | None = None, *
     foreign : iterable of str
         components whose FMU replaces the one the bound parameter sets were written for: a
         bound value for a variable such an FMU does not have is not a problem (the caller
-        skips it; see ``quadsim.orchestrator.api``)
+        skips it; see ``quadsim.orchestrator.application.api``)
 
     Returns
     -------

@@ -194,7 +194,7 @@ def plot_compare(a: np.ndarray, b: np.ndarray, out_dir: str | Path,
     unit, from the files) label the axes; columns of the project's system it lacks get their
     unit from the model descriptions. ``scenarios`` (from the files' metadata) head the
     titles."""
-    from quadsim.orchestrator.plots import _plt, _save, axis_label, project_units
+    from quadsim.orchestrator.application.plots import _plt, _save, axis_label, project_units
 
     al = al or aligned(a, b)
     t, b_on, keep = al.t, al.b_on, al.keep

@@ -53,7 +53,7 @@ exactly at their event times.
 Results
 -------
 A structured array (``time`` then ``instance.variable``) with the same columns as
-:func:`quadsim.orchestrator.api.simulate`, sampled every ``record_step`` (default: the SSD's macro step,
+:func:`quadsim.orchestrator.application.api.simulate`, sampled every ``record_step`` (default: the SSD's macro step,
 1 ms). ``quadsim truth [SCENARIO] --stop-time S --step H --output FILE.csv`` writes it.
 """
 
@@ -72,6 +72,7 @@ import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
 from quadsim.orchestrator.ssp.system import System
+from quadsim.orchestrator.base.errors import TruthError
 
 __all__ = ["DEFAULT_STEP", "GroundTruth", "ground_truth", "feedthrough_of",
            "TruthError"]
@@ -87,10 +88,6 @@ TIME_TOL = 1e-9
 #: seeded permutations of the instance order tried for the shortest output schedule
 SCHEDULE_TRIALS = 100
 SCHEDULE_SEED = 0
-
-
-class TruthError(ValueError):
-    """A scenario the ground truth cannot build (unknown component class, bad value)."""
 
 
 def feedthrough_of(cls: type) -> dict[str, tuple[str, ...]]:
@@ -184,7 +181,7 @@ class GroundTruth:
         the parsed ``.ssd`` (instances, connections)
     values : mapping
         ``"instance.variable" -> value`` for parameters and input start values (as
-        :func:`quadsim.orchestrator.api.collect_values` returns them)
+        :func:`quadsim.orchestrator.application.api.collect_values` returns them)
     events : sequence of (t, "instance.input", value)
         scheduled piecewise-constant inputs (the scenario's signal sources), s
     t0 : float
@@ -441,9 +438,9 @@ def check_truth_horizon(stop_time: float, step: float, record_step: float | None
     """The number of RK4 steps of a ground truth from ``t0`` to ``stop_time``; refuses a
     step or a recording period that is not a positive finite number, a stop time that is not
     finite or before ``t0``, a horizon beyond
-    :data:`quadsim.orchestrator.defaults.MAX_STEPS` steps, and rows beyond
-    :data:`quadsim.orchestrator.defaults.MAX_RECORD_BYTES` (the ``quadsim run`` limits)."""
-    from quadsim.orchestrator.assemble import _positive_finite, check_horizon
+    :data:`quadsim.orchestrator.base.defaults.MAX_STEPS` steps, and rows beyond
+    :data:`quadsim.orchestrator.base.defaults.MAX_RECORD_BYTES` (the ``quadsim run`` limits)."""
+    from quadsim.orchestrator.application.assemble import _positive_finite, check_horizon
 
     step = _positive_finite(step, "the RK4 step (--step)")
     if record_step is not None:
@@ -460,12 +457,12 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
                  output: str | Path | None = None, ssd: str | Path | None = None,
                  progress: Callable[[float], None] | None = None) -> np.ndarray:
     """The ground truth of a scenario (same SSD, SSV and overrides as
-    :func:`quadsim.orchestrator.api.simulate`).
+    :func:`quadsim.orchestrator.application.api.simulate`).
 
     Parameters
     ----------
     scenario_name : str, optional
-        a scenario of ``quadsim.orchestrator.scenarios.SCENARIOS`` (default ``closed_loop``)
+        a scenario of ``quadsim.orchestrator.application.scenarios.SCENARIOS`` (default ``closed_loop``)
     stop_time : float, optional
         s (default: the scenario's)
     step : float
@@ -473,7 +470,7 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     record_step : float, optional
         recording period, s (default: the SSD's macro step, 1 ms)
     params, overrides, ssd
-        as for :func:`quadsim.orchestrator.api.simulate`
+        as for :func:`quadsim.orchestrator.application.api.simulate`
     output : path, optional
         results file to write (same columns as ``simulate``; ``.csv``, ``.parquet`` or
         ``.mat``, with the units)
@@ -485,8 +482,8 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     numpy structured array, ``time`` then ``instance.variable`` columns
     """
     from quadsim.components.catalogue import CATALOGUE
-    from quadsim.orchestrator.api import collect_values, scenario
-    from quadsim.orchestrator.assemble import adapter_variables
+    from quadsim.orchestrator.application.api import collect_values, scenario
+    from quadsim.orchestrator.application.assemble import adapter_variables
     from quadsim.orchestrator.ssp.system import convert_units
 
     sc = scenario(scenario_name)
@@ -521,7 +518,7 @@ def _truth_metadata(sc: Any, system: Any, values: Mapping[str, Any], events: Any
     descriptions from the adapters' model descriptions."""
     from quadsim import __version__
     from quadsim.components.catalogue import CATALOGUE
-    from quadsim.orchestrator.assemble import adapter_model, adapter_variables
+    from quadsim.orchestrator.application.assemble import adapter_model, adapter_variables
     from quadsim.orchestrator.cosim.recorders import _jsonable
 
     columns: dict[str, dict[str, str]] = {}

@@ -16,7 +16,7 @@ import pytest
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.fmus import adapters, native
 from quadsim.fmus._interface import ComponentSlave
-from quadsim.orchestrator import assemble
+from quadsim.orchestrator.application import assemble
 
 
 def _clear() -> None:

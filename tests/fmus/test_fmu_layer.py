@@ -449,7 +449,7 @@ def test_motor_step_bound_is_the_rk4_limit():
 
 def test_every_default_and_parameter_set_is_valid():
     """Defaults, the committed parameter sets and the scenarios' overrides pass the checks."""
-    from quadsim.orchestrator.scenarios import SCENARIOS
+    from quadsim.orchestrator.application.scenarios import SCENARIOS
     from quadsim.orchestrator.ssp.system import read_ssv
 
     fmu_of = {name.lower(): name for name in CATALOGUE}  # instance (without digits) -> FMU

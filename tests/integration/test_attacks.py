@@ -28,10 +28,10 @@ import numpy as np
 import pytest
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
-from quadsim.orchestrator.errors import SlaveError, SspError
+from quadsim.orchestrator.base.errors import SlaveError, SspError
 from quadsim.orchestrator.ssp import extraction, read_ssd
 from quadsim.orchestrator.ssp.archive import ARCHIVE_SSD, extract_ssp, write_ssp
-from quadsim.orchestrator.ssp.generate import SSP_DIR
+from quadsim.orchestrator.application.systems import SSP_DIR
 
 pytestmark = pytest.mark.integration
 
@@ -327,7 +327,7 @@ def test_zip_slip_in_an_archive_writes_nothing_outside(tmp_path: Path) -> None:
 @pytest.fixture
 def nothing_runs(monkeypatch: pytest.MonkeyPatch):
     """Fail the test if a run gets as far as loading an FMU."""
-    from quadsim.orchestrator import api
+    from quadsim.orchestrator.application import api
 
     def refuse(*args, **kwargs):
         raise AssertionError("a slave was instantiated: the value was not refused before "

@@ -170,7 +170,7 @@ def test_broken_ssd_is_reported_in_one_line(case: str, fmu_dir: Path, tmp_path: 
 def test_unedited_copy_runs(fmu_dir: Path, tmp_path: Path) -> None:
     """Control for the cases above: the same copy without an edit runs and gives the scenario's
     own result (same FMUs, same parameters): equal to the bit."""
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     ssd = _write(tmp_path, _ssd_text(fmu_dir), "copy.ssd")
     out = tmp_path / "copy.csv"

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.studies.truth import ground_truth
 
 pytestmark = pytest.mark.slow

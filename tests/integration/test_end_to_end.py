@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import read_csv
 

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from quadsim.components import parameters as P
-from quadsim.orchestrator.api import simulate
-from quadsim.orchestrator.assemble import ScenarioError
+from quadsim.orchestrator.application.api import simulate
+from quadsim.orchestrator.application.assemble import ScenarioError
 from quadsim.orchestrator.cli import main
 
 pytestmark = pytest.mark.integration

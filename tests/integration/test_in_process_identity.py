@@ -1,6 +1,6 @@
 """The in-process fast path equals the FMI path bit for bit (issue 4, item 1).
 
-Both runs go through :func:`quadsim.orchestrator.api.simulate` with the same scenario, SSD, parameters
+Both runs go through :func:`quadsim.orchestrator.application.api.simulate` with the same scenario, SSD, parameters
 and master; only the transport differs (fmpy + pythonfmu C wrapper vs the adapter classes called
 in this process). The CSV files they write are compared byte for byte, for both exchange
 algorithms (and the ``ramp`` coupling, whose sub-steps go through the same transports): any difference in a single float would change at least one character of the
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 
 pytestmark = pytest.mark.integration
 

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from quadsim.orchestrator.api import simulate
-from quadsim.orchestrator.ssp.generate import SSP_DIR
+from quadsim.orchestrator.application.api import simulate
+from quadsim.orchestrator.application.systems import SSP_DIR
 
 pytestmark = pytest.mark.integration
 
@@ -55,8 +55,8 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
     (tmp_path / "fmus").symlink_to(fmu_dir, target_is_directory=True)
     cosim = libcosim_run(ssp / "quadcopter.ssd", STOP_TIME, CHECKED)
     # the SSD alone (what libcosim runs): undo the closed_loop scenario's one override, which
-    # feeds the complementary filter the specific force (orchestrator/scenarios.py, _CF)
-    from quadsim.orchestrator.scenarios import SCENARIOS
+    # feeds the complementary filter the specific force (orchestrator/application/scenarios.py, _CF)
+    from quadsim.orchestrator.application.scenarios import SCENARIOS
     undo = {k: not v for k, v in SCENARIOS["closed_loop"].overrides.items()}
     assert undo == {"imu.cf_specific_force": False}
     ours = simulate("closed_loop", stop_time=STOP_TIME, algorithm="jacobi", fmu_dir=fmu_dir,

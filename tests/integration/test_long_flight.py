@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 
 STOP = 6.0          # s
 FADE = 0.99         # the largest fade the battery accepts: the counter empties at 2.6 s

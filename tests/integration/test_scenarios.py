@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import run_scenario, simulate
+from quadsim.orchestrator.application.api import run_scenario, simulate
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import read_csv
-from quadsim.orchestrator.scenarios import SCENARIOS
+from quadsim.orchestrator.application.scenarios import SCENARIOS
 
 #: the short horizon of the "runs and writes" test, s
 SHORT_STOP = 1.0

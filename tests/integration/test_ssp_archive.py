@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.cli import EXIT_FAILURE, EXIT_OK, main
-from quadsim.orchestrator.errors import SspError
-from quadsim.orchestrator.ssp.generate import SSP_DIR
+from quadsim.orchestrator.base.errors import SspError
+from quadsim.orchestrator.application.systems import SSP_DIR
 from quadsim.orchestrator.ssp.archive import ARCHIVE_SSD, extract_ssp, write_ssp
 from quadsim.orchestrator.ssp import read_ssd
 

@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 from fmpy.validation import validate_fmu
-from quadsim.orchestrator.api import ScenarioError, simulate
+from quadsim.orchestrator.application.api import ScenarioError, simulate
 from quadsim.orchestrator.cli import EXIT_FAILURE, main
-from quadsim.orchestrator.errors import SimulationError
-from quadsim.orchestrator.ssp.generate import SSP_DIR
+from quadsim.orchestrator.base.errors import SimulationError
+from quadsim.orchestrator.application.systems import SSP_DIR
 
 pytestmark = pytest.mark.integration
 
@@ -62,7 +62,7 @@ def test_the_user_fmu_is_standards_clean(swapped_ssd: Path) -> None:
 
 def test_flight_with_the_swapped_battery(swapped_ssd: Path,
                                          caplog: pytest.LogCaptureFixture) -> None:
-    with caplog.at_level(logging.WARNING, logger="quadsim.orchestrator.api"):
+    with caplog.at_level(logging.WARNING, logger="quadsim.orchestrator.application.api"):
         res = simulate("closed_loop", ssd=swapped_ssd, stop_time=3.0, algorithm="jacobi")
     skipped = [r.getMessage() for r in caplog.records if "were skipped" in r.getMessage()]
     assert len(skipped) == 1 and "battery (IdealBattery.fmu" in skipped[0]

@@ -87,7 +87,7 @@ def test_basic_models_match_spec_10_1(case: str) -> None:
 
 
 def test_columns_equal_simulate_columns() -> None:
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     for name in ("closed_loop", "basic_roll"):
         truth = ground_truth(name, stop_time=0.005, step=1e-4)
@@ -101,7 +101,7 @@ def test_columns_equal_simulate_columns() -> None:
 
 
 def test_output_schedule_resolves_the_closed_loop() -> None:
-    from quadsim.orchestrator.api import collect_values, scenario
+    from quadsim.orchestrator.application.api import collect_values, scenario
 
     system, values = collect_values(scenario("closed_loop"))
     truth = GroundTruth(system, values)

@@ -91,7 +91,7 @@ def test_scenarios_run_from_an_empty_folder(installed, tmp_path: Path) -> None:
     assert header[0] == "time" and float(last[0]) == pytest.approx(2.0, abs=1e-12)
     # the installed copy computes what this checkout's models compute (same code, same
     # doubles: exact); tests/components checks those numbers against the thesis's values
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     with open(work / "results" / "basic_thrust__stop=1" / "basic_thrust.csv") as fh:
         rows = list(csv.reader(fh))

@@ -27,8 +27,8 @@ import pytest
 from quadsim.components import parameters as P
 from quadsim.components.battery import BatteryParams
 from quadsim.components.sensor import CF_T
-from quadsim.orchestrator import scenarios as S
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application import scenarios as S
+from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import read_csv
 from quadsim.ssp import SSP_DIR

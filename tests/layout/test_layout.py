@@ -24,13 +24,21 @@ FOLDERS = {"quadsim": "quadsim", "quadsim.components": "components", "quadsim.fm
            "quadsim.orchestrator": "orchestrator", "quadsim.analysis": "analysis",
            "quadsim.ssp": "ssp"}
 #: folders without __init__.py that ship as (data) packages
-DATA_PACKAGES = {"quadsim.components.native", "quadsim.orchestrator.data"}
+DATA_PACKAGES = {"quadsim.components.native", "quadsim.orchestrator.application.data"}
 #: layer -> the layers it must not import (components <- fmus <- orchestrator <- analysis)
 FORBIDDEN = {
     "quadsim.components": ("quadsim.fmus", "quadsim.orchestrator", "quadsim.analysis"),
     "quadsim.fmus": ("quadsim.orchestrator", "quadsim.analysis"),
     "quadsim.orchestrator": ("quadsim.analysis",),
 }
+
+
+#: the orchestrator's own layers, lowest first: each imports only those before it
+ORCHESTRATOR_LAYERS = ("base", "ssp", "cosim", "application", "studies", "cli")
+#: public names kept above their layer (a thin re-export): module -> the layer it stands in
+ALIASES = {"quadsim.orchestrator.batch": "application"}
+#: what the generic SSP code may import of the project besides the orchestrator's base
+SSP_MAY_IMPORT = ("quadsim.orchestrator.base", "quadsim.orchestrator.ssp", "quadsim.fmus._units")
 
 
 def _modules() -> dict[str, Path]:
@@ -78,6 +86,56 @@ def test_layers_import_one_way(graph) -> None:
     bad = [f"{m} imports {t}" for m, targets in graph.items() for t in targets
            for layer, forbidden in FORBIDDEN.items()
            if m.startswith(layer) and t.startswith(forbidden)]
+    assert bad == []
+
+
+def _orchestrator_layer(module: str) -> int | None:
+    """Rank of ``module`` in :data:`ORCHESTRATOR_LAYERS` (None outside them, or for the
+    ``quadsim.orchestrator`` package itself)."""
+    if module in ALIASES:
+        return ORCHESTRATOR_LAYERS.index(ALIASES[module])
+    parts = module.split(".")
+    if parts[:2] != ["quadsim", "orchestrator"] or len(parts) < 3:
+        return None
+    assert parts[2] in ORCHESTRATOR_LAYERS, f"{module}: not in a layer of the orchestrator"
+    return ORCHESTRATOR_LAYERS.index(parts[2])
+
+
+def test_orchestrator_layers_import_one_way(graph) -> None:
+    """base <- ssp <- cosim <- application <- studies <- cli: no module imports a layer above
+    its own (a sibling in its own layer is fine)."""
+    bad = []
+    for m, targets in graph.items():
+        rank = _orchestrator_layer(m)
+        if rank is None:
+            continue
+        for t in targets:
+            other = _orchestrator_layer(t)
+            if other is not None and other > rank:
+                bad.append(f"{m} imports {t}")
+    assert bad == []
+
+
+def test_every_orchestrator_module_is_in_a_layer(graph) -> None:
+    loose = [m for m in graph if m.startswith("quadsim.orchestrator.")
+             and m.split(".")[2] not in ORCHESTRATOR_LAYERS and m not in ALIASES]
+    assert loose == []
+
+
+def test_base_imports_no_fmus(graph) -> None:
+    """Importing the master must not load the FMU build code."""
+    bad = [f"{m} imports {t}" for m, targets in graph.items()
+           if m.startswith("quadsim.orchestrator.base") for t in targets
+           if t.startswith("quadsim.fmus")]
+    assert bad == []
+
+
+def test_generic_ssp_code_imports_no_models(graph) -> None:
+    """orchestrator/ssp reads and writes any system: none of the project's models or FMUs
+    (the unit table of the FMUs is the one exception: SSV units convert with it)."""
+    bad = [f"{m} imports {t}" for m, targets in graph.items()
+           if m.startswith("quadsim.orchestrator.ssp") for t in targets
+           if t.startswith("quadsim.") and not t.startswith(SSP_MAY_IMPORT)]
     assert bad == []
 
 

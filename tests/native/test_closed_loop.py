@@ -20,7 +20,7 @@ import pytest
 @pytest.mark.integration
 def test_mixed_flight_equals_the_pythonfmu_flight(native_fmus, tmp_path):
     from quadsim.fmus.build import build_all
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     python_dir = tmp_path / "pythonfmu"
     build_all(python_dir)

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.api import simulate
+from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.cosim import master as master_module
-from quadsim.orchestrator.batch import run_batch
-from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator.application.batch import run_batch
+from quadsim.orchestrator.base.errors import SimulationError
 
 pytestmark = pytest.mark.integration
 
@@ -61,7 +61,7 @@ def test_compiled_wind_equals_native_on_every_column(native_dir: Path, scenario:
     """The quadcopter_wind system (ten components, the Wind twin among them): compiled and
     native give the same doubles in every column, with the steady wind switched on and
     changed mid-run (a tunable parameter set by the master between steps)."""
-    from quadsim.orchestrator.api import fast_path
+    from quadsim.orchestrator.application.api import fast_path
 
     assert fast_path(scenario) == {"compiled": True}  # every component has its C twin
     actions = [(1.1, "wind.steady", True), (1.1, "wind.steady_x", 1.5),
@@ -75,7 +75,7 @@ def test_compiled_wind_equals_native_on_every_column(native_dir: Path, scenario:
     wx, t = native["wind.wind_x"], native["time"]
     assert np.ptp(native["wind.wind_z"]) > 0.1  # the air moved
     if scenario == "wind_gust":  # gust x over at 1.6 s (the ramp then holds its 5 m/s)
-        from quadsim.orchestrator.scenarios import GUSTS
+        from quadsim.orchestrator.application.scenarios import GUSTS
 
         held = GUSTS["x"][1] if overrides.get("wind.gust_shape") == 1 else 0.0
         assert (wx[t > 2.2] == -2.5 + held).all()

@@ -612,7 +612,7 @@ def test_native_flight_bit_equal_to_python(native_fmus, scenario: str) -> None:
     to the last bit (2 s here; measured over the full 150 s of both scenarios: 0 of 61 columns
     differ). Every twin is bit-equal to its model and the master exchanges the same doubles,
     so any difference would be a twin that drifted from its model."""
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     assert {"Plant", "Motor", "Battery", "Sensor", "Controller", "Pilot"} <= set(native_fmus)
     folder = next(iter(native_fmus.values()))[0].parent

@@ -463,7 +463,7 @@ EARLY_GUSTS = {"wind.gust_start_x": 0.3, "wind.gust_start_y": 0.6, "wind.gust_st
 def test_native_wind_flight_bit_equal_to_python(native_fmus, scenario, overrides) -> None:
     """The wind scenarios through the native FMUs (every component, Wind included) under the
     fmpy master equal the in-process Python flight on every column (2 s, 1 ms)."""
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     assert "Wind" in native_fmus
     folder = next(iter(native_fmus.values()))[0].parent

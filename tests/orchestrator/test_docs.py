@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-from quadsim.orchestrator import docs
+from quadsim.orchestrator.application import docs
 
 
 def test_readme_generated_sections_are_up_to_date() -> None:
     text = docs.README.read_text(encoding="utf-8")
-    # regenerate with `python -m quadsim.orchestrator.docs` after changing a scenario or an FMU
+    # regenerate with `python -m quadsim.orchestrator.application.docs` after changing a scenario or an FMU
     assert docs.render(text) == text
 
 
 def test_readme_names_every_scenario_and_fmu() -> None:
     from quadsim.fmus.build import FMUS
-    from quadsim.orchestrator.scenarios import SCENARIOS
+    from quadsim.orchestrator.application.scenarios import SCENARIOS
 
     text = docs.README.read_text(encoding="utf-8")
     for name in SCENARIOS:

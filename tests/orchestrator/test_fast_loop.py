@@ -165,7 +165,7 @@ def test_loop_members_must_step_every_macro_step():
 
 # ---- the assembly's choice and the option (in process: no FMU is built or loaded)
 def test_the_quadcopters_fast_loop_is_the_motors_and_the_battery():
-    from quadsim.orchestrator.assemble import assemble
+    from quadsim.orchestrator.application.assemble import assemble
 
     plan = assemble("closed_loop", in_process=True, coupling="ramp")
     # the motors integrate at 50 us < 1 ms; the battery exchanges with them both ways
@@ -186,7 +186,7 @@ def test_the_quadcopters_fast_loop_is_the_motors_and_the_battery():
 
 
 def test_an_unknown_coupling_is_refused_before_the_run():
-    from quadsim.orchestrator.assemble import ScenarioError, assemble
+    from quadsim.orchestrator.application.assemble import ScenarioError, assemble
     from quadsim.orchestrator.cli import main
 
     with pytest.raises(ScenarioError, match="unknown coupling 'foh'.*zoh, ramp"):
@@ -195,7 +195,7 @@ def test_an_unknown_coupling_is_refused_before_the_run():
 
 
 def test_zoh_is_the_default_bit_for_bit_and_ramp_runs_through_the_api():
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     default = simulate("closed_loop", stop_time=0.2, in_process=True)
     zoh = simulate("closed_loop", stop_time=0.2, in_process=True, coupling="zoh")

@@ -12,7 +12,7 @@ import pytest
 
 from quadsim.components.motor import Motor as MotorModel
 from quadsim.fmus.adapters import Motor
-from quadsim.orchestrator.errors import SimulationError, SlaveError
+from quadsim.orchestrator.base.errors import SimulationError, SlaveError
 from quadsim.orchestrator.cosim.master import Master
 from quadsim.orchestrator.cosim.slaves import LocalSlave
 

@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator.base.errors import SimulationError
 from quadsim.orchestrator.cosim.master import Master, gauss_seidel_order
 
 

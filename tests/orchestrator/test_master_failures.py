@@ -19,9 +19,9 @@ import signal
 
 import numpy as np
 import pytest
-from quadsim.orchestrator import interrupts
+from quadsim.orchestrator.base import interrupts
 from quadsim.orchestrator.cosim.master import Master
-from quadsim.orchestrator.errors import RunInterrupted, SimulationError, SlaveError
+from quadsim.orchestrator.base.errors import RunInterrupted, SimulationError, SlaveError
 
 H = 0.5
 

@@ -117,7 +117,7 @@ def test_simulate_without_rows_writes_the_same_file_and_returns_the_last_row(tmp
     """``keep_rows=False`` (what ``quadsim run`` passes): the same file byte for byte, the
     last row returned, the plots drawn from the file read back."""
     import quadsim
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     kept = simulate("closed_loop", stop_time=0.05, in_process=True,
                     output=tmp_path / "kept" / "run.csv")
@@ -134,14 +134,14 @@ def test_simulate_without_rows_writes_the_same_file_and_returns_the_last_row(tmp
 
 
 def test_keep_rows_false_needs_a_file():
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     with pytest.raises(ValueError, match="needs an output file"):
         simulate("closed_loop", stop_time=0.01, in_process=True, keep_rows=False)
 
 
 def test_the_command_line_keeps_no_rows_in_memory(monkeypatch, tmp_path):
-    from quadsim.orchestrator import api
+    from quadsim.orchestrator.application import api
     from quadsim.orchestrator.cli import main
 
     seen = {}

@@ -319,7 +319,7 @@ def test_peak_memory_does_not_grow_with_the_rows(fmt: str, tmp_path: Path) -> No
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_failed_run_keeps_the_good_file_and_marks_its_own(fmt: str, tmp_path: Path) -> None:
-    from quadsim.orchestrator.errors import SimulationError
+    from quadsim.orchestrator.base.errors import SimulationError
 
     out = tmp_path / f"closed_loop.{fmt}"
     quadsim.simulate("closed_loop", stop_time=GOOD_STOP, in_process=True, output=out)
@@ -376,7 +376,7 @@ def test_interrupt_keeps_the_rows_so_far(tmp_path: Path) -> None:
 
 
 def test_a_run_that_fails_before_its_first_row_writes_nothing(tmp_path: Path) -> None:
-    from quadsim.orchestrator.errors import SimulationError
+    from quadsim.orchestrator.base.errors import SimulationError
 
     out = tmp_path / "run.csv"
     out.write_text("time\n0\n")

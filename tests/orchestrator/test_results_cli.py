@@ -8,7 +8,7 @@ import pytest
 from quadsim.orchestrator.cli import main, parse_set
 from quadsim.orchestrator.cosim.recorders import write_results
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK, Results, read_csv
-from quadsim.orchestrator.errors import SimulationError
+from quadsim.orchestrator.base.errors import SimulationError
 
 
 def sample() -> Results:

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from quadsim.components import parameters as P
 from quadsim.components.sensor import CF_T
-from quadsim.orchestrator import plots
-from quadsim.orchestrator.scenarios import SCENARIOS
+from quadsim.orchestrator.application import plots
+from quadsim.orchestrator.application.scenarios import SCENARIOS
 
 COLUMNS = ["time", "wind.wind_x", "wind.wind_y", "wind.wind_z", "plant.x", "plant.y", "plant.z",
            "plant.x_dot", "plant.y_dot", "plant.z_dot", "plant.phi", "plant.theta", "plant.psi",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from quadsim.orchestrator.ssp import generate as sspgen
+from quadsim.orchestrator.application import systems as sspgen
 from quadsim.orchestrator.ssp.system import read_ssd, read_ssv
 
 SSP = Path(sspgen.SSP_DIR)
@@ -15,7 +15,7 @@ SSP = Path(sspgen.SSP_DIR)
 
 @pytest.mark.parametrize("name", sorted(sspgen.files()))
 def test_committed_file_is_up_to_date(name: str) -> None:
-    # regenerate with `python -m quadsim.orchestrator.ssp.generate` after changing a component's ports
+    # regenerate with `python -m quadsim.orchestrator.application.systems` after changing a component's ports
     assert (SSP / name).read_text(encoding="utf-8") == sspgen.files()[name], name
 
 

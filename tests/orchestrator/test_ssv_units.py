@@ -14,8 +14,8 @@ import math
 from pathlib import Path
 
 import pytest
-from quadsim.orchestrator.assemble import assemble
-from quadsim.orchestrator.errors import SspError
+from quadsim.orchestrator.application.assemble import assemble
+from quadsim.orchestrator.base.errors import SspError
 from quadsim.orchestrator.ssp.system import Variable, convert_units, read_ssv_units
 
 VARS = {"pilot": {"z_const": Variable("z_const", "parameter", "Real", "m"),

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from quadsim.orchestrator import defaults
+from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.studies import sweep
 from quadsim.orchestrator.studies.sweep import execute as sweep_execute
@@ -175,7 +175,7 @@ def test_step_and_algorithm_defaults_come_from_defaults(monkeypatch):
         seen.update(kwargs)
         return np.zeros(0)
 
-    import quadsim.orchestrator.api as api
+    import quadsim.orchestrator.application.api as api
     monkeypatch.setattr(api, "simulate", fake_simulate)
     sweep.SimulateRun()("closed_loop", {"plant.m": 0.03}, 1.0, True)
     # None: the system's own step (the SSD's baseStepSize), else defaults.STEP_SIZE
@@ -186,7 +186,7 @@ def test_step_and_algorithm_defaults_come_from_defaults(monkeypatch):
 def test_sweep_step_is_the_systems(tmp_path):
     """With no step in the spec, a run steps at the system's baseStepSize (1 ms in the
     project's SSDs): the recorded time axis is k * 1 ms exactly up to rounding of t0 + k h."""
-    from quadsim.orchestrator.assemble import scenario
+    from quadsim.orchestrator.application.assemble import scenario
     from quadsim.orchestrator.ssp import read_ssd
     from quadsim.ssp import SSP_DIR
 
@@ -294,7 +294,7 @@ def test_interrupt_keeps_the_table_and_resumes(client, tmp_path, signum, status)
 def test_a_signal_outside_the_wait_is_held_to_the_next_safe_point():
     """While the client is not waiting for a result (submitting, writing the table), a signal
     is only recorded; the loop's next check raises it. While waiting, it is raised at once."""
-    from quadsim.orchestrator.interrupts import Terminated
+    from quadsim.orchestrator.base.interrupts import Terminated
 
     with sweep_execute._SafePoints() as stop:
         signal.raise_signal(signal.SIGTERM)  # its handler has run when this returns

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from quadsim.orchestrator.errors import SspError
+from quadsim.orchestrator.base.errors import SspError
 from quadsim.orchestrator.ssp import check, read_ssd, read_ssv
 from quadsim.orchestrator.ssp.system import write_ssd
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from quadsim.orchestrator import api
+from quadsim.orchestrator.application import api
 from quadsim.orchestrator.cli import main
 
 CASES = {

@@ -55,7 +55,7 @@ The package, one module per concern:
 
 The run function is injectable: ``run_fn(scenario, overrides, stop_time, in_process) ->
 structured array`` (``time`` then ``instance.variable`` columns); the default
-:class:`SimulateRun` calls :func:`quadsim.orchestrator.api.simulate`.
+:class:`SimulateRun` calls :func:`quadsim.orchestrator.application.api.simulate`.
 """
 
 from __future__ import annotations

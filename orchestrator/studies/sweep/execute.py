@@ -2,7 +2,7 @@
 
 Before any worker starts, :func:`run_sweep` checks the study: the spec was checked when it was
 parsed; the run function then checks one run's set-up (:meth:`SimulateRun.check`: the scenario,
-every parameter name and the step through :func:`quadsim.orchestrator.assemble.assemble`, which
+every parameter name and the step through :func:`quadsim.orchestrator.application.assemble.assemble`, which
 reads the model descriptions and loads no FMU) and prepares (the FMI path builds missing FMUs
 once, in the client). A spec that names an unknown scenario, instance or variable
 fails there with one :class:`SpecError`, not once per run on the cluster.
@@ -39,13 +39,14 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from quadsim.orchestrator import defaults, interrupts
+from quadsim.orchestrator.base import defaults, interrupts
 from quadsim.orchestrator.studies import metrics as _metrics
 from quadsim.orchestrator.studies.sweep.expansion import Expansion, Run, expand
 from quadsim.orchestrator.studies.sweep.plots import SUMMARY_PNG, plot_summary
 from quadsim.orchestrator.studies.sweep.spec import SpecError, SweepSpec
 from quadsim.orchestrator.studies.sweep.tables import (FIXED_COLUMNS, TAIL_COLUMNS, frame,
                                                        nan_metrics, read_table, write_table)
+from quadsim.orchestrator.base.errors import SweepInterrupted
 
 __all__ = ["RunFn", "RunFunction", "SimulateRun", "SweepResult", "SweepInterrupted",
            "execute_run", "make_client", "close_client", "run_sweep", "FLUSH_INTERVAL",
@@ -62,31 +63,6 @@ IN_FLIGHT_PER_THREAD = 2    # tasks queued per worker thread: every worker has i
 MIN_IN_FLIGHT = 4           # tasks queued when the scheduler reports no worker yet
 _DASK_LOGGERS = ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
                  "distributed.worker", "distributed.http", "distributed.worker.state_machine")
-
-
-class SweepInterrupted(KeyboardInterrupt):
-    """A sweep stopped by Ctrl-C (SIGINT) or SIGTERM after saving its table (a rerun resumes it).
-
-    Attributes
-    ----------
-    out_dir : pathlib.Path
-        the output folder
-    n_rows, n_total : int
-        rows in the table now (runs finished, this call's and earlier ones), runs in the full
-        expansion
-    signal_name : str
-        ``SIGINT`` or ``SIGTERM``
-    exit_status : int
-        130 (SIGINT) or 143 (SIGTERM), as :func:`quadsim.orchestrator.interrupts.exit_status`
-    """
-
-    def __init__(self, name: str, out_dir: Path, n_rows: int, n_total: int,
-                 signum: int = signal.SIGINT):
-        self.name, self.out_dir, self.n_rows, self.n_total = name, out_dir, n_rows, n_total
-        self.signal_name = interrupts.signal_name(signum)
-        self.exit_status = interrupts.exit_status(signum)
-        super().__init__(f"sweep {name} interrupted by {self.signal_name}: {n_rows}/{n_total} "
-                         f"runs finished, table in {out_dir}; run it again to resume")
 
 
 class RunFunction:
@@ -110,12 +86,12 @@ class RunFunction:
 
 @dataclass(frozen=True)
 class SimulateRun(RunFunction):
-    """The default run function: :func:`quadsim.orchestrator.api.simulate` with a fixed step and
+    """The default run function: :func:`quadsim.orchestrator.application.api.simulate` with a fixed step and
     exchange algorithm.
 
     Called as ``run_fn(scenario, overrides, stop_time, in_process)``; picklable, so it travels
     to the workers, and imports the API there. ``step_size`` None is the system's own step,
-    else :data:`quadsim.orchestrator.defaults.STEP_SIZE`.
+    else :data:`quadsim.orchestrator.base.defaults.STEP_SIZE`.
     """
 
     step_size: float | None = None
@@ -127,7 +103,7 @@ class SimulateRun(RunFunction):
         if self.path == "auto":
             if not in_process:
                 return {}
-            from quadsim.orchestrator.api import fast_path
+            from quadsim.orchestrator.application.api import fast_path
             return fast_path(scenario)
         return {"compiled": {"compiled": True}, "in-process": {"in_process": True},
                 "native": {"native": True}, "fmi": {}}[self.path]
@@ -137,7 +113,7 @@ class SimulateRun(RunFunction):
         rebuilt them would race on the files: "File is not a zip file" in half the runs of a
         2-worker FMI sweep, measured)."""
         if not self._flavour(scenario, in_process):
-            from quadsim.orchestrator.assemble import ScenarioError, prepare_fmus
+            from quadsim.orchestrator.application.assemble import ScenarioError, prepare_fmus
 
             try:
                 prepare_fmus(scenario, self.fmu_dir)
@@ -148,7 +124,7 @@ class SimulateRun(RunFunction):
         """Assemble ``run`` as a worker would (scenario, names, values, step, algorithm checked
         against the model descriptions; no FMU loaded); a :class:`SpecError` naming the spec
         file if it cannot be."""
-        from quadsim.orchestrator.assemble import ScenarioError, assemble
+        from quadsim.orchestrator.application.assemble import ScenarioError, assemble
 
         try:
             assemble(spec.scenario, stop_time=spec.stop_time, step_size=self.step_size,
@@ -159,7 +135,7 @@ class SimulateRun(RunFunction):
 
     def __call__(self, scenario: str, overrides: dict, stop_time: float | None,
                  in_process: bool) -> np.ndarray:
-        from quadsim.orchestrator.api import simulate  # in the worker: the FMU stack loads there
+        from quadsim.orchestrator.application.api import simulate  # in the worker: the FMU stack loads there
         return simulate(scenario, stop_time=stop_time, step_size=self.step_size,
                         algorithm=self.algorithm, overrides=overrides, fmu_dir=self.fmu_dir,
                         **self._flavour(scenario, in_process))
@@ -477,12 +453,12 @@ class _SafePoints:
     """SIGINT and SIGTERM while the client gathers results (main thread only).
 
     A signal is raised (:class:`KeyboardInterrupt`, or
-    :class:`~quadsim.orchestrator.interrupts.Terminated` for SIGTERM) at once while the loop
+    :class:`~quadsim.orchestrator.base.interrupts.Terminated` for SIGTERM) at once while the loop
     waits for the next finished run, inside ``as_completed``'s wait, where nothing is half done;
     anywhere else (submitting a task, reading a result, writing the table, logging) it is only
     recorded and raised at the loop's next :meth:`check`, so it never lands inside a dask call
     that would leave the client's state half-changed. Works whether or not ``quadsim``'s
-    handlers (:func:`quadsim.orchestrator.interrupts.installed`) are there: a sweep started
+    handlers (:func:`quadsim.orchestrator.base.interrupts.installed`) are there: a sweep started
     from Python is stopped by SIGTERM the same way, not killed without a word."""
 
     def __init__(self) -> None:

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from quadsim.orchestrator.atomic import atomic_write
-from quadsim.orchestrator.plots import project_units
+from quadsim.orchestrator.base.atomic import atomic_write
+from quadsim.orchestrator.application.plots import project_units
 from quadsim.orchestrator.studies.compare import metric_unit
 from quadsim.orchestrator.studies.sweep.spec import Draw, SweepSpec
 

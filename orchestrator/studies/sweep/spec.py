@@ -18,8 +18,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from quadsim.orchestrator import defaults
+from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.studies import metrics as _metrics
+from quadsim.orchestrator.base.errors import SpecError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -35,10 +36,6 @@ _TOP_KEYS = {"path", "name", "scenario", "stop_time", "step_size", "algorithm", 
              "n_samples", "metrics", "parameters", "windows", "description"}
 _DISTS = {"normal": {"mean", "std"}, "uniform": {"low", "high", "percent"},
           "integers": {"low", "high"}, "run_seed": set()}
-
-
-class SpecError(ValueError):
-    """A sweep spec is invalid; the message names the file and the key."""
 
 
 @dataclass(frozen=True)
@@ -128,10 +125,10 @@ class SweepSpec:
         s; None = the scenario's
     step_size : float or None
         macro step, s; None = the system's own step, else
-        :data:`quadsim.orchestrator.defaults.STEP_SIZE`
+        :data:`quadsim.orchestrator.base.defaults.STEP_SIZE`
     algorithm : str
-        one of :data:`quadsim.orchestrator.defaults.ALGORITHMS` (default
-        :data:`~quadsim.orchestrator.defaults.ALGORITHM`)
+        one of :data:`quadsim.orchestrator.base.defaults.ALGORITHMS` (default
+        :data:`~quadsim.orchestrator.base.defaults.ALGORITHM`)
     in_process : bool
         in-process fast path (True) or the FMUs through fmpy
     path : str

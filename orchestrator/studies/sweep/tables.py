@@ -3,7 +3,7 @@ resume.
 
 Columns: ``run_index, run_id, seed``, the parameters in the order written, the metrics kept,
 then ``wall_time`` (s), ``error`` ("" when the run succeeded) and ``worker`` (``host:pid``).
-Each file is replaced atomically (:func:`quadsim.orchestrator.atomic.atomic_write`), so an
+Each file is replaced atomically (:func:`quadsim.orchestrator.base.atomic.atomic_write`), so an
 interrupted sweep leaves the last complete table, never a torn one.
 """
 
@@ -14,8 +14,8 @@ import os
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from quadsim.orchestrator import defaults
-from quadsim.orchestrator.atomic import atomic_write
+from quadsim.orchestrator.base import defaults
+from quadsim.orchestrator.base.atomic import atomic_write
 
 __all__ = ["TABLE_CSV", "TABLE_PARQUET", "DEFAULT_OUT", "FIXED_COLUMNS", "TAIL_COLUMNS",
            "FLAG_METRICS", "frame", "write_table", "read_table", "nan_metrics"]

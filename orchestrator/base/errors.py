@@ -22,12 +22,15 @@ that names the file, component, variable or time involved").
 
 from __future__ import annotations
 
+import signal
+from pathlib import Path
 from typing import Any, Sequence
 
 from quadsim.components.units import ParameterError
 
 __all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError", "ArchiveError",
-           "RunInterrupted"]
+           "RunInterrupted", "ResultsWriteError", "Terminated", "ScenarioError",
+           "IdentificationError", "SweepInterrupted", "SpecError", "TruthError", "UsageError"]
 
 
 class SspError(ValueError):
@@ -137,7 +140,7 @@ class RunInterrupted(KeyboardInterrupt):
         everything recorded up to the last completed macro step (the last row of a run that
         kept no rows in memory: ``keep_rows=False``)
     partial_path : path or None
-        where those rows were written (set by :func:`quadsim.orchestrator.api.simulate`)
+        where those rows were written (set by :func:`quadsim.orchestrator.application.api.simulate`)
     during : str or None
         what was being done outside the run (``writing results/x.csv``)
     """
@@ -168,3 +171,56 @@ class RunInterrupted(KeyboardInterrupt):
             last = self.results.last_time if len(self.results) else float("nan")
             text += f"; partial results up to t={last:.6g} s in {self.partial_path}"
         return text
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised by the SIGTERM handler outside a deferred section (SIGINT raises
+    :class:`KeyboardInterrupt`). A subclass of :class:`KeyboardInterrupt`, so that code which
+    cleans up after a Ctrl-C (a sweep closing its cluster) does the same after SIGTERM; catch
+    it first to tell the two apart."""
+
+
+class ScenarioError(ValueError):
+    """Unknown scenario, or an override that names no instance or variable."""
+
+
+class IdentificationError(ValueError):
+    """The log cannot be used: a required column is missing or no row has the rotor turning.
+    The message names the file and the column or condition."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep stopped by Ctrl-C (SIGINT) or SIGTERM after saving its table (a rerun resumes it).
+
+    Attributes
+    ----------
+    out_dir : pathlib."os.PathLike[str]"
+        the output folder
+    n_rows, n_total : int
+        rows in the table now (runs finished, this call's and earlier ones), runs in the full
+        expansion
+    signal_name : str
+        ``SIGINT`` or ``SIGTERM``
+    exit_status : int
+        130 (SIGINT) or 143 (SIGTERM), as :func:`quadsim.orchestrator.base.interrupts.exit_status`
+    """
+
+    def __init__(self, name: str, out_dir: Path, n_rows: int, n_total: int,
+                 signum: int = signal.SIGINT):
+        self.name, self.out_dir, self.n_rows, self.n_total = name, out_dir, n_rows, n_total
+        self.signal_name = signal.Signals(signum).name
+        self.exit_status = 128 + int(signum)
+        super().__init__(f"sweep {name} interrupted by {self.signal_name}: {n_rows}/{n_total} "
+                         f"runs finished, table in {out_dir}; run it again to resume")
+
+
+class SpecError(ValueError):
+    """A sweep spec is invalid; the message names the file and the key."""
+
+
+class TruthError(ValueError):
+    """A scenario the ground truth cannot build (unknown component class, bad value)."""
+
+
+class UsageError(ValueError):
+    """A malformed command-line value (exit status 2)."""

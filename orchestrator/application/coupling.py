@@ -6,7 +6,7 @@ zoh
     steps) and accurate when every component is slow compared with the macro step.
 ramp
     the components whose dynamics are faster than the macro step step N times per macro step
-    (h/N, :data:`quadsim.orchestrator.defaults.RAMP_SUBSTEPS`), exchanging among themselves at
+    (h/N, :data:`quadsim.orchestrator.base.defaults.RAMP_SUBSTEPS`), exchanging among themselves at
     every sub-step, and see their inputs from the rest of the system as ramps (first-order
     holds) over the macro step instead of constants; a component that steps before the loop
     (the plant, on the motor speeds) gets the loop's outputs extrapolated to the middle of its
@@ -52,7 +52,7 @@ from __future__ import annotations
 import logging
 from typing import Mapping
 
-from quadsim.orchestrator import defaults
+from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.cosim.algorithms import FastLoopSpec
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.ssp import System
@@ -88,7 +88,7 @@ def fast_loop(coupling: str, system: System, models: Mapping[str, str],
     step_size : float
         macro step, s
     substeps : int, optional
-        sub-steps per macro step (default :data:`quadsim.orchestrator.defaults.RAMP_SUBSTEPS`)
+        sub-steps per macro step (default :data:`quadsim.orchestrator.base.defaults.RAMP_SUBSTEPS`)
 
     Returns
     -------

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from quadsim.components.catalogue import FMU_DIR as _FMU_DIR
+from quadsim.components.catalogue import NATIVE_FMU_DIR as _NATIVE_FMU_DIR
 from quadsim.components.parameters import MACRO_STEP
-from quadsim.fmus.build import FMU_DIR as _FMU_DIR
-from quadsim.fmus.native import NATIVE_DIR as _NATIVE_FMU_DIR
 
 __all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "COUPLING", "COUPLINGS", "RAMP_SUBSTEPS",
            "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR", "START_TIME", "STOP_TIME", "SWEEP_DIR",
@@ -31,7 +31,7 @@ delay: ten times more accurate in the altitude than Jacobi at 1 ms (README, "How
 co-simulation is coupled")."""
 
 COUPLINGS = ("zoh", "ramp")
-"""How inputs behave over a macro step (:mod:`quadsim.orchestrator.coupling`): held (``zoh``),
+"""How inputs behave over a macro step (:mod:`quadsim.orchestrator.application.coupling`): held (``zoh``),
 or, for the components faster than the step, ramps inside a sub-stepped fast loop (``ramp``)."""
 
 COUPLING = "zoh"
@@ -61,7 +61,7 @@ directory."""
 
 FMU_DIR = _FMU_DIR
 """Where ``quadsim build`` writes the pythonfmu FMUs, relative to the working directory
-(defined by the FMU build, :data:`quadsim.fmus.build.FMU_DIR`)."""
+(defined with the catalogue of components, :data:`quadsim.components.catalogue.FMU_DIR`)."""
 
 NATIVE_FMU_DIR = _NATIVE_FMU_DIR
 """Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""

@@ -1,6 +1,6 @@
 """The thesis scenarios: which system, which parameters, which inputs, which plots.
 
-Each :class:`Scenario` names a system of ``quadsim.orchestrator.ssp.generate.SYSTEMS`` (its ``ssp/<system>.ssd``),
+Each :class:`Scenario` names a system of ``quadsim.orchestrator.application.systems.SYSTEMS`` (its ``ssp/<system>.ssd``),
 optional extra parameter sets (``.ssv`` in ``ssp/``), parameter and start-value overrides keyed
 ``"instance.variable"``, scheduled input changes (``events``: the signal-builder and From-Workspace
 blocks of the thesis models that are not FMUs), the stop time, and the plots to write.
@@ -42,9 +42,9 @@ class Scenario:
     events : callable or None
         returns ``[(t, "instance.input", value), ...]``: inputs set at the step starting at t
     plots : tuple of str
-        plot kinds of ``quadsim.orchestrator.plots``
+        plot kinds of ``quadsim.orchestrator.application.plots``
     post : str or None
-        name of a follow-up procedure in ``quadsim.orchestrator.api`` (e.g. the bias procedure)
+        name of a follow-up procedure in ``quadsim.orchestrator.application.api`` (e.g. the bias procedure)
     actions : tuple of (t, "instance.variable", value)
         values changed during the run (faults): a tunable parameter or an undriven input takes
         ``value`` at the first communication point >= t (``--at`` adds more)
@@ -93,7 +93,7 @@ REPLAY_PERIOD = 0.01  # s, one log row per 10 ms of simulated time (spec 4.3)
 def _battery_replay_events() -> list[tuple[float, str, float]]:
     """Battery_Motor.slx (spec 4.3): the motor command and the battery's current replay the
     thrust-stand log rows 1..5661 (up to the current peak)."""
-    from quadsim.orchestrator.thrust_stand import read_log
+    from quadsim.orchestrator.application.thrust_stand import read_log
     log = read_log()
     peak = int(log.current.argmax())  # 0-based row of the max current (1-based row 5661)
     times = [k * REPLAY_PERIOD for k in range(int(round(REPLAY_STOP / REPLAY_PERIOD)) + 1)]

@@ -1,6 +1,6 @@
 """Generated parts of the README: the scenario table and the FMU variable tables.
 
-``python -m quadsim.orchestrator.docs`` rewrites the text between the ``<!-- NAME:begin -->`` and
+``python -m quadsim.orchestrator.application.docs`` rewrites the text between the ``<!-- NAME:begin -->`` and
 ``<!-- NAME:end -->`` markers of README.md; a test checks the committed README is up to date.
 """
 
@@ -14,7 +14,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 def scenario_table() -> str:
-    from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS
+    from quadsim.orchestrator.application.scenarios import DEFAULT, SCENARIOS
 
     rows = ["| scenario | system | stop | what it runs (thesis source) | thesis figures |",
             "|---|---|---|---|---|"]
@@ -48,7 +48,7 @@ def render(text: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    argparse.ArgumentParser(prog="python -m quadsim.orchestrator.docs",
+    argparse.ArgumentParser(prog="python -m quadsim.orchestrator.application.docs",
                             description="Regenerate the README's scenario and FMU tables "
                             "(between their <!-- ...:begin/end --> markers) from the code."
                             ).parse_args(argv)

@@ -13,7 +13,7 @@ raise while FMUs are in use:
 * :func:`deferred` (around instantiating and running the FMUs): the first signal is only
   recorded (:attr:`State.pending`), with the component and time being simulated when it
   arrived (the master's ``where`` callback). The master looks at it once per macro step and
-  stops at the end of the step with :class:`~quadsim.orchestrator.errors.RunInterrupted`,
+  stops at the end of the step with :class:`~quadsim.orchestrator.base.errors.RunInterrupted`,
   carrying the rows recorded so far; terminate/free run on every FMU as after any failure. A
   second signal raises at once (an FMU stuck in one call can still be stopped); whatever it
   breaks, the run is still reported as interrupted, because :attr:`State.received` says so.
@@ -35,15 +35,10 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from quadsim.orchestrator.base.errors import Terminated
+
 __all__ = ["EXIT_STATUS", "State", "Terminated", "check_pending", "deferred", "exit_status",
            "installed", "raise_for", "signal_name", "state"]
-
-
-class Terminated(KeyboardInterrupt):
-    """Raised by the SIGTERM handler outside a deferred section (SIGINT raises
-    :class:`KeyboardInterrupt`). A subclass of :class:`KeyboardInterrupt`, so that code which
-    cleans up after a Ctrl-C (a sweep closing its cluster) does the same after SIGTERM; catch
-    it first to tell the two apart."""
 
 
 #: the signals handled, with the exit status of a command they stop

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+from quadsim.orchestrator.base.errors import IdentificationError
 
 __all__ = ["IdentificationError", "ThrustStandLog", "DEFAULT_LOG_NAME", "REQUIRED_COLUMNS",
            "default_log_path", "read_log", "GF_TO_KGF", "RPM_TO_RAD_S"]
@@ -38,11 +39,6 @@ REQUIRED_COLUMNS: dict[str, str] = {
     "current": "Current (A)",
     "rpm": "Motor Optical Speed (RPM)",
 }
-
-
-class IdentificationError(ValueError):
-    """The log cannot be used: a required column is missing or no row has the rotor turning.
-    The message names the file and the column or condition."""
 
 
 @dataclass(frozen=True)
@@ -99,7 +95,7 @@ class ThrustStandLog:
 
 def default_log_path() -> Path:
     """Path of the packaged thrust-stand log (importlib.resources)."""
-    res = resources.files("quadsim.orchestrator").joinpath("data", DEFAULT_LOG_NAME)
+    res = resources.files("quadsim.orchestrator.application").joinpath("data", DEFAULT_LOG_NAME)
     return Path(str(res))
 
 

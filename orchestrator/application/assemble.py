@@ -5,7 +5,7 @@ name against the model descriptions (no FMU is loaded), and returns an :class:`A
 connections, the values, the step, the horizon, the exchange order and what to record.
 :func:`instantiate` makes one slave per component (fmpy ``FmuSlave`` of the FMU file, or the
 in-process ``LocalSlave`` of the same adapter class) plus the signal source of the scheduled
-inputs. :func:`execute` runs the master. :func:`quadsim.orchestrator.api.simulate` is the three
+inputs. :func:`execute` runs the master. :func:`quadsim.orchestrator.application.api.simulate` is the three
 in a row, plus the results file and the plots.
 
 Values apply in this order (later wins): the system's own parameter bindings, the scenario's
@@ -13,7 +13,7 @@ extra parameter sets, the scenario's overrides, the caller's ``params`` file (``
 caller's ``overrides`` (``--set``). A system run without a scenario (``quadsim run --ssd FILE``)
 takes only its own bindings and the caller's values, its DefaultExperiment (start, stop) and its
 step (``--step-size``, else the OSP ``baseStepSize`` annotation, else
-:data:`quadsim.orchestrator.defaults.STEP_SIZE`).
+:data:`quadsim.orchestrator.base.defaults.STEP_SIZE`).
 """
 
 from __future__ import annotations
@@ -26,25 +26,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from quadsim.orchestrator import defaults
-from quadsim.orchestrator.coupling import fast_loop
+from quadsim.orchestrator.base import defaults
+from quadsim.orchestrator.application.coupling import fast_loop
 from quadsim.orchestrator.cosim.algorithms import FastLoopSpec
 from quadsim.orchestrator.cosim.signals import SignalSource
-from quadsim.orchestrator.errors import SspError
-from quadsim.orchestrator.scenarios import DEFAULT, SCENARIOS, Scenario
+from quadsim.orchestrator.base.errors import SspError
+from quadsim.orchestrator.application.scenarios import DEFAULT, SCENARIOS, Scenario
 from quadsim.orchestrator.ssp import System, Variable, check, read_ssd
 from quadsim.orchestrator.ssp.system import convert_units, read_ssv_units
 from quadsim.ssp import SSP_DIR
+from quadsim.orchestrator.base.errors import ScenarioError
 
 __all__ = ["Assembly", "ScenarioError", "assemble", "instantiate", "execute", "scenario",
            "collect_values", "fmu_paths", "ensure_fmus", "foreign_components", "causal_order",
            "prepare_fmus", "adapter_variables"]
 
-logger = logging.getLogger("quadsim.orchestrator.api")
-
-
-class ScenarioError(ValueError):
-    """Unknown scenario, or an override that names no instance or variable."""
+logger = logging.getLogger("quadsim.orchestrator.application.api")
 
 
 def scenario(name: str | None) -> Scenario:
@@ -103,7 +100,7 @@ class Assembly:
         instance -> ``{"file", "model", "guid", "transport", "descriptions"}`` from its model
         description (the results files' metadata)
     coupling : str
-        ``zoh`` or ``ramp`` (:mod:`quadsim.orchestrator.coupling`); fast_loop : its fast loop
+        ``zoh`` or ``ramp`` (:mod:`quadsim.orchestrator.application.coupling`); fast_loop : its fast loop
         (None: every input held over the step)
     """
 
@@ -228,7 +225,7 @@ def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None)
 def _is_pythonfmu(path: Path) -> bool:
     import zipfile
 
-    from quadsim.orchestrator.errors import ArchiveError
+    from quadsim.orchestrator.base.errors import ArchiveError
     from quadsim.orchestrator.ssp.extraction import check_archive
 
     try:
@@ -283,7 +280,7 @@ def causal_order(system_name: str | None, system: System) -> list[str] | None:
     ``system``, when ``system`` has exactly its instances: the scenario's own SSD, a user's copy
     of it with a component swapped, or its ``.ssp`` archive all run in the same order, hence to
     the same results. None for any other system (the master then sorts its connections)."""
-    from quadsim.orchestrator.ssp.generate import SYSTEMS
+    from quadsim.orchestrator.application.systems import SYSTEMS
 
     candidates = [SYSTEMS[system_name]] if system_name in SYSTEMS else []
     candidates += [spec for name, spec in SYSTEMS.items() if name != system_name]
@@ -455,8 +452,8 @@ def check_horizon(t0: float, stop_time: float, step: float, *, columns: int,
     ------
     ScenarioError
         a stop time that is not finite or before the start time, not a whole number of
-        steps, more than :data:`quadsim.orchestrator.defaults.MAX_STEPS` steps, or rows that
-        need more than :data:`quadsim.orchestrator.defaults.MAX_RECORD_BYTES` of memory (the
+        steps, more than :data:`quadsim.orchestrator.base.defaults.MAX_STEPS` steps, or rows that
+        need more than :data:`quadsim.orchestrator.base.defaults.MAX_RECORD_BYTES` of memory (the
         message says how much and the ``--record-every`` that fits)
     """
     from quadsim.orchestrator.cosim.master import STEP_COUNT_TOLERANCE
@@ -697,7 +694,7 @@ def instantiate(assembly: Assembly) -> list[Any]:
     so far is freed."""
     from quadsim.orchestrator.cosim.slaves import FmuSlave, LocalSlave
 
-    from quadsim.orchestrator.interrupts import check_pending
+    from quadsim.orchestrator.base.interrupts import check_pending
 
     slaves: list[Any] = []
     try:
@@ -737,7 +734,7 @@ def release(slaves: Sequence[Any]) -> None:
 def execute(assembly: Assembly, slaves: Sequence[Any], *, observers: Sequence[Any] = (),
             progress: Any = None, keep_rows: bool = True) -> Any:
     """Step 3: run the master over ``slaves``; returns its :class:`Results` (raises
-    :class:`~quadsim.orchestrator.errors.SimulationError` carrying the partial results).
+    :class:`~quadsim.orchestrator.base.errors.SimulationError` carrying the partial results).
     ``keep_rows=False``: only the last row is kept in memory (the observers get them all)."""
     from quadsim.orchestrator.cosim.master import Master
 

@@ -2,7 +2,7 @@
 benchmarks.
 
 ``simulate(scenario, ...)`` is three steps with plain data between them
-(:mod:`quadsim.orchestrator.assemble`): :func:`assemble` reads the scenario's (or your)
+(:mod:`quadsim.orchestrator.application.assemble`): :func:`assemble` reads the scenario's (or your)
 ``.ssd`` and ``.ssv`` files and checks every connection and value against the model
 descriptions, :func:`instantiate` makes the slaves (fmpy ``FmuSlave`` of the built FMUs, or
 with ``in_process=True`` a ``LocalSlave`` of the same pythonfmu adapter class), :func:`execute`
@@ -24,8 +24,8 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from quadsim.orchestrator import defaults
-from quadsim.orchestrator.assemble import (Assembly, ScenarioError, assemble, causal_order,
+from quadsim.orchestrator.base import defaults
+from quadsim.orchestrator.application.assemble import (Assembly, ScenarioError, assemble, causal_order,
                                            check_space, check_writable, collect_values,
                                            ensure_fmus, execute,
                                            foreign_components, fmu_paths, instantiate,
@@ -34,9 +34,9 @@ from quadsim.orchestrator.cosim.observers import ProgressDisplay, rows_recorded
 from quadsim.orchestrator.cosim.recorders import (read_array, read_results, recorder_for,
                                                   results_format, run_metadata)
 from quadsim.orchestrator.cosim.signals import SignalSource
-from quadsim.orchestrator import interrupts
-from quadsim.orchestrator.errors import RunInterrupted
-from quadsim.orchestrator.scenarios import Scenario
+from quadsim.orchestrator.base import interrupts
+from quadsim.orchestrator.base.errors import RunInterrupted
+from quadsim.orchestrator.application.scenarios import Scenario
 
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
            "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",
@@ -45,7 +45,7 @@ __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "Signa
 
 logger = logging.getLogger(__name__)
 
-#: the default exchange (defined in :mod:`quadsim.orchestrator.defaults`)
+#: the default exchange (defined in :mod:`quadsim.orchestrator.base.defaults`)
 DEFAULT_ALGORITHM = defaults.ALGORITHM
 
 #: where ``quadsim run`` writes by default (relative to the working directory)
@@ -116,13 +116,13 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     Parameters
     ----------
     scenario_name : str, optional
-        a name of ``quadsim.orchestrator.scenarios.SCENARIOS``; None with ``ssd``: run that
+        a name of ``quadsim.orchestrator.application.scenarios.SCENARIOS``; None with ``ssd``: run that
         system as it stands; both None: the default scenario ``closed_loop``
     stop_time, step_size : float, optional
         s; defaults: the scenario's (else the system's DefaultExperiment) stop time, the SSD's
         base step (else 1 ms)
     algorithm : {"jacobi", "gauss-seidel"}, optional
-        default :data:`quadsim.orchestrator.defaults.ALGORITHM`
+        default :data:`quadsim.orchestrator.base.defaults.ALGORITHM`
     params : path, optional
         an extra ``.ssv`` parameter set, applied after the scenario's
     overrides : mapping, optional
@@ -161,7 +161,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     coupling : {"zoh", "ramp"}, optional
         default ``zoh``: every input held over the macro step; ``ramp``: the components faster
         than the step (motors, battery) sub-stepped on ramped inputs
-        (:mod:`quadsim.orchestrator.coupling`)
+        (:mod:`quadsim.orchestrator.application.coupling`)
     keep_rows : bool
         True (default): every recorded row is kept in memory and returned; False (needs
         ``output``): the rows go to the file only, so memory stays flat whatever the horizon,
@@ -225,7 +225,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         logger.info("results written to %s (%d rows)", recorder.written, recorder.rows)
     sc = plan.scenario
     if plots is not None and sc is not None and sc.plots:
-        from quadsim.orchestrator.plots import figure_title, write_plots
+        from quadsim.orchestrator.application.plots import figure_title, write_plots
         with _interrupt_names(f"drawing the plots in {plots}"):
             data = results.data if keep_rows or recorder is None else \
                 read_array(recorder.written)  # the file, after the run
@@ -238,7 +238,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
 @contextlib.contextmanager
 def _interrupt_names(during: str) -> Iterator[None]:
     """A SIGINT/SIGTERM in the body is reported with what was being done (the run itself has
-    finished; a file being written is not left half-written: :mod:`quadsim.orchestrator.atomic`)."""
+    finished; a file being written is not left half-written: :mod:`quadsim.orchestrator.base.atomic`)."""
     try:
         yield
     except RunInterrupted:

@@ -31,8 +31,8 @@ def project_units(columns: "Sequence[str]") -> dict[str, str]:
     """Units of ``instance.variable`` columns of the project's own system (``plant.z`` -> m),
     from the adapters' model descriptions, for results files that carry none (an older CSV
     without its sidecar); ``time`` is in s. Columns it does not know are left out."""
-    from quadsim.orchestrator.assemble import adapter_variables
-    from quadsim.orchestrator.ssp.generate import SYSTEMS
+    from quadsim.orchestrator.application.assemble import adapter_variables
+    from quadsim.orchestrator.application.systems import SYSTEMS
 
     instances = SYSTEMS["quadcopter"].instances
     out = {"time": "s"} if "time" in columns else {}
@@ -84,7 +84,7 @@ def _has(data: np.ndarray, *names: str) -> bool:
 def _save(fig, path: Path) -> Path:
     """Write the figure atomically (an interrupt leaves the earlier PNG or none, never half a
     file or a temporary) and close it."""
-    from quadsim.orchestrator.atomic import atomic_write
+    from quadsim.orchestrator.base.atomic import atomic_write
 
     try:
         atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight",
@@ -279,8 +279,8 @@ def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
     replayed current and the motor speed against the logged one."""
     if not _has(data, "battery.v_batt", "battery.i_total"):
         return []
-    from quadsim.orchestrator.scenarios import replay_rows
-    from quadsim.orchestrator.thrust_stand import read_log
+    from quadsim.orchestrator.application.scenarios import replay_rows
+    from quadsim.orchestrator.application.thrust_stand import read_log
 
     plt = _plt()
     log = read_log()
