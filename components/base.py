@@ -5,7 +5,7 @@ that defines *pure functions* of (time, continuous state, discrete state, inputs
 
 ``derivatives(t, x, d, u) -> dx``
     continuous-state derivatives, including the "integrator with limits" rule (a state sitting
-    on a limit with its derivative pushing outward has derivative 0, spec 1.3)
+    on a limit with its derivative pushing outward has derivative 0, Simulink semantics)
 ``constrain(x) -> x``
     projection after every integration sub-step: limits (clamp) and angle wrapping
 ``update(t, x, d, u) -> d``
@@ -16,14 +16,13 @@ that defines *pure functions* of (time, continuous state, discrete state, inputs
 
 ``x`` is a list of floats (continuous states, order of :attr:`state_names`), ``d`` is a list of
 floats (discrete states), ``u`` and ``y`` are tuples of floats in the order of
-:attr:`inputs`/:attr:`outputs`. Plain Python floats are used on purpose: these vectors are short
-(2 to 12 entries) and scalar float arithmetic is several times faster than numpy there.
+:attr:`inputs`/:attr:`outputs` (plain Python floats: the vectors have 2 to 12 entries).
 
 The stepping, shared by every path, is :meth:`Model.step`: it advances from ``t`` to ``t + h``
 with the inputs held (zero-order hold), splitting the interval at the sample instants and using
-classical RK4 sub-steps no longer than ``max_substep`` (the motor needs <= 1e-4 s, spec 3.5.4).
+classical RK4 sub-steps no longer than ``max_substep`` (the motor needs <= 1e-4 s, as the thesis models' MaxStep).
 The FMU adapters call it inside ``do_step``; the in-process path calls the same adapters; the
-ground-truth solver (orchestrator.truth) integrates the concatenated ``derivatives`` of all
+ground-truth solver (quadsim.orchestrator.studies.truth) integrates the concatenated ``derivatives`` of all
 components at a small step and calls ``update`` at the sample instants.
 
 Time inside a step is handled with integers: sample instants are ``k * sample_period`` with
@@ -131,7 +130,7 @@ class Model:
     Params : type
         frozen dataclass of parameters (fields made with ``units.si``/``switch``/``choice``)
     inputs, outputs : tuple[Port, ...]
-        the FMU variable contract (DESIGN.md section 2)
+        the FMU variable contract (the FMU's inputs and outputs)
     state_names : tuple[str, ...]
         continuous states (with ``state_units``)
     discrete_names : tuple[str, ...]

@@ -1,6 +1,6 @@
-"""Battery: coulomb counter with burst-current limit, Shepherd/Tremblay voltage (spec 3.6).
+"""Battery: coulomb counter with burst-current limit, Shepherd/Tremblay voltage (thesis section 2.5).
 
-(a) Coulomb counter and current limit (spec 3.6(a)), sampled every ``counter_period`` (1 ms)::
+(a) Coulomb counter and current limit (thesis section 2.5.2), sampled every ``counter_period`` (1 ms)::
 
     I_k     = i_total(t_k)                 sample and hold, i_total = current_1 + ... + current_4
     S_k     = S_{k-1} + I_k,  S_{-1} = 0   running total, A per sample (A.ms at 1 ms)
@@ -9,14 +9,14 @@
     I_avail = min(max(Cap - S_{k-1}, 0), PD*Amps)        84 A until depletion
 
 The source solves the algebraic loop I_avail -> motor current -> I_k with Rem_k. Here the loop is
-broken with the previous total S_{k-1} (spec Q18): I_avail is one sample of current (at most
+broken with the previous total S_{k-1}: I_avail is one sample of current (at most
 I*1 ms, below 1e-4 of Cap) more generous than the source, which matters only in the last
 millisecond before depletion. In a co-simulation at a 1 ms communication step the motors receive
-this output one step later again, as the spec's 3.9 notes. The output ``remaining`` is
+this output one step later again. The output ``remaining`` is
 Rem_k*counter_period (Cap - S_k in A.s, i.e. coulombs; the source logs Rem_k in A.ms as
 ``Aval_Current``), before the clamp.
 
-(b) Terminal voltage, generic Lithium-ion model (Tremblay and Dessaint, spec 3.6(b)), with
+(b) Terminal voltage, generic Lithium-ion model (Tremblay and Dessaint, thesis section 2.5), with
 ``it`` the extracted charge (A.h) and ``i_s`` the current the voltage source sees::
 
     discharge (i* >= 0): V = E0 - K*Q/(Q - it)*i* - K*Q/(Q - it)*it + A*exp(-B*it) - R_b*i_s
@@ -52,8 +52,8 @@ number as above to the bit):
   voltage; E0 stays that of the rated cell (the open-circuit voltage does not change with ageing),
   so the voltage under load sags by R_b*r*i_s.
 
-Sign: a positive current discharges (spec 3.6). Defaults: Battery_Motor / Controller_Plant
-X_config (spec 3.6 table) with the running mean on (X_config).
+Sign: a positive current discharges (thesis section 2.5). Defaults: Battery_Motor / Controller_Plant
+X_config (thesis section 2.5 table) with the running mean on (X_config).
 """
 
 from __future__ import annotations
@@ -71,8 +71,8 @@ __all__ = ["BatteryParams", "Battery", "shepherd_parameters", "terminal_voltage"
            "faded"]
 
 SECONDS_PER_HOUR = 3600.0
-CHARGE_BRANCH_FRACTION = 0.1  # the 0.1*Q offset of the charge polarisation term (spec 3.6(b))
-B_ZONE_FACTOR = 3.0           # B = 3/Q_exp: the exponential zone ends at ~exp(-3) (spec 3.6(b))
+CHARGE_BRANCH_FRACTION = 0.1  # the 0.1*Q offset of the charge polarisation term (thesis section 2.5)
+B_ZONE_FACTOR = 3.0           # B = 3/Q_exp: the exponential zone ends at ~exp(-3) (thesis section 2.5)
 IT_GUARD = 1e-9               # relative margin keeping Q - it > 0 when K > 0
 IS, IPREV, INUM = 0, 1, 2     # discrete state indices: S_k, S_{k-1}, number of samples
 IIT, ISTAR = 0, 1             # continuous state indices: it (A.h), i* (A)
@@ -80,39 +80,39 @@ IIT, ISTAR = 0, 1             # continuous state indices: it (A.h), i* (A)
 
 @dataclass(frozen=True)
 class BatteryParams:
-    """Battery parameters (spec 2.1, 3.6 table; the Battery_Motor / X_config set)."""
+    """Battery parameters (the thesis scripts; thesis section 2.5 table; the Battery_Motor / X_config set)."""
 
     Amps: float = si(P.CAPACITY_AH, "A.h", "capacity the coulomb counter counts down from "
-                     "(700 mAh)", positive=True, min=1e-4, max=1e3, source="2.1, 3.6(a)")
+                     "(700 mAh)", positive=True, min=1e-4, max=1e3, source="the thesis scripts; thesis section 2.5.2")
     PD: float = si(P.PEAK_C, "1/h", "peak (burst) discharge rating in C; the current allowed "
-                   "is PD*Amps", nonnegative=True, source="2.1, 3.6(a)")
+                   "is PD*Amps", nonnegative=True, source="the thesis scripts; thesis section 2.5.2")
     E_full: float = si(11.7, "V", "fully charged voltage", positive=True, min=0.1, max=1e3,
-                       source="3.6(b)")
+                       source="thesis section 2.5")
     E_nom: float = si(11.1, "V", "nominal voltage", positive=True, min=0.1, max=1e3,
-                      source="3.6(b)")
+                      source="thesis section 2.5")
     E_exp: float = si(11.7, "V", "voltage at the end of the exponential zone", positive=True,
-                      min=0.1, max=1e3, source="3.6(b)")
+                      min=0.1, max=1e3, source="thesis section 2.5")
     Q_exp: float = si(0.5, "A.h", "charge at the end of the exponential zone", positive=True,
-                      min=1e-4, max=1e3, source="3.6(b)")
+                      min=1e-4, max=1e3, source="thesis section 2.5")
     Q: float = si(0.7, "A.h", "maximum capacity", positive=True, min=1e-4, max=1e3,
-                  source="3.6(b)")
+                  source="thesis section 2.5")
     Q_nom: float = si(0.7, "A.h", "capacity at nominal voltage", positive=True, min=1e-4,
-                      max=1e3, source="3.6(b)")
+                      max=1e3, source="thesis section 2.5")
     R_b: float = si(0.11, "Ohm", "internal resistance (fitted to the thrust-stand log)",
-                    positive=True, min=1e-6, max=100.0, source="3.6(b), 7.4")
+                    positive=True, min=1e-6, max=100.0, source="thesis section 2.5; the thrust-stand log")
     i_nom: float = si(0.7, "A", "nominal discharge current", nonnegative=True, max=1e4,
-                      source="3.6(b)")
+                      source="thesis section 2.5")
     soc0: float = si(1.0, "1", "initial state of charge (fraction, 1 = full; the model checks "
-                     "it is in [0, 1])", nonnegative=True, source="3.6(b)")
+                     "it is in [0, 1])", nonnegative=True, source="thesis section 2.5")
     counter_period: float = si(P.COUNTER_PERIOD, "s", "period of the coulomb counter and of "
                                "the current samples the voltage averages (1 ms: 1000 Hz, "
                                "thesis section 2.5.2)", positive=True, min=1e-6, max=1.0,
-                               source="3.6(a)")
+                               source="thesis section 2.5.2")
     running_mean: bool = switch(True, "the voltage sees the running mean of the current "
                                 "samples (the closed-loop model); off: the instantaneous "
-                                "current", source="3.6(b)")
+                                "current", source="thesis section 2.5")
     response_time: float = si(1.0, "s", "time constant of the filtered current i*",
-                              positive=True, min=1e-6, max=1e6, source="3.6(b)")
+                              positive=True, min=1e-6, max=1e6, source="thesis section 2.5")
     capacity_fade: float = si(0.0, "1", "fault: fraction of the rated capacity lost (Amps, Q, "
                               "Q_nom, Q_exp times 1 - capacity_fade)", nonnegative=True,
                               max=0.99, source="fault model", tunable=True)
@@ -122,7 +122,7 @@ class BatteryParams:
 
 
 def shepherd_parameters(p: BatteryParams) -> tuple[float, float, float, float]:
-    """Tremblay/Shepherd parameters from the data-sheet points (spec 3.6(b)).
+    """Tremblay/Shepherd parameters from the data-sheet points (thesis section 2.5).
 
     Parameters
     ----------
@@ -149,7 +149,7 @@ def shepherd_parameters(p: BatteryParams) -> tuple[float, float, float, float]:
 
 def terminal_voltage(E0: float, K: float, A: float, B: float, Q: float, R_b: float, it: float,
                      i_star: float, i: float) -> float:
-    """Generic lithium-ion terminal voltage (spec 3.6(b)); K = 0 and A = 0 are guarded.
+    """Generic lithium-ion terminal voltage (thesis section 2.5); K = 0 and A = 0 are guarded.
 
     Parameters
     ----------
@@ -199,7 +199,7 @@ def faded(p: BatteryParams) -> BatteryParams:
 
 
 class Battery(Model):
-    """Battery with coulomb counter and Shepherd/Tremblay voltage (spec 3.6; instance
+    """Battery with coulomb counter and Shepherd/Tremblay voltage (thesis section 2.5; instance
     ``battery``). Continuous states: it (A.h), i* (A). Discrete: S_k, S_{k-1}, sample count."""
 
     Params = BatteryParams
@@ -212,8 +212,8 @@ class Battery(Model):
         Port("i_mean", "A", "running mean of the 1 ms current samples"),
         Port("remaining", "A.s", "counter charge left, Cap - S_k (before the clamp)"),
     )
-    #: output -> inputs it depends on directly (spec 3.6): the voltage and the summed current
-    #: follow the input; i_avail uses the previous total S_{k-1} (Q18), so it does not
+    #: output -> inputs it depends on directly (thesis section 2.5): the voltage and the summed current
+    #: follow the input; i_avail uses the previous total S_{k-1}, so it does not
     feedthrough = {
         **dict.fromkeys(("v_batt", "i_total", "i_mean"),
                         ("current_1", "current_2", "current_3", "current_4")),
@@ -265,7 +265,7 @@ class Battery(Model):
         return self._mean_current(d, i_total) if self.p.running_mean else i_total
 
     def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
-        """(d it/dt in A.h/s, d i*/dt in A/s), it limited to [0, Q] (spec 1.3)."""
+        """(d it/dt in A.h/s, d i*/dt in A/s), it limited to [0, Q] (Simulink semantics)."""
         i_s = self._seen_current(d, u)
         dit = i_s / SECONDS_PER_HOUR
         it = x[IIT]
@@ -275,13 +275,13 @@ class Battery(Model):
         return [dit, (i_s - x[ISTAR]) / self.p.response_time]
 
     def constrain(self, x: list) -> list:
-        """Extracted charge within [0, Q] (the block limits it, spec 3.6(b))."""
+        """Extracted charge within [0, Q] (the block limits it, thesis section 2.5)."""
         Q = (self._c if self._c_p is self.p else self._constants(self.p))[4]
         x[IIT] = min(max(x[IIT], 0.0), Q)
         return x
 
     def update(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
-        """Coulomb counter sample (spec 3.6(a)): S_k = S_{k-1} + I_k."""
+        """Coulomb counter sample (thesis section 2.5.2): S_k = S_{k-1} + I_k."""
         i_k = u[0] + u[1] + u[2] + u[3]
         return [d[IS] + i_k, d[IS], d[INUM] + 1.0]
 
@@ -294,7 +294,7 @@ class Battery(Model):
         i_s = i_mean if self.p.running_mean else i_total
         it = x[IIT]
         v = terminal_voltage(E0, K, A, B, Q, R_b, it, x[ISTAR], i_s)
-        # Saturation Dynamic with the previous total (Q18)
+        # Saturation Dynamic with the previous total
         i_avail = min(max(cap - d[IPREV], 0.0), i_max)
         soc = min(max(1.0 - it / Q, 0.0), 1.0)
         remaining = (cap - d[IS]) * self.p.counter_period

@@ -1,13 +1,13 @@
-"""Flight controller: PI-D loops with tilt compensation and mixer inversion (spec 3.7, 4.9, 4.10).
+"""Flight controller: PI-D loops with tilt compensation and mixer inversion (thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller).
 
-Mode 0, continuous (spec 3.7; Controller_Plant X_config, Optimal_PID)
+Mode 0, continuous (thesis chapter 4; Controller_Plant X_config, Optimal_PID)
 --------------------------------------------------------------------
 Estimators (continuous states, start 0)::
 
     phi_s   = wrap( integral of phi_dot_meas )        theta_s = wrap( integral of theta_dot_meas )
     vz_s    = integral of z_ddot_meas                 z_s     = integral of vz_s,  z_s <= 0
 
-(the limit is the "integrator with limits" of spec 1.3: on z_s = 0 with vz_s > 0, z_s' = 0).
+(the limit is Simulink's "integrator with limits": on z_s = 0 with vz_s > 0, z_s' = 0).
 With ``use_cf_attitude`` the attitude is the complementary-filter input (phi_meas, theta_meas)
 instead of phi_s, theta_s. Loops, D on the measurement (roll, pitch, altitude) and on the error
 (yaw rate, gain 0 as wired)::
@@ -21,14 +21,14 @@ instead of phi_s, theta_s. Loops, D on the measurement (roll, pitch, altitude) a
 The yaw D term (a Simulink Derivative with gain 0) is realised as the backward difference of the
 error sampled every ``Ts``: ``De_psi = (e_psi[k] - e_psi[k-1])/Ts``, held between samples.
 
-Tilt compensation and thrust (spec 3.7)::
+Tilt compensation and thrust (thesis chapter 4)::
 
     u_z_c = u_z / (cos(phi_s)*cos(theta_s)),   T = min(u_z_c, 0) / (-4*b)     (rad/s)^2
     thrust_cmd = min(u_z_c, 0)   (kgf, <= 0: the 5th output of the Optimal_PID controller, 4.7)
 
 and the speed commands are ``mixer.invert(b, d, l, T, u_phi, u_th, u_psi)`` (signedSqrt).
 
-Mode 1, discrete (spec 4.9; Digital_Controller_Plant)
+Mode 1, discrete (Digital_Controller_Plant)
 -----------------------------------------------------
 The altitude loop is continuous as in mode 0. Roll and pitch angles come from Forward-Euler
 integrators at Ts with no wrapping, ``phi_s[k+1] = phi_s[k] + Ts*phi_dot_meas[k]`` (with
@@ -38,17 +38,17 @@ PIDs with every past sample 0 at start::
     u[k] = u[k-1] + (Kd/Ts)*(s[k] - 2*s[k-1] + s[k-2]) + Kp*(e[k] - e[k-1]) + Ki*Ts*e[k]
 
 with ``s = -phi_s`` (roll), ``s = -theta_s`` (pitch), ``s = e`` (yaw). The gains are the
-parameters (the as-wired discrete pitch Ki is 0.1, Q12: the discrete scenario sets Ki_theta = 0.1).
+parameters (the as-wired discrete pitch Ki is 0.1: the discrete scenario sets Ki_theta = 0.1).
 The tilt division uses the discrete angles.
 
-Mode 2, stick (spec 4.10; RW_Simulink_Controller)
+Mode 2, stick (RW_Simulink_Controller)
 -------------------------------------------------
 ::
 
-    T      = 0.7*sat01(throttle)/(-4*b)          as wired (Q13: negative for any throttle > 0)
+    T      = 0.7*sat01(throttle)/(-4*b)          as wired (negative for any throttle > 0)
     T      = 0.7*sat01(throttle)/(+4*b)          with rw_corrected
     phi_r  = (pi/8)*sat(stick_roll),  theta_r = (pi/8)*sat(stick_pitch)
-    e_psi  = stick_yaw - (pi/4)*sat(psi_dot_meas)      as wired (Q14: scaling on the gyro)
+    e_psi  = stick_yaw - (pi/4)*sat(psi_dot_meas)      as wired (scaling on the gyro)
     e_psi  = (pi/4)*sat(stick_yaw) - psi_dot_meas      with rw_corrected
 
 and the roll, pitch and yaw loops of mode 0 on phi_r, theta_r, e_psi. ``thrust_cmd = -4*b*T``.
@@ -58,7 +58,7 @@ Sampling and timing
 ``update`` runs at every ``t = k*Ts`` (base.Model.step: at the start of each interval) and
 commits sample k. ``output`` at an instant ``k*Ts`` whose sample is not committed yet (the end of
 a step) evaluates sample k from the present inputs without committing it, so the commands are
-those the discrete blocks output at that instant (spec 1.3 Zero-Order Hold semantics); between
+those the discrete blocks output at that instant (Simulink's Zero-Order Hold semantics); between
 samples it returns the held values. The outputs depend on the present inputs (P terms, D on the
 measured rates): direct feedthrough.
 """
@@ -83,11 +83,11 @@ MODES = {CONTINUOUS: "continuous PI-D loops on the reference profiles",
          DISCRETE: "attitude loops as 1 ms discrete PIDs (the digital controller)",
          STICK: "stick inputs: throttle, roll, pitch and yaw sticks (the real-world controller)"}
 
-# stick mapping (spec 4.10)
+# stick mapping (RW_Simulink_Controller)
 THROTTLE_FULL_THRUST = 0.7        # kgf, total thrust at full throttle
 STICK_ANGLE = math.pi / 8.0       # rad, roll/pitch demand at full stick
 STICK_YAW_RATE = math.pi / 4.0    # rad/s, yaw-rate demand at full stick
-TS_DISCRETE = 1e-3                # s, the digital controller's period (spec 4.9)
+TS_DISCRETE = 1e-3                # s, the digital controller's period (Digital_Controller_Plant)
 
 # continuous state indices
 S_PHI, S_TH, S_VZ, S_Z, S_IZ, S_IPHI, S_ITH, S_IPSI = range(8)
@@ -109,13 +109,13 @@ SAMPLE_TOL = 1e-9  # fraction of Ts: an instant within it counts as a sample (as
 
 
 def _sat(v: float, lo: float, hi: float) -> float:
-    """Saturation [lo, hi] (spec 1.3)."""
+    """Saturation [lo, hi] (Simulink semantics)."""
     return lo if v < lo else hi if v > hi else v
 
 
 def pid_increment(u_prev: float, s_k: float, s_km1: float, s_km2: float, e_k: float,
                   e_km1: float, Kp: float, Ki: float, Kd: float, Ts: float) -> float:
-    """Incremental (velocity-form) PID step of spec 4.9.
+    """Incremental (velocity-form) PID step of Digital_Controller_Plant.
 
     ``u[k] = u[k-1] + (Kd/Ts)*(s[k] - 2 s[k-1] + s[k-2]) + Kp*(e[k] - e[k-1]) + Ki*Ts*e[k]``
 
@@ -143,12 +143,12 @@ def pid_increment(u_prev: float, s_k: float, s_km1: float, s_km2: float, e_k: fl
 
 
 def _gain(default: float, text: str) -> Any:
-    return si(default, "1", text, nonnegative=True, max=1e6, source="3.7, Tables 4.2, 4.3")
+    return si(default, "1", text, nonnegative=True, max=1e6, source="thesis chapter 4, Tables 4.2 and 4.3")
 
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Controller gains, mixer constants, mode and switches (spec 3.7, 4.9, 4.10, Q12-Q14)."""
+    """Controller gains, mixer constants, mode and switches (thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller)."""
 
     Kp_z: float = _gain(5.8, "altitude proportional gain")
     Ki_z: float = _gain(0.5, "altitude integral gain")
@@ -164,22 +164,22 @@ class ControllerParams:
     Kd_psi: float = _gain(0.0, "yaw-rate derivative gain (on the error)")
     b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient of the inverse mixer; in kgf "
                   "as the thesis scripts identified it (the SI parameter set gives it in N)",
-                  positive=True, min=1e-12, max=1e-3, source="1.2, 2.1")
+                  positive=True, min=1e-12, max=1e-3, source="units as wired in the thesis scripts; the thesis scripts")
     d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag coefficient of the inverse mixer: rotor yaw "
                   "torque per squared speed", positive=True, min=1e-15, max=1e-3,
-                  source="2.1")
+                  source="the thesis scripts")
     l: float = si(P.ARM, "m", "distance from the rotor axis to the centre of the vehicle",
-                  positive=True, min=1e-3, max=10.0, source="2.1")
-    mode: int = choice(CONTINUOUS, "controller structure", MODES, source="3.7, 4.9, 4.10",
+                  positive=True, min=1e-3, max=10.0, source="the thesis scripts")
+    mode: int = choice(CONTINUOUS, "controller structure", MODES, source="thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller",
                        labels={CONTINUOUS: "continuous", DISCRETE: "discrete",
                                STICK: "stick"})
     Ts: float = si(TS_DISCRETE, "s", "sample period of the discrete controller",
-                   positive=True, min=1e-6, max=1.0, source="4.9")
+                   positive=True, min=1e-6, max=1.0, source="Digital_Controller_Plant")
     use_cf_attitude: bool = switch(False, "attitude from phi_meas/theta_meas (complementary "
-                                   "filter) instead of the integrated gyro rates", source="6")
+                                   "filter) instead of the integrated gyro rates", source="thesis section 3.3")
     rw_corrected: bool = switch(False, "correction of the stick mode: positive thrust for a "
                                 "positive throttle and the yaw scaling applied to the stick; "
-                                "off: as the thesis model", source="4.10, Q13, Q14")
+                                "off: as the thesis model", source="RW_Simulink_Controller; as wired: yaw scaling")
 
 
 def _port(name: str, unit: str, text: str) -> Port:
@@ -187,7 +187,7 @@ def _port(name: str, unit: str, text: str) -> Port:
 
 
 class Controller(Model):
-    """Flight controller (instance ``controller``; spec 3.7, 4.9, 4.10)."""
+    """Flight controller (instance ``controller``; thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller)."""
 
     Params = ControllerParams
     inputs = (
@@ -250,7 +250,7 @@ class Controller(Model):
 
     # ---- helpers (each equation once) ---------------------------------------------------
     def _yaw_error(self, u: Sequence[float]) -> float:
-        """Yaw-rate error e_psi: demand minus measurement, per mode (spec 3.7, 4.10)."""
+        """Yaw-rate error e_psi: demand minus measurement, per mode (thesis chapter 4; RW_Simulink_Controller)."""
         p = self.p
         if p.mode == STICK:
             if p.rw_corrected:
@@ -272,7 +272,7 @@ class Controller(Model):
         return x[S_PHI], x[S_TH]
 
     def _discrete_sample(self, d: Sequence[float], u: Sequence[float]) -> tuple:
-        """Sample k = last_sample + 1 of the discrete attitude loops (spec 4.9), from the
+        """Sample k = last_sample + 1 of the discrete attitude loops (Digital_Controller_Plant), from the
         committed state ``d`` and the present inputs; nothing is committed here.
 
         Returns (phi_k, theta_k, e_phi, e_th, e_psi, u_phi, u_th, u_psi)."""
@@ -301,7 +301,7 @@ class Controller(Model):
 
     # ---- model functions ------------------------------------------------------------------
     def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
-        """Estimator and PI-integral derivatives (spec 3.7, the z_s <= 0 limit of 1.3)."""
+        """Estimator and PI-integral derivatives (thesis chapter 4; the z_s <= 0 limit)."""
         p = self.p
         vz, z = x[S_VZ], x[S_Z]
         # z_s integrator with limit z_s <= 0: frozen on the limit while vz_s pushes outward
@@ -315,7 +315,7 @@ class Controller(Model):
                 self._yaw_error(u)]
 
     def constrain(self, x: list) -> list:
-        """Wrap phi_s and theta_s to [-pi, pi); clamp z_s <= 0 (spec 1.3, 3.7)."""
+        """Wrap phi_s and theta_s to [-pi, pi); clamp z_s <= 0 (Simulink semantics; thesis chapter 4)."""
         x[S_PHI] = wrap(x[S_PHI])
         x[S_TH] = wrap(x[S_TH])
         if x[S_Z] > 0.0:
@@ -331,7 +331,7 @@ class Controller(Model):
             Ts = p.Ts
             d[D_PHI_KM1], d[D_PHI_K] = d[D_PHI_K], phi_k
             d[D_TH_KM1], d[D_TH_K] = d[D_TH_K], th_k
-            # Forward Euler: phi_s[k+1] = phi_s[k] + Ts*phi_dot[k] (no wrapping, Q12)
+            # Forward Euler: phi_s[k+1] = phi_s[k] + Ts*phi_dot[k] (no wrapping)
             d[D_PHI_NEXT] = phi_k + Ts * u[U_PHID]
             d[D_TH_NEXT] = th_k + Ts * u[U_THD]
             d[D_EPHI], d[D_ETH] = e_phi, e_th
@@ -376,13 +376,13 @@ class Controller(Model):
             if p.rw_corrected:
                 T = thrust / four_b
             else:
-                T = thrust / (-four_b)  # as wired: negative for any throttle > 0 (Q13)
+                T = thrust / (-four_b)  # as wired: negative for any throttle > 0
             thrust_cmd = -four_b * T
         else:
-            # altitude PI-D, D on the vz_s estimate (spec 3.7)
+            # altitude PI-D, D on the vz_s estimate (thesis chapter 4)
             u_z = (p.Kp_z * (u[U_ZREF] - x[S_Z]) + p.Ki_z * x[S_IZ] - p.Kd_z * x[S_VZ])
             u_z_c = u_z / (math.cos(phi_a) * math.cos(th_a))  # tilt compensation
             thrust_cmd = u_z_c if u_z_c < 0.0 else 0.0          # Saturation [-inf, 0]
             T = thrust_cmd / (-four_b)
-        w = invert_with(k_pq, k_y, T, u_phi, u_th, u_psi)  # mixer.invert (spec 3.7)
+        w = invert_with(k_pq, k_y, T, u_phi, u_th, u_psi)  # mixer.invert (thesis chapter 4)
         return (w[0], w[1], w[2], w[3], thrust_cmd)

@@ -1,15 +1,15 @@
 """Frames, Euler angles, rotation matrices and quaternions: the convention, stated once.
 
-Convention (spec 1.1, 3.8; thesis section 2.1.5)
+Convention (thesis sections 2.1.5 and 3.1)
 ------------------------------------------------
 - World frame W: local NED (X north, Y east, Z down); flying means Z < 0. Body frame B: X forward,
   Y right, Z down.
 - Euler angles phi (roll, about X), theta (pitch, about Y), psi (yaw, about Z), in rad, applied in
   the ZYX (yaw, then pitch, then roll) order, so the body-to-world rotation is
 
-      R_WB(phi, theta, psi) = Rz(psi) @ Ry(theta) @ Rx(phi)          (spec 3.8, variant W-1)
+      R_WB(phi, theta, psi) = Rz(psi) @ Ry(theta) @ Rx(phi)          (thesis section 3.1, variant W-1)
 
-  with the right-handed elementary rotations Rx, Ry, Rz of spec 3.8. A vector's world
+  with the right-handed elementary rotations Rx, Ry, Rz of thesis section 3.1. A vector's world
   coordinates are ``v_W = R_WB @ v_B``; ``R_WB.T`` maps world to body.
 - Quaternions are unit, **scalar first**, ``q = (q0, q1, q2, q3)``, and represent the same
   rotation as R_WB (Hamilton product, active rotation ``v_W = q * v_B * conj(q)``):
@@ -27,7 +27,7 @@ Convention (spec 1.1, 3.8; thesis section 2.1.5)
 
   The atan2/hypot form of theta is used instead of asin because it keeps full precision near
   |theta| = pi/2 (the ZYX singularity, where phi and psi are not separable).
-- Angle wrapping (spec 1.3, "Wrapped integrator"): ``wrap(a)`` maps to [-pi, pi).
+- Angle wrapping (Simulink semantics, "Wrapped integrator"): ``wrap(a)`` maps to [-pi, pi).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ Matrix3 = npt.NDArray[np.float64]
 
 
 def wrap(a: float) -> float:
-    """Wrap an angle to [-pi, pi) (spec 1.3: crossing +pi subtracts 2 pi, crossing -pi adds 2 pi).
+    """Wrap an angle to [-pi, pi) (Simulink semantics: crossing +pi subtracts 2 pi, crossing -pi adds 2 pi).
 
     Parameters
     ----------
@@ -65,25 +65,25 @@ def wrap(a: float) -> float:
 
 
 def Rx(a: float) -> Matrix3:
-    """Right-handed rotation about X by ``a`` rad (spec 3.8), shape (3, 3)."""
+    """Right-handed rotation about X by ``a`` rad (thesis section 3.1), shape (3, 3)."""
     c, s = math.cos(a), math.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def Ry(a: float) -> Matrix3:
-    """Right-handed rotation about Y by ``a`` rad (spec 3.8), shape (3, 3)."""
+    """Right-handed rotation about Y by ``a`` rad (thesis section 3.1), shape (3, 3)."""
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def Rz(a: float) -> Matrix3:
-    """Right-handed rotation about Z by ``a`` rad (spec 3.8), shape (3, 3)."""
+    """Right-handed rotation about Z by ``a`` rad (thesis section 3.1), shape (3, 3)."""
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def R_WB(phi: float, theta: float, psi: float) -> Matrix3:
-    """Body-to-world rotation ``Rz(psi) @ Ry(theta) @ Rx(phi)`` (ZYX, NED; spec 3.8 W-1).
+    """Body-to-world rotation ``Rz(psi) @ Ry(theta) @ Rx(phi)`` (ZYX, NED; thesis section 3.1, variant W-1).
 
     Parameters
     ----------
@@ -101,7 +101,7 @@ def R_WB(phi: float, theta: float, psi: float) -> Matrix3:
 def world_to_body_zyx(phi: float, theta: float, psi: float,
                       v: "tuple[float, float, float] | list[float]") -> tuple[float, float, float]:
     """``R_WB(phi, theta, psi).T @ v`` in scalar arithmetic: a world (NED) vector in the body
-    frame (spec 3.8 W-1, the matrix written out there). About 6 times faster than the numpy
+    frame (thesis section 3.1, variant W-1, the matrix written out there). About 6 times faster than the numpy
     product for one vector, which matters in the IMU's per-step path; tests check it against
     :func:`R_WB` to 1e-14."""
     sf, cf = math.sin(phi), math.cos(phi)

@@ -1,33 +1,33 @@
-"""Rotor mixer ("Omega Calc", spec 3.1) and its inverse (spec 3.7): the allocation, written once
+"""Rotor mixer ("Omega Calc" of the thesis models, thesis eqs. 2.8-2.11) and its inverse (thesis chapter 4): the allocation, written once
 and used by both the plant and the controller.
 
-Mixer, 'x' configuration, variant OC-A (spec 3.1), with ``wi_s = max(wi, 0)``::
+Mixer, 'x' configuration, variant OC-A (thesis eqs. 2.8-2.11), with ``wi_s = max(wi, 0)``::
 
-    U1 = b            * ( w1_s^2 + w2_s^2 + w3_s^2 + w4_s^2 )     thrust, kgf as wired (spec 1.2)
+    U1 = b            * ( w1_s^2 + w2_s^2 + w3_s^2 + w4_s^2 )     thrust, kgf (units as wired in the thesis scripts)
     U2 = b*sin(pi/4)  * ( w1_s^2 - w2_s^2 - w3_s^2 + w4_s^2 )     roll,  kgf (the plant forms l*U2)
     U3 = b*sin(pi/4)  * ( w1_s^2 + w2_s^2 - w3_s^2 - w4_s^2 )     pitch, kgf (the plant forms l*U3)
     U4 = d            * ( w1_s^2 - w2_s^2 + w3_s^2 - w4_s^2 )     yaw,   N.m
     Wr = w1_s - w2_s + w3_s - w4_s                                net rotor speed, rad/s
 
-Mixer, '+' configuration (thesis eq. 2.4 to 2.7, the Q_M form of spec 4.7), same saturation::
+Mixer, '+' configuration (thesis eq. 2.4 to 2.7, the Q_M form of Optimal_PID), same saturation::
 
     U1 = b*sum(wi_s^2),  U2 = b*(w4_s^2 - w2_s^2),  U3 = b*(w1_s^2 - w3_s^2),
     U4 = d*(-w1_s^2 + w2_s^2 - w3_s^2 + w4_s^2),  Wr = w1_s - w2_s + w3_s - w4_s
 
 In both configurations the moment arm ``l`` is *not* applied here: the plant multiplies U2 and
-U3 by ``l`` (spec 3.3). ``mix`` takes ``l`` only so that its signature matches ``invert``.
+U3 by ``l`` (thesis eqs. 2.16-2.21). ``mix`` takes ``l`` only so that its signature matches ``invert``.
 
-Variant OC-C (``Model_with_Battery_X``, spec 3.1) flips the signs of U2 and U3:
+Variant OC-C (``Model_with_Battery_X``, thesis eqs. 2.8-2.11) flips the signs of U2 and U3:
 :func:`flip_roll_pitch`.
 
-Inverse (spec 3.7), 'x' only, with ``T`` the per-rotor thrust demand in (rad/s)^2::
+Inverse (thesis chapter 4), 'x' only, with ``T`` the per-rotor thrust demand in (rad/s)^2::
 
     P = u_phi / (4*b*sin(pi/4)*l),  Q = u_th / (4*b*sin(pi/4)*l),  Y = u_psi / (4*d)
     w1 = signedSqrt(T + P + Q + Y),  w2 = signedSqrt(T - P + Q - Y),
     w3 = signedSqrt(T - P - Q + Y),  w4 = signedSqrt(T + P - Q - Y)
 
 so that OC-A applied to the result gives U1 = 4*b*T, l*U2 = u_phi, l*U3 = u_th, U4 = u_psi
-whenever every argument is >= 0 (spec 10.8).
+whenever every argument is >= 0 (the mixer round trip).
 """
 
 from __future__ import annotations
@@ -37,20 +37,20 @@ import math
 __all__ = ["SIN_45", "CONFIG_X", "CONFIG_PLUS", "CONFIGURATIONS", "mix", "flip_roll_pitch",
            "invert", "invert_with", "signed_sqrt", "mixer_constants"]
 
-SIN_45 = math.sin(math.pi / 4.0)  # arm projection of the 'x' frame (spec 3.1)
-CONFIG_X = 0                      # 'x' configuration, OC-A signs (spec 3.1)
-CONFIG_PLUS = 1                   # '+' configuration, thesis eq. 2.4-2.7 (spec 4.7)
+SIN_45 = math.sin(math.pi / 4.0)  # arm projection of the 'x' frame (thesis eqs. 2.8-2.11)
+CONFIG_X = 0                      # 'x' configuration, OC-A signs (thesis eqs. 2.8-2.11)
+CONFIG_PLUS = 1                   # '+' configuration, thesis eq. 2.4-2.7 (Optimal_PID)
 CONFIGURATIONS = {CONFIG_X: "x", CONFIG_PLUS: "+"}
 
 
 def mix(b: float, d: float, l: float, w1: float, w2: float, w3: float, w4: float,
         config: int = CONFIG_X) -> tuple[float, float, float, float, float]:
-    """Rotor speeds to the plant inputs (spec 3.1 OC-A, or the '+' form).
+    """Rotor speeds to the plant inputs (variant OC-A of thesis eqs. 2.8-2.11, or the '+' form).
 
     Parameters
     ----------
     b : float
-        thrust coefficient, kgf/(rad/s)^2 as wired (spec 1.2)
+        thrust coefficient, kgf/(rad/s)^2 as wired (units as wired in the thesis scripts)
     d : float
         drag (yaw torque) coefficient, N.m/(rad/s)^2
     l : float
@@ -93,7 +93,7 @@ def mix(b: float, d: float, l: float, w1: float, w2: float, w3: float, w4: float
 
 def flip_roll_pitch(U: tuple[float, float, float, float, float]
                     ) -> tuple[float, float, float, float, float]:
-    """Variant OC-C (spec 3.1, ``Model_with_Battery_X``): U2 and U3 with the opposite sign.
+    """Variant OC-C (thesis eqs. 2.8-2.11, ``Model_with_Battery_X``): U2 and U3 with the opposite sign.
 
     Parameters
     ----------
@@ -110,12 +110,12 @@ def flip_roll_pitch(U: tuple[float, float, float, float, float]
 
 
 def signed_sqrt(v: float) -> float:
-    """signedSqrt (spec 1.3): ``sign(v)*sqrt(|v|)``; a negative demand gives a negative speed."""
+    """signedSqrt (Simulink semantics): ``sign(v)*sqrt(|v|)``; a negative demand gives a negative speed."""
     return math.sqrt(v) if v >= 0.0 else -math.sqrt(-v)
 
 
 def mixer_constants(b: float, d: float, l: float) -> tuple[float, float, float]:
-    """The inversion's divisors (spec 2.2): ``4*b``, ``4*b*sin(pi/4)*l``, ``4*d``.
+    """The inversion's divisors (derived from the thesis scripts): ``4*b``, ``4*b*sin(pi/4)*l``, ``4*d``.
 
     Parameters
     ----------
@@ -136,7 +136,7 @@ def mixer_constants(b: float, d: float, l: float) -> tuple[float, float, float]:
 
 def invert(b: float, d: float, l: float, T: float, u_phi: float, u_th: float,
            u_psi: float) -> tuple[float, float, float, float]:
-    """Mixer inversion, 'x' configuration (spec 3.7).
+    """Mixer inversion, 'x' configuration (thesis chapter 4).
 
     Parameters
     ----------
@@ -147,7 +147,7 @@ def invert(b: float, d: float, l: float, T: float, u_phi: float, u_th: float,
     l : float
         arm length, m
     T : float
-        per-rotor thrust demand, (rad/s)^2 (spec 3.7: ``min(u_z_c, 0)/(-4*b)``)
+        per-rotor thrust demand, (rad/s)^2 (thesis chapter 4: ``min(u_z_c, 0)/(-4*b)``)
     u_phi, u_th : float
         roll and pitch torque demands, kgf.m as wired (the l*U2, l*U3 the plant forms)
     u_psi : float

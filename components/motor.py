@@ -1,81 +1,45 @@
-"""Brushless motor as a DC motor, in a speed loop or open loop (spec 3.5).
+"""Brushless motor as a DC motor, in a speed loop or open loop (thesis section 2.4).
 
-Equations (spec 3.5.1 to 3.5.3)::
+Equations (thesis section 2.4; the integrator limits as Simulink applies them)::
 
-    L  di/dt = V - Kemf*w - R*i_out          i >= 0 (integrator limit, spec 1.3)
-    Jr dw/dt = Kt*i_out - b_m*w               w >= 0 (integrator limit)
+    L  di/dt = V - Kemf*w - R*i_out          i >= 0
+    Jr dw/dt = Kt*i_out - b_m*w               w >= 0
 
 Commanded voltage ``V_c``:
 
-- speed loop (``loop = 0``): ``V_c = Kp_w*(w_cmd - w) + Ki_w*e_int``, ``e_int' = w_cmd - w``.
-  With the defaults (Kp_w = 1 V.s/rad, Ki_w = 0) this is the unity feedback of spec 3.5.1 (the
-  speed error in rad/s applied directly as volts); Ki_w = 0.1 V/rad is the PI of loop 3 in
-  spec 4.2. The integral has no anti-windup (as wired) and is only integrated when Ki_w > 0.
+- speed loop (``loop = 0``): ``V_c = Kp_w*(w_cmd - w) + Ki_w*e_int``, ``e_int' = w_cmd - w``
+  (integrated only when Ki_w > 0, no anti-windup, as wired). The defaults (Kp_w = 1 V.s/rad,
+  Ki_w = 0) are the unity feedback of thesis section 2.4.3; Ki_w = 0.1 V/rad is the PI of
+  loop 3 in Motor_Dynamics.slx.
 - open loop (``loop = 1``): ``V_c = v_cmd`` (the input), as in Motor_Model loops 1 and 6.
 
-Applied voltage ``V`` (the ``supply`` choice):
+Applied voltage ``V`` (the ``supply`` choice), times the input ``health`` (clamped to [0, 1];
+1 nominal, 0 dead: a loss of effectiveness of the drive)::
 
-- 0, battery (M-B, spec 3.5.1): ``V = min(max(V_c, 0), v_batt)`` (the motor cannot brake)
-- 1, fixed (M-V, spec 3.5.2):  ``V = min(max(V_c, 0), v_max)`` (12 V)
-- 2, unlimited (Motor_Model loop 2, Q20): ``V = V_c``
+    0, battery (M-B, thesis section 2.4.3):       V = health * min(max(V_c, 0), v_batt)
+    1, fixed (M-V, the vectorized model's motor): V = health * min(max(V_c, 0), v_max)  (12 V)
+    2, unlimited (Motor_Model loop 2):            V = health * V_c
 
-Health (the input ``health``, 1 = nominal, 0 = dead; clamped to [0, 1]): a loss of
-effectiveness of the drive, the actuator fault of fault-tolerant control. The ESC delivers the
-fraction ``health`` of the voltage it would apply::
+Reported current: ``i_out = min(max(i, 0), i_avail)`` with ``current_clamp`` (M-B, I_avail per
+motor, as wired), else ``i_out = max(i, 0)`` (M-V). R*i_out and Kt*i_out use the *clamped*
+current, so the state i can wind up above i_avail (as wired).
 
-    V = health * V_applied          (V_applied the clamped voltage above)
-
-so a weak motor has a lower loop gain and, above all, at most ``health * V_up`` of headroom: the
-speed loop hides a partial loss until the command needs more than the drive can give. A dead
-motor (health = 0) gets no voltage: the back-EMF drives the current to its limit i = 0 within a
-few L/(R) (the ESC cannot brake: no negative current, as wired), and the rotor then coasts down
-at its own mechanical time constant ``Jr/b_m`` (0.27 s with the defaults):
-``w(t) = w0*exp(-b_m*t/Jr)``. At health = 1 the product is the voltage to the bit.
-
-Reported current: ``i_out = min(max(i, 0), i_avail)`` with ``current_clamp`` (M-B, spec 3.5.1;
-I_avail per motor, Q17), else ``i_out = max(i, 0)`` (M-V). The feedback terms R*i_out and
-Kt*i_out use the *clamped* current, so the state i can wind up above i_avail (as wired).
-
-Transfer function V -> w away from the limits (spec 3.5.3)::
+Transfer function V -> w away from the limits (thesis section 2.4.2)::
 
     w/V = Kt / ( L*Jr*s^2 + (L*b_m + R*Jr)*s + (R*b_m + Kt*Kemf) )
 
-Step size (spec 3.5.4): the closed speed loop rings at wn = 5798 rad/s (920 Hz, damping 0.087),
-so RK4 needs h*wn well below 2.8. The internal step ``h_int`` (default 5e-5 s, 20 RK4
-sub-steps per 1 ms communication step) meets every point of spec 10.2 to the tolerances its
-tests state, except the loop-2 transient, which needs h_int = 1e-6 s to place the 0.565 ms peak.
+Stepping: RK4 sub-steps of ``h_int`` (default 5e-5 s; the closed speed loop rings at
+wn = 5798 rad/s, so h_int*wn must stay well below 2.8, and :meth:`Motor.validate_params`
+refuses an ``h_int`` the dynamics cannot follow). With ``exact_linear`` (default on) every
+span on which the motor is linear with the inputs held (speed-loop interior, pinned voltage,
+coasting at i = 0, current clamp) is stepped exactly, ``x(t+h) = Phi(h) x(t) + Gamma(h) u``
+with ``Phi, Gamma`` from :func:`quadsim.components.expm.expm` of ``[[A, B], [0, 0]] h``; a
+whole span at once when a Lyapunov ellipsoid proves the regime holds throughout, else per
+sub-step, RK4 only where a regime switches. With ``exact_linear = False`` every sub-step is
+RK4. docs/design-notes.md explains the choice and the measured accuracy.
 
-Exact linear stepping (``exact_linear``, default on). Between constraint switches the motor is
-linear time-invariant with the inputs held: in the speed loop with ``0 < V_c < V_up`` (the
-"interior"), or with the voltage pinned at a constant (``V_c >= V_up``, or open loop), and with
-``0 < i < i_avail``, ``w > 0``, the states obey ``x' = A x + B u`` (x = (i, w, e_int),
-u = (w_cmd, V)). :meth:`Motor.integrate` then uses the exact update
-``x(t+h) = Phi(h) x(t) + Gamma(h) u`` (``expm`` of the augmented matrix ``[[A, B], [0, 0]] h``,
-computed once per parameter set, regime and step length):
-
-1. the whole span at once when the Lyapunov ellipsoid ``(x - x_ss)' P (x - x_ss) <= q0``
-   (``A'P + PA <= 0``, so the ellipsoid holds the trajectory for all later times) lies inside
-   the regime: ``c'x_ss -/+ sqrt(q0 c'P^-1 c)`` within the bounds of each checked quantity
-   c'x (V_c, i, w); this is a guarantee, not a sample;
-2. otherwise sub-step by sub-step (the ``h_int`` grid), exact when the regime holds strictly at
-   the start and at the end of the sub-step, else one RK4 sub-step there (spec 3.5.4), which
-   also handles the switches between regimes and the limit w = 0.
-
-Two more regimes are stepped exactly, the whole span at once where they hold throughout, else
-per sub-step: coasting on the current's limit i = 0 (the drive cannot push current, the rotor
-decays as ``exp(-b_m t/Jr)``: a dead motor), and the current clamp ``i > i_avail`` (the rotor
-sees the constant current i_avail and relaxes to ``Kt*i_avail/b_m``, the state i integrates the
-voltage balance in closed form; a drained battery, i_avail = 0, sits there for the rest of the
-flight). A weak drive (0 < health < 1) is the nominal motor with Kp_w, Ki_w, v_max and the
-commanded voltages scaled by health, since ``health*min(max(V_c, 0), V_up) =
-min(max(health*V_c, 0), health*V_up)``: it steps exactly with that motor's matrices. So the
-cost of a step stays flat whatever the state: RK4 sub-steps are left only where a regime
-switches inside a step. With ``exact_linear = False`` every sub-step is RK4 (the reference
-path). The two agree to the RK4 truncation error (tests/components/test_motor_exact.py states
-the measured levels).
-
-Defaults: the thesis scripts (spec 2.1), Kt = Kemf = 0.00255 (MotorDynamics.m uses
-Kt = 0.0023657, Q19).
+Defaults: the thesis scripts, Kt = Kemf = 0.00255 (MotorDynamics.m simulates with
+Kt = 0.0023657).
 """
 
 from __future__ import annotations
@@ -95,14 +59,14 @@ __all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices
            "REGIME_INTERIOR", "REGIME_FIXED_V", "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY",
            "SUPPLY_FIXED", "SUPPLY_UNLIMITED", "HEALTHY", "health_of"]
 
-LOOP_SPEED = 0        # proportional (or PI) speed loop, spec 3.5.1 / 4.2 loop 3
-LOOP_OPEN = 1         # applied voltage = v_cmd, spec 3.5.3
+LOOP_SPEED = 0        # proportional (or PI) speed loop, thesis section 2.4.3; Motor_Dynamics.slx loop 3
+LOOP_OPEN = 1         # applied voltage = v_cmd, thesis section 2.4.2
 SUPPLY_BATTERY = 0    # V clamped to [0, v_batt], M-B
 SUPPLY_FIXED = 1      # V clamped to [0, v_max], M-V
 SUPPLY_UNLIMITED = 2  # no voltage limit, Motor_Model loop 2
-V_BATT_START = 11.777  # V, E0 - R_b*0 of the X_config battery (spec 3.6(b)): the input's start
-I_AVAIL_START = P.PEAK_C * P.CAPACITY_AH  # A, PD*Amps = 84 (spec 3.6(a))
-H_INT_DEFAULT = 5e-5  # s, internal RK4 step (spec 3.5.4: <= 1e-4, 5e-5 better)
+V_BATT_START = 11.777  # V, E0 - R_b*0 of the X_config battery (thesis section 2.5): the input's start
+I_AVAIL_START = P.PEAK_C * P.CAPACITY_AH  # A, PD*Amps = 84 (thesis section 2.5.2)
+H_INT_DEFAULT = 5e-5  # s, internal RK4 step (<= 1e-4 s as the thesis models' MaxStep, 5e-5 better)
 REGIME_INTERIOR = 0   # speed loop with 0 < V_c < V_up: V = V_c (linear feedback)
 REGIME_FIXED_V = 1    # V a constant input: V_up (speed loop, V_c >= V_up) or clamped v_cmd
 STEP_KEY_DIGITS = 12  # significant digits of a step length keying the cached Phi(h)
@@ -114,54 +78,54 @@ LYAPUNOV_TOL = 1e-12  # relative: A'P + PA may exceed 0 by this much of ||P A|| 
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Motor parameters (spec 2.1, Table 2.9; loop and supply variants of spec 3.5, 4.2)."""
+    """Motor parameters (the thesis scripts, Table 2.9; loop and supply variants of thesis section 2.4; Motor_Dynamics.slx)."""
 
     Jr: float = si(P.JR, "kg.m2", "rotor inertia, motor and propeller", positive=True,
-                   min=1e-10, max=1e-2, source="2.1")
+                   min=1e-10, max=1e-2, source="the thesis scripts")
     b_m: float = si(P.B_M, "N.m.s/rad", "viscous damping of the rotor", positive=True,
-                    min=1e-10, max=1.0, source="2.1")
+                    min=1e-10, max=1.0, source="the thesis scripts")
     R: float = si(P.R_MOTOR, "Ohm", "winding resistance", positive=True, min=1e-4, max=100.0,
-                  source="2.1")
+                  source="the thesis scripts")
     L: float = si(P.L_MOTOR, "H", "winding inductance", positive=True, min=1e-8, max=10.0,
-                  source="2.1")
+                  source="the thesis scripts")
     Kemf: float = si(P.KEMF, "V.s/rad", "back-EMF constant", positive=True, min=1e-6, max=10.0,
-                     source="2.1")
+                     source="the thesis scripts")
     Kt: float = si(P.KT, "N.m/A", "torque constant (the thesis scripts set it equal to Kemf; "
                    "the thrust-stand log gives 0.0023657)", positive=True, min=1e-6, max=10.0,
-                   source="2.1, Q19")
+                   source="the thesis scripts; MotorDynamics.m")
     loop: int = choice(LOOP_SPEED, "what sets the motor voltage: the speed loop, or the "
                        "v_cmd input (open loop)",
                        {LOOP_SPEED: "speed loop: the speed error drives the voltage",
                         LOOP_OPEN: "open loop: the voltage is the v_cmd input"},
-                       source="3.5.1, 3.5.3",
+                       source="thesis section 2.4.3; thesis section 2.4.2",
                        labels={LOOP_SPEED: "speed_loop", LOOP_OPEN: "open_loop"})
     Kp_w: float = si(1.0, "V.s/rad", "speed-loop proportional gain (1: the speed error in rad/s "
                      "is applied as volts, as in the thesis)", nonnegative=True, max=1e3,
-                     source="3.5.1")
+                     source="thesis section 2.4.3")
     Ki_w: float = si(0.0, "V/rad", "speed-loop integral gain (0.1 in the thesis's open-loop "
-                     "motor study)", nonnegative=True, max=1e6, source="4.2")
+                     "motor study)", nonnegative=True, max=1e6, source="Motor_Dynamics.slx")
     supply: int = choice(SUPPLY_BATTERY, "voltage limit",
                          {SUPPLY_BATTERY: "battery: the voltage is kept in [0, v_batt]",
                           SUPPLY_FIXED: "fixed supply: the voltage is kept in [0, v_max]",
                           SUPPLY_UNLIMITED: "unlimited: the voltage is not limited"},
-                         source="3.5.1, 3.5.2, 4.2",
+                         source="thesis section 2.4.3; the vectorized model's motor; Motor_Dynamics.slx",
                          labels={SUPPLY_BATTERY: "battery", SUPPLY_FIXED: "fixed",
                                  SUPPLY_UNLIMITED: "unlimited"})
     v_max: float = si(P.V_MOTOR_MAX, "V", "fixed supply voltage (used when supply = fixed)",
-                      positive=True, max=1e4, source="3.5.2")
+                      positive=True, max=1e4, source="the vectorized model's motor")
     current_clamp: bool = switch(True, "clamp the reported current to [0, i_avail] (the "
                                  "battery-fed motor); off: only to >= 0",
-                                 source="3.5.1, 3.5.2")
+                                 source="thesis section 2.4.3; the vectorized model's motor")
     h_int: float = si(H_INT_DEFAULT, "s", "internal integration step (the speed loop rings at "
                       "about 920 Hz, so it must stay well below 1 ms)", positive=True, min=1e-8,
-                      max=1e-3, source="3.5.4")
+                      max=1e-3, source="MaxStep 1e-4 s of the thesis models")
     exact_linear: bool = switch(True, "exact (matrix-exponential) steps where the motor is "
                                 "linear; off: fourth-order Runge-Kutta sub-steps only",
-                                source="3.5.4")
+                                source="MaxStep 1e-4 s of the thesis models")
 
 
 def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
-    """Open-loop transfer function V -> w of spec 3.5.3, normalised to a monic denominator.
+    """Open-loop transfer function V -> w of thesis section 2.4.2, normalised to a monic denominator.
 
     Parameters
     ----------
@@ -180,7 +144,7 @@ def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
 
 
 def dc_gain(p: MotorParams) -> float:
-    """Steady speed per volt, ``Kt/(R*b_m + Kt*Kemf)`` in (rad/s)/V (spec 2.2, 10.2)."""
+    """Steady speed per volt, ``Kt/(R*b_m + Kt*Kemf)`` in (rad/s)/V (derived from the thesis scripts; the motor's reference values)."""
     return p.Kt / (p.R * p.b_m + p.Kt * p.Kemf)
 
 
@@ -595,7 +559,7 @@ def health_of(u: Sequence[float]) -> float:
 
 
 class Motor(Model):
-    """DC motor with speed loop (spec 3.5; instances ``motor1`` .. ``motor4``).
+    """DC motor with speed loop (thesis section 2.4; instances ``motor1`` .. ``motor4``).
 
     States: ``i`` (A), ``w`` (rad/s) and ``e_int`` (rad, the PI integral, constant 0 unless
     Ki_w > 0 in the speed loop). Inputs: ``omega_cmd``, ``v_batt``, ``i_avail``, ``v_cmd`` and
@@ -616,7 +580,7 @@ class Motor(Model):
         Port("current", "A", "current drawn (after the clamp)"),
         Port("voltage", "V", "applied voltage"),
     )
-    #: output -> inputs it depends on directly (spec 3.5.1): the speed is a state, the current is
+    #: output -> inputs it depends on directly (thesis section 2.4.3): the speed is a state, the current is
     #: clamped by i_avail, the applied voltage is the clamped speed error
     feedthrough = {"omega": (), "current": ("i_avail",),
                    "voltage": ("omega_cmd", "v_batt", "v_cmd", "health")}
@@ -625,7 +589,7 @@ class Motor(Model):
     max_substep = H_INT_DEFAULT
 
     def validate_params(self, p: Any) -> None:
-        """Check the internal step against the motor's fastest dynamics (spec 3.5.4).
+        """Check the internal step against the motor's fastest dynamics (the speed loop rings at 920 Hz).
 
         The RK4 sub-steps of ``h_int`` (used wherever a clamp switches, and everywhere with
         ``exact_linear`` off) are stable only if ``|R(h_int*lambda)| <= 1`` for every
@@ -670,7 +634,7 @@ class Motor(Model):
         self._c_p = p
 
     def _drive(self, i: float, w: float, e: float, u: Sequence[float]) -> tuple[float, float]:
-        """Applied voltage V (V) and reported current i_out (A): spec 3.5.1/3.5.2."""
+        """Applied voltage V (V) and reported current i_out (A): thesis section 2.4.3; the vectorized model's motor."""
         (_, _, _, _, _, _, open_loop, kp, ki, _, supply, v_max, clamp) = self._c
         if open_loop:
             v = u[3]
@@ -690,7 +654,7 @@ class Motor(Model):
         return v, i_out
 
     def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
-        """(di/dt, dw/dt, de_int/dt) with the >= 0 integrator limits of spec 1.3."""
+        """(di/dt, dw/dt, de_int/dt) with the >= 0 integrator limits of Simulink semantics."""
         (inv_l, kemf, r, inv_j, kt, b_m, open_loop, _kp, _ki, has_int, _supply, _v_max,
          _clamp) = self._c
         i, w, e = x

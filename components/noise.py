@@ -1,6 +1,6 @@
 """The project's random generator: the same numbers from the same seed in Python and in C.
 
-The IMU's noise (spec 3.8, "Random Number" of spec 1.3: Gaussian, a seed per channel) must be
+The IMU's noise (thesis section 3.1, Simulink's "Random Number": Gaussian, a seed per channel) must be
 reproducible by the Python model and by its C twin (``components/native/qs_noise.h``), so the
 generator is defined here, operation by operation, instead of taken from a library:
 
@@ -25,8 +25,7 @@ the C version gives identical doubles (tests/native/test_twins_b.py checks the f
 of several seeds against it, and tests/components/test_noise.py pins known answers and the
 statistics).
 
-Speed: the Python generator draws normals in blocks of :data:`BLOCK` (one Python loop per block),
-about 1 us per normal; the 50 s bias procedure draws 300 006 of them.
+The Python generator draws normals in blocks of :data:`BLOCK` (one Python loop per block).
 """
 
 from __future__ import annotations

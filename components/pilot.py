@@ -1,13 +1,13 @@
-"""Pilot: the reference profiles of the thesis models and the stick inputs (spec 5, 4.7, 4.10).
+"""Pilot: the reference profiles of the thesis models and the stick inputs (the signal builders; Optimal_PID; RW_Simulink_Controller).
 
 The thesis models take their references from Simulink signal builders. Each profile is four
 channels (altitude demand Z_d in m, NED so negative is up; roll angle phi_d in rad; pitch angle
 theta_d in rad; yaw rate psi_dot_d in rad/s), each a list of ``(t, value)`` points decoded from the
-models (spec 5.1 to 5.7). They are stored here as data, exactly as listed, including the two
-editing slips the spec keeps to reproduce the runs (pitch ``(117, 0.005)`` in 5.2 and 5.7, pitch
-``(29, -0.245)`` in 5.6).
+models' signal builders. They are stored here as data, exactly as saved, including the two
+editing slips, kept to reproduce the runs (pitch ``(117, 0.005)`` in X_config "Input Signals" and
+vectorized "Square", pitch ``(29, -0.245)`` in vectorized "Input Signals3").
 
-Evaluation (spec 1.3, "Signal builder")::
+Evaluation (Simulink semantics, "Signal builder")::
 
     y(t) = y_i + (t - t_i) * (y_{i+1} - y_i) / (t_{i+1} - t_i)     for t_i <= t < t_{i+1}
 
@@ -26,7 +26,7 @@ with the defaults this is the Optimal_PID reference of 4.7: Z_d = -1 m, the rest
 The stick outputs (``throttle``, ``stick_roll``, ``stick_pitch``, ``stick_yaw``) are the constant
 parameters ``throttle_const``, ``stick_roll_const``, ``stick_pitch_const``, ``stick_yaw_const``
 (named apart from the outputs: FMU variable names are distinct) for the real-world controller
-(spec 4.10; its saved run uses throttle 0.25, every other input 0).
+(RW_Simulink_Controller; its saved run uses throttle 0.25, every other input 0).
 
 The pilot has no state and no inputs: its outputs depend on time only.
 """
@@ -46,7 +46,7 @@ __all__ = ["PilotParams", "Pilot", "PROFILES", "PROFILE_NAMES", "profile_names",
 
 Points = tuple[tuple[float, float], ...]
 
-# ---- profile data (spec 5), channel order: altitude, roll, pitch, yaw rate --------------------
+# ---- profile data (the signal builders), channel order: altitude, roll, pitch, yaw rate --------------------
 _ROLL_CIRCLE: Points = (
     (0, 0), (13, 0), (14, -0.1), (18, -0.1), (20, 0.1), (29, 0.1), (31, -0.1), (40, -0.1),
     (42, 0.1), (51, 0.1), (53, -0.1), (62, -0.1), (64, 0.1), (73, 0.1), (75, -0.1), (84, -0.1),
@@ -62,7 +62,7 @@ _ROLL_INPUT_SIGNALS: Points = (
     (31, -0.2), (33, -0.2), (34, 0), (36, 0), (37, 0.2), (39, 0.2), (40, 0), (75, 0), (76, 0.2),
     (78, 0.2), (79, 0), (81, 0), (82, -0.2), (84, -0.2), (85, 0), (103, 0), (104, -0.2),
     (106, -0.2), (107, 0), (109, 0), (110, 0.2), (112, 0.2), (113, 0), (150, 0))
-# note the editing slip (117, 0) -> (117, 0.005) kept as saved (spec 5)
+# note the editing slip (117, 0) -> (117, 0.005) kept as saved (the signal builders)
 _PITCH_INPUT_SIGNALS: Points = (
     (0, 0), (16, 0), (17, 0.2), (19, 0.2), (20, 0), (22, 0), (23, -0.2), (25, -0.2), (26, 0),
     (44, 0), (45, -0.2), (47, -0.2), (48, 0), (50, 0), (51, 0.2), (53, 0.2), (54, 0), (89, 0),
@@ -135,7 +135,7 @@ _TABLES: dict[str, tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]] = {
 
 
 def evaluate(times: Sequence[float], values: Sequence[float], t: float) -> float:
-    """Piecewise-linear signal-builder value at ``t`` (spec 1.3): jumps at repeated times
+    """Piecewise-linear signal-builder value at ``t`` (Simulink semantics): jumps at repeated times
     (right-continuous), first value held before the start, last segment extrapolated after the end.
 
     Parameters
@@ -192,9 +192,9 @@ class PilotParams:
                            CONSTANT: "constant demands z_const, phi_const, theta_const and "
                                      "psi_dot_const",
                            STEP: "a step from 0 to the constant demands at t_step"},
-                          source="5", labels=PROFILE_NAMES)
+                          source="the signal builders", labels=PROFILE_NAMES)
     z_const: float = si(-1.0, "m", "altitude demand of the constant and step profiles (NED: "
-                        "negative is up)", min=-1e4, max=1e4, source="4.7")
+                        "negative is up)", min=-1e4, max=1e4, source="Optimal_PID")
     phi_const: float = si(0.0, "rad", "roll demand of the constant and step profiles",
                           min=-math.pi, max=math.pi)
     theta_const: float = si(0.0, "rad", "pitch demand of the constant and step profiles",
@@ -205,13 +205,13 @@ class PilotParams:
                        "then on)", nonnegative=True)
     throttle_const: float = si(0.0, "1", "throttle stick, 0 (idle) to 1 (full); 0.25 in the "
                                "thesis's real-world controller run", min=0.0, max=1.0,
-                               source="4.10")
+                               source="RW_Simulink_Controller")
     stick_roll_const: float = si(0.0, "1", "roll stick, -1 to 1", min=-1.0, max=1.0,
-                                 source="4.10")
+                                 source="RW_Simulink_Controller")
     stick_pitch_const: float = si(0.0, "1", "pitch stick, -1 to 1", min=-1.0, max=1.0,
-                                  source="4.10")
+                                  source="RW_Simulink_Controller")
     stick_yaw_const: float = si(0.0, "1", "yaw stick, -1 to 1", min=-1.0, max=1.0,
-                                source="4.10")
+                                source="RW_Simulink_Controller")
 
 
 def reference(profile: int | str, t: float, params: PilotParams | None = None
@@ -249,7 +249,7 @@ def reference(profile: int | str, t: float, params: PilotParams | None = None
 
 
 class Pilot(Model):
-    """Reference and stick generator (instance ``pilot``; spec 5, 4.7, 4.10)."""
+    """Reference and stick generator (instance ``pilot``; the signal builders; Optimal_PID; RW_Simulink_Controller)."""
 
     Params = PilotParams
     inputs = ()

@@ -1,7 +1,6 @@
-"""IMU: world-to-body rotation, accelerometer and gyro channels, complementary filter (spec 3.8,
-4.5, 4.6, 6).
+"""IMU: world-to-body rotation, accelerometer and gyro channels, complementary filter (thesis section 3.1; the Sensors models; X_config; thesis section 3.3).
 
-IMU angles (spec 3.8): integrals of the plant's true Euler rates, phi_i and theta_i wrapped to
+IMU angles (thesis section 3.1): integrals of the plant's true Euler rates, phi_i and theta_i wrapped to
 [-pi, pi), psi_i not wrapped, all starting at 0 (``angles_from_plant`` uses the plant's phi,
 theta, psi inputs instead). They serve only the frame rotation ``a_body = inverse(M) a_world``:
 
@@ -9,19 +8,19 @@ theta, psi inputs instead). They serve only the frame rotation ``a_body = invers
     rotation 2, W-2 (biased Sensors):                  a_body = (Rx(phi) Ry(theta) Rz(psi))^T a_W
     rotation 3, W-3 (vectorized IMU):                  a_body = Rx(phi) Ry(theta) Rz(psi) a_W
 
-(the three agree at zero angles). Channels (spec 3.8, 4.5), j = x, y, z and phi, theta, psi::
+(the three agree at zero angles). Channels (thesis section 3.1; the Sensors models), j = x, y, z and phi, theta, psi::
 
     accel_j = Accel_bias + n_j + LP(a_body_j) [- <J>_dot_dot_bias]
     gyro_j  = Gyro_bias  + n_j + LP(rate_j)   [- <J>_dot_bias]
-    accel_z additionally [- Grav_bias] as wired (Q9: gravity removed twice; reads -9.81 at rest),
+    accel_z additionally [- Grav_bias] as wired (gravity removed twice; reads -9.81 at rest),
             or [+ Grav_bias] with ``fix_gravity`` (reads +9.81 at rest, as the thesis describes)
 
-where the bracketed terms apply with ``subtract`` (the un-biased model of 4.5). ``LP`` is the lag
+where the bracketed terms apply with ``subtract`` (the un-biased Sensors model). ``LP`` is the lag
 ``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity
 otherwise (the closed loop comments it through). ``n_j`` is Gaussian noise with variance
-``noise_variance``, drawn every ``noise_period`` and held (spec 1.3 Random Number) with ``noise``,
+``noise_variance``, drawn every ``noise_period`` and held (Simulink's Random Number) with ``noise``,
 0 otherwise. Channel j's generator is the project's :class:`~.noise.NoiseGenerator` seeded with
-``seed_j + seed`` (the spec's seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6),
+``seed_j + seed`` (the Sensors models' seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6),
 defined operation by operation in :mod:`.noise` so that the C twin draws the same numbers.
 
 Sample-and-hold timing. ``update`` runs at the start of each interval (base.Model.step): at
@@ -30,9 +29,9 @@ ahead. The output at an instant t_k whose update has not run yet (the end of a s
 sample k, so the output at ``t = k*noise_period`` is the sample drawn for that instant, as a
 Simulink log at 1 ms reads it; the integrals over [t_k, t_k+1) see sample k.
 
-``z_ddot_ned`` is the plant's NED z_ddot passed through (``z_pass_through``, as wired, Q8), or
+``z_ddot_ned`` is the plant's NED z_ddot passed through (``z_pass_through``, as wired), or
 the accel_z channel. ``x_sensor`` and ``y_sensor`` are double integrals of accel_x and accel_y
-(the "sensor position" of 4.6).
+(the "sensor position" of Controller_Plant X_config).
 
 Faults (tunable parameters, so that a run may switch them mid-flight; all off by default), per
 channel c = accel_x, accel_y, accel_z, gyro_phi_dot, gyro_theta_dot, gyro_psi_dot, applied to
@@ -45,13 +44,13 @@ is the accel_z channel) see them::
 
 With every fault off the channels are not touched (bit for bit the fault-free model).
 
-Complementary filter (spec 6), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per axis::
+Complementary filter (thesis section 3.3), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per axis::
 
     phi_acc   = atan2(v_y, v_z),      theta_acc = atan2(-v_x, v_z)     (nose up gives theta > 0)
     phi_cf'   = (phi_acc   + T*gyro_phi   - phi_cf)/T
     theta_cf' = (theta_acc + T*gyro_theta - theta_cf)/T
 
-with v the accelerometer channels (the spec's law; at rest the model's accelerometer reads the
+with v the accelerometer channels (the law of thesis section 3.3, Figure 3.11; at rest the model's accelerometer reads the
 body-frame (0, 0, g)). With ``cf_specific_force``, v = R^T (0, 0, g) - accel (the gravity
 direction a real accelerometer senses: in flight the model's accelerometer reads the kinematic
 acceleration, about 0 in hover). Since a_body = R^T (0, 0, g) at rest, phi_acc = phi and
@@ -78,17 +77,17 @@ __all__ = ["SensorParams", "Sensor", "world_to_body", "record_at_rest", "bias_pr
 
 ROTATIONS = {1: "W-1: R_WB^T (Rz Ry Rx, closed loop)", 2: "W-2: (Rx Ry Rz)^T (biased Sensors)",
              3: "W-3: Rx Ry Rz (vectorized IMU)"}
-CHANNEL_SEEDS = (1, 2, 3, 4, 5, 6)  # accel x, y, z, gyro phi, theta, psi (spec 3.8)
+CHANNEL_SEEDS = (1, 2, 3, 4, 5, 6)  # accel x, y, z, gyro phi, theta, psi (thesis section 3.1)
 BIAS_NAMES = ("X_dot_dot_bias", "Y_dot_dot_bias", "Z_dot_dot_bias", "Phi_dot_bias",
               "Theta_dot_bias", "Psi_dot_bias")
-LAG_POLE = 200.0          # 1/s, the 200/(s+200) lag (spec 3.8)
-NOISE_VARIANCE = 1e-4     # (unit of the channel)^2, sigma 0.01 (spec 3.8)
-NOISE_PERIOD = 1e-3       # s (spec 3.8)
-CF_T = 2.0                # s, complementary filter, cut-off 0.5 rad/s (spec 6)
+LAG_POLE = 200.0          # 1/s, the 200/(s+200) lag (thesis section 3.1)
+NOISE_VARIANCE = 1e-4     # (unit of the channel)^2, sigma 0.01 (thesis section 3.1)
+NOISE_PERIOD = 1e-3       # s (thesis section 3.1)
+CF_T = 2.0                # s, complementary filter, cut-off 0.5 rad/s (thesis section 3.3)
 LAG_STEP_PRODUCT = 0.2    # max h*lag_pole for the RK4 sub-step (1 ms at 200/s)
 SAMPLE_TOL = 1e-9         # fraction of the period, as base.Model
 NO_LAG = (0.0,) * 6       # the lag states' derivatives with the lag off
-# biased model of the bias procedure (spec 4.5 step 1)
+# biased model of the bias procedure (step 1 of the Sensors script)
 PROC_GYRO_BIAS = 0.6      # rad/s
 PROC_ACCEL_BIAS = 1.0     # m/s2
 PROC_ROTATION = 2         # W-2
@@ -113,7 +112,7 @@ DISCRETE_NAMES = (("last_sample",) + tuple(f"noise_{c}" for c in ("ax", "ay", "a
 
 def world_to_body(rotation: int, phi: float, theta: float, psi: float,
                   a: Sequence[float]) -> tuple[float, float, float]:
-    """Rotate a world (NED) vector into the IMU body frame, variant W-1, W-2 or W-3 (spec 3.8).
+    """Rotate a world (NED) vector into the IMU body frame, variant W-1, W-2 or W-3 (thesis section 3.1).
 
     Parameters
     ----------
@@ -211,61 +210,61 @@ def apply_faults(ch: tuple, faults: tuple) -> tuple:
 
 @dataclass(frozen=True)
 class SensorParams:
-    """IMU parameters (spec 3.8, 4.5, 6; switches of Q8, Q9, Q10)."""
+    """IMU parameters (thesis section 3.1; the Sensors models; thesis section 3.3; switches of its as-wired quirks)."""
 
     rotation: int = choice(1, "how the world-frame acceleration is rotated into the body "
                            "frame",
                            {1: "transpose of R_WB, Z-Y-X Euler angles (the closed loop)",
                             2: "transpose of Rx Ry Rz (the thesis's biased sensor study)",
-                            3: "Rx Ry Rz (the vectorized model)"}, source="3.8, Q10",
+                            3: "Rx Ry Rz (the vectorized model)"}, source="thesis section 3.1; rotation orders",
                            labels={1: "zyx_transposed", 2: "xyz_transposed", 3: "xyz"})
     noise: bool = switch(False, "Gaussian noise on the channels (off in the thesis's closed "
-                         "loop)", source="3.8")
+                         "loop)", source="thesis section 3.1")
     lag: bool = switch(False, "first-order lag lag_pole/(s + lag_pole) on each channel (off "
-                       "in the thesis's closed loop)", source="3.8")
+                       "in the thesis's closed loop)", source="thesis section 3.1")
     lag_pole: float = si(LAG_POLE, "1/s", "pole of the channel lag", positive=True, min=1e-3,
-                         max=1e5, source="3.8")
+                         max=1e5, source="thesis section 3.1")
     noise_variance: float = si(NOISE_VARIANCE, "1", "noise variance (in the channel's unit "
-                               "squared)", nonnegative=True, max=1e4, source="3.8")
+                               "squared)", nonnegative=True, max=1e4, source="thesis section 3.1")
     noise_period: float = si(NOISE_PERIOD, "s", "time between noise samples (each is held "
                              "until the next)", positive=True, min=1e-6, max=10.0,
-                             source="3.8")
+                             source="thesis section 3.1")
     seed: int = choice(0, "added to the channel seeds 1 to 6 of the six noise generators", {},
-                       source="3.8", min=0)
+                       source="thesis section 3.1", min=0)
     Accel_bias: float = si(0.0, "m/s2", "bias added to every accelerometer channel (1 in the "
-                           "thesis's sensor study)", min=-1e3, max=1e3, source="2.1, 4.5")
+                           "thesis's sensor study)", min=-1e3, max=1e3, source="the thesis scripts; the Sensors models")
     Gyro_bias: float = si(0.0, "rad/s", "bias added to every gyro channel (0.6 in the thesis's "
-                          "sensor study)", min=-1e3, max=1e3, source="2.1, 4.5")
+                          "sensor study)", min=-1e3, max=1e3, source="the thesis scripts; the Sensors models")
     subtract: bool = switch(False, "the un-biased model: subtract the measured biases below "
-                            "and Grav_bias", source="4.5")
+                            "and Grav_bias", source="the Sensors models")
     X_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer X bias to subtract", min=-1e3,
-                               max=1e3, source="4.5")
+                               max=1e3, source="the Sensors models")
     Y_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer Y bias to subtract", min=-1e3,
-                               max=1e3, source="4.5")
+                               max=1e3, source="the Sensors models")
     Z_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer Z bias to subtract", min=-1e3,
-                               max=1e3, source="4.5")
+                               max=1e3, source="the Sensors models")
     Phi_dot_bias: float = si(0.0, "rad/s", "gyro roll-rate bias to subtract", min=-1e3,
-                             max=1e3, source="4.5")
+                             max=1e3, source="the Sensors models")
     Theta_dot_bias: float = si(0.0, "rad/s", "gyro pitch-rate bias to subtract", min=-1e3,
-                               max=1e3, source="4.5")
+                               max=1e3, source="the Sensors models")
     Psi_dot_bias: float = si(0.0, "rad/s", "gyro yaw-rate bias to subtract", min=-1e3,
-                             max=1e3, source="4.5")
+                             max=1e3, source="the Sensors models")
     Grav_bias: float = si(P.G, "m/s2", "gravity to subtract from accelerometer Z", min=-1e3,
-                          max=1e3, source="2.1, 4.5")
+                          max=1e3, source="the thesis scripts; the Sensors models")
     fix_gravity: bool = switch(False, "correction, with subtract: add Grav_bias back instead of "
-                               "removing gravity twice as the thesis model does", source="Q9")
+                               "removing gravity twice as the thesis model does", source="as wired: gravity removed twice")
     z_pass_through: bool = switch(True, "z_ddot_ned is the plant's NED z_ddot, as the thesis "
                                   "model is wired; off: the accelerometer Z channel",
-                                  source="4.6, Q8")
+                                  source="X_config; as wired: Z pass-through")
     angles_from_plant: bool = switch(False, "rotate with the plant's phi, theta, psi instead of "
-                                     "the IMU's integrated angles", source="3.8, Q8")
+                                     "the IMU's integrated angles", source="thesis section 3.1; as wired: Z pass-through")
     cf_T: float = si(CF_T, "s", "complementary filter time constant (1/cut-off frequency)",
-                     positive=True, min=1e-3, max=1e6, source="6")
+                     positive=True, min=1e-3, max=1e6, source="thesis section 3.3")
     cf_specific_force: bool = switch(False, "complementary filter on the sensed gravity "
                                      "direction R^T(0,0,g) - accel instead of the "
-                                     "accelerometer channels", source="6")
+                                     "accelerometer channels", source="thesis section 3.3")
     g: float = si(P.G, "m/s2", "gravitational acceleration (used with cf_specific_force)",
-                  positive=True, min=0.1, max=100.0, source="1.2")
+                  positive=True, min=0.1, max=100.0, source="units as wired in the thesis scripts")
     # ---- faults (module docstring; tunable: a run switches them mid-flight) ----------------
     bias_step_accel_x: float = _fault_bias("accel_x", "m/s2")
     bias_step_accel_y: float = _fault_bias("accel_y", "m/s2")
@@ -295,7 +294,7 @@ class SensorParams:
 
 
 class Sensor(Model):
-    """IMU (instance ``imu``; spec 3.8, 4.5, 4.6, 6)."""
+    """IMU (instance ``imu``; thesis section 3.1; the Sensors models; X_config; thesis section 3.3)."""
 
     Params = SensorParams
     inputs = (
@@ -316,7 +315,7 @@ class Sensor(Model):
         Port("gyro_phi_dot", "rad/s", "gyro roll rate"),
         Port("gyro_theta_dot", "rad/s", "gyro pitch rate"),
         Port("gyro_psi_dot", "rad/s", "gyro yaw rate"),
-        Port("z_ddot_ned", "m/s2", "vertical acceleration to the altitude loop (Q8)"),
+        Port("z_ddot_ned", "m/s2", "vertical acceleration to the altitude loop"),
         Port("phi_cf", "rad", "complementary-filter roll"),
         Port("theta_cf", "rad", "complementary-filter pitch"),
         Port("x_sensor", "m", "double integral of accel_x"),
@@ -411,7 +410,7 @@ class Sensor(Model):
 
     def _cf_rates(self, x: Sequence[float], ch: Sequence[float],
                   angles: tuple[float, float, float]) -> tuple[float, float]:
-        """Complementary-filter derivatives (spec 6)."""
+        """Complementary-filter derivatives (thesis section 3.3)."""
         p = self.p
         vx, vy, vz = ch[0], ch[1], ch[2]
         if p.cf_specific_force:
@@ -440,7 +439,7 @@ class Sensor(Model):
         return [u[3], u[4], u[5], *lag, dcf_phi, dcf_th, ch[0], x[S_VX], ch[1], x[S_VY]]
 
     def constrain(self, x: list) -> list:
-        """Wrap the IMU's phi and theta to [-pi, pi) (psi is not wrapped; spec 3.8)."""
+        """Wrap the IMU's phi and theta to [-pi, pi) (psi is not wrapped; thesis section 3.1)."""
         x[S_PHI] = wrap(x[S_PHI])
         x[S_TH] = wrap(x[S_TH])
         return x
@@ -467,8 +466,8 @@ class Sensor(Model):
 
 def record_at_rest(model: Sensor, duration: float, h: float = 1e-3, g: float = P.G
                    ) -> npt.NDArray[np.float64]:
-    """Run a sensor at rest (accelerations (0, 0, g), rates and angles 0; the Sensors plant of
-    spec 4.5) and record the six channels at t = k*h, k = 0 .. round(duration/h).
+    """Run a sensor at rest (accelerations (0, 0, g), rates and angles 0; the plant of
+    the Sensors models) and record the six channels at t = k*h, k = 0 .. round(duration/h).
 
     Parameters
     ----------
@@ -499,7 +498,7 @@ def record_at_rest(model: Sensor, duration: float, h: float = 1e-3, g: float = P
 
 
 def bias_procedure(duration: float = 50.0, h: float = 1e-3, seed: int = 0) -> dict[str, float]:
-    """The script's bias initialisation (spec 4.5 steps 1 to 3): run the biased model (W-2,
+    """The script's bias initialisation (steps 1 to 3 of the Sensors script): run the biased model (W-2,
     Gyro_bias 0.6 rad/s, Accel_bias 1 m/s2, noise and lag on) at rest and average every logged
     sample, including t = 0.
 
