@@ -45,8 +45,8 @@ def si(default: float, unit: str, text: str, *, positive: bool = False,
         (inclusive); checked by :func:`check_params` and declared as the FMU variable's
         ``min``/``max``. The default must lie inside it.
     source : str
-        where the value comes from (a section of the project's engineering notes), for the
-        developers; not shown to users
+        where the value comes from (a thesis section, table, script or Simulink model), for
+        the developers; not shown to users
     tunable : bool
         the value may change during a run (a fault or a wind that a run switches mid-flight):
         FMI variability ``tunable`` instead of ``fixed``
