@@ -1,9 +1,9 @@
 """The one generic FMI 2.0 co-simulation adapter: any ``quadsim.components.base.Model`` as a pythonfmu
 slave.
 
-A concrete FMU is a five-line subclass that sets :attr:`ComponentSlave.model_class`
-(``fmus/motor_fmu.py`` and its siblings). Everything else is generated here from the model's
-class attributes and its ``Params`` field metadata (``quadsim.components.units.si``, ``switch``,
+A concrete FMU is a subclass that sets :attr:`ComponentSlave.model_class`
+(:func:`quadsim.fmus.adapters.adapter_class` makes one per catalogued component). Everything
+else is generated here from the model's class attributes and its ``Params`` field metadata (``quadsim.components.units.si``, ``switch``,
 ``choice``):
 
 ====================  =========  ==================  =========================================
@@ -25,118 +25,53 @@ A state keeps its own name unless a parameter or port has it; it is then ``state
 ``discrete_units`` (else ``"1"``). Variable names must otherwise be distinct (a parameter named
 like an output is an error raised at instantiation).
 
-Call sequence (FMI 2.0 standard, section 4.2.4) and what each call does here:
+Call sequence (FMI 2.0, section 4.2.4) and what each call does here:
 
 - ``fmi2Instantiate``: the model is created with default parameters;
-- ``fmi2Set*`` on parameters: stored, checked at ``exitInitializationMode``;
-- ``fmi2ExitInitializationMode``: ``Params`` rebuilt with :func:`dataclasses.replace`,
-  ``units.check_params`` and ``Model.validate_params`` run (a ``units.ParameterError`` is reported
-  naming the variable and the value), the model is re-created and reset at the start time;
+- ``fmi2Set*`` on parameters: stored, checked at ``fmi2ExitInitializationMode``, which rebuilds
+  ``Params`` (:func:`dataclasses.replace`), runs ``units.check_params`` and
+  ``Model.validate_params`` (a ``units.ParameterError`` names the variable and the value), and
+  re-creates and resets the model at the start time;
 - ``fmi2DoStep(t, h)``: ``Model.step(t, h)`` with the inputs held (zero-order hold);
-- ``fmi2GetReal`` on outputs: ``Model.output`` at the current time, state and inputs, so an
-  output read after an input was set reflects the new input (direct feedthrough); the result
-  is cached until an input, a parameter, the state or the time changes;
-- ``fmi2SetReal`` on inputs / ``fmi2GetReal`` on outputs (the exchange of every macro step)
-  take a fast path: :meth:`ComponentSlave.set_real`/:meth:`ComponentSlave.get_real` map the
-  value-reference list, memoised per list, to buffer indices once, instead of pythonfmu's
-  per-variable lookup, type check and getter call; the values and checks are the same, other
-  variables (parameters, states) go through pythonfmu's per-variable path;
-- ``fmi2Get/SetFMUstate``: the complete ``Model.get_state()`` (integrator states, held samples,
-  random generators, sample counters), the input buffer, the parameters and the call phase;
-- ``fmi2SerializeFMUstate``/``fmi2DeSerializeFMUstate``: that state in the data-only format of
-  :mod:`._state` (magic, format version, the FMU's GUID, a JSON payload of plain numbers, and a
-  SHA-256 checksum). Reading it creates plain data only (no pickle, no code); a state of another
-  FMU (GUID), a truncated, corrupt or modified one, or one whose content does not fit this model
-  is refused and changes nothing. pythonfmu calls the reading on the class, not the instance,
-  and which instance asked cannot be told there; so ``fmi2DeSerializeFMUstate`` returns a
-  marker, and the ``fmi2SetFMUstate`` that would apply it fails, naming the instance and the
-  reason (in-process, the reading itself raises).
+- ``fmi2GetReal`` on outputs: ``Model.output`` at the current time, state and inputs (direct
+  feedthrough), cached until an input, a parameter, the state or the time changes;
+  :meth:`ComponentSlave.set_real`/:meth:`ComponentSlave.get_real` map a value-reference list to
+  buffer indices once (memoised), with the same values and checks as pythonfmu's path;
+- ``fmi2Get/SetFMUstate``: the complete ``Model.get_state()``, the input buffer, the parameters
+  and the call phase; ``fmi2SerializeFMUstate``/``fmi2DeSerializeFMUstate``: that state in the
+  data-only format of :mod:`._state` (GUID, JSON payload, SHA-256). A state of another FMU, a
+  corrupt one or one that does not fit the model is refused and changes nothing; since
+  pythonfmu reads it on the class, ``fmi2DeSerializeFMUstate`` returns a marker and the
+  ``fmi2SetFMUstate`` that would apply it fails, naming the instance and the reason.
 
-The FMI 2.0 call sequence is enforced (standard, section 4.2.4, the co-simulation state
-machine). Phases: *instantiated* (after ``fmi2Instantiate``), *initialisation*
-(``fmi2EnterInitializationMode``), *stepping* (``fmi2ExitInitializationMode``), *terminated*
-(``fmi2Terminate``). Refused, with a message naming the instance, the call and what is wrong:
+Refused (the FMI 2.0 co-simulation state machine; phases *instantiated*, *initialisation*,
+*stepping*, *terminated*), with a message naming the instance, the call and what is wrong:
 
 - ``fmi2SetupExperiment``/``fmi2EnterInitializationMode`` other than once, in *instantiated*;
   ``fmi2ExitInitializationMode`` outside *initialisation*;
-- ``fmi2DoStep`` outside *stepping* (before initialisation, after terminate); a step size that
-  is zero, negative or not finite; a communication point that is not finite;
-- ``fmi2Get*`` in *instantiated* (no values exist before initialisation mode);
+- ``fmi2DoStep`` outside *stepping*; a step size that is zero, negative or not finite; a
+  communication point that is not finite;
+- ``fmi2Get*`` in *instantiated*;
 - ``fmi2Set*`` in *terminated*; on an output or local variable; on a fixed parameter in
   *stepping*; a NaN or infinite Real input or parameter;
-- any call with a value reference the FMU does not have, or of the wrong type
-  (``fmi2SetReal`` on an Integer).
+- a value reference the FMU does not have, or of the wrong type.
 
-(A step that makes an output non-finite is not refused here: the master names the component
-whose output became non-finite, and the receiving FMU refuses the non-finite input.)
+A refused call changes nothing and the instance stays usable. Through pythonfmu 0.7's C wrapper
+every refusal returns ``fmi2Fatal`` (the wrapper maps any Python exception to it; no refused
+call can return ``fmi2Error``), after the message was sent to the FMI logger with status
+``fmi2Error``; in-process (:class:`quadsim.orchestrator.cosim.slaves.LocalSlave`) the exception
+itself is the error. The native twins return ``fmi2Error`` for the same calls. A step that makes
+an output non-finite is not refused here: the master names the component, and the receiving FMU
+refuses the non-finite input.
 
-A refused call changes nothing; the instance stays usable (an importer may continue from a
-state restored with ``fmi2SetFMUstate``, or free it).
-
-Status codes. pythonfmu 0.7's C wrapper (``libpythonfmu-export.so``, class
-``PySlaveInstance``) calls the Python method, and turns *any* Python exception into a
-``pythonfmu::fatal_error`` (``handle_py_exception``: "Fatal py exception encountered: [call]
-PyObject_CallMethod" plus ``repr`` of the exception), which its FMI functions return as
-``fmi2Fatal``. Python code cannot raise the other C++ exceptions those functions map to
-``fmi2Error``. So, with this binary, no refused call can return ``fmi2Error``. Exactly:
-
-- ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``, ``fmi2ExitInitializationMode``,
-  ``fmi2Terminate``, ``fmi2GetReal``, ``fmi2GetInteger``, ``fmi2GetBoolean``, ``fmi2GetString``,
-  ``fmi2SetReal``, ``fmi2SetInteger``, ``fmi2SetBoolean``, ``fmi2SetString``,
-  ``fmi2GetFMUstate``, ``fmi2SetFMUstate``, ``fmi2SerializedFMUstateSize``,
-  ``fmi2SerializeFMUstate`` and ``fmi2DeSerializeFMUstate`` return ``fmi2OK`` or
-  ``fmi2Fatal``, never ``fmi2Error``;
-- ``fmi2DoStep`` returns ``fmi2OK``, ``fmi2Discard`` (the Python method returned False) or
-  ``fmi2Fatal``; the adapter never returns False (a refused step is not a partial step), so it
-  returns ``fmi2OK`` or ``fmi2Fatal``. (Measured with a probe FMU built by pythonfmu 0.7:
-  ``do_step`` returning False gives status 2, ``setup_experiment`` raising gives 4.)
-- ``fmi2Reset``, ``fmi2FreeInstance``, ``fmi2SetDebugLogging`` and ``fmi2FreeFMUstate`` never
-  reach the adapter's checks (the C wrapper handles them); ``fmi2GetDirectionalDerivative``,
-  ``fmi2SetRealInputDerivatives``, ``fmi2GetRealOutputDerivatives``, ``fmi2CancelStep``,
-  ``fmi2GetStatus`` and the ``fmi2Get*Status`` other than ``fmi2LastSuccessfulTime`` return
-  ``fmi2Error`` from the C wrapper itself.
-
-Every refused call therefore does two things: it sends its message through the FMI logger
-callback with status ``fmi2Error`` (category ``logStatusError``; seen if the importer
-instantiated with ``loggingOn=True``), and it raises an exception whose ``repr`` is that same
-message. The wrapper then logs its own ``fmi2Fatal`` line, "Fatal py exception encountered:
-[call] PyObject_CallMethod" and "unknown error" (measured: its handler flushes the log queue
-through the Python C API before it fetches the exception, which loses it), so the line to read
-is the ``fmi2Error`` one; neither contains Python internals. In-process (:class:`quadsim.orchestrator.slaves.LocalSlave`) the exception itself is
-the error. The native twins return ``fmi2Error`` for the same calls.
-
-XML. pythonfmu 0.7 writes neither units nor ``<UnitDefinitions>`` nor ``<InitialUnknowns>``;
-:meth:`ComponentSlave.to_xml` adds them (FMI 2.0 sections 2.2.2 to 2.2.8):
-
-- ``unit`` on every Real, a ``<Unit>`` with ``<BaseUnit>`` exponents per unit used
-  (:mod:`quadsim.fmus._units`) and its ``<DisplayUnit>`` entries (``deg`` for ``rad``; ``rpm``
-  and ``deg/s`` for ``rad/s``; ``deg/s2``; ``mA.h`` for ``A.h``), and ``displayUnit`` on the
-  Reals: rotor speeds (``omega*``, the motor's ``w``) in rpm, other angular rates in deg/s,
-  angles in deg, charges in mA.h;
-- ``min``/``max``: on parameters from the ``Params`` field metadata (``units.si(min=, max=)``,
-  ``nonnegative`` as ``min="0.0"``), the same bounds ``units.check_params`` enforces; on ports
-  and states from :attr:`ComponentSlave.variable_bounds` (``quadsim.fmus.adapters``);
-- ``<TypeDefinitions>``: one Enumeration ``<SimpleType name="Model.field">`` per ``choice``
-  parameter with named options, whose variable is an ``<Enumeration declaredType=...>`` (set
-  and read with ``fmi2SetInteger``/``fmi2GetInteger``, the same value references);
-- ``<DefaultExperiment startTime="0.0" stopTime="150.0" stepSize="0.001">`` (the thesis's
-  flight and its 1 ms logging period);
-- descriptions in plain words (:func:`plain_text`, the adapter's rewordings), the FMU's own
-  from :attr:`ComponentSlave.fmu_description`;
-- output dependencies on the inputs (the model's optional ``feedthrough`` mapping, else every
-  input: a conservative, always-correct declaration), and one ``<InitialUnknowns>`` entry per
-  output.
-
-The GUID is name-based (:meth:`ComponentSlave.fmu_guid`): the same for every instance and for
-the model description, and different for every other code (pythonfmu's own is a new
-``uuid1`` per instance, which no running instance could compare a state's GUID with).
-
-Several instances. pythonfmu 0.7's C wrapper over-releases the adapter module's dict once per
-``fmi2Instantiate`` (a second instance then crashed the process); :func:`_hold_module_dict`
-balances it. Each ``fmi2Instantiate`` creates an independent Python object; the packed
-``components``/``fmus`` packages are imported once per process (``sys.modules``), so two
-different FMUs, or four instances of one, share the same module objects and keep their state
-in their own instances only. See ``fmus/build.py`` for the packaging.
+XML: :meth:`ComponentSlave.to_xml` adds what pythonfmu 0.7 leaves out (FMI 2.0 sections 2.2.2
+to 2.2.8): units with their ``<BaseUnit>`` exponents and display units (:mod:`._units`),
+``min``/``max`` (the ``Params`` bounds that ``units.check_params`` enforces, and
+:attr:`ComponentSlave.variable_bounds`), one Enumeration type per ``choice`` parameter, the
+``<DefaultExperiment>`` (0 to 150 s, 1 ms), descriptions in plain words (:func:`plain_text`),
+output dependencies (the model's ``feedthrough``, else every input) and ``<InitialUnknowns>``.
+The GUID is name-based (:meth:`ComponentSlave.fmu_guid`): the same for every instance of the
+same code. docs/design-notes.md records the pythonfmu 0.7 behaviour these choices rest on.
 """
 
 from __future__ import annotations
@@ -174,14 +109,14 @@ logger = logging.getLogger(__name__)
 
 GAIN_PREFIXES = ("Kp_", "Ki_", "Kd_")
 """Parameters with these name prefixes are controller gains: variability ``tunable``
-(STYLE.md section 3: a gain is tunable because the tuning tools retune it). A parameter declared
+(a gain is tunable because the tuning tools retune it). A parameter declared
 ``tunable`` in its field metadata (``units.si(..., tunable=True)``: a fault or a wind that a run
 changes mid-flight) is tunable too."""
 
 STATE_PREFIX = "state."
 DISCRETE_PREFIX = "discrete."
 DIMENSIONLESS = "1"
-DEFAULT_STEP_SIZE = 1e-3  # s, the thesis logging and digital-controller period (DESIGN.md 4)
+DEFAULT_STEP_SIZE = 1e-3  # s, the thesis logging and digital-controller period
 DEFAULT_STOP_TIME = 150.0  # s, the thesis's closed-loop flight (its reference profiles end there)
 GUID_NAMESPACE = uuid.UUID("5d1c2f0e-8a4b-5c3e-9f61-0b7a2e4d9c13")
 """Namespace of the FMUs' name-based GUIDs (:meth:`ComponentSlave.fmu_guid`)."""
