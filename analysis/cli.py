@@ -1,8 +1,8 @@
 """Command-line subcommands of the analysis tools (registered by ``quadsim.orchestrator.cli``).
 
-    quadsim identify [CSV] [--plots DIR] [--ssv FILE]     spec 7 (thrust-stand log)
-    quadsim motor-analysis [--plots DIR]                  spec 3.5.3, 4.2, 8
-    quadsim tune [--q Q --r R | --all] [--plots DIR]      spec 4.7, 10.6
+    quadsim identify [CSV] [--plots DIR] [--ssv FILE]     the thrust-stand log
+    quadsim motor-analysis [--plots DIR]                  thesis section 2.4.2, Motor_Dynamics.slx
+    quadsim tune [--q Q --r R | --all] [--plots DIR]      Optimal_PID (thesis section 4.3)
     quadsim inertia [--plots DIR]                         thesis appendix (reconstructed)
     quadsim propeller [--plots DIR]                       thesis appendix (reconstructed)
     quadsim linearize [--plots DIR]                       hover linearisation and loop Bode plots
@@ -29,7 +29,7 @@ RESULTS_DIR = Path("results")
 TUNE_PROGRESS_EVERY = 20
 #: ``quadsim tune`` (1-D model, about 30 ms an evaluation): a progress line every this many
 TUNE_PROGRESS_EVERY_1D = 50
-#: ``quadsim tune --scenario``: the gains tuned by default (the altitude PI-D, spec 4.7)
+#: ``quadsim tune --scenario``: the gains tuned by default (the altitude PI-D, Optimal_PID)
 DEFAULT_TUNE_GAINS = "controller.Kp_z,controller.Ki_z,controller.Kd_z"
 
 

@@ -1,10 +1,10 @@
-"""Propulsion and battery identification from the thrust-stand log (spec section 7, 4.3).
+"""Propulsion and battery identification from the thrust-stand log (Battery_Motor.slx).
 
 The log (``orchestrator/application/data/Continuous_2017-11-01_145046_10inc_0to2000andBack.csv``, BSD-3-Clause,
 Copyright (c) 2021, ravvenlabs; see ``orchestrator/application/data/README.md``) is read by column *name*, so the
 column order of another export does not matter.
 
-Per-row quantities on the trimmed rows (spec 7.1: 1-based rows 1000 .. N-1000), with
+Per-row quantities on the trimmed rows (the thrust-stand script: 1-based rows 1000 .. N-1000), with
 ``omega = rpm_optical * 2*pi/60`` [rad/s], ``T = 0.001*thrust_gf`` [kgf], ``tau = torque`` [N.m]
 (negative while the rotor turns) and ``i = current`` [A]:
 
@@ -13,12 +13,12 @@ Per-row quantities on the trimmed rows (spec 7.1: 1-based rows 1000 .. N-1000), 
     b_m = -tau / omega        motor viscous damping, N.m.s/rad               (script: b_damp)
     Kt  = -tau / i            torque constant, N.m/A                         (script: Kt)
 
-The script's values are the medians (spec 7.2). Least-squares fits (spec 7.3) use x = omega^2:
+The script's values are the medians. Least-squares fits use x = omega^2:
 through the origin ``c = sum(x*y)/sum(x*x)``, affine fits by ordinary least squares on [x, 1].
 
-Battery (spec 7.4, 4.3): on the rows up to the current peak (1-based 1 .. argmax(I)+1 = 5661),
+Battery (Battery_Motor.slx, Battery_Dynamics.m): on the rows up to the current peak (1-based 1 .. argmax(I)+1 = 5661),
 ``V = E - R_int*I`` by least squares; the battery block's model ``V = E0 - R_b*I`` with
-``E0 = E_full + R_b*i_nom`` (spec 3.6, A = K = 0) is replayed against the log.
+``E0 = E_full + R_b*i_nom`` (thesis section 2.5, A = K = 0) is replayed against the log.
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ logger = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-TRIM_HEAD = 999        # rows dropped at the start: keep from 1-based row 1000 (spec 7.1)
-TRIM_TAIL = 1000       # rows dropped at the end (spec 7.1)
+TRIM_HEAD = 999        # rows dropped at the start: keep from 1-based row 1000 (the thrust-stand script)
+TRIM_TAIL = 1000       # rows dropped at the end (the thrust-stand script)
 
-# battery block parameters of Battery_Motor / X_config (spec 3.6 table)
+# battery block parameters of Battery_Motor / X_config (thesis section 2.5 table)
 E_FULL_BLOCK = 11.7    # V, fully charged voltage
 R_B_BLOCK = 0.11       # Ohm, internal resistance
 I_NOM = 0.7            # A, nominal discharge current
@@ -65,7 +65,7 @@ SSC_NAMESPACE = NS["ssc"]
 
 
 def trim(log: ThrustStandLog, head: int = TRIM_HEAD, tail: int = TRIM_TAIL) -> ThrustStandLog:
-    """The script's trimming (spec 7.1): drop ``head`` rows at the start and ``tail`` at the end,
+    """The script's trimming (the thrust-stand script): drop ``head`` rows at the start and ``tail`` at the end,
     then keep the rows with the rotor turning (omega > 0) and a finite, non-zero current.
 
     Raises
@@ -98,7 +98,7 @@ def per_row(log: ThrustStandLog) -> dict[str, Array]:
 
 
 def medians(log: ThrustStandLog) -> dict[str, float]:
-    """Median coefficients of spec 7.2 on an already trimmed log: keys d [N.m/(rad/s)^2],
+    """Median coefficients on an already trimmed log: keys d [N.m/(rad/s)^2],
     b [kgf/(rad/s)^2], b_m [N.m.s/rad], Kt [N.m/A]."""
     return {k: float(np.median(v)) for k, v in per_row(log).items()}
 
@@ -131,7 +131,7 @@ def _r2(y: Array, y_hat: Array) -> float:
 
 
 def fits(log: ThrustStandLog) -> dict[str, Fit]:
-    """Least-squares fits of spec 7.3 on an already trimmed log: keys ``b``, ``b_affine``,
+    """Least-squares fits on an already trimmed log: keys ``b``, ``b_affine``,
     ``d``, ``d_affine``, ``Kt``, ``b_m``."""
     x = log.omega**2
     tau = -log.torque
@@ -147,7 +147,7 @@ def fits(log: ThrustStandLog) -> dict[str, Fit]:
 
 @dataclass(frozen=True)
 class BatteryFit:
-    """V = E - R_int*I on the up-sweep (spec 7.4).
+    """V = E - R_int*I on the up-sweep.
 
     Attributes
     ----------
@@ -168,13 +168,13 @@ class BatteryFit:
 
 
 def _upsweep(log: ThrustStandLog) -> ThrustStandLog:
-    """Rows 1 .. (row of the maximum current), as Battery_Dynamics.m keeps (spec 4.3)."""
+    """Rows 1 .. (row of the maximum current), as Battery_Dynamics.m keeps (Battery_Motor.slx)."""
     peak = int(np.nanargmax(log.current))
     return log.rows(slice(0, peak + 1))
 
 
 def battery_fit(log: ThrustStandLog) -> BatteryFit:
-    """Least-squares open-circuit voltage and internal resistance on the up-sweep (spec 7.4)."""
+    """Least-squares open-circuit voltage and internal resistance on the up-sweep."""
     up = _upsweep(log)
     ok = np.isfinite(up.current) & np.isfinite(up.voltage)
     line = _fit_affine(up.current[ok], up.voltage[ok])
@@ -184,13 +184,13 @@ def battery_fit(log: ThrustStandLog) -> BatteryFit:
 
 def block_open_circuit_voltage(E_full: float = E_FULL_BLOCK, R_b: float = R_B_BLOCK,
                                i_nom: float = I_NOM) -> float:
-    """E0 of the Battery block with A = K = 0 (spec 3.6): E0 = E_full + R_b*i_nom, V."""
+    """E0 of the Battery block with A = K = 0 (thesis section 2.5): E0 = E_full + R_b*i_nom, V."""
     return E_full + R_b * i_nom
 
 
 def battery_replay(log: ThrustStandLog, E_full: float = E_FULL_BLOCK,
                    R_b: float = R_B_BLOCK) -> tuple[Array, Array, Array, float]:
-    """The battery block fed the measured current (spec 4.3, 10.3) on the up-sweep.
+    """The battery block fed the measured current (Battery_Motor.slx) on the up-sweep.
 
     Returns
     -------
@@ -207,7 +207,7 @@ def battery_replay(log: ThrustStandLog, E_full: float = E_FULL_BLOCK,
 
 @dataclass(frozen=True)
 class Identification:
-    """Everything ``quadsim identify`` reports (spec 7.2 to 7.4)."""
+    """Everything ``quadsim identify`` reports."""
 
     path: str
     n_rows: int
@@ -219,7 +219,7 @@ class Identification:
 
 
 def identify(path: str | Path | None = None) -> Identification:
-    """Read, trim and identify (spec 7). Raises :class:`IdentificationError` on a bad log."""
+    """Read, trim and identify. Raises :class:`IdentificationError` on a bad log."""
     log = read_log(path)
     kept = trim(log)
     _, _, _, rms = battery_replay(log)
@@ -232,8 +232,8 @@ def ssv_values(ident: Identification, n_motors: int = 4) -> dict[str, tuple[floa
 
     The medians (the script's method) give b, d, b_m and Kt; the battery uses R_b = R_int and
     E_full = E - R_b*i_nom, so that the block's E0 = E_full + R_b*i_nom equals the fitted E
-    (spec 3.6 with A = K = 0). The controller's b and d follow the plant's, since it inverts the
-    mixer (spec 3.7).
+    (thesis section 2.5 with A = K = 0). The controller's b and d follow the plant's, since it inverts the
+    mixer (thesis chapter 4).
     """
     m = ident.medians
     out: dict[str, tuple[float, str]] = {

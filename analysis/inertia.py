@@ -1,6 +1,6 @@
 """Moment-of-inertia estimate from component geometry (the thesis appendix, reconstructed).
 
-The thesis appendix with the author's derivation is lost (spec section 11); this module uses the
+The thesis appendix with the author's derivation is lost; this module uses the
 standard rigid-body formulas (any dynamics text, e.g. Meriam & Kraige, *Engineering Mechanics:
 Dynamics*, table of mass moments of inertia). About each primitive's own centre:
 
@@ -12,8 +12,8 @@ Dynamics*, table of mass moments of inertia). About each primitive's own centre:
 and each is moved to the vehicle's centre of mass by the parallel-axis theorem in tensor form,
 ``I_O = I_C + m (|d|^2 E - d d^T)``, d the offset from the vehicle centre of mass.
 
-Default component list (assumed, since the appendix is lost): a 0.284 kg vehicle (spec 2.1) in
-the 'x' layout with the scripts' arm l = 0.23 m (spec 2.1), four motors with 5-inch propellers:
+Default component list (assumed, since the appendix is lost): a 0.284 kg vehicle (the thesis scripts) in
+the 'x' layout with the scripts' arm l = 0.23 m (the thesis scripts), four motors with 5-inch propellers:
 
     motors  4 x 28 g  solid cylinders r = 14 mm, h = 20 mm (propeller mass included), at the arm
             tips, centred 10 mm above the arm plane
@@ -58,7 +58,7 @@ ESC_SIZE = (0.025, 0.012, 0.005)  # m, along the arm, across, thickness
 ARM_MASS = 0.012            # kg
 BODY_SIZE = (0.075, 0.075, 0.030)  # m, square plan (symmetric about x and y)
 BODY_MASS = P.WEIGHT - N_ROTORS * (MOTOR_MASS + ESC_MASS + ARM_MASS)  # kg, the rest: 0.100
-ARM_ANGLES_DEG = (45.0, 135.0, 225.0, 315.0)  # 'x' layout (spec 3.1)
+ARM_ANGLES_DEG = (45.0, 135.0, 225.0, 315.0)  # 'x' layout (thesis eqs. 2.8-2.11)
 
 
 @dataclass(frozen=True)
@@ -146,7 +146,7 @@ def default_components(arm: float = P.ARM) -> list[Component]:
 
 
 def compare_with_scripts(parts: Sequence[Component] | None = None) -> dict[str, float]:
-    """Principal-axis estimates and their ratios to the scripts' Ixx, Iyy, Izz (spec 2.1)."""
+    """Principal-axis estimates and their ratios to the scripts' Ixx, Iyy, Izz (the thesis scripts)."""
     parts = default_components() if parts is None else parts
     I = inertia_tensor(parts)
     est = {"Ixx": float(I[0, 0]), "Iyy": float(I[1, 1]), "Izz": float(I[2, 2])}

@@ -1,20 +1,20 @@
 """Linearised hover model and the loop transfer functions of the PI-D controller.
 
-Plant (spec 3.1 to 3.3, 'x' mixer, T-A, as-wired units of spec 1.2), state order of
+Plant (thesis section 2.2, 'x' mixer, T-A, units as wired in the thesis scripts), state order of
 ``quadsim.components.plant.STATE_NAMES`` (X, Y, Z, X_dot, Y_dot, Z_dot, phi, theta, psi, and rates),
 inputs the rotor speeds w1..w4. Hover: every angle and rate 0, Z < 0 (airborne), all rotors at
 w_h = sqrt(m*g/(4*b)) (U1 = m*g kgf as wired, so U1/m = g). Around it, with a = U1/m = g:
 
     X_ddot   = -g*theta - (Ax/m)*X_dot          (d/dtheta of a*(s_phi s_psi - c_phi c_psi s_theta))
     Y_ddot   =  g*phi   - (Ay/m)*Y_dot
-    Z_ddot   = -dU1/m   - (Ay/m)*Z_dot          (the Z drag uses Ay as wired, Q2)
+    Z_ddot   = -dU1/m   - (Ay/m)*Z_dot          (the Z drag uses Ay as wired)
     phi_ddot   = l*dU2/Ixx,  theta_ddot = l*dU3/Iyy,  psi_ddot = dU4/Izz
 
 (the gyroscopic and rate-product terms are products of quantities that vanish at hover, and
 Wr = 0). The mixer (OC-A) linearised at w_h: dU/dw_i = 2*w_h*[b, b*s*r_i, b*s*p_i, d*y_i] with
-s = sin(pi/4) and the signs r = (+,-,-,+), p = (+,+,-,-), y = (+,-,+,-) of spec 3.1.
+s = sin(pi/4) and the signs r = (+,-,-,+), p = (+,+,-,-), y = (+,-,+,-) of thesis eqs. 2.8-2.11.
 
-Loops, around hover, with the controller of spec 3.7 (its mixer inversion makes U1 = -u_z,
+Loops, around hover, with the controller of thesis chapter 4 (its mixer inversion makes U1 = -u_z,
 l*U2 = u_phi, l*U3 = u_th, U4 = u_psi):
 
     altitude:  Z/u_z = 1/(m s^2),           C_z = Kp + Ki/s + Kd*s   (D on vz_s)
@@ -49,15 +49,15 @@ Array = npt.NDArray[np.float64]
 
 HOVER_Z = -1.0   # m, an airborne altitude (the Z <= 0 limit inactive)
 S45 = math.sin(math.pi / 4.0)
-ROLL_SIGNS = (1.0, -1.0, -1.0, 1.0)   # spec 3.1, U2
-PITCH_SIGNS = (1.0, 1.0, -1.0, -1.0)  # spec 3.1, U3
-YAW_SIGNS = (1.0, -1.0, 1.0, -1.0)    # spec 3.1, U4
+ROLL_SIGNS = (1.0, -1.0, -1.0, 1.0)   # thesis eqs. 2.8-2.11, U2
+PITCH_SIGNS = (1.0, 1.0, -1.0, -1.0)  # thesis eqs. 2.8-2.11, U3
+YAW_SIGNS = (1.0, -1.0, 1.0, -1.0)    # thesis eqs. 2.8-2.11, U4
 N_STATES = 12
 IZ, IXD, IYD, IZD, IPHI, ITH, IPSI, IPHID, ITHD, IPSID = 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 
 
 def hover_speed(p: PlantParams | None = None) -> float:
-    """w_h = sqrt(m*g/(4*b)) rad/s (spec 2.2: 2491.2434 rad/s)."""
+    """w_h = sqrt(m*g/(4*b)) rad/s (derived from the thesis scripts: 2491.2434 rad/s)."""
     p = p if p is not None else PlantParams()
     return math.sqrt(p.m * p.g / (4.0 * p.b))
 

@@ -1,16 +1,16 @@
-"""Motor frequency analysis: ODE transfer function, tf1, ARX identification (spec 3.5, 4.2, 8).
+"""Motor frequency analysis: ODE transfer function, tf1, ARX identification (thesis section 2.4, Motor_Dynamics.slx).
 
-Open loop (spec 3.5.3), away from the i >= 0 and w >= 0 limits::
+Open loop (thesis section 2.4.2), away from the i >= 0 and w >= 0 limits::
 
     w/V = Kt / ( L*Jr*s^2 + (L*b_m + R*Jr)*s + (R*b_m + Kt*Kemf) )
 
-Unity speed feedback V = w_cmd - w (spec 3.5.4) gives w/w_cmd = G/(1 + G), characteristic
+Unity speed feedback V = w_cmd - w (thesis section 2.4.3) gives w/w_cmd = G/(1 + G), characteristic
 polynomial L*Jr*s^2 + (L*b_m + R*Jr)*s + (R*b_m + Kt*Kemf + Kt).
 
-``tf1`` of MotorDynamics.m (spec 4.2), identified by the author with the System Identification
+``tf1`` of MotorDynamics.m (Motor_Dynamics.slx), identified by the author with the System Identification
 toolbox: (0.001993*s + 3.111e7)/(s^2 + 1004*s + 8.304e4).
 
-Identification from a simulated step (as MotorDynamics.m, spec 4.2 step 4): the motor model in
+Identification from a simulated step (as step 4 of MotorDynamics.m): the motor model in
 open loop, 1 V step at t = 0, sampled every Ts = 1e-4 s; ARX [na nb nk] = [2 1 1]::
 
     y[k] + a1*y[k-1] + a2*y[k-2] = b1*u[k-1]     ->   H(z) = b1*z / (z^2 + a1*z + a2)
@@ -44,36 +44,36 @@ logger = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-TF1_NUM = (0.001993, 3.111e7)      # tf1 numerator (spec 4.2)
-TF1_DEN = (1.0, 1004.0, 8.304e4)   # tf1 denominator (spec 4.2)
-TS_ARX = 1e-4                      # s, ARX sample period (spec 4.2)
-STEP_VOLTS = 1.0                   # V, open-loop step amplitude (spec 4.2 loops 1 and 6)
+TF1_NUM = (0.001993, 3.111e7)      # tf1 numerator (Motor_Dynamics.slx)
+TF1_DEN = (1.0, 1004.0, 8.304e4)   # tf1 denominator (Motor_Dynamics.slx)
+TS_ARX = 1e-4                      # s, ARX sample period (Motor_Dynamics.slx)
+STEP_VOLTS = 1.0                   # V, open-loop step amplitude (Motor_Dynamics.slx loops 1 and 6)
 STEP_DURATION = 0.5                # s, simulated step length used for the fit
-GAIN_FREQS = (1.0, 100.0, 1000.0)  # rad/s, the thesis's quoted frequencies (spec 4.2, 8)
-KT_LOG = 2.3657307239e-3           # N.m/A, the log median MotorDynamics.m simulates (spec 7.2, Q19)
+GAIN_FREQS = (1.0, 100.0, 1000.0)  # rad/s, the thesis's quoted frequencies (thesis section 2.4.2)
+KT_LOG = 2.3657307239e-3           # N.m/A, the log median MotorDynamics.m simulates (the thrust-stand log median)
 V_CMD = 3                          # index of the motor's v_cmd input (components.motor.Motor)
 ORIGIN_TOL = 1e-9                  # rad/s, a pole or zero this close to 0 is at the origin
 W_STATE = 1                        # index of the rotor-speed state w
 
 
 def motor_params(Kt: float = P.KT, **changes: Any) -> MotorParams:
-    """Motor parameters of spec 2.1 with the given torque constant (and other changes)."""
+    """Motor parameters of the thesis scripts with the given torque constant (and other changes)."""
     return replace(MotorParams(), Kt=Kt, **changes)
 
 
 def ode_tf(p: MotorParams | None = None) -> control.TransferFunction:
-    """Open-loop w/V of spec 3.5.3 (components.motor.transfer_function), (rad/s)/V."""
+    """Open-loop w/V of thesis section 2.4.2 (components.motor.transfer_function), (rad/s)/V."""
     num, den = transfer_function(p if p is not None else motor_params())
     return control.tf(list(num), list(den))
 
 
 def closed_loop(G: control.TransferFunction) -> control.TransferFunction:
-    """Unity feedback w/w_cmd = G/(1 + G) (spec 3.5.4)."""
+    """Unity feedback w/w_cmd = G/(1 + G) (thesis section 2.4.3)."""
     return control.feedback(G, 1)
 
 
 def tf1() -> control.TransferFunction:
-    """The author's identified transfer function (spec 4.2)."""
+    """The author's identified transfer function (Motor_Dynamics.slx)."""
     return control.tf(list(TF1_NUM), list(TF1_DEN))
 
 
@@ -88,7 +88,7 @@ def step_data(p: MotorParams | None = None, Ts: float = TS_ARX,
     """Open-loop step of the motor model (components.motor.Motor), sampled every Ts.
 
     The model runs in open loop (``loop = LOOP_OPEN``: the applied voltage is the ``v_cmd``
-    input), with no voltage limit and no current clamp, as Motor_Model loop 6 (spec 4.2); its
+    input), with no voltage limit and no current clamp, as Motor_Model loop 6; its
     internal RK4 step ``h_int`` and the i >= 0, w >= 0 limits are those of the component.
 
     Returns

@@ -1,4 +1,4 @@
-"""Optimal PI-D tuning by Nelder-Mead on the thesis's quadratic cost (spec 4.7, 10.6, Q25).
+"""Optimal PI-D tuning by Nelder-Mead on the thesis's quadratic cost (Optimal_PID, thesis section 4.3).
 
 Cost (OptPID.m): with the outputs sampled on a fixed 1 ms grid n = 1..N (N = 5001, t = 0..5 s),
 
@@ -7,21 +7,21 @@ Cost (OptPID.m): with the outputs sampled on a fixed 1 ms grid n = 1..N (N = 500
 
 (``trapz`` without a time vector, so unit spacing: J is 10 times the time integral on 1 ms.)
 
-The 1-D altitude case (spec 10.6) is the altitude loop of spec 3.7 at zero tilt, closed around the
-Optimal_PID plant (OC-A mixer, T-A, Z <= 0; spec 4.7). The controller's estimator integrates the
-measured Z_ddot, which the IMU passes through unchanged (Q8), so vz_s = Z_dot and z_s = Z exactly
+The 1-D altitude case is the altitude loop of thesis chapter 4 at zero tilt, closed around the
+Optimal_PID plant (OC-A mixer, T-A, Z <= 0). The controller's estimator integrates the
+measured Z_ddot, which the IMU passes through unchanged, so vz_s = Z_dot and z_s = Z exactly
 (same initial value 0, same Z <= 0 limit). The controller's thrust is
-U1 = -min(u_z, 0) kgf (mixer inversion followed by the mixer, spec 10.8), hence
+U1 = -min(u_z, 0) kgf (mixer inversion followed by the mixer, the mixer round trip), hence
 
     Z_ddot = g + min(u_z, 0)/m,   u_z = Kp*(Z_d - Z) + Ki*integral(Z_d - Z) - Kd*Z_dot
-    Z <= 0 (integrator with limits, spec 1.3: Z_dot keeps integrating on the ground, Q6)
+    Z <= 0 (Simulink's integrator with limits: Z_dot keeps integrating on the ground)
     Z_d = -1 m, every state 0 at t = 0; classical RK4 at h = 1 ms, outputs at the grid points
 
 Search: MATLAB ``fminsearch`` started at x0 = [1, 1, 1]: initial simplex x0 and x0 with one
 coordinate scaled by 1.05 (0.00025 for a zero coordinate), TolX = TolFun = 1e-4, at most 200*n
 iterations and evaluations, via ``scipy.optimize.minimize(method="Nelder-Mead")`` (whose
 coefficients 1, 2, 0.5, 0.5 and stopping test are fminsearch's).
-This reproduces spec 10.6: J(x0) = 46.608 and the three optima of the table.
+This reproduces the reference optima: J(x0) = 46.608 and the three optima of the table.
 """
 
 from __future__ import annotations
@@ -49,11 +49,11 @@ logger = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-DT = 1e-3              # s, output grid and RK4 step (spec 4.7, 10.6)
-N_SAMPLES = 5001       # samples on t = 0..5 s (StopTime 5 s, spec 4.7)
-Z_REF = -1.0           # m, constant altitude demand (NED, spec 4.7)
-X0 = (1.0, 1.0, 1.0)   # (Kp, Ki, Kd) start point of Controlled_model.m (spec 2.1, 4.7)
-COST_SCALE = 0.01      # the 0.01 factor of OptPID.m (spec 4.7)
+DT = 1e-3              # s, output grid and RK4 step (Optimal_PID)
+N_SAMPLES = 5001       # samples on t = 0..5 s (StopTime 5 s, Optimal_PID)
+Z_REF = -1.0           # m, constant altitude demand (NED, Optimal_PID)
+X0 = (1.0, 1.0, 1.0)   # (Kp, Ki, Kd) start point of Controlled_model.m (the thesis scripts; Optimal_PID)
+COST_SCALE = 0.01      # the 0.01 factor of OptPID.m (Optimal_PID)
 SIMPLEX_SCALE = 0.05   # fminsearch: each coordinate perturbed by 5 % ...
 SIMPLEX_ZERO = 0.00025  # ... or set to 0.00025 when it is zero
 TOL_X = 1e-4           # fminsearch default TolX
@@ -143,7 +143,7 @@ def tune(cost_fn: Callable[[Array], float], x0: Sequence[float] = X0, *,
 
 
 def cost(e: Array, u: Array, Q: float, R: float) -> float:
-    """OptPID.m's J = 0.01*trapz(Q*e^2 + R*u^2) with unit spacing (spec 4.7, Q25).
+    """OptPID.m's J = 0.01*trapz(Q*e^2 + R*u^2) with unit spacing (Optimal_PID).
 
     Parameters
     ----------
@@ -159,7 +159,7 @@ def cost(e: Array, u: Array, Q: float, R: float) -> float:
 def altitude_1d(gains: Sequence[float], *, n: int = N_SAMPLES, h: float = DT,
                 z_ref: float = Z_REF, m: float = P.M_AS_WIRED,
                 g: float = P.G) -> tuple[Array, Array, Array]:
-    """Simulate the 1-D altitude loop of spec 10.6 (module docstring).
+    """Simulate the 1-D altitude loop (module docstring).
 
     Parameters
     ----------
@@ -172,7 +172,7 @@ def altitude_1d(gains: Sequence[float], *, n: int = N_SAMPLES, h: float = DT,
     z_ref : float
         constant altitude demand, m (NED: negative is up)
     m, g : float
-        mass as wired (weight/g) and gravity (spec 1.2)
+        mass as wired (weight/g) and gravity (units as wired in the thesis scripts)
 
     Returns
     -------
@@ -182,7 +182,7 @@ def altitude_1d(gains: Sequence[float], *, n: int = N_SAMPLES, h: float = DT,
     Kp, Ki, Kd = (float(k) for k in gains)
 
     def thrust_term(x: list[float]) -> float:
-        # u_z of spec 3.7 at zero tilt, saturated [-inf, 0]
+        # u_z of thesis chapter 4 at zero tilt, saturated [-inf, 0]
         return min(Kp * (z_ref - x[0]) + Ki * x[2] - Kd * x[1], 0.0)
 
     def f(_t: float, x: list[float]) -> list[float]:
@@ -207,7 +207,7 @@ def altitude_1d(gains: Sequence[float], *, n: int = N_SAMPLES, h: float = DT,
 
 
 def cost_1d(gains: Sequence[float], Q: float = 1.0, R: float = 10.0, **kwargs: Any) -> float:
-    """J of the 1-D altitude case (spec 10.6) for the given gains; ``kwargs`` go to
+    """J of the 1-D altitude case for the given gains; ``kwargs`` go to
     :func:`altitude_1d`."""
     _, z, u = altitude_1d(gains, **kwargs)
     z_ref = kwargs.get("z_ref", Z_REF)
@@ -230,7 +230,7 @@ def closed_loop_cost(gains: Sequence[float], Q: float, R: float, *,
     simulate : callable, optional
         ``simulate(scenario, overrides=..., in_process=True)`` returning a structured array with
         the columns ``time``, ``plant.z``, ``pilot.z_ref`` and ``controller.thrust_cmd``
-        (``quadsim.orchestrator.application.api.simulate``); if None, the 1-D model of spec 10.6 is used
+        (``quadsim.orchestrator.application.api.simulate``); if None, the 1-D model is used
     scenario : str
         scenario name passed to ``simulate``
     gain_names : sequence of str
@@ -241,7 +241,7 @@ def closed_loop_cost(gains: Sequence[float], Q: float, R: float, *,
     if simulate is None:
         return cost_1d(gains, Q, R)
     if any(float(v) < 0.0 for v in gains):
-        # the controller refuses negative gains (spec 3.7): an infeasible trial point costs
+        # the controller refuses negative gains (thesis chapter 4): an infeasible trial point costs
         # +inf, which Nelder-Mead ranks as its worst vertex and contracts away from
         return math.inf
     values = dict(overrides or {})

@@ -29,7 +29,7 @@ logger = logging.getLogger("bench_sweep")
 
 DEFAULT_RUNS = 8           # runs per measurement (4 per worker with 2 workers)
 DEFAULT_STOP_TIME = 2.0    # s of simulated flight per run
-KP_Z_RANGE = (4.0, 8.0)    # controller.Kp_z grid around the X_config 5.8 (spec 4.6)
+KP_Z_RANGE = (4.0, 8.0)    # controller.Kp_z grid around the X_config 5.8
 
 
 def small_spec(n_runs: int, stop_time: float) -> sweep.SweepSpec:

@@ -19,7 +19,7 @@ Usage::
     python benchmarks/profile_closed_loop.py [--stop-time 2] [--algorithm jacobi]
                                              [--mode both|in-process|fmi] [--top 20]
 
-Output goes to stdout through :mod:`logging` (STYLE.md: no print).
+Output goes to stdout through :mod:`logging` (no print).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """How the components of a run are coupled over a macro step: ``zoh`` (default) or ``ramp``.
 
 zoh
-    every input is held constant over the macro step (the design card's zero-order hold). It is
+    every input is held constant over the macro step (a zero-order hold). It is
     exact for sampled signals (the 1 ms coulomb counter, the digital controller, scheduled
     steps) and accurate when every component is slow compared with the macro step.
 ramp
@@ -16,7 +16,7 @@ ramp
 
 The fast loop is decided here, from the models: a project component whose model integrates
 with internal steps shorter than the loop's sub-step (``Model.max_substep < h/N``: the motor's
-50 us for its 920 Hz speed loop, thesis section 3.5; every other model steps at up to 1 ms, so
+50 us for its 920 Hz speed loop, thesis section 2.4; every other model steps at up to 1 ms, so
 at a 4 ms macro step the plant is not sub-stepped either) is fast, and so is every component
 that exchanges with a fast one in both directions (the battery: the motors' currents in, the
 voltage and the current limit out). In the quadcopter the loop is the four motors and the battery, and the
@@ -24,15 +24,7 @@ ramps are the controller's speed commands. A component that is not one of the pr
 (a user's FMU) is never fast: the master cannot know its dynamics. The scheduled inputs'
 signal source is piecewise constant: it is held, never ramped.
 
-Why: the thesis wires the controller to the motors continuously. Held over 1 ms, the speed
-command is a staircase that the 920 Hz speed loop chases within each step (with the voltage
-clamped to [0, v_batt] and the current to i >= 0), so the motors draw another current than
-under a continuous command: against the monolithic ground truth the default flight at 1 ms
-draws 12.6 % less charge by 1 s (V_batt, which follows the running mean of the current, 1.5 %
-high) and 3.7 % less by 30 s. With ``ramp`` V_batt stays within 0.37 % of the truth over
-0..30 s and the charge drawn within 0.33 % over 1..30 s, for 1.7 times the CPU time; a 0.25 ms
-macro step costs 4 times and leaves the charge 1.25 % off (``benchmarks/error_study.py``;
-``tests/integration/test_coupling_accuracy.py``).
+docs/design-notes.md gives the accuracy measured against the ground truth.
 
 When each is right
 ------------------
@@ -41,10 +33,7 @@ X_config wiring, the default flight). ``zoh`` where the thesis itself samples an
 digital controller (``controller.mode = 1``, whose attitude commands are held over its 1 ms
 period), the stick inputs, scheduled steps; and for systems of other FMUs (never sub-stepped:
 their dynamics are unknown here). Neither coupling changes the controller's own exchange at the
-macro step: under Gauss-Seidel it still reads the pilot's reference of ``t_{k+1}`` over the step
-(the 60 s altitude step one step early), and within the first second, where the charge drawn is
-small, the spin-up's current burst is timed to within a millisecond (the charge up to 4 %,
-0.4 A.s, off at 0.87 s).
+macro step (under Gauss-Seidel it reads the pilot's reference of ``t_{k+1}`` over the step).
 """
 
 from __future__ import annotations

@@ -117,7 +117,7 @@ def _tracking(data, outdir: Path, title: str, stem: str,
 
 
 def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
-    """The closed-loop figures of thesis 4.11-4.19 and the script's plots (spec 4.6)."""
+    """The closed-loop figures of thesis 4.11-4.19 and the script's plots (Controller_Plant X_config)."""
     plt = _plt()
     out = _tracking(data, outdir, f"{title}: desired vs actual", "tracking", [
         ("plant.z", "pilot.z_ref", "altitude -Z [m]", -1.0),
@@ -308,7 +308,7 @@ def plot_battery_replay(data, outdir: Path, title: str) -> list[Path]:
 
 
 def plot_propulsion(data, outdir: Path, title: str) -> list[Path]:
-    """Plant with motors and battery, open loop (spec 4.4, thesis Fig 2.60)."""
+    """Plant with motors and battery, open loop (Model_with_Battery_X, thesis Fig 2.60)."""
     return _lines(data, outdir, title, "propulsion", [
         ("Z (NED, down) [m]", ["plant.z"], 1.0),
         ("rotor speed [rpm]", [f"motor{i}.omega" for i in range(1, 5)], RAD_S_TO_RPM),
@@ -357,7 +357,7 @@ def plot_cf(data, outdir: Path, title: str) -> list[Path]:
 
 
 def plot_commands(data, outdir: Path, title: str) -> list[Path]:
-    """Controller speed commands in rpm (the RW controller's scope, spec 4.10)."""
+    """Controller speed commands in rpm (the scope of RW_Simulink_Controller)."""
     return _lines(data, outdir, title, "commands", [
         ("command [rpm]", [f"controller.omega_cmd_{i}" for i in range(1, 5)], RAD_S_TO_RPM),
     ])

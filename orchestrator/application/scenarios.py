@@ -75,23 +75,23 @@ def _basic(case: str, speeds: tuple[float, float, float, float], arm: float, fig
 
 
 def _motor_pi_events() -> list[tuple[float, str, float]]:
-    # Loop 3 of Motor_Dynamics.slx: the command steps from 1000 to 500 rad/s at t = 2 s (spec 4.2)
+    # Loop 3 of Motor_Dynamics.slx: the command steps from 1000 to 500 rad/s at t = 2 s
     return [(2.0, "motor.omega_cmd", 500.0)]
 
 
 def replay_rows(times) -> "list[int]":
-    """0-based rows of the thrust-stand log that Battery_Motor.slx replays at ``times`` (spec
-    4.3): a Ramp 1 + 100*t drives an Index Vector into elements 2..N of the row vector, so the
+    """0-based rows of the thrust-stand log that Battery_Motor.slx replays at ``times``:
+    a Ramp 1 + 100*t drives an Index Vector into elements 2..N of the row vector, so the
     1-based row is fix(1 + 100*t) + 2: one logged row per 10 ms, starting at row 3."""
     return [int(math.floor(1 + 100 * t + 1e-9)) + 2 - 1 for t in times]
 
 
-REPLAY_STOP = 50.0  # s, Battery_Motor.slx StopTime (spec 4.3)
-REPLAY_PERIOD = 0.01  # s, one log row per 10 ms of simulated time (spec 4.3)
+REPLAY_STOP = 50.0  # s, Battery_Motor.slx StopTime
+REPLAY_PERIOD = 0.01  # s, one log row per 10 ms of simulated time
 
 
 def _battery_replay_events() -> list[tuple[float, str, float]]:
-    """Battery_Motor.slx (spec 4.3): the motor command and the battery's current replay the
+    """Battery_Motor.slx: the motor command and the battery's current replay the
     thrust-stand log rows 1..5661 (up to the current peak)."""
     from quadsim.orchestrator.application.thrust_stand import read_log
     log = read_log()
@@ -107,7 +107,7 @@ def _battery_replay_events() -> list[tuple[float, str, float]]:
 
 
 def _chirp_events() -> list[tuple[float, str, float]]:
-    """Complementary-filter chirp (spec 6, thesis Fig 3.13): a roll chirp from 0.05 to 5 rad/s
+    """Complementary-filter chirp (thesis section 3.3, thesis Fig 3.13): a roll chirp from 0.05 to 5 rad/s
     over 60 s, amplitude 0.2 rad; the IMU sees the gravity vector rotated by the roll."""
     out = []
     amp, w0, w1, dur = 0.2, 0.05, 5.0, 60.0
@@ -118,7 +118,7 @@ def _chirp_events() -> list[tuple[float, str, float]]:
         phi = amp * math.sin(phase)
         phi_dot = amp * math.cos(phase) * (w0 + rate * t)
         # the IMU integrates the true rate into its own roll angle and rotates the plant's
-        # acceleration (0, 0, g) at rest into the body frame: a_by/a_bz = tan(phi) (spec 3.8)
+        # acceleration (0, 0, g) at rest into the body frame: a_by/a_bz = tan(phi) (thesis section 3.1)
         out.append((t, "imu.phi_dot", phi_dot))
         out.append((t, "imu.phi", phi))
     return out
@@ -132,7 +132,7 @@ def _add(s: Scenario) -> None:
 
 
 _FLIGHT_PLOTS = ("flight",)
-#: the complementary filter (spec 6, reconstructed) is fed the specific force a real
+#: the complementary filter (thesis section 3.3, reconstructed) is fed the specific force a real
 #: accelerometer senses (gravity minus the kinematic acceleration, in the body frame); with the
 #: as-wired IMU channel alone its angles are meaningless in hover, where that channel reads ~0.
 #: It only changes the imu.phi_cf/theta_cf outputs; the controller uses them only with

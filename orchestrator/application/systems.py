@@ -93,7 +93,7 @@ _register(SystemSpec(
     # plant first (its outputs are states and step averages: nothing algebraic), then the
     # measurement chain imu -> controller in the same step (the dead-reckoned altitude then
     # integrates exactly the plant's velocity change), then the battery (it samples the
-    # currents at the start of the step, spec 3.6(a)), then the motors
+    # currents at the start of the step, thesis section 2.5.2), then the motors
     order=("pilot", "plant", "imu", "controller", "battery", "motor1", "motor2", "motor3",
            "motor4"),
 ))
@@ -273,7 +273,7 @@ def parameter_values(spec: SystemSpec, changes: dict[str, Any] | None = None
 
 
 def si_changes() -> dict[str, Any]:
-    """The spec's Q1 fix: b in N/(rad/s)^2 (plant and controller), m = 0.284 kg, and the
+    """The SI fix of the kgf units: b in N/(rad/s)^2 (plant and controller), m = 0.284 kg, and the
     thesis's 0.1 kg/s air drag (Table 2.3)."""
     from quadsim.components import parameters as P
     return {"plant.b": P.B_SI, "controller.b": P.B_SI, "plant.m": P.MASS,

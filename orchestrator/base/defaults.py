@@ -35,7 +35,7 @@ COUPLINGS = ("zoh", "ramp")
 or, for the components faster than the step, ramps inside a sub-stepped fast loop (``ramp``)."""
 
 COUPLING = "zoh"
-"""The default coupling: the design card's zero-order hold of every input over the step."""
+"""The default coupling: a zero-order hold of every input over the step."""
 
 RAMP_SUBSTEPS = 4
 """Sub-steps of the ``ramp`` coupling's fast loop per macro step (0.25 ms at 1 ms): the

@@ -1,8 +1,7 @@
 """The orchestrator's exceptions.
 
 Every message is one line that names the file, component, variable or time involved, so the
-command line can print it verbatim (DESIGN.md section 5: "Failures exit non-zero with a message
-that names the file, component, variable or time involved").
+command line can print it verbatim (and exit non-zero).
 
 ``SspError``
     a system description (.ssd/.ssv) cannot be read or is inconsistent with its FMUs

@@ -1,4 +1,4 @@
-"""The ``quadsim`` command line (DESIGN.md section 5).
+"""The ``quadsim`` command line.
 
 ::
 

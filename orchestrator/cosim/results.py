@@ -1,7 +1,7 @@
 """Simulation results: a structured numpy array with ``time`` first, and the CSV's layout.
 
 The columns are ``time`` (s) then one ``"instance.variable"`` column per recorded variable
-(``plant.z``, ``motor1.omega``, ...), in the units of the FMU variables (DESIGN.md section 5).
+(``plant.z``, ``motor1.omega``, ...), in the units of the FMU variables.
 
 Files are written by one writer, :mod:`.recorders` (a run streams its rows into it; in-memory
 results go through :func:`~.recorders.write_results`): atomic, 17 significant digits, a run

@@ -7,7 +7,7 @@ The metrics are computed from a results array (structured numpy array, ``time`` 
 Definitions, with ``y`` the actual signal, ``r`` the desired one, ``y0 = y(t_start)`` and the
 final reference ``r_f = r(t_end)``, the step amplitude is ``A = r_f - y0`` and the normalised
 response is ``s(t) = (y(t) - y0) / A``. Normalising by the signed amplitude makes every metric
-independent of the sign of the step, so the NED altitude (spec 1.1: Z down, ``z_ref = -1`` means
+independent of the sign of the step, so the NED altitude (thesis section 2.1: Z down, ``z_ref = -1`` means
 1 m up) needs no special case: a climb from 0 to -1 m is a step of amplitude -1.
 
 - rise time ``t_r = t(s = 0.9) - t(s = 0.1)`` (first crossings, linear interpolation), s
@@ -23,18 +23,18 @@ underdamped step response, ``OS = 100 exp(-pi zeta / sqrt(1 - zeta^2))``.
 
 Flight metrics (one dict per run, :func:`flight_metrics`):
 
-- the four tracked loops of the closed-loop controller (spec 3.7, 4.6): altitude
+- the four tracked loops of the closed-loop controller (thesis chapter 4, Controller_Plant X_config): altitude
   (``plant.z`` vs ``pilot.z_ref``), roll (``plant.phi`` vs ``pilot.phi_ref``), pitch
   (``plant.theta`` vs ``pilot.theta_ref``), yaw rate (``plant.psi_dot`` vs
   ``pilot.psi_dot_ref``), each over its window; the default windows are the first step of each
-  channel of the X_config "Input Signals" profile (spec 5.2)
+  channel of the X_config "Input Signals" profile
 - ``final_soc``: last ``battery.soc`` sample, 1
 - ``max_tilt``: the largest angle between the body z axis and the vertical, rad. With the ZYX
-  Euler angles (spec 1.1, ``R_WB = Rz(psi) Ry(theta) Rx(phi)``) the third column of ``R_WB``
+  Euler angles (thesis section 2.1, ``R_WB = Rz(psi) Ry(theta) Rx(phi)``) the third column of ``R_WB``
   has vertical component ``cos(theta) cos(phi)``, so ``tilt = arccos(cos(phi) cos(theta))``,
   independent of psi; for small angles it is ``sqrt(phi^2 + theta^2)``
 - ``lifted_off``: ``z < -LIFTOFF_HEIGHT`` at some time; ``ground_contact``: ``z >= -GROUND_TOL``
-  at a later time (the plant's position integrator holds ``z <= 0``, spec 3.4, so the ground is
+  at a later time (the plant's position integrator holds ``z <= 0``, thesis section 2.3, so the ground is
   ``z = 0``); ``crashed``: ground contact, a flip (``max_tilt > pi/2``) or a non-finite state
 - ``contact_time``: time of the first ground contact after lift-off (NaN if none), s
 
@@ -63,10 +63,10 @@ RISE_LOW = 0.1          # 1, lower level of the 10-90 % rise time
 RISE_HIGH = 0.9         # 1, upper level of the 10-90 % rise time
 SETTLING_BAND = 0.02    # 1, half-width of the settling band relative to |A| (2 % criterion)
 LIFTOFF_HEIGHT = 0.05   # m, height above ground (z < -0.05 in NED) that counts as airborne
-GROUND_TOL = 1e-6       # m, z >= -GROUND_TOL counts as touching the ground (z = 0, spec 3.4)
+GROUND_TOL = 1e-6       # m, z >= -GROUND_TOL counts as touching the ground (z = 0, thesis section 2.3)
 FLIP_TILT = math.pi / 2  # rad, a tilt beyond this is upside down (a crash)
 
-#: loop name -> (actual column, desired column), spec 3.7 / 4.6
+#: loop name -> (actual column, desired column), thesis chapter 4
 LOOPS: dict[str, tuple[str, str]] = {
     "altitude": ("plant.z", "pilot.z_ref"),
     "roll": ("plant.phi", "pilot.phi_ref"),
@@ -75,7 +75,7 @@ LOOPS: dict[str, tuple[str, str]] = {
 }
 
 #: loop name -> (t_start, t_end) s: the first step or ramp-and-hold of each channel of the
-#: X_config "Input Signals" profile (spec 5.2): climb to 1 m from 0 s (held until the 60 s step),
+#: X_config "Input Signals" profile: climb to 1 m from 0 s (held until the 60 s step),
 #: roll ramp 2-3 s held to 5 s, pitch ramp 16-17 s held to 19 s, yaw-rate ramp 65-66 s held to 70 s
 DEFAULT_WINDOWS: dict[str, tuple[float, float]] = {
     "altitude": (0.0, 60.0),
@@ -233,7 +233,7 @@ def max_tilt(phi: np.ndarray, theta: np.ndarray) -> float:
     Parameters
     ----------
     phi, theta : numpy.ndarray
-        roll and pitch, rad (ZYX Euler angles, spec 1.1)
+        roll and pitch, rad (ZYX Euler angles, thesis section 2.1)
     """
     c = np.cos(np.asarray(phi, dtype=float)) * np.cos(np.asarray(theta, dtype=float))
     if c.size == 0:
@@ -249,7 +249,7 @@ def ground_contact(t: np.ndarray, z: np.ndarray) -> tuple[bool, bool, float]:
     t : numpy.ndarray
         times, s
     z : numpy.ndarray
-        NED down position, m (flying is ``z < 0``, the ground is ``z = 0``, spec 1.1)
+        NED down position, m (flying is ``z < 0``, the ground is ``z = 0``, thesis section 2.1)
 
     Returns
     -------

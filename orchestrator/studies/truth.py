@@ -38,7 +38,7 @@ sorted topologically (Kahn; ties by SSD instance order, then port order). A true
 is broken deterministically: when no port is free, the first remaining port in that order is
 placed, reading the previous stage's values of its unplaced dependencies (logged as a warning).
 The coulomb-counter loop motor current -> battery -> i_avail -> motor current is no cycle here:
-the battery computes ``i_avail`` from the previous total ``S_{k-1}`` (spec 3.6(a), Q18), so it
+the battery computes ``i_avail`` from the previous total ``S_{k-1}`` (thesis section 2.5.2), so it
 depends on the discrete state only. The sorted ports become a schedule of ``Model.output`` calls:
 a component is called again only when a port of it needs a dependency computed after its last
 call (the quadcopter: battery and motors twice per stage, the others once).
