@@ -26,7 +26,7 @@ def test_identify(tmp_path, capsys):
     ssv = tmp_path / "id.ssv"
     rc, text = _run(["identify", "--plots", str(tmp_path / "p"), "--ssv", str(ssv)], capsys)
     assert rc == 0
-    # the spec 7.2 Kt median and the 7.4 battery values, as printed
+    # the thrust-stand log's Kt median and battery values, as printed
     assert "2.3657307239e-03" in text and "E = 11.7798 V" in text and "0.10612 Ohm" in text
     assert ssv.exists() and len(list((tmp_path / "p").glob("*.png"))) == 6
 
@@ -61,7 +61,7 @@ def test_tune_parsing():
 def test_tune_runs(tmp_path, capsys, caplog):
     caplog.set_level("INFO", logger="quadsim.analysis")
     rc, text = _run(["tune", "--plots", str(tmp_path)], capsys)
-    # the (1, 10) case of spec 10.6, printed to 4 / 3 decimals
+    # the (1, 10) case of the reference optima, printed to 4 / 3 decimals
     assert rc == 0 and "J(x0) = 46.608" in text and "0.6003" in text and "J = 44.607" in text
     assert (tmp_path / "tune_Q1_R10.png").exists()
     # progress: the case, then a line every 50 evaluations with the best cost so far

@@ -36,7 +36,7 @@ def test_yawed_cuboid_is_rotated():
 
 def test_default_vehicle_symmetry_and_mass():
     parts = I.default_components()
-    # the component list adds up to the scales' 0.284 kg (spec 2.1), float rounding only
+    # the component list adds up to the scales' 0.284 kg (the thesis scripts), float rounding only
     assert I.total_mass(parts) == pytest.approx(P.WEIGHT, abs=1e-12)
     J = I.inertia_tensor(parts)
     # 'x' layout with a square body: Ixx = Iyy and no products of inertia (rounding only)
@@ -57,7 +57,7 @@ def test_perpendicular_axis_theorem():
 
 def test_compare_with_scripts():
     c = I.compare_with_scripts()
-    # ratios are the estimate over spec 2.1's values, by definition (rounding only)
+    # ratios are the estimate over the thesis scripts' values, by definition (rounding only)
     assert c["Ixx_ratio"] == pytest.approx(c["Ixx"] / P.IXX, rel=1e-15)
     # the assumed geometry gives about half the scripts' values (3.62e-3, 7.19e-3 measured)
     assert c["Ixx"] == pytest.approx(3.6155e-3, rel=1e-3)
@@ -66,7 +66,7 @@ def test_compare_with_scripts():
 
 def test_induced_power_at_hover():
     T = Pr.hover_thrust_per_rotor()
-    # spec 2.2: 0.071 kgf per rotor; converted with g = 9.81 (exact arithmetic)
+    # derived from the thesis scripts: 0.071 kgf per rotor; converted with g = 9.81 (exact arithmetic)
     assert T == pytest.approx(0.071 * P.G, rel=1e-12)
     A = math.pi * (5 * 0.0254) ** 2 / 4
     expected = T**1.5 / math.sqrt(2 * 1.225 * A)
@@ -89,7 +89,7 @@ def test_scaling_laws():
 
 
 def test_thrust_coefficient_reproduces_b():
-    # C_T built from b gives back T = b*omega^2 kgf at the hover speed 2491.2434 rad/s (spec 2.2)
+    # C_T built from b gives back T = b*omega^2 kgf at the hover speed 2491.2434 rad/s (derived from the thesis scripts)
     rpm = 2491.2434 * 60 / (2 * math.pi)
     assert float(Pr.thrust_ct(rpm)) / P.G == pytest.approx(0.071, rel=1e-6)
 

@@ -23,7 +23,7 @@ def test_jacobian_matches_analytic(params):
     x0 = np.zeros(12)
     x0[2] = L.HOVER_Z
     u0 = np.full(4, wh)
-    # hover is an equilibrium (spec 10.1: to 1e-12)
+    # hover is an equilibrium (the basic plants' reference values: to 1e-12)
     np.testing.assert_allclose(_f(plant, x0, u0), 0.0, atol=1e-12)
     eps = 1e-6
     J = np.column_stack([(_f(plant, x0 + eps * e, u0) - _f(plant, x0 - eps * e, u0)) / (2 * eps)
@@ -46,7 +46,7 @@ def test_analytic_entries():
     # B = B_U @ dU/dw; the total-thrust derivative is 2*b*w_h per rotor
     np.testing.assert_allclose(B[5], -2 * P.B_THRUST * L.hover_speed() / P.M_AS_WIRED
                                * np.ones(4), rtol=1e-14)
-    # spec 2.2: w_h = 2491.2434 rad/s (quoted to 1e-4)
+    # derived from the thesis scripts: w_h = 2491.2434 rad/s (quoted to 1e-4)
     assert L.hover_speed() == pytest.approx(2491.2434, abs=1e-4)
 
 
@@ -57,7 +57,7 @@ def test_loop_closed_forms():
     char = np.roots([P.M_AS_WIRED, 2.0, 5.8, 0.5])
     np.testing.assert_allclose(np.sort_complex(control.poles(lp["altitude"].closed)),
                                np.sort_complex(char), rtol=1e-9)
-    # roll: Ixx s^3 + Kd s^2 + Kp s + Ki with (2, 2, 0.1) of spec 3.7
+    # roll: Ixx s^3 + Kd s^2 + Kp s + Ki with (2, 2, 0.1) of thesis chapter 4
     char = np.roots([P.IXX, 0.1, 2.0, 2.0])
     np.testing.assert_allclose(np.sort_complex(control.poles(lp["roll"].closed)),
                                np.sort_complex(char), rtol=1e-9)

@@ -1,4 +1,4 @@
-"""Motor frequency analysis (spec 3.5.3, 3.5.4, 4.2, 8)."""
+"""Motor frequency analysis (thesis section 2.4, Motor_Dynamics.slx)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def _poles(G):
 ])
 def test_ode_transfer_function(Kt, num, den1, den2, poles):
     G = M.ode_tf(M.motor_params(Kt))
-    # spec 3.5.3 quotes 6 significant digits: 1e-5 relative
+    # thesis section 2.4.2 quotes 6 significant digits: 1e-5 relative
     assert G.num[0][0][-1] == pytest.approx(num, rel=1e-5)
     np.testing.assert_allclose(G.den[0][0], [1.0, den1, den2], rtol=1e-5)
     # poles quoted to 0.01 rad/s
@@ -28,21 +28,21 @@ def test_ode_transfer_function(Kt, num, den1, den2, poles):
 
 
 def test_dc_gains():
-    # spec 10.2 exact DC gains, quoted to 6 digits
+    # the motor's exact DC gains, quoted to 6 digits
     assert float(M.ode_tf(M.motor_params(P.KT)).dcgain()) == pytest.approx(375.826, abs=1e-3)
     assert float(M.ode_tf(M.motor_params(M.KT_LOG)).dcgain()) == pytest.approx(374.611, abs=1e-3)
 
 
 def test_tf1_gains():
     T1 = M.tf1()
-    # spec 4.2 / 8 quote the gains to 0.01 dB
+    # the gains are quoted to 0.01 dB (Motor_Dynamics.slx, thesis section 2.4.2)
     assert M.gain_db(T1, 1.0) == pytest.approx(51.47, abs=0.01)
     assert M.gain_db(T1, 100.0) == pytest.approx(47.98, abs=0.01)
     assert M.gain_db(T1, 1000.0) == pytest.approx(27.19, abs=0.01)
-    # spec 4.2: DC gain 374.64, poles -90.948 and -913.05 (quoted digits)
+    # Motor_Dynamics.slx: DC gain 374.64, poles -90.948 and -913.05 (quoted digits)
     assert float(T1.dcgain()) == pytest.approx(374.64, abs=0.01)
     np.testing.assert_allclose(_poles(T1).real, [-913.05, -90.948], atol=0.01)
-    # crossover at 5540 rad/s (spec 4.2), quoted to 3 digits
+    # crossover at 5540 rad/s (Motor_Dynamics.slx), quoted to 3 digits
     _, _, _, wcp = control.margin(T1)
     assert wcp == pytest.approx(5540.0, rel=1e-3)
 
@@ -50,14 +50,14 @@ def test_tf1_gains():
 def test_closed_loop_poles():
     Gc = M.closed_loop(M.ode_tf(M.motor_params(P.KT)))
     p = _poles(Gc)
-    # spec 3.5.4: -501.86 +- j5776.5, quoted to 0.01 and 0.1 rad/s
+    # the closed speed loop: -501.86 +- j5776.5, quoted to 0.01 and 0.1 rad/s
     np.testing.assert_allclose(p.real, [-501.86, -501.86], atol=0.01)
     np.testing.assert_allclose(np.sort(p.imag), [-5776.5, 5776.5], atol=0.1)
 
 
 def test_step_data_matches_spec_10_2():
     t, u, y = M.step_data(M.motor_params(M.KT_LOG), duration=0.2)
-    # spec 10.2 step points, checked there to 1e-4 relative
+    # the motor's reference step points, checked there to 1e-4 relative
     for time, w in ((5e-3, 111.03), (10e-3, 207.10), (20e-3, 307.17), (50e-3, 370.21),
                     (0.2, 374.611)):
         assert y[int(round(time / M.TS_ARX))] == pytest.approx(w, rel=1e-4), time

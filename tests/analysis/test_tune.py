@@ -1,4 +1,4 @@
-"""Optimal PI-D (spec 4.7) on the 1-D altitude case: the spec's 10.6 regression values."""
+"""Optimal PI-D (Optimal_PID) on the 1-D altitude case: the reference optima."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from quadsim.analysis import tune as T
 from quadsim.components import parameters as P
 
-# spec 10.6: (Q, R) -> (optimum [Kp, Ki, Kd], J(optimum)), quoted to 4 decimals / 3 decimals
+# the reference optima: (Q, R) -> (optimum [Kp, Ki, Kd], J(optimum)), quoted to 4 decimals / 3 decimals
 SPEC_10_6 = {
     (1.0, 10.0): ([0.6003, 0.6642, 0.1963], 44.607),
     (1.0, 1.0): ([1.2841, 1.1809, 0.2749], 6.439),
@@ -19,7 +19,7 @@ SPEC_10_6 = {
 
 
 def test_cost_at_start_point():
-    # spec 10.6 quotes J(x0) = 46.608 (3 decimals); the model is deterministic
+    # the reference optima quotes J(x0) = 46.608 (3 decimals); the model is deterministic
     assert T.cost_1d(T.X0, 1.0, 10.0) == pytest.approx(46.608, abs=5e-4)
 
 
@@ -53,7 +53,7 @@ def test_optimum_matches_spec(qr):
     x_spec, j_spec = SPEC_10_6[qr]
     res = T.tune_altitude(*qr)
     assert res.success
-    # the same algorithm and model as spec 10.6: gains agree to their 4 quoted decimals
+    # the same algorithm and model as the reference optima: gains agree to their 4 quoted decimals
     np.testing.assert_allclose(res.x, x_spec, atol=1e-4, err_msg=str(qr))
     assert res.fun == pytest.approx(j_spec, abs=1e-3)
     # the optimum is no worse than the start point

@@ -1,4 +1,4 @@
-"""Battery (spec 3.6, 10.3): counter, current limit, depletion, voltage, SOC, running mean."""
+"""Battery (thesis section 2.5): counter, current limit, depletion, voltage, SOC, running mean."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from quadsim.components.units import ParameterError
 
 H = 1e-3  # s, communication step = counter period
 V_BATT, I_AVAIL, SOC, I_TOTAL, I_MEAN, REMAINING = range(6)
-I_HOVER = 9.437  # A, four motors at hover (spec 10.3)
+I_HOVER = 9.437  # A, four motors at hover (the battery's reference values)
 SET_SENSORS = dict(E_full=11.75, E_exp=11.75, R_b=0.08)  # Model_with_Battery_X / Sensors set
 
 
@@ -48,7 +48,7 @@ def test_capacity_and_parameters_spec_3_6() -> None:
 
 def test_depletion_at_hover_current() -> None:
     """Constant 9.437 A total: I_avail = 84 A until the counter nears Cap, a ramp over the last
-    84 A.ms, then 0; depletion at 2520/I = 267.03 s (spec 10.3). SOC falls linearly."""
+    84 A.ms, then 0; depletion at 2520/I = 267.03 s (the battery's reference values). SOC falls linearly."""
     b = Battery()
     b.set_inputs((I_HOVER / 4,) * 4)
     cap = capacity(b.p)
@@ -62,7 +62,7 @@ def test_depletion_at_hover_current() -> None:
     t = j_start * H
     # SOC = 1 - I*t/(0.7 A.h): RK4 on a constant rate, 267 000 steps of rounding (1e-11)
     assert y[SOC] == pytest.approx(1.0 - i_tot * t / 2520.0, abs=1e-11)
-    # V = 11.777 - 0.11*i with the running mean = the constant current (spec 10.3)
+    # V = 11.777 - 0.11*i with the running mean = the constant current (the battery's reference values)
     assert y[V_BATT] == pytest.approx(11.777 - 0.11 * i_tot, rel=1e-12)
     ramp = []
     j = j_start
@@ -71,7 +71,7 @@ def test_depletion_at_hover_current() -> None:
         j += 1
         ia = b.current_output()[I_AVAIL]
         if 0.0 < ia < 84.0:
-            # output at t = j ms uses S_{k-1} = (j - 1)*I (Q18); 1e-4 A bounds the rounding of
+            # output at t = j ms uses S_{k-1} = (j - 1)*I; 1e-4 A bounds the rounding of
             # 267 000 additions at 2.5e6 (0.5 ulp = 2.3e-10 each)
             assert ia == pytest.approx(cap - (j - 1) * i_tot, abs=1e-4)
             ramp.append(ia)
@@ -87,7 +87,7 @@ def test_depletion_at_hover_current() -> None:
     y = b.current_output()
     assert y[I_AVAIL] == 0.0
     assert y[REMAINING] == pytest.approx((cap - (j + 1000) * i_tot) * H, abs=1e-7)
-    # the extracted charge is limited at Q: SOC stays 0 (spec 3.6(b): clamp at 0)
+    # the extracted charge is limited at Q: SOC stays 0 (thesis section 2.5: clamp at 0)
     assert y[SOC] == 0.0
 
 
@@ -108,7 +108,7 @@ def test_voltage_law_instantaneous(params: dict, e0: float, r_b: float) -> None:
     b = Battery(BatteryParams(running_mean=False, **params))
     for i in (0.0, 1.0, 9.437, 42.0, 84.0):
         b.set_inputs((i / 4,) * 4)
-        # V = E0 - R_b*i exactly for these degenerate parameters (spec 10.3)
+        # V = E0 - R_b*i exactly for these degenerate parameters (the battery's reference values)
         assert b.current_output()[V_BATT] == pytest.approx(e0 - r_b * i, rel=1e-14)
     # and it does not depend on the state of charge
     _steps(b, 0, 2000)
@@ -126,7 +126,7 @@ def test_running_mean() -> None:
         _steps(m, 1000, 2000)
     y = b.current_output()
     assert y[I_MEAN] == pytest.approx(5.0, rel=1e-14)
-    # the voltage follows the mean (spec 3.6(b)): 11.777 - 0.11*5
+    # the voltage follows the mean (thesis section 2.5): 11.777 - 0.11*5
     assert y[V_BATT] == pytest.approx(11.777 - 0.55, rel=1e-14)
     assert inst.current_output()[V_BATT] == pytest.approx(11.777, rel=1e-15)
     # the source draws the mean, so the charge integrates it:

@@ -1,4 +1,4 @@
-"""Controller (spec 3.7, 4.9, 4.10, 10.7, 10.8): P exact, integrals, hover, tilt, stick mode,
+"""Controller (thesis chapter 4, Digital_Controller_Plant, RW_Simulink_Controller): P exact, integrals, hover, tilt, stick mode,
 mixer round trip and the discrete incremental form."""
 
 from __future__ import annotations
@@ -24,13 +24,13 @@ def inputs(z_ddot=0.0, phi_dot=0.0, theta_dot=0.0, psi_dot=0.0, phi_meas=0.0, th
 
 
 def loop_outputs(y: tuple) -> tuple[float, float, float, float]:
-    """(U1, l*U2, l*U3, U4) from the commands through the OC-A mixer (spec 3.1)."""
+    """(U1, l*U2, l*U3, U4) from the commands through the OC-A mixer (thesis eqs. 2.8-2.11)."""
     U1, U2, U3, U4, _ = mix(B, D, L, *y[:4])
     return U1, L * U2, L * U3, U4
 
 
 def hand_commands(T: float, u_phi: float, u_th: float, u_psi: float) -> list[float]:
-    """Spec 3.7 inversion written out with the spec's constants."""
+    """thesis chapter 4 inversion written out with the thesis scripts' constants."""
     kpq = 4.0 * B * SIN_45 * L
     Pp, Qq, Yy = u_phi / kpq, u_th / kpq, u_psi / (4.0 * D)
     args = (T + Pp + Qq + Yy, T - Pp + Qq - Yy, T - Pp - Qq + Yy, T + Pp - Qq - Yy)
@@ -79,7 +79,7 @@ def test_integrals_and_estimators_with_explicit_step() -> None:
 
 
 def test_altitude_estimator_ground_windup() -> None:
-    """z_ddot > 0 on the ground: z_s stays 0 (limit), vz_s winds up (spec 3.4, Q6)."""
+    """z_ddot > 0 on the ground: z_s stays 0 (limit), vz_s winds up (thesis section 2.3)."""
     c = Controller()
     c.set_inputs(inputs(z_ddot=9.81))
     for k in range(100):
@@ -90,7 +90,7 @@ def test_altitude_estimator_ground_windup() -> None:
 
 def test_hover_equilibrium() -> None:
     """z_s = z_ref = -1, integral supplying u_z_c = -0.284 kgf: 2491.2434 rad/s on every rotor
-    (spec 2.2), and it stays there (I_z' = 0, vz_s' = 0)."""
+    (derived from the thesis scripts), and it stays there (I_z' = 0, vz_s' = 0)."""
     c = Controller()
     c.x[S_Z] = -1.0
     c.x[S_IZ] = -0.284 / 0.5
@@ -98,14 +98,14 @@ def test_hover_equilibrium() -> None:
     for k in range(1000):
         c.step(k * H, H)
     y = c.current_output()
-    # spec 2.2 gives 8 significant digits
+    # the derived hover values are quoted to 8 significant digits
     assert y[:4] == pytest.approx([2491.2434] * 4, abs=5e-5)
     assert y[:4] == pytest.approx([math.sqrt(0.284 / (4 * B))] * 4, rel=1e-13)
     assert y[4] == pytest.approx(-0.284, rel=1e-13)
 
 
 def test_tilt_compensation_and_no_descent_thrust() -> None:
-    """u_z_c = u_z/(cos phi_s cos theta_s); a positive u_z gives zero thrust (spec 3.7)."""
+    """u_z_c = u_z/(cos phi_s cos theta_s); a positive u_z gives zero thrust (thesis chapter 4)."""
     c = Controller()
     phi, th = 0.3, -0.2
     c.x[S_PHI], c.x[S_TH], c.x[S_Z] = phi, th, -1.0
@@ -144,9 +144,9 @@ def test_spec_10_7_stick_mode() -> None:
     for k in range(20):
         c.step(k * H, H)
     y = c.current_output()
-    # spec 10.7 gives 7 significant digits
+    # the stick controller's reference value has 7 significant digits
     assert y[:4] == pytest.approx([-1955.582] * 4, abs=5e-4)
-    assert y[4] == pytest.approx(0.175, rel=1e-14)  # -4 b T with the wrong sign (Q13)
+    assert y[4] == pytest.approx(0.175, rel=1e-14)  # -4 b T with the wrong sign
     c = Controller(ControllerParams(mode=STICK, rw_corrected=True))
     c.set_inputs(inputs(throttle=0.25))
     y = c.current_output()
@@ -155,7 +155,7 @@ def test_spec_10_7_stick_mode() -> None:
 
 
 def test_stick_mode_yaw_scaling() -> None:
-    """As wired the pi/4 scaling hits the gyro (Q14); corrected it hits the stick."""
+    """As wired the pi/4 scaling hits the gyro; corrected it hits the stick."""
     c = Controller(ControllerParams(mode=STICK))
     c.set_inputs(inputs(throttle=0.5, stick_yaw=0.2, psi_dot=2.0, stick_roll=2.0))
     # as wired T < 0, so every argument is negative: compare with the inversion written out;
@@ -170,7 +170,7 @@ def test_stick_mode_yaw_scaling() -> None:
 
 
 def test_spec_10_8_round_trip_via_controller() -> None:
-    """Commands squared through mixer.mix give back 4bT, u_phi, u_th, u_psi (spec 10.8)."""
+    """Commands squared through mixer.mix give back 4bT, u_phi, u_th, u_psi (the mixer round trip)."""
     c = Controller()
     c.x[S_PHI], c.x[S_TH], c.x[S_Z] = 0.05, -0.03, -0.8
     c.x[S_IZ], c.x[5], c.x[6], c.x[7] = -0.6, 0.01, -0.02, 0.3
@@ -192,11 +192,11 @@ def test_spec_10_8_round_trip_via_controller() -> None:
 
 
 def test_discrete_incremental_three_samples() -> None:
-    """Mode 1 (spec 4.9) against a hand-computed sequence of samples k = 0, 1, 2.
+    """Mode 1 (Digital_Controller_Plant) against a hand-computed sequence of samples k = 0, 1, 2.
 
     phi_dot = 0.5, phi_ref = 0.1: phi_s = 0, 0.0005, 0.001; e = 0.1, 0.0995, 0.099;
     u_phi = 0.2002, 0.2002 - 0.05 - 0.001 + 0.000199, then - 0.001 + 0.000198.
-    theta_dot = -0.2, theta_ref = -0.05, Ki_theta = 0.1 (Q12): theta_s = 0, -0.0002, -0.0004;
+    theta_dot = -0.2, theta_ref = -0.05, Ki_theta = 0.1: theta_s = 0, -0.0002, -0.0004;
     u_th = -0.100005, -0.07960998, -0.07921494.
     yaw error 0.15 constant, Kd_psi = 0.001 (D on the error: kick then settle):
     u_psi = 0.165015, 0.01503, 0.015045.

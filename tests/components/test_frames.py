@@ -1,4 +1,4 @@
-"""Frames: wrapping, ZYX rotation, thesis Euler <-> quaternion conversions (spec 1.3, 3.8)."""
+"""Frames: wrapping, ZYX rotation, thesis Euler <-> quaternion conversions (Simulink semantics; thesis section 3.1)."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def angles() -> np.ndarray:
 
 
 def test_wrap_interval_and_values() -> None:
-    # exact multiples of pi land on -pi (half-open interval [-pi, pi), spec 1.3)
+    # exact multiples of pi land on -pi (half-open interval [-pi, pi), Simulink semantics)
     assert frames.wrap(math.pi) == -math.pi
     assert frames.wrap(-math.pi) == -math.pi
     assert frames.wrap(0.0) == 0.0
@@ -57,7 +57,7 @@ def test_elementary_rotations_are_rotations() -> None:
 
 
 def test_R_WB_matches_spec_written_out() -> None:
-    # the element-by-element W-1 matrix of spec 3.8
+    # the element-by-element W-1 matrix of thesis section 3.1
     phi, th, psi = 0.3, -0.4, 1.1
     cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(th), math.sin(th),
                               math.cos(psi), math.sin(psi))

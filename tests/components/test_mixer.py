@@ -1,4 +1,4 @@
-"""Mixer (spec 3.1), its inverse (spec 3.7), the round trip (spec 10.8), constants (spec 2.2)."""
+"""Mixer (thesis eqs. 2.8-2.11), its inverse (thesis chapter 4), the round trip, the derived constants."""
 
 from __future__ import annotations
 
@@ -15,14 +15,14 @@ B, D, L = P.B_THRUST, P.D_DRAG, P.ARM
 
 def test_mixer_constants_spec_2_2() -> None:
     c_t, c_pq, c_y = mixer.mixer_constants(B, D, L)
-    # spec 2.2 prints 4 significant digits for 4b and 4d, 6 for the roll/pitch constant
+    # the derived constants are quoted to 4 significant digits for 4b and 4d, 6 for the roll/pitch constant
     assert c_t == pytest.approx(4.576e-8, rel=1e-12)
     assert c_pq == pytest.approx(7.44216e-9, rel=5e-7)
     assert c_y == pytest.approx(3.976e-9, rel=1e-12)
 
 
 def test_mix_x_basic_cases_spec_10_1() -> None:
-    # the Roll case of spec 4.1 / 10.1: U1 = 0.28601144, U2 = 8.08946e-6 (printed digits)
+    # the Roll case of Basic_Simulink_Model: U1 = 0.28601144, U2 = 8.08946e-6 (printed digits)
     U1, U2, U3, U4, Wr = mixer.mix(B, D, 0.1, 2500.1, 2500.0, 2500.0, 2500.1)
     assert U1 == pytest.approx(0.28601144, rel=1e-8)
     assert U2 == pytest.approx(8.08946e-6, rel=1e-6)
@@ -46,7 +46,7 @@ def test_mix_plus_configuration() -> None:
     w = (1000.0, 1100.0, 1200.0, 1300.0)
     U1, U2, U3, U4, Wr = mixer.mix(B, D, L, *w, config=mixer.CONFIG_PLUS)
     s = [v * v for v in w]
-    # closed forms of thesis eq. 2.4-2.7 (spec 4.7); same arithmetic, rounding only
+    # closed forms of thesis eq. 2.4-2.7 (Optimal_PID); same arithmetic, rounding only
     assert U1 == pytest.approx(B * sum(s), rel=1e-15)
     assert U2 == pytest.approx(B * (s[3] - s[1]), rel=1e-15)
     assert U3 == pytest.approx(B * (s[0] - s[2]), rel=1e-15)
@@ -60,7 +60,7 @@ def test_flip_roll_pitch() -> None:
     U = mixer.mix(B, D, L, 1000.0, 1100.0, 1200.0, 1300.0)
     F = mixer.flip_roll_pitch(U)
     assert F == (U[0], -U[1], -U[2], U[3], U[4])
-    # OC-C written out (spec 3.1): U2 = b sin(pi/4)(-w1^2 + w2^2 + w3^2 - w4^2)
+    # OC-C written out (thesis eqs. 2.8-2.11): U2 = b sin(pi/4)(-w1^2 + w2^2 + w3^2 - w4^2)
     s = [1e6, 1.21e6, 1.44e6, 1.69e6]
     assert F[1] == pytest.approx(B * mixer.SIN_45 * (-s[0] + s[1] + s[2] - s[3]), rel=1e-12)
     assert F[2] == pytest.approx(B * mixer.SIN_45 * (-s[0] - s[1] + s[2] + s[3]), rel=1e-12)
@@ -96,11 +96,11 @@ def test_round_trip_spec_10_8() -> None:
 
 
 def test_invert_negative_square_gives_negative_command() -> None:
-    # spec 3.7 / Q29: a negative Omega^2 demand gives a negative speed command
+    # thesis chapter 4: a negative Omega^2 demand gives a negative speed command
     c_t, c_pq, c_y = mixer.mixer_constants(B, D, L)
     w = mixer.invert(B, D, L, 0.0, c_pq * 100.0, 0.0, 0.0)
     np.testing.assert_allclose(w, (10.0, -10.0, -10.0, 10.0), rtol=1e-15)
-    # the hover command: T = m*g/(4b) gives sqrt(T) = 2491.2434 rad/s (spec 2.2)
+    # the hover command: T = m*g/(4b) gives sqrt(T) = 2491.2434 rad/s (derived from the thesis scripts)
     T = P.M_AS_WIRED * P.G / c_t
     assert mixer.invert(B, D, L, T, 0.0, 0.0, 0.0)[0] == pytest.approx(2491.2434, abs=5e-5)
     assert math.isclose(mixer.mix(B, D, L, *mixer.invert(B, D, L, T, 0, 0, 0))[0],

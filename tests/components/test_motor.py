@@ -1,4 +1,4 @@
-"""Motor (spec 3.5, 4.2): DC gains, transfer function and every point of spec 10.2."""
+"""Motor (thesis section 2.4; Motor_Dynamics.slx): DC gains, transfer function and every point of the motor's reference values."""
 
 from __future__ import annotations
 
@@ -13,13 +13,13 @@ from quadsim.components.motor import (LOOP_OPEN, SUPPLY_BATTERY, SUPPLY_FIXED, S
 from quadsim.components.units import ParameterError
 
 H = 1e-3                # s, communication step
-# N.m/A, the thrust-stand median MotorDynamics.m computes and simulates with (spec 7.2, Q19);
-# the spec's Kt = 0.0023657 values of 3.5.3 and 10.2 are computed with these full digits
+# N.m/A, the thrust-stand median MotorDynamics.m computes and simulates with (the thrust-stand log);
+# the reference values for Kt = 0.0023657 (transfer function, step points) are computed with these full digits
 # (parameters.KT_LOG_MEDIAN is rounded to 0.0023657, which moves num and den by 1.4e-5)
 KT_LOG = 2.3657307239e-3
-V_BATT = 11.777         # V, the X_config battery at zero current (spec 3.6(b))
-I_AVAIL = 84.0          # A, PD*Amps (spec 3.6(a))
-TAU_COAST = P.JR / P.B_M  # s, 0.269151 (spec 2.2)
+V_BATT = 11.777         # V, the X_config battery at zero current (thesis section 2.5)
+I_AVAIL = 84.0          # A, PD*Amps (thesis section 2.5.2)
+TAU_COAST = P.JR / P.B_M  # s, 0.269151 (derived from the thesis scripts)
 OMEGA, CURRENT, VOLTAGE = 0, 1, 2
 
 
@@ -38,13 +38,13 @@ def _advance(m: Motor, t: float, t_end: float, h: float) -> float:
 
 def test_dc_gains_and_transfer_function() -> None:
     p = MotorParams()
-    # spec 2.2 / 10.2, printed to 6 significant digits (5e-6 relative rounding)
+    # derived from the thesis scripts, printed to 6 significant digits (5e-6 relative rounding)
     assert dc_gain(p) == pytest.approx(375.826, rel=5e-6)
     assert dc_gain(MotorParams(Kt=KT_LOG)) == pytest.approx(374.611, rel=5e-6)
-    # steady current per volt b_m/(R*b_m + Kt*Kemf) (spec 10.2: 0.355929 A)
+    # steady current per volt b_m/(R*b_m + Kt*Kemf) (the motor's reference values: 0.355929 A)
     assert p.b_m * dc_gain(p) / p.Kt == pytest.approx(0.355929, rel=5e-6)
     num, den = transfer_function(p)
-    # spec 3.5.3: 3.35306e7/(s^2 + 1003.72 s + 89218.3), printed to 6 digits
+    # thesis section 2.4.2: 3.35306e7/(s^2 + 1003.72 s + 89218.3), printed to 6 digits
     np.testing.assert_allclose(num, [3.35306e7], rtol=5e-6)
     np.testing.assert_allclose(den, [1.0, 1003.72, 89218.3], rtol=5e-6)
     # poles -98.57 and -905.15 rad/s (printed to 0.01)
@@ -62,21 +62,21 @@ def test_dc_gains_and_transfer_function() -> None:
     (P.KT, {0.010: 218.44, 0.050: 372.77, 0.200: 375.826}),
 ])
 def test_open_loop_step_spec_10_2(kt: float, points: dict) -> None:
-    """Loop 1 of spec 4.2: 1 V applied at t = 0, default h_int = 5e-5 s."""
+    """Loop 1 of Motor_Dynamics.slx: 1 V applied at t = 0, default h_int = 5e-5 s."""
     p = MotorParams(Kt=kt, loop=LOOP_OPEN, supply=SUPPLY_UNLIMITED, current_clamp=False)
     m = Motor(p)
     m.set_inputs(_inputs(v_cmd=1.0))
     t = 0.0
     for tp, w_ref in sorted(points.items()):
         t = _advance(m, t, tp, H)
-        # spec 10.2: "checked to 1e-4 relative"
+        # the motor's reference values: "checked to 1e-4 relative"
         assert m.x[1] == pytest.approx(w_ref, rel=1e-4), f"w({tp})"
     y = m.current_output()
     assert y[VOLTAGE] == 1.0
     # at 200 ms the slow pole (-91 rad/s) has decayed to 1e-8: the closed-form steady current
     i_ss = p.b_m / (p.R * p.b_m + p.Kt * p.Kemf)
     assert y[CURRENT] == pytest.approx(i_ss, rel=1e-6)
-    # spec 10.2 prints the steady current per volt: 0.382413 A / 0.355929 A (6 digits)
+    # the reference values print the steady current per volt: 0.382413 A / 0.355929 A (6 digits)
     assert y[CURRENT] == pytest.approx(0.382413 if kt == KT_LOG else 0.355929, rel=5e-6)
 
 
@@ -98,7 +98,7 @@ def test_loop2_unity_feedback_no_limit() -> None:
         i_peak = max(i_peak, i)
         if t_zero is None and k > 10 and i == 0.0:
             t_zero, w_zero = (k + 1) * hf, w
-    # spec 10.2: peak 1748.5 rad/s at 0.565 ms, peak current 1340 A (printed digits)
+    # the motor's reference values: peak 1748.5 rad/s at 0.565 ms, peak current 1340 A (printed digits)
     assert w_peak == pytest.approx(1748.5, abs=0.05)
     assert t_peak == pytest.approx(0.565e-3, abs=1.5e-6)  # 1 us sampling
     assert i_peak == pytest.approx(1340.0, abs=0.5)
@@ -147,7 +147,7 @@ def _loop3(h_int: float, t_stop: float, fine_window=None) -> dict:
 def test_loop3_pi_with_12V_limit() -> None:
     """h_int = 1e-5 s: converged to 1e-4 rad/s against h_int = 1e-6 s (measured)."""
     r = _loop3(1e-5, 4.0, fine_window=(2.188, 2.190))
-    # spec 10.2 (printed digits; half a unit of the last digit as tolerance, plus 1e-3)
+    # the motor's reference values (printed digits; half a unit of the last digit as tolerance, plus 1e-3)
     assert r["t_1000"] == pytest.approx(3.9e-3, abs=0.05e-3)
     assert r[1.9] == pytest.approx(997.68, abs=0.006)
     assert r[2.1] == pytest.approx(688.15, abs=0.006)
@@ -182,7 +182,7 @@ def test_mb_constant_2000() -> None:
     assert w == pytest.approx(w_ss, rel=1e-10)
     assert i == pytest.approx(p.b_m * w_ss / p.Kt, rel=1e-9)
     assert v == pytest.approx(2000.0 - w_ss, rel=1e-9)
-    # spec 10.2 printed values
+    # the motor's reference values (printed digits)
     assert w == pytest.approx(1994.69, abs=0.005)
     assert i == pytest.approx(1.88909, abs=5e-6)
     assert v == pytest.approx(5.3075, abs=5e-5)

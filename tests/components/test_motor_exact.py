@@ -15,7 +15,7 @@ H = 1e-3              # s, communication step
 SEED = 20171101       # the random command sequence
 HOVER = 2500.0        # rad/s, hover speed of the closed loop (measured, X_config)
 V_BATT = 10.7         # V, battery voltage in hover (measured)
-I_AVAIL = 84.0        # A, PD*Amps (spec 3.6(a))
+I_AVAIL = 84.0        # A, PD*Amps (thesis section 2.5.2)
 N_STEPS = 600         # 0.6 s
 
 
@@ -64,7 +64,7 @@ def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(exact_steps) -> None:
 
 @pytest.mark.parametrize("regime", [REGIME_INTERIOR, REGIME_FIXED_V])
 def test_exact_step_is_the_linear_solution(regime: int) -> None:
-    # one whole 1 ms step inside a linear region equals expm of the spec 3.5.1 matrices
+    # one whole 1 ms step inside a linear region equals expm of the thesis section 2.4.3 matrices
     import scipy.linalg
 
     p = MotorParams(loop=LOOP_OPEN, supply=SUPPLY_FIXED) if regime == REGIME_FIXED_V \

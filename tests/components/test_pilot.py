@@ -1,4 +1,4 @@
-"""Pilot profiles (spec 5): breakpoints, midpoints, jumps, the editing slips, extrapolation."""
+"""Pilot profiles (the signal builders): breakpoints, midpoints, jumps, the editing slips, extrapolation."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ TOL = 1e-12
 @pytest.mark.parametrize("name", list(pilot.PROFILES))
 def test_breakpoints_and_midpoints(name: str) -> None:
     """Every listed point is reproduced, and the midpoint of each non-degenerate segment is the
-    mean of its ends (piecewise-linear, spec 1.3)."""
+    mean of its ends (piecewise-linear, Simulink semantics)."""
     for ch, points in enumerate(pilot.PROFILES[name]):
         for j, (t, v) in enumerate(points):
             # at a repeated time the later value wins (right-continuous)
@@ -37,7 +37,7 @@ def test_altitude_step_at_60s() -> None:
 
 
 def test_editing_slip_117s() -> None:
-    """Pitch slip (117, 0) -> (117, 0.005) -> (118, -0.2) kept as saved (spec 5.2)."""
+    """Pitch slip (117, 0) -> (117, 0.005) -> (118, -0.2) kept as saved (X_config Input Signals)."""
     assert reference("input_signals", 117.0 - 1e-9)[2] == pytest.approx(0.0, abs=TOL)
     assert reference("input_signals", 117.0)[2] == pytest.approx(0.005, abs=TOL)
     # halfway down the ramp from 0.005 to -0.2
@@ -45,7 +45,7 @@ def test_editing_slip_117s() -> None:
 
 
 def test_editing_slip_29s() -> None:
-    """Input Signals3 pitch (27, 0.25) -> (29, -0.245) then a jump to -0.25 (spec 5.6)."""
+    """Input Signals3 pitch (27, 0.25) -> (29, -0.245) then a jump to -0.25 (vectorized Input Signals3)."""
     # the ramp ends at -0.245, not -0.25: at 28.999 s the value is 0.25 - 0.495*0.9995
     assert reference("input_signals3", 28.999)[2] == pytest.approx(
         0.25 + (28.999 - 27.0) * (-0.495) / 2.0, abs=TOL)
@@ -62,7 +62,7 @@ def test_roll_doublet_and_yaw_pulse() -> None:
 
 
 def test_extrapolation_after_last_point() -> None:
-    """Linear extrapolation of the last segment after 150 s (spec 1.3)."""
+    """Linear extrapolation of the last segment after 150 s (Simulink semantics)."""
     # circle altitude: slope (-5 - -1)/149 per s beyond (150, -5)
     slope = (-5.0 + 1.0) / 149.0
     assert reference("circle", 160.0)[0] == pytest.approx(-5.0 + 10.0 * slope, abs=TOL)

@@ -1,4 +1,4 @@
-"""Plant (spec 3.1 to 3.4, 4.1, 4.4): hover, free fall, the spec 10.1 table, variants."""
+"""Plant (thesis sections 2.2 and 2.3, Basic_Simulink_Model, Model_with_Battery_X): hover, free fall, the basic plants' reference table, variants."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from quadsim.components.units import ParameterError
 H = 1e-3  # s, the communication step used by every stepping test
 OUT = {port.name: i for i, port in enumerate(Plant.outputs)}
 
-# spec 4.1 inputs and arm lengths, and spec 10.1 expected values (printed digits)
+# Basic_Simulink_Model inputs and arm lengths, and the expected values of the basic plants (printed digits)
 CASES = {
     "Thrust": ((2500.0, 2500.0, 2500.0, 2500.0), 0.23, -0.0690845,
                {10: (0, 0, -3.45423, 0, 0, 0), 30: (0, 0, -31.0880, 0, 0, 0)}),
@@ -52,13 +52,13 @@ def test_hover_exact() -> None:
     # instantaneous accelerations: this test reads the right-hand side after changing inputs
     p = PlantParams(accel_output=ACCEL_INSTANT)
     w = _hover_speed(p)
-    assert w == pytest.approx(2491.2434, abs=5e-5)  # spec 2.2, printed to 4 decimals
+    assert w == pytest.approx(2491.2434, abs=5e-5)  # derived from the thesis scripts, printed to 4 decimals
     m = Plant(p)
     m.set_inputs((w,) * 4)
     y = m.current_output()
     # U1 = m*g = 0.284 kgf: one rounding of the square root and of the sum
     assert y[OUT["U1"]] == pytest.approx(0.284, rel=1e-14)
-    # every acceleration 0 to 1e-12 (spec 10.1 hover check)
+    # every acceleration 0 to 1e-12 (the basic plants' hover check)
     np.testing.assert_allclose([y[OUT[k]] for k in ("x_ddot", "y_ddot", "z_ddot")], 0.0,
                                atol=1e-12)
     np.testing.assert_allclose(m.derivatives(0.0, m.x, m.d, m.u)[9:], 0.0, atol=1e-12)
@@ -76,7 +76,7 @@ def test_free_fall_windup_rotors_off() -> None:
     m.set_inputs((0.0,) * 4)
     res = _run(m, 2.0, snapshots=(1.0, 2.0))
     for t, y in res.items():
-        # Z stays on the ground exactly, Z_dot winds up as g*t (spec 3.4, Q6 as wired);
+        # Z stays on the ground exactly, Z_dot winds up as g*t (thesis section 2.3 as wired);
         # the Euler sum of constant g over 1000 steps is exact to 1e-12
         assert y[OUT["z"]] == 0.0
         assert y[OUT["z_dot"]] == pytest.approx(P.G * t, rel=1e-12)
@@ -87,7 +87,7 @@ def test_free_fall_limit_z_dot_fix() -> None:
     m = Plant(PlantParams(limit_z_dot=True))
     m.set_inputs((0.0,) * 4)
     y = _run(m, 0.5, snapshots=(0.5,))[0.5]
-    # Q6 fix: no windup on the ground, the reported acceleration is the suppressed one
+    # windup fix: no windup on the ground, the reported acceleration is the suppressed one
     assert (y[OUT["z"]], y[OUT["z_dot"]], y[OUT["z_ddot"]]) == (0.0, 0.0, 0.0)
     # lift-off still works: above hover thrust the vehicle climbs at once
     m.set_inputs((2500.0,) * 4)
@@ -148,7 +148,7 @@ def test_yaw_not_wrapped_and_wrap_psi() -> None:
         model.set_inputs(w)
         _run(model, 30.0)
     psi = m.current_output()[OUT["psi"]]
-    # spec 10.1: psi = 8.64493 at 30 s, not wrapped (Q5 as wired)
+    # psi = 8.64493 at 30 s, not wrapped (as wired)
     assert psi == pytest.approx(8.64493, rel=RTOL_PRINTED)
     # with wrap_psi the same angle modulo 2 pi (wrapping is exact, so 1e-12 absolute)
     assert m2.current_output()[OUT["psi"]] == pytest.approx(wrap(psi), abs=1e-12)
@@ -178,11 +178,11 @@ def test_plus_configuration_sanity() -> None:
 def test_z_up_variant_spec_4_4() -> None:
     p = PlantParams(z_up=True, wrap_psi=True, accel_output=ACCEL_INSTANT)
     m = Plant(p)
-    w_motor = 1994.69  # rad/s, the M-B steady speed at a 2000 rad/s command (spec 10.2)
+    w_motor = 1994.69  # rad/s, the M-B steady speed at a 2000 rad/s command (the motor's reference values)
     m.set_inputs((w_motor,) * 4)
     y = m.current_output()
     a = 4 * p.b * w_motor ** 2 / p.m
-    # spec 4.4: U1/m = 6.289 m/s2 < g (printed to 4 digits), Z_ddot = -3.521 m/s2
+    # Model_with_Battery_X: U1/m = 6.289 m/s2 < g (printed to 4 digits), Z_ddot = -3.521 m/s2
     assert a == pytest.approx(6.289, abs=5e-4)
     assert y[OUT["z_ddot"]] == pytest.approx(-p.g + a, rel=1e-14)
     assert y[OUT["z_ddot"]] == pytest.approx(-3.521, abs=5e-4)
@@ -209,13 +209,13 @@ def test_gyroscopic_signs_and_drag_switches() -> None:
         x = [0.0] * 12
         x[10] = 1.0  # theta_dot = 1 rad/s
         dx = m.derivatives(0.0, x, [], m.u)
-        # spec 3.3 / Q3: +Jr*theta_dot*Wr in roll as wired, minus in the textbook form
+        # thesis eqs. 2.16-2.21: +Jr*theta_dot*Wr in roll as wired, minus in the textbook form
         assert dx[9] == pytest.approx(sign * p.Jr * 50.0 / p.Ixx, rel=1e-12)
         x = [0.0] * 12
         x[9] = 1.0  # phi_dot = 1 rad/s
         dx = m.derivatives(0.0, x, [], m.u)
         assert dx[10] == pytest.approx(-sign * p.Jr * 50.0 / p.Iyy, rel=1e-12)
-    # Q2: the Z drag uses Ay as wired, Az with the fix
+    # the Z drag uses Ay as wired, Az with the fix
     x = [0.0] * 12
     x[2], x[5] = -1.0, 2.0  # airborne, moving down at 2 m/s
     for fix, coeff in ((False, 0.1), (True, 0.3)):

@@ -1,4 +1,4 @@
-"""IMU (spec 3.8, 4.5, 6, 10.5): bias procedure, exact noise cancellation, rotations, lag,
+"""IMU (thesis sections 3.1 and 3.3, the Sensors models): bias procedure, exact noise cancellation, rotations, lag,
 complementary filter, noise sample-and-hold timing."""
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from quadsim.components.sensor import (BIAS_NAMES, CHANNEL_SEEDS, S_CFPHI, Senso
 
 G = 9.81
 H = 1e-3
-N = 50001                     # samples of the 50 s run at 1 ms, t = 0 included (spec 4.5)
+N = 50001                     # samples of the 50 s run at 1 ms, t = 0 included (the Sensors models)
 SIGMA = 0.01                  # noise std (variance 1e-4)
-BAND = 5 * SIGMA / math.sqrt(N)   # 2.2e-4, spec 10.5
+BAND = 5 * SIGMA / math.sqrt(N)   # 2.2e-4, the bias procedure's reference bound
 AT_REST = (0.0, 0.0, G, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -49,7 +49,7 @@ def test_spec_10_5_bias_estimates(biased) -> None:
         assert abs(est[name] - 1.0) < BAND, name
     S = 1.0 / (1.0 - math.exp(-0.2))
     z_expected = 1.0 + G * (1.0 - S / N)
-    assert z_expected == pytest.approx(10.80892, abs=5e-6)  # the spec's rounded value
+    assert z_expected == pytest.approx(10.80892, abs=5e-6)  # the reference value, rounded
     assert abs(est["Z_dot_dot_bias"] - z_expected) < BAND
 
 
@@ -69,7 +69,7 @@ def test_bias_estimates_minus_regenerated_noise_are_deterministic(biased) -> Non
 
 def test_spec_10_5_unbiased_run_cancels_exactly(biased) -> None:
     """Un-biased run (W-1, subtract) with the same seeds: each sample is the biased sample minus
-    the constant terms; means 0 and -9.81 for Z as wired (Q9); std 0.01."""
+    the constant terms; means 0 and -9.81 for Z as wired; std 0.01."""
     est, raw = biased
     p = SensorParams(rotation=1, noise=True, lag=True, Gyro_bias=0.6, Accel_bias=1.0,
                      subtract=True, **est)
@@ -87,7 +87,7 @@ def test_spec_10_5_unbiased_run_cancels_exactly(biased) -> None:
 
 
 def test_fix_gravity_reads_plus_g() -> None:
-    """Q9 fix: the un-biased Z channel reads +9.81 at rest (any run length: the cancellation is
+    """Gravity fix: the un-biased Z channel reads +9.81 at rest (any run length: the cancellation is
     exact, rounding only, 1e-10)."""
     est = bias_procedure(duration=2.0)
     p = SensorParams(rotation=1, noise=True, lag=True, Gyro_bias=0.6, Accel_bias=1.0,
@@ -97,7 +97,7 @@ def test_fix_gravity_reads_plus_g() -> None:
 
 
 def test_rotations() -> None:
-    """W-1, W-2, W-3 agree at zero angles; W-1 is the inverse of R_WB; W-2 and W-3 per 3.8."""
+    """W-1, W-2, W-3 agree at zero angles; W-1 is the inverse of R_WB; W-2 and W-3 per the Sensors and vectorized models."""
     a = (0.3, -1.2, 9.0)
     for r in (1, 2, 3):
         s = Sensor(SensorParams(rotation=r, angles_from_plant=True))
@@ -173,7 +173,7 @@ def test_complementary_filter_static_tilt() -> None:
 
 
 def test_complementary_filter_rate_step() -> None:
-    """angle_acc = 0 and a rate step: angle = T*rate*(1 - exp(-t/T)) (spec 6), same tolerance."""
+    """angle_acc = 0 and a rate step: angle = T*rate*(1 - exp(-t/T)) (thesis section 3.3), same tolerance."""
     s = Sensor(SensorParams(angles_from_plant=True))
     s.set_inputs((0.0, 0.0, G, 0.1, -0.05, 0.0, 0.0, 0.0, 0.0))
     n = 3000

@@ -55,7 +55,7 @@ def test_drag_only_response_to_a_steady_wind_is_the_closed_form() -> None:
 
 def test_wind_enters_only_through_the_drag() -> None:
     """The accelerations (instantaneous) change by exactly -(A_j/m)*(-W_j) with a wind W; with
-    zero drag coefficients (the thesis's, Q23) the wind changes nothing; a zero wind is the
+    zero drag coefficients (the thesis's) the wind changes nothing; a zero wind is the
     4-input call to the bit."""
     p = PlantParams(Ax=0.2, Ay=0.3, accel_output=1)
     m = Plant(p)

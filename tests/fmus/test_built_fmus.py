@@ -18,7 +18,7 @@ from quadsim.fmus.build import FMUS
 
 pytestmark = pytest.mark.integration
 
-H = 1e-3        # s, communication step (DESIGN.md 4)
+H = 1e-3        # s, communication step
 N_STEPS = 200   # 0.2 s of simulated time
 FMI2_FATAL = 4  # fmi2Status
 FMI2_ERROR = 3

@@ -3,10 +3,10 @@
 Checks (issue 3, item 6):
 
 * the default scenario (closed loop X_config, "Input Signals", Gauss-Seidel in the causal order)
-  reproduces the spec's 10.4 values to the spec's own 1 % tolerance, and the 1 s battery voltage
+  reproduces the closed loop's reference values to their own 1 % tolerance, and the 1 s battery voltage
   converges toward 10.55 V as the macro step shrinks (the spin-up currents are coupled by a
   zero-order hold, so the 1 ms run is off by 1.5 %);
-* the four basic open-loop plants reproduce the spec's 10.1 table at 10 s and its exact initial
+* the four basic open-loop plants reproduce the basic plants' reference table at 10 s and its exact initial
   thrusts and accelerations;
 * ``quadsim run`` with no scenario flies ``closed_loop`` and writes the CSV (``time`` first, then
   ``instance.variable``) and the five flight plots.
@@ -25,13 +25,13 @@ from quadsim.orchestrator.cosim.results import read_csv
 
 pytestmark = pytest.mark.integration
 
-#: the spec's 10.4 re-implementation tolerance ("about 1 %": the source uses a variable-step solver)
+#: the closed loop's reference tolerance ("about 1 %": the source uses a variable-step solver)
 SPEC_10_4_RTOL = 0.01
 #: the spin-up's >250 A current samples are coupled through a 1 ms hold: V_batt(1 s) is 1.5 %
 #: off at 1 ms (measured 10.704 V) and converges toward 10.56 V at 0.25 ms (measured 10.564 V)
 V1_RTOL_AT_1MS = 0.02
 FINE_STEP = 2.5e-4  # s
-HOVER_OMEGA = (2491.2, 2491.4)  # rad/s, spec 10.4
+HOVER_OMEGA = (2491.2, 2491.4)  # rad/s, the closed loop's reference values
 FLIGHT_PLOTS = ("tracking.png", "motor_rpm.png", "trajectory.png", "battery.png",
                 "sensor_position.png")
 
@@ -50,7 +50,7 @@ def default_flight(fmu_dir: Path) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# spec 10.4: the default flight
+# the default flight against the closed loop's reference values
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("column, t, expected", [
     ("plant.z", 1.0, -1.017), ("plant.z", 2.0, -0.995), ("plant.z", 8.0, -0.9965),
@@ -64,12 +64,12 @@ def test_default_flight_reproduces_spec_10_4(default_flight: np.ndarray, column:
 
 
 def test_default_flight_hover_speed(default_flight: np.ndarray) -> None:
-    """Every rotor at 8 s within 1 % of the spec's 2491.2-2491.4 rad/s hover band (measured
-    2491.06: the altitude integral is still converging, spec 10.4)."""
+    """Every rotor at 8 s within 1 % of the reference 2491.2-2491.4 rad/s hover band (measured
+    2491.06: the altitude integral is still converging, the closed loop's reference values)."""
     for i in range(1, 5):
         w = _at(default_flight, f"motor{i}.omega", 8.0)
         assert HOVER_OMEGA[0] * (1 - SPEC_10_4_RTOL) <= w <= HOVER_OMEGA[1] * (1 + SPEC_10_4_RTOL)
-    # the hover current per motor is a quarter of the total (2.36 A, spec 10.4); 1 % as above
+    # the hover current per motor is a quarter of the total (2.36 A, the closed loop's reference values); 1 % as above
     assert _at(default_flight, "motor1.current", 8.0) == pytest.approx(2.36, rel=SPEC_10_4_RTOL)
 
 
@@ -82,7 +82,7 @@ def test_default_flight_runs_the_full_horizon_at_1ms(default_flight: np.ndarray)
 
 def test_battery_voltage_at_1s_converges_with_the_macro_step(default_flight: np.ndarray,
                                                              fmu_dir: Path) -> None:
-    v_ref = 10.55  # V at 1 s, spec 10.4
+    v_ref = 10.55  # V at 1 s, the closed loop's reference values
     v_1ms = _at(default_flight, "battery.v_batt", 1.0)
     assert v_1ms == pytest.approx(v_ref, rel=V1_RTOL_AT_1MS)  # measured 10.704 (1.5 %)
     fine = simulate("closed_loop", stop_time=1.0, step_size=FINE_STEP, fmu_dir=fmu_dir)
@@ -90,26 +90,26 @@ def test_battery_voltage_at_1s_converges_with_the_macro_step(default_flight: np.
     v_fine = float(fine["battery.v_batt"][-1])
     # the coupling error must shrink with h (measured 10.564 V at 0.25 ms): at least halved
     assert abs(v_fine - v_ref) < 0.5 * abs(v_1ms - v_ref)
-    # and the finer run lands within the spec's 1 % of 10.55 V
+    # and the finer run lands within 1 % of 10.55 V
     assert v_fine == pytest.approx(v_ref, rel=SPEC_10_4_RTOL)
 
 
 # --------------------------------------------------------------------------------------------
-# spec 10.1: the basic open-loop plants
+# the basic open-loop plants against their reference values
 # --------------------------------------------------------------------------------------------
-#: the spec's table prints 6 significant digits (half a unit: <= 5e-6 relative); the plant's RK4
+#: the reference table prints 6 significant digits (half a unit: <= 5e-6 relative); the plant's RK4
 #: at 1 ms meets the exact solution to ~5e-7 (measured), so 1e-5 relative holds with margin
 SPEC_10_1_RTOL = 1e-5
 #: states that stay exactly 0 by symmetry (rotor speeds balanced on that axis)
 ZERO_ATOL = 1e-12
 
-BASIC_10S = {  # case: (X, Y, Z, phi, theta, psi) at 10 s, spec 10.1
+BASIC_10S = {  # case: (X, Y, Z, phi, theta, psi) at 10 s, the basic plants' reference values
     "thrust": (0.0, 0.0, -3.45423, 0.0, 0.0, 0.0),
     "roll": (0.0, 0.443998, -3.47351, 0.00539298, 0.0, 0.0),
     "pitch": (1.02119, 0.0, -3.47145, 0.0, -0.0124038, 0.0),
     "yaw": (0.0, 0.0, -8.41847, 0.0, 0.0, 0.960548),
 }
-BASIC_INITIAL = {  # case: (U1 kgf, Z_ddot(0) m/s2), spec 10.1 (exact closed forms)
+BASIC_INITIAL = {  # case: (U1 kgf, Z_ddot(0) m/s2), the basic plants' reference values (exact closed forms)
     "thrust": (0.286, -0.0690845),
     "roll": (0.28601144, -0.0694797),
     "pitch": (0.28601144, -0.0694797),

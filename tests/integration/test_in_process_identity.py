@@ -32,7 +32,7 @@ def test_in_process_csv_equals_fmi_csv(fmu_dir: Path, tmp_path: Path, algorithm:
     local = simulate("closed_loop", stop_time=STOP_TIME, algorithm=algorithm, in_process=True,
                      output=local_csv, coupling=coupling)
     # the run really moved (a comparison of two idle runs would prove nothing): the motors
-    # spin up to about 2500 rad/s within 0.5 s (spec 10.4 hover speed 2491 rad/s)
+    # spin up to about 2500 rad/s within 0.5 s (the reference hover speed 2491 rad/s)
     assert fmi["motor1.omega"][-1] > 1000.0
     assert len(fmi) == round(STOP_TIME / 1e-3) + 1
     # exact: same floats, same CSV bytes

@@ -1,5 +1,5 @@
 """libcosim (DNV OSP, via libcosimpy) runs ssp/quadcopter.ssd with the same FMUs and gives our
-Jacobi trajectory (DESIGN.md section 3): several plant, battery and motor outputs at the end of
+Jacobi trajectory: several plant, battery and motor outputs at the end of
 a 0.5 s run agree to 1e-9 relative.
 
 Why not bit for bit: libcosim passes the communication time as integer nanoseconds converted to

@@ -1,5 +1,5 @@
 """The Optimal_PID system as a co-simulation (pilot, controller, plant, imu at 1 ms, in-process)
-gives the spec 10.6 cost of the 1-D altitude model: the roll, pitch and yaw loops stay at rest,
+gives the reference optima cost of the 1-D altitude model: the roll, pitch and yaw loops stay at rest,
 so the co-simulated altitude loop is the 1-D loop up to the 1 ms coupling of the measured
 acceleration."""
 
@@ -10,13 +10,13 @@ import pytest
 from quadsim.analysis.tune import QR_CASES, cost, cost_1d
 from quadsim.orchestrator.application.api import simulate
 
-OPTIMUM_Q1_R10 = (0.6003, 0.6642, 0.1963)  # spec 10.6, (Q, R) = (1, 10)
+OPTIMUM_Q1_R10 = (0.6003, 0.6642, 0.1963)  # the reference optima, (Q, R) = (1, 10)
 
 
 def _cost(gains, Q: float, R: float) -> float:
     r = simulate("optimal_pid", in_process=True, overrides=dict(zip(
         ("controller.Kp_z", "controller.Ki_z", "controller.Kd_z"), gains)))
-    assert len(r) == 5001  # J is defined on the 5001-sample 1 ms grid (spec Q25)
+    assert len(r) == 5001  # J is defined on the 5001-sample 1 ms grid
     return cost(r["pilot.z_ref"] - r["plant.z"], r["controller.thrust_cmd"], Q, R)
 
 

@@ -1,5 +1,5 @@
 """Every scenario of ``quadsim scenarios`` runs and writes its CSV and plots; cheap numeric checks
-of the scenarios against the spec's section 10 (issue 3, items 2 and 6).
+of the scenarios against the reference values (issue 3, items 2 and 6).
 
 The "every scenario runs" test goes through the real command line and the real FMUs at a short
 stop time, min(scenario stop time, 1 s). The numeric checks run through the FMUs too where that
@@ -74,9 +74,9 @@ def test_every_scenario_runs_and_writes_csv_and_plots(name: str, fmu_dir: Path,
 
 
 # --------------------------------------------------------------------------------------------
-# spec 10.7: the stick controller
+# the stick controller
 # --------------------------------------------------------------------------------------------
-STICK_OMEGA = 1955.582  # rad/s, spec 10.7 (exact), printed to 3 decimals
+STICK_OMEGA = 1955.582  # rad/s, the stick controller's reference value (exact), printed to 3 decimals
 
 
 @pytest.mark.integration
@@ -90,9 +90,9 @@ def test_stick_controller_speed(name: str, sign: float, fmu_dir: Path) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# spec 10.2: the motor
+# the motor
 # --------------------------------------------------------------------------------------------
-#: the spec checks loop 1 to 1e-4 relative; the motor's RK4 at h_int = 5e-5 s is exact to ~1e-6
+#: the reference values of loop 1 are checked to 1e-4 relative; the motor's RK4 at h_int = 5e-5 s is exact to ~1e-6
 MOTOR_OPEN_RTOL = 1e-4
 
 
@@ -108,12 +108,12 @@ def test_motor_open_loop_step(fmu_dir: Path) -> None:
 
 @pytest.mark.integration
 def test_motor_speed_loop_coast(fmu_dir: Path) -> None:
-    """Loop 2: the spec's 1455.1 rad/s at 50 ms needs the 0.565 ms overshoot placed precisely
+    """Loop 2: the reference 1455.1 rad/s at 50 ms needs the 0.565 ms overshoot placed precisely
     (spec checked with max step 2e-6 s); the motor's h_int = 1e-6 s does that (measured
     1455.13), the default 5e-5 s overshoots to 1751.9 and coasts from there (1460.3)."""
     r = simulate("motor_speed_loop", fmu_dir=fmu_dir, overrides={"motor.h_int": 1e-6})
     assert _at(r, "motor.omega", 0.05) == pytest.approx(1455.1, rel=1e-3)
-    # the overshoot peak of spec 10.2 (1748.5 rad/s at 0.565 ms) is sampled at 1 ms, after
+    # the overshoot peak of the motor's reference values (1748.5 rad/s at 0.565 ms) is sampled at 1 ms, after
     # 0.435 ms of coast with tau = Jr/b_m = 0.26915 s: 1748.5*exp(-0.435e-3/0.26915) = 1745.68
     # (measured 1745.69); 2e-4 covers the peak's 5 printed digits (3e-5) and its timing
     coast = 1748.5 * math.exp(-(1e-3 - 0.565e-3) / 0.26915)
@@ -121,9 +121,9 @@ def test_motor_speed_loop_coast(fmu_dir: Path) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# spec 10.5: the sensors' bias procedure (50 s, in-process: about 3 s)
+# the sensors' bias procedure (50 s, in-process: about 3 s)
 # --------------------------------------------------------------------------------------------
-#: spec 10.5: 5 sigma / sqrt(N) with sigma = 0.01, N = 50 001
+#: the bias procedure's reference bound: 5 sigma / sqrt(N) with sigma = 0.01, N = 50 001
 BIAS_TOL = 2.2e-4
 GYROS = ("imu.gyro_phi_dot", "imu.gyro_theta_dot", "imu.gyro_psi_dot")
 G = 9.81
@@ -139,18 +139,18 @@ def test_sensors_bias_procedure() -> None:
         assert float(np.mean(biased[col])) == pytest.approx(1.0, abs=BIAS_TOL), col
     assert float(np.mean(biased["imu.accel_z"])) == pytest.approx(10.80892, abs=BIAS_TOL)
     # the un-biased run reuses the seeds: the means cancel exactly up to float rounding of a
-    # 50 001-sample mean (measured |mean| < 2e-16), far inside the spec's statistical bound
+    # 50 001-sample mean (measured |mean| < 2e-16), far inside the statistical bound
     for col in (*GYROS, "imu.accel_x", "imu.accel_y"):
         assert abs(float(np.mean(unbiased[col]))) <= 1e-12, col
-    assert float(np.mean(unbiased["imu.accel_z"])) == pytest.approx(-G, abs=1e-12)  # Q9
-    # noise std 0.01 added after the lag (spec 10.5): sample std within 5 sigma_std
+    assert float(np.mean(unbiased["imu.accel_z"])) == pytest.approx(-G, abs=1e-12)  # gravity removed twice, as wired
+    # noise std 0.01 added after the lag (the bias procedure's reference bound): sample std within 5 sigma_std
     # (sigma_std = 0.01/sqrt(2N) = 3.2e-5) on the gyros
     for col in GYROS:
         assert float(np.std(unbiased[col])) == pytest.approx(0.01, abs=1.6e-4), col
 
 
 # --------------------------------------------------------------------------------------------
-# spec 10.3 / 4.3: the battery replay
+# Battery_Motor.slx: the battery replay
 # --------------------------------------------------------------------------------------------
 def test_battery_replay_voltage_follows_the_log_current() -> None:
     """The battery sees the logged current directly (running mean off): V = 11.777 - 0.11*I
@@ -168,7 +168,7 @@ def test_battery_replay_voltage_follows_the_log_current() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# spec 4.4 / 10.2 / 10.3: the open-loop propulsion model (as saved: never lifts off)
+# Model_with_Battery_X: the open-loop propulsion model (as saved: never lifts off)
 # --------------------------------------------------------------------------------------------
 #: exact steady state printed to 6 digits (<= 2.5e-6 relative); the transient (poles at
 #: -502 +- 5777j rad/s) has died out by 3 s, so 1e-5 relative holds
@@ -184,5 +184,5 @@ def test_propulsion_open_loop_never_lifts_off(fmu_dir: Path) -> None:
     assert _at(r, "battery.i_total", 3.0) == pytest.approx(7.5564, rel=PROP_RTOL)
     # Z-up with Z >= 0: below hover thrust the vehicle stays on the ground the whole time
     np.testing.assert_array_equal(r["plant.z"], 0.0)
-    # while Z_ddot = U1/m - g = -3.521 m/s2 (spec 4.4, printed to 4 digits)
+    # while Z_ddot = U1/m - g = -3.521 m/s2 (Model_with_Battery_X, printed to 4 digits)
     assert _at(r, "plant.z_ddot", 3.0) == pytest.approx(-3.521, rel=2e-4)

@@ -1,10 +1,11 @@
-"""Ground truth (orchestrator.truth) against the spec's reference values (sections 10.1, 10.4).
+"""Ground truth (quadsim.orchestrator.studies.truth) against the reference values of the basic
+plants and of the X_config closed loop.
 
-The closed loop is integrated for 8 s with RK4 at h = 1e-4 s (the spec's own check used
-h = 5e-5 s; at 8 s our h = 1e-4 and h = 5e-5 solutions differ by at most 1.6e-4 relative, in
-V_batt at 1 s, and by < 6e-5 in every other checked value, measured), so each 10.4 value is
-checked to half a unit of the last digit the spec prints: the truth agrees with the spec's
-re-implementation to its printed precision, i.e. better than the 1 % the spec asks.
+The closed loop is integrated for 8 s with RK4 at h = 1e-4 s (the reference values were
+checked with h = 5e-5 s; at 8 s our h = 1e-4 and h = 5e-5 solutions differ by at most 1.6e-4 relative, in
+V_batt at 1 s, and by < 6e-5 in every other checked value, measured), so each closed-loop reference
+value is checked to half a unit of its last printed digit: the truth agrees with the reference
+re-implementation to its printed precision, i.e. better than the 1 % reproduction tolerance.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from quadsim.orchestrator.studies.truth import GroundTruth, feedthrough_of, grou
 pytestmark = pytest.mark.integration
 
 CLOSED_LOOP_STEP = 1e-4   # s, RK4 step of the closed-loop truth in this test
-CLOSED_LOOP_STOP = 8.0    # s, the last instant spec 10.4 gives
+CLOSED_LOOP_STOP = 8.0    # s, the last instant of the closed loop's reference values
 GRID = 1e-3               # s, recording period
 
 
@@ -35,7 +36,7 @@ def at(r: np.ndarray, column: str, t: float) -> float:
     return float(r[column][k])
 
 
-# (column, time s, spec 10.4 value, half a unit of its last printed digit)
+# (column, time s, reference value, half a unit of its last printed digit)
 SPEC_10_4 = [
     ("plant.z", 1.0, -1.017, 5e-4), ("plant.z", 2.0, -0.995, 5e-4),
     ("plant.z", 8.0, -0.9965, 5e-5),
@@ -46,24 +47,24 @@ SPEC_10_4 = [
 
 @pytest.mark.parametrize("column, t, value, tol", SPEC_10_4)
 def test_closed_loop_matches_spec_10_4(closed_loop, column, t, value, tol) -> None:
-    # the spec prints these rounded; its RK4 at 5e-5 and ours at 1e-4 differ by < 2e-3 of tol
+    # the reference values are printed rounded; its RK4 at 5e-5 and ours at 1e-4 differ by < 2e-3 of tol
     assert abs(at(closed_loop, column, t) - value) <= tol
 
 
 def test_closed_loop_hover_speed_and_current(closed_loop) -> None:
     w = [at(closed_loop, f"motor{i}.omega", CLOSED_LOOP_STOP) for i in range(1, 5)]
-    # spec 10.4: hover w_i = 2491.2 to 2491.4 rad/s; at 8 s rotors 1/4 and 2/3 still differ by
+    # the closed loop's reference values: hover w_i = 2491.2 to 2491.4 rad/s; at 8 s rotors 1/4 and 2/3 still differ by
     # 0.35 rad/s (yaw trim after the roll doublet), their mean is the hover speed
     assert 2491.2 <= float(np.mean(w)) <= 2491.4
     assert max(w) - min(w) < 0.5
-    # total current 9.44 A printed to 3 digits; exact hover draw 9.437 A (spec 10.3)
+    # total current 9.44 A printed to 3 digits; exact hover draw 9.437 A (the battery's reference values)
     assert abs(at(closed_loop, "battery.i_total", CLOSED_LOOP_STOP) - 9.44) <= 5e-3
-    # V_batt approaches 11.777 - 0.11*9.437 = 10.739 V from below (running mean, spec 10.4)
+    # V_batt approaches 11.777 - 0.11*9.437 = 10.739 V from below (running mean, the closed loop's reference values)
     v = closed_loop["battery.v_batt"]
     assert v[int(round(1.0 / GRID))] < v[-1] < 11.777 - 0.11 * 9.437
 
 
-# spec 10.1 (rtol 1e-12 references printed to 6 significant digits)
+# the basic plants' reference values (rtol 1e-12 references printed to 6 significant digits)
 SPEC_10_1 = {
     "thrust": {10.0: (0, 0, -3.45423, 0, 0, 0), 30.0: (0, 0, -31.0880, 0, 0, 0)},
     "roll": {10.0: (0, 0.443998, -3.47351, 0.00539298, 0, 0),
@@ -156,6 +157,6 @@ def test_truth_command_writes_csv(tmp_path: Path) -> None:
     assert main(["truth", "basic_thrust", "--stop-time", "1", "--step", "1e-3",
                  "--output", str(out)]) == 0
     r = read_csv(out)
-    # Z = 0.5*Z_ddot(0)*t^2 with Z_ddot(0) = -0.0690845 (spec 10.1): exact for RK4
+    # Z = 0.5*Z_ddot(0)*t^2 with Z_ddot(0) = -0.0690845 (the basic plants' reference values): exact for RK4
     assert abs(r["plant.z"][-1] - 0.5 * -0.0690845) <= 1e-7
     assert len(r) == 1001

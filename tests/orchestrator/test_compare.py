@@ -1,4 +1,4 @@
-"""``quadsim compare`` (orchestrator.compare) on results with closed-form differences."""
+"""``quadsim compare`` (orchestrator.studies.compare) on results with closed-form differences."""
 
 from __future__ import annotations
 

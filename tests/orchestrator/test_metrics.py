@@ -1,4 +1,4 @@
-"""Step-response and flight metrics against closed forms (orchestrator.metrics)."""
+"""Step-response and flight metrics against closed forms (orchestrator.studies.metrics)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from quadsim.orchestrator.studies import metrics
 
-DT = 1e-3      # s, the 1 ms logging period of the thesis runs (spec 4.6)
+DT = 1e-3      # s, the 1 ms logging period of the thesis runs
 TAU = 0.5      # s, first-order time constant
 T_END = 20 * TAU  # s, so that the tail exp(-20) of the IAE integral is negligible (2e-9)
 

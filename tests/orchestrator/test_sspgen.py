@@ -51,7 +51,7 @@ def test_closed_loop_drives_every_controller_motor_and_plant_input() -> None:
 def test_si_set_applies_the_q1_fix() -> None:
     thesis = read_ssv(SSP / "quadcopter_thesis.ssv")
     si = read_ssv(SSP / "quadcopter_si.ssv")
-    # b_SI = 9.81 * b (kgf -> N), m = 0.284 kg, drag 0.1 kg/s (spec Q1, Table 2.3)
+    # b_SI = 9.81 * b (kgf -> N), m = 0.284 kg, drag 0.1 kg/s (Table 2.3)
     assert si["plant.b"] == pytest.approx(9.81 * thesis["plant.b"], rel=1e-15)
     assert si["controller.b"] == si["plant.b"]
     assert si["plant.m"] == 0.284 and thesis["plant.m"] == pytest.approx(0.284 / 9.81, rel=1e-15)
