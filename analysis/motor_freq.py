@@ -7,7 +7,7 @@ Open loop (thesis section 2.4.2), away from the i >= 0 and w >= 0 limits::
 Unity speed feedback V = w_cmd - w (thesis section 2.4.3) gives w/w_cmd = G/(1 + G), characteristic
 polynomial L*Jr*s^2 + (L*b_m + R*Jr)*s + (R*b_m + Kt*Kemf + Kt).
 
-``tf1`` of MotorDynamics.m (Motor_Dynamics.slx), identified by the author with the System Identification
+``tf1`` of MotorDynamics.m (thesis section 2.4.2), identified by the author with the System Identification
 toolbox: (0.001993*s + 3.111e7)/(s^2 + 1004*s + 8.304e4).
 
 Identification from a simulated step (as step 4 of MotorDynamics.m): the motor model in
@@ -44,9 +44,9 @@ logger = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-TF1_NUM = (0.001993, 3.111e7)      # tf1 numerator (Motor_Dynamics.slx)
-TF1_DEN = (1.0, 1004.0, 8.304e4)   # tf1 denominator (Motor_Dynamics.slx)
-TS_ARX = 1e-4                      # s, ARX sample period (Motor_Dynamics.slx)
+TF1_NUM = (0.001993, 3.111e7)      # tf1 numerator (MotorDynamics.m)
+TF1_DEN = (1.0, 1004.0, 8.304e4)   # tf1 denominator (MotorDynamics.m)
+TS_ARX = 1e-4                      # s, ARX sample period (MotorDynamics.m)
 STEP_VOLTS = 1.0                   # V, open-loop step amplitude (Motor_Dynamics.slx loops 1 and 6)
 STEP_DURATION = 0.5                # s, simulated step length used for the fit
 GAIN_FREQS = (1.0, 100.0, 1000.0)  # rad/s, the thesis's quoted frequencies (thesis section 2.4.2)
@@ -73,7 +73,7 @@ def closed_loop(G: control.TransferFunction) -> control.TransferFunction:
 
 
 def tf1() -> control.TransferFunction:
-    """The author's identified transfer function (Motor_Dynamics.slx)."""
+    """The author's identified transfer function (MotorDynamics.m)."""
     return control.tf(list(TF1_NUM), list(TF1_DEN))
 
 

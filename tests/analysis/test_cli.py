@@ -26,7 +26,7 @@ def test_identify(tmp_path, capsys):
     ssv = tmp_path / "id.ssv"
     rc, text = _run(["identify", "--plots", str(tmp_path / "p"), "--ssv", str(ssv)], capsys)
     assert rc == 0
-    # the thrust-stand log's Kt median and battery values, as printed
+    # the Kt median and the battery values identified from the thrust-stand log, as printed
     assert "2.3657307239e-03" in text and "E = 11.7798 V" in text and "0.10612 Ohm" in text
     assert ssv.exists() and len(list((tmp_path / "p").glob("*.png"))) == 6
 

@@ -1,4 +1,4 @@
-"""Thrust-stand identification against the thrust-stand log numbers."""
+"""Thrust-stand identification against reference values computed from the thrust-stand log."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def log() -> I.ThrustStandLog:
 
 
 def test_read_log_shape(log):
-    # exact: the file has 11 106 data rows (the thrust-stand script, data/README.md)
+    # exact: the file has 11 106 data rows (data/README.md)
     assert log.n_rows == 11106
     # the ESC column is empty in every row: empty cells must read as NaN
     assert np.all(np.isnan(log.columns["ESC signal (µs)"]))
@@ -39,13 +39,13 @@ def test_trim_rows(log):
     kept = I.trim(log)
     # exact: rows 1000..10106 (1-based) are kept, all with the rotor turning (the thrust-stand script)
     assert kept.n_rows == 9107
-    # time span quoted to 4 decimals in the thrust-stand script
+    # time span quoted to 4 decimals
     assert kept.time[0] == pytest.approx(9.5212, abs=1e-4)
     assert kept.time[-1] == pytest.approx(94.5662, abs=1e-4)
 
 
 def test_medians(ident):
-    # the thrust-stand log gives 11 significant digits computed from the same rows: 1e-6 relative
+    # the reference medians have 11 significant digits, computed from the same rows: 1e-6 relative
     expected = {"d": 1.0875500669e-9, "b": 1.2379034204e-8, "b_m": 3.0782537958e-6,
                 "Kt": 2.3657307239e-3}
     for key, value in expected.items():
@@ -54,7 +54,7 @@ def test_medians(ident):
 
 def test_least_squares(ident):
     f = ident.fits
-    # the thrust-stand log quotes 7 significant digits: 1e-6 relative
+    # the reference least-squares fits are quoted to 7 significant digits: 1e-6 relative
     assert f["b"].slope == pytest.approx(1.237248e-8, rel=1e-6)
     assert f["b"].r2 == pytest.approx(0.997005, abs=1e-6)
     assert f["b_affine"].slope == pytest.approx(1.235740e-8, rel=1e-6)
@@ -71,7 +71,7 @@ def test_battery(ident):
     bat = ident.battery
     # exact: the current peak is at 1-based row 5661 (Battery_Motor.slx)
     assert bat.n_rows == 5661
-    # the thrust-stand log quotes E to 0.1 mV, R_int to 1e-5 Ohm and the rms to 0.1 mV
+    # the reference fit quotes E to 0.1 mV, R_int to 1e-5 Ohm and the rms to 0.1 mV
     assert bat.E == pytest.approx(11.7798, abs=1e-4)
     assert bat.R_int == pytest.approx(0.10612, abs=1e-5)
     assert bat.rms == pytest.approx(0.0106, abs=1e-4)

@@ -20,7 +20,7 @@ def _poles(G):
 ])
 def test_ode_transfer_function(Kt, num, den1, den2, poles):
     G = M.ode_tf(M.motor_params(Kt))
-    # thesis section 2.4.2 quotes 6 significant digits: 1e-5 relative
+    # the reference transfer function (thesis section 2.4.2) is quoted to 6 significant digits: 1e-5 relative
     assert G.num[0][0][-1] == pytest.approx(num, rel=1e-5)
     np.testing.assert_allclose(G.den[0][0], [1.0, den1, den2], rtol=1e-5)
     # poles quoted to 0.01 rad/s
@@ -35,14 +35,14 @@ def test_dc_gains():
 
 def test_tf1_gains():
     T1 = M.tf1()
-    # the gains are quoted to 0.01 dB (Motor_Dynamics.slx, thesis section 2.4.2)
+    # the gains are quoted to 0.01 dB (tf1 of MotorDynamics.m, thesis section 2.4.2)
     assert M.gain_db(T1, 1.0) == pytest.approx(51.47, abs=0.01)
     assert M.gain_db(T1, 100.0) == pytest.approx(47.98, abs=0.01)
     assert M.gain_db(T1, 1000.0) == pytest.approx(27.19, abs=0.01)
-    # Motor_Dynamics.slx: DC gain 374.64, poles -90.948 and -913.05 (quoted digits)
+    # tf1 of MotorDynamics.m: DC gain 374.64, poles -90.948 and -913.05 (quoted digits)
     assert float(T1.dcgain()) == pytest.approx(374.64, abs=0.01)
     np.testing.assert_allclose(_poles(T1).real, [-913.05, -90.948], atol=0.01)
-    # crossover at 5540 rad/s (Motor_Dynamics.slx), quoted to 3 digits
+    # crossover at 5540 rad/s (tf1), quoted to 3 digits
     _, _, _, wcp = control.margin(T1)
     assert wcp == pytest.approx(5540.0, rel=1e-3)
 

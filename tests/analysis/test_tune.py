@@ -19,7 +19,7 @@ SPEC_10_6 = {
 
 
 def test_cost_at_start_point():
-    # the reference optima quotes J(x0) = 46.608 (3 decimals); the model is deterministic
+    # the reference quotes J(x0) = 46.608 (3 decimals); the model is deterministic
     assert T.cost_1d(T.X0, 1.0, 10.0) == pytest.approx(46.608, abs=5e-4)
 
 

@@ -44,7 +44,7 @@ def test_dc_gains_and_transfer_function() -> None:
     # steady current per volt b_m/(R*b_m + Kt*Kemf) (the motor's reference values: 0.355929 A)
     assert p.b_m * dc_gain(p) / p.Kt == pytest.approx(0.355929, rel=5e-6)
     num, den = transfer_function(p)
-    # thesis section 2.4.2: 3.35306e7/(s^2 + 1003.72 s + 89218.3), printed to 6 digits
+    # the open-loop transfer function (thesis section 2.4.2): 3.35306e7/(s^2 + 1003.72 s + 89218.3), printed to 6 digits
     np.testing.assert_allclose(num, [3.35306e7], rtol=5e-6)
     np.testing.assert_allclose(den, [1.0, 1003.72, 89218.3], rtol=5e-6)
     # poles -98.57 and -905.15 rad/s (printed to 0.01)
