@@ -1,7 +1,8 @@
-"""Flight controller: PI-D loops with tilt compensation and mixer inversion (thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller).
+"""Flight controller: PI-D loops with tilt compensation and mixer inversion (thesis chapter 4,
+Digital_Controller_Plant, RW_Simulink_Controller).
 
 Mode 0, continuous (thesis chapter 4; Controller_Plant X_config, Optimal_PID)
---------------------------------------------------------------------
+-----------------------------------------------------------------------------
 Estimators (continuous states, start 0)::
 
     phi_s   = wrap( integral of phi_dot_meas )        theta_s = wrap( integral of theta_dot_meas )
@@ -24,12 +25,12 @@ error sampled every ``Ts``: ``De_psi = (e_psi[k] - e_psi[k-1])/Ts``, held betwee
 Tilt compensation and thrust (thesis chapter 4)::
 
     u_z_c = u_z / (cos(phi_s)*cos(theta_s)),   T = min(u_z_c, 0) / (-4*b)     (rad/s)^2
-    thrust_cmd = min(u_z_c, 0)   (kgf, <= 0: the 5th output of the Optimal_PID controller, 4.7)
+    thrust_cmd = min(u_z_c, 0)   (kgf, <= 0: the 5th output of the Optimal_PID controller)
 
 and the speed commands are ``mixer.invert(b, d, l, T, u_phi, u_th, u_psi)`` (signedSqrt).
 
 Mode 1, discrete (Digital_Controller_Plant)
------------------------------------------------------
+-------------------------------------------
 The altitude loop is continuous as in mode 0. Roll and pitch angles come from Forward-Euler
 integrators at Ts with no wrapping, ``phi_s[k+1] = phi_s[k] + Ts*phi_dot_meas[k]`` (with
 ``use_cf_attitude``: ``phi_s[k] = phi_meas[k]``), and the three attitude loops are incremental
@@ -42,7 +43,7 @@ parameters (the as-wired discrete pitch Ki is 0.1: the discrete scenario sets Ki
 The tilt division uses the discrete angles.
 
 Mode 2, stick (RW_Simulink_Controller)
--------------------------------------------------
+--------------------------------------
 ::
 
     T      = 0.7*sat01(throttle)/(-4*b)          as wired (negative for any throttle > 0)
