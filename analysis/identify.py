@@ -16,9 +16,10 @@ Per-row quantities on the trimmed rows (the thrust-stand script: 1-based rows 10
 The script's values are the medians. Least-squares fits use x = omega^2:
 through the origin ``c = sum(x*y)/sum(x*x)``, affine fits by ordinary least squares on [x, 1].
 
-Battery (Battery_Motor.slx, Battery_Dynamics.m): on the rows up to the current peak (1-based 1 .. argmax(I)+1 = 5661),
-``V = E - R_int*I`` by least squares; the battery block's model ``V = E0 - R_b*I`` with
-``E0 = E_full + R_b*i_nom`` (thesis section 2.5, A = K = 0) is replayed against the log.
+Battery (Battery_Motor.slx, Battery_Dynamics.m): on the rows up to the current peak (1-based 1 ..
+argmax(I)+1 = 5661), ``V = E - R_int*I`` by least squares; the battery block's model ``V = E0 -
+R_b*I`` with ``E0 = E_full + R_b*i_nom`` (thesis section 2.5, A = K = 0) is replayed against the
+log.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ logger = logging.getLogger(__name__)
 
 Array = npt.NDArray[np.float64]
 
-TRIM_HEAD = 999        # rows dropped at the start: keep from 1-based row 1000 (the thrust-stand script)
+TRIM_HEAD = 999        # rows dropped at the start: keep from 1-based row 1000 (as the script)
 TRIM_TAIL = 1000       # rows dropped at the end (the thrust-stand script)
 
 # battery block parameters of Battery_Motor / X_config (thesis section 2.5 table)
@@ -65,8 +66,9 @@ SSC_NAMESPACE = NS["ssc"]
 
 
 def trim(log: ThrustStandLog, head: int = TRIM_HEAD, tail: int = TRIM_TAIL) -> ThrustStandLog:
-    """The script's trimming (the thrust-stand script): drop ``head`` rows at the start and ``tail`` at the end,
-    then keep the rows with the rotor turning (omega > 0) and a finite, non-zero current.
+    """The script's trimming (the thrust-stand script): drop ``head`` rows at the start and ``tail``
+    at the end, then keep the rows with the rotor turning (omega > 0) and a finite, non-zero
+    current.
 
     Raises
     ------
@@ -230,10 +232,10 @@ def identify(path: str | Path | None = None) -> Identification:
 def ssv_values(ident: Identification, n_motors: int = 4) -> dict[str, tuple[float, str]]:
     """The identified parameter set, ``"instance.variable" -> (value, unit)``.
 
-    The medians (the script's method) give b, d, b_m and Kt; the battery uses R_b = R_int and
-    E_full = E - R_b*i_nom, so that the block's E0 = E_full + R_b*i_nom equals the fitted E
-    (thesis section 2.5 with A = K = 0). The controller's b and d follow the plant's, since it inverts the
-    mixer (thesis chapter 4).
+    The medians (the script's method) give b, d, b_m and Kt; the battery uses R_b = R_int and E_full
+    = E - R_b*i_nom, so that the block's E0 = E_full + R_b*i_nom equals the fitted E (thesis section
+    2.5 with A = K = 0). The controller's b and d follow the plant's, since it inverts the mixer
+    (thesis chapter 4).
     """
     m = ident.medians
     out: dict[str, tuple[float, str]] = {

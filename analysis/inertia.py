@@ -12,8 +12,9 @@ Dynamics*, table of mass moments of inertia). About each primitive's own centre:
 and each is moved to the vehicle's centre of mass by the parallel-axis theorem in tensor form,
 ``I_O = I_C + m (|d|^2 E - d d^T)``, d the offset from the vehicle centre of mass.
 
-Default component list (assumed, since the appendix is lost): a 0.284 kg vehicle (the thesis scripts) in
-the 'x' layout with the scripts' arm l = 0.23 m (the thesis scripts), four motors with 5-inch propellers:
+Default component list (assumed, since the appendix is lost): a 0.284 kg vehicle (the thesis
+scripts) in the 'x' layout with the scripts' arm l = 0.23 m (the thesis scripts), four motors with
+5-inch propellers:
 
     motors  4 x 28 g  solid cylinders r = 14 mm, h = 20 mm (propeller mass included), at the arm
             tips, centred 10 mm above the arm plane
@@ -146,7 +147,7 @@ def default_components(arm: float = P.ARM) -> list[Component]:
 
 
 def compare_with_scripts(parts: Sequence[Component] | None = None) -> dict[str, float]:
-    """Principal-axis estimates and their ratios to the scripts' Ixx, Iyy, Izz (the thesis scripts)."""
+    """Principal-axis estimates and their ratios to the thesis scripts' Ixx, Iyy, Izz."""
     parts = default_components() if parts is None else parts
     I = inertia_tensor(parts)
     est = {"Ixx": float(I[0, 0]), "Iyy": float(I[1, 1]), "Izz": float(I[2, 2])}

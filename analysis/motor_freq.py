@@ -1,4 +1,5 @@
-"""Motor frequency analysis: ODE transfer function, tf1, ARX identification (thesis section 2.4, Motor_Dynamics.slx).
+"""Motor frequency analysis: ODE transfer function, tf1, ARX identification (thesis section 2.4,
+Motor_Dynamics.slx).
 
 Open loop (thesis section 2.4.2), away from the i >= 0 and w >= 0 limits::
 
@@ -7,8 +8,8 @@ Open loop (thesis section 2.4.2), away from the i >= 0 and w >= 0 limits::
 Unity speed feedback V = w_cmd - w (thesis section 2.4.3) gives w/w_cmd = G/(1 + G), characteristic
 polynomial L*Jr*s^2 + (L*b_m + R*Jr)*s + (R*b_m + Kt*Kemf + Kt).
 
-``tf1`` of MotorDynamics.m (thesis section 2.4.2), identified by the author with the System Identification
-toolbox: (0.001993*s + 3.111e7)/(s^2 + 1004*s + 8.304e4).
+``tf1`` of MotorDynamics.m (thesis section 2.4.2), identified by the author with the System
+Identification toolbox: (0.001993*s + 3.111e7)/(s^2 + 1004*s + 8.304e4).
 
 Identification from a simulated step (as step 4 of MotorDynamics.m): the motor model in
 open loop, 1 V step at t = 0, sampled every Ts = 1e-4 s; ARX [na nb nk] = [2 1 1]::
@@ -50,7 +51,7 @@ TS_ARX = 1e-4                      # s, ARX sample period (MotorDynamics.m)
 STEP_VOLTS = 1.0                   # V, open-loop step amplitude (Motor_Dynamics.slx loops 1 and 6)
 STEP_DURATION = 0.5                # s, simulated step length used for the fit
 GAIN_FREQS = (1.0, 100.0, 1000.0)  # rad/s, the thesis's quoted frequencies (thesis section 2.4.2)
-KT_LOG = 2.3657307239e-3           # N.m/A, the log median MotorDynamics.m simulates (the thrust-stand log median)
+KT_LOG = 2.3657307239e-3           # N.m/A, the thrust-stand log median MotorDynamics.m simulates
 V_CMD = 3                          # index of the motor's v_cmd input (components.motor.Motor)
 ORIGIN_TOL = 1e-9                  # rad/s, a pole or zero this close to 0 is at the origin
 W_STATE = 1                        # index of the rotor-speed state w

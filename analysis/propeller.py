@@ -5,8 +5,8 @@ The appendix text is lost; the standard relations used instead:
 - Ideal induced power in hover (actuator-disc momentum theory, e.g. Leishman, *Principles of
   Helicopter Aerodynamics*, ch. 2): ``P = T^1.5 / sqrt(2*rho*A)``, A = pi*D^2/4, T in N, P in W.
 - Thrust from a thrust coefficient: ``T = C_T * rho * n^2 * D^4``, n in rev/s. The default C_T is
-  the scripts' b (kgf/(rad/s)^2, units as wired in the thesis scripts) converted to N with g and to rev/s:
-  ``C_T = g*b*(2*pi)^2 / (rho*D^4)`` for a 5-inch (0.127 m) propeller.
+  the scripts' b (kgf/(rad/s)^2, units as wired in the thesis scripts) converted to N with g and to
+  rev/s: ``C_T = g*b*(2*pi)^2 / (rho*D^4)`` for a 5-inch (0.127 m) propeller.
 - Static thrust against pitch and diameter: the empirical static-thrust approximation of
   G. Staples (2013, fitted to Abbott's propeller data),
   ``T = 4.392399e-8 * RPM * D^3.5/sqrt(p) * 4.23333e-4 * RPM * p`` with D and the pitch p in
@@ -55,7 +55,8 @@ def induced_power(T: npt.ArrayLike, D: float = D_5IN, rho: float = RHO) -> Array
 
 def thrust_coefficient(b: float = P.B_THRUST, g: float = P.G, D: float = D_5IN,
                        rho: float = RHO) -> float:
-    """C_T (with n in rev/s) equivalent to T = b*omega^2 kgf (units as wired in the thesis scripts), dimensionless."""
+    """C_T (with n in rev/s) equivalent to T = b*omega^2 kgf (units as wired in the thesis scripts),
+    dimensionless."""
     return g * b * (2.0 * math.pi) ** 2 / (rho * D**4)
 
 
@@ -77,7 +78,7 @@ def static_thrust_staples(rpm: npt.ArrayLike, diameter_in: float = 5.0,
 
 def hover_thrust_per_rotor(weight: float = P.WEIGHT, g: float = P.G,
                            n_rotors: int = 4) -> float:
-    """Hover thrust per rotor in N: (weight/4) kgf * g (0.071 kgf, derived from the thesis scripts)."""
+    """Hover thrust per rotor in N: (weight/4) kgf * g (0.071 kgf with the thesis scripts)."""
     return weight / n_rotors * g
 
 

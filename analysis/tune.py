@@ -1,4 +1,4 @@
-"""Optimal PI-D tuning by Nelder-Mead on the thesis's quadratic cost (Optimal_PID, thesis section 4.3).
+"""Optimal PI-D tuning by Nelder-Mead on the thesis's quadratic cost (Optimal_PID, section 4.3).
 
 Cost (OptPID.m): with the outputs sampled on a fixed 1 ms grid n = 1..N (N = 5001, t = 0..5 s),
 
@@ -52,7 +52,7 @@ Array = npt.NDArray[np.float64]
 DT = 1e-3              # s, output grid and RK4 step (Optimal_PID)
 N_SAMPLES = 5001       # samples on t = 0..5 s (StopTime 5 s, Optimal_PID)
 Z_REF = -1.0           # m, constant altitude demand (NED, Optimal_PID)
-X0 = (1.0, 1.0, 1.0)   # (Kp, Ki, Kd) start point of Controlled_model.m (the thesis scripts; Optimal_PID)
+X0 = (1.0, 1.0, 1.0)   # (Kp, Ki, Kd) start point of Optimal_PID's Controlled_model.m
 COST_SCALE = 0.01      # the 0.01 factor of OptPID.m (Optimal_PID)
 SIMPLEX_SCALE = 0.05   # fminsearch: each coordinate perturbed by 5 % ...
 SIMPLEX_ZERO = 0.00025  # ... or set to 0.00025 when it is zero

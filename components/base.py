@@ -18,12 +18,12 @@ that defines *pure functions* of (time, continuous state, discrete state, inputs
 floats (discrete states), ``u`` and ``y`` are tuples of floats in the order of
 :attr:`inputs`/:attr:`outputs` (plain Python floats: the vectors have 2 to 12 entries).
 
-The stepping, shared by every path, is :meth:`Model.step`: it advances from ``t`` to ``t + h``
-with the inputs held (zero-order hold), splitting the interval at the sample instants and using
-classical RK4 sub-steps no longer than ``max_substep`` (the motor needs <= 1e-4 s, as the thesis models' MaxStep).
-The FMU adapters call it inside ``do_step``; the in-process path calls the same adapters; the
-ground-truth solver (quadsim.orchestrator.studies.truth) integrates the concatenated ``derivatives`` of all
-components at a small step and calls ``update`` at the sample instants.
+The stepping, shared by every path, is :meth:`Model.step`: it advances from ``t`` to ``t + h`` with
+the inputs held (zero-order hold), splitting the interval at the sample instants and using classical
+RK4 sub-steps no longer than ``max_substep`` (the motor needs <= 1e-4 s, as the thesis models'
+MaxStep). The FMU adapters call it inside ``do_step``; the in-process path calls the same adapters;
+the ground-truth solver (quadsim.orchestrator.studies.truth) integrates the concatenated
+``derivatives`` of all components at a small step and calls ``update`` at the sample instants.
 
 Time inside a step is handled with integers: sample instants are ``k * sample_period`` with
 integer ``k``, found with a tolerance of 1e-9 of the period so that 0.001*3 counts as a sample.

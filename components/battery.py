@@ -1,6 +1,7 @@
-"""Battery: coulomb counter with burst-current limit, Shepherd/Tremblay voltage (thesis section 2.5).
+"""Battery: coulomb counter, burst-current limit, Shepherd/Tremblay voltage (thesis section 2.5).
 
-(a) Coulomb counter and current limit (thesis section 2.5.2), sampled every ``counter_period`` (1 ms)::
+(a) Coulomb counter and current limit (thesis section 2.5.2), sampled every ``counter_period``
+(1 ms)::
 
     I_k     = i_total(t_k)                 sample and hold, i_total = current_1 + ... + current_4
     S_k     = S_{k-1} + I_k,  S_{-1} = 0   running total, A per sample (A.ms at 1 ms)
@@ -71,8 +72,8 @@ __all__ = ["BatteryParams", "Battery", "shepherd_parameters", "terminal_voltage"
            "faded"]
 
 SECONDS_PER_HOUR = 3600.0
-CHARGE_BRANCH_FRACTION = 0.1  # the 0.1*Q offset of the charge polarisation term (thesis section 2.5)
-B_ZONE_FACTOR = 3.0           # B = 3/Q_exp: the exponential zone ends at ~exp(-3) (thesis section 2.5)
+CHARGE_BRANCH_FRACTION = 0.1  # the 0.1*Q offset of the charge polarisation term
+B_ZONE_FACTOR = 3.0           # B = 3/Q_exp: the exponential zone ends at ~exp(-3)
 IT_GUARD = 1e-9               # relative margin keeping Q - it > 0 when K > 0
 IS, IPREV, INUM = 0, 1, 2     # discrete state indices: S_k, S_{k-1}, number of samples
 IIT, ISTAR = 0, 1             # continuous state indices: it (A.h), i* (A)
@@ -80,12 +81,14 @@ IIT, ISTAR = 0, 1             # continuous state indices: it (A.h), i* (A)
 
 @dataclass(frozen=True)
 class BatteryParams:
-    """Battery parameters (the thesis scripts; thesis section 2.5 table; the Battery_Motor / X_config set)."""
+    """Battery parameters (thesis scripts and section 2.5; the Battery_Motor / X_config set)."""
 
     Amps: float = si(P.CAPACITY_AH, "A.h", "capacity the coulomb counter counts down from "
-                     "(700 mAh)", positive=True, min=1e-4, max=1e3, source="the thesis scripts; thesis section 2.5.2")
+                     "(700 mAh)", positive=True, min=1e-4, max=1e3,
+                     source="the thesis scripts; thesis section 2.5.2")
     PD: float = si(P.PEAK_C, "1/h", "peak (burst) discharge rating in C; the current allowed "
-                   "is PD*Amps", nonnegative=True, source="the thesis scripts; thesis section 2.5.2")
+                   "is PD*Amps", nonnegative=True,
+                   source="the thesis scripts; thesis section 2.5.2")
     E_full: float = si(11.7, "V", "fully charged voltage", positive=True, min=0.1, max=1e3,
                        source="thesis section 2.5")
     E_nom: float = si(11.1, "V", "nominal voltage", positive=True, min=0.1, max=1e3,
@@ -99,7 +102,8 @@ class BatteryParams:
     Q_nom: float = si(0.7, "A.h", "capacity at nominal voltage", positive=True, min=1e-4,
                       max=1e3, source="thesis section 2.5")
     R_b: float = si(0.11, "Ohm", "internal resistance (fitted to the thrust-stand log)",
-                    positive=True, min=1e-6, max=100.0, source="thesis section 2.5; the thrust-stand log")
+                    positive=True, min=1e-6, max=100.0,
+                    source="thesis section 2.5; the thrust-stand log")
     i_nom: float = si(0.7, "A", "nominal discharge current", nonnegative=True, max=1e4,
                       source="thesis section 2.5")
     soc0: float = si(1.0, "1", "initial state of charge (fraction, 1 = full; the model checks "
@@ -212,8 +216,8 @@ class Battery(Model):
         Port("i_mean", "A", "running mean of the 1 ms current samples"),
         Port("remaining", "A.s", "counter charge left, Cap - S_k (before the clamp)"),
     )
-    #: output -> inputs it depends on directly (thesis section 2.5): the voltage and the summed current
-    #: follow the input; i_avail uses the previous total S_{k-1}, so it does not
+    #: output -> inputs it depends on directly (thesis section 2.5): the voltage and the summed
+    #: current follow the input; i_avail uses the previous total S_{k-1}, so it does not
     feedthrough = {
         **dict.fromkeys(("v_batt", "i_total", "i_mean"),
                         ("current_1", "current_2", "current_3", "current_4")),

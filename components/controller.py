@@ -144,12 +144,14 @@ def pid_increment(u_prev: float, s_k: float, s_km1: float, s_km2: float, e_k: fl
 
 
 def _gain(default: float, text: str) -> Any:
-    return si(default, "1", text, nonnegative=True, max=1e6, source="thesis chapter 4, Tables 4.2 and 4.3")
+    return si(default, "1", text, nonnegative=True, max=1e6,
+              source="thesis chapter 4, Tables 4.2 and 4.3")
 
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Controller gains, mixer constants, mode and switches (thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller)."""
+    """Controller gains, mixer constants, mode and switches (thesis chapter 4;
+    Digital_Controller_Plant; RW_Simulink_Controller)."""
 
     Kp_z: float = _gain(5.8, "altitude proportional gain")
     Ki_z: float = _gain(0.5, "altitude integral gain")
@@ -165,22 +167,26 @@ class ControllerParams:
     Kd_psi: float = _gain(0.0, "yaw-rate derivative gain (on the error)")
     b: float = si(P.B_THRUST, "kgf/(rad/s)2", "thrust coefficient of the inverse mixer; in kgf "
                   "as the thesis scripts identified it (the SI parameter set gives it in N)",
-                  positive=True, min=1e-12, max=1e-3, source="units as wired in the thesis scripts; the thesis scripts")
+                  positive=True, min=1e-12, max=1e-3,
+                  source="units as wired in the thesis scripts; the thesis scripts")
     d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag coefficient of the inverse mixer: rotor yaw "
                   "torque per squared speed", positive=True, min=1e-15, max=1e-3,
                   source="the thesis scripts")
     l: float = si(P.ARM, "m", "distance from the rotor axis to the centre of the vehicle",
                   positive=True, min=1e-3, max=10.0, source="the thesis scripts")
-    mode: int = choice(CONTINUOUS, "controller structure", MODES, source="thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller",
+    mode: int = choice(CONTINUOUS, "controller structure", MODES,
+                       source="thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller",
                        labels={CONTINUOUS: "continuous", DISCRETE: "discrete",
                                STICK: "stick"})
     Ts: float = si(TS_DISCRETE, "s", "sample period of the discrete controller",
                    positive=True, min=1e-6, max=1.0, source="Digital_Controller_Plant")
     use_cf_attitude: bool = switch(False, "attitude from phi_meas/theta_meas (complementary "
-                                   "filter) instead of the integrated gyro rates", source="thesis section 3.3")
+                                   "filter) instead of the integrated gyro rates",
+                                   source="thesis section 3.3")
     rw_corrected: bool = switch(False, "correction of the stick mode: positive thrust for a "
                                 "positive throttle and the yaw scaling applied to the stick; "
-                                "off: as the thesis model", source="RW_Simulink_Controller; as wired: yaw scaling")
+                                "off: as the thesis model",
+                                source="RW_Simulink_Controller; as wired: yaw scaling")
 
 
 def _port(name: str, unit: str, text: str) -> Port:
@@ -188,7 +194,8 @@ def _port(name: str, unit: str, text: str) -> Port:
 
 
 class Controller(Model):
-    """Flight controller (instance ``controller``; thesis chapter 4; Digital_Controller_Plant; RW_Simulink_Controller)."""
+    """Flight controller (instance ``controller``; thesis chapter 4; Digital_Controller_Plant;
+    RW_Simulink_Controller)."""
 
     Params = ControllerParams
     inputs = (
@@ -251,7 +258,8 @@ class Controller(Model):
 
     # ---- helpers (each equation once) ---------------------------------------------------
     def _yaw_error(self, u: Sequence[float]) -> float:
-        """Yaw-rate error e_psi: demand minus measurement, per mode (thesis chapter 4; RW_Simulink_Controller)."""
+        """Yaw-rate error e_psi: demand minus measurement, per mode (thesis chapter 4;
+        RW_Simulink_Controller)."""
         p = self.p
         if p.mode == STICK:
             if p.rw_corrected:
@@ -273,8 +281,8 @@ class Controller(Model):
         return x[S_PHI], x[S_TH]
 
     def _discrete_sample(self, d: Sequence[float], u: Sequence[float]) -> tuple:
-        """Sample k = last_sample + 1 of the discrete attitude loops (Digital_Controller_Plant), from the
-        committed state ``d`` and the present inputs; nothing is committed here.
+        """Sample k = last_sample + 1 of the discrete attitude loops (Digital_Controller_Plant),
+        from the committed state ``d`` and the present inputs; nothing is committed here.
 
         Returns (phi_k, theta_k, e_phi, e_th, e_psi, u_phi, u_th, u_psi)."""
         p = self.p
@@ -316,7 +324,7 @@ class Controller(Model):
                 self._yaw_error(u)]
 
     def constrain(self, x: list) -> list:
-        """Wrap phi_s and theta_s to [-pi, pi); clamp z_s <= 0 (Simulink semantics; thesis chapter 4)."""
+        """Wrap phi_s and theta_s to [-pi, pi); clamp z_s <= 0 (Simulink's limited integrator)."""
         x[S_PHI] = wrap(x[S_PHI])
         x[S_TH] = wrap(x[S_TH])
         if x[S_Z] > 0.0:

@@ -7,7 +7,7 @@ Convention (thesis sections 2.1.5 and 3.1)
 - Euler angles phi (roll, about X), theta (pitch, about Y), psi (yaw, about Z), in rad, applied in
   the ZYX (yaw, then pitch, then roll) order, so the body-to-world rotation is
 
-      R_WB(phi, theta, psi) = Rz(psi) @ Ry(theta) @ Rx(phi)          (thesis section 3.1, variant W-1)
+      R_WB(phi, theta, psi) = Rz(psi) @ Ry(theta) @ Rx(phi)          (variant W-1)
 
   with the right-handed elementary rotations Rx, Ry, Rz of thesis section 3.1. A vector's world
   coordinates are ``v_W = R_WB @ v_B``; ``R_WB.T`` maps world to body.
@@ -45,7 +45,7 @@ Matrix3 = npt.NDArray[np.float64]
 
 
 def wrap(a: float) -> float:
-    """Wrap an angle to [-pi, pi) (Simulink semantics: crossing +pi subtracts 2 pi, crossing -pi adds 2 pi).
+    """Wrap an angle to [-pi, pi): crossing +pi subtracts 2 pi, crossing -pi adds 2 pi (Simulink).
 
     Parameters
     ----------
@@ -83,7 +83,7 @@ def Rz(a: float) -> Matrix3:
 
 
 def R_WB(phi: float, theta: float, psi: float) -> Matrix3:
-    """Body-to-world rotation ``Rz(psi) @ Ry(theta) @ Rx(phi)`` (ZYX, NED; thesis section 3.1, variant W-1).
+    """Body-to-world rotation ``Rz(psi) @ Ry(theta) @ Rx(phi)`` (ZYX, NED; variant W-1).
 
     Parameters
     ----------
@@ -101,9 +101,9 @@ def R_WB(phi: float, theta: float, psi: float) -> Matrix3:
 def world_to_body_zyx(phi: float, theta: float, psi: float,
                       v: "tuple[float, float, float] | list[float]") -> tuple[float, float, float]:
     """``R_WB(phi, theta, psi).T @ v`` in scalar arithmetic: a world (NED) vector in the body
-    frame (thesis section 3.1, variant W-1, the matrix written out there). About 6 times faster than the numpy
-    product for one vector, which matters in the IMU's per-step path; tests check it against
-    :func:`R_WB` to 1e-14."""
+    frame (thesis section 3.1, variant W-1, the matrix written out there). About 6 times faster than
+    the numpy product for one vector, which matters in the IMU's per-step path; tests check it
+    against :func:`R_WB` to 1e-14."""
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
     sp, cp = math.sin(psi), math.cos(psi)

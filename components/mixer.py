@@ -1,9 +1,9 @@
-"""Rotor mixer ("Omega Calc" of the thesis models, thesis eqs. 2.8-2.11) and its inverse (thesis chapter 4): the allocation, written once
-and used by both the plant and the controller.
+"""Rotor mixer ("Omega Calc" of the thesis models, thesis eqs. 2.8-2.11) and its inverse (thesis
+chapter 4): the allocation, written once and used by both the plant and the controller.
 
 Mixer, 'x' configuration, variant OC-A (thesis eqs. 2.8-2.11), with ``wi_s = max(wi, 0)``::
 
-    U1 = b            * ( w1_s^2 + w2_s^2 + w3_s^2 + w4_s^2 )     thrust, kgf (units as wired in the thesis scripts)
+    U1 = b            * ( w1_s^2 + w2_s^2 + w3_s^2 + w4_s^2 )     thrust, kgf as wired
     U2 = b*sin(pi/4)  * ( w1_s^2 - w2_s^2 - w3_s^2 + w4_s^2 )     roll,  kgf (the plant forms l*U2)
     U3 = b*sin(pi/4)  * ( w1_s^2 + w2_s^2 - w3_s^2 - w4_s^2 )     pitch, kgf (the plant forms l*U3)
     U4 = d            * ( w1_s^2 - w2_s^2 + w3_s^2 - w4_s^2 )     yaw,   N.m
@@ -14,8 +14,8 @@ Mixer, '+' configuration (thesis eq. 2.4 to 2.7, the Q_M form of Optimal_PID), s
     U1 = b*sum(wi_s^2),  U2 = b*(w4_s^2 - w2_s^2),  U3 = b*(w1_s^2 - w3_s^2),
     U4 = d*(-w1_s^2 + w2_s^2 - w3_s^2 + w4_s^2),  Wr = w1_s - w2_s + w3_s - w4_s
 
-In both configurations the moment arm ``l`` is *not* applied here: the plant multiplies U2 and
-U3 by ``l`` (thesis eqs. 2.16-2.21). ``mix`` takes ``l`` only so that its signature matches ``invert``.
+In both configurations the moment arm ``l`` is *not* applied here: the plant multiplies U2 and U3 by
+``l`` (thesis eqs. 2.16-2.21). ``mix`` takes ``l`` only so that its signature matches ``invert``.
 
 Variant OC-C (``Model_with_Battery_X``, thesis eqs. 2.8-2.11) flips the signs of U2 and U3:
 :func:`flip_roll_pitch`.
@@ -93,7 +93,7 @@ def mix(b: float, d: float, l: float, w1: float, w2: float, w3: float, w4: float
 
 def flip_roll_pitch(U: tuple[float, float, float, float, float]
                     ) -> tuple[float, float, float, float, float]:
-    """Variant OC-C (thesis eqs. 2.8-2.11, ``Model_with_Battery_X``): U2 and U3 with the opposite sign.
+    """Variant OC-C (``Model_with_Battery_X``): U2 and U3 with the opposite sign.
 
     Parameters
     ----------
@@ -110,12 +110,12 @@ def flip_roll_pitch(U: tuple[float, float, float, float, float]
 
 
 def signed_sqrt(v: float) -> float:
-    """signedSqrt (Simulink semantics): ``sign(v)*sqrt(|v|)``; a negative demand gives a negative speed."""
+    """signedSqrt: ``sign(v)*sqrt(|v|)``; a negative demand gives a negative speed."""
     return math.sqrt(v) if v >= 0.0 else -math.sqrt(-v)
 
 
 def mixer_constants(b: float, d: float, l: float) -> tuple[float, float, float]:
-    """The inversion's divisors (derived from the thesis scripts): ``4*b``, ``4*b*sin(pi/4)*l``, ``4*d``.
+    """The inversion's divisors: ``4*b``, ``4*b*sin(pi/4)*l``, ``4*d``.
 
     Parameters
     ----------

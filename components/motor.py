@@ -59,12 +59,12 @@ __all__ = ["MotorParams", "Motor", "transfer_function", "dc_gain", "lti_matrices
            "REGIME_INTERIOR", "REGIME_FIXED_V", "LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY",
            "SUPPLY_FIXED", "SUPPLY_UNLIMITED", "HEALTHY", "health_of"]
 
-LOOP_SPEED = 0        # proportional (or PI) speed loop, thesis section 2.4.3; Motor_Dynamics.slx loop 3
+LOOP_SPEED = 0        # proportional (or PI) speed loop, thesis 2.4.3; Motor_Dynamics.slx loop 3
 LOOP_OPEN = 1         # applied voltage = v_cmd, thesis section 2.4.2
 SUPPLY_BATTERY = 0    # V clamped to [0, v_batt], M-B
 SUPPLY_FIXED = 1      # V clamped to [0, v_max], M-V
 SUPPLY_UNLIMITED = 2  # no voltage limit, Motor_Model loop 2
-V_BATT_START = 11.777  # V, E0 - R_b*0 of the X_config battery (thesis section 2.5): the input's start
+V_BATT_START = 11.777  # V, E0 - R_b*0 of the X_config battery: the input's start
 I_AVAIL_START = P.PEAK_C * P.CAPACITY_AH  # A, PD*Amps = 84 (thesis section 2.5.2)
 H_INT_DEFAULT = 5e-5  # s, internal RK4 step (<= 1e-4 s as the thesis models' MaxStep, 5e-5 better)
 REGIME_INTERIOR = 0   # speed loop with 0 < V_c < V_up: V = V_c (linear feedback)
@@ -78,7 +78,8 @@ LYAPUNOV_TOL = 1e-12  # relative: A'P + PA may exceed 0 by this much of ||P A|| 
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Motor parameters (the thesis scripts, Table 2.9; loop and supply variants of thesis section 2.4; Motor_Dynamics.slx)."""
+    """Motor parameters (the thesis scripts, Table 2.9; loop and supply variants of thesis section
+    2.4; Motor_Dynamics.slx)."""
 
     Jr: float = si(P.JR, "kg.m2", "rotor inertia, motor and propeller", positive=True,
                    min=1e-10, max=1e-2, source="the thesis scripts")
@@ -108,7 +109,7 @@ class MotorParams:
                          {SUPPLY_BATTERY: "battery: the voltage is kept in [0, v_batt]",
                           SUPPLY_FIXED: "fixed supply: the voltage is kept in [0, v_max]",
                           SUPPLY_UNLIMITED: "unlimited: the voltage is not limited"},
-                         source="thesis section 2.4.3; the vectorized model's motor; Motor_Dynamics.slx",
+                         source="thesis 2.4.3; the vectorized model's motor; Motor_Dynamics.slx",
                          labels={SUPPLY_BATTERY: "battery", SUPPLY_FIXED: "fixed",
                                  SUPPLY_UNLIMITED: "unlimited"})
     v_max: float = si(P.V_MOTOR_MAX, "V", "fixed supply voltage (used when supply = fixed)",
@@ -125,7 +126,7 @@ class MotorParams:
 
 
 def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
-    """Open-loop transfer function V -> w of thesis section 2.4.2, normalised to a monic denominator.
+    """Open-loop transfer function V -> w (thesis section 2.4.2), with a monic denominator.
 
     Parameters
     ----------
@@ -144,7 +145,8 @@ def transfer_function(p: MotorParams) -> tuple[list[float], list[float]]:
 
 
 def dc_gain(p: MotorParams) -> float:
-    """Steady speed per volt, ``Kt/(R*b_m + Kt*Kemf)`` in (rad/s)/V (derived from the thesis scripts; the motor's reference values)."""
+    """Steady speed per volt, ``Kt/(R*b_m + Kt*Kemf)`` in (rad/s)/V (derived from the thesis
+    scripts; the motor's reference values)."""
     return p.Kt / (p.R * p.b_m + p.Kt * p.Kemf)
 
 
@@ -580,8 +582,8 @@ class Motor(Model):
         Port("current", "A", "current drawn (after the clamp)"),
         Port("voltage", "V", "applied voltage"),
     )
-    #: output -> inputs it depends on directly (thesis section 2.4.3): the speed is a state, the current is
-    #: clamped by i_avail, the applied voltage is the clamped speed error
+    #: output -> inputs it depends on directly (thesis section 2.4.3): the speed is a state, the
+    #: current is clamped by i_avail, the applied voltage is the clamped speed error
     feedthrough = {"omega": (), "current": ("i_avail",),
                    "voltage": ("omega_cmd", "v_batt", "v_cmd", "health")}
     state_names = ("i", "w", "e_int")
@@ -589,7 +591,7 @@ class Motor(Model):
     max_substep = H_INT_DEFAULT
 
     def validate_params(self, p: Any) -> None:
-        """Check the internal step against the motor's fastest dynamics (the speed loop rings at 920 Hz).
+        """Check the internal step against the motor's fastest dynamics (a 920 Hz speed loop).
 
         The RK4 sub-steps of ``h_int`` (used wherever a clamp switches, and everywhere with
         ``exact_linear`` off) are stable only if ``|R(h_int*lambda)| <= 1`` for every
@@ -634,7 +636,8 @@ class Motor(Model):
         self._c_p = p
 
     def _drive(self, i: float, w: float, e: float, u: Sequence[float]) -> tuple[float, float]:
-        """Applied voltage V (V) and reported current i_out (A): thesis section 2.4.3; the vectorized model's motor."""
+        """Applied voltage V (V) and reported current i_out (A): thesis section 2.4.3; the
+        vectorized model's motor."""
         (_, _, _, _, _, _, open_loop, kp, ki, _, supply, v_max, clamp) = self._c
         if open_loop:
             v = u[3]

@@ -1,7 +1,7 @@
 """The project's random generator: the same numbers from the same seed in Python and in C.
 
-The IMU's noise (thesis section 3.1, Simulink's "Random Number": Gaussian, a seed per channel) must be
-reproducible by the Python model and by its C twin (``components/native/qs_noise.h``), so the
+The IMU's noise (thesis section 3.1, Simulink's "Random Number": Gaussian, a seed per channel) must
+be reproducible by the Python model and by its C twin (``components/native/qs_noise.h``), so the
 generator is defined here, operation by operation, instead of taken from a library:
 
 1. Seeding, SplitMix64 (Steele, Lea and Flood 2014): from the 64-bit seed ``s``, four outputs

@@ -1,4 +1,5 @@
-"""Pilot: the reference profiles of the thesis models and the stick inputs (the signal builders; Optimal_PID; RW_Simulink_Controller).
+"""Pilot: the reference profiles of the thesis models and the stick inputs (the signal builders;
+Optimal_PID; RW_Simulink_Controller).
 
 The thesis models take their references from Simulink signal builders. Each profile is four
 channels (altitude demand Z_d in m, NED so negative is up; roll angle phi_d in rad; pitch angle
@@ -46,7 +47,7 @@ __all__ = ["PilotParams", "Pilot", "PROFILES", "PROFILE_NAMES", "profile_names",
 
 Points = tuple[tuple[float, float], ...]
 
-# ---- profile data (the signal builders), channel order: altitude, roll, pitch, yaw rate --------------------
+# ---- profile data (the signal builders), channel order: altitude, roll, pitch, yaw rate ----
 _ROLL_CIRCLE: Points = (
     (0, 0), (13, 0), (14, -0.1), (18, -0.1), (20, 0.1), (29, 0.1), (31, -0.1), (40, -0.1),
     (42, 0.1), (51, 0.1), (53, -0.1), (62, -0.1), (64, 0.1), (73, 0.1), (75, -0.1), (84, -0.1),
@@ -249,7 +250,8 @@ def reference(profile: int | str, t: float, params: PilotParams | None = None
 
 
 class Pilot(Model):
-    """Reference and stick generator (instance ``pilot``; the signal builders; Optimal_PID; RW_Simulink_Controller)."""
+    """Reference and stick generator (instance ``pilot``; the signal builders; Optimal_PID;
+    RW_Simulink_Controller)."""
 
     Params = PilotParams
     inputs = ()

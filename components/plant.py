@@ -13,11 +13,11 @@ Translational dynamics, variant T-A (NED, Z down; thesis eqs. 2.22-2.27)::
     Y_ddot = (U1/m)*( sin(phi)*cos(psi) + cos(phi)*sin(psi)*sin(theta) ) - (Ay/m)*(Y_dot - W_y)
     Z_ddot = g - (U1/m)*cos(theta)*cos(phi)                              - (Ay/m)*(Z_dot - W_z)
 
-(the Z drag uses Ay as wired; ``drag_z_uses_Az`` uses Az). ``W = (wind_x, wind_y, wind_z)``
-is the velocity of the air over the ground (NED, m/s; the Wind component's outputs): the linear
-drag acts on the air-relative velocity ``v - W``. The thesis has no wind (W = 0, the inputs'
-start values), and ``v - 0.0`` is ``v`` to the bit, so a run without wind is unchanged. With the
-thesis's zero drag coefficients the wind has no effect: set Ax, Ay (Az) to study it. Variant T-C (``z_up``, Z up, no
+(the Z drag uses Ay as wired; ``drag_z_uses_Az`` uses Az). ``W = (wind_x, wind_y, wind_z)`` is the
+velocity of the air over the ground (NED, m/s; the Wind component's outputs): the linear drag acts
+on the air-relative velocity ``v - W``. The thesis has no wind (W = 0, the inputs' start values),
+and ``v - 0.0`` is ``v`` to the bit, so a run without wind is unchanged. With the thesis's zero drag
+coefficients the wind has no effect: set Ax, Ay (Az) to study it. Variant T-C (``z_up``, Z up, no
 drag)::
 
     X_ddot = (U1/m)*(  sin(phi)*sin(psi) + cos(phi)*cos(psi)*sin(theta) )
@@ -26,19 +26,19 @@ drag)::
 
 (no drag, so the wind inputs do not enter T-C)
 
-Rotational dynamics (thesis eqs. 2.16-2.21), with ``s_g = +1`` as wired and ``s_g = -1`` for the textbook
-(vectorized-plant) gyroscopic signs (``gyro_textbook``)::
+Rotational dynamics (thesis eqs. 2.16-2.21), with ``s_g = +1`` as wired and ``s_g = -1`` for
+the textbook (vectorized-plant) gyroscopic signs (``gyro_textbook``)::
 
     phi_ddot   = ( theta_dot*psi_dot*(Iyy - Izz) + s_g*Jr*theta_dot*Wr + l*U2 ) / Ixx
     theta_ddot = ( phi_dot*psi_dot*(Izz - Ixx)   - s_g*Jr*phi_dot*Wr   + l*U3 ) / Iyy
     psi_ddot   = ( phi_dot*theta_dot*(Ixx - Iyy)                       + U4   ) / Izz
 
-Integrators (Simulink semantics; thesis section 2.3): every state starts at 0. phi and theta are wrapped to [-pi, pi);
-psi only with ``wrap_psi``. The position Z is limited to Z <= 0 (NED; Z >= 0 with
-``z_up``): while Z sits on the ground and Z_dot pushes outward, Z' = 0. Z_dot itself is not
-limited (the ground-contact windup, as wired); ``limit_z_dot`` stops that windup: on the
-ground Z_dot' = 0 while the acceleration pushes into the ground and Z_dot is not already moving
-away from it, and an impact velocity into the ground is zeroed.
+Integrators (Simulink semantics; thesis section 2.3): every state starts at 0. phi and theta are
+wrapped to [-pi, pi); psi only with ``wrap_psi``. The position Z is limited to Z <= 0 (NED; Z >= 0
+with ``z_up``): while Z sits on the ground and Z_dot pushes outward, Z' = 0. Z_dot itself is not
+limited (the ground-contact windup, as wired); ``limit_z_dot`` stops that windup: on the ground
+Z_dot' = 0 while the acceleration pushes into the ground and Z_dot is not already moving away from
+it, and an impact velocity into the ground is zeroed.
 
 Outputs: the states and accelerations, then U1..U4. By default (``accel_output`` = step average)
 the accelerations after a step are the step average (v(t+h) - v(t))/h, and 0 at t0 (the vehicle
@@ -48,8 +48,8 @@ current state and inputs (direct feedthrough from omega_i). The reported z_ddot 
 derivative of the Z_dot state as integrated (with ``limit_z_dot`` it is 0 while the windup is
 suppressed).
 
-Stepping: classical RK4 with ``max_substep`` = 1 ms (the basic plants' reference table is met to better than
-1e-7 relative at h = 1 ms; the plant has no stiff dynamics).
+Stepping: classical RK4 with ``max_substep`` = 1 ms (the basic plants' reference table is met to
+better than 1e-7 relative at h = 1 ms; the plant has no stiff dynamics).
 
 Defaults: the as-wired thesis scripts: m = weight/g, b in kgf/(rad/s)^2, l = 0.23 m
 (0.1 in the Roll and Yaw basic scripts), drag 0.
@@ -100,7 +100,8 @@ class PlantParams:
     d: float = si(P.D_DRAG, "N.m/(rad/s)2", "drag coefficient: rotor yaw torque per squared "
                   "speed", nonnegative=True, max=1e-3, source="the thesis scripts")
     l: float = si(P.ARM, "m", "distance from the rotor axis to the centre of the vehicle",
-                  positive=True, min=1e-3, max=10.0, source="the thesis scripts; Roll and Yaw scripts")
+                  positive=True, min=1e-3, max=10.0,
+                  source="the thesis scripts; Roll and Yaw scripts")
     g: float = si(P.G, "m/s2", "gravitational acceleration", positive=True, min=0.1, max=100.0,
                   source="units as wired in the thesis scripts; the scripts' g")
     m: float = si(P.M_AS_WIRED, "kg", "mass as the thesis scripts use it: weight/g = "
@@ -110,15 +111,17 @@ class PlantParams:
     Ax: float = si(0.0, "kg/s", "linear air drag along X", nonnegative=True, max=1e3,
                    source="the thesis scripts; the scripts' zero drag")
     Ay: float = si(0.0, "kg/s", "linear air drag along Y (the thesis model also applies it "
-                   "along Z)", nonnegative=True, max=1e3, source="the thesis scripts; as wired: Z drag uses Ay")
+                   "along Z)", nonnegative=True, max=1e3,
+                   source="the thesis scripts; as wired: Z drag uses Ay")
     Az: float = si(0.0, "kg/s", "linear air drag along Z (used when drag_z_uses_Az is on)",
                    nonnegative=True, max=1e3, source="the thesis scripts; as wired: Z drag uses Ay")
     configuration: int = choice(CONFIG_X, "rotor configuration: x (the thesis scripts) or + "
-                                "(thesis section 2.1)", CONFIGURATIONS, source="thesis eqs. 2.8-2.11; Optimal_PID",
+                                "(thesis section 2.1)", CONFIGURATIONS,
+                                source="thesis eqs. 2.8-2.11; Optimal_PID",
                                 labels={CONFIG_X: "x", CONFIG_PLUS: "plus"})
     z_up: bool = switch(False, "the variant with Z pointing up (Model_with_Battery_X): "
                         "opposite roll and pitch mixer signs, Z >= 0 above the ground",
-                        source="thesis eqs. 2.8-2.11; thesis eqs. 2.22-2.27; Model_with_Battery_X; Model_with_Battery_X wiring")
+                        source="thesis eqs. 2.8-2.11 and 2.22-2.27; Model_with_Battery_X")
     wrap_psi: bool = switch(False, "wrap the yaw angle psi to [-pi, pi) as the thesis text "
                             "does; off: psi is not wrapped, as in the closed-loop model",
                             source="thesis section 2.3; as wired: psi not wrapped")
@@ -128,7 +131,8 @@ class PlantParams:
                                "vehicle rests on the ground; off: as the thesis model "
                                "(the velocity winds up)", source="as wired: ground-contact windup")
     gyro_textbook: bool = switch(False, "textbook gyroscopic signs (-Jr in roll, +Jr in "
-                                 "pitch); off: the signs of the thesis model", source="thesis eqs. 2.16-2.21; as wired: gyroscopic signs")
+                                 "pitch); off: the signs of the thesis model",
+                                 source="thesis eqs. 2.16-2.21; as wired: gyroscopic signs")
     accel_output: int = choice(ACCEL_STEP_AVERAGE, "what the acceleration outputs carry after a "
                                "step", {ACCEL_STEP_AVERAGE: "step average (velocity change / h)",
                                         ACCEL_INSTANT: "instantaneous value at the step's end"},
@@ -191,8 +195,8 @@ class Plant(Model):
     def initial_discrete(self) -> list:
         """The published step-average acceleration at t0: the vehicle rests before the start
         (every velocity is 0 for t < t0), so the mean over the step before t0 is 0. This keeps a
-        downstream dead-reckoning integrator that reads the t0 value over an exchange delay
-        (Jacobi, libcosim) from integrating g for the delay (thesis chapter 4's altitude estimator)."""
+        downstream dead-reckoning integrator that reads the t0 value over an exchange delay (Jacobi,
+        libcosim) from integrating g for the delay (thesis chapter 4's altitude estimator)."""
         if self.p.accel_output == ACCEL_STEP_AVERAGE:
             return [0.0, 0.0, 0.0, 1.0]
         return [0.0, 0.0, 0.0, 0.0]
@@ -235,7 +239,7 @@ class Plant(Model):
     _mixed: tuple = (None, None, None)  # (inputs, parameters, mixer result) of the last mix
 
     def _mixer(self, u: Sequence[float]) -> tuple:
-        """(U1, U2, U3, U4, Wr) from the rotor speeds (thesis eqs. 2.8-2.11; OC-C sign flip with z_up).
+        """(U1, U2, U3, U4, Wr) from the rotor speeds (thesis eqs. 2.8-2.11; OC-C with z_up).
 
         The mixer depends on the inputs and the parameters only, and the inputs are held over a
         step: the result is kept for the input object it was computed from (the same tuple in
@@ -298,11 +302,12 @@ class Plant(Model):
         return dx, U1, U2, U3, U4
 
     def derivatives(self, t: float, x: list, d: list, u: Sequence[float]) -> list:
-        """State derivatives (thesis eqs. 2.22-2.27; thesis eqs. 2.16-2.21, with the limits of thesis section 2.3)."""
+        """State derivatives (thesis eqs. 2.22-2.27; thesis eqs. 2.16-2.21, with the limits of
+        thesis section 2.3)."""
         return self._rates(x, u)[0]
 
     def constrain(self, x: list) -> list:
-        """Ground limit on Z, wrapping of phi, theta (and psi with ``wrap_psi``); thesis section 2.3."""
+        """Ground limit on Z, wrapping of phi, theta (psi with ``wrap_psi``); thesis section 2.3."""
         p = self.p
         z = x[IZ]
         if p.z_up:

@@ -1,14 +1,16 @@
-"""IMU: world-to-body rotation, accelerometer and gyro channels, complementary filter (thesis section 3.1; the Sensors models; X_config; thesis section 3.3).
+"""IMU: world-to-body rotation, accelerometer and gyro channels, complementary filter (thesis
+section 3.1; the Sensors models; X_config; thesis section 3.3).
 
-IMU angles (thesis section 3.1): integrals of the plant's true Euler rates, phi_i and theta_i wrapped to
-[-pi, pi), psi_i not wrapped, all starting at 0 (``angles_from_plant`` uses the plant's phi,
-theta, psi inputs instead). They serve only the frame rotation ``a_body = inverse(M) a_world``:
+IMU angles (thesis section 3.1): integrals of the plant's true Euler rates, phi_i and theta_i
+wrapped to [-pi, pi), psi_i not wrapped, all starting at 0 (``angles_from_plant`` uses the plant's
+phi, theta, psi inputs instead). They serve only the frame rotation ``a_body = inverse(M) a_world``:
 
     rotation 1, W-1 (closed loop, un-biased Sensors):  a_body = R_WB(phi, theta, psi)^T a_W
     rotation 2, W-2 (biased Sensors):                  a_body = (Rx(phi) Ry(theta) Rz(psi))^T a_W
     rotation 3, W-3 (vectorized IMU):                  a_body = Rx(phi) Ry(theta) Rz(psi) a_W
 
-(the three agree at zero angles). Channels (thesis section 3.1; the Sensors models), j = x, y, z and phi, theta, psi::
+(the three agree at zero angles). Channels (thesis section 3.1; the Sensors models), j = x, y, z
+and phi, theta, psi::
 
     accel_j = Accel_bias + n_j + LP(a_body_j) [- <J>_dot_dot_bias]
     gyro_j  = Gyro_bias  + n_j + LP(rate_j)   [- <J>_dot_bias]
@@ -16,12 +18,12 @@ theta, psi inputs instead). They serve only the frame rotation ``a_body = invers
             or [+ Grav_bias] with ``fix_gravity`` (reads +9.81 at rest, as the thesis describes)
 
 where the bracketed terms apply with ``subtract`` (the un-biased Sensors model). ``LP`` is the lag
-``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity
-otherwise (the closed loop comments it through). ``n_j`` is Gaussian noise with variance
-``noise_variance``, drawn every ``noise_period`` and held (Simulink's Random Number) with ``noise``,
-0 otherwise. Channel j's generator is the project's :class:`~.noise.NoiseGenerator` seeded with
-``seed_j + seed`` (the Sensors models' seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6),
-defined operation by operation in :mod:`.noise` so that the C twin draws the same numbers.
+``lag_pole/(s + lag_pole)`` (x' = lag_pole*(u - x), x(0) = 0) with ``lag``, the identity otherwise
+(the closed loop comments it through). ``n_j`` is Gaussian noise with variance ``noise_variance``,
+drawn every ``noise_period`` and held (Simulink's Random Number) with ``noise``, 0 otherwise.
+Channel j's generator is the project's :class:`~.noise.NoiseGenerator` seeded with ``seed_j + seed``
+(the Sensors models' seeds accel x, y, z = 1, 2, 3 and gyro phi, theta, psi = 4, 5, 6), defined
+operation by operation in :mod:`.noise` so that the C twin draws the same numbers.
 
 Sample-and-hold timing. ``update`` runs at the start of each interval (base.Model.step): at
 ``t_k = k*noise_period`` it makes sample k the held value for [t_k, t_k+1) and draws sample k+1
@@ -44,16 +46,17 @@ is the accel_z channel) see them::
 
 With every fault off the channels are not touched (bit for bit the fault-free model).
 
-Complementary filter (thesis section 3.3), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per axis::
+Complementary filter (thesis section 3.3), T = ``cf_T`` (cut-off 1/T = 0.5 rad/s), one state per
+axis::
 
     phi_acc   = atan2(v_y, v_z),      theta_acc = atan2(-v_x, v_z)     (nose up gives theta > 0)
     phi_cf'   = (phi_acc   + T*gyro_phi   - phi_cf)/T
     theta_cf' = (theta_acc + T*gyro_theta - theta_cf)/T
 
-with v the accelerometer channels (the law of thesis section 3.3, Figure 3.11; at rest the model's accelerometer reads the
-body-frame (0, 0, g)). With ``cf_specific_force``, v = R^T (0, 0, g) - accel (the gravity
-direction a real accelerometer senses: in flight the model's accelerometer reads the kinematic
-acceleration, about 0 in hover). Since a_body = R^T (0, 0, g) at rest, phi_acc = phi and
+with v the accelerometer channels (the law of thesis section 3.3, Figure 3.11; at rest the model's
+accelerometer reads the body-frame (0, 0, g)). With ``cf_specific_force``, v = R^T (0, 0, g) - accel
+(the gravity direction a real accelerometer senses: in flight the model's accelerometer reads the
+kinematic acceleration, about 0 in hover). Since a_body = R^T (0, 0, g) at rest, phi_acc = phi and
 theta_acc = atan(tan(theta)/cos(phi)).
 """
 
@@ -112,7 +115,7 @@ DISCRETE_NAMES = (("last_sample",) + tuple(f"noise_{c}" for c in ("ax", "ay", "a
 
 def world_to_body(rotation: int, phi: float, theta: float, psi: float,
                   a: Sequence[float]) -> tuple[float, float, float]:
-    """Rotate a world (NED) vector into the IMU body frame, variant W-1, W-2 or W-3 (thesis section 3.1).
+    """Rotate a world (NED) vector into the IMU body frame, variant W-1, W-2 or W-3 (section 3.1).
 
     Parameters
     ----------
@@ -210,13 +213,15 @@ def apply_faults(ch: tuple, faults: tuple) -> tuple:
 
 @dataclass(frozen=True)
 class SensorParams:
-    """IMU parameters (thesis section 3.1; the Sensors models; thesis section 3.3; switches of its as-wired quirks)."""
+    """IMU parameters (thesis section 3.1; the Sensors models; thesis section 3.3; switches of its
+    as-wired quirks)."""
 
     rotation: int = choice(1, "how the world-frame acceleration is rotated into the body "
                            "frame",
                            {1: "transpose of R_WB, Z-Y-X Euler angles (the closed loop)",
                             2: "transpose of Rx Ry Rz (the thesis's biased sensor study)",
-                            3: "Rx Ry Rz (the vectorized model)"}, source="thesis section 3.1; rotation orders",
+                            3: "Rx Ry Rz (the vectorized model)"},
+                           source="thesis section 3.1; rotation orders",
                            labels={1: "zyx_transposed", 2: "xyz_transposed", 3: "xyz"})
     noise: bool = switch(False, "Gaussian noise on the channels (off in the thesis's closed "
                          "loop)", source="thesis section 3.1")
@@ -232,9 +237,11 @@ class SensorParams:
     seed: int = choice(0, "added to the channel seeds 1 to 6 of the six noise generators", {},
                        source="thesis section 3.1", min=0)
     Accel_bias: float = si(0.0, "m/s2", "bias added to every accelerometer channel (1 in the "
-                           "thesis's sensor study)", min=-1e3, max=1e3, source="the thesis scripts; the Sensors models")
+                           "thesis's sensor study)", min=-1e3, max=1e3,
+                           source="the thesis scripts; the Sensors models")
     Gyro_bias: float = si(0.0, "rad/s", "bias added to every gyro channel (0.6 in the thesis's "
-                          "sensor study)", min=-1e3, max=1e3, source="the thesis scripts; the Sensors models")
+                          "sensor study)", min=-1e3, max=1e3,
+                          source="the thesis scripts; the Sensors models")
     subtract: bool = switch(False, "the un-biased model: subtract the measured biases below "
                             "and Grav_bias", source="the Sensors models")
     X_dot_dot_bias: float = si(0.0, "m/s2", "accelerometer X bias to subtract", min=-1e3,
@@ -252,12 +259,14 @@ class SensorParams:
     Grav_bias: float = si(P.G, "m/s2", "gravity to subtract from accelerometer Z", min=-1e3,
                           max=1e3, source="the thesis scripts; the Sensors models")
     fix_gravity: bool = switch(False, "correction, with subtract: add Grav_bias back instead of "
-                               "removing gravity twice as the thesis model does", source="as wired: gravity removed twice")
+                               "removing gravity twice as the thesis model does",
+                               source="as wired: gravity removed twice")
     z_pass_through: bool = switch(True, "z_ddot_ned is the plant's NED z_ddot, as the thesis "
                                   "model is wired; off: the accelerometer Z channel",
                                   source="X_config; as wired: Z pass-through")
     angles_from_plant: bool = switch(False, "rotate with the plant's phi, theta, psi instead of "
-                                     "the IMU's integrated angles", source="thesis section 3.1; as wired: Z pass-through")
+                                     "the IMU's integrated angles",
+                                     source="thesis section 3.1; as wired: Z pass-through")
     cf_T: float = si(CF_T, "s", "complementary filter time constant (1/cut-off frequency)",
                      positive=True, min=1e-3, max=1e6, source="thesis section 3.3")
     cf_specific_force: bool = switch(False, "complementary filter on the sensed gravity "
@@ -294,7 +303,7 @@ class SensorParams:
 
 
 class Sensor(Model):
-    """IMU (instance ``imu``; thesis section 3.1; the Sensors models; X_config; thesis section 3.3)."""
+    """IMU (instance ``imu``; thesis sections 3.1 and 3.3; the Sensors models; X_config)."""
 
     Params = SensorParams
     inputs = (
@@ -498,8 +507,8 @@ def record_at_rest(model: Sensor, duration: float, h: float = 1e-3, g: float = P
 
 
 def bias_procedure(duration: float = 50.0, h: float = 1e-3, seed: int = 0) -> dict[str, float]:
-    """The script's bias initialisation (steps 1 to 3 of the Sensors script): run the biased model (W-2,
-    Gyro_bias 0.6 rad/s, Accel_bias 1 m/s2, noise and lag on) at rest and average every logged
+    """The script's bias initialisation (steps 1 to 3 of the Sensors script): run the biased model
+    (W-2, Gyro_bias 0.6 rad/s, Accel_bias 1 m/s2, noise and lag on) at rest and average every logged
     sample, including t = 0.
 
     Parameters

@@ -117,7 +117,7 @@ def _tracking(data, outdir: Path, title: str, stem: str,
 
 
 def plot_flight(data: np.ndarray, outdir: Path, title: str) -> list[Path]:
-    """The closed-loop figures of thesis 4.11-4.19 and the script's plots (Controller_Plant X_config)."""
+    """The closed-loop figures of thesis 4.11-4.19 and the plots of the X_config script."""
     plt = _plt()
     out = _tracking(data, outdir, f"{title}: desired vs actual", "tracking", [
         ("plant.z", "pilot.z_ref", "altitude -Z [m]", -1.0),

@@ -107,8 +107,8 @@ def _battery_replay_events() -> list[tuple[float, str, float]]:
 
 
 def _chirp_events() -> list[tuple[float, str, float]]:
-    """Complementary-filter chirp (thesis section 3.3, thesis Fig 3.13): a roll chirp from 0.05 to 5 rad/s
-    over 60 s, amplitude 0.2 rad; the IMU sees the gravity vector rotated by the roll."""
+    """Complementary-filter chirp (thesis section 3.3, thesis Fig 3.13): a roll chirp from 0.05 to 5
+    rad/s over 60 s, amplitude 0.2 rad; the IMU sees the gravity vector rotated by the roll."""
     out = []
     amp, w0, w1, dur = 0.2, 0.05, 5.0, 60.0
     rate = (w1 - w0) / dur
@@ -118,7 +118,8 @@ def _chirp_events() -> list[tuple[float, str, float]]:
         phi = amp * math.sin(phase)
         phi_dot = amp * math.cos(phase) * (w0 + rate * t)
         # the IMU integrates the true rate into its own roll angle and rotates the plant's
-        # acceleration (0, 0, g) at rest into the body frame: a_by/a_bz = tan(phi) (thesis section 3.1)
+        # acceleration (0, 0, g) at rest into the body frame: a_by/a_bz = tan(phi)
+        # (thesis section 3.1)
         out.append((t, "imu.phi_dot", phi_dot))
         out.append((t, "imu.phi", phi))
     return out

@@ -4,11 +4,11 @@ The metrics are computed from a results array (structured numpy array, ``time`` 
 ``instance.variable`` columns, see ``quadsim.orchestrator.cosim.results``) over a time window
 ``[t_start, t_end]`` that contains one step (or limited ramp) of the reference.
 
-Definitions, with ``y`` the actual signal, ``r`` the desired one, ``y0 = y(t_start)`` and the
-final reference ``r_f = r(t_end)``, the step amplitude is ``A = r_f - y0`` and the normalised
-response is ``s(t) = (y(t) - y0) / A``. Normalising by the signed amplitude makes every metric
-independent of the sign of the step, so the NED altitude (thesis section 2.1: Z down, ``z_ref = -1`` means
-1 m up) needs no special case: a climb from 0 to -1 m is a step of amplitude -1.
+Definitions, with ``y`` the actual signal, ``r`` the desired one, ``y0 = y(t_start)`` and the final
+reference ``r_f = r(t_end)``, the step amplitude is ``A = r_f - y0`` and the normalised response is
+``s(t) = (y(t) - y0) / A``. Normalising by the signed amplitude makes every metric independent of
+the sign of the step, so the NED altitude (thesis section 2.1: Z down, ``z_ref = -1`` means 1 m up)
+needs no special case: a climb from 0 to -1 m is a step of amplitude -1.
 
 - rise time ``t_r = t(s = 0.9) - t(s = 0.1)`` (first crossings, linear interpolation), s
 - overshoot ``OS = 100 * max(0, max s - 1)``, %
@@ -23,19 +23,20 @@ underdamped step response, ``OS = 100 exp(-pi zeta / sqrt(1 - zeta^2))``.
 
 Flight metrics (one dict per run, :func:`flight_metrics`):
 
-- the four tracked loops of the closed-loop controller (thesis chapter 4, Controller_Plant X_config): altitude
+- the four tracked loops of the closed-loop controller (thesis chapter 4, X_config): altitude
   (``plant.z`` vs ``pilot.z_ref``), roll (``plant.phi`` vs ``pilot.phi_ref``), pitch
   (``plant.theta`` vs ``pilot.theta_ref``), yaw rate (``plant.psi_dot`` vs
   ``pilot.psi_dot_ref``), each over its window; the default windows are the first step of each
   channel of the X_config "Input Signals" profile
 - ``final_soc``: last ``battery.soc`` sample, 1
 - ``max_tilt``: the largest angle between the body z axis and the vertical, rad. With the ZYX
-  Euler angles (thesis section 2.1, ``R_WB = Rz(psi) Ry(theta) Rx(phi)``) the third column of ``R_WB``
-  has vertical component ``cos(theta) cos(phi)``, so ``tilt = arccos(cos(phi) cos(theta))``,
-  independent of psi; for small angles it is ``sqrt(phi^2 + theta^2)``
+  Euler angles (thesis section 2.1, ``R_WB = Rz(psi) Ry(theta) Rx(phi)``) the third column of
+  ``R_WB`` has vertical component ``cos(theta) cos(phi)``, so ``tilt = arccos(cos(phi)
+  cos(theta))``, independent of psi; for small angles it is ``sqrt(phi^2 + theta^2)``
 - ``lifted_off``: ``z < -LIFTOFF_HEIGHT`` at some time; ``ground_contact``: ``z >= -GROUND_TOL``
-  at a later time (the plant's position integrator holds ``z <= 0``, thesis section 2.3, so the ground is
-  ``z = 0``); ``crashed``: ground contact, a flip (``max_tilt > pi/2``) or a non-finite state
+  at a later time (the plant's position integrator holds ``z <= 0``, thesis section 2.3, so the
+  ground is ``z = 0``); ``crashed``: ground contact, a flip (``max_tilt > pi/2``) or a non-finite
+  state
 - ``contact_time``: time of the first ground contact after lift-off (NaN if none), s
 
 A metric whose columns are missing from the results, or whose window lies outside the run, is
@@ -63,7 +64,7 @@ RISE_LOW = 0.1          # 1, lower level of the 10-90 % rise time
 RISE_HIGH = 0.9         # 1, upper level of the 10-90 % rise time
 SETTLING_BAND = 0.02    # 1, half-width of the settling band relative to |A| (2 % criterion)
 LIFTOFF_HEIGHT = 0.05   # m, height above ground (z < -0.05 in NED) that counts as airborne
-GROUND_TOL = 1e-6       # m, z >= -GROUND_TOL counts as touching the ground (z = 0, thesis section 2.3)
+GROUND_TOL = 1e-6       # m, z >= -GROUND_TOL counts as touching the ground (z = 0)
 FLIP_TILT = math.pi / 2  # rad, a tilt beyond this is upside down (a crash)
 
 #: loop name -> (actual column, desired column), thesis chapter 4

@@ -37,7 +37,8 @@ def test_read_log_shape(log):
 
 def test_trim_rows(log):
     kept = I.trim(log)
-    # exact: rows 1000..10106 (1-based) are kept, all with the rotor turning (the thrust-stand script)
+    # exact: rows 1000..10106 (1-based) are kept, all with the rotor turning (the thrust-stand
+    # script)
     assert kept.n_rows == 9107
     # time span quoted to 4 decimals
     assert kept.time[0] == pytest.approx(9.5212, abs=1e-4)
@@ -77,7 +78,8 @@ def test_battery(ident):
     assert bat.rms == pytest.approx(0.0106, abs=1e-4)
     # the battery's reference values: rms(V_log - (11.777 - 0.11*I)) = 0.022 V, quoted to 1 mV
     assert ident.replay_rms == pytest.approx(0.022, abs=1e-3)
-    # closed form E0 = E_full + R_b*i_nom = 11.7 + 0.11*0.7 (thesis section 2.5), float rounding only
+    # closed form E0 = E_full + R_b*i_nom = 11.7 + 0.11*0.7 (thesis section 2.5), float rounding
+    # only
     assert I.block_open_circuit_voltage() == pytest.approx(11.777, abs=1e-12)
 
 
@@ -94,7 +96,8 @@ def test_ssv_round_trip(ident, tmp_path):
     assert read["plant.b"] == ident.medians["b"]
     assert read["motor4.Kt"] == ident.medians["Kt"]
     assert read["controller.d"] == ident.medians["d"]
-    # E_full + R_b*i_nom gives back the fitted E (thesis section 2.5 with A = K = 0); float rounding only
+    # E_full + R_b*i_nom gives back the fitted E (thesis section 2.5 with A = K = 0); float rounding
+    # only
     e0 = I.block_open_circuit_voltage(read["battery.E_full"], read["battery.R_b"])
     assert e0 == pytest.approx(ident.battery.E, abs=1e-12)
     assert len(read) == 4 + 2 * 4 + 2

@@ -66,7 +66,8 @@ def test_compare_with_scripts():
 
 def test_induced_power_at_hover():
     T = Pr.hover_thrust_per_rotor()
-    # derived from the thesis scripts: 0.071 kgf per rotor; converted with g = 9.81 (exact arithmetic)
+    # derived from the thesis scripts: 0.071 kgf per rotor; converted with g = 9.81 (exact
+    # arithmetic)
     assert T == pytest.approx(0.071 * P.G, rel=1e-12)
     A = math.pi * (5 * 0.0254) ** 2 / 4
     expected = T**1.5 / math.sqrt(2 * 1.225 * A)
@@ -89,7 +90,8 @@ def test_scaling_laws():
 
 
 def test_thrust_coefficient_reproduces_b():
-    # C_T built from b gives back T = b*omega^2 kgf at the hover speed 2491.2434 rad/s (derived from the thesis scripts)
+    # C_T built from b gives back T = b*omega^2 kgf at the hover speed 2491.2434 rad/s (derived from
+    # the thesis scripts)
     rpm = 2491.2434 * 60 / (2 * math.pi)
     assert float(Pr.thrust_ct(rpm)) / P.G == pytest.approx(0.071, rel=1e-6)
 

@@ -20,7 +20,8 @@ def _poles(G):
 ])
 def test_ode_transfer_function(Kt, num, den1, den2, poles):
     G = M.ode_tf(M.motor_params(Kt))
-    # the reference transfer function (thesis section 2.4.2) is quoted to 6 significant digits: 1e-5 relative
+    # the reference transfer function (thesis section 2.4.2) is quoted to 6 significant digits: 1e-5
+    # relative
     assert G.num[0][0][-1] == pytest.approx(num, rel=1e-5)
     np.testing.assert_allclose(G.den[0][0], [1.0, den1, den2], rtol=1e-5)
     # poles quoted to 0.01 rad/s

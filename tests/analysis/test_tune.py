@@ -10,7 +10,8 @@ import pytest
 from quadsim.analysis import tune as T
 from quadsim.components import parameters as P
 
-# the reference optima: (Q, R) -> (optimum [Kp, Ki, Kd], J(optimum)), quoted to 4 decimals / 3 decimals
+# the reference optima: (Q, R) -> (optimum [Kp, Ki, Kd], J(optimum)), quoted to 4 decimals / 3
+# decimals
 SPEC_10_6 = {
     (1.0, 10.0): ([0.6003, 0.6642, 0.1963], 44.607),
     (1.0, 1.0): ([1.2841, 1.1809, 0.2749], 6.439),

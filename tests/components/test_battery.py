@@ -48,7 +48,8 @@ def test_capacity_and_parameters_spec_3_6() -> None:
 
 def test_depletion_at_hover_current() -> None:
     """Constant 9.437 A total: I_avail = 84 A until the counter nears Cap, a ramp over the last
-    84 A.ms, then 0; depletion at 2520/I = 267.03 s (the battery's reference values). SOC falls linearly."""
+    84 A.ms, then 0; depletion at 2520/I = 267.03 s (the battery's reference values). SOC falls
+    linearly."""
     b = Battery()
     b.set_inputs((I_HOVER / 4,) * 4)
     cap = capacity(b.p)
@@ -62,7 +63,8 @@ def test_depletion_at_hover_current() -> None:
     t = j_start * H
     # SOC = 1 - I*t/(0.7 A.h): RK4 on a constant rate, 267 000 steps of rounding (1e-11)
     assert y[SOC] == pytest.approx(1.0 - i_tot * t / 2520.0, abs=1e-11)
-    # V = 11.777 - 0.11*i with the running mean = the constant current (the battery's reference values)
+    # V = 11.777 - 0.11*i with the running mean = the constant current (the battery's reference
+    # values)
     assert y[V_BATT] == pytest.approx(11.777 - 0.11 * i_tot, rel=1e-12)
     ramp = []
     j = j_start

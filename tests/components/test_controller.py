@@ -1,5 +1,5 @@
-"""Controller (thesis chapter 4, Digital_Controller_Plant, RW_Simulink_Controller): P exact, integrals, hover, tilt, stick mode,
-mixer round trip and the discrete incremental form."""
+"""Controller (thesis chapter 4, Digital_Controller_Plant, RW_Simulink_Controller): P exact,
+integrals, hover, tilt, stick mode, mixer round trip and the discrete incremental form."""
 
 from __future__ import annotations
 
@@ -170,7 +170,7 @@ def test_stick_mode_yaw_scaling() -> None:
 
 
 def test_spec_10_8_round_trip_via_controller() -> None:
-    """Commands squared through mixer.mix give back 4bT, u_phi, u_th, u_psi (the mixer round trip)."""
+    """Commands squared through mixer.mix give back 4bT, u_phi, u_th, u_psi (round trip)."""
     c = Controller()
     c.x[S_PHI], c.x[S_TH], c.x[S_Z] = 0.05, -0.03, -0.8
     c.x[S_IZ], c.x[5], c.x[6], c.x[7] = -0.6, 0.01, -0.02, 0.3

@@ -1,4 +1,5 @@
-"""Frames: wrapping, ZYX rotation, thesis Euler <-> quaternion conversions (Simulink semantics; thesis section 3.1)."""
+"""Frames: wrapping, ZYX rotation, thesis Euler <-> quaternion conversions (Simulink semantics;
+thesis section 3.1)."""
 
 from __future__ import annotations
 

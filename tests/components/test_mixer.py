@@ -1,4 +1,4 @@
-"""Mixer (thesis eqs. 2.8-2.11), its inverse (thesis chapter 4), the round trip, the derived constants."""
+"""Mixer (thesis eqs. 2.8-2.11), its inverse (thesis chapter 4), round trip, derived constants."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ B, D, L = P.B_THRUST, P.D_DRAG, P.ARM
 
 def test_mixer_constants_spec_2_2() -> None:
     c_t, c_pq, c_y = mixer.mixer_constants(B, D, L)
-    # the derived constants are quoted to 4 significant digits for 4b and 4d, 6 for the roll/pitch constant
+    # the derived constants are quoted to 4 significant digits for 4b and 4d, 6 for the roll/pitch
+    # constant
     assert c_t == pytest.approx(4.576e-8, rel=1e-12)
     assert c_pq == pytest.approx(7.44216e-9, rel=5e-7)
     assert c_y == pytest.approx(3.976e-9, rel=1e-12)
@@ -100,7 +101,8 @@ def test_invert_negative_square_gives_negative_command() -> None:
     c_t, c_pq, c_y = mixer.mixer_constants(B, D, L)
     w = mixer.invert(B, D, L, 0.0, c_pq * 100.0, 0.0, 0.0)
     np.testing.assert_allclose(w, (10.0, -10.0, -10.0, 10.0), rtol=1e-15)
-    # the hover command: T = m*g/(4b) gives sqrt(T) = 2491.2434 rad/s (derived from the thesis scripts)
+    # the hover command: T = m*g/(4b) gives sqrt(T) = 2491.2434 rad/s (derived from the thesis
+    # scripts)
     T = P.M_AS_WIRED * P.G / c_t
     assert mixer.invert(B, D, L, T, 0.0, 0.0, 0.0)[0] == pytest.approx(2491.2434, abs=5e-5)
     assert math.isclose(mixer.mix(B, D, L, *mixer.invert(B, D, L, T, 0, 0, 0))[0],

@@ -1,4 +1,5 @@
-"""Motor (thesis section 2.4; Motor_Dynamics.slx): DC gains, transfer function and every point of the motor's reference values."""
+"""Motor (thesis section 2.4; Motor_Dynamics.slx): DC gains, transfer function and every point of
+the motor's reference values."""
 
 from __future__ import annotations
 
@@ -14,8 +15,8 @@ from quadsim.components.units import ParameterError
 
 H = 1e-3                # s, communication step
 # N.m/A, the thrust-stand median MotorDynamics.m computes and simulates with (the thrust-stand log);
-# the reference values for Kt = 0.0023657 (transfer function, step points) are computed with these full digits
-# (parameters.KT_LOG_MEDIAN is rounded to 0.0023657, which moves num and den by 1.4e-5)
+# the reference values for Kt = 0.0023657 (transfer function, step points) are computed with these
+# full digits (parameters.KT_LOG_MEDIAN is rounded to 0.0023657, which moves num and den by 1.4e-5)
 KT_LOG = 2.3657307239e-3
 V_BATT = 11.777         # V, the X_config battery at zero current (thesis section 2.5)
 I_AVAIL = 84.0          # A, PD*Amps (thesis section 2.5.2)
@@ -44,7 +45,8 @@ def test_dc_gains_and_transfer_function() -> None:
     # steady current per volt b_m/(R*b_m + Kt*Kemf) (the motor's reference values: 0.355929 A)
     assert p.b_m * dc_gain(p) / p.Kt == pytest.approx(0.355929, rel=5e-6)
     num, den = transfer_function(p)
-    # the open-loop transfer function (thesis section 2.4.2): 3.35306e7/(s^2 + 1003.72 s + 89218.3), printed to 6 digits
+    # the open-loop transfer function (thesis section 2.4.2): 3.35306e7/(s^2 + 1003.72 s + 89218.3),
+    # printed to 6 digits
     np.testing.assert_allclose(num, [3.35306e7], rtol=5e-6)
     np.testing.assert_allclose(den, [1.0, 1003.72, 89218.3], rtol=5e-6)
     # poles -98.57 and -905.15 rad/s (printed to 0.01)
@@ -98,7 +100,8 @@ def test_loop2_unity_feedback_no_limit() -> None:
         i_peak = max(i_peak, i)
         if t_zero is None and k > 10 and i == 0.0:
             t_zero, w_zero = (k + 1) * hf, w
-    # the motor's reference values: peak 1748.5 rad/s at 0.565 ms, peak current 1340 A (printed digits)
+    # the motor's reference values: peak 1748.5 rad/s at 0.565 ms, peak current 1340 A (printed
+    # digits)
     assert w_peak == pytest.approx(1748.5, abs=0.05)
     assert t_peak == pytest.approx(0.565e-3, abs=1.5e-6)  # 1 us sampling
     assert i_peak == pytest.approx(1340.0, abs=0.5)
@@ -147,7 +150,8 @@ def _loop3(h_int: float, t_stop: float, fine_window=None) -> dict:
 def test_loop3_pi_with_12V_limit() -> None:
     """h_int = 1e-5 s: converged to 1e-4 rad/s against h_int = 1e-6 s (measured)."""
     r = _loop3(1e-5, 4.0, fine_window=(2.188, 2.190))
-    # the motor's reference values (printed digits; half a unit of the last digit as tolerance, plus 1e-3)
+    # the motor's reference values (printed digits; half a unit of the last digit as tolerance, plus
+    # 1e-3)
     assert r["t_1000"] == pytest.approx(3.9e-3, abs=0.05e-3)
     assert r[1.9] == pytest.approx(997.68, abs=0.006)
     assert r[2.1] == pytest.approx(688.15, abs=0.006)

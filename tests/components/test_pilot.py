@@ -1,4 +1,4 @@
-"""Pilot profiles (the signal builders): breakpoints, midpoints, jumps, the editing slips, extrapolation."""
+"""Pilot profiles (signal builders): breakpoints, midpoints, jumps, editing slips, extrapolation."""
 
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ def test_editing_slip_117s() -> None:
 
 
 def test_editing_slip_29s() -> None:
-    """Input Signals3 pitch (27, 0.25) -> (29, -0.245) then a jump to -0.25 (vectorized Input Signals3)."""
+    """Input Signals3 pitch (27, 0.25) -> (29, -0.245) then a jump to -0.25 (as saved)."""
     # the ramp ends at -0.245, not -0.25: at 28.999 s the value is 0.25 - 0.495*0.9995
     assert reference("input_signals3", 28.999)[2] == pytest.approx(
         0.25 + (28.999 - 27.0) * (-0.495) / 2.0, abs=TOL)

@@ -1,4 +1,5 @@
-"""Plant (thesis sections 2.2 and 2.3, Basic_Simulink_Model, Model_with_Battery_X): hover, free fall, the basic plants' reference table, variants."""
+"""Plant (thesis sections 2.2 and 2.3, Basic_Simulink_Model, Model_with_Battery_X): hover, free
+fall, the basic plants' reference table, variants."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from quadsim.components.units import ParameterError
 H = 1e-3  # s, the communication step used by every stepping test
 OUT = {port.name: i for i, port in enumerate(Plant.outputs)}
 
-# Basic_Simulink_Model inputs and arm lengths, and the expected values of the basic plants (printed digits)
+# Basic_Simulink_Model inputs and arm lengths, and the expected values of the basic plants (printed
+# digits)
 CASES = {
     "Thrust": ((2500.0, 2500.0, 2500.0, 2500.0), 0.23, -0.0690845,
                {10: (0, 0, -3.45423, 0, 0, 0), 30: (0, 0, -31.0880, 0, 0, 0)}),
@@ -52,7 +54,7 @@ def test_hover_exact() -> None:
     # instantaneous accelerations: this test reads the right-hand side after changing inputs
     p = PlantParams(accel_output=ACCEL_INSTANT)
     w = _hover_speed(p)
-    assert w == pytest.approx(2491.2434, abs=5e-5)  # derived from the thesis scripts, printed to 4 decimals
+    assert w == pytest.approx(2491.2434, abs=5e-5)  # derived, printed to 4 decimals
     m = Plant(p)
     m.set_inputs((w,) * 4)
     y = m.current_output()
@@ -178,7 +180,7 @@ def test_plus_configuration_sanity() -> None:
 def test_z_up_variant_spec_4_4() -> None:
     p = PlantParams(z_up=True, wrap_psi=True, accel_output=ACCEL_INSTANT)
     m = Plant(p)
-    w_motor = 1994.69  # rad/s, the M-B steady speed at a 2000 rad/s command (the motor's reference values)
+    w_motor = 1994.69  # rad/s, the M-B steady speed at a 2000 rad/s command (reference)
     m.set_inputs((w_motor,) * 4)
     y = m.current_output()
     a = 4 * p.b * w_motor ** 2 / p.m

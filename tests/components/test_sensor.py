@@ -1,5 +1,5 @@
-"""IMU (thesis sections 3.1 and 3.3, the Sensors models): bias procedure, exact noise cancellation, rotations, lag,
-complementary filter, noise sample-and-hold timing."""
+"""IMU (thesis sections 3.1 and 3.3, the Sensors models): bias procedure, exact noise cancellation,
+rotations, lag, complementary filter, noise sample-and-hold timing."""
 
 from __future__ import annotations
 
@@ -97,7 +97,8 @@ def test_fix_gravity_reads_plus_g() -> None:
 
 
 def test_rotations() -> None:
-    """W-1, W-2, W-3 agree at zero angles; W-1 is the inverse of R_WB; W-2 and W-3 per the Sensors and vectorized models."""
+    """W-1, W-2, W-3 agree at zero angles; W-1 is the inverse of R_WB; W-2 and W-3 per the Sensors
+    and vectorized models."""
     a = (0.3, -1.2, 9.0)
     for r in (1, 2, 3):
         s = Sensor(SensorParams(rotation=r, angles_from_plant=True))
@@ -173,7 +174,7 @@ def test_complementary_filter_static_tilt() -> None:
 
 
 def test_complementary_filter_rate_step() -> None:
-    """angle_acc = 0 and a rate step: angle = T*rate*(1 - exp(-t/T)) (thesis section 3.3), same tolerance."""
+    """angle_acc = 0 and a rate step: angle = T*rate*(1 - exp(-t/T)) (3.3), same tolerance."""
     s = Sensor(SensorParams(angles_from_plant=True))
     s.set_inputs((0.0, 0.0, G, 0.1, -0.05, 0.0, 0.0, 0.0, 0.0))
     n = 3000

@@ -1,10 +1,11 @@
 """One reading of each adapter's model description per process.
 
-The assembly's variables (units, causality: ``orchestrator.application.assemble.adapter_variables``), the
-results' model identity (``adapter_model``), the native headers' and compiled twins' value
-references and starts (``fmus.native.variables``) and the native model description all come
-from :mod:`quadsim.fmus.adapters`, which calls the adapter's ``to_xml()`` once per name. Each
-is checked against a reading of a fresh ``to_xml()`` done here by hand.
+The assembly's variables (units, causality:
+``orchestrator.application.assemble.adapter_variables``), the results' model identity
+(``adapter_model``), the native headers' and compiled twins' value references and starts
+(``fmus.native.variables``) and the native model description all come from
+:mod:`quadsim.fmus.adapters`, which calls the adapter's ``to_xml()`` once per name. Each is checked
+against a reading of a fresh ``to_xml()`` done here by hand.
 """
 
 from __future__ import annotations

@@ -3,10 +3,10 @@
 Checks (issue 3, item 6):
 
 * the default scenario (closed loop X_config, "Input Signals", Gauss-Seidel in the causal order)
-  reproduces the closed loop's reference values to their own 1 % tolerance, and the 1 s battery voltage
-  converges toward 10.55 V as the macro step shrinks (the spin-up currents are coupled by a
+  reproduces the closed loop's reference values to their own 1 % tolerance, and the 1 s battery
+  voltage converges toward 10.55 V as the macro step shrinks (the spin-up currents are coupled by a
   zero-order hold, so the 1 ms run is off by 1.5 %);
-* the four basic open-loop plants reproduce the basic plants' reference table at 10 s and its exact initial
+* the four basic open-loop plants reproduce their reference table at 10 s and its exact initial
   thrusts and accelerations;
 * ``quadsim run`` with no scenario flies ``closed_loop`` and writes the CSV (``time`` first, then
   ``instance.variable``) and the five flight plots.
@@ -69,7 +69,8 @@ def test_default_flight_hover_speed(default_flight: np.ndarray) -> None:
     for i in range(1, 5):
         w = _at(default_flight, f"motor{i}.omega", 8.0)
         assert HOVER_OMEGA[0] * (1 - SPEC_10_4_RTOL) <= w <= HOVER_OMEGA[1] * (1 + SPEC_10_4_RTOL)
-    # the hover current per motor is a quarter of the total (2.36 A, the closed loop's reference values); 1 % as above
+    # the hover current per motor is a quarter of the total (2.36 A, the closed loop's reference
+    # values); 1 % as above
     assert _at(default_flight, "motor1.current", 8.0) == pytest.approx(2.36, rel=SPEC_10_4_RTOL)
 
 
@@ -109,7 +110,7 @@ BASIC_10S = {  # case: (X, Y, Z, phi, theta, psi) at 10 s, the basic plants' ref
     "pitch": (1.02119, 0.0, -3.47145, 0.0, -0.0124038, 0.0),
     "yaw": (0.0, 0.0, -8.41847, 0.0, 0.0, 0.960548),
 }
-BASIC_INITIAL = {  # case: (U1 kgf, Z_ddot(0) m/s2), the basic plants' reference values (exact closed forms)
+BASIC_INITIAL = {  # case: (U1 kgf, Z_ddot(0) m/s2), reference values (exact closed forms)
     "thrust": (0.286, -0.0690845),
     "roll": (0.28601144, -0.0694797),
     "pitch": (0.28601144, -0.0694797),

@@ -1,6 +1,6 @@
 """The Optimal_PID system as a co-simulation (pilot, controller, plant, imu at 1 ms, in-process)
-gives the reference optima cost of the 1-D altitude model: the roll, pitch and yaw loops stay at rest,
-so the co-simulated altitude loop is the 1-D loop up to the 1 ms coupling of the measured
+gives the reference optima cost of the 1-D altitude model: the roll, pitch and yaw loops stay at
+rest, so the co-simulated altitude loop is the 1-D loop up to the 1 ms coupling of the measured
 acceleration."""
 
 from __future__ import annotations

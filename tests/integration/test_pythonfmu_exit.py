@@ -1,4 +1,5 @@
-"""The exit-time heap corruption of pythonfmu 0.7 FMUs is defused (orchestrator.cosim.pythonfmu_exit).
+"""The exit-time heap corruption of pythonfmu 0.7 FMUs is defused
+(orchestrator.cosim.pythonfmu_exit).
 
 The bug: the FMU binary's static ``std::shared_ptr`` interpreter guard ``pyState`` is freed by
 the C++ static destructors at ``exit()`` and then assigned to by the ELF destructor

@@ -76,7 +76,7 @@ def test_every_scenario_runs_and_writes_csv_and_plots(name: str, fmu_dir: Path,
 # --------------------------------------------------------------------------------------------
 # the stick controller
 # --------------------------------------------------------------------------------------------
-STICK_OMEGA = 1955.582  # rad/s, the stick controller's reference value (exact), printed to 3 decimals
+STICK_OMEGA = 1955.582  # rad/s, reference value (exact), printed to 3 decimals
 
 
 @pytest.mark.integration
@@ -92,7 +92,8 @@ def test_stick_controller_speed(name: str, sign: float, fmu_dir: Path) -> None:
 # --------------------------------------------------------------------------------------------
 # the motor
 # --------------------------------------------------------------------------------------------
-#: the reference values of loop 1 are checked to 1e-4 relative; the motor's RK4 at h_int = 5e-5 s is exact to ~1e-6
+#: the reference values of loop 1 are checked to 1e-4 relative; the motor's RK4 at h_int = 5e-5 s is
+#: exact to ~1e-6
 MOTOR_OPEN_RTOL = 1e-4
 
 
@@ -113,9 +114,9 @@ def test_motor_speed_loop_coast(fmu_dir: Path) -> None:
     1455.13), the default 5e-5 s overshoots to 1751.9 and coasts from there (1460.3)."""
     r = simulate("motor_speed_loop", fmu_dir=fmu_dir, overrides={"motor.h_int": 1e-6})
     assert _at(r, "motor.omega", 0.05) == pytest.approx(1455.1, rel=1e-3)
-    # the overshoot peak of the motor's reference values (1748.5 rad/s at 0.565 ms) is sampled at 1 ms, after
-    # 0.435 ms of coast with tau = Jr/b_m = 0.26915 s: 1748.5*exp(-0.435e-3/0.26915) = 1745.68
-    # (measured 1745.69); 2e-4 covers the peak's 5 printed digits (3e-5) and its timing
+    # the overshoot peak of the motor's reference values (1748.5 rad/s at 0.565 ms) is sampled at 1
+    # ms, after 0.435 ms of coast with tau = Jr/b_m = 0.26915 s: 1748.5*exp(-0.435e-3/0.26915) =
+    # 1745.68 (measured 1745.69); 2e-4 covers the peak's 5 printed digits (3e-5) and its timing
     coast = 1748.5 * math.exp(-(1e-3 - 0.565e-3) / 0.26915)
     assert float(np.max(r["motor.omega"])) == pytest.approx(coast, rel=2e-4)
 
@@ -142,9 +143,9 @@ def test_sensors_bias_procedure() -> None:
     # 50 001-sample mean (measured |mean| < 2e-16), far inside the statistical bound
     for col in (*GYROS, "imu.accel_x", "imu.accel_y"):
         assert abs(float(np.mean(unbiased[col]))) <= 1e-12, col
-    assert float(np.mean(unbiased["imu.accel_z"])) == pytest.approx(-G, abs=1e-12)  # gravity removed twice, as wired
-    # noise std 0.01 added after the lag (the bias procedure's reference bound): sample std within 5 sigma_std
-    # (sigma_std = 0.01/sqrt(2N) = 3.2e-5) on the gyros
+    assert float(np.mean(unbiased["imu.accel_z"])) == pytest.approx(-G, abs=1e-12)  # as wired
+    # noise std 0.01 added after the lag (the bias procedure's reference bound): sample std within 5
+    # sigma_std (sigma_std = 0.01/sqrt(2N) = 3.2e-5) on the gyros
     for col in GYROS:
         assert float(np.std(unbiased[col])) == pytest.approx(0.01, abs=1.6e-4), col
 

@@ -1,10 +1,10 @@
 """Ground truth (quadsim.orchestrator.studies.truth) against the reference values of the basic
 plants and of the X_config closed loop.
 
-The closed loop is integrated for 8 s with RK4 at h = 1e-4 s (the reference values were
-checked with h = 5e-5 s; at 8 s our h = 1e-4 and h = 5e-5 solutions differ by at most 1.6e-4 relative, in
-V_batt at 1 s, and by < 6e-5 in every other checked value, measured), so each closed-loop reference
-value is checked to half a unit of its last printed digit: the truth agrees with the reference
+The closed loop is integrated for 8 s with RK4 at h = 1e-4 s (the reference values were checked with
+h = 5e-5 s; at 8 s our h = 1e-4 and h = 5e-5 solutions differ by at most 1.6e-4 relative, in V_batt
+at 1 s, and by < 6e-5 in every other checked value, measured), so each closed-loop reference value
+is checked to half a unit of its last printed digit: the truth agrees with the reference
 re-implementation to its printed precision, i.e. better than the 1 % reproduction tolerance.
 """
 
@@ -47,19 +47,23 @@ SPEC_10_4 = [
 
 @pytest.mark.parametrize("column, t, value, tol", SPEC_10_4)
 def test_closed_loop_matches_spec_10_4(closed_loop, column, t, value, tol) -> None:
-    # the reference values are printed rounded; its RK4 at 5e-5 and ours at 1e-4 differ by < 2e-3 of tol
+    # the reference values are printed rounded; its RK4 at 5e-5 and ours at 1e-4 differ by < 2e-3 of
+    # tol
     assert abs(at(closed_loop, column, t) - value) <= tol
 
 
 def test_closed_loop_hover_speed_and_current(closed_loop) -> None:
     w = [at(closed_loop, f"motor{i}.omega", CLOSED_LOOP_STOP) for i in range(1, 5)]
-    # the closed loop's reference values: hover w_i = 2491.2 to 2491.4 rad/s; at 8 s rotors 1/4 and 2/3 still differ by
-    # 0.35 rad/s (yaw trim after the roll doublet), their mean is the hover speed
+    # the closed loop's reference values: hover w_i = 2491.2 to 2491.4 rad/s; at 8 s rotors 1/4 and
+    # 2/3 still differ by 0.35 rad/s (yaw trim after the roll doublet), their mean is the hover
+    # speed
     assert 2491.2 <= float(np.mean(w)) <= 2491.4
     assert max(w) - min(w) < 0.5
-    # total current 9.44 A printed to 3 digits; exact hover draw 9.437 A (the battery's reference values)
+    # total current 9.44 A printed to 3 digits; exact hover draw 9.437 A (the battery's reference
+    # values)
     assert abs(at(closed_loop, "battery.i_total", CLOSED_LOOP_STOP) - 9.44) <= 5e-3
-    # V_batt approaches 11.777 - 0.11*9.437 = 10.739 V from below (running mean, the closed loop's reference values)
+    # V_batt approaches 11.777 - 0.11*9.437 = 10.739 V from below (running mean, the closed loop's
+    # reference values)
     v = closed_loop["battery.v_batt"]
     assert v[int(round(1.0 / GRID))] < v[-1] < 11.777 - 0.11 * 9.437
 
@@ -157,6 +161,7 @@ def test_truth_command_writes_csv(tmp_path: Path) -> None:
     assert main(["truth", "basic_thrust", "--stop-time", "1", "--step", "1e-3",
                  "--output", str(out)]) == 0
     r = read_csv(out)
-    # Z = 0.5*Z_ddot(0)*t^2 with Z_ddot(0) = -0.0690845 (the basic plants' reference values): exact for RK4
+    # Z = 0.5*Z_ddot(0)*t^2 with Z_ddot(0) = -0.0690845 (the basic plants' reference values): exact
+    # for RK4
     assert abs(r["plant.z"][-1] - 0.5 * -0.0690845) <= 1e-7
     assert len(r) == 1001

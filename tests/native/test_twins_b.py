@@ -513,13 +513,13 @@ def test_expm_c_equals_python(lib) -> None:
 
 def test_motor_ellipsoid_data(lib) -> None:
     """The whole-span check's data (motor._ellipsoid) in C: the equilibrium map S identical
-    (it enters the state), the Lyapunov matrix P and the gains identical where P is the
-    closed form diag(Ad[1,0], -Ad[0,1]) (Ki_w = 0 or open loop); with Ki_w > 0 P comes from
-    a linear solve of its upper triangle (components/expm.py's ``lu_solve`` in Python, the
-    same operations in C), bounded at 1e-11 relative on P and 1e-12 on the gains. P and the gains only decide
-    whether a whole span is provably inside the regime; a decision that differed would move
-    the result by rounding only (the sub-steps are exact there too). None in both where the
-    regime has no check (integral with a saturated voltage)."""
+    (it enters the state), the Lyapunov matrix P and the gains identical where P is the closed form
+    diag(Ad[1,0], -Ad[0,1]) (Ki_w = 0 or open loop); with Ki_w > 0 P comes from a linear solve of
+    its upper triangle (components/expm.py's ``lu_solve`` in Python, the same operations in C),
+    bounded at 1e-11 relative on P and 1e-12 on the gains. P and the gains only decide whether a
+    whole span is provably inside the regime; a decision that differed would move the result by
+    rounding only (the sub-steps are exact there too). None in both where the regime has no check
+    (integral with a saturated voltage)."""
     from quadsim.components.motor import MotorParams, _ellipsoid
 
     vs = variables("Motor")

@@ -18,9 +18,9 @@ import pytest
 from quadsim.orchestrator.cli import sweep as sweep_cli
 from quadsim.orchestrator.studies import sweep
 
-DT = 1e-3          # s, sample period of the analytic records (the 1 ms log of Controller_Plant X_config)
+DT = 1e-3          # s, sample period of the analytic records (the 1 ms log of X_config)
 STOP = 10.0        # s
-ROLL_STEP_TIME = 2.0  # s, the roll step (the X_config "Input Signals" profile's first roll ramp starts at 2 s)
+ROLL_STEP_TIME = 2.0  # s, the roll step (the first roll ramp of X_config's profile starts at 2 s)
 ROLL_STEP = 0.2    # rad
 WN = 8.0           # rad/s, roll natural frequency
 SOC_RATE = 0.01    # 1/s, analytic linear discharge
@@ -238,8 +238,8 @@ def test_ready_made_studies_parse(path):
     assert spec.stop_time is not None and spec.stop_time <= 20.0
 
 
-# ---- the real in-process closed loop (orchestrator.application.api.simulate, the default run function) ----
-HOVER_CURRENT = 9.44      # A, total hover current of the default flight (the closed loop's reference values)
+# ---- the real in-process closed loop (application.api.simulate, the default run function) ----
+HOVER_CURRENT = 9.44      # A, total hover current of the default flight (reference value)
 CAPACITY_AS = 0.7 * 3600  # A.s, the 700 mAh pack (the thesis scripts)
 
 
@@ -254,8 +254,8 @@ def test_real_closed_loop_sweep(client, tmp_path):
     df = res.table
     assert (res.n_executed, res.n_failed) == (4, 0), list(df["error"])
     nominal = df[(df["controller.Kp_z"] == 5.8) & (df["controller.Kd_z"] == 2.0)].iloc[0]
-    # the closed loop's reference values: Z = -1.017 m at 1 s with the X_config gains, so the peak overshoot of the
-    # climb is at least 1.7 % (1 % reproduction tolerance on the 0.017 m)
+    # the closed loop's reference values: Z = -1.017 m at 1 s with the X_config gains, so the peak
+    # overshoot of the climb is at least 1.7 % (1 % reproduction tolerance on the 0.017 m)
     assert nominal["altitude_overshoot"] >= 1.7 * 0.99
     # every run climbs, none touches down in 2 s, and with the roll ramp starting at 2 s the
     # attitude stays level: symmetric rotors give zero roll/pitch up to rounding (1e-9 rad)
