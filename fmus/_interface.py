@@ -2,9 +2,9 @@
 slave.
 
 A concrete FMU is a subclass that sets :attr:`ComponentSlave.model_class`
-(:func:`quadsim.fmus.adapters.adapter_class` makes one per catalogued component). Everything
-else is generated here from the model's class attributes and its ``Params`` field metadata (``quadsim.components.units.si``, ``switch``,
-``choice``):
+(:func:`quadsim.fmus.adapters.adapter_class` makes one per catalogued component). Everything else is
+generated here from the model's class attributes and its ``Params`` field metadata
+(``quadsim.components.units.si``, ``switch``, ``choice``):
 
 ====================  =========  ==================  =========================================
 model item            causality  variability         value lives in
