@@ -74,6 +74,10 @@ SECONDS_PER_HOUR = 3600.0
 CHARGE_BRANCH_FRACTION = 0.1  # the 0.1*Q offset of the charge polarisation term (spec 3.6(b))
 B_ZONE_FACTOR = 3.0           # B = 3/Q_exp: the exponential zone ends at ~exp(-3) (spec 3.6(b))
 IT_GUARD = 1e-9               # relative margin keeping Q - it > 0 when K > 0
+#: the refusals of Battery.validate_params (str.format templates; the C twin's are generated
+#: from them by quadsim.fmus.native)
+REFUSALS = {"soc0": "parameter soc0 = {soc0!r} must be in [0, 1]",
+            "capacity_fade": "parameter capacity_fade = {capacity_fade!r} must be in [0, 1)"}
 IS, IPREV, INUM = 0, 1, 2     # discrete state indices: S_k, S_{k-1}, number of samples
 IIT, ISTAR = 0, 1             # continuous state indices: it (A.h), i* (A)
 
@@ -228,10 +232,10 @@ class Battery(Model):
     def validate_params(self, p: Any) -> None:
         """soc0 must be a fraction in [0, 1], capacity_fade in [0, 1)."""
         if not 0.0 <= p.soc0 <= 1.0:
-            raise ParameterError(f"{self.name}: parameter soc0 = {p.soc0!r} must be in [0, 1]")
+            raise ParameterError(f"{self.name}: " + REFUSALS["soc0"].format(soc0=p.soc0))
         if not 0.0 <= p.capacity_fade < 1.0:
-            raise ParameterError(f"{self.name}: parameter capacity_fade = "
-                                 f"{p.capacity_fade!r} must be in [0, 1)")
+            raise ParameterError(f"{self.name}: " + REFUSALS["capacity_fade"].format(
+                capacity_fade=p.capacity_fade))
 
     def reset(self, t0: float = 0.0) -> None:
         p = self.p

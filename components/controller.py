@@ -87,7 +87,11 @@ MODES = {CONTINUOUS: "continuous PI-D loops on the reference profiles",
 THROTTLE_FULL_THRUST = 0.7        # kgf, total thrust at full throttle
 STICK_ANGLE = math.pi / 8.0       # rad, roll/pitch demand at full stick
 STICK_YAW_RATE = math.pi / 4.0    # rad/s, yaw-rate demand at full stick
+TS_MAX = 1.0                      # s, the longest sample period accepted (a typo guard)
 TS_DISCRETE = 1e-3                # s, the digital controller's period (spec 4.9)
+#: the refusals of Controller.validate_params (str.format templates; the C twin's are
+#: generated from them by quadsim.fmus.native)
+REFUSALS = {"Ts": "parameter Ts = {Ts!r} s is longer than 1 s"}
 
 # continuous state indices
 S_PHI, S_TH, S_VZ, S_Z, S_IZ, S_IPHI, S_ITH, S_IPSI = range(8)
@@ -235,8 +239,8 @@ class Controller(Model):
 
     def validate_params(self, p: Any) -> None:
         """The mode must be known (checked by units); Ts must not exceed 1 s (a typo guard)."""
-        if p.Ts > 1.0:
-            raise ParameterError(f"{self.name}: parameter Ts = {p.Ts!r} s is longer than 1 s")
+        if p.Ts > TS_MAX:
+            raise ParameterError(f"{self.name}: " + REFUSALS["Ts"].format(Ts=p.Ts))
 
     def initial_discrete(self) -> list:
         d = [0.0] * len(DISCRETE_NAMES)

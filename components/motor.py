@@ -109,7 +109,18 @@ STEP_KEY_DIGITS = 12  # significant digits of a step length keying the cached Ph
 MAX_CACHED_STEPS = 4096  # cached step lengths per parameter set before the cache is reset
 HEALTHY = 1.0         # the health input of a nominal motor (its start value)
 IHEALTH = 4           # input index of health
+H_INT_MAX = 1e-3      # s, the longest internal step accepted
 LYAPUNOV_TOL = 1e-12  # relative: A'P + PA may exceed 0 by this much of ||P A|| (rounding)
+#: the refusals of Motor.validate_params (str.format templates; the C twin's are generated
+#: from them by quadsim.fmus.native)
+REFUSALS = {
+    "h_int": "parameter h_int = {h_int!r} must be <= 1e-3 s (the speed loop rings at about "
+             "920 Hz; <= 1e-4 s is advised)",
+    "unstable": "parameters L = {L!r} H, R = {R!r} Ohm, Jr = {Jr!r} kg.m2, Kp_w = {Kp_w!r} give "
+                "dynamics faster than the internal step h_int = {h_int!r} s can follow "
+                "(electrical time constant L/R = {tau:.3g} s, fastest eigenvalue "
+                "{fastest_re:.3g}{fastest_im:+.3g}j/s): the integration would be unstable; use "
+                "h_int <= {h_max:.3g} s or physically meaningful parameters"}
 
 
 @dataclass(frozen=True)
@@ -634,20 +645,16 @@ class Motor(Model):
         eigenvalues: ``L = 1e-300`` makes them about -1e299/s, and the sub-steps would blow up
         to inf/NaN. Refused with the largest stable step named.
         """
-        if p.h_int > 1e-3:
-            raise ParameterError(f"{self.name}: parameter h_int = {p.h_int!r} must be <= 1e-3 s "
-                                 "(the speed loop rings at about 920 Hz; <= 1e-4 s is advised)")
+        if p.h_int > H_INT_MAX:
+            raise ParameterError(f"{self.name}: " + REFUSALS["h_int"].format(h_int=p.h_int))
         lambdas = _fast_eigenvalues(p)
         if _rk4_stable(lambdas, p.h_int):
             return
         fastest = max(lambdas, key=abs)
         h_max = _largest_stable_step(lambdas)
-        raise ParameterError(
-            f"{self.name}: parameters L = {p.L!r} H, R = {p.R!r} Ohm, Jr = {p.Jr!r} kg.m2, "
-            f"Kp_w = {p.Kp_w!r} give dynamics faster than the internal step h_int = "
-            f"{p.h_int!r} s can follow (electrical time constant L/R = {p.L / p.R:.3g} s, "
-            f"fastest eigenvalue {fastest:.3g}/s): the integration would be unstable; use "
-            f"h_int <= {h_max:.3g} s or physically meaningful parameters")
+        raise ParameterError(f"{self.name}: " + REFUSALS["unstable"].format(
+            L=p.L, R=p.R, Jr=p.Jr, Kp_w=p.Kp_w, h_int=p.h_int, tau=p.L / p.R,
+            fastest_re=fastest.real, fastest_im=fastest.imag, h_max=h_max))
 
     def substep_for(self, p: Any) -> float:
         """The internal RK4 step is the parameter ``h_int``."""

@@ -87,6 +87,9 @@ NOISE_PERIOD = 1e-3       # s (spec 3.8)
 CF_T = 2.0                # s, complementary filter, cut-off 0.5 rad/s (spec 6)
 LAG_STEP_PRODUCT = 0.2    # max h*lag_pole for the RK4 sub-step (1 ms at 200/s)
 SAMPLE_TOL = 1e-9         # fraction of the period, as base.Model
+#: the refusals of Sensor.validate_params (str.format templates; the C twin's are generated
+#: from them by quadsim.fmus.native)
+REFUSALS = {"seed": "parameter seed = {seed!r} must be >= 0"}
 NO_LAG = (0.0,) * 6       # the lag states' derivatives with the lag off
 # biased model of the bias procedure (spec 4.5 step 1)
 PROC_GYRO_BIAS = 0.6      # rad/s
@@ -350,7 +353,7 @@ class Sensor(Model):
     def validate_params(self, p: Any) -> None:
         """The seed must give non-negative generator seeds."""
         if int(p.seed) < 0:
-            raise ParameterError(f"{self.name}: parameter seed = {p.seed!r} must be >= 0")
+            raise ParameterError(f"{self.name}: " + REFUSALS["seed"].format(seed=p.seed))
 
     def substep_for(self, p: Any) -> float:
         """RK4 sub-step: at most 1 ms, and h*lag_pole <= 0.2 with the lag on."""

@@ -105,6 +105,18 @@ R_MAX = 350.0              # largest r = T/tau of a second-order filter: exp(2r)
                            # that the samples are independent (exp(-r) < 1e-17 for r > 40)
 SQRT3 = math.sqrt(3.0)
 SAMPLE_TOL = 1e-9          # fraction of the period, as base.Model
+#: the refusals of Wind.validate_params (str.format templates; the C twin's are generated
+#: from them by quadsim.fmus.native)
+REFUSALS = {
+    "turbulence_altitude": "parameter turbulence_altitude = {turbulence_altitude!r} m is above "
+                           "the low-altitude model's 1000 ft ({limit!r} m)",
+    "seed": "parameter seed = {seed!r} must be >= 0",
+    "turbulence_period": "parameter turbulence_period = {T!r} s is too long for "
+                         "turbulence_airspeed = {V!r} m/s at turbulence_altitude = {h!r} m: it "
+                         "spans {r!r} time constants of the {axis} turbulence filter "
+                         "(L_{axis}/V = {tau!r} s), more than the {r_max!r} its sampled form "
+                         "can be computed for: use turbulence_period <= {t_max!r} s or a lower "
+                         "turbulence_airspeed"}
 AXES = ("x", "y", "z")
 # discrete states: last committed sample, current filter states (5), next filter states (5)
 D_K = 0
@@ -302,11 +314,10 @@ class Wind(Model):
         spans at most :data:`R_MAX` time constants of the lateral and vertical filters (after
         ``units.check_params``: the ranges make every time constant positive and finite)."""
         if p.turbulence_altitude > H_MAX_FT * FOOT:
-            raise ParameterError(f"{self.name}: parameter turbulence_altitude = "
-                                 f"{p.turbulence_altitude!r} m is above the low-altitude "
-                                 f"model's 1000 ft ({H_MAX_FT * FOOT} m)")
+            raise ParameterError(f"{self.name}: " + REFUSALS["turbulence_altitude"].format(
+                turbulence_altitude=p.turbulence_altitude, limit=H_MAX_FT * FOOT))
         if int(p.seed) < 0:
-            raise ParameterError(f"{self.name}: parameter seed = {p.seed!r} must be >= 0")
+            raise ParameterError(f"{self.name}: " + REFUSALS["seed"].format(seed=p.seed))
         self._check_sampling(p)
 
     def _check_sampling(self, p: Any) -> None:
@@ -321,13 +332,9 @@ class Wind(Model):
         axis, tau = ("w", tau_w) if tau_w < tau_v else ("v", tau_v)
         r = T / tau
         if not r <= R_MAX:
-            raise ParameterError(
-                f"{self.name}: parameter turbulence_period = {T!r} s is too long for "
-                f"turbulence_airspeed = {V!r} m/s at turbulence_altitude = "
-                f"{p.turbulence_altitude!r} m: it spans {r!r} time constants of the {axis} "
-                f"turbulence filter (L_{axis}/V = {tau!r} s), more than the {R_MAX!r} its "
-                f"sampled form can be computed for: use turbulence_period <= {R_MAX * tau!r} s "
-                "or a lower turbulence_airspeed")
+            raise ParameterError(f"{self.name}: " + REFUSALS["turbulence_period"].format(
+                T=T, V=V, h=p.turbulence_altitude, r=r, axis=axis, tau=tau, r_max=R_MAX,
+                t_max=R_MAX * tau))
 
     def reset(self, t0: float = 0.0) -> None:
         """Initial state: the turbulence constants, a new generator, the stationary initial

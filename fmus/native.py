@@ -58,7 +58,8 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 from ..components.catalogue import CATALOGUE
 
 __all__ = ["NATIVE_SRC", "NATIVE_DIR", "NativeBuildError", "model_description_xml", "variables",
-           "header_text", "write_headers", "glue_text", "native_model_description",
+           "header_text", "data_header_text", "write_headers", "glue_text", "param_tables",
+           "printf_format", "TWIN_CONSTANTS", "native_model_description",
            "source_files", "find_compiler", "compile_sources", "build_native", "build_one"]
 
 logger = logging.getLogger(__name__)
@@ -150,15 +151,168 @@ def header_text(fmu: str) -> str:
     return "\n".join(lines)
 
 
+# The constants each C twin reads from its Python model's module (``components/<name>.py``,
+# names it defines or imports): written into ``<native>_data.h`` as ``<NAME>_<CONSTANT>``.
+TWIN_CONSTANTS: dict[str, tuple[str, ...]] = {
+    "Plant": ("GROUND", "CONFIG_X", "CONFIG_PLUS", "ACCEL_STEP_AVERAGE"),
+    "Motor": ("LOOP_SPEED", "LOOP_OPEN", "SUPPLY_BATTERY", "SUPPLY_FIXED", "SUPPLY_UNLIMITED",
+              "REGIME_INTERIOR", "REGIME_FIXED_V", "STEP_KEY_DIGITS", "LYAPUNOV_TOL",
+              "HEALTHY", "H_INT_MAX"),
+    "Battery": ("SECONDS_PER_HOUR", "CHARGE_BRANCH_FRACTION", "B_ZONE_FACTOR", "IT_GUARD"),
+    "Pilot": ("CONSTANT", "STEP"),
+    "Controller": ("CONTINUOUS", "DISCRETE", "STICK", "THROTTLE_FULL_THRUST", "STICK_ANGLE",
+                   "STICK_YAW_RATE", "TS_MAX", "SAMPLE_TOL"),
+    "Sensor": ("LAG_STEP_PRODUCT", "CHANNEL_SEEDS", "SAMPLE_TOL"),
+    "Wind": ("FOOT", "H_MIN_FT", "H_MAX_FT", "GUST_RAMP", "SERIES_MAX_R", "SERIES_TERMS",
+             "R_MAX", "SAMPLE_TOL", "N_Z", "SQRT3"),
+}
+
+
+def _c_literal(x: object) -> str:
+    """A C literal of a Python constant: an int as an int, a float as its repr (strtod reads
+    it back to the same double; parenthesised when negative), inf as INFINITY."""
+    if isinstance(x, bool):
+        return "1" if x else "0"
+    if isinstance(x, int):
+        return str(x) if x >= 0 else f"({x})"
+    x = float(x)
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "(-INFINITY)"
+    return repr(x) if x >= 0 else f"({x!r})"
+
+
+def printf_format(template: str) -> tuple[str, list[str]]:
+    """A ``str.format`` template of a refusal (``REFUSALS`` of a model's module) as a C printf
+    format, and the names of its fields in order: ``{x!r}`` and ``{x}`` become ``%s`` (the twin
+    passes the value as Python writes it, ``qs_format_double`` for a float), ``{x:.3g}`` becomes
+    ``%.3g``; a literal ``%`` is doubled."""
+    import string
+
+    out, fields = [], []
+    for text, name, spec, conv in string.Formatter().parse(template):
+        out.append(text.replace("%", "%%"))
+        if name is None:
+            continue
+        if spec and conv:
+            raise ValueError(f"{template!r}: a field with both a conversion and a spec")
+        if not re.fullmatch(r"[+-]?(\.\d+)?[eEfgG]?", spec or ""):
+            raise ValueError(f"{template!r}: format spec {spec!r} has no printf form")
+        out.append(f"%{spec}" if spec else "%s")
+        fields.append(name)
+    return "".join(out), fields
+
+
+def _model_module(fmu: str):
+    return sys.modules[CATALOGUE[fmu].model_class().__module__]
+
+
+def _pilot_tables(up: str) -> list[str]:
+    """The pilot's signal-builder tables (components/pilot.py PROFILES, profiles 0 .. n-1):
+    every breakpoint in one array, and per profile and channel the first point and the count."""
+    from ..components import pilot
+
+    names = [pilot.PROFILE_NAMES[k] for k in sorted(pilot.PROFILE_NAMES)]
+    tables = [n for n in names if n in pilot.PROFILES]
+    if names[:len(tables)] != tables:
+        raise ValueError("pilot: the table profiles are not the first profile numbers")
+    points: list[str] = []
+    index: list[str] = []
+    for name in tables:
+        chans = []
+        for ch in pilot.PROFILES[name]:
+            chans.append(f"{{{len(points)}, {len(ch)}}}")
+            points += [f"    {{{_c_literal(float(t))}, {_c_literal(float(y))}}}" for t, y in ch]
+        index.append(f"    {{{', '.join(chans)}}} /* {len(index)} {name} */")
+    return [f"#define {up}_N_TABLE_PROFILES {len(tables)}",
+            "/* breakpoints (t, value) of every channel: altitude, roll, pitch, yaw rate */",
+            f"static const double {up}_POINTS[{len(points)}][2] = {{", ",\n".join(points), "};",
+            "/* per table profile and channel: the first breakpoint and their count */",
+            f"static const size_t {up}_CHANNELS[{up}_N_TABLE_PROFILES][4][2] = {{",
+            ",\n".join(index), "};"]
+
+
+def _expm_tables(up: str) -> list[str]:
+    """The Pade degrees, their theta_m and coefficients of components/expm.py (the motor's
+    matrix exponential)."""
+    from ..components import expm
+
+    degrees = sorted(expm.THETA)
+    lines = ["/* quadsim.components.expm: Pade degrees, theta_m, coefficients b_0 .. b_m */",
+             f"#define {up}_EXPM_N_DEGREES {len(degrees)}",
+             f"static const int {up}_EXPM_DEGREE[{len(degrees)}] = "
+             f"{{{', '.join(map(str, degrees))}}};",
+             f"static const double {up}_EXPM_THETA[{len(degrees)}] = "
+             f"{{{', '.join(_c_literal(expm.THETA[m]) for m in degrees)}}};"]
+    for m in degrees:
+        lines.append(f"static const double {up}_EXPM_PADE{m}[{m + 1}] = "
+                     f"{{{', '.join(_c_literal(b) for b in expm.PADE[m])}}};")
+    return lines
+
+
+def data_header_text(fmu: str) -> str:
+    """The text of ``<native>_data.h`` for catalogue entry ``fmu``: what the C twin would
+    otherwise copy from the Python model. The model's constants (:data:`TWIN_CONSTANTS`,
+    ``max_substep`` and the state counts of the model class), the pilot's profile tables,
+    the parameter-check tables of ``units.check_params`` (sign constraints, choices, ranges
+    and the words of their refusals: :func:`param_tables`, which the FMU's glue uses too) and
+    the printf forms of the model's own refusals (``REFUSALS`` of its module: the same words
+    as its ``validate_params``)."""
+    up = fmu.upper()
+    native = CATALOGUE[fmu].native
+    cls = CATALOGUE[fmu].model_class()
+    module = _model_module(fmu)
+    names = {v["name"] for v in variables(fmu)}
+    lines = [f"/* {native}_data.h: generated by quadsim.fmus.native from {module.__name__} "
+             f"({cls.__name__}). Do not edit. */", f"#ifndef {up}_DATA_H", f"#define {up}_DATA_H",
+             "", "#include <math.h> /* INFINITY */", "#include <stddef.h>", "",
+             f'#include "{native}_vr.h"', '#include "qs_params.h"', "",
+             f"/* {module.__name__} */"]
+    consts = {"MAX_SUBSTEP": cls.max_substep, "N_STATES": len(cls.state_names),
+              "N_DISCRETE": len(cls.discrete_names), "N_INPUTS": len(cls.inputs)}
+    for name in TWIN_CONSTANTS.get(fmu, ()):
+        consts[name] = getattr(module, name)
+    for name, value in consts.items():
+        if name in names:
+            raise ValueError(f"{fmu}: constant {name} has the name of a variable")
+        if isinstance(value, tuple):
+            kind = "int" if all(isinstance(x, int) for x in value) else "double"
+            lines.append(f"static const {kind} {up}_{name}[{len(value)}] = "
+                         f"{{{', '.join(_c_literal(x) for x in value)}}};")
+        else:
+            lines.append(f"#define {up}_{name} {_c_literal(value)}")
+    if fmu == "Pilot":
+        lines += ["", *_pilot_tables(up)]
+    if fmu == "Motor":
+        lines += ["", *_expm_tables(up)]
+    lines += ["", "/* the parameter checks of units.check_params (qs_params.h) */",
+              *param_tables(fmu), "",
+              f"static const qs_param_table {up}_PARAMS = {{",
+              f"    {up}_N_VARS, {up}_TYPE, {up}_CAUSALITY, {up}_NAMES, {up}_CONSTRAINT,",
+              f"    {up}_OPTIONS, {up}_OPTION_TEXT, {up}_MINIMUM, {up}_MAXIMUM, "
+              f"{up}_RANGE_TEXT}};"]
+    refusals = getattr(module, "REFUSALS", {})
+    if refusals:
+        lines += ["", f"/* the refusals of {cls.__name__}.validate_params (printf forms of "
+                  f"{module.__name__}.REFUSALS) */"]
+    for key, template in refusals.items():
+        fmt, fields = printf_format(template)
+        lines += [f"/* arguments: {', '.join(fields)} */",
+                  f"#define {up}_REFUSE_{key.upper()} {_c_string(fmt)}"]
+    lines += ["", "#endif", ""]
+    return "\n".join(lines)
+
+
 def write_headers(out_dir: Path | str, names: Sequence[str] | None = None) -> list[Path]:
-    """Write ``<native>_vr.h`` of every catalogue entry (or ``names``) into ``out_dir``."""
+    """Write ``<native>_vr.h`` and ``<native>_data.h`` of every catalogue entry (or ``names``)
+    into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for fmu in names or CATALOGUE:
-        p = out / f"{CATALOGUE[fmu].native}_vr.h"
-        p.write_text(header_text(fmu))
-        paths.append(p)
+        for suffix, text in (("_vr.h", header_text), ("_data.h", data_header_text)):
+            p = out / f"{CATALOGUE[fmu].native}{suffix}"
+            p.write_text(text(fmu))
+            paths.append(p)
     return paths
 
 
@@ -237,18 +391,17 @@ def _c_double(x: float) -> str:
     return "INFINITY" if x == math.inf else "-INFINITY" if x == -math.inf else repr(float(x))
 
 
-def glue_text(fmu: str, guid: str) -> str:
-    """The text of ``qs_fmu_glue.c`` of ``fmu``: the ``qs_fmu`` table (qs_fmu.h) linking the
-    wrapper to ``QS_MODEL_<NAME>``, with the GUID and the parameter-check tables (sign
-    constraints, choices and ranges, from the ``Params`` field metadata)."""
+def param_tables(fmu: str) -> list[str]:
+    """The C tables of ``fmu``'s parameter checks (``<NAME>_CONSTRAINT``, ``_OPTIONS``,
+    ``_OPTION_TEXT``, ``_MINIMUM``, ``_MAXIMUM``, ``_RANGE_TEXT``, one entry per variable), from
+    the ``Params`` field metadata: the sign constraints, choices and ranges of
+    ``units.check_params`` with the words of its messages."""
     up = fmu.upper()
-    native = CATALOGUE[fmu].native
     checks = _param_checks(fmu)
     ranges = _param_ranges(fmu)
-    vs = variables(fmu)
     codes, options, texts = [], [], []
     lows, highs, range_texts = [], [], []
-    for v in vs:
+    for v in variables(fmu):
         param = v["causality"] == "parameter"
         code, opt, text = checks.get(v["name"], (".", None, None)) if param \
             else (".", None, None)
@@ -260,24 +413,32 @@ def glue_text(fmu: str, guid: str) -> str:
         lows.append(_c_double(lo))
         highs.append(_c_double(hi))
         range_texts.append("NULL" if why is None else _c_string(why))
+
+    def table(kind: str, name: str, entries: list[str]) -> list[str]:
+        return [f"static const {kind}{up}_{name}[{up}_N_VARS] = {{",
+                ",\n".join(f"    {e}" for e in entries), "};"]
+
+    return [f'static const char {up}_CONSTRAINT[] = "{"".join(codes)}";',
+            *table("char *const ", "OPTIONS", options),
+            *table("char *const ", "OPTION_TEXT", texts),
+            *table("double ", "MINIMUM", lows), *table("double ", "MAXIMUM", highs),
+            *table("char *const ", "RANGE_TEXT", range_texts)]
+
+
+def glue_text(fmu: str, guid: str) -> str:
+    """The text of ``qs_fmu_glue.c`` of ``fmu``: the ``qs_fmu`` table (qs_fmu.h) linking the
+    wrapper to ``QS_MODEL_<NAME>``, with the GUID and the parameter-check tables of the
+    twin's ``<native>_data.h`` (sign constraints, choices and ranges, from the ``Params``
+    field metadata)."""
+    up = fmu.upper()
+    native = CATALOGUE[fmu].native
     lines = [f"/* {GLUE}: generated by quadsim.fmus.native for {fmu}.fmu. Do not edit. */",
-             '#include "qs_fmu.h"', f'#include "{native}_vr.h"', "",
+             '#include "qs_fmu.h"', f'#include "{native}_data.h"', "",
              f"extern const qs_model QS_MODEL_{up};", "",
-             f'static const char CONSTRAINT[] = "{"".join(codes)}";',
-             f"static const char *const OPTIONS[{up}_N_VARS] = {{",
-             ",\n".join(f"    {o}" for o in options), "};",
-             f"static const char *const OPTION_TEXT[{up}_N_VARS] = {{",
-             ",\n".join(f"    {t}" for t in texts), "};",
-             f"static const double MINIMUM[{up}_N_VARS] = {{",
-             ",\n".join(f"    {x}" for x in lows), "};",
-             f"static const double MAXIMUM[{up}_N_VARS] = {{",
-             ",\n".join(f"    {x}" for x in highs), "};",
-             f"static const char *const RANGE_TEXT[{up}_N_VARS] = {{",
-             ",\n".join(f"    {t}" for t in range_texts), "};", "",
              "const qs_fmu QS_FMU = {",
              f"    &QS_MODEL_{up}, {_c_string(guid)}, {up}_N_VARS, {up}_START, {up}_TYPE,",
-             f"    {up}_CAUSALITY, {up}_VARIABILITY, {up}_NAMES, CONSTRAINT, OPTIONS,"
-             " OPTION_TEXT,", "    MINIMUM, MAXIMUM, RANGE_TEXT", "};", ""]
+             f"    {up}_CAUSALITY, {up}_VARIABILITY, {up}_NAMES, {up}_CONSTRAINT, {up}_OPTIONS,",
+             f"    {up}_OPTION_TEXT, {up}_MINIMUM, {up}_MAXIMUM, {up}_RANGE_TEXT", "};", ""]
     return "\n".join(lines)
 
 
@@ -298,7 +459,7 @@ def source_files(fmu: str, src: Path | None = None) -> list[Path]:
     for f in sorted(src.iterdir()):
         if f.suffix not in (".c", ".h") or f.name in others or f in files:
             continue
-        if f.name == GLUE or f.name.endswith("_vr.h"):
+        if f.name == GLUE or f.name.endswith(("_vr.h", "_data.h")):
             continue
         files.append(f)
     return files
@@ -410,6 +571,7 @@ def build_one(fmu: str, out_dir: Path | str = NATIVE_DIR, cc: str | None = None)
     native = CATALOGUE[fmu].native
     files: dict[str, bytes] = {f.name: f.read_bytes() for f in source_files(fmu)}
     files[f"{native}_vr.h"] = header_text(fmu).encode()
+    files[f"{native}_data.h"] = data_header_text(fmu).encode()
     headers = fmi_headers()
     for h in FMI_HEADERS:
         files[h] = (headers / h).read_bytes()

@@ -29,9 +29,10 @@
  *   recomputed before the next use, as the Python model recomputes them for its new parameter
  *   set; the states stay.
  *
- * Parameter checks: the generic ones (positive, nonnegative, finite) run in the wrapper;
- * initialize() adds the model's own (Battery.validate_params): soc0 in [0, 1], capacity_fade
- * in [0, 1).
+ * Parameter checks: initialize() makes the generic ones of units.check_params (qs_params.h,
+ * over the tables of the generated battery_data.h) and then the model's own
+ * (Battery.validate_params): soc0 in [0, 1], capacity_fade in [0, 1), with the words of
+ * battery.REFUSALS.
  */
 #include <math.h>
 #include <stddef.h>
@@ -41,18 +42,12 @@
 
 #include "qs_base.h"
 #include "qs_model.h"
-#include "battery_vr.h"
+#include "battery_data.h"
 
 #ifdef __clang__
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-#define SECONDS_PER_HOUR 3600.0
-#define CHARGE_BRANCH_FRACTION 0.1
-#define B_ZONE_FACTOR 3.0
-#define IT_GUARD 1e-9
-#define MAX_SUBSTEP 1e-3
-#define N_STATES 2
 
 /* the states and the discrete states are consecutive variables (it, i_star; S, S_prev, n) */
 typedef char battery_states_consecutive[(BATTERY_i_star == BATTERY_it + 1 &&
@@ -88,9 +83,9 @@ static double terminal_voltage(const battery_extra *c, double it, double i_star,
 {
     double v = c->E0 - c->R_b * i;
     if (c->K != 0.0) {
-        double itc = qs_pymin(it, c->Q * (1.0 - IT_GUARD));
+        double itc = qs_pymin(it, c->Q * (1.0 - BATTERY_IT_GUARD));
         double k_dis = c->K * c->Q / (c->Q - itc);
-        double pol = i_star >= 0.0 ? k_dis : c->K * c->Q / (itc + CHARGE_BRANCH_FRACTION * c->Q);
+        double pol = i_star >= 0.0 ? k_dis : c->K * c->Q / (itc + BATTERY_CHARGE_BRANCH_FRACTION * c->Q);
         v -= pol * i_star + k_dis * itc;
     }
     if (c->A != 0.0)
@@ -105,7 +100,7 @@ static void battery_deriv(void *ctx, double t, const double *x, double *dx)
     const battery_extra *c = bc->c;
     double i_total = total_current(bc->v);
     double i_s = c->running_mean ? mean_current(bc->v, i_total) : i_total;
-    double dit = i_s / SECONDS_PER_HOUR;
+    double dit = i_s / BATTERY_SECONDS_PER_HOUR;
     double it = x[0];
     (void)t;
     if ((it >= c->Q && dit > 0.0) || (it <= 0.0 && dit < 0.0))
@@ -124,8 +119,8 @@ static void battery_constrain(void *ctx, double *x)
 static void battery_integrate(void *ctx, double t, double span)
 {
     battery_ctx *bc = (battery_ctx *)ctx;
-    qs_integrate(N_STATES, battery_deriv, battery_constrain, ctx, t, bc->v + BATTERY_it, span,
-                 MAX_SUBSTEP);
+    qs_integrate(BATTERY_N_STATES, battery_deriv, battery_constrain, ctx, t, bc->v + BATTERY_it, span,
+                 BATTERY_MAX_SUBSTEP);
 }
 
 /* Battery.update: the coulomb counter sample */
@@ -175,14 +170,14 @@ static void battery_constants(battery_extra *c, const double *v)
         Q_exp = Q_exp * k;
     }
     c->A = E_full - v[BATTERY_E_exp];
-    c->B = B_ZONE_FACTOR / Q_exp;
+    c->B = BATTERY_B_ZONE_FACTOR / Q_exp;
     c->K = (E_full - v[BATTERY_E_nom] + c->A * (exp(-c->B * Q_nom) - 1.0)) * (Q - Q_nom) / Q_nom;
     c->E0 = E_full + c->K + v[BATTERY_R_b] * v[BATTERY_i_nom] - c->A;
     c->Q = Q;
     c->R_b = v[BATTERY_R_b] * (1.0 + v[BATTERY_resistance_rise]);
     c->period = v[BATTERY_counter_period];
     /* battery.capacity: Amps*(1 - capacity_fade)*3600/counter_period */
-    c->cap = v[BATTERY_Amps] * (1.0 - f) * SECONDS_PER_HOUR / c->period;
+    c->cap = v[BATTERY_Amps] * (1.0 - f) * BATTERY_SECONDS_PER_HOUR / c->period;
     c->i_max = v[BATTERY_PD] * v[BATTERY_Amps];
     c->response_time = v[BATTERY_response_time];
     c->running_mean = v[BATTERY_running_mean] != 0.0;
@@ -203,14 +198,16 @@ static int battery_initialize(double *v, void *extra, double t0, char *msg, size
     double soc0 = v[BATTERY_soc0];
     double fade = v[BATTERY_capacity_fade];
     char num[64];
+    if (qs_check_params(&BATTERY_PARAMS, v, msg, msg_len))
+        return 1;
     if (!(0.0 <= soc0 && soc0 <= 1.0)) {
         qs_format_double(num, sizeof num, soc0);
-        snprintf(msg, msg_len, "parameter soc0 = %s must be in [0, 1]", num);
+        snprintf(msg, msg_len, BATTERY_REFUSE_SOC0, num);
         return 1;
     }
     if (!(0.0 <= fade && fade < 1.0)) {
         qs_format_double(num, sizeof num, fade);
-        snprintf(msg, msg_len, "parameter capacity_fade = %s must be in [0, 1)", num);
+        snprintf(msg, msg_len, BATTERY_REFUSE_CAPACITY_FADE, num);
         return 1;
     }
     battery_constants(c, v);
@@ -233,7 +230,7 @@ static int battery_step(double *v, void *extra, double t, double h, char *msg, s
     ctx.c = c;
     ctx.v = v;
     qs_step_sampled(&ctx, t, h, c->period, &c->next_sample, battery_integrate, battery_update);
-    for (i = 0; i < N_STATES; ++i) {
+    for (i = 0; i < BATTERY_N_STATES; ++i) {
         if (!isfinite(v[BATTERY_it + i])) {
             char num[64];
             qs_format_double(num, sizeof num, v[BATTERY_it + i]);

@@ -4,7 +4,7 @@
  * tests/native/test_twins_b.py). See the Python module's docstring for the equations. */
 #include "qs_model.h"
 #include "qs_twin.h"
-#include "controller_vr.h"
+#include "controller_data.h"
 
 #include <string.h>
 
@@ -12,7 +12,6 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-enum { CONTINUOUS = 0, DISCRETE = 1, STICK = 2 };
 /* continuous states, discrete states and inputs, in the Python model's order */
 enum { S_PHI, S_TH, S_VZ, S_Z, S_IZ, S_IPHI, S_ITH, S_IPSI, NX };
 enum { D_K, D_PHI_NEXT, D_PHI_K, D_PHI_KM1, D_TH_NEXT, D_TH_K, D_TH_KM1, D_EPHI, D_ETH, D_EPSI,
@@ -33,10 +32,6 @@ static const size_t INPUT_VR[NU] = {
     CONTROLLER_phi_ref, CONTROLLER_theta_ref, CONTROLLER_psi_dot_ref, CONTROLLER_throttle,
     CONTROLLER_stick_roll, CONTROLLER_stick_pitch, CONTROLLER_stick_yaw};
 
-#define THROTTLE_FULL_THRUST 0.7
-#define STICK_ANGLE (QS_PI / 8.0)
-#define STICK_YAW_RATE (QS_PI / 4.0)
-
 typedef struct controller_extra {
     int64_t next_sample;    /* base.Model._next_sample */
     double four_b, k_pq, k_y; /* mixer.mixer_constants (b, d, l are fixed parameters) */
@@ -54,18 +49,18 @@ static double sat(double x, double lo, double hi) { return x < lo ? lo : (x > hi
 static double signed_sqrt(double x) { return x >= 0.0 ? sqrt(x) : -sqrt(-x); }
 
 static double yaw_error(const double *v, const double *u) {
-    if ((int)v[CONTROLLER_mode] == STICK) {
+    if ((int)v[CONTROLLER_mode] == CONTROLLER_STICK) {
         if (v[CONTROLLER_rw_corrected] != 0.0)
-            return STICK_YAW_RATE * sat(u[U_SY], -1.0, 1.0) - u[U_PSID];
-        return u[U_SY] - STICK_YAW_RATE * sat(u[U_PSID], -1.0, 1.0);
+            return CONTROLLER_STICK_YAW_RATE * sat(u[U_SY], -1.0, 1.0) - u[U_PSID];
+        return u[U_SY] - CONTROLLER_STICK_YAW_RATE * sat(u[U_PSID], -1.0, 1.0);
     }
     return u[U_PSIDREF] - u[U_PSID];
 }
 
 static void angle_refs(const double *v, const double *u, double *phi_ref, double *th_ref) {
-    if ((int)v[CONTROLLER_mode] == STICK) {
-        *phi_ref = STICK_ANGLE * sat(u[U_SR], -1.0, 1.0);
-        *th_ref = STICK_ANGLE * sat(u[U_SP], -1.0, 1.0);
+    if ((int)v[CONTROLLER_mode] == CONTROLLER_STICK) {
+        *phi_ref = CONTROLLER_STICK_ANGLE * sat(u[U_SR], -1.0, 1.0);
+        *th_ref = CONTROLLER_STICK_ANGLE * sat(u[U_SP], -1.0, 1.0);
     } else {
         *phi_ref = u[U_PHIREF];
         *th_ref = u[U_THREF];
@@ -124,7 +119,7 @@ static void discrete_sample(const double *v, const double *d, const double *u, d
 
 static int pending(const double *v, const double *d, double t) {
     const double Ts = v[CONTROLLER_Ts];
-    return t >= (d[D_K] + 1.0) * Ts - QS_SAMPLE_TOL * Ts;
+    return t >= (d[D_K] + 1.0) * Ts - CONTROLLER_SAMPLE_TOL * Ts;
 }
 
 static void derivatives(void *vc, double t, const double *x, double *dx) {
@@ -138,7 +133,7 @@ static void derivatives(void *vc, double t, const double *x, double *dx) {
     dx[S_VZ] = u[U_ZDD];
     dx[S_Z] = z_rate;
     dx[S_IZ] = u[U_ZREF] - z;
-    if ((int)v[CONTROLLER_mode] == DISCRETE) {
+    if ((int)v[CONTROLLER_mode] == CONTROLLER_DISCRETE) {
         dx[S_IPHI] = 0.0;
         dx[S_ITH] = 0.0;
         dx[S_IPSI] = 0.0;
@@ -162,7 +157,7 @@ static void constrain(void *vc, double *x) {
 /* Controller.update: commit sample k = last_sample + 1 */
 static void update(const double *v, double *d, const double *u) {
     double e_psi;
-    if ((int)v[CONTROLLER_mode] == DISCRETE) {
+    if ((int)v[CONTROLLER_mode] == CONTROLLER_DISCRETE) {
         double s[8];
         const double Ts = v[CONTROLLER_Ts];
         discrete_sample(v, d, u, s);
@@ -197,7 +192,7 @@ static void outputs(double *v, void *extra, double t) {
     const double four_b = ex->four_b;
     double u[NU], phi_a, th_a, u_phi, u_th, u_psi, T, thrust_cmd, P, Q, Y;
     inputs_of(v, u);
-    if (mode == DISCRETE) {
+    if (mode == CONTROLLER_DISCRETE) {
         if (pending(v, d, t)) {
             double s[8];
             discrete_sample(v, d, u, s);
@@ -225,8 +220,8 @@ static void outputs(double *v, void *extra, double t) {
         if (v[CONTROLLER_Kd_psi] != 0.0)
             u_psi += v[CONTROLLER_Kd_psi] * (d[D_EPSI] - d[D_EPSI_KM1]) / v[CONTROLLER_Ts];
     }
-    if (mode == STICK) {
-        const double thrust = THROTTLE_FULL_THRUST * sat(u[U_THR], 0.0, 1.0);
+    if (mode == CONTROLLER_STICK) {
+        const double thrust = CONTROLLER_THROTTLE_FULL_THRUST * sat(u[U_THR], 0.0, 1.0);
         if (v[CONTROLLER_rw_corrected] != 0.0)
             T = thrust / four_b;
         else
@@ -249,23 +244,13 @@ static void outputs(double *v, void *extra, double t) {
     v[CONTROLLER_thrust_cmd] = thrust_cmd;
 }
 
+/* units.check_params, then Controller.validate_params */
 static int check_params(const double *v, char *msg, size_t len) {
-    static const size_t gains[] = {CONTROLLER_Kp_z, CONTROLLER_Ki_z, CONTROLLER_Kd_z,
-                                   CONTROLLER_Kp_phi, CONTROLLER_Ki_phi, CONTROLLER_Kd_phi,
-                                   CONTROLLER_Kp_theta, CONTROLLER_Ki_theta, CONTROLLER_Kd_theta,
-                                   CONTROLLER_Kp_psi, CONTROLLER_Ki_psi, CONTROLLER_Kd_psi};
-    for (size_t j = 0; j < sizeof gains / sizeof gains[0]; ++j)
-        if (qs_check_nonnegative(CONTROLLER_NAMES[gains[j]], v[gains[j]], msg, len)) return 1;
-    if (qs_check_positive("b", v[CONTROLLER_b], msg, len)
-        || qs_check_positive("d", v[CONTROLLER_d], msg, len)
-        || qs_check_positive("l", v[CONTROLLER_l], msg, len)
-        || qs_check_choice("mode", v[CONTROLLER_mode], 0, 2, msg, len)
-        || qs_check_positive("Ts", v[CONTROLLER_Ts], msg, len)
-        || qs_check_bool("use_cf_attitude", v[CONTROLLER_use_cf_attitude], msg, len)
-        || qs_check_bool("rw_corrected", v[CONTROLLER_rw_corrected], msg, len))
-        return 1;
-    if (v[CONTROLLER_Ts] > 1.0) {
-        snprintf(msg, len, "parameter Ts = %.17g s is longer than 1 s", v[CONTROLLER_Ts]);
+    if (qs_check_params(&CONTROLLER_PARAMS, v, msg, len)) return 1;
+    if (v[CONTROLLER_Ts] > CONTROLLER_TS_MAX) {
+        char ts[64];
+        qs_format_double(ts, sizeof ts, v[CONTROLLER_Ts]);
+        snprintf(msg, len, CONTROLLER_REFUSE_TS, ts);
         return 1;
     }
     return 0;
@@ -292,7 +277,7 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
     controller_extra *ex = (controller_extra *)extra;
     const double Ts = v[CONTROLLER_Ts];
     const double t_end = t + h;
-    const double tol = QS_SAMPLE_TOL * Ts;
+    const double tol = CONTROLLER_SAMPLE_TOL * Ts;
     double x[NX], d[ND], u[NU];
     double start = t;
     int64_t k = ex->next_sample;

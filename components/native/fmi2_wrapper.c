@@ -87,6 +87,7 @@
 #include "fmi2Functions.h"
 #include "qs_fmu.h"
 #include "qs_base.h"
+#include "qs_params.h"
 
 #define QS_INSTANCE_MAGIC 0x51534649u      /* "QSFI": a live instance */
 #define QS_STATE_TAG 0x5153535441544531ull /* a live fmi2FMUstate */
@@ -235,75 +236,15 @@ static const char *qs_causality_name(char c)
     }
 }
 
-/* Does `value` (a double holding an integer) appear in the comma-separated list? */
-static int qs_in_options(const char *list, double value)
-{
-    const char *p = list;
-    while (*p) {
-        char *end;
-        long long k = strtoll(p, &end, 10);
-        if (end == p)
-            return 0;
-        if ((double)k == value)
-            return 1;
-        p = (*end == ',') ? end + 1 : end;
-    }
-    return 0;
-}
-
-/* Is parameter vr's value x outside its [min, max] (qs_fmu.h)? */
-static int qs_out_of_range(size_t vr, double x)
-{
-    return QS_FMU.range_text != NULL && QS_FMU.range_text[vr] != NULL &&
-           (x < QS_FMU.minimum[vr] || x > QS_FMU.maximum[vr]);
-}
-
-/* The generic parameter checks (quadsim.components.units.check_params) on array v, in the
- * same order for each parameter: finite, sign, choice, range. */
+/* The generic parameter checks (quadsim.components.units.check_params, qs_params.h) on array
+ * v, over the glue's tables. */
 static int qs_check_parameters(const double *v, char *msg, size_t len)
 {
-    size_t vr;
-    char num[64];
-    for (vr = 0; vr < QS_FMU.n_vars; ++vr) {
-        double x = v[vr];
-        char t = QS_FMU.type[vr];
-        if (QS_FMU.causality[vr] != 'p')
-            continue;
-        if (t == 'R') {
-            char k = QS_FMU.constraint ? QS_FMU.constraint[vr] : '.';
-            qs_format_double(num, sizeof num, x);
-            if (!isfinite(x)) {
-                snprintf(msg, len, "parameter %s = %s is not a finite number",
-                         QS_FMU.names[vr], num);
-                return 1;
-            }
-            if (k == '+' && !(x > 0.0)) {
-                snprintf(msg, len, "parameter %s = %s must be > 0", QS_FMU.names[vr], num);
-                return 1;
-            }
-            if (k == '0' && !(x >= 0.0)) {
-                snprintf(msg, len, "parameter %s = %s must be >= 0", QS_FMU.names[vr], num);
-                return 1;
-            }
-            if (qs_out_of_range(vr, x)) {
-                snprintf(msg, len, "parameter %s = %s%s", QS_FMU.names[vr], num,
-                         QS_FMU.range_text[vr]);
-                return 1;
-            }
-        } else if (t == 'I' || t == 'E') {
-            if (QS_FMU.options && QS_FMU.options[vr] && !qs_in_options(QS_FMU.options[vr], x)) {
-                snprintf(msg, len, "parameter %s = %lld is not one of %s", QS_FMU.names[vr],
-                         (long long)x, QS_FMU.option_text[vr] ? QS_FMU.option_text[vr] : "");
-                return 1;
-            }
-            if (qs_out_of_range(vr, x)) {
-                snprintf(msg, len, "parameter %s = %lld%s", QS_FMU.names[vr], (long long)x,
-                         QS_FMU.range_text[vr]);
-                return 1;
-            }
-        }
-    }
-    return 0;
+    const qs_param_table t = {QS_FMU.n_vars,      QS_FMU.type,        QS_FMU.causality,
+                              QS_FMU.names,       QS_FMU.constraint,  QS_FMU.options,
+                              QS_FMU.option_text, QS_FMU.minimum,     QS_FMU.maximum,
+                              QS_FMU.range_text};
+    return qs_check_params(&t, v, msg, len);
 }
 
 /* Generic checks, then the model's initialize(), on the given arrays at the start time. */

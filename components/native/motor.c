@@ -10,15 +10,16 @@
  * voltages scaled by health. See the Python module's docstring for the equations and the
  * checks.
  *
- * Where the two flavours cannot be bit-equal: the matrix exponential (scipy.linalg.expm,
- * Pade 13 with BLAS products and LAPACK solves, against the scaling-and-squaring Pade
- * approximant below), the equilibrium map S = -Ad^-1 Bd, and the Lyapunov matrix P with the
- * ellipsoid's gains (scipy's Bartels-Stewart solver against a direct 6x6 solve; only with
- * Ki_w > 0). They agree to a few ulp; tests/native/test_twins_b.py measures the differences
- * this leaves on the states and outputs. */
+ * The matrix exponential (expm below), the linear solves and the Lyapunov matrix of the
+ * ellipsoid are written out as components/expm.py and motor.lyapunov_p write them, operation
+ * by operation, so the exact steps are bit-equal too (tests/native/test_twins_b.py).
+ *
+ * The constants (loop, supply and regime numbers, STEP_KEY_DIGITS, LYAPUNOV_TOL, HEALTHY,
+ * H_INT_MAX), the parameter-check tables and the words of the refusals come from the Python
+ * model through the generated motor_data.h. */
 #include "qs_model.h"
 #include "qs_twin.h"
-#include "motor_vr.h"
+#include "motor_data.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -27,9 +28,6 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-enum { LOOP_SPEED = 0, LOOP_OPEN = 1 };
-enum { SUPPLY_BATTERY = 0, SUPPLY_FIXED = 1, SUPPLY_UNLIMITED = 2 };
-enum { REGIME_INTERIOR = 0, REGIME_FIXED_V = 1 };
 enum { NX = 3, NU = 5 };
 
 #define X0 MOTOR_i
@@ -37,13 +35,10 @@ enum { NX = 3, NU = 5 };
 #error "motor_vr.h: the states are not in the model's order"
 #endif
 
-#define STEP_KEY_DIGITS 12   /* motor.STEP_KEY_DIGITS */
-#define LYAPUNOV_TOL 1e-12   /* motor.LYAPUNOV_TOL */
 #define N_CACHE 24           /* discretisations kept per regime (any number gives the same) */
 
 static const size_t INPUT_VR[NU] = {MOTOR_omega_cmd, MOTOR_v_batt, MOTOR_i_avail, MOTOR_v_cmd,
                                     MOTOR_health};
-#define HEALTHY 1.0 /* motor.HEALTHY: the health input of a nominal motor */
 
 /* one (Phi, Gamma) of a regime over a step: keyed by the exact step h (motor._Linear.discrete) */
 typedef struct disc {
@@ -83,14 +78,14 @@ static void constants(ctx *c, const double *v) {
     c->inv_j = 1.0 / v[MOTOR_Jr];
     c->kt = v[MOTOR_Kt];
     c->b_m = v[MOTOR_b_m];
-    c->open_loop = (int)v[MOTOR_loop] == LOOP_OPEN;
+    c->open_loop = (int)v[MOTOR_loop] == MOTOR_LOOP_OPEN;
     c->kp = v[MOTOR_Kp_w];
     c->ki = v[MOTOR_Ki_w];
     c->has_int = v[MOTOR_Ki_w] != 0.0;
     c->supply = (int)v[MOTOR_supply];
     c->v_max = v[MOTOR_v_max];
     c->clamp = v[MOTOR_current_clamp] != 0.0;
-    c->limited = c->supply != SUPPLY_UNLIMITED;
+    c->limited = c->supply != MOTOR_SUPPLY_UNLIMITED;
     c->v = v;
     for (int j = 0; j < NU; ++j) c->u[j] = v[INPUT_VR[j]];
 }
@@ -98,7 +93,7 @@ static void constants(ctx *c, const double *v) {
 /* motor.health_of: the health input clamped to [0, 1] */
 static double health_of(const double *u) {
     const double h = u[4];
-    return h < 0.0 ? 0.0 : (h > HEALTHY ? HEALTHY : h);
+    return h < 0.0 ? 0.0 : (h > MOTOR_HEALTHY ? MOTOR_HEALTHY : h);
 }
 
 /* Motor._drive: applied voltage V (health times the clamped voltage) and reported current */
@@ -107,8 +102,8 @@ static void drive_out(const ctx *c, double i, double w, double e, double *v_out,
     const double *u = c->u;
     double v = c->open_loop ? u[3] : c->kp * (u[0] - w) + c->ki * e;
     double io;
-    if (c->supply != SUPPLY_UNLIMITED) {
-        const double up = c->supply == SUPPLY_BATTERY ? u[1] : c->v_max;
+    if (c->supply != MOTOR_SUPPLY_UNLIMITED) {
+        const double up = c->supply == MOTOR_SUPPLY_BATTERY ? u[1] : c->v_max;
         if (v < 0.0) v = 0.0;
         if (v > up) v = up;
     }
@@ -198,20 +193,10 @@ static int lu_solve(int n, double *a, int m, double *b) {
  * approximant of degree 3, 5, 7, 9 or 13 chosen from the 1-norm (Higham 2005, "The scaling
  * and squaring method for the matrix exponential revisited", Algorithm 2.3: theta_m below). */
 static void expm(int n, const double *a_in, double *e) {
-    static const double theta[5] = {1.495585217958292e-2, 2.539398330063230e-1,
-                                    9.504178996162932e-1, 2.097847961257068e0,
-                                    5.371920351148152e0};
-    static const int degree[5] = {3, 5, 7, 9, 13};
-    static const double b3[4] = {120.0, 60.0, 12.0, 1.0};
-    static const double b5[6] = {30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0};
-    static const double b7[8] = {17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0,
-                                 56.0, 1.0};
-    static const double b9[10] = {17643225600.0, 8821612800.0, 2075673600.0, 302702400.0,
-                                  30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0};
-    static const double b13[14] = {64764752532480000.0, 32382376266240000.0,
-                                   7771770303897600.0, 1187353796428800.0, 129060195264000.0,
-                                   10559470521600.0, 670442572800.0, 33522128640.0,
-                                   1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0};
+    const double *theta = MOTOR_EXPM_THETA;
+    const int *degree = MOTOR_EXPM_DEGREE;
+    const double *b3 = MOTOR_EXPM_PADE3, *b5 = MOTOR_EXPM_PADE5, *b7 = MOTOR_EXPM_PADE7;
+    const double *b9 = MOTOR_EXPM_PADE9, *b13 = MOTOR_EXPM_PADE13;
     const int nn = n * n;
     double a[36], a2[36], a4[36], a6[36], a8[36], u[36], vv[36], t[36], num[36], den[36];
     double norm = 0.0;
@@ -239,6 +224,7 @@ static void expm(int n, const double *a_in, double *e) {
     matmul(n, a, a, a2);
     memset(u, 0, sizeof u);
     memset(vv, 0, sizeof vv);
+    memset(t, 0, sizeof t);
     if (m == 13) {
         b = b13;
         matmul(n, a2, a2, a4);
@@ -287,7 +273,7 @@ static void expm(int n, const double *a_in, double *e) {
 
 /* ---- the linear regimes (motor.lti_matrices, _ellipsoid) ----------------------------------- */
 static void lti_matrices(const double *v, int regime, double *A, double *B) {
-    const int open_loop = (int)v[MOTOR_loop] == LOOP_OPEN;
+    const int open_loop = (int)v[MOTOR_loop] == MOTOR_LOOP_OPEN;
     const int integrates = v[MOTOR_Ki_w] != 0.0 && !open_loop;
     const double s = integrates ? 1.0 : 0.0;
     const double L = v[MOTOR_L];
@@ -298,7 +284,7 @@ static void lti_matrices(const double *v, int regime, double *A, double *B) {
     A[4] = -v[MOTOR_b_m] / v[MOTOR_Jr];
     A[7] = -s;
     B[4] = s;
-    if (regime == REGIME_INTERIOR) {
+    if (regime == MOTOR_REGIME_INTERIOR) {
         A[1] = -(v[MOTOR_Kp_w] + v[MOTOR_Kemf]) / L;
         A[2] = v[MOTOR_Ki_w] / L;
         B[0] = v[MOTOR_Kp_w] / L;
@@ -339,12 +325,12 @@ static int hurwitz(int m, const double *ad) {
 /* motor._ellipsoid: the whole-span check's data of a regime; 0 when there is none */
 static int ellipsoid(const double *v, int regime, const double *A3, const double *B3,
                      double *out) {
-    const int open_loop = (int)v[MOTOR_loop] == LOOP_OPEN;
+    const int open_loop = (int)v[MOTOR_loop] == MOTOR_LOOP_OPEN;
     const int integrates = v[MOTOR_Ki_w] != 0.0 && !open_loop;
     const int m = integrates ? 3 : 2;
     double ad[9], bd[6], P[9], lyap[9], S[6], Pi[9], tmp[9];
     int i, j, k;
-    if (integrates && regime == REGIME_FIXED_V) return 0;
+    if (integrates && regime == MOTOR_REGIME_FIXED_V) return 0;
     for (i = 0; i < m; ++i) {
         for (j = 0; j < m; ++j) ad[i * m + j] = A3[i * 3 + j];
         bd[i * 2] = B3[i * 2];
@@ -379,7 +365,7 @@ static int ellipsoid(const double *v, int regime, const double *A3, const double
         for (i = 0; i < m; ++i)
             for (j = 0; j < m; ++j) P[i * m + j] = rhs[idx[i][j]];
     }
-    /* A'P + PA <= LYAPUNOV_TOL * ||P A||_F, P > 0 */
+    /* A'P + PA <= MOTOR_LYAPUNOV_TOL * ||P A||_F, P > 0 */
     {
         double nrm = 0.0;
         for (i = 0; i < m; ++i)
@@ -395,7 +381,7 @@ static int ellipsoid(const double *v, int regime, const double *A3, const double
         nrm = sqrt(nrm);
         if (!positive_definite(m, P)) return 0;
         for (i = 0; i < m * m; ++i) tmp[i] = -lyap[i];
-        for (i = 0; i < m; ++i) tmp[i * m + i] += LYAPUNOV_TOL * nrm;
+        for (i = 0; i < m; ++i) tmp[i * m + i] += MOTOR_LYAPUNOV_TOL * nrm;
         /* max eigenvalue of lyap > tol: tol*I - lyap is not positive semi-definite; its
          * eigenvalues are those of -scale + rounding, so strictly positive unless failing */
         if (!positive_definite(m, tmp)) return 0;
@@ -454,7 +440,7 @@ static void build_linear(const double *v, motor_extra *ex) {
 }
 
 /* _Linear.discrete: (Phi, Gamma) of a regime over h, from expm([[A, B], [0, 0]] hq), hq = h
- * rounded to STEP_KEY_DIGITS significant digits (float(f"{h:.12e}")) */
+ * rounded to MOTOR_STEP_KEY_DIGITS significant digits (float(f"{h:.12e}")) */
 static const disc *discrete(motor_extra *ex, int regime, double h) {
     disc *cache = ex->cache[regime];
     int n = ex->n_cache[regime];
@@ -464,7 +450,7 @@ static const disc *discrete(motor_extra *ex, int regime, double h) {
         char buf[40];
         double hq, M[25], E[25];
         disc *slot;
-        snprintf(buf, sizeof buf, "%.*e", STEP_KEY_DIGITS, h);
+        snprintf(buf, sizeof buf, "%.*e", MOTOR_STEP_KEY_DIGITS, h);
         hq = strtod(buf, NULL);
         memset(M, 0, sizeof M);
         for (int i = 0; i < 3; ++i) {
@@ -494,7 +480,7 @@ static const disc *discrete(motor_extra *ex, int regime, double h) {
 static double lin_drive(const ctx *c, double w, double e) {
     double v = c->open_loop ? c->u[3] : c->kp * (c->u[0] - w) + c->ki * e;
     if (c->limited) {
-        const double up = c->supply == SUPPLY_BATTERY ? c->u[1] : c->v_max;
+        const double up = c->supply == MOTOR_SUPPLY_BATTERY ? c->u[1] : c->v_max;
         v = v < 0.0 ? 0.0 : (v > up ? up : v);
     }
     return health_of(c->u) * v;
@@ -519,20 +505,20 @@ static int regime_of(const ctx *c, const double *x, double *vf, double *v_up) {
     const double *u = c->u;
     const int supply = c->supply;
     double vc;
-    *v_up = supply == SUPPLY_BATTERY ? u[1] : (c->limited ? c->v_max : INFINITY);
+    *v_up = supply == MOTOR_SUPPLY_BATTERY ? u[1] : (c->limited ? c->v_max : INFINITY);
     *vf = 0.0;
     if (c->open_loop) {
         double v = u[3];
         if (c->limited) v = v < 0.0 ? 0.0 : (v > *v_up ? *v_up : v);
         *vf = v;
-        return REGIME_FIXED_V;
+        return MOTOR_REGIME_FIXED_V;
     }
     vc = c->kp * (u[0] - x[1]) + c->ki * x[2];
     if (vc >= *v_up) {
         *vf = *v_up;
-        return REGIME_FIXED_V;
+        return MOTOR_REGIME_FIXED_V;
     }
-    if (vc > 0.0 || !c->limited) return REGIME_INTERIOR;
+    if (vc > 0.0 || !c->limited) return MOTOR_REGIME_INTERIOR;
     return -1;
 }
 
@@ -568,7 +554,7 @@ static int whole(const ctx *c, const double *x, double span, double *out) {
     if (!c->open_loop) {
         const double vss = c->kp * (wc - wss) + c->ki * ess;
         const double rv = el[13] * r;
-        if (regime == REGIME_INTERIOR) {
+        if (regime == MOTOR_REGIME_INTERIOR) {
             if (c->limited && (vss - rv <= 0.0 || vss + rv >= v_up)) return 0;
         } else if (vss - rv < v_up) {
             return 0;
@@ -601,7 +587,7 @@ static int clamped(const ctx *c, const double *x, double h, double *out) {
     } else {
         const double kp = c->kp, wc = u[0];
         const double vc0 = kp * (wc - w0), vc1 = kp * (wc - w1);
-        const double up = c->supply == SUPPLY_BATTERY ? u[1] : c->v_max;
+        const double up = c->supply == MOTOR_SUPPLY_BATTERY ? u[1] : c->v_max;
         if (!c->limited || (0.0 < vc0 && vc0 < up && 0.0 < vc1 && vc1 < up)) {
             g = health * kp; /* V = g*(w_cmd - w) */
             vint = g * (wc * h - wint);
@@ -652,7 +638,7 @@ static int substep(const ctx *c, const double *x, double h, double *out) {
     if (i1 <= 0.0 || w1 <= 0.0 || (c->clamp && i1 >= c->u[2])) return 0;
     if (!c->open_loop) {
         const double vc = c->kp * (wc - w1) + c->ki * e1;
-        if (regime == REGIME_INTERIOR) {
+        if (regime == MOTOR_REGIME_INTERIOR) {
             if (c->limited && (vc <= 0.0 || vc >= v_up)) return 0;
         } else if (vc < v_up) {
             return 0;
@@ -679,7 +665,7 @@ static void integrate(ctx *c, double t, double *x, double span) {
     /* a weak drive (0 < health < 1) is the nominal motor with Kp_w, Ki_w, v_max and the
      * commanded voltages scaled by health (Motor.integrate): its own linear data */
     health = health_of(c->u);
-    if (health == HEALTHY) {
+    if (health == MOTOR_HEALTHY) {
         build_linear(c->v, c->ex);
         cx = c;
     } else if (health > 0.0) {
@@ -689,7 +675,7 @@ static void integrate(ctx *c, double t, double *x, double span) {
         vw[MOTOR_v_max] = c->v[MOTOR_v_max] * health;
         vw[MOTOR_v_batt] = health * c->u[1];
         vw[MOTOR_v_cmd] = health * c->u[3];
-        vw[MOTOR_health] = HEALTHY;
+        vw[MOTOR_health] = MOTOR_HEALTHY;
         constants(&cw, vw);
         cw.ex = c->ex;
         build_linear(vw, cw.ex);
@@ -725,24 +711,163 @@ static void outputs(double *v, void *extra, double t) {
     v[MOTOR_voltage] = volt;
 }
 
+/* ---- Motor.validate_params: the RK4 sub-steps must be able to follow the dynamics ------- */
+typedef struct cplx {
+    double re, im;
+} cplx;
+
+/* The roots of x^2 - sum*x + prod (a complex pair with the positive imaginary part first, as
+ * LAPACK orders them). */
+static void quadratic_roots(double sum, double prod, cplx *out) {
+    const double half = 0.5 * sum;
+    const double disc = half * half - prod;
+    if (disc < 0.0) {
+        const double im = sqrt(-disc);
+        out[0].re = half;
+        out[0].im = im;
+        out[1].re = half;
+        out[1].im = -im;
+    } else {
+        const double q = half + copysign(sqrt(disc), half);
+        out[0].re = q;
+        out[0].im = 0.0;
+        out[1].re = q != 0.0 ? prod / q : 0.0;
+        out[1].im = 0.0;
+    }
+}
+
+/* The eigenvalues of an lti_matrices A (row-major 3 x 3; A[1][2] = A[2][0] = A[2][2] = 0):
+ * the roots of x^3 - (a + e) x^2 + (a e - b d) x + c d s, with a, b, c the first row, d, e
+ * the second and -s = A[2][1]. */
+static void eigenvalues3(const double *A, cplx *out) {
+    const double a = A[0], b = A[1], c = A[2], d = A[3], e = A[4], s = -A[7];
+    const double c2 = -(a + e), c1 = a * e - b * d, c0 = c * d * s;
+    double r;
+    int k;
+    if (c0 == 0.0) { /* one root 0, the other two those of the 2 x 2 block */
+        quadratic_roots(a + e, c1, out);
+        out[2].re = 0.0;
+        out[2].im = 0.0;
+        return;
+    }
+    { /* the real root: Cardano's estimate, polished by Newton's iteration */
+        const double p = c1 - c2 * c2 / 3.0;
+        const double q = 2.0 * c2 * c2 * c2 / 27.0 - c2 * c1 / 3.0 + c0;
+        const double delta = q * q / 4.0 + p * p * p / 27.0;
+        if (delta >= 0.0) {
+            const double sq = sqrt(delta);
+            r = cbrt(-q / 2.0 + sq) + cbrt(-q / 2.0 - sq) - c2 / 3.0;
+        } else {
+            const double m = 2.0 * sqrt(-p / 3.0);
+            r = m * cos(acos(3.0 * q / (p * m)) / 3.0) - c2 / 3.0;
+        }
+        for (k = 0; k < 8; ++k) {
+            const double f = ((r + c2) * r + c1) * r + c0;
+            const double df = (3.0 * r + 2.0 * c2) * r + c1;
+            double next;
+            if (df == 0.0)
+                break;
+            next = r - f / df;
+            if (next == r)
+                break;
+            r = next;
+        }
+    }
+    /* the other two: sum -(c2 + r), product -c0 / r */
+    quadratic_roots(-(c2 + r), -c0 / r, out);
+    out[2].re = r;
+    out[2].im = 0.0;
+}
+
+/* motor._fast_eigenvalues: -b_m/Jr, then the eigenvalues of both regimes (-inf for a regime
+ * whose matrix is not finite); returns their number */
+static int fast_eigenvalues(const double *v, cplx *out) {
+    int n = 0;
+    out[n].re = -v[MOTOR_b_m] / v[MOTOR_Jr];
+    out[n++].im = 0.0;
+    for (int regime = MOTOR_REGIME_INTERIOR; regime <= MOTOR_REGIME_FIXED_V; ++regime) {
+        double A[9], B[6];
+        int finite = 1;
+        lti_matrices(v, regime, A, B);
+        for (int j = 0; j < 9; ++j) finite = finite && isfinite(A[j]);
+        if (finite) {
+            eigenvalues3(A, out + n);
+            n += 3;
+        } else {
+            out[n].re = -INFINITY;
+            out[n++].im = 0.0;
+        }
+    }
+    return n;
+}
+
+/* motor._rk4_stable: |1 + z + z^2/2 + z^3/6 + z^4/24| <= 1 + 1e-12, z = h*lambda, for every
+ * lambda with a negative real part (Python's complex arithmetic, operation for operation) */
+static int rk4_stable(const cplx *lam, int n, double h) {
+    for (int j = 0; j < n; ++j) {
+        double zr, zi, wr, wi, t;
+        if (!(lam[j].re < 0.0)) {
+            if (isinf(lam[j].re) || isnan(lam[j].re)) return 0;
+            continue;
+        }
+        zr = h * lam[j].re - 0.0 * lam[j].im; /* h * lam: (h + 0j) * lam */
+        zi = h * lam[j].im + 0.0 * lam[j].re;
+        wr = 1.0 / 6.0 + zr / 24.0; /* 1/6 + z/24 */
+        wi = zi / 24.0;
+        t = zr * wr - zi * wi; /* 0.5 + z*w */
+        wi = zr * wi + zi * wr;
+        wr = 0.5 + t;
+        t = zr * wr - zi * wi; /* 1 + z*w */
+        wi = zr * wi + zi * wr;
+        wr = 1.0 + t;
+        t = zr * wr - zi * wi; /* 1 + z*w */
+        wi = zr * wi + zi * wr;
+        wr = 1.0 + t;
+        if (hypot(wr, wi) > 1.0 + 1e-12) return 0;
+    }
+    return 1;
+}
+
+/* motor._largest_stable_step: the largest h (to 1 %) rk4_stable accepts (bisection in log h) */
+static double largest_stable_step(const cplx *lam, int n) {
+    double lo = 1e-300, hi = 1.0;
+    for (int j = 0; j < n; ++j)
+        if (!isfinite(lam[j].re) || !isfinite(lam[j].im)) return 0.0;
+    if (n == 0) return 0.0;
+    for (int k = 0; k < 200; ++k) {
+        const double mid = sqrt(lo * hi);
+        if (rk4_stable(lam, n, mid))
+            lo = mid;
+        else
+            hi = mid;
+        if (hi / lo < 1.01) break;
+    }
+    return lo;
+}
+
+/* units.check_params, then Motor.validate_params: h_int at most H_INT_MAX, and RK4 sub-steps
+ * of h_int stable on every eigenvalue of the linear regimes */
 static int check_params(const double *v, char *msg, size_t len) {
-    static const size_t positive[] = {MOTOR_Jr, MOTOR_b_m, MOTOR_R, MOTOR_L, MOTOR_Kemf,
-                                      MOTOR_Kt, MOTOR_v_max, MOTOR_h_int};
-    for (size_t j = 0; j < sizeof positive / sizeof positive[0]; ++j)
-        if (qs_check_positive(MOTOR_NAMES[positive[j]], v[positive[j]], msg, len)) return 1;
-    if (qs_check_choice("loop", v[MOTOR_loop], 0, 1, msg, len)
-        || qs_check_nonnegative("Kp_w", v[MOTOR_Kp_w], msg, len)
-        || qs_check_nonnegative("Ki_w", v[MOTOR_Ki_w], msg, len)
-        || qs_check_choice("supply", v[MOTOR_supply], 0, 2, msg, len)
-        || qs_check_bool("current_clamp", v[MOTOR_current_clamp], msg, len)
-        || qs_check_bool("exact_linear", v[MOTOR_exact_linear], msg, len))
-        return 1;
-    if (v[MOTOR_h_int] > 1e-3) {
-        snprintf(msg, len, "parameter h_int = %.17g must be <= 1e-3 s (spec 3.5.4 recommends "
-                 "<= 1e-4 s)", v[MOTOR_h_int]);
+    cplx lam[7];
+    int n, best = 0;
+    char L[64], R[64], Jr[64], Kp[64], h[64];
+    if (qs_check_params(&MOTOR_PARAMS, v, msg, len)) return 1;
+    qs_format_double(h, sizeof h, v[MOTOR_h_int]);
+    if (v[MOTOR_h_int] > MOTOR_H_INT_MAX) {
+        snprintf(msg, len, MOTOR_REFUSE_H_INT, h);
         return 1;
     }
-    return 0;
+    n = fast_eigenvalues(v, lam);
+    if (rk4_stable(lam, n, v[MOTOR_h_int])) return 0;
+    for (int j = 1; j < n; ++j) /* max(lambdas, key=abs): the first of the largest */
+        if (hypot(lam[j].re, lam[j].im) > hypot(lam[best].re, lam[best].im)) best = j;
+    qs_format_double(L, sizeof L, v[MOTOR_L]);
+    qs_format_double(R, sizeof R, v[MOTOR_R]);
+    qs_format_double(Jr, sizeof Jr, v[MOTOR_Jr]);
+    qs_format_double(Kp, sizeof Kp, v[MOTOR_Kp_w]);
+    snprintf(msg, len, MOTOR_REFUSE_UNSTABLE, L, R, Jr, Kp, h, v[MOTOR_L] / v[MOTOR_R],
+             lam[best].re, lam[best].im, largest_stable_step(lam, n));
+    return 1;
 }
 
 static int initialize(double *v, void *extra, double t0, char *msg, size_t len) {

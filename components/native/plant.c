@@ -35,19 +35,13 @@
 
 #include "qs_base.h"
 #include "qs_model.h"
-#include "plant_vr.h"
+#include "plant_data.h"
 
 #ifdef __clang__
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-#define N_STATES 12
 enum { IX, IY, IZ, IXD, IYD, IZD, IPHI, ITH, IPSI, IPHID, ITHD, IPSID };
-#define GROUND 0.0
-#define CONFIG_X 0
-#define CONFIG_PLUS 1
-#define ACCEL_STEP_AVERAGE 0
-#define MAX_SUBSTEP 1e-3
 
 /* the 12 states are consecutive variables, in the order of Plant.state_names */
 typedef char plant_states_consecutive[(PLANT_state_psi_dot == PLANT_state_x + 11) ? 1 : -1];
@@ -83,7 +77,7 @@ static void mixer(const plant_extra *c, const double *v, double *U)
     s3 = w3 * w3;
     s4 = w4 * w4;
     wr = w1 - w2 + w3 - w4;
-    if (c->configuration == CONFIG_X) {
+    if (c->configuration == PLANT_CONFIG_X) {
         double bs = c->b * c->sin45;
         U[0] = c->b * (s1 + s2 + s3 + s4);
         U[1] = bs * (s1 - s2 - s3 + s4);
@@ -121,13 +115,13 @@ static void rates(const plant_extra *c, const double *U, const double *W, const 
         xdd = a * (sf * sp + cf * cp * st);
         ydd = a * (-sf * cp + cf * sp * st);
         zdd = -c->g + a * ct * cf;
-        on_ground = z <= GROUND;
+        on_ground = z <= PLANT_GROUND;
         outward = -1.0;
     } else {
         xdd = a * (sf * sp - cf * cp * st) - c->ax_m * (xd - W[0]);
         ydd = a * (sf * cp + cf * sp * st) - c->ay_m * (yd - W[1]);
         zdd = c->g - a * ct * cf - c->az_m * (zd - W[2]);
-        on_ground = z >= GROUND;
+        on_ground = z >= PLANT_GROUND;
         outward = 1.0;
     }
     z_rate = (on_ground && zd * outward > 0.0) ? 0.0 : zd;
@@ -160,18 +154,18 @@ static void plant_constrain(void *ctx, double *x)
     const plant_extra *c = ((const plant_ctx *)ctx)->c;
     double z = x[IZ];
     if (c->z_up) {
-        if (z < GROUND) {
-            x[IZ] = GROUND;
-            z = GROUND;
+        if (z < PLANT_GROUND) {
+            x[IZ] = PLANT_GROUND;
+            z = PLANT_GROUND;
         }
-        if (c->limit_z_dot && z <= GROUND && x[IZD] < 0.0)
+        if (c->limit_z_dot && z <= PLANT_GROUND && x[IZD] < 0.0)
             x[IZD] = 0.0;
     } else {
-        if (z > GROUND) {
-            x[IZ] = GROUND;
-            z = GROUND;
+        if (z > PLANT_GROUND) {
+            x[IZ] = PLANT_GROUND;
+            z = PLANT_GROUND;
         }
-        if (c->limit_z_dot && z >= GROUND && x[IZD] > 0.0)
+        if (c->limit_z_dot && z >= PLANT_GROUND && x[IZD] > 0.0)
             x[IZD] = 0.0;
     }
     x[IPHI] = qs_wrap(x[IPHI]);
@@ -193,7 +187,7 @@ static void plant_outputs(double *v, void *extra, double t)
         ayy = v[PLANT_accel_avg_y];
         azz = v[PLANT_accel_avg_z];
     } else {
-        double dx[N_STATES];
+        double dx[PLANT_N_STATES];
         const double W[3] = {v[PLANT_wind_x], v[PLANT_wind_y], v[PLANT_wind_z]};
         rates(c, U, W, x, dx);
         axx = dx[IXD];
@@ -226,9 +220,9 @@ static int plant_initialize(double *v, void *extra, double t0, char *msg, size_t
     plant_extra *c = (plant_extra *)extra;
     double m = v[PLANT_m];
     int i;
-    (void)msg;
-    (void)msg_len;
-    /* every parameter constraint is a generic check (positive/nonnegative, choices) */
+    /* every parameter constraint is a generic check (positive/nonnegative, choices, ranges) */
+    if (qs_check_params(&PLANT_PARAMS, v, msg, msg_len))
+        return 1;
     c->m = m;
     c->g = v[PLANT_g];
     c->ax_m = v[PLANT_Ax] / m;
@@ -250,13 +244,13 @@ static int plant_initialize(double *v, void *extra, double t0, char *msg, size_t
     c->wrap_psi = v[PLANT_wrap_psi] != 0.0;
     c->configuration = (int)v[PLANT_configuration];
     c->accel_output = (int)v[PLANT_accel_output];
-    for (i = 0; i < N_STATES; ++i)
+    for (i = 0; i < PLANT_N_STATES; ++i)
         v[PLANT_state_x + i] = 0.0; /* every state starts at 0 */
     /* Plant.initial_discrete: the step average before t0 is 0 (at rest) */
     v[PLANT_accel_avg_x] = 0.0;
     v[PLANT_accel_avg_y] = 0.0;
     v[PLANT_accel_avg_z] = 0.0;
-    v[PLANT_accel_avg_valid] = c->accel_output == ACCEL_STEP_AVERAGE ? 1.0 : 0.0;
+    v[PLANT_accel_avg_valid] = c->accel_output == PLANT_ACCEL_STEP_AVERAGE ? 1.0 : 0.0;
     plant_outputs(v, extra, t0);
     return 0;
 }
@@ -265,7 +259,7 @@ static int plant_initialize(double *v, void *extra, double t0, char *msg, size_t
 static int plant_step(double *v, void *extra, double t, double h, char *msg, size_t msg_len)
 {
     plant_ctx ctx;
-    double x[N_STATES];
+    double x[PLANT_N_STATES];
     double vx, vy, vz;
     int i;
     ctx.c = (const plant_extra *)extra;
@@ -277,8 +271,8 @@ static int plant_step(double *v, void *extra, double t, double h, char *msg, siz
     vx = x[IXD];
     vy = x[IYD];
     vz = x[IZD];
-    qs_integrate(N_STATES, plant_deriv, plant_constrain, &ctx, t, x, (t + h) - t, MAX_SUBSTEP);
-    for (i = 0; i < N_STATES; ++i) {
+    qs_integrate(PLANT_N_STATES, plant_deriv, plant_constrain, &ctx, t, x, (t + h) - t, PLANT_MAX_SUBSTEP);
+    for (i = 0; i < PLANT_N_STATES; ++i) {
         if (!isfinite(x[i])) {
             char num[64];
             qs_format_double(num, sizeof num, x[i]);
@@ -288,7 +282,7 @@ static int plant_step(double *v, void *extra, double t, double h, char *msg, siz
         }
     }
     memcpy(v + PLANT_state_x, x, sizeof x);
-    if (ctx.c->accel_output == ACCEL_STEP_AVERAGE && h > 0.0) {
+    if (ctx.c->accel_output == PLANT_ACCEL_STEP_AVERAGE && h > 0.0) {
         v[PLANT_accel_avg_x] = (x[IXD] - vx) / h;
         v[PLANT_accel_avg_y] = (x[IYD] - vy) / h;
         v[PLANT_accel_avg_z] = (x[IZD] - vz) / h;

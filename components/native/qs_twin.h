@@ -1,7 +1,8 @@
 /* qs_twin.h: the shared machinery of components/base.py in C, for the C twins of the
  * components (motor.c, sensor.c, controller.c): angle wrapping as frames.wrap (Python's float
  * modulo), the classical RK4 step written as base._rk4_step_for writes it, the sample-instant
- * arithmetic of base.Model.step, and the parameter checks of units.check_params. Every
+ * arithmetic of base.Model.step, and the finiteness check of the results (the parameter checks
+ * of units.check_params are qs_params.h's, over each twin's generated tables). Every
  * function performs the Python's floating-point operations in the Python's order, so the
  * results are the same doubles (C99, libm only; contraction into fused multiply-adds is off:
  * GCC in C99 mode does not contract, clang honours the pragma). Header only. */
@@ -17,6 +18,7 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
+#include "qs_params.h" /* qs_check_params */
 #include "qs_base.h"  /* qs_pymod, qs_wrap, QS_PI, QS_MAX_STATES, the RK4 step: one copy */
 
 #define QS_SAMPLE_TOL 1e-9               /* fraction of a sample period (base.Model) */
@@ -42,54 +44,6 @@ static inline int64_t qs_substeps(double span, double substep) {
 /* base.Model._first_sample_index: the index of the first sample instant at or after t. */
 static inline int64_t qs_first_sample(double t, double Ts) {
     return (int64_t)ceil(t / Ts - 1e-9);
-}
-
-/* ---- parameter checks (units.check_params, ParameterError's wording) ------------------- */
-static inline int qs_check_finite(const char *name, double value, char *msg, size_t len) {
-    if (!isfinite(value)) {
-        snprintf(msg, len, "parameter %s = %.17g is not a finite number", name, value);
-        return 1;
-    }
-    return 0;
-}
-
-static inline int qs_check_positive(const char *name, double value, char *msg, size_t len) {
-    if (qs_check_finite(name, value, msg, len)) return 1;
-    if (!(value > 0.0)) {
-        snprintf(msg, len, "parameter %s = %.17g must be > 0", name, value);
-        return 1;
-    }
-    return 0;
-}
-
-static inline int qs_check_nonnegative(const char *name, double value, char *msg, size_t len) {
-    if (qs_check_finite(name, value, msg, len)) return 1;
-    if (!(value >= 0.0)) {
-        snprintf(msg, len, "parameter %s = %.17g must be >= 0", name, value);
-        return 1;
-    }
-    return 0;
-}
-
-/* an integer choice in [lo, hi] */
-static inline int qs_check_choice(const char *name, double value, int lo, int hi, char *msg,
-                                  size_t len) {
-    if (qs_check_finite(name, value, msg, len)) return 1;
-    if (value != floor(value) || value < (double)lo || value > (double)hi) {
-        snprintf(msg, len, "parameter %s = %.17g is not one of the allowed values %d..%d",
-                 name, value, lo, hi);
-        return 1;
-    }
-    return 0;
-}
-
-/* a Boolean stored as a double: 0 or 1 */
-static inline int qs_check_bool(const char *name, double value, char *msg, size_t len) {
-    if (value != 0.0 && value != 1.0) {
-        snprintf(msg, len, "parameter %s = %.17g is not a Boolean (0 or 1)", name, value);
-        return 1;
-    }
-    return 0;
 }
 
 /* every value in v[from..to] finite (the states and outputs after a step) */

@@ -9,7 +9,7 @@
 #include "qs_model.h"
 #include "qs_noise.h"
 #include "qs_twin.h"
-#include "sensor_vr.h"
+#include "sensor_data.h"
 
 #include <string.h>
 
@@ -29,13 +29,10 @@ enum { NU = 9 };
 #error "sensor_vr.h: the states are not in the model's order"
 #endif
 
-#define LAG_STEP_PRODUCT 0.2 /* max h*lag_pole for the RK4 sub-step */
-#define MAX_SUBSTEP 1e-3
 
 static const size_t INPUT_VR[NU] = {SENSOR_x_ddot, SENSOR_y_ddot, SENSOR_z_ddot,
                                     SENSOR_phi_dot, SENSOR_theta_dot, SENSOR_psi_dot,
                                     SENSOR_phi, SENSOR_theta, SENSOR_psi};
-static const int CHANNEL_SEEDS[6] = {1, 2, 3, 4, 5, 6};
 /* the channel faults (sensor.channel_faults), per channel in output order */
 static const size_t BIAS_STEP_VR[6] = {SENSOR_bias_step_accel_x, SENSOR_bias_step_accel_y,
                                        SENSOR_bias_step_accel_z, SENSOR_bias_step_gyro_phi_dot,
@@ -236,7 +233,7 @@ static void outputs(double *v, void *extra, double t) {
     inputs_of(v, u);
     if (ON(noise)) {
         const double Ts = P(noise_period);
-        if (t >= (d[D_K] + 1.0) * Ts - QS_SAMPLE_TOL * Ts) noise = d + D_NEXT;
+        if (t >= (d[D_K] + 1.0) * Ts - SENSOR_SAMPLE_TOL * Ts) noise = d + D_NEXT;
     }
     channels(v, x, noise, u, ch, angles);
     v[SENSOR_accel_x] = ch[0];
@@ -252,35 +249,13 @@ static void outputs(double *v, void *extra, double t) {
     v[SENSOR_y_sensor] = x[S_Y];
 }
 
+/* units.check_params, then Sensor.validate_params */
 static int check_params(const double *v, char *msg, size_t len) {
-    static const size_t finite[] = {SENSOR_Accel_bias, SENSOR_Gyro_bias, SENSOR_X_dot_dot_bias,
-                                    SENSOR_Y_dot_dot_bias, SENSOR_Z_dot_dot_bias,
-                                    SENSOR_Phi_dot_bias, SENSOR_Theta_dot_bias,
-                                    SENSOR_Psi_dot_bias, SENSOR_Grav_bias};
-    static const size_t bools[] = {SENSOR_noise, SENSOR_lag, SENSOR_subtract, SENSOR_fix_gravity,
-                                   SENSOR_z_pass_through, SENSOR_angles_from_plant,
-                                   SENSOR_cf_specific_force};
-    size_t j;
-    if (qs_check_choice("rotation", P(rotation), 1, 3, msg, len)) return 1;
-    for (j = 0; j < 6; ++j)
-        if (qs_check_finite(SENSOR_NAMES[BIAS_STEP_VR[j]], v[BIAS_STEP_VR[j]], msg, len)
-            || qs_check_finite(SENSOR_NAMES[STUCK_VALUE_VR[j]], v[STUCK_VALUE_VR[j]], msg, len)
-            || qs_check_bool(SENSOR_NAMES[STUCK_VR[j]], v[STUCK_VR[j]], msg, len)
-            || qs_check_bool(SENSOR_NAMES[DROPOUT_VR[j]], v[DROPOUT_VR[j]], msg, len))
-            return 1;
-    for (j = 0; j < sizeof bools / sizeof bools[0]; ++j)
-        if (qs_check_bool(SENSOR_NAMES[bools[j]], v[bools[j]], msg, len)) return 1;
-    for (j = 0; j < sizeof finite / sizeof finite[0]; ++j)
-        if (qs_check_finite(SENSOR_NAMES[finite[j]], v[finite[j]], msg, len)) return 1;
-    if (qs_check_positive("lag_pole", P(lag_pole), msg, len)
-        || qs_check_nonnegative("noise_variance", P(noise_variance), msg, len)
-        || qs_check_positive("noise_period", P(noise_period), msg, len)
-        || qs_check_finite("seed", P(seed), msg, len)
-        || qs_check_positive("cf_T", P(cf_T), msg, len)
-        || qs_check_positive("g", P(g), msg, len))
-        return 1;
-    if (P(seed) < 0.0 || P(seed) != floor(P(seed))) {
-        snprintf(msg, len, "parameter seed = %.17g must be >= 0", P(seed));
+    if (qs_check_params(&SENSOR_PARAMS, v, msg, len)) return 1;
+    if (P(seed) < 0.0) {
+        char seed[32];
+        snprintf(seed, sizeof seed, "%lld", (long long)P(seed));
+        snprintf(msg, len, SENSOR_REFUSE_SEED, seed);
         return 1;
     }
     return 0;
@@ -292,7 +267,7 @@ static int initialize(double *v, void *extra, double t0, char *msg, size_t len) 
     if (check_params(v, msg, len)) return 1;
     memset(ex, 0, sizeof *ex);
     for (int j = 0; j < 6; ++j)
-        qs_noise_seed(&ex->rng[j], (uint64_t)CHANNEL_SEEDS[j] + (uint64_t)P(seed));
+        qs_noise_seed(&ex->rng[j], (uint64_t)SENSOR_CHANNEL_SEEDS[j] + (uint64_t)P(seed));
     ex->next_sample = ON(noise) ? qs_first_sample(t0, P(noise_period)) : 0;
     for (int j = 0; j < NX; ++j) v[X0 + j] = 0.0;
     for (int j = 0; j < ND; ++j) d[j] = 0.0;
@@ -304,10 +279,10 @@ static int initialize(double *v, void *extra, double t0, char *msg, size_t len) 
 
 static double substep(const double *v) {
     if (ON(lag)) {
-        const double s = LAG_STEP_PRODUCT / P(lag_pole);
-        return MAX_SUBSTEP < s ? MAX_SUBSTEP : s; /* min(max_substep, 0.2/lag_pole) */
+        const double s = SENSOR_LAG_STEP_PRODUCT / P(lag_pole);
+        return SENSOR_MAX_SUBSTEP < s ? SENSOR_MAX_SUBSTEP : s; /* min(max_substep, 0.2/lag_pole) */
     }
-    return MAX_SUBSTEP;
+    return SENSOR_MAX_SUBSTEP;
 }
 
 static void integrate(ctx *c, double t, double *x, double span) {
@@ -331,7 +306,7 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
         integrate(&c, t, x, t_end - t);
     } else {
         const double Ts = P(noise_period);
-        const double tol = QS_SAMPLE_TOL * Ts;
+        const double tol = SENSOR_SAMPLE_TOL * Ts;
         double start = t;
         int64_t k = ex->next_sample;
         for (;;) {

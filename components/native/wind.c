@@ -29,7 +29,7 @@
  * sampled states only, so outputs() (run after a tunable change) recomputes them at the current
  * time. The parameters are refused where the Python model's validate_params refuses them,
  * with its words: the altitude above 1000 ft, a negative seed, and a sample period spanning
- * more than R_MAX time constants of the v or w filter (exp(2r) would overflow). The filters'
+ * more than WIND_R_MAX time constants of the v or w filter (exp(2r) would overflow). The filters'
  * own refusals below (f overflowing or zero, a negative variance) are a second line that those
  * checks and the parameter ranges leave unreachable. */
 #include <math.h>
@@ -41,22 +41,11 @@
 #include "qs_base.h"
 #include "qs_model.h"
 #include "qs_noise.h"
-#include "wind_vr.h"
+#include "wind_data.h"
 
 #ifdef __clang__
 #pragma STDC FP_CONTRACT OFF
 #endif
-
-#define FOOT 0.3048          /* m per foot (exact) */
-#define H_MIN_FT 10.0        /* ft, the low-altitude forms' lowest height */
-#define H_MAX_FT 1000.0      /* ft, their highest */
-#define GUST_RAMP 1          /* MIL-F-8785C: 1-cosine ramp, then held */
-#define SERIES_MAX_R 0.5     /* r up to which f(r) is summed as its series */
-#define SERIES_TERMS 24      /* terms (2r)^k/k!, k = 3 .. 26 */
-#define R_MAX 350.0          /* wind.R_MAX: largest T/tau of a second-order filter */
-#define SAMPLE_TOL 1e-9      /* fraction of the period, as base.Model */
-#define N_Z 5                /* filter states: u, v1, v2, w1, w2 */
-#define SQRT3 1.7320508075688772 /* math.sqrt(3.0), the same double */
 
 enum { D_K = 0, D_CUR = 1, D_NEXT = 6, ND = 11 };
 
@@ -82,7 +71,7 @@ static double gust_profile(double s, double amplitude, double length, int shape)
 {
     if (s < 0.0)
         return 0.0;
-    if (shape == GUST_RAMP) {
+    if (shape == WIND_GUST_RAMP) {
         if (s > length)
             return amplitude;
         return 0.5 * amplitude * (1.0 - cos(QS_PI * s / length));
@@ -96,10 +85,10 @@ static double gust_profile(double s, double amplitude, double length, int shape)
  * math.expm1 would raise (a finite argument whose result overflows) */
 static int f_series(double r, double *f)
 {
-    double terms[SERIES_TERMS];
+    double terms[WIND_SERIES_TERMS];
     double x, term, total;
     int k, j;
-    if (r > SERIES_MAX_R) {
+    if (r > WIND_SERIES_MAX_R) {
         const double e = expm1(2.0 * r);
         if (isinf(e) && isfinite(2.0 * r))
             return 1;
@@ -109,12 +98,12 @@ static int f_series(double r, double *f)
     x = 2.0 * r;
     term = x * x * x / 6.0; /* (2r)^3/3! */
     terms[0] = term;
-    for (k = 4, j = 1; k < 3 + SERIES_TERMS; ++k, ++j) {
+    for (k = 4, j = 1; k < 3 + WIND_SERIES_TERMS; ++k, ++j) {
         term = term * x / (double)k;
         terms[j] = term;
     }
     total = 0.0;
-    for (j = SERIES_TERMS - 1; j >= 0; --j) /* smallest first */
+    for (j = WIND_SERIES_TERMS - 1; j >= 0; --j) /* smallest first */
         total += terms[j];
     *f = total;
     return 0;
@@ -163,9 +152,9 @@ static int second_order(double T, double tau, double *out, const char *axis, cha
 static void advance(wind_extra *ex, const double *z, double *out)
 {
     const double *fv = ex->fv, *fw = ex->fw;
-    double n[N_Z];
+    double n[WIND_N_Z];
     int j;
-    for (j = 0; j < N_Z; ++j)
+    for (j = 0; j < WIND_N_Z; ++j)
         n[j] = qs_noise_normal(&ex->rng);
     out[0] = ex->a_u * z[0] + ex->b_u * n[0];
     out[1] = fv[0] * z[1] + fv[1] * z[2] + fv[4] * n[1];
@@ -195,12 +184,12 @@ static void wind_outputs(double *v, void *extra, double t)
         const double Ts = P(turbulence_period);
         const double *z = d + D_CUR;
         double tu, tv, tw;
-        if (t >= (d[D_K] + 1.0) * Ts - SAMPLE_TOL * Ts)
+        if (t >= (d[D_K] + 1.0) * Ts - WIND_SAMPLE_TOL * Ts)
             z = d + D_NEXT; /* the instant's sample, not yet committed */
         /* Wind.turbulence_uvw */
         tu = ex->sigma[0] * z[0];
-        tv = ex->sigma[1] * (0.5 * z[1] + 0.5 * SQRT3 * z[2]);
-        tw = ex->sigma[2] * (0.5 * z[3] + 0.5 * SQRT3 * z[4]);
+        tv = ex->sigma[1] * (0.5 * z[1] + 0.5 * WIND_SQRT3 * z[2]);
+        tw = ex->sigma[2] * (0.5 * z[3] + 0.5 * WIND_SQRT3 * z[4]);
         wx += tu * ex->cos_h - tv * ex->sin_h;
         wy += tu * ex->sin_h + tv * ex->cos_h;
         wz += tw;
@@ -213,13 +202,13 @@ static void wind_outputs(double *v, void *extra, double t)
 /* wind.dryden_low_altitude's scale lengths L_u (= L_v) and L_w, m */
 static void low_altitude_scales(double altitude, double *L_u, double *L_w)
 {
-    const double h = qs_pymax(altitude / FOOT, H_MIN_FT);
+    const double h = qs_pymax(altitude / WIND_FOOT, WIND_H_MIN_FT);
     const double c = 0.177 + 0.000823 * h;
-    *L_u = h / pow(c, 1.2) * FOOT;
-    *L_w = h * FOOT;
+    *L_u = h / pow(c, 1.2) * WIND_FOOT;
+    *L_w = h * WIND_FOOT;
 }
 
-/* Wind._check_sampling: T/tau of the filter with the shorter time constant <= R_MAX */
+/* Wind._check_sampling: T/tau of the filter with the shorter time constant <= WIND_R_MAX */
 static int check_sampling(const double *v, char *msg, size_t len)
 {
     char t_[64], v_[64], h_[64], r_[64], tau_[64], rmax_[64], tmax_[64];
@@ -235,56 +224,35 @@ static int check_sampling(const double *v, char *msg, size_t len)
         tau = tau_w;
     }
     r = T / tau;
-    if (r <= R_MAX)
+    if (r <= WIND_R_MAX)
         return 0;
     qs_format_double(t_, sizeof t_, T);
     qs_format_double(v_, sizeof v_, V);
     qs_format_double(h_, sizeof h_, P(turbulence_altitude));
     qs_format_double(r_, sizeof r_, r);
     qs_format_double(tau_, sizeof tau_, tau);
-    qs_format_double(rmax_, sizeof rmax_, R_MAX);
-    qs_format_double(tmax_, sizeof tmax_, R_MAX * tau);
-    snprintf(msg, len, "parameter turbulence_period = %s s is too long for turbulence_airspeed "
-             "= %s m/s at turbulence_altitude = %s m: it spans %s time constants of the %s "
-             "turbulence filter (L_%s/V = %s s), more than the %s its sampled form can be "
-             "computed for: use turbulence_period <= %s s or a lower turbulence_airspeed",
-             t_, v_, h_, r_, axis, axis, tau_, rmax_, tmax_);
+    qs_format_double(rmax_, sizeof rmax_, WIND_R_MAX);
+    qs_format_double(tmax_, sizeof tmax_, WIND_R_MAX * tau);
+    snprintf(msg, len, WIND_REFUSE_TURBULENCE_PERIOD, t_, v_, h_, r_, axis, axis, tau_, rmax_,
+             tmax_);
     return 1;
 }
 
-/* Wind.validate_params (the wrapper has made the generic checks of units.check_params) */
+/* units.check_params, then Wind.validate_params */
 static int check_params(const double *v, char *msg, size_t len)
 {
-    static const size_t bools[] = {WIND_steady, WIND_gust, WIND_turbulence};
     char num[64], limit[64];
-    size_t j;
-    for (j = 0; j < sizeof bools / sizeof bools[0]; ++j)
-        if (v[bools[j]] != 0.0 && v[bools[j]] != 1.0) {
-            qs_format_double(num, sizeof num, v[bools[j]]);
-            snprintf(msg, len, "parameter %s = %s is not a Boolean (0 or 1)", WIND_NAMES[bools[j]],
-                     num);
-            return 1;
-        }
-    if (P(gust_shape) != 0.0 && P(gust_shape) != 1.0) {
-        qs_format_double(num, sizeof num, P(gust_shape));
-        snprintf(msg, len, "parameter gust_shape = %s is not one of 0 (1-cosine pulse (back to "
-                 "0 after the length)), 1 (MIL-F-8785C 1-cosine ramp, then held)", num);
+    if (qs_check_params(&WIND_PARAMS, v, msg, len))
         return 1;
-    }
-    if (P(turbulence_altitude) > H_MAX_FT * FOOT) {
+    if (P(turbulence_altitude) > WIND_H_MAX_FT * WIND_FOOT) {
         qs_format_double(num, sizeof num, P(turbulence_altitude));
-        qs_format_double(limit, sizeof limit, H_MAX_FT * FOOT);
-        snprintf(msg, len, "parameter turbulence_altitude = %s m is above the low-altitude "
-                 "model's 1000 ft (%s m)", num, limit);
-        return 1;
-    }
-    if (!isfinite(P(seed)) || P(seed) != floor(P(seed))) {
-        qs_format_double(num, sizeof num, P(seed));
-        snprintf(msg, len, "parameter seed = %s is not an integer", num);
+        qs_format_double(limit, sizeof limit, WIND_H_MAX_FT * WIND_FOOT);
+        snprintf(msg, len, WIND_REFUSE_TURBULENCE_ALTITUDE, num, limit);
         return 1;
     }
     if (P(seed) < 0.0) {
-        snprintf(msg, len, "parameter seed = %lld must be >= 0", (long long)P(seed));
+        snprintf(num, sizeof num, "%lld", (long long)P(seed));
+        snprintf(msg, len, WIND_REFUSE_SEED, num);
         return 1;
     }
     return check_sampling(v, msg, len);
@@ -302,7 +270,7 @@ static int wind_initialize(double *v, void *extra, double t0, char *msg, size_t 
         return 1;
     memset(ex, 0, sizeof *ex);
     /* wind.dryden_low_altitude */
-    h = qs_pymax(P(turbulence_altitude) / FOOT, H_MIN_FT);
+    h = qs_pymax(P(turbulence_altitude) / WIND_FOOT, WIND_H_MIN_FT);
     c = 0.177 + 0.000823 * h;
     low_altitude_scales(P(turbulence_altitude), &L_u, &L_w);
     sigma_w = 0.1 * P(wind_speed_20ft);
@@ -328,7 +296,7 @@ static int wind_initialize(double *v, void *extra, double t0, char *msg, size_t 
         d[j] = 0.0;
     d[D_K] = (double)(ex->next_sample - 1);
     if (ON(turbulence)) {
-        for (j = 0; j < N_Z; ++j) /* stationary: unit variance, no correlation */
+        for (j = 0; j < WIND_N_Z; ++j) /* stationary: unit variance, no correlation */
             d[D_CUR + j] = qs_noise_normal(&ex->rng);
         advance(ex, d + D_CUR, d + D_NEXT);
     }
@@ -351,12 +319,12 @@ static int wind_step(double *v, void *extra, double t, double h, char *msg, size
         int64_t k = ex->next_sample;
         for (;;) {
             const double ts = (double)k * Ts;
-            double cur[N_Z];
+            double cur[WIND_N_Z];
             if (ts > t_end - tol)
                 break;
-            for (j = 0; j < N_Z; ++j)
+            for (j = 0; j < WIND_N_Z; ++j)
                 cur[j] = d[D_NEXT + j];
-            for (j = 0; j < N_Z; ++j)
+            for (j = 0; j < WIND_N_Z; ++j)
                 d[D_CUR + j] = cur[j];
             advance(ex, cur, d + D_NEXT);
             d[D_K] += 1.0;

@@ -59,10 +59,14 @@ def test_unknown_component_and_missing_twin(tmp_path):
 
 
 def test_glue_carries_the_parameter_checks():
-    """The glue's constraint string has a '+' for every positive Real parameter, a '0' for
-    every nonnegative one (units.si metadata), and the options of every choice."""
-    text = native.glue_text("Plant", "guid-for-the-test")
-    line = next(x for x in text.splitlines() if x.startswith("static const char CONSTRAINT"))
+    """The glue points the wrapper at the twin's generated check tables (plant_data.h): the
+    constraint string has a '+' for every positive Real parameter, a '0' for every nonnegative
+    one (units.si metadata), and the options of every choice."""
+    glue = native.glue_text("Plant", "guid-for-the-test")
+    assert '#include "plant_data.h"' in glue and "PLANT_CONSTRAINT" in glue
+    text = glue + native.data_header_text("Plant")
+    line = next(x for x in text.splitlines()
+                if x.startswith("static const char PLANT_CONSTRAINT"))
     codes = line.split('"')[1]
     names = [v["name"] for v in native.variables("Plant")]
     assert codes[names.index("m")] == "+" and codes[names.index("Ax")] == "0"

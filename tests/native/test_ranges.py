@@ -51,11 +51,12 @@ def _c_value(entry: str) -> float:
 
 @pytest.mark.parametrize("fmu", twin_names())
 def test_glue_ranges_are_the_parameter_metadata(fmu, native_fmus):
-    """Every parameter's range in the glue is its ``Params`` field's (min, max), exactly (the
+    """Every parameter's range in the check tables (``<native>_data.h``, which the glue and
+    the twin use) is its ``Params`` field's (min, max), exactly (the
     doubles written with repr, which strtod reads back to the same double), with the words of
     ``units.range_text``; a parameter without a range has none; and the built FMU's model
     description declares the same bounds."""
-    text = native.glue_text(fmu, "guid")
+    text = native.data_header_text(fmu)  # the tables the glue and the twin check with
     lows, highs = _table(text, "MINIMUM"), _table(text, "MAXIMUM")
     texts = _table(text, "RANGE_TEXT")
     names = [v["name"] for v in native.variables(fmu)]
