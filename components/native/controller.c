@@ -225,7 +225,7 @@ static void outputs(double *v, void *extra, double t) {
         if (v[CONTROLLER_rw_corrected] != 0.0)
             T = thrust / four_b;
         else
-            T = thrust / (-four_b); /* as wired: negative for any throttle > 0 (Q13) */
+            T = thrust / (-four_b); /* as wired in the thesis's real-world controller model: negative for any throttle > 0 */
         thrust_cmd = -four_b * T;
     } else {
         const double u_z = (v[CONTROLLER_Kp_z] * (u[U_ZREF] - x[S_Z]) + v[CONTROLLER_Ki_z] * x[S_IZ]

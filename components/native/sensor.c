@@ -64,7 +64,8 @@ typedef struct ctx {
 #define P(name) (v[SENSOR_##name])
 #define ON(name) (v[SENSOR_##name] != 0.0)
 
-/* sensor.world_to_body: variant W-1, W-2 or W-3 (spec 3.8) of a world vector a */
+/* sensor.world_to_body: variant W-1 (closed-loop model), W-2 (biased Sensors model) or W-3
+ * (vectorized IMU) of a world vector a */
 static void world_to_body(int rotation, double phi, double theta, double psi, const double *a,
                           double *r) {
     if (phi == 0.0 && theta == 0.0 && psi == 0.0) {
@@ -160,7 +161,8 @@ static void channels(const double *v, const double *x, const double *noise, cons
     }
 }
 
-/* Sensor._cf_rates: the complementary filter's derivatives (spec 6) */
+/* Sensor._cf_rates: the complementary filter's derivatives (the thesis's complementary-filter
+ * attitude estimate) */
 static void cf_rates(const double *v, const double *x, const double *ch, const double *angles,
                      double *dphi, double *dth) {
     double vx = ch[0], vy = ch[1], vz = ch[2];
