@@ -2,10 +2,23 @@
 
 The C twin of component ``Name`` is ``components/native/<name>.c`` (the catalogue's
 ``native`` stem); it implements the ``qs_model`` contract of ``components/native/qs_model.h``
-over one array of doubles indexed by value reference. This module generates, from the pythonfmu
-adapter's own model description (the reference), the header ``<name>_vr.h`` each C file
-includes: one ``#define NAME_<variable>`` per value reference, the start values, types,
-causalities and variabilities. ``python -m quadsim.fmus.native headers DIR`` writes them.
+over one array of doubles indexed by value reference, and holds the arithmetic only: every
+number and word it shares with the Python model is generated here into two headers (build
+products, written at build and compile time, never committed):
+
+- ``<name>_vr.h``, from the pythonfmu adapter's own model description (the reference): one
+  ``#define NAME_<variable>`` per value reference, the start values, types, causalities,
+  variabilities and names;
+- ``<name>_data.h``, from the Python model (:func:`data_header_text`): the module's constants
+  the twin uses (:data:`TWIN_CONSTANTS`: mode and switch numbers, physical and numerical
+  constants), ``max_substep`` and the state counts of the class, the pilot's signal-builder
+  tables (``components/pilot.py`` PROFILES), the motor's Pade tables (``components/expm.py``),
+  the parameter-check tables of ``units.check_params`` (signs, choices, [min, max] ranges and
+  the words of their refusals, checked by ``qs_params.h``) and the printf forms of the model's
+  own refusals (``REFUSALS``, the ``str.format`` templates its ``validate_params`` raises
+  with). So a twin refuses what the Python model refuses, with the same words.
+
+``python -m quadsim.fmus.native headers DIR`` writes both for every component.
 
 Native FMUs (:func:`build_native`, ``quadsim build --native [--out DIR]``,
 ``python -m quadsim.fmus.native build [--out DIR]``). Each ``<Name>.fmu`` is a standalone FMI 2.0
@@ -25,9 +38,9 @@ co-simulation FMU, no Python anywhere:
 - ``sources/``: every file needed to compile the FMU elsewhere: the generic wrapper
   ``fmi2_wrapper.c``, the twin ``<name>.c``, the shared helpers of ``components/native``
   (``qs_model.h``, ``qs_fmu.h``, ``qs_base.h`` and any other non-twin ``.c``/``.h`` there), the
-  generated ``<name>_vr.h``, the generated glue ``qs_fmu_glue.c`` (the GUID, the variable tables
-  and the parameter checks of ``units.check_params``: signs, choices and [min, max] ranges,
-  with the words of its messages) and the FMI 2.0 headers (from fmpy's
+  generated ``<name>_vr.h`` and ``<name>_data.h``, the generated glue ``qs_fmu_glue.c`` (the
+  GUID, and the variable and parameter-check tables of the two headers handed to the wrapper)
+  and the FMI 2.0 headers (from fmpy's
   ``c-code`` folder). Compile every ``.c`` of ``sources/`` together with ``sources/`` on the
   include path, C99, linked with libm; no ``-D`` flag is needed.
 
@@ -633,7 +646,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m quadsim.fmus.native",
                                      description="native twins: generated headers, FMU build")
     sub = parser.add_subparsers(dest="command", required=True)
-    h = sub.add_parser("headers", help="write <name>_vr.h for every component")
+    h = sub.add_parser("headers", help="write <name>_vr.h and <name>_data.h for every component")
     h.add_argument("out", help="output folder")
     b = sub.add_parser("build", help="build the native FMUs")
     b.add_argument("--out", default=str(NATIVE_DIR), help="output folder (default: %(default)s)")

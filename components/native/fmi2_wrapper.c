@@ -25,10 +25,12 @@
  * call are checked before any is stored.
  *
  * Parameters. At fmi2ExitInitializationMode the generic checks of
- * quadsim.components.units.check_params run first (every Real parameter finite, '> 0' and
- * '>= 0' constraints, Integer choices, each parameter's [min, max] range with the Python
- * message's words; the tables come from the Python parameter metadata),
- * then the model's initialize(), which checks the rest (the Python model's validate_params),
+ * quadsim.components.units.check_params run first (qs_params.h: every Real parameter finite,
+ * '> 0' and '>= 0' constraints, Integer choices, each parameter's [min, max] range with the
+ * Python message's words, over the tables generated from the Python parameter metadata into
+ * the twin's <name>_data.h), then the model's initialize(), which makes the same generic
+ * checks (so a twin run without this wrapper refuses the same) and the model's own (the
+ * Python model's validate_params, with the words of its REFUSALS),
  * precomputes its constants and sets the initial states and outputs. A refusal is fmi2Error
  * with "<instance>: <message>". A tunable parameter set in stepComplete is checked the same
  * way on a scratch copy of the variables (initialize() on the copy, the live state untouched),

@@ -4,9 +4,11 @@
  * Every FMU variable lives in one array of doubles indexed by its value reference, the same
  * value references as the pythonfmu twin's model description (Integer, Boolean and Enumeration
  * variables are stored as doubles: exact for the values these models use). The value
- * references, start values, types and causalities come from <name>_vr.h, which
- * `python -m quadsim.fmus.native headers` generates from the Python adapter's model
- * description, so the two flavours cannot drift apart.
+ * references, start values, types and causalities come from <name>_vr.h, generated from the
+ * Python adapter's model description, and the model's constants, tables and parameter checks
+ * (with the words of its refusals) from <name>_data.h, generated from the Python model
+ * (`python -m quadsim.fmus.native headers` writes both), so the two flavours cannot drift
+ * apart.
  *
  * A model keeps whatever else it needs (integration sub-step counters, random generator state,
  * precomputed constants) in its `extra` block of `extra_size` bytes. An FMU state (fmi2GetFMUstate)
