@@ -76,8 +76,7 @@ def cases() -> list[tuple[str, str, Any]]:
 
 
 def _strip(text: str, instance: str) -> str:
-    prefix = f"{instance}: "
-    return text[len(prefix):] if text.startswith(prefix) else text
+    return text.removeprefix(f"{instance}: ")
 
 
 def _rows(get, vrs: list[int], step) -> np.ndarray | str:
