@@ -17,9 +17,9 @@ multiply-add), so nothing can differ. Two Python computations that went through 
 (whose summation order and fused multiply-adds are their own) are written out in plain float
 arithmetic for this: the IMU's W-2/W-3 rotation product (sensor._rx_ry_rz) and the motor's
 matrix exponential (components/expm.py). Motor, sensor and controller are then bit-equal on
-every path, exact linear steps included. The one computation left to a library is the motor's
-Lyapunov matrix with Ki_w > 0 (scipy's solver): it only decides whether a whole span is
-provably linear, and :func:`test_motor_ellipsoid_data` measures its difference.
+every path, exact linear steps included. The motor's Lyapunov matrix with Ki_w > 0 (a 6x6
+linear solve, motor.lyapunov_p and motor.c's ``ellipsoid``) only decides whether a whole span
+is provably linear; :func:`test_motor_ellipsoid_data` bounds its difference.
 """
 
 from __future__ import annotations
@@ -514,8 +514,8 @@ def test_motor_ellipsoid_data(lib) -> None:
     """The whole-span check's data (motor._ellipsoid) in C: the equilibrium map S identical
     (it enters the state), the Lyapunov matrix P and the gains identical where P is the
     closed form diag(Ad[1,0], -Ad[0,1]) (Ki_w = 0 or open loop); with Ki_w > 0 P comes from
-    scipy's Bartels-Stewart solver in Python and a direct 6x6 solve in C: measured 1.7e-12
-    relative on P and 2.6e-13 on the gains (bound 1e-11 and 1e-12). P and the gains only decide
+    the 6x6 linear solve of motor.lyapunov_p, written out in the same order in C (bound 1e-11
+    relative on P and 1e-12 on the gains). P and the gains only decide
     whether a whole span is provably inside the regime; a decision that differed would move
     the result by rounding only (the sub-steps are exact there too). None in both where the
     regime has no check (integral with a saturated voltage)."""
