@@ -221,7 +221,8 @@ def _model_module(fmu: str):
 
 def _pilot_tables(up: str) -> list[str]:
     """The pilot's signal-builder tables (components/pilot.py PROFILES, profiles 0 .. n-1):
-    every breakpoint in one array, and per profile and channel the first point and the count."""
+    the breakpoints of every distinct table in one array, and per profile and channel its
+    first point and count."""
     from ..components import pilot
 
     names = [pilot.PROFILE_NAMES[k] for k in sorted(pilot.PROFILE_NAMES)]
@@ -230,11 +231,15 @@ def _pilot_tables(up: str) -> list[str]:
         raise ValueError("pilot: the table profiles are not the first profile numbers")
     points: list[str] = []
     index: list[str] = []
+    first: dict[tuple, int] = {}  # a table shared by several profiles is written once
     for name in tables:
         chans = []
         for ch in pilot.PROFILES[name]:
-            chans.append(f"{{{len(points)}, {len(ch)}}}")
-            points += [f"    {{{_c_literal(float(t))}, {_c_literal(float(y))}}}" for t, y in ch]
+            if ch not in first:
+                first[ch] = len(points)
+                points += [f"    {{{_c_literal(float(t))}, {_c_literal(float(y))}}}"
+                           for t, y in ch]
+            chans.append(f"{{{first[ch]}, {len(ch)}}}")
         index.append(f"    {{{', '.join(chans)}}} /* {len(index)} {name} */")
     return [f"#define {up}_N_TABLE_PROFILES {len(tables)}",
             "/* breakpoints (t, value) of every channel: altitude, roll, pitch, yaw rate */",
