@@ -48,11 +48,12 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-
 /* the states and the discrete states are consecutive variables (it, i_star; S, S_prev, n) */
 typedef char battery_states_consecutive[(BATTERY_i_star == BATTERY_it + 1 &&
                                          BATTERY_S_prev == BATTERY_S + 1 &&
-                                         BATTERY_n_samples == BATTERY_S + 2) ? 1 : -1];
+                                         BATTERY_n_samples == BATTERY_S + 2)
+                                            ? 1
+                                            : -1];
 
 typedef struct battery_extra {
     double E0, K, A, B, Q, R_b, cap, i_max, period, response_time;
@@ -85,7 +86,8 @@ static double terminal_voltage(const battery_extra *c, double it, double i_star,
     if (c->K != 0.0) {
         double itc = qs_pymin(it, c->Q * (1.0 - BATTERY_IT_GUARD));
         double k_dis = c->K * c->Q / (c->Q - itc);
-        double pol = i_star >= 0.0 ? k_dis : c->K * c->Q / (itc + BATTERY_CHARGE_BRANCH_FRACTION * c->Q);
+        double pol =
+            i_star >= 0.0 ? k_dis : c->K * c->Q / (itc + BATTERY_CHARGE_BRANCH_FRACTION * c->Q);
         v -= pol * i_star + k_dis * itc;
     }
     if (c->A != 0.0)
@@ -119,8 +121,8 @@ static void battery_constrain(void *ctx, double *x)
 static void battery_integrate(void *ctx, double t, double span)
 {
     battery_ctx *bc = (battery_ctx *)ctx;
-    qs_integrate(BATTERY_N_STATES, battery_deriv, battery_constrain, ctx, t, bc->v + BATTERY_it, span,
-                 BATTERY_MAX_SUBSTEP);
+    qs_integrate(BATTERY_N_STATES, battery_deriv, battery_constrain, ctx, t, bc->v + BATTERY_it,
+                 span, BATTERY_MAX_SUBSTEP);
 }
 
 /* Battery.update: the coulomb counter sample */
@@ -212,7 +214,7 @@ static int battery_initialize(double *v, void *extra, double t0, char *msg, size
     }
     battery_constants(c, v);
     c->next_sample = qs_ceil_index(t0, c->period); /* Model._first_sample_index */
-    v[BATTERY_it] = (1.0 - soc0) * c->Q; /* the faded Q */
+    v[BATTERY_it] = (1.0 - soc0) * c->Q;           /* the faded Q */
     v[BATTERY_i_star] = 0.0;
     v[BATTERY_S] = 0.0;
     v[BATTERY_S_prev] = 0.0;
@@ -244,6 +246,6 @@ static int battery_step(double *v, void *extra, double t, double h, char *msg, s
 }
 
 const qs_model QS_MODEL_BATTERY = {
-    "Battery", BATTERY_N_VARS, sizeof(battery_extra), battery_initialize, battery_step,
-    battery_outputs,
+    "Battery",          BATTERY_N_VARS, sizeof(battery_extra),
+    battery_initialize, battery_step,   battery_outputs,
 };

@@ -14,26 +14,57 @@
 
 /* continuous states, discrete states and inputs, in the Python model's order */
 enum { S_PHI, S_TH, S_VZ, S_Z, S_IZ, S_IPHI, S_ITH, S_IPSI, NX };
-enum { D_K, D_PHI_NEXT, D_PHI_K, D_PHI_KM1, D_TH_NEXT, D_TH_K, D_TH_KM1, D_EPHI, D_ETH, D_EPSI,
-       D_EPSI_KM1, D_UPHI, D_UTH, D_UPSI, ND };
-enum { U_ZDD, U_PHID, U_THD, U_PSID, U_PHIM, U_THM, U_ZREF, U_PHIREF, U_THREF, U_PSIDREF, U_THR,
-       U_SR, U_SP, U_SY, NU };
+enum {
+    D_K,
+    D_PHI_NEXT,
+    D_PHI_K,
+    D_PHI_KM1,
+    D_TH_NEXT,
+    D_TH_K,
+    D_TH_KM1,
+    D_EPHI,
+    D_ETH,
+    D_EPSI,
+    D_EPSI_KM1,
+    D_UPHI,
+    D_UTH,
+    D_UPSI,
+    ND
+};
+enum {
+    U_ZDD,
+    U_PHID,
+    U_THD,
+    U_PSID,
+    U_PHIM,
+    U_THM,
+    U_ZREF,
+    U_PHIREF,
+    U_THREF,
+    U_PSIDREF,
+    U_THR,
+    U_SR,
+    U_SP,
+    U_SY,
+    NU
+};
 
 #define X0 CONTROLLER_state_phi_s
 #define D0 CONTROLLER_last_sample
-#if CONTROLLER_state_int_psi != CONTROLLER_state_phi_s + 7 \
-    || CONTROLLER_u_psi_k != CONTROLLER_last_sample + 13
+#if CONTROLLER_state_int_psi != CONTROLLER_state_phi_s + 7 ||                                      \
+    CONTROLLER_u_psi_k != CONTROLLER_last_sample + 13
 #error "controller_vr.h: the states are not in the model's order"
 #endif
 
 static const size_t INPUT_VR[NU] = {
-    CONTROLLER_z_ddot_meas, CONTROLLER_phi_dot_meas, CONTROLLER_theta_dot_meas,
-    CONTROLLER_psi_dot_meas, CONTROLLER_phi_meas, CONTROLLER_theta_meas, CONTROLLER_z_ref,
-    CONTROLLER_phi_ref, CONTROLLER_theta_ref, CONTROLLER_psi_dot_ref, CONTROLLER_throttle,
-    CONTROLLER_stick_roll, CONTROLLER_stick_pitch, CONTROLLER_stick_yaw};
+    CONTROLLER_z_ddot_meas,  CONTROLLER_phi_dot_meas, CONTROLLER_theta_dot_meas,
+    CONTROLLER_psi_dot_meas, CONTROLLER_phi_meas,     CONTROLLER_theta_meas,
+    CONTROLLER_z_ref,        CONTROLLER_phi_ref,      CONTROLLER_theta_ref,
+    CONTROLLER_psi_dot_ref,  CONTROLLER_throttle,     CONTROLLER_stick_roll,
+    CONTROLLER_stick_pitch,  CONTROLLER_stick_yaw};
 
 typedef struct controller_extra {
-    int64_t next_sample;    /* base.Model._next_sample */
+    int64_t next_sample;      /* base.Model._next_sample */
     double four_b, k_pq, k_y; /* mixer.mixer_constants (b, d, l are fixed parameters) */
 } controller_extra;
 
@@ -48,7 +79,8 @@ static double sat(double x, double lo, double hi) { return x < lo ? lo : (x > hi
 
 static double signed_sqrt(double x) { return x >= 0.0 ? sqrt(x) : -sqrt(-x); }
 
-static double yaw_error(const double *v, const double *u) {
+static double yaw_error(const double *v, const double *u)
+{
     if ((int)v[CONTROLLER_mode] == CONTROLLER_STICK) {
         if (v[CONTROLLER_rw_corrected] != 0.0)
             return CONTROLLER_STICK_YAW_RATE * sat(u[U_SY], -1.0, 1.0) - u[U_PSID];
@@ -57,7 +89,8 @@ static double yaw_error(const double *v, const double *u) {
     return u[U_PSIDREF] - u[U_PSID];
 }
 
-static void angle_refs(const double *v, const double *u, double *phi_ref, double *th_ref) {
+static void angle_refs(const double *v, const double *u, double *phi_ref, double *th_ref)
+{
     if ((int)v[CONTROLLER_mode] == CONTROLLER_STICK) {
         *phi_ref = CONTROLLER_STICK_ANGLE * sat(u[U_SR], -1.0, 1.0);
         *th_ref = CONTROLLER_STICK_ANGLE * sat(u[U_SP], -1.0, 1.0);
@@ -67,8 +100,8 @@ static void angle_refs(const double *v, const double *u, double *phi_ref, double
     }
 }
 
-static void attitude(const double *v, const double *x, const double *u, double *phi,
-                     double *th) {
+static void attitude(const double *v, const double *x, const double *u, double *phi, double *th)
+{
     if (v[CONTROLLER_use_cf_attitude] != 0.0) {
         *phi = u[U_PHIM];
         *th = u[U_THM];
@@ -79,13 +112,14 @@ static void attitude(const double *v, const double *x, const double *u, double *
 }
 
 static double pid_increment(double u_prev, double s_k, double s_km1, double s_km2, double e_k,
-                            double e_km1, double Kp, double Ki, double Kd, double Ts) {
-    return (u_prev + (Kd / Ts) * (s_k - 2.0 * s_km1 + s_km2) + Kp * (e_k - e_km1)
-            + Ki * Ts * e_k);
+                            double e_km1, double Kp, double Ki, double Kd, double Ts)
+{
+    return (u_prev + (Kd / Ts) * (s_k - 2.0 * s_km1 + s_km2) + Kp * (e_k - e_km1) + Ki * Ts * e_k);
 }
 
 /* Controller._discrete_sample: out = phi_k, th_k, e_phi, e_th, e_psi, u_phi, u_th, u_psi */
-static void discrete_sample(const double *v, const double *d, const double *u, double *out) {
+static void discrete_sample(const double *v, const double *d, const double *u, double *out)
+{
     const double Ts = v[CONTROLLER_Ts];
     double phi_k, th_k, phi_ref, th_ref;
     if (v[CONTROLLER_use_cf_attitude] != 0.0) {
@@ -105,24 +139,26 @@ static void discrete_sample(const double *v, const double *d, const double *u, d
         out[2] = e_phi;
         out[3] = e_th;
         out[4] = e_psi;
-        out[5] = pid_increment(d[D_UPHI], -phi_k, -d[D_PHI_K], -d[D_PHI_KM1], e_phi, d[D_EPHI],
-                               v[CONTROLLER_Kp_phi], v[CONTROLLER_Ki_phi], v[CONTROLLER_Kd_phi],
-                               Ts);
+        out[5] =
+            pid_increment(d[D_UPHI], -phi_k, -d[D_PHI_K], -d[D_PHI_KM1], e_phi, d[D_EPHI],
+                          v[CONTROLLER_Kp_phi], v[CONTROLLER_Ki_phi], v[CONTROLLER_Kd_phi], Ts);
         out[6] = pid_increment(d[D_UTH], -th_k, -d[D_TH_K], -d[D_TH_KM1], e_th, d[D_ETH],
                                v[CONTROLLER_Kp_theta], v[CONTROLLER_Ki_theta],
                                v[CONTROLLER_Kd_theta], Ts);
-        out[7] = pid_increment(d[D_UPSI], e_psi, d[D_EPSI], d[D_EPSI_KM1], e_psi, d[D_EPSI],
-                               v[CONTROLLER_Kp_psi], v[CONTROLLER_Ki_psi], v[CONTROLLER_Kd_psi],
-                               Ts);
+        out[7] =
+            pid_increment(d[D_UPSI], e_psi, d[D_EPSI], d[D_EPSI_KM1], e_psi, d[D_EPSI],
+                          v[CONTROLLER_Kp_psi], v[CONTROLLER_Ki_psi], v[CONTROLLER_Kd_psi], Ts);
     }
 }
 
-static int pending(const double *v, const double *d, double t) {
+static int pending(const double *v, const double *d, double t)
+{
     const double Ts = v[CONTROLLER_Ts];
     return t >= (d[D_K] + 1.0) * Ts - CONTROLLER_SAMPLE_TOL * Ts;
 }
 
-static void derivatives(void *vc, double t, const double *x, double *dx) {
+static void derivatives(void *vc, double t, const double *x, double *dx)
+{
     const ctx *c = (const ctx *)vc;
     const double *v = c->v, *u = c->u;
     const double vz = x[S_VZ], z = x[S_Z];
@@ -147,15 +183,18 @@ static void derivatives(void *vc, double t, const double *x, double *dx) {
     }
 }
 
-static void constrain(void *vc, double *x) {
+static void constrain(void *vc, double *x)
+{
     (void)vc;
     x[S_PHI] = qs_wrap(x[S_PHI]);
     x[S_TH] = qs_wrap(x[S_TH]);
-    if (x[S_Z] > 0.0) x[S_Z] = 0.0;
+    if (x[S_Z] > 0.0)
+        x[S_Z] = 0.0;
 }
 
 /* Controller.update: commit sample k = last_sample + 1 */
-static void update(const double *v, double *d, const double *u) {
+static void update(const double *v, double *d, const double *u)
+{
     double e_psi;
     if ((int)v[CONTROLLER_mode] == CONTROLLER_DISCRETE) {
         double s[8];
@@ -181,11 +220,14 @@ static void update(const double *v, double *d, const double *u) {
     d[D_K] += 1.0;
 }
 
-static void inputs_of(const double *v, double *u) {
-    for (int j = 0; j < NU; ++j) u[j] = v[INPUT_VR[j]];
+static void inputs_of(const double *v, double *u)
+{
+    for (int j = 0; j < NU; ++j)
+        u[j] = v[INPUT_VR[j]];
 }
 
-static void outputs(double *v, void *extra, double t) {
+static void outputs(double *v, void *extra, double t)
+{
     const controller_extra *ex = (const controller_extra *)extra;
     const double *x = v + X0, *d = v + D0;
     const int mode = (int)v[CONTROLLER_mode];
@@ -212,10 +254,10 @@ static void outputs(double *v, void *extra, double t) {
         double phi_ref, th_ref;
         attitude(v, x, u, &phi_a, &th_a);
         angle_refs(v, u, &phi_ref, &th_ref);
-        u_phi = (v[CONTROLLER_Kp_phi] * (phi_ref - phi_a) + v[CONTROLLER_Ki_phi] * x[S_IPHI]
-                 - v[CONTROLLER_Kd_phi] * u[U_PHID]);
-        u_th = (v[CONTROLLER_Kp_theta] * (th_ref - th_a) + v[CONTROLLER_Ki_theta] * x[S_ITH]
-                - v[CONTROLLER_Kd_theta] * u[U_THD]);
+        u_phi = (v[CONTROLLER_Kp_phi] * (phi_ref - phi_a) + v[CONTROLLER_Ki_phi] * x[S_IPHI] -
+                 v[CONTROLLER_Kd_phi] * u[U_PHID]);
+        u_th = (v[CONTROLLER_Kp_theta] * (th_ref - th_a) + v[CONTROLLER_Ki_theta] * x[S_ITH] -
+                v[CONTROLLER_Kd_theta] * u[U_THD]);
         u_psi = v[CONTROLLER_Kp_psi] * yaw_error(v, u) + v[CONTROLLER_Ki_psi] * x[S_IPSI];
         if (v[CONTROLLER_Kd_psi] != 0.0)
             u_psi += v[CONTROLLER_Kd_psi] * (d[D_EPSI] - d[D_EPSI_KM1]) / v[CONTROLLER_Ts];
@@ -225,11 +267,12 @@ static void outputs(double *v, void *extra, double t) {
         if (v[CONTROLLER_rw_corrected] != 0.0)
             T = thrust / four_b;
         else
-            T = thrust / (-four_b); /* as wired in the thesis's real-world controller model: negative for any throttle > 0 */
+            T = thrust / (-four_b); /* as wired in the thesis's real-world controller model:
+                                       negative for any throttle > 0 */
         thrust_cmd = -four_b * T;
     } else {
-        const double u_z = (v[CONTROLLER_Kp_z] * (u[U_ZREF] - x[S_Z]) + v[CONTROLLER_Ki_z] * x[S_IZ]
-                            - v[CONTROLLER_Kd_z] * x[S_VZ]);
+        const double u_z = (v[CONTROLLER_Kp_z] * (u[U_ZREF] - x[S_Z]) +
+                            v[CONTROLLER_Ki_z] * x[S_IZ] - v[CONTROLLER_Kd_z] * x[S_VZ]);
         const double u_z_c = u_z / (cos(phi_a) * cos(th_a));
         thrust_cmd = u_z_c < 0.0 ? u_z_c : 0.0;
         T = thrust_cmd / (-four_b);
@@ -245,8 +288,10 @@ static void outputs(double *v, void *extra, double t) {
 }
 
 /* units.check_params, then Controller.validate_params */
-static int check_params(const double *v, char *msg, size_t len) {
-    if (qs_check_params(&CONTROLLER_PARAMS, v, msg, len)) return 1;
+static int check_params(const double *v, char *msg, size_t len)
+{
+    if (qs_check_params(&CONTROLLER_PARAMS, v, msg, len))
+        return 1;
     if (v[CONTROLLER_Ts] > CONTROLLER_TS_MAX) {
         char ts[64];
         qs_format_double(ts, sizeof ts, v[CONTROLLER_Ts]);
@@ -256,24 +301,29 @@ static int check_params(const double *v, char *msg, size_t len) {
     return 0;
 }
 
-static int initialize(double *v, void *extra, double t0, char *msg, size_t len) {
+static int initialize(double *v, void *extra, double t0, char *msg, size_t len)
+{
     controller_extra *ex = (controller_extra *)extra;
     const double sin45 = sin(QS_PI / 4.0); /* mixer.SIN_45 */
-    if (check_params(v, msg, len)) return 1;
+    if (check_params(v, msg, len))
+        return 1;
     memset(ex, 0, sizeof *ex);
     ex->four_b = 4.0 * v[CONTROLLER_b];
     ex->k_pq = 4.0 * v[CONTROLLER_b] * sin45 * v[CONTROLLER_l];
     ex->k_y = 4.0 * v[CONTROLLER_d];
     ex->next_sample = qs_first_sample(t0, v[CONTROLLER_Ts]);
-    for (int j = 0; j < NX; ++j) v[X0 + j] = 0.0;
-    for (int j = 0; j < ND; ++j) v[D0 + j] = 0.0;
+    for (int j = 0; j < NX; ++j)
+        v[X0 + j] = 0.0;
+    for (int j = 0; j < ND; ++j)
+        v[D0 + j] = 0.0;
     v[D0 + D_K] = (double)(ex->next_sample - 1);
     outputs(v, extra, t0);
     return 0;
 }
 
 /* base.Model.step: sample instants k*Ts within [t, t + h), update before integrating on */
-static int step(double *v, void *extra, double t, double h, char *msg, size_t len) {
+static int step(double *v, void *extra, double t, double h, char *msg, size_t len)
+{
     controller_extra *ex = (controller_extra *)extra;
     const double Ts = v[CONTROLLER_Ts];
     const double t_end = t + h;
@@ -290,7 +340,8 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
     c.u = u;
     for (;;) {
         const double ts = (double)k * Ts;
-        if (ts > t_end - tol) break;
+        if (ts > t_end - tol)
+            break;
         if (ts > start + tol) {
             const double span = ts - start;
             const int64_t n = qs_substeps(span, 1e-3);
@@ -310,8 +361,8 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
     memcpy(v + D0, d, sizeof d);
     outputs(v, extra, t_end);
     return qs_check_results(v, CONTROLLER_omega_cmd_1, CONTROLLER_thrust_cmd, CONTROLLER_NAMES,
-                            t_end, msg, len)
-           || qs_check_results(v, X0, X0 + NX - 1, CONTROLLER_NAMES, t_end, msg, len);
+                            t_end, msg, len) ||
+           qs_check_results(v, X0, X0 + NX - 1, CONTROLLER_NAMES, t_end, msg, len);
 }
 
 const qs_model QS_MODEL_CONTROLLER = {

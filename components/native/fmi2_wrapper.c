@@ -101,10 +101,9 @@ static const char QS_STATE_MAGIC[8] = {'Q', 'S', 'F', 'M', 'U', 'S', 'T', '\0'};
 #define QS_BYTE_ORDER 0x01020304u
 #define QS_HEADER_SIZE 104u
 
-enum qs_machine { QS_INSTANTIATED = 0, QS_INIT = 1, QS_STEP = 2, QS_TERMINATED = 3,
-                  QS_ERROR = 4 };
-static const char *const QS_STATE_NAMES[] = {"instantiated", "initializationMode",
-                                             "stepComplete", "terminated", "error"};
+enum qs_machine { QS_INSTANTIATED = 0, QS_INIT = 1, QS_STEP = 2, QS_TERMINATED = 3, QS_ERROR = 4 };
+static const char *const QS_STATE_NAMES[] = {"instantiated", "initializationMode", "stepComplete",
+                                             "terminated", "error"};
 
 #define M_INSTANTIATED (1u << QS_INSTANTIATED)
 #define M_INIT (1u << QS_INIT)
@@ -116,8 +115,7 @@ static const char *const QS_STATE_NAMES[] = {"instantiated", "initializationMode
 /* logging categories of the model description */
 enum { CAT_WARNING, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_ALL, N_CATS };
 static const char *const QS_CATEGORIES[N_CATS] = {"logStatusWarning", "logStatusDiscard",
-                                                  "logStatusError", "logStatusFatal",
-                                                  "logAll"};
+                                                  "logStatusError", "logStatusFatal", "logAll"};
 
 typedef struct qs_instance {
     uint32_t magic;
@@ -197,19 +195,21 @@ static int qs_state_ok(qs_instance *in, unsigned allowed, const char *call)
     if ((1u << in->state) & allowed)
         return 1;
     if (in->state == QS_ERROR)
-        qs_fail(in, "%s is not allowed in state error (an earlier call failed; only "
-                "fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance are)", call);
+        qs_fail(in,
+                "%s is not allowed in state error (an earlier call failed; only "
+                "fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance are)",
+                call);
     else
         qs_fail(in, "%s is not allowed in state %s", call, QS_STATE_NAMES[in->state]);
     return 0;
 }
 
-#define QS_ENTER(c, allowed, call)                                                            \
-    qs_instance *in = qs_get(c);                                                              \
-    if (in == NULL)                                                                           \
-        return fmi2Error;                                                                     \
-    if (!qs_state_ok(in, (allowed), (call)))                                                  \
-        return fmi2Error
+#define QS_ENTER(c, allowed, call)                                                                 \
+    qs_instance *in = qs_get(c);                                                                   \
+    if (in == NULL)                                                                                \
+        return fmi2Error;                                                                          \
+    if (!qs_state_ok(in, (allowed), (call)))                                                       \
+    return fmi2Error
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
@@ -242,10 +242,9 @@ static const char *qs_causality_name(char c)
  * v, over the glue's tables. */
 static int qs_check_parameters(const double *v, char *msg, size_t len)
 {
-    const qs_param_table t = {QS_FMU.n_vars,      QS_FMU.type,        QS_FMU.causality,
-                              QS_FMU.names,       QS_FMU.constraint,  QS_FMU.options,
-                              QS_FMU.option_text, QS_FMU.minimum,     QS_FMU.maximum,
-                              QS_FMU.range_text};
+    const qs_param_table t = {
+        QS_FMU.n_vars,  QS_FMU.type,        QS_FMU.causality, QS_FMU.names,   QS_FMU.constraint,
+        QS_FMU.options, QS_FMU.option_text, QS_FMU.minimum,   QS_FMU.maximum, QS_FMU.range_text};
     return qs_check_params(&t, v, msg, len);
 }
 
@@ -302,8 +301,8 @@ static fmi2Status qs_refresh(qs_instance *in, const fmi2ValueReference vr[], siz
     return fmi2OK;
 }
 
-static fmi2Status qs_check_vr(qs_instance *in, const fmi2ValueReference vr[], size_t nvr,
-                              char type, const char *call)
+static fmi2Status qs_check_vr(qs_instance *in, const fmi2ValueReference vr[], size_t nvr, char type,
+                              const char *call)
 {
     size_t i;
     if (nvr > 0 && vr == NULL)
@@ -312,11 +311,10 @@ static fmi2Status qs_check_vr(qs_instance *in, const fmi2ValueReference vr[], si
         if (vr[i] >= QS_FMU.n_vars)
             return qs_fail(in, "%s: unknown value reference %u (this FMU has 0 to %u)", call,
                            (unsigned)vr[i], (unsigned)(QS_FMU.n_vars - 1));
-        if (QS_FMU.type[vr[i]] != type &&
-            !(type == 'I' && QS_FMU.type[vr[i]] == 'E'))
+        if (QS_FMU.type[vr[i]] != type && !(type == 'I' && QS_FMU.type[vr[i]] == 'E'))
             return qs_fail(in, "%s: variable %s (value reference %u) is %s, not %s", call,
-                           QS_FMU.names[vr[i]], (unsigned)vr[i],
-                           qs_type_name(QS_FMU.type[vr[i]]), qs_type_name(type));
+                           QS_FMU.names[vr[i]], (unsigned)vr[i], qs_type_name(QS_FMU.type[vr[i]]),
+                           qs_type_name(type));
     }
     return fmi2OK;
 }
@@ -331,8 +329,10 @@ static fmi2Status qs_check_settable(qs_instance *in, fmi2ValueReference vr, cons
         return fmi2OK;
     if (c == 'p' && var != 'k') {
         if (in->state == QS_STEP && var != 't')
-            return qs_fail(in, "%s: parameter %s is fixed and cannot be set after "
-                           "initialisation", call, name);
+            return qs_fail(in,
+                           "%s: parameter %s is fixed and cannot be set after "
+                           "initialisation",
+                           call, name);
         return fmi2OK;
     }
     return qs_fail(in, "%s: variable %s is %s (%s) and cannot be set", call, name,
@@ -389,9 +389,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
             if (categories[i] != NULL && strcmp(categories[i], QS_CATEGORIES[k]) == 0)
                 found = 1;
         if (!found)
-            return qs_fail(in, "fmi2SetDebugLogging: unknown log category '%s' (known: "
+            return qs_fail(in,
+                           "fmi2SetDebugLogging: unknown log category '%s' (known: "
                            "logStatusWarning, logStatusDiscard, logStatusError, "
-                           "logStatusFatal, logAll)", categories[i] ? categories[i] : "(null)");
+                           "logStatusFatal, logAll)",
+                           categories[i] ? categories[i] : "(null)");
     }
     in->logging_on = loggingOn ? 1 : 0;
     for (k = 0; k < N_CATS; ++k)
@@ -436,24 +438,28 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL; /* nowhere to say why */
     }
     if (instanceName == NULL || instanceName[0] == '\0') {
-        qs_log(&tmp, fmi2Error, "%s: fmi2Instantiate: the instance name is empty",
-               m->name);
+        qs_log(&tmp, fmi2Error, "%s: fmi2Instantiate: the instance name is empty", m->name);
         return NULL;
     }
     if (fmuType != fmi2CoSimulation) {
-        qs_log(&tmp, fmi2Error, "%s: fmi2Instantiate: %s.fmu supports co-simulation only "
-               "(fmuType %d requested)", instanceName, m->name, (int)fmuType);
+        qs_log(&tmp, fmi2Error,
+               "%s: fmi2Instantiate: %s.fmu supports co-simulation only "
+               "(fmuType %d requested)",
+               instanceName, m->name, (int)fmuType);
         return NULL;
     }
     if (fmuGUID == NULL || strcmp(fmuGUID, QS_FMU.guid) != 0) {
-        qs_log(&tmp, fmi2Error, "%s: fmi2Instantiate: GUID %s does not match this binary's "
-               "%s (model description and binary of different builds)", instanceName,
-               fmuGUID ? fmuGUID : "(null)", QS_FMU.guid);
+        qs_log(&tmp, fmi2Error,
+               "%s: fmi2Instantiate: GUID %s does not match this binary's "
+               "%s (model description and binary of different builds)",
+               instanceName, fmuGUID ? fmuGUID : "(null)", QS_FMU.guid);
         return NULL;
     }
     if (m->n_vars != QS_FMU.n_vars) {
-        qs_log(&tmp, fmi2Error, "%s: fmi2Instantiate: the model has %u variables, its "
-               "description %u", instanceName, (unsigned)m->n_vars, (unsigned)QS_FMU.n_vars);
+        qs_log(&tmp, fmi2Error,
+               "%s: fmi2Instantiate: the model has %u variables, its "
+               "description %u",
+               instanceName, (unsigned)m->n_vars, (unsigned)QS_FMU.n_vars);
         return NULL;
     }
     in = (qs_instance *)calloc(1, sizeof *in);
@@ -482,16 +488,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     return in;
 }
 
-void fmi2FreeInstance(fmi2Component c)
-{
-    qs_release(qs_get(c));
-}
+void fmi2FreeInstance(fmi2Component c) { qs_release(qs_get(c)); }
 
 /* ---- FMI 2.0: initialisation, termination, reset ----------------------------------------- */
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
-                               fmi2Real tolerance, fmi2Real startTime,
-                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     char num[64];
     QS_ENTER(c, M_INSTANTIATED, "fmi2SetupExperiment");
@@ -551,8 +553,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 #define QS_GET_STATES (M_INIT | M_STEP | M_TERMINATED | M_ERROR)
 #define QS_SET_STATES (M_INSTANTIATED | M_INIT | M_STEP)
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[])
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     size_t i;
     QS_ENTER(c, QS_GET_STATES, "fmi2GetReal");
@@ -624,8 +625,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (!isfinite(value[i])) {
             qs_format_double(num, sizeof num, value[i]);
             return qs_fail(in, "%s %s = %s is not a finite number",
-                           qs_causality_name(QS_FMU.causality[vr[i]]), QS_FMU.names[vr[i]],
-                           num);
+                           qs_causality_name(QS_FMU.causality[vr[i]]), QS_FMU.names[vr[i]], num);
         }
     }
     return qs_store(in, vr, nvr, value, "fmi2SetReal");
@@ -707,9 +707,24 @@ static uint64_t qs_fnv1a(const unsigned char *p, size_t n)
 
 static void qs_put32(unsigned char *p, uint32_t x) { memcpy(p, &x, 4); }
 static void qs_put64(unsigned char *p, uint64_t x) { memcpy(p, &x, 8); }
-static uint32_t qs_get32(const unsigned char *p) { uint32_t x; memcpy(&x, p, 4); return x; }
-static uint64_t qs_get64(const unsigned char *p) { uint64_t x; memcpy(&x, p, 8); return x; }
-static double qs_getd(const unsigned char *p) { double x; memcpy(&x, p, 8); return x; }
+static uint32_t qs_get32(const unsigned char *p)
+{
+    uint32_t x;
+    memcpy(&x, p, 4);
+    return x;
+}
+static uint64_t qs_get64(const unsigned char *p)
+{
+    uint64_t x;
+    memcpy(&x, p, 8);
+    return x;
+}
+static double qs_getd(const unsigned char *p)
+{
+    double x;
+    memcpy(&x, p, 8);
+    return x;
+}
 
 static void qs_write_state(const qs_instance *in, unsigned char *p)
 {
@@ -734,8 +749,7 @@ static void qs_write_state(const qs_instance *in, unsigned char *p)
 }
 
 /* Check a serialised state; 0 if usable, else fmi2Error logged naming the defect. */
-static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size,
-                          const char *call)
+static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size, const char *call)
 {
     size_t expect = qs_state_size();
     char guid[QS_GUID_FIELD + 1];
@@ -761,15 +775,17 @@ static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size,
     memcpy(guid, p + 16, QS_GUID_FIELD);
     guid[QS_GUID_FIELD] = '\0';
     if (strcmp(guid, QS_FMU.guid) != 0) {
-        qs_fail(in, "%s: the state belongs to another FMU (GUID %s, this FMU is %s)", call,
-                guid, QS_FMU.guid);
+        qs_fail(in, "%s: the state belongs to another FMU (GUID %s, this FMU is %s)", call, guid,
+                QS_FMU.guid);
         return 1;
     }
     if (qs_get64(p + 64) != (uint64_t)QS_FMU.n_vars ||
         qs_get64(p + 72) != (uint64_t)QS_FMU.model->extra_size || size != expect) {
-        qs_fail(in, "%s: the state has the wrong size (%u bytes, %u variables, %u extra; "
-                "expected %u bytes)", call, (unsigned)size, (unsigned)qs_get64(p + 64),
-                (unsigned)qs_get64(p + 72), (unsigned)expect);
+        qs_fail(in,
+                "%s: the state has the wrong size (%u bytes, %u variables, %u extra; "
+                "expected %u bytes)",
+                call, (unsigned)size, (unsigned)qs_get64(p + 64), (unsigned)qs_get64(p + 72),
+                (unsigned)expect);
         return 1;
     }
     if (qs_get64(p + size - 8) != qs_fnv1a(p, size - 8)) {
@@ -820,7 +836,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
         st = qs_state_of(*FMUstate);
         if (st == NULL)
             return qs_fail(in, "fmi2GetFMUstate: *FMUstate is neither NULL nor a state "
-                           "of this FMU");
+                               "of this FMU");
         if (st->size != size)
             return qs_fail(in, "fmi2GetFMUstate: *FMUstate is a state of another FMU");
     } else {
@@ -884,8 +900,8 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     return fmi2OK;
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
-                                 fmi2Byte serializedState[], size_t size)
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                 size_t size)
 {
     qs_state *st;
     QS_ENTER(c, M_ANY, "fmi2SerializeFMUstate");
@@ -893,21 +909,22 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
     if (st == NULL)
         return qs_fail(in, "fmi2SerializeFMUstate: not a state of this FMU");
     if (serializedState == NULL || size < st->size)
-        return qs_fail(in, "fmi2SerializeFMUstate: the buffer (%u bytes) is smaller than "
-                       "the state (%u bytes)", (unsigned)size, (unsigned)st->size);
+        return qs_fail(in,
+                       "fmi2SerializeFMUstate: the buffer (%u bytes) is smaller than "
+                       "the state (%u bytes)",
+                       (unsigned)size, (unsigned)st->size);
     memcpy(serializedState, st->data, st->size);
     return fmi2OK;
 }
 
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
-                                   size_t size, fmi2FMUstate *FMUstate)
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate)
 {
     qs_state *st;
     QS_ENTER(c, M_ANY, "fmi2DeSerializeFMUstate");
     if (FMUstate == NULL)
         return qs_fail(in, "fmi2DeSerializeFMUstate: the state pointer is NULL");
-    if (qs_check_state(in, (const unsigned char *)serializedState, size,
-                       "fmi2DeSerializeFMUstate"))
+    if (qs_check_state(in, (const unsigned char *)serializedState, size, "fmi2DeSerializeFMUstate"))
         return fmi2Error;
     st = qs_state_of(*FMUstate); /* a state of ours to reuse, as fmi2GetFMUstate does */
     if (st == NULL || st->size != size) {
@@ -928,37 +945,44 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real dvUnknown[])
 {
     QS_ENTER(c, M_ANY, "fmi2GetDirectionalDerivative");
-    (void)vUnknown; (void)nUnknown; (void)vKnown; (void)nKnown; (void)dvKnown;
+    (void)vUnknown;
+    (void)nUnknown;
+    (void)vKnown;
+    (void)nKnown;
+    (void)dvKnown;
     (void)dvUnknown;
     return qs_fail(in, "fmi2GetDirectionalDerivative: not provided "
-                   "(providesDirectionalDerivative is false)");
+                       "(providesDirectionalDerivative is false)");
 }
 
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                       size_t nvr, const fmi2Integer order[],
-                                       const fmi2Real value[])
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
 {
     QS_ENTER(c, M_ANY, "fmi2SetRealInputDerivatives");
-    (void)vr; (void)nvr; (void)order; (void)value;
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
     return qs_fail(in, "fmi2SetRealInputDerivatives: not provided "
-                   "(canInterpolateInputs is false)");
+                       "(canInterpolateInputs is false)");
 }
 
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                        size_t nvr, const fmi2Integer order[],
-                                        fmi2Real value[])
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
 {
     QS_ENTER(c, M_ANY, "fmi2GetRealOutputDerivatives");
-    (void)vr; (void)nvr; (void)order; (void)value;
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
     return qs_fail(in, "fmi2GetRealOutputDerivatives: not provided "
-                   "(maxOutputDerivativeOrder is 0)");
+                       "(maxOutputDerivativeOrder is 0)");
 }
 
 /* ---- FMI 2.0: stepping -------------------------------------------------------------------- */
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                      fmi2Real communicationStepSize,
-                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     char nt[64], nh[64];
     QS_ENTER(c, M_STEP, "fmi2DoStep");
@@ -967,8 +991,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         !isfinite(currentCommunicationPoint)) {
         qs_format_double(nt, sizeof nt, currentCommunicationPoint);
         qs_format_double(nh, sizeof nh, communicationStepSize);
-        return qs_fail(in, "fmi2DoStep(t=%s, h=%s): the step size must be a finite number "
-                       "> 0 at a finite time", nt, nh);
+        return qs_fail(in,
+                       "fmi2DoStep(t=%s, h=%s): the step size must be a finite number "
+                       "> 0 at a finite time",
+                       nt, nh);
     }
     in->msg[0] = '\0';
     if (QS_FMU.model->step(in->v, in->extra, currentCommunicationPoint, communicationStepSize,

@@ -48,7 +48,7 @@ static channel channel_of(int k, int c)
 /* pilot.evaluate: the piecewise-linear signal-builder value at t */
 static double evaluate(const channel *ch, double t)
 {
-    const double (*p)[2] = ch->pts;
+    const double(*p)[2] = ch->pts;
     size_t n = ch->n;
     size_t lo = 0, hi = n;
     long i;

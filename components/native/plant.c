@@ -271,7 +271,8 @@ static int plant_step(double *v, void *extra, double t, double h, char *msg, siz
     vx = x[IXD];
     vy = x[IYD];
     vz = x[IZD];
-    qs_integrate(PLANT_N_STATES, plant_deriv, plant_constrain, &ctx, t, x, (t + h) - t, PLANT_MAX_SUBSTEP);
+    qs_integrate(PLANT_N_STATES, plant_deriv, plant_constrain, &ctx, t, x, (t + h) - t,
+                 PLANT_MAX_SUBSTEP);
     for (i = 0; i < PLANT_N_STATES; ++i) {
         if (!isfinite(x[i])) {
             char num[64];

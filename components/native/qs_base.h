@@ -32,9 +32,9 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-#define QS_PI 3.141592653589793      /* math.pi, the same double */
-#define QS_TWO_PI (2.0 * QS_PI)      /* components.frames.TWO_PI */
-#define QS_MAX_STATES 32             /* longest continuous state qs_rk4_step handles */
+#define QS_PI 3.141592653589793 /* math.pi, the same double */
+#define QS_TWO_PI (2.0 * QS_PI) /* components.frames.TWO_PI */
+#define QS_MAX_STATES 32        /* longest continuous state qs_rk4_step handles */
 
 /* Python's float modulo a % b (CPython float_rem): fmod, then the sign of b. */
 static inline double qs_pymod(double a, double b)
@@ -65,10 +65,7 @@ static inline double qs_pymin(double a, double b) { return (b < a) ? b : a; }
 static inline double qs_pymax(double a, double b) { return (b > a) ? b : a; }
 
 /* int(math.ceil(a / b - 1e-9)) (components.base: sub-step counts, first sample index). */
-static inline int64_t qs_ceil_index(double a, double b)
-{
-    return (int64_t)ceil(a / b - 1e-9);
-}
+static inline int64_t qs_ceil_index(double a, double b) { return (int64_t)ceil(a / b - 1e-9); }
 
 /* x' = f(ctx, t, x) -> dx, and the projection after a step (limits, wrapping; may be NULL). */
 typedef void (*qs_deriv_fn)(void *ctx, double t, const double *x, double *dx);
@@ -128,9 +125,8 @@ typedef void (*qs_update_fn)(void *ctx, double ts);
  * means no sampled part: one integration over (t + h) - t. `integrate` may be NULL (no
  * continuous state). *next_sample is the index of the next unprocessed instant (start it at
  * qs_ceil_index(t0, Ts)). */
-static inline void qs_step_sampled(void *ctx, double t, double h, double Ts,
-                                   int64_t *next_sample, qs_span_fn integrate,
-                                   qs_update_fn update)
+static inline void qs_step_sampled(void *ctx, double t, double h, double Ts, int64_t *next_sample,
+                                   qs_span_fn integrate, qs_update_fn update)
 {
     const double t_end = t + h;
     double start = t;

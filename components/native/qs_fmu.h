@@ -19,14 +19,14 @@
 
 typedef struct qs_fmu {
     const qs_model *model;
-    const char *guid;              /* the model description's guid, checked at instantiation */
-    size_t n_vars;                 /* variables, value references 0 .. n_vars - 1 */
-    const double *start;           /* start value per variable (NaN: none) */
-    const char *type;              /* per variable: R(eal) I(nteger) B(oolean) E(num) S(tring) */
-    const char *causality;         /* p(arameter) c(alculated) i(nput) o(utput) l(ocal)
-                                      t (independent) */
-    const char *variability;       /* k(onstant) f(ixed) t(unable) d(iscrete) c(ontinuous) */
-    const char *const *names;      /* variable names, for messages */
+    const char *guid;         /* the model description's guid, checked at instantiation */
+    size_t n_vars;            /* variables, value references 0 .. n_vars - 1 */
+    const double *start;      /* start value per variable (NaN: none) */
+    const char *type;         /* per variable: R(eal) I(nteger) B(oolean) E(num) S(tring) */
+    const char *causality;    /* p(arameter) c(alculated) i(nput) o(utput) l(ocal)
+                                 t (independent) */
+    const char *variability;  /* k(onstant) f(ixed) t(unable) d(iscrete) c(ontinuous) */
+    const char *const *names; /* variable names, for messages */
     /* The generic parameter checks of quadsim.components.units.check_params, per variable:
      * '+' must be > 0, '0' must be >= 0, '.' no sign constraint (every Real parameter must
      * be finite), then the range below. */

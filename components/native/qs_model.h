@@ -20,9 +20,9 @@
 #include <stddef.h>
 
 typedef struct qs_model {
-    const char *name;        /* catalogue name and model identifier, e.g. "Plant" */
-    size_t n_vars;           /* number of variables (highest value reference + 1) */
-    size_t extra_size;       /* bytes of model-private state */
+    const char *name;  /* catalogue name and model identifier, e.g. "Plant" */
+    size_t n_vars;     /* number of variables (highest value reference + 1) */
+    size_t extra_size; /* bytes of model-private state */
     /* Leave initialisation mode: check the parameters (return nonzero and write a message
      * naming the parameter, its value and the reason when one is unusable), precompute
      * constants into `extra`, set the initial states and the t0 outputs. */

@@ -27,7 +27,8 @@ typedef struct qs_noise {
 static inline uint64_t qs_rotl64(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
 /* SplitMix64: four outputs from `seed` are the xoshiro256** state. */
-static inline void qs_noise_seed(qs_noise *g, uint64_t seed) {
+static inline void qs_noise_seed(qs_noise *g, uint64_t seed)
+{
     uint64_t s = seed;
     for (int j = 0; j < 4; ++j) {
         uint64_t z;
@@ -43,7 +44,8 @@ static inline void qs_noise_seed(qs_noise *g, uint64_t seed) {
 }
 
 /* xoshiro256**: the next 64-bit output. */
-static inline uint64_t qs_noise_u64(qs_noise *g) {
+static inline uint64_t qs_noise_u64(qs_noise *g)
+{
     uint64_t *s = g->s;
     const uint64_t r = qs_rotl64(s[1] * 5, 7) * 9;
     const uint64_t t = s[1] << 17;
@@ -57,13 +59,15 @@ static inline uint64_t qs_noise_u64(qs_noise *g) {
 }
 
 /* Uniform on [0, 1), exact: the top 53 bits times 2^-53. */
-static inline double qs_noise_uniform(qs_noise *g) {
+static inline double qs_noise_uniform(qs_noise *g)
+{
     return (double)(qs_noise_u64(g) >> 11) * (1.0 / 9007199254740992.0);
 }
 
 /* log(x) for a positive normal double (noise.qs_log): x = m*2^e, m in [sqrt(1/2), sqrt(2)),
  * log(m) = 2*atanh((m - 1)/(m + 1)) by its Taylor series to z^23. */
-static inline double qs_log(double x) {
+static inline double qs_log(double x)
+{
     int e;
     double m = frexp(x, &e);
     if (m < 0.70710678118654752440) {
@@ -74,9 +78,18 @@ static inline double qs_log(double x) {
         const double f = m - 1.0;
         const double z = f / (m + 1.0);
         const double w = z * z;
-        const double p = w * (1.0 / 3.0 + w * (1.0 / 5.0 + w * (1.0 / 7.0 + w * (1.0 / 9.0
-            + w * (1.0 / 11.0 + w * (1.0 / 13.0 + w * (1.0 / 15.0 + w * (1.0 / 17.0
-            + w * (1.0 / 19.0 + w * (1.0 / 21.0 + w * (1.0 / 23.0)))))))))));
+        const double p =
+            w *
+            (1.0 / 3.0 +
+             w * (1.0 / 5.0 +
+                  w * (1.0 / 7.0 +
+                       w * (1.0 / 9.0 +
+                            w * (1.0 / 11.0 +
+                                 w * (1.0 / 13.0 +
+                                      w * (1.0 / 15.0 +
+                                           w * (1.0 / 17.0 +
+                                                w * (1.0 / 19.0 +
+                                                     w * (1.0 / 21.0 + w * (1.0 / 23.0)))))))))));
         const double r = 2.0 * z + 2.0 * (z * p);
         const double fe = (double)e;
         return fe * 6.93147180369123816490e-01 + (fe * 1.90821492927058770002e-10 + r);
@@ -84,7 +97,8 @@ static inline double qs_log(double x) {
 }
 
 /* The next standard normal deviate (polar method; the pair's second value is kept). */
-static inline double qs_noise_normal(qs_noise *g) {
+static inline double qs_noise_normal(qs_noise *g)
+{
     double u, v, s, f;
     if (g->has_spare) {
         g->has_spare = 0;

@@ -58,8 +58,7 @@ static inline int qs_out_of_range(const qs_param_table *t, size_t vr, double x)
 
 /* units.check_params on array v, in its order for each parameter: finite, sign, choice,
  * range. Nonzero with the message (without the instance's prefix) on the first refusal. */
-static inline int qs_check_params(const qs_param_table *t, const double *v, char *msg,
-                                  size_t len)
+static inline int qs_check_params(const qs_param_table *t, const double *v, char *msg, size_t len)
 {
     size_t vr;
     char num[64];

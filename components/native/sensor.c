@@ -17,37 +17,50 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
-enum { S_PHI, S_TH, S_PSI, S_LAX, S_LAY, S_LAZ, S_LGP, S_LGT, S_LGS, S_CFPHI, S_CFTH, S_VX, S_X,
-       S_VY, S_Y, NX };
+enum {
+    S_PHI,
+    S_TH,
+    S_PSI,
+    S_LAX,
+    S_LAY,
+    S_LAZ,
+    S_LGP,
+    S_LGT,
+    S_LGS,
+    S_CFPHI,
+    S_CFTH,
+    S_VX,
+    S_X,
+    S_VY,
+    S_Y,
+    NX
+};
 enum { D_K = 0, D_CUR = 1, D_NEXT = 7, ND = 13 };
 enum { NU = 9 };
 
 #define X0 SENSOR_state_phi_imu
 #define D0 SENSOR_last_sample
-#if SENSOR_state_y_sensor != SENSOR_state_phi_imu + 14 \
-    || SENSOR_noise_next_gs != SENSOR_last_sample + 12
+#if SENSOR_state_y_sensor != SENSOR_state_phi_imu + 14 ||                                          \
+    SENSOR_noise_next_gs != SENSOR_last_sample + 12
 #error "sensor_vr.h: the states are not in the model's order"
 #endif
 
-
-static const size_t INPUT_VR[NU] = {SENSOR_x_ddot, SENSOR_y_ddot, SENSOR_z_ddot,
+static const size_t INPUT_VR[NU] = {SENSOR_x_ddot,  SENSOR_y_ddot,    SENSOR_z_ddot,
                                     SENSOR_phi_dot, SENSOR_theta_dot, SENSOR_psi_dot,
-                                    SENSOR_phi, SENSOR_theta, SENSOR_psi};
+                                    SENSOR_phi,     SENSOR_theta,     SENSOR_psi};
 /* the channel faults (sensor.channel_faults), per channel in output order */
-static const size_t BIAS_STEP_VR[6] = {SENSOR_bias_step_accel_x, SENSOR_bias_step_accel_y,
-                                       SENSOR_bias_step_accel_z, SENSOR_bias_step_gyro_phi_dot,
-                                       SENSOR_bias_step_gyro_theta_dot,
-                                       SENSOR_bias_step_gyro_psi_dot};
-static const size_t STUCK_VR[6] = {SENSOR_stuck_accel_x, SENSOR_stuck_accel_y,
-                                   SENSOR_stuck_accel_z, SENSOR_stuck_gyro_phi_dot,
+static const size_t BIAS_STEP_VR[6] = {
+    SENSOR_bias_step_accel_x,      SENSOR_bias_step_accel_y,        SENSOR_bias_step_accel_z,
+    SENSOR_bias_step_gyro_phi_dot, SENSOR_bias_step_gyro_theta_dot, SENSOR_bias_step_gyro_psi_dot};
+static const size_t STUCK_VR[6] = {SENSOR_stuck_accel_x,        SENSOR_stuck_accel_y,
+                                   SENSOR_stuck_accel_z,        SENSOR_stuck_gyro_phi_dot,
                                    SENSOR_stuck_gyro_theta_dot, SENSOR_stuck_gyro_psi_dot};
-static const size_t STUCK_VALUE_VR[6] = {SENSOR_stuck_value_accel_x, SENSOR_stuck_value_accel_y,
-                                         SENSOR_stuck_value_accel_z,
-                                         SENSOR_stuck_value_gyro_phi_dot,
-                                         SENSOR_stuck_value_gyro_theta_dot,
-                                         SENSOR_stuck_value_gyro_psi_dot};
-static const size_t DROPOUT_VR[6] = {SENSOR_dropout_accel_x, SENSOR_dropout_accel_y,
-                                     SENSOR_dropout_accel_z, SENSOR_dropout_gyro_phi_dot,
+static const size_t STUCK_VALUE_VR[6] = {
+    SENSOR_stuck_value_accel_x,        SENSOR_stuck_value_accel_y,
+    SENSOR_stuck_value_accel_z,        SENSOR_stuck_value_gyro_phi_dot,
+    SENSOR_stuck_value_gyro_theta_dot, SENSOR_stuck_value_gyro_psi_dot};
+static const size_t DROPOUT_VR[6] = {SENSOR_dropout_accel_x,        SENSOR_dropout_accel_y,
+                                     SENSOR_dropout_accel_z,        SENSOR_dropout_gyro_phi_dot,
                                      SENSOR_dropout_gyro_theta_dot, SENSOR_dropout_gyro_psi_dot};
 
 typedef struct sensor_extra {
@@ -67,7 +80,8 @@ typedef struct ctx {
 /* sensor.world_to_body: variant W-1 (closed-loop model), W-2 (biased Sensors model) or W-3
  * (vectorized IMU) of a world vector a */
 static void world_to_body(int rotation, double phi, double theta, double psi, const double *a,
-                          double *r) {
+                          double *r)
+{
     if (phi == 0.0 && theta == 0.0 && psi == 0.0) {
         r[0] = a[0];
         r[1] = a[1];
@@ -111,7 +125,8 @@ static void world_to_body(int rotation, double phi, double theta, double psi, co
 
 /* Sensor._channels: the six channels and the rotation's angles */
 static void channels(const double *v, const double *x, const double *noise, const double *u,
-                     double *ch, double *angles) {
+                     double *ch, double *angles)
+{
     double r[6];
     if (ON(angles_from_plant)) {
         angles[0] = u[6];
@@ -123,7 +138,8 @@ static void channels(const double *v, const double *x, const double *noise, cons
         angles[2] = x[S_PSI];
     }
     if (ON(lag)) {
-        for (int j = 0; j < 6; ++j) r[j] = x[S_LAX + j];
+        for (int j = 0; j < 6; ++j)
+            r[j] = x[S_LAX + j];
     } else {
         world_to_body((int)P(rotation), angles[0], angles[1], angles[2], u, r);
         r[3] = u[3];
@@ -132,8 +148,10 @@ static void channels(const double *v, const double *x, const double *noise, cons
     }
     {
         const double ab = P(Accel_bias), gb = P(Gyro_bias);
-        for (int j = 0; j < 3; ++j) ch[j] = ab + noise[j] + r[j];
-        for (int j = 3; j < 6; ++j) ch[j] = gb + noise[j] + r[j];
+        for (int j = 0; j < 3; ++j)
+            ch[j] = ab + noise[j] + r[j];
+        for (int j = 3; j < 6; ++j)
+            ch[j] = gb + noise[j] + r[j];
     }
     if (ON(subtract)) {
         ch[0] -= P(X_dot_dot_bias);
@@ -153,8 +171,10 @@ static void channels(const double *v, const double *x, const double *noise, cons
         if (any) {
             for (int j = 0; j < 6; ++j) {
                 double value = ch[j] + v[BIAS_STEP_VR[j]];
-                if (v[STUCK_VR[j]] != 0.0) value = v[STUCK_VALUE_VR[j]];
-                if (v[DROPOUT_VR[j]] != 0.0) value = 0.0;
+                if (v[STUCK_VR[j]] != 0.0)
+                    value = v[STUCK_VALUE_VR[j]];
+                if (v[DROPOUT_VR[j]] != 0.0)
+                    value = 0.0;
                 ch[j] = value;
             }
         }
@@ -164,7 +184,8 @@ static void channels(const double *v, const double *x, const double *noise, cons
 /* Sensor._cf_rates: the complementary filter's derivatives (the thesis's complementary-filter
  * attitude estimate) */
 static void cf_rates(const double *v, const double *x, const double *ch, const double *angles,
-                     double *dphi, double *dth) {
+                     double *dphi, double *dth)
+{
     double vx = ch[0], vy = ch[1], vz = ch[2];
     const double T = P(cf_T);
     double phi_acc, th_acc;
@@ -182,7 +203,8 @@ static void cf_rates(const double *v, const double *x, const double *ch, const d
     *dth = (th_acc + T * ch[4] - x[S_CFTH]) / T;
 }
 
-static void derivatives(void *vc, double t, const double *x, double *dx) {
+static void derivatives(void *vc, double t, const double *x, double *dx)
+{
     const ctx *c = (const ctx *)vc;
     const double *v = c->v, *u = c->u;
     double ch[6], angles[3];
@@ -202,7 +224,8 @@ static void derivatives(void *vc, double t, const double *x, double *dx) {
         dx[S_LGT] = k * (u[4] - x[S_LGT]);
         dx[S_LGS] = k * (u[5] - x[S_LGS]);
     } else {
-        for (int j = S_LAX; j <= S_LGS; ++j) dx[j] = 0.0;
+        for (int j = S_LAX; j <= S_LGS; ++j)
+            dx[j] = 0.0;
     }
     cf_rates(v, x, ch, angles, &dx[S_CFPHI], &dx[S_CFTH]);
     dx[S_VX] = ch[0];
@@ -211,23 +234,29 @@ static void derivatives(void *vc, double t, const double *x, double *dx) {
     dx[S_Y] = x[S_VY];
 }
 
-static void constrain(void *vc, double *x) {
+static void constrain(void *vc, double *x)
+{
     (void)vc;
     x[S_PHI] = qs_wrap(x[S_PHI]);
     x[S_TH] = qs_wrap(x[S_TH]);
 }
 
 /* Sensor._draw: one N(0, noise_variance) sample per channel */
-static void draw(const double *v, sensor_extra *ex, double *out) {
+static void draw(const double *v, sensor_extra *ex, double *out)
+{
     const double sigma = sqrt(P(noise_variance));
-    for (int j = 0; j < 6; ++j) out[j] = sigma * qs_noise_normal(&ex->rng[j]);
+    for (int j = 0; j < 6; ++j)
+        out[j] = sigma * qs_noise_normal(&ex->rng[j]);
 }
 
-static void inputs_of(const double *v, double *u) {
-    for (int j = 0; j < NU; ++j) u[j] = v[INPUT_VR[j]];
+static void inputs_of(const double *v, double *u)
+{
+    for (int j = 0; j < NU; ++j)
+        u[j] = v[INPUT_VR[j]];
 }
 
-static void outputs(double *v, void *extra, double t) {
+static void outputs(double *v, void *extra, double t)
+{
     const double *x = v + X0, *d = v + D0;
     const double *noise = d + D_CUR;
     double u[NU], ch[6], angles[3];
@@ -235,7 +264,8 @@ static void outputs(double *v, void *extra, double t) {
     inputs_of(v, u);
     if (ON(noise)) {
         const double Ts = P(noise_period);
-        if (t >= (d[D_K] + 1.0) * Ts - SENSOR_SAMPLE_TOL * Ts) noise = d + D_NEXT;
+        if (t >= (d[D_K] + 1.0) * Ts - SENSOR_SAMPLE_TOL * Ts)
+            noise = d + D_NEXT;
     }
     channels(v, x, noise, u, ch, angles);
     v[SENSOR_accel_x] = ch[0];
@@ -252,8 +282,10 @@ static void outputs(double *v, void *extra, double t) {
 }
 
 /* units.check_params, then Sensor.validate_params */
-static int check_params(const double *v, char *msg, size_t len) {
-    if (qs_check_params(&SENSOR_PARAMS, v, msg, len)) return 1;
+static int check_params(const double *v, char *msg, size_t len)
+{
+    if (qs_check_params(&SENSOR_PARAMS, v, msg, len))
+        return 1;
     if (P(seed) < 0.0) {
         char seed[32];
         snprintf(seed, sizeof seed, "%lld", (long long)P(seed));
@@ -263,23 +295,29 @@ static int check_params(const double *v, char *msg, size_t len) {
     return 0;
 }
 
-static int initialize(double *v, void *extra, double t0, char *msg, size_t len) {
+static int initialize(double *v, void *extra, double t0, char *msg, size_t len)
+{
     sensor_extra *ex = (sensor_extra *)extra;
     double *d = v + D0;
-    if (check_params(v, msg, len)) return 1;
+    if (check_params(v, msg, len))
+        return 1;
     memset(ex, 0, sizeof *ex);
     for (int j = 0; j < 6; ++j)
         qs_noise_seed(&ex->rng[j], (uint64_t)SENSOR_CHANNEL_SEEDS[j] + (uint64_t)P(seed));
     ex->next_sample = ON(noise) ? qs_first_sample(t0, P(noise_period)) : 0;
-    for (int j = 0; j < NX; ++j) v[X0 + j] = 0.0;
-    for (int j = 0; j < ND; ++j) d[j] = 0.0;
+    for (int j = 0; j < NX; ++j)
+        v[X0 + j] = 0.0;
+    for (int j = 0; j < ND; ++j)
+        d[j] = 0.0;
     d[D_K] = (double)(ex->next_sample - 1);
-    if (ON(noise)) draw(v, ex, d + D_NEXT);
+    if (ON(noise))
+        draw(v, ex, d + D_NEXT);
     outputs(v, extra, t0);
     return 0;
 }
 
-static double substep(const double *v) {
+static double substep(const double *v)
+{
     if (ON(lag)) {
         const double s = SENSOR_LAG_STEP_PRODUCT / P(lag_pole);
         return SENSOR_MAX_SUBSTEP < s ? SENSOR_MAX_SUBSTEP : s; /* min(max_substep, 0.2/lag_pole) */
@@ -287,13 +325,15 @@ static double substep(const double *v) {
     return SENSOR_MAX_SUBSTEP;
 }
 
-static void integrate(ctx *c, double t, double *x, double span) {
+static void integrate(ctx *c, double t, double *x, double span)
+{
     const int64_t n = qs_substeps(span, substep(c->v));
     qs_rk4_substeps(derivatives, constrain, c, t, x, NX, n, span / (double)n);
 }
 
 /* base.Model.step; the noise samples are the sampled part (Sensor.update) */
-static int step(double *v, void *extra, double t, double h, char *msg, size_t len) {
+static int step(double *v, void *extra, double t, double h, char *msg, size_t len)
+{
     sensor_extra *ex = (sensor_extra *)extra;
     const double t_end = t + h;
     double x[NX], d[ND], u[NU];
@@ -313,7 +353,8 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
         int64_t k = ex->next_sample;
         for (;;) {
             const double ts = (double)k * Ts;
-            if (ts > t_end - tol) break;
+            if (ts > t_end - tol)
+                break;
             if (ts > start + tol) {
                 integrate(&c, start, x, ts - start);
                 start = ts;
@@ -323,15 +364,16 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
             d[D_K] += 1.0;
             ++k;
         }
-        if (t_end > start + 1e-12) integrate(&c, start, x, t_end - start);
+        if (t_end > start + 1e-12)
+            integrate(&c, start, x, t_end - start);
         ex->next_sample = k;
     }
     memcpy(v + X0, x, sizeof x);
     memcpy(v + D0, d, sizeof d);
     outputs(v, extra, t_end);
-    return qs_check_results(v, SENSOR_accel_x, SENSOR_y_sensor, SENSOR_NAMES, t_end, msg, len)
-           || qs_check_results(v, X0, X0 + NX - 1, SENSOR_NAMES, t_end, msg, len);
+    return qs_check_results(v, SENSOR_accel_x, SENSOR_y_sensor, SENSOR_NAMES, t_end, msg, len) ||
+           qs_check_results(v, X0, X0 + NX - 1, SENSOR_NAMES, t_end, msg, len);
 }
 
-const qs_model QS_MODEL_SENSOR = {
-    "Sensor", SENSOR_N_VARS, sizeof(sensor_extra), initialize, step, outputs};
+const qs_model QS_MODEL_SENSOR = {"Sensor",   SENSOR_N_VARS, sizeof(sensor_extra),
+                                  initialize, step,          outputs};

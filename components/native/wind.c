@@ -55,12 +55,12 @@ enum { D_K = 0, D_CUR = 1, D_NEXT = 6, ND = 11 };
 #endif
 
 typedef struct wind_extra {
-    qs_noise rng;         /* the turbulence generator (seed) */
-    int64_t next_sample;  /* base.Model._next_sample */
-    double sigma[3];      /* sigma_u, sigma_v, sigma_w, m/s */
-    double a_u, b_u;      /* u: z' = a_u*z + b_u*n0 */
-    double fv[7], fw[7];  /* v, w: p11 p12 p21 p22 g11 g21 g22 */
-    double cos_h, sin_h;  /* cos and sin of turbulence_heading */
+    qs_noise rng;        /* the turbulence generator (seed) */
+    int64_t next_sample; /* base.Model._next_sample */
+    double sigma[3];     /* sigma_u, sigma_v, sigma_w, m/s */
+    double a_u, b_u;     /* u: z' = a_u*z + b_u*n0 */
+    double fv[7], fw[7]; /* v, w: p11 p12 p21 p22 g11 g21 g22 */
+    double cos_h, sin_h; /* cos and sin of turbulence_heading */
 } wind_extra;
 
 #define P(name) (v[WIND_##name])
@@ -111,8 +111,7 @@ static int f_series(double r, double *f)
 
 /* discrete_filters' second(tau): the second-order filter at the period T; nonzero with a
  * message where the Python raises */
-static int second_order(double T, double tau, double *out, const char *axis, char *msg,
-                        size_t len)
+static int second_order(double T, double tau, double *out, const char *axis, char *msg, size_t len)
 {
     char num[64];
     const double r = T / tau;
@@ -120,15 +119,19 @@ static int second_order(double T, double tau, double *out, const char *axis, cha
     double f, sf, g22;
     if (f_series(r, &f)) {
         qs_format_double(num, sizeof num, r);
-        snprintf(msg, len, "turbulence filter %s: T/tau = %s is too large (math.expm1(2*T/tau) "
-                 "overflows: math range error)", axis, num);
+        snprintf(msg, len,
+                 "turbulence filter %s: T/tau = %s is too large (math.expm1(2*T/tau) "
+                 "overflows: math range error)",
+                 axis, num);
         return 1;
     }
     sf = sqrt(f);
     if (sf == 0.0) {
         qs_format_double(num, sizeof num, r);
-        snprintf(msg, len, "turbulence filter %s: T/tau = %s is too small (f(T/tau) = 0: "
-                 "float division by zero)", axis, num);
+        snprintf(msg, len,
+                 "turbulence filter %s: T/tau = %s is too small (f(T/tau) = 0: "
+                 "float division by zero)",
+                 axis, num);
         return 1;
     }
     out[0] = e * (1.0 + r);
@@ -140,8 +143,10 @@ static int second_order(double T, double tau, double *out, const char *axis, cha
     g22 = 4.0 * r + f - 4.0 * pow(r, 4.0) / f;
     if (g22 < 0.0) {
         qs_format_double(num, sizeof num, r);
-        snprintf(msg, len, "turbulence filter %s: T/tau = %s gives a negative variance "
-                 "(math domain error)", axis, num);
+        snprintf(msg, len,
+                 "turbulence filter %s: T/tau = %s gives a negative variance "
+                 "(math domain error)",
+                 axis, num);
         return 1;
     }
     out[6] = e * sqrt(g22);
@@ -284,8 +289,8 @@ static int wind_initialize(double *v, void *extra, double t0, char *msg, size_t 
     r = T / (L_u / V);
     ex->a_u = exp(-r);
     ex->b_u = sqrt(-expm1(-2.0 * r));
-    if (second_order(T, L_u / V, ex->fv, "v", msg, len)
-        || second_order(T, L_w / V, ex->fw, "w", msg, len))
+    if (second_order(T, L_u / V, ex->fv, "v", msg, len) ||
+        second_order(T, L_w / V, ex->fw, "w", msg, len))
         return 1;
     ex->cos_h = cos(P(turbulence_heading));
     ex->sin_h = sin(P(turbulence_heading));

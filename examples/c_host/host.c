@@ -38,13 +38,13 @@ static void *need(void *lib, const char *name)
     return f;
 }
 
-#define CHECK(call)                                                                           \
-    do {                                                                                      \
-        fmi2Status s_ = (call);                                                               \
-        if (s_ != fmi2OK) {                                                                   \
-            fprintf(stderr, "host: %s returned %d\n", #call, (int)s_);                        \
-            return 1;                                                                         \
-        }                                                                                     \
+#define CHECK(call)                                                                                \
+    do {                                                                                           \
+        fmi2Status s_ = (call);                                                                    \
+        if (s_ != fmi2OK) {                                                                        \
+            fprintf(stderr, "host: %s returned %d\n", #call, (int)s_);                             \
+            return 1;                                                                              \
+        }                                                                                          \
     } while (0)
 
 int main(int argc, char **argv)
@@ -108,8 +108,8 @@ int main(int argc, char **argv)
         CHECK(get_real(c, vr, (size_t)nvr, values));
         for (i = 0; i < nvr; ++i) {
             if (!isfinite(values[i])) {
-                fprintf(stderr, "host: value reference %u = %g after step %ld\n",
-                        (unsigned)vr[i], values[i], k);
+                fprintf(stderr, "host: value reference %u = %g after step %ld\n", (unsigned)vr[i],
+                        values[i], k);
                 return 1;
             }
         }
