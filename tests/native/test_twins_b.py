@@ -17,10 +17,9 @@ multiply-add), so nothing can differ. Two Python computations that went through 
 (whose summation order and fused multiply-adds are their own) are written out in plain float
 arithmetic for this: the IMU's W-2/W-3 rotation product (sensor._rx_ry_rz) and the motor's
 matrix exponential (components/expm.py). Motor, sensor and controller are then bit-equal on
-every path, exact linear steps included. The motor's Lyapunov matrix with Ki_w > 0 is a linear
-solve in plain float arithmetic too (components/expm.py's ``lu_solve``, in the C's order); it
-only decides whether a whole span is provably linear, and :func:`test_motor_ellipsoid_data`
-bounds its difference.
+every path, exact linear steps included. The motor's Lyapunov matrix with Ki_w > 0 (a 6x6
+linear solve, motor.lyapunov_p and motor.c's ``ellipsoid``) only decides whether a whole span
+is provably linear; :func:`test_motor_ellipsoid_data` bounds its difference.
 """
 
 from __future__ import annotations
@@ -513,13 +512,13 @@ def test_expm_c_equals_python(lib) -> None:
 
 def test_motor_ellipsoid_data(lib) -> None:
     """The whole-span check's data (motor._ellipsoid) in C: the equilibrium map S identical
-    (it enters the state), the Lyapunov matrix P and the gains identical where P is the closed form
-    diag(Ad[1,0], -Ad[0,1]) (Ki_w = 0 or open loop); with Ki_w > 0 P comes from a linear solve of
-    its upper triangle (components/expm.py's ``lu_solve`` in Python, the same operations in C),
-    bounded at 1e-11 relative on P and 1e-12 on the gains. P and the gains only decide whether a
-    whole span is provably inside the regime; a decision that differed would move the result by
-    rounding only (the sub-steps are exact there too). None in both where the regime has no check
-    (integral with a saturated voltage)."""
+    (it enters the state), the Lyapunov matrix P and the gains identical where P is the
+    closed form diag(Ad[1,0], -Ad[0,1]) (Ki_w = 0 or open loop); with Ki_w > 0 P comes from
+    the 6x6 linear solve of motor.lyapunov_p, written out in the same order in C (bound 1e-11
+    relative on P and 1e-12 on the gains). P and the gains only decide
+    whether a whole span is provably inside the regime; a decision that differed would move
+    the result by rounding only (the sub-steps are exact there too). None in both where the
+    regime has no check (integral with a saturated voltage)."""
     from quadsim.components.motor import MotorParams, _ellipsoid
 
     vs = variables("Motor")
@@ -613,7 +612,7 @@ def test_native_flight_bit_equal_to_python(native_fmus, scenario: str) -> None:
     to the last bit (2 s here; measured over the full 150 s of both scenarios: 0 of 61 columns
     differ). Every twin is bit-equal to its model and the master exchanges the same doubles,
     so any difference would be a twin that drifted from its model."""
-    from quadsim.orchestrator.application.api import simulate
+    from quadsim.orchestrator.api import simulate
 
     assert {"Plant", "Motor", "Battery", "Sensor", "Controller", "Pilot"} <= set(native_fmus)
     folder = next(iter(native_fmus.values()))[0].parent
