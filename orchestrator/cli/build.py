@@ -21,6 +21,9 @@ def add_build_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output folder (default: fmus/, with --native fmus/native/)")
     parser.add_argument("--native", action="store_true",
                         help="build the native (C) FMUs with the system's C compiler")
+    parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                        help="with --native: FMI 2.0 (default) or FMI 3.0 co-simulation FMUs "
+                        "(default folder fmus/native3/)")
     parser.set_defaults(execute=run_build)
 
 
@@ -28,6 +31,14 @@ def run_build(args: argparse.Namespace) -> int:
     from quadsim.fmus.build import FMU_DIR, build_all
 
     out = args.out if args.out is not None else FMU_DIR
+    if args.fmi_version == 3 and not args.native:
+        raise UsageError("--fmi-version 3 builds the native FMUs: add --native")
+    if args.native and args.fmi_version == 3:
+        from quadsim.fmus.native3 import NATIVE3_DIR, build_native3
+
+        for path in build_native3(args.out or NATIVE3_DIR):
+            logger.info("built %s", path)
+        return EXIT_OK
     if args.native:
         from quadsim.fmus.native import NATIVE_DIR, build_native
     for path in (build_native(args.out or NATIVE_DIR) if args.native else build_all(out)):

@@ -24,6 +24,17 @@ def native_fmus(tmp_path_factory) -> dict[str, tuple[Path, Path]]:
 
 
 @pytest.fixture(scope="session")
+def native3_fmus(tmp_path_factory) -> dict[str, tuple[Path, Path]]:
+    """FMU name -> (path of the built FMI 3.0 native FMU, the folder it is unpacked in)."""
+    from native_helpers import twin_names, unzip
+    from quadsim.fmus.native3 import build_native3
+
+    out = tmp_path_factory.mktemp("native3")
+    paths = build_native3(out / "fmus", twin_names())
+    return {p.stem: (p, unzip(p, out / "unzipped" / p.stem)) for p in paths}
+
+
+@pytest.fixture(scope="session")
 def host_program(tmp_path_factory) -> Path:
     """examples/c_host/host.c compiled with cc against fmpy's FMI 2.0 headers."""
     from quadsim.fmus.native import fmi_headers
