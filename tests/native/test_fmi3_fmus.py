@@ -111,3 +111,35 @@ def test_simulation_equals_the_fmi2_twin(native_fmus, native3_fmus, name, changi
     if changing:  # the inputs reached the model
         held = _simulate(native3_fmus[name][0], outputs, None)
         assert any(held[c].tobytes() != r3[c].tobytes() for c in outputs)
+
+
+def test_sources_compile_from_the_build_description(native3_fmus, tmp_path):
+    """What an importer on another platform does: compile the buildDescription's source files
+    with its include directories and libraries; the binary simulates as the shipped one."""
+    import shutil
+    import subprocess
+
+    from fmpy.model_description import read_build_description
+
+    fmu, unzipped = native3_fmus["Motor"]
+    (config,) = read_build_description(str(fmu))
+    (files,) = config.sourceFileSets
+    assert files.language == "C99"
+    copy = shutil.copytree(unzipped, tmp_path / "Motor")
+    src = copy / "sources"
+    so = next((copy / "binaries").glob("*/Motor.so"))
+    so.unlink()
+    cc = shutil.which("cc") or shutil.which("gcc")
+    cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
+           *[f"-I{src / d}" for d in files.includeDirectories],
+           *[str(src / f) for f in files.sourceFiles], "-o", str(so), "-lm"]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    md = read_model_description(str(fmu))
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    signal = _input_signal(md)
+    shipped = _simulate(fmu, outputs, signal)
+    rebuilt = simulate_fmu(str(copy), stop_time=1.0, output_interval=1e-3, output=outputs,
+                           input=signal)
+    for column in outputs:
+        assert rebuilt[column].tobytes() == shipped[column].tobytes(), column
