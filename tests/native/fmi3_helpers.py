@@ -12,17 +12,19 @@ import numpy as np
 
 
 class Native3Instance:
-    """``messages`` holds what the FMU logged, as ``(status, category, text)``."""
+    """``messages`` holds what the FMU logged, as ``(status, category, text)`` (``sink``: a
+    list of the caller's to log into, which outlives a refused instantiation)."""
 
     def __init__(self, fmu: Path, unzipdir: Path, instance: str = "inst",
                  logging_on: bool = False, token: str | None = None,
-                 event_mode: bool = False) -> None:
+                 event_mode: bool = False,
+                 sink: list[tuple[int, str, str]] | None = None) -> None:
         from fmpy import read_model_description
         from fmpy.fmi3 import FMU3Slave
 
         self.md = read_model_description(str(fmu))
         self.vars = {v.name: v for v in self.md.modelVariables}
-        self.messages: list[tuple[int, str, str]] = []
+        self.messages: list[tuple[int, str, str]] = [] if sink is None else sink
         self.fmu = FMU3Slave(guid=token or self.md.guid, unzipDirectory=str(unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=instance)

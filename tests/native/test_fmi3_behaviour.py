@@ -138,12 +138,24 @@ def test_step_size_must_be_positive(plant, h):
     _refused(plant, plant.step, 0.0, h, expect=["fmi3DoStep(t=0.0, h=", "step size"])
 
 
-def test_instantiation_refusals(native3_fmus):
+@pytest.mark.parametrize("kwargs, expect", [
+    ({"token": "{not-this-one}"}, "instantiationToken {not-this-one} does not match"),
+    ({"event_mode": True}, "eventModeUsed is true but Plant.fmu has no Event Mode"),
+    ({"instance": ""}, "the instance name is empty"),
+])
+def test_instantiation_refusals(native3_fmus, kwargs, expect):
+    """A refused instantiation returns NULL (fmpy: 'Failed to instantiate') and says why."""
     fmu, unzipped = native3_fmus["Plant"]
+    logged = []
     with pytest.raises(Exception, match="Failed to instantiate"):
-        Native3Instance(fmu, unzipped, "wrong_token", token="{not-this-one}")
-    with pytest.raises(Exception, match="Failed to instantiate"):
-        Native3Instance(fmu, unzipped, "event_mode", event_mode=True)
+        Native3Instance(fmu, unzipped, **{"instance": "refused", **kwargs}, sink=logged)
+    assert any(s == FMI3_ERROR and expect in m for s, _, m in logged), logged
+
+
+def test_debug_logging_categories(plant):
+    plant.fmu.setDebugLogging(True, ["logStatusWarning", "logAll"])
+    _refused(plant, plant.fmu.setDebugLogging, True, ["noSuchCategory"],
+             expect=["fmi3SetDebugLogging: unknown log category 'noSuchCategory'"])
 
 
 # ---- getters and setters -------------------------------------------------------------------------
