@@ -278,6 +278,7 @@ def _sources3(fmu: str) -> dict[str, bytes]:
     """Every file of sources/ but the glue: name -> bytes."""
     files = {f.name: f.read_bytes() for f in source_files3(fmu)}
     files[f"{CATALOGUE[fmu].native}_vr.h"] = native.header_text(fmu).encode()
+    files[f"{CATALOGUE[fmu].native}_data.h"] = native.data_header_text(fmu).encode()
     headers = fmi3_headers()
     for h in FMI3_HEADERS:
         files[h] = (headers / h).read_bytes()

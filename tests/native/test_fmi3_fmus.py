@@ -12,6 +12,8 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from native_helpers import twin_names
 
+from quadsim.components.catalogue import model_class
+
 pytestmark = pytest.mark.integration
 
 NAMES = twin_names()
@@ -93,14 +95,18 @@ def _simulate(fmu, outputs, signal):
                         input=signal)
 
 
-@pytest.mark.parametrize("changing", [False, True], ids=["inputs held", "inputs changing"])
-@pytest.mark.parametrize("name", NAMES)
+#: (FMU, inputs changing): every FMU with its inputs held, and those that have inputs with
+#: them changing (Pilot and Wind have none)
+CASES = [(n, False) for n in NAMES] + [(n, True) for n in NAMES if model_class(n).inputs]
+
+
+@pytest.mark.parametrize("name, changing", CASES,
+                         ids=[f"{n}-{'inputs changing' if c else 'inputs held'}" for n, c in CASES])
 def test_simulation_equals_the_fmi2_twin(native_fmus, native3_fmus, name, changing):
     md2 = read_model_description(str(native_fmus[name][0]))
     outputs = [v.name for v in md2.modelVariables if v.causality == "output"]
     signal = _input_signal(md2) if changing else None
-    if changing and signal is None:
-        pytest.skip(f"{name} has no inputs")
+    assert (signal is not None) == changing, f"{name}: inputs as the catalogue declares them"
     r2 = _simulate(native_fmus[name][0], outputs, signal)
     r3 = _simulate(native3_fmus[name][0], outputs, signal)
     assert len(r2) == len(r3) > 1000 - 1
