@@ -6,22 +6,22 @@ it comes from :mod:`._interface` and the model. The FMU build writes a two-line 
 calls this function (:mod:`.build`); the in-process path calls it directly.
 
 The adapter's model description is made once per process and name (:func:`model_description`
-gives a fresh tree of it, :func:`scalar_variables` its variables, :func:`model_identity` its
-model name and GUID): the assembly's unit checks, the native headers and the compiled twins'
-value references all read that one copy.
+gives a fresh tree of it, :func:`scalar_variables` its variables as :class:`~.variables.Variable`,
+:func:`model_identity` its model name and GUID): the assembly's unit checks, the native headers
+and the compiled twins' value references all read that one copy.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 from xml.etree.ElementTree import Element, fromstring, tostring
 
 from ..components.catalogue import CATALOGUE, model_class
 from ._interface import ComponentSlave
+from .variables import Variable, read_model_identity, read_variables
 
 __all__ = ["adapter_class", "DESCRIPTIONS", "VARIABLE_BOUNDS", "VARIABLE_DESCRIPTIONS",
-           "ScalarVariable", "model_description", "scalar_variables", "model_identity"]
+           "ScalarVariable", "Variable", "model_description", "scalar_variables", "model_identity"]
 
 DESCRIPTIONS: dict[str, str] = {
     "Plant": "Quadcopter rigid body in a north-east-down frame: rotor speeds to thrust and "
@@ -96,38 +96,8 @@ def adapter_class(fmu: str) -> type[ComponentSlave]:
     return cls
 
 
-@dataclass(frozen=True)
-class ScalarVariable:
-    """One ``<ScalarVariable>`` of an adapter's model description.
-
-    Attributes
-    ----------
-    name : str
-    vr : int
-        value reference
-    type : str
-        ``Real``, ``Integer``, ``Boolean``, ``Enumeration`` or ``String``
-    causality : str
-        as written (``local`` when absent, the standard's default)
-    variability : str or None
-        as written (None when absent: the standard's default is ``continuous``)
-    unit : str or None
-        the type element's unit, else its declared type's
-    start : str or None
-        the start attribute as written
-    description : str
-    declared_type : str or None
-    """
-
-    name: str
-    vr: int
-    type: str
-    causality: str
-    variability: str | None
-    unit: str | None
-    start: str | None
-    description: str
-    declared_type: str | None
+#: the variable model of :mod:`.variables` under the name this module has always given it
+ScalarVariable = Variable
 
 
 @lru_cache(maxsize=None)
@@ -143,25 +113,12 @@ def model_description(fmu: str) -> Element:
 
 
 @lru_cache(maxsize=None)
-def _read(fmu: str) -> tuple[tuple[str | None, str | None], tuple[ScalarVariable, ...]]:
+def _read(fmu: str) -> tuple[tuple[str | None, str | None], tuple[Variable, ...]]:
     root = model_description(fmu)
-    declared = {}
-    for simple in root.iter("SimpleType"):
-        kind = next(iter(simple), None)
-        declared[simple.get("name")] = kind.get("unit") if kind is not None else None
-    out = []
-    for sv in root.iter("ScalarVariable"):
-        typ = next(iter(sv))
-        dt = typ.get("declaredType")
-        out.append(ScalarVariable(
-            sv.get("name"), int(sv.get("valueReference")), typ.tag,
-            sv.get("causality", "local"), sv.get("variability"),
-            typ.get("unit") or declared.get(dt), typ.get("start"),
-            sv.get("description") or "", dt))
-    return (root.get("modelName"), root.get("guid")), tuple(out)
+    return read_model_identity(root), read_variables(root)
 
 
-def scalar_variables(fmu: str) -> tuple[ScalarVariable, ...]:
+def scalar_variables(fmu: str) -> tuple[Variable, ...]:
     """Every variable of catalogue entry ``fmu``'s adapter, in document order (read once)."""
     return _read(fmu)[1]
 

@@ -33,7 +33,8 @@ from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.base.errors import SspError
 from quadsim.orchestrator.application.scenarios import DEFAULT, SCENARIOS, Scenario
 from quadsim.orchestrator.ssp import System, Variable, check, read_ssd
-from quadsim.orchestrator.ssp.system import convert_units, read_ssv_units
+from quadsim.orchestrator.ssp.read import read_ssv_units
+from quadsim.orchestrator.ssp.units import convert_units
 from quadsim.ssp import SSP_DIR
 from quadsim.orchestrator.base.errors import ScenarioError
 
@@ -316,7 +317,7 @@ def collect_values(sc: Scenario | None, params: str | Path | None = None,
 
     ``units``, when given, receives ``"instance.variable" -> (unit, file)`` for the values
     (as they stand after precedence) that a parameter set wrote with a unit; pass it to
-    :func:`quadsim.orchestrator.ssp.system.convert_units` once the variables are known."""
+    :func:`quadsim.orchestrator.ssp.units.convert_units` once the variables are known."""
     if sc is None and ssd is None:
         raise ScenarioError("a run needs a scenario or a system file (--ssd)")
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"

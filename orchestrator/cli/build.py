@@ -54,8 +54,8 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
     system files or ``.ssp`` archives ``ssds``).
 
     FMUs are checked with ``fmpy.validation.validate_fmu`` (those of ``fmu_dir`` and those an
-    SSD refers to outside it); each SSD with :func:`quadsim.orchestrator.ssp.system.read_ssd` and
-    :func:`quadsim.orchestrator.ssp.system.check`, with an FMU of ``fmu_dir`` of the same file name
+    SSD refers to outside it); each SSD with :func:`quadsim.orchestrator.ssp.read.read_ssd` and
+    :func:`quadsim.orchestrator.ssp.check.check`, with an FMU of ``fmu_dir`` of the same file name
     standing in for the one the SSD refers to.
     """
     from fmpy.validation import validate_fmu

@@ -135,7 +135,7 @@ class _Stop(Exception):
 
 def parse_connection(c: Any) -> Endpoint:
     """``(src_instance, src_variable, dst_instance, dst_variable)`` from a 4-tuple, a pair of
-    ``"instance.variable"`` strings or a :class:`quadsim.orchestrator.ssp.system.Connection`."""
+    ``"instance.variable"`` strings or a :class:`quadsim.orchestrator.ssp.model.Connection`."""
     if hasattr(c, "start_element"):
         if c.start_element is None or c.end_element is None:
             raise ValueError(f"{c}: connections to system connectors cannot be run by the "
@@ -240,7 +240,7 @@ class Master:
         instantiated slaves; their ``instance_name`` values must be unique
     connections : iterable
         ``(src_instance, src_var, dst_instance, dst_var)`` tuples, pairs of
-        ``"instance.variable"`` strings, or :class:`quadsim.orchestrator.ssp.system.Connection`
+        ``"instance.variable"`` strings, or :class:`quadsim.orchestrator.ssp.model.Connection`
         objects; Real, Integer, Boolean or String variables (both ends of one type)
     step_size : float
         macro step h, s (> 0)

@@ -37,7 +37,7 @@ from quadsim.orchestrator.cosim import pythonfmu_exit
 from quadsim.orchestrator.cosim.protocol import exchange_type
 from quadsim.orchestrator.base.errors import ArchiveError, SlaveError
 from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
-from quadsim.orchestrator.ssp.system import model_description_of
+from quadsim.orchestrator.ssp.descriptions import model_description_of
 
 __all__ = ["FmuSlave", "LocalSlave", "clear_extraction_cache"]
 

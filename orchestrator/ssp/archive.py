@@ -5,7 +5,7 @@ An SSP 1.0 archive is a ZIP file with the system structure at its root as
 sets go to ``resources/`` and the SSD's ``source`` attributes are rewritten to point there
 (everything else, the OSP annotations libcosim needs included, is kept as written).
 :func:`write_ssp` makes one from an SSD and its FMUs; :func:`extract_ssp` unpacks one for
-:func:`quadsim.orchestrator.ssp.system.read_ssd`, so ``quadsim run --ssd quadcopter.ssp`` runs an archive
+:func:`quadsim.orchestrator.ssp.read.read_ssd`, so ``quadsim run --ssd quadcopter.ssp`` runs an archive
 as it runs the loose files.
 """
 
@@ -30,7 +30,8 @@ ARCHIVE_SSD = "SystemStructure.ssd"
 RESOURCES = "resources"
 
 from quadsim.orchestrator.ssp.namespaces import NS  # noqa: E402
-from quadsim.orchestrator.ssp.system import System, read_ssd  # noqa: E402
+from quadsim.orchestrator.ssp.model import System  # noqa: E402
+from quadsim.orchestrator.ssp.read import read_ssd  # noqa: E402
 
 _SSD_NS = NS["ssd"]
 _archives = ExtractionCache("quadsim_ssp_")
@@ -53,7 +54,7 @@ def write_ssp(out: str | os.PathLike, ssd: str | os.PathLike,
         further ``.ssv`` files, bound to the whole system after the SSD's own bindings (later
         bindings take precedence)
     check : callable, optional
-        called with the archive's :class:`quadsim.orchestrator.ssp.system.System` as read back, before
+        called with the archive's :class:`quadsim.orchestrator.ssp.model.System` as read back, before
         the archive replaces ``out``; raising refuses the archive (``quadsim export-ssp``
         checks every connection and parameter against the FMUs, as ``quadsim run`` does)
 

@@ -17,3 +17,9 @@ NS = {
 OSP_NS = NS["osp"]
 OSP_ANNOTATION = "com.opensimulationplatform"
 """``ssc:Annotation type=`` of the OSP annotations."""
+
+
+def qname(prefix: str, tag: str) -> str:
+    """Clark notation ``{uri}tag`` of an element of namespace ``prefix`` (``qname("ssd",
+    "System")``)."""
+    return f"{{{NS[prefix]}}}{tag}"

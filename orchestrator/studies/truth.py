@@ -71,7 +71,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
-from quadsim.orchestrator.ssp.system import System
+from quadsim.orchestrator.ssp.model import System
 from quadsim.orchestrator.base.errors import TruthError
 
 __all__ = ["DEFAULT_STEP", "GroundTruth", "ground_truth", "feedthrough_of",
@@ -484,7 +484,7 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     from quadsim.components.catalogue import CATALOGUE
     from quadsim.orchestrator.application.api import collect_values, scenario
     from quadsim.orchestrator.application.assemble import adapter_variables
-    from quadsim.orchestrator.ssp.system import convert_units
+    from quadsim.orchestrator.ssp.units import convert_units
 
     sc = scenario(scenario_name)
     units: dict[str, tuple[str, str]] = {}

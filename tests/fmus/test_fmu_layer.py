@@ -450,7 +450,7 @@ def test_motor_step_bound_is_the_rk4_limit():
 def test_every_default_and_parameter_set_is_valid():
     """Defaults, the committed parameter sets and the scenarios' overrides pass the checks."""
     from quadsim.orchestrator.application.scenarios import SCENARIOS
-    from quadsim.orchestrator.ssp.system import read_ssv
+    from quadsim.orchestrator.ssp.read import read_ssv
 
     fmu_of = {name.lower(): name for name in CATALOGUE}  # instance (without digits) -> FMU
     fmu_of["imu"] = "Sensor"

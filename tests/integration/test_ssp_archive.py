@@ -98,7 +98,7 @@ def test_extra_parameter_set_is_bound_last(fmu_dir: Path, tmp_path: Path) -> Non
     out = write_ssp(tmp_path / "si.ssp", SSD, {n: fmu_dir / c.source.name for n, c in
                                                 read_ssd(SSD).components.items()}, [si])
     packed = read_ssd(out)
-    from quadsim.orchestrator.ssp.system import read_ssv
+    from quadsim.orchestrator.ssp.read import read_ssv
 
     expected = {**read_ssd(SSD).parameters, **read_ssv(si)}
     assert packed.parameters == expected

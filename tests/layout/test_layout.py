@@ -38,7 +38,8 @@ ORCHESTRATOR_LAYERS = ("base", "ssp", "cosim", "application", "studies", "cli")
 #: public names kept above their layer (a thin re-export): module -> the layer it stands in
 ALIASES = {"quadsim.orchestrator.batch": "application"}
 #: what the generic SSP code may import of the project besides the orchestrator's base
-SSP_MAY_IMPORT = ("quadsim.orchestrator.base", "quadsim.orchestrator.ssp", "quadsim.fmus._units")
+SSP_MAY_IMPORT = ("quadsim.orchestrator.base", "quadsim.orchestrator.ssp", "quadsim.fmus._units",
+                  "quadsim.fmus.variables")
 
 
 def _modules() -> dict[str, Path]:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from quadsim.orchestrator.application import systems as sspgen
-from quadsim.orchestrator.ssp.system import read_ssd, read_ssv
+from quadsim.orchestrator.ssp.read import read_ssd, read_ssv
 
 SSP = Path(sspgen.SSP_DIR)
 

@@ -16,7 +16,9 @@ from pathlib import Path
 import pytest
 from quadsim.orchestrator.application.assemble import assemble
 from quadsim.orchestrator.base.errors import SspError
-from quadsim.orchestrator.ssp.system import Variable, convert_units, read_ssv_units
+from quadsim.orchestrator.ssp.model import Variable
+from quadsim.orchestrator.ssp.read import read_ssv_units
+from quadsim.orchestrator.ssp.units import convert_units
 
 VARS = {"pilot": {"z_const": Variable("z_const", "parameter", "Real", "m"),
                   "phi_const": Variable("phi_const", "parameter", "Real", "rad")},

@@ -13,7 +13,7 @@ import pytest
 
 from quadsim.orchestrator.base.errors import SspError
 from quadsim.orchestrator.ssp import check, read_ssd, read_ssv
-from quadsim.orchestrator.ssp.system import write_ssd
+from quadsim.orchestrator.ssp.write import write_ssd
 
 DATA = Path(__file__).parent / "data"
 

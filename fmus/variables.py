@@ -1,0 +1,209 @@
+"""The one model of an FMU variable, and its one reader from a ``modelDescription.xml``.
+
+:class:`Variable` is what the project knows of a ``<ScalarVariable>`` of an FMI 2.0 model
+description: the adapters' descriptions (:mod:`.adapters`), the SSP checks and unit
+conversion (:mod:`quadsim.orchestrator.ssp`), the native headers (:mod:`.native`) and the
+compiled twins all read variables as this class. :func:`read_variables` reads every
+``<ScalarVariable>`` of a model description tree (:mod:`xml.etree.ElementTree` or lxml);
+:func:`from_fmpy` converts a variable that fmpy has read already (an FMU file run through
+fmpy); :func:`as_dicts` gives the flat value-reference table the code generator and the
+compiled slaves index.
+
+Attribute values follow FMI 2.0 (section 2.2.7): a variable's type element may override its
+declared type's ``unit``, ``displayUnit``, ``min`` and ``max``; an absent ``causality`` is
+``local``; an absent ``variability`` stays None (the standard's default is ``continuous``).
+"""
+
+from __future__ import annotations
+
+import math
+import zipfile
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping
+from xml.etree.ElementTree import fromstring
+
+__all__ = ["Variable", "EnumerationItem", "read_variables", "read_model_identity",
+           "read_fmu_variables", "from_fmpy", "as_dicts", "start_number", "TYPE_NAMES"]
+
+#: the type elements of an FMI 2.0 ``<ScalarVariable>``
+TYPE_NAMES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+
+
+@dataclass(frozen=True)
+class EnumerationItem:
+    """One ``<Item>`` of an enumeration type: name, integer value, description."""
+
+    name: str
+    value: int
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable (a ``<ScalarVariable>`` of an FMI 2.0 model description).
+
+    The first five fields are the ones the SSP checks need, so a test may write
+    ``Variable("z_const", "parameter", "Real", "m")``.
+
+    Attributes
+    ----------
+    name : str
+    causality : str
+        ``parameter``, ``calculatedParameter``, ``input``, ``output``, ``local``,
+        ``independent`` (``local`` when absent)
+    type : str
+        ``Real``, ``Integer``, ``Boolean``, ``String`` or ``Enumeration``
+    unit : str or None
+        the type element's ``unit``, else its declared type's
+    variability : str or None
+        as written (None when absent: the standard's default is ``continuous``)
+    vr : int or None
+        value reference
+    start : str or None
+        the ``start`` attribute as written (:func:`start_number` gives it as a float)
+    description : str
+        the variable's ``description`` ("" when absent)
+    declared_type : str or None
+        the ``declaredType`` attribute (a ``<SimpleType>`` name)
+    initial : str or None
+        ``exact``, ``approx`` or ``calculated`` as written
+    display_unit : str or None
+        the type element's ``displayUnit``, else its declared type's
+    min, max : float or None
+        bounds of a Real, Integer or Enumeration (the type element's, else its declared type's)
+    items : tuple of EnumerationItem
+        the items of an Enumeration's declared type (empty for other types)
+    """
+
+    name: str
+    causality: str
+    type: str
+    unit: str | None = None
+    variability: str | None = None
+    vr: int | None = None
+    start: str | None = None
+    description: str = ""
+    declared_type: str | None = None
+    initial: str | None = None
+    display_unit: str | None = None
+    min: float | None = None
+    max: float | None = None
+    items: tuple[EnumerationItem, ...] = ()
+
+    @property
+    def value_reference(self) -> int | None:
+        """The value reference (FMI's name for :attr:`vr`)."""
+        return self.vr
+
+
+def _float(text: str | None) -> float | None:
+    return None if text is None else float(text)
+
+
+def _elements(parent: Any) -> list[Any]:
+    """The element children of ``parent`` (lxml also yields comments)."""
+    return [c for c in parent if isinstance(c.tag, str)]
+
+
+def _simple_types(root: Any) -> dict[str, tuple[Any, tuple[EnumerationItem, ...]]]:
+    """``<SimpleType>`` name -> (its type element, its enumeration items)."""
+    out: dict[str, tuple[Any, tuple[EnumerationItem, ...]]] = {}
+    for simple in root.iter("SimpleType"):
+        kids = _elements(simple)
+        kind = kids[0] if kids else None
+        items: tuple[EnumerationItem, ...] = ()
+        if kind is not None and kind.tag == "Enumeration":
+            items = tuple(EnumerationItem(i.get("name"), int(i.get("value")),
+                                          i.get("description") or "")
+                          for i in kind.iter("Item"))
+        out[simple.get("name")] = (kind, items)
+    return out
+
+
+def _variable(sv: Any, declared: Mapping[str, tuple[Any, tuple[EnumerationItem, ...]]]
+              ) -> Variable:
+    typ = _elements(sv)[0]
+    dt = typ.get("declaredType")
+    base, items = declared.get(dt, (None, ()))
+
+    def attr(name: str) -> str | None:
+        return typ.get(name) or (base.get(name) if base is not None else None)
+
+    vr = sv.get("valueReference")
+    return Variable(
+        name=sv.get("name"), causality=sv.get("causality", "local"), type=typ.tag,
+        unit=attr("unit"), variability=sv.get("variability"),
+        vr=None if vr is None else int(vr), start=typ.get("start"),
+        description=sv.get("description") or "", declared_type=dt,
+        initial=sv.get("initial"), display_unit=attr("displayUnit"),
+        min=_float(attr("min")), max=_float(attr("max")), items=items)
+
+
+def read_variables(root: Any) -> tuple[Variable, ...]:
+    """Every ``<ScalarVariable>`` of a model description tree, in document order.
+
+    Parameters
+    ----------
+    root : Element
+        the ``<fmiModelDescription>`` element (:mod:`xml.etree.ElementTree` or lxml)
+    """
+    declared = _simple_types(root)
+    return tuple(_variable(sv, declared) for sv in root.iter("ScalarVariable"))
+
+
+def read_model_identity(root: Any) -> tuple[str | None, str | None]:
+    """``(modelName, guid)`` of a model description tree."""
+    return root.get("modelName"), root.get("guid")
+
+
+def read_fmu_variables(path: Any) -> tuple[Variable, ...]:
+    """:func:`read_variables` of the ``modelDescription.xml`` in an FMU file."""
+    with zipfile.ZipFile(path) as z:
+        return read_variables(fromstring(z.read("modelDescription.xml")))
+
+
+def from_fmpy(v: Any) -> Variable:
+    """A :class:`Variable` from a variable fmpy read (``fmpy.model_description``): the unit
+    from its declared type when the variable names none, as :func:`read_variables` does."""
+    dt = getattr(v, "declaredType", None)
+    unit = v.unit
+    if unit is None and dt is not None:
+        unit = getattr(dt, "unit", None)
+    display = getattr(v, "displayUnit", None)
+    if display is None and dt is not None:
+        display = getattr(dt, "displayUnit", None)
+    items = tuple(EnumerationItem(i.name, int(i.value), i.description or "")
+                  for i in (getattr(dt, "items", None) or ()))
+    start = getattr(v, "start", None)
+    return Variable(
+        name=v.name, causality=v.causality, type=v.type, unit=unit,
+        variability=v.variability, vr=getattr(v, "valueReference", None),
+        start=None if start is None else str(start),
+        description=getattr(v, "description", None) or "",
+        declared_type=getattr(dt, "name", None), initial=getattr(v, "initial", None),
+        display_unit=display, min=_float(getattr(v, "min", None)),
+        max=_float(getattr(v, "max", None)), items=items)
+
+
+def start_number(v: Variable) -> float:
+    """The start value as a float: NaN when there is none or for a String, 1.0/0.0 for a
+    Boolean (``true``/``1`` is true)."""
+    if v.start is None or v.type == "String":
+        return math.nan
+    if v.type == "Boolean":
+        return 1.0 if v.start in ("true", "1") else 0.0
+    return float(v.start)
+
+
+def as_dicts(variables: Iterable[Variable], fmu: str = "") -> list[dict]:
+    """The value-reference table of a model: one dict a variable, sorted by value reference,
+    with keys ``name``, ``vr``, ``type``, ``causality``, ``variability`` (``continuous`` when
+    absent) and ``start`` (:func:`start_number`). Raises ValueError unless the value
+    references are ``0..n-1`` (what the C twins' arrays index)."""
+    out = [{"name": v.name, "vr": v.vr, "type": v.type, "causality": v.causality,
+            "variability": v.variability or "continuous", "start": start_number(v)}
+           for v in variables]
+    out.sort(key=lambda d: d["vr"])
+    if [d["vr"] for d in out] != list(range(len(out))):
+        raise ValueError(f"{fmu}: value references are not 0..{len(out) - 1}")
+    return out
