@@ -37,7 +37,7 @@ __version__ = _version()
 def __getattr__(name: str) -> Any:
     # the orchestrator is imported on first use: `import quadsim.components` stays light
     if name in ("simulate", "run_scenario"):
-        from .orchestrator import api
+        from .orchestrator.application import api
 
         return getattr(api, name)
     if name == "read_results":

@@ -13,6 +13,8 @@ that names the file, component, variable or time involved").
     the master stopped a run; carries the component, the time and the partial results
 ``ArchiveError``
     an FMU or SSP archive is not a sound ZIP file (truncated, a member outside it, a ZIP bomb)
+``ResultsWriteError``, ``ResultsFormatError``
+    a results file that cannot be written; a results path of an unknown format
 ``RunInterrupted``
     a run stopped by SIGINT or SIGTERM (a :class:`KeyboardInterrupt`);
     carries the signal, the component, the time and the partial results
@@ -29,8 +31,9 @@ from typing import Any, Sequence
 from quadsim.components.units import ParameterError
 
 __all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError", "ArchiveError",
-           "RunInterrupted", "ResultsWriteError", "Terminated", "ScenarioError",
-           "IdentificationError", "SweepInterrupted", "SpecError", "TruthError", "UsageError"]
+           "RunInterrupted", "ResultsWriteError", "ResultsFormatError", "Terminated",
+           "ScenarioError", "IdentificationError", "SweepInterrupted", "SpecError", "TruthError",
+           "UsageError"]
 
 
 class SspError(ValueError):
@@ -87,6 +90,11 @@ class SlaveError(RuntimeError):
 class ResultsWriteError(OSError):
     """The results file could not be written (a full disk, a folder removed during the run):
     the message names the file and the reason."""
+
+
+class ResultsFormatError(ValueError):
+    """A results path whose extension is not one of the formats (``.csv``, ``.parquet``,
+    ``.mat``: :data:`quadsim.orchestrator.cosim.recorders.FORMATS`)."""
 
 
 class SimulationError(RuntimeError):

@@ -519,7 +519,7 @@ def _truth_metadata(sc: Any, system: Any, values: Mapping[str, Any], events: Any
     from quadsim import __version__
     from quadsim.components.catalogue import CATALOGUE
     from quadsim.orchestrator.application.assemble import adapter_model, adapter_variables
-    from quadsim.orchestrator.cosim.recorders import _jsonable
+    from quadsim.orchestrator.cosim.recorders import jsonable as _jsonable
 
     columns: dict[str, dict[str, str]] = {}
     for key in results.names[1:]:

@@ -401,14 +401,14 @@ SIGTERM_SCRIPT = textwrap.dedent("""
     signal.signal(signal.SIGTERM, on_term)
     where, out = sys.argv[1], sys.argv[2]
     if where == "final-write":  # the signal arrives while the finished file is being renamed
-        real = R._publish
+        real = R.base.publish
         sent = []
         def publish(tmp, target):
             if not sent:  # one signal (a second one would stop the process at once)
                 sent.append(1)
                 os.kill(os.getpid(), signal.SIGTERM)
             real(tmp, target)
-        R._publish = publish
+        R.base.publish = publish
     elif where == "mat-copy":  # ... or while the MAT-file is being assembled
         real_write = R.MatRecorder._write_mat
         def write_mat(self, *a):

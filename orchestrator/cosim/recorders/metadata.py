@@ -1,0 +1,99 @@
+"""The metadata of a run, as every results format stores it.
+
+:func:`run_metadata`: project version, scenario, system file, step, algorithm, start and stop
+time, the parameter values used, the scheduled events, the FMUs (file, model name, GUID),
+every column's unit, description and type; the recorder adds the completion status. A CSV
+keeps it in its JSON sidecar, a Parquet file in its key-value metadata, a MAT-file as the
+``metadata`` char array.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["run_metadata", "columns_meta", "jsonable", "METADATA_VERSION"]
+
+#: version of the metadata layout
+METADATA_VERSION = 1
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as JSON can hold it: numpy scalars as Python numbers, a non-finite float
+    as its ``repr``, mappings and sequences element by element, anything else as text."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else repr(v)
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if value is None:
+        return None
+    return str(value)
+
+
+def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
+                 overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The metadata of a run from its :class:`~quadsim.orchestrator.application.assemble.Assembly`:
+    project version, scenario, system, step, algorithm, horizon, values used, events, FMUs and
+    the unit and description of every recorded column."""
+    from quadsim import __version__
+
+    sc = assembly.scenario
+    models = getattr(assembly, "models", {}) or {}
+    columns: dict[str, dict[str, Any]] = {"time": {"unit": "s", "description": "time"}}
+    for key in assembly.record:
+        inst, _, var = key.partition(".")
+        v = assembly.variables.get(inst, {}).get(var)
+        text = models.get(inst, {}).get("descriptions", {}).get(var)
+        columns[key] = {"unit": getattr(v, "unit", None) or "",
+                        "description": text or "",
+                        "type": getattr(v, "type", None) or "Real"}
+    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid", "transport")}
+            for inst, m in models.items()}
+    return {
+        "format": "quadsim-results", "metadata_version": METADATA_VERSION,
+        "project": "quadsim", "project_version": __version__,
+        "scenario": None if sc is None else sc.name,
+        "scenario_description": None if sc is None else sc.description,
+        "system": assembly.system.filename,
+        "label": assembly.label,
+        "start_time": assembly.t0, "stop_time": assembly.stop_time,
+        "step_size": assembly.step_size, "algorithm": assembly.algorithm,
+        "record_every": assembly.record_every, "in_process": assembly.in_process,
+        "options": {"params": None if params is None else str(params),
+                    "overrides": jsonable(dict(overrides or {}))},
+        "parameters": jsonable(dict(assembly.values)),
+        "events": [[float(t), str(target), jsonable(value)]
+                   for t, target, value in assembly.events],
+        "actions": [[float(a[0]), f"{a[1]}.{a[2]}", jsonable(a[3])]
+                    for a in getattr(assembly, "actions", None) or ()],
+        "flavour": getattr(assembly, "flavour", None),
+        "fmus": fmus,
+        "columns": columns,
+    }
+
+
+def columns_meta(metadata: Mapping[str, Any] | None, names: Sequence[str]
+                 ) -> dict[str, dict[str, Any]]:
+    """Unit and description of every column in ``names`` (from the ``columns`` of
+    ``metadata``; ``time`` is in s; empty strings when unknown)."""
+    given = dict((metadata or {}).get("columns", {}))
+    out = {}
+    for n in names:
+        c = dict(given.get(n, {}))
+        if n == "time":
+            c.setdefault("unit", "s")
+            c.setdefault("description", "time")
+        c.setdefault("unit", "")
+        c.setdefault("description", "")
+        out[n] = c
+    return out
