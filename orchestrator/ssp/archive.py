@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from lxml import etree
+
 from quadsim.orchestrator.base.atomic import atomic_write
 from quadsim.orchestrator.base.errors import ArchiveError, SspError
 from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
@@ -28,8 +29,8 @@ ARCHIVE_SSD = "SystemStructure.ssd"
 #: the archive folder the FMUs and parameter sets are stored in
 RESOURCES = "resources"
 
-from quadsim.orchestrator.ssp.model import System  # noqa: E402
 from quadsim.orchestrator.ssp.namespaces import NS  # noqa: E402
+from quadsim.orchestrator.ssp.model import System  # noqa: E402
 from quadsim.orchestrator.ssp.read import read_ssd  # noqa: E402
 
 _SSD_NS = NS["ssd"]

@@ -18,16 +18,9 @@ from typing import Any, Iterable, Mapping
 
 from quadsim.orchestrator.base.errors import SspError
 from quadsim.orchestrator.ssp.descriptions import model_description_of, variables_of
-from quadsim.orchestrator.ssp.model import (
-    KIND_TO_CAUSALITY,
-    SOURCE_KINDS,
-    SYSTEM_SOURCE_KINDS,
-    Component,
-    Connection,
-    Connector,
-    System,
-    Variable,
-)
+from quadsim.orchestrator.ssp.model import (KIND_TO_CAUSALITY, SOURCE_KINDS,
+                                            SYSTEM_SOURCE_KINDS, Component, Connection,
+                                            Connector, System, Variable)
 
 __all__ = ["check"]
 

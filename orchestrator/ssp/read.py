@@ -34,15 +34,10 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from lxml import etree
+
 from quadsim.orchestrator.base.errors import SspError
-from quadsim.orchestrator.ssp.model import (
-    SUPPORTED_VALUE_TYPES,
-    TYPE_NAMES,
-    Component,
-    Connection,
-    Connector,
-    System,
-)
+from quadsim.orchestrator.ssp.model import (SUPPORTED_VALUE_TYPES, TYPE_NAMES, Component,
+                                            Connection, Connector, System)
 from quadsim.orchestrator.ssp.namespaces import NS, OSP_ANNOTATION, OSP_NS
 from quadsim.orchestrator.ssp.namespaces import qname as _q
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from lxml import etree
+
 from quadsim.orchestrator.ssp.model import Component, Connection, Connector, System
 from quadsim.orchestrator.ssp.namespaces import NS, OSP_ANNOTATION, OSP_NS
 from quadsim.orchestrator.ssp.namespaces import qname as _q

@@ -24,43 +24,20 @@ studies use.
 from __future__ import annotations
 
 from quadsim.orchestrator.base.errors import ResultsFormatError
-from quadsim.orchestrator.cosim.recorders.base import (
-                                                       BLOCK_BYTES,
-                                                       MIN_BLOCK_ROWS,
-                                                       ResultsRecorder,
-                                                       publish,
-                                                       reason_of,
-                                                       results_format,
-                                                       sidecar_path,
-                                                       temporary,
-                                                       write_json,
-)
+from quadsim.orchestrator.cosim.recorders.base import (BLOCK_BYTES, MIN_BLOCK_ROWS, ResultsRecorder,
+                                                       publish, reason_of, results_format,
+                                                       sidecar_path, temporary, write_json)
 from quadsim.orchestrator.cosim.recorders.csv import CSV_CHUNK_ROWS, CsvRecorder
 from quadsim.orchestrator.cosim.recorders.mat import MatRecorder
 from quadsim.orchestrator.cosim.recorders.mat5 import MAT_NAME_MAX, MAT_RESERVED, mat_layout
-from quadsim.orchestrator.cosim.recorders.metadata import (
-                                                       METADATA_VERSION,
-                                                       columns_meta,
-                                                       jsonable,
-                                                       run_metadata,
-)
-from quadsim.orchestrator.cosim.recorders.parquet import (
-                                                       PARQUET_KEY,
-                                                       PARQUET_STATUS_KEY,
-                                                       ParquetRecorder,
-)
-from quadsim.orchestrator.cosim.recorders.readers import (
-                                                       is_incomplete,
-                                                       read_array,
-                                                       read_results,
-                                                       units_of,
-)
-from quadsim.orchestrator.cosim.recorders.write import (
-                                                       FORMATS,
-                                                       RECORDERS,
-                                                       recorder_for,
-                                                       write_results,
-)
+from quadsim.orchestrator.cosim.recorders.metadata import (METADATA_VERSION, columns_meta, jsonable,
+                                                           run_metadata)
+from quadsim.orchestrator.cosim.recorders.parquet import (PARQUET_KEY, PARQUET_STATUS_KEY,
+                                                          ParquetRecorder)
+from quadsim.orchestrator.cosim.recorders.readers import (is_incomplete, read_array, read_results,
+                                                          units_of)
+from quadsim.orchestrator.cosim.recorders.write import (FORMATS, RECORDERS, recorder_for,
+                                                        write_results)
 from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",

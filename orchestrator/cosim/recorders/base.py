@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 import numpy as np
+
 from quadsim.orchestrator.base.errors import ResultsFormatError, ResultsWriteError
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders.metadata import columns_meta

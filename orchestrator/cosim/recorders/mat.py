@@ -17,21 +17,10 @@ from typing import Any, Mapping, Sequence
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders import base
 from quadsim.orchestrator.cosim.recorders.base import ResultsRecorder
-from quadsim.orchestrator.cosim.recorders.mat5 import (
-    MI_INT8,
-    MI_MATRIX,
-    MX_CELL,
-    MX_STRUCT,
-    U32_MAX,
-    char_array,
-    double_head,
-    element,
-    field_name_length,
-    mat_layout,
-    matrix,
-    matrix_head,
-    struct_array,
-)
+from quadsim.orchestrator.cosim.recorders.mat5 import (MI_INT8, MI_MATRIX, MX_CELL, MX_STRUCT,
+                                                       U32_MAX, char_array, double_head, element,
+                                                       field_name_length, mat_layout, matrix,
+                                                       matrix_head, struct_array)
 from quadsim.orchestrator.cosim.results import incomplete_path
 
 __all__ = ["MatRecorder"]

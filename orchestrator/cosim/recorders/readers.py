@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from quadsim.orchestrator.cosim.recorders.base import results_format, sidecar_path
 from quadsim.orchestrator.cosim.recorders.mat5 import MAT_RESERVED
 from quadsim.orchestrator.cosim.recorders.metadata import columns_meta

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders.base import ResultsRecorder, results_format
 from quadsim.orchestrator.cosim.recorders.csv import CsvRecorder
