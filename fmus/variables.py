@@ -23,10 +23,21 @@ from typing import Any, Iterable, Mapping
 from xml.etree.ElementTree import fromstring
 
 __all__ = ["Variable", "EnumerationItem", "read_variables", "read_model_identity",
-           "read_fmu_variables", "from_fmpy", "as_dicts", "start_number", "TYPE_NAMES"]
+           "read_fmu_variables", "from_fmpy", "as_dicts", "start_number", "TYPE_NAMES",
+           "INITIAL_DEFAULTS"]
 
 #: the type elements of an FMI 2.0 ``<ScalarVariable>``
 TYPE_NAMES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+#: FMI 2.0's default ``initial`` by variability and causality (section 2.2.7, table of the
+#: combinations; a pair missing here has no ``initial``)
+INITIAL_DEFAULTS = {
+    "constant": {"output": "exact", "local": "exact"},
+    "fixed": {"parameter": "exact", "calculatedParameter": "calculated", "local": "calculated"},
+    "tunable": {"parameter": "exact", "calculatedParameter": "calculated",
+                "local": "calculated"},
+    "discrete": {"input": "exact", "output": "calculated", "local": "calculated"},
+    "continuous": {"input": "exact", "output": "calculated", "local": "calculated"},
+}
 
 
 @dataclass(frozen=True)
@@ -66,7 +77,8 @@ class Variable:
     declared_type : str or None
         the ``declaredType`` attribute (a ``<SimpleType>`` name)
     initial : str or None
-        ``exact``, ``approx`` or ``calculated`` as written
+        ``exact``, ``approx`` or ``calculated``: as written, else FMI 2.0's default for the
+        variability and causality (None where the standard gives none)
     display_unit : str or None
         the type element's ``displayUnit``, else its declared type's
     min, max : float or None
@@ -130,12 +142,15 @@ def _variable(sv: Any, declared: Mapping[str, tuple[Any, tuple[EnumerationItem, 
         return typ.get(name) or (base.get(name) if base is not None else None)
 
     vr = sv.get("valueReference")
+    causality = sv.get("causality", "local")
+    initial = sv.get("initial") or INITIAL_DEFAULTS.get(
+        sv.get("variability") or "continuous", {}).get(causality)
     return Variable(
-        name=sv.get("name"), causality=sv.get("causality", "local"), type=typ.tag,
+        name=sv.get("name"), causality=causality, type=typ.tag,
         unit=attr("unit"), variability=sv.get("variability"),
         vr=None if vr is None else int(vr), start=typ.get("start"),
         description=sv.get("description") or "", declared_type=dt,
-        initial=sv.get("initial"), display_unit=attr("displayUnit"),
+        initial=initial, display_unit=attr("displayUnit"),
         min=_float(attr("min")), max=_float(attr("max")), items=items)
 
 
@@ -163,26 +178,27 @@ def read_fmu_variables(path: Any) -> tuple[Variable, ...]:
 
 
 def from_fmpy(v: Any) -> Variable:
-    """A :class:`Variable` from a variable fmpy read (``fmpy.model_description``): the unit
-    from its declared type when the variable names none, as :func:`read_variables` does."""
+    """A :class:`Variable` from a variable fmpy read (``fmpy.model_description``): unit,
+    display unit, min and max from its declared type when the variable gives none, as
+    :func:`read_variables` does. fmpy fills an absent ``variability`` with ``continuous``
+    (the standard's default), which :func:`read_variables` leaves None."""
     dt = getattr(v, "declaredType", None)
-    unit = v.unit
-    if unit is None and dt is not None:
-        unit = getattr(dt, "unit", None)
-    display = getattr(v, "displayUnit", None)
-    if display is None and dt is not None:
-        display = getattr(dt, "displayUnit", None)
+
+    def attr(name: str) -> Any:
+        value = getattr(v, name, None)
+        return value if value is not None or dt is None else getattr(dt, name, None)
+
     items = tuple(EnumerationItem(i.name, int(i.value), i.description or "")
                   for i in (getattr(dt, "items", None) or ()))
     start = getattr(v, "start", None)
     return Variable(
-        name=v.name, causality=v.causality, type=v.type, unit=unit,
+        name=v.name, causality=v.causality, type=v.type, unit=attr("unit"),
         variability=v.variability, vr=getattr(v, "valueReference", None),
         start=None if start is None else str(start),
         description=getattr(v, "description", None) or "",
         declared_type=getattr(dt, "name", None), initial=getattr(v, "initial", None),
-        display_unit=display, min=_float(getattr(v, "min", None)),
-        max=_float(getattr(v, "max", None)), items=items)
+        display_unit=attr("displayUnit"), min=_float(attr("min")), max=_float(attr("max")),
+        items=items)
 
 
 def start_number(v: Variable) -> float:
