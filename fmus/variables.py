@@ -6,8 +6,8 @@ conversion (:mod:`quadsim.orchestrator.ssp`), the native headers (:mod:`.native`
 compiled twins all read variables as this class. :func:`read_variables` reads every
 ``<ScalarVariable>`` of a model description tree (:mod:`xml.etree.ElementTree` or lxml);
 :func:`from_fmpy` converts a variable that fmpy has read already (an FMU file run through
-fmpy); :func:`as_dicts` gives the flat value-reference table the code generator and the
-compiled slaves index.
+fmpy); :func:`by_value_reference` (and :func:`as_dicts`, the same as plain dicts) gives the
+value-reference table the code generator and the compiled slaves index.
 
 Attribute values follow FMI 2.0 (section 2.2.7): a variable's type element may override its
 declared type's ``unit``, ``displayUnit``, ``min`` and ``max``; an absent ``causality`` is
@@ -23,8 +23,8 @@ from typing import Any, Iterable, Mapping
 from xml.etree.ElementTree import fromstring
 
 __all__ = ["Variable", "EnumerationItem", "read_variables", "read_model_identity",
-           "read_fmu_variables", "from_fmpy", "as_dicts", "start_number", "TYPE_NAMES",
-           "INITIAL_DEFAULTS"]
+           "read_fmu_variables", "from_fmpy", "by_value_reference", "as_dicts", "start_number",
+           "TYPE_NAMES", "INITIAL_DEFAULTS"]
 
 #: the type elements of an FMI 2.0 ``<ScalarVariable>``
 TYPE_NAMES = ("Real", "Integer", "Boolean", "String", "Enumeration")
@@ -211,15 +211,19 @@ def start_number(v: Variable) -> float:
     return float(v.start)
 
 
-def as_dicts(variables: Iterable[Variable], fmu: str = "") -> list[dict]:
-    """The value-reference table of a model: one dict a variable, sorted by value reference,
-    with keys ``name``, ``vr``, ``type``, ``causality``, ``variability`` (``continuous`` when
-    absent) and ``start`` (:func:`start_number`). Raises ValueError unless the value
-    references are ``0..n-1`` (what the C twins' arrays index)."""
-    out = [{"name": v.name, "vr": v.vr, "type": v.type, "causality": v.causality,
-            "variability": v.variability or "continuous", "start": start_number(v)}
-           for v in variables]
-    out.sort(key=lambda d: d["vr"])
-    if [d["vr"] for d in out] != list(range(len(out))):
+def by_value_reference(variables: Iterable[Variable], fmu: str = "") -> tuple[Variable, ...]:
+    """``variables`` sorted by value reference; raises ValueError unless the value references
+    are ``0..n-1`` (what the C twins' arrays index)."""
+    out = sorted(variables, key=lambda v: v.vr)
+    if [v.vr for v in out] != list(range(len(out))):
         raise ValueError(f"{fmu}: value references are not 0..{len(out) - 1}")
-    return out
+    return tuple(out)
+
+
+def as_dicts(variables: Iterable[Variable], fmu: str = "") -> list[dict]:
+    """The value-reference table of a model (:func:`by_value_reference`) as one dict a
+    variable, with keys ``name``, ``vr``, ``type``, ``causality``, ``variability``
+    (``continuous`` when absent) and ``start`` (:func:`start_number`)."""
+    return [{"name": v.name, "vr": v.vr, "type": v.type, "causality": v.causality,
+             "variability": v.variability or "continuous", "start": start_number(v)}
+            for v in by_value_reference(variables, fmu)]

@@ -4,6 +4,7 @@ and the value-reference table the C twins index."""
 from __future__ import annotations
 
 import math
+import zipfile
 from dataclasses import replace
 from xml.etree.ElementTree import fromstring
 
@@ -13,7 +14,7 @@ from fmpy import read_model_description
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.fmus import adapters, native
 from quadsim.fmus.variables import (EnumerationItem, Variable, as_dicts, from_fmpy,
-                                    read_variables)
+                                    read_fmu_variables, read_variables)
 
 XML = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="M" guid="{0}">
@@ -59,6 +60,13 @@ def test_fmpy_reading_converts_to_the_same_variables(tmp_path):
     ours = [replace(v, variability=v.variability or "continuous")  # fmpy fills the default
             for v in read_variables(fromstring(XML))]
     assert [from_fmpy(v) for v in md.modelVariables] == ours
+
+
+def test_fmu_file_reads_as_its_description(tmp_path):
+    fmu = tmp_path / "M.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", XML)
+    assert read_fmu_variables(fmu) == read_variables(fromstring(XML))
 
 
 def test_value_reference_table():
