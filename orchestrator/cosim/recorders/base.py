@@ -31,7 +31,8 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from quadsim.orchestrator.base.errors import ResultsFormatError, ResultsWriteError
+from quadsim.orchestrator.base.errors import (ResultsFormatError, ResultsWriteError,
+                                             RunInterrupted, SimulationError, SlaveError)
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders.metadata import columns_meta
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK, incomplete_path
@@ -71,6 +72,7 @@ def _umask() -> int:
 
 
 def temporary(target: Path, tag: str = "") -> Path:
+    """A new empty file ``.<name>.<tag><random>.partial`` beside ``target`` (its folder made)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(prefix=f".{target.name}.{tag}", suffix=".partial",
                                 dir=target.parent)
@@ -79,11 +81,14 @@ def temporary(target: Path, tag: str = "") -> Path:
 
 
 def publish(tmp: Path, target: Path) -> None:
+    """``tmp`` becomes ``target`` in one rename, with the permissions of the process's umask
+    (not the 0600 of :func:`tempfile.mkstemp`)."""
     os.chmod(tmp, 0o666 & ~_umask())
     os.replace(tmp, target)
 
 
 def write_json(path: Path, data: Mapping[str, Any]) -> None:
+    """``data`` as indented JSON at ``path``, through a temporary and :func:`publish`."""
     tmp = temporary(path)
     try:
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
@@ -97,8 +102,6 @@ def write_json(path: Path, data: Mapping[str, Any]) -> None:
 
 def reason_of(error: BaseException) -> str:
     """One line saying why the run stopped."""
-    from quadsim.orchestrator.base.errors import RunInterrupted, SimulationError, SlaveError
-
     if isinstance(error, RunInterrupted):
         text = f"interrupted by {error.signal_name}"
         if error.component:
@@ -116,7 +119,6 @@ def reason_of(error: BaseException) -> str:
     return " ".join(text.split())
 
 
-
 class ResultsRecorder:
     """The part every format shares: blocks, temporary files, the end of the run.
 
@@ -125,7 +127,7 @@ class ResultsRecorder:
     path : path
         the results file (its extension is the format's)
     metadata : mapping, optional
-        :func:`run_metadata` of the run (units and descriptions under ``columns``)
+        :func:`~.metadata.run_metadata` of the run (units and descriptions under ``columns``)
     block_bytes : int
         rows are written in blocks of about this many bytes
     """
