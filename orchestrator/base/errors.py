@@ -12,6 +12,8 @@ command line can print it verbatim (and exit non-zero).
     the master stopped a run; carries the component, the time and the partial results
 ``ArchiveError``
     an FMU or SSP archive is not a sound ZIP file (truncated, a member outside it, a ZIP bomb)
+``ResultsWriteError``, ``ResultsFormatError``
+    a results file that cannot be written; a results path of an unknown format
 ``RunInterrupted``
     a run stopped by SIGINT or SIGTERM (a :class:`KeyboardInterrupt`);
     carries the signal, the component, the time and the partial results
@@ -28,8 +30,9 @@ from typing import Any, Sequence
 from quadsim.components.units import ParameterError
 
 __all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError", "ArchiveError",
-           "RunInterrupted", "ResultsWriteError", "Terminated", "ScenarioError",
-           "IdentificationError", "SweepInterrupted", "SpecError", "TruthError", "UsageError"]
+           "RunInterrupted", "ResultsWriteError", "ResultsFormatError", "Terminated",
+           "ScenarioError", "IdentificationError", "SweepInterrupted", "SpecError", "TruthError",
+           "UsageError"]
 
 
 class SspError(ValueError):
@@ -86,6 +89,11 @@ class SlaveError(RuntimeError):
 class ResultsWriteError(OSError):
     """The results file could not be written (a full disk, a folder removed during the run):
     the message names the file and the reason."""
+
+
+class ResultsFormatError(ValueError):
+    """A results path whose extension is not one of the formats (``.csv``, ``.parquet``,
+    ``.mat``: :data:`quadsim.orchestrator.cosim.recorders.FORMATS`)."""
 
 
 class SimulationError(RuntimeError):

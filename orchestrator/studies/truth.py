@@ -71,7 +71,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
-from quadsim.orchestrator.ssp.system import System
+from quadsim.orchestrator.ssp.model import System
 from quadsim.orchestrator.base.errors import TruthError
 
 __all__ = ["DEFAULT_STEP", "GroundTruth", "ground_truth", "feedthrough_of",
@@ -484,7 +484,7 @@ def ground_truth(scenario_name: str | None = None, *, stop_time: float | None = 
     from quadsim.components.catalogue import CATALOGUE
     from quadsim.orchestrator.application.api import collect_values, scenario
     from quadsim.orchestrator.application.assemble import adapter_variables
-    from quadsim.orchestrator.ssp.system import convert_units
+    from quadsim.orchestrator.ssp.units import convert_units
 
     sc = scenario(scenario_name)
     units: dict[str, tuple[str, str]] = {}
@@ -519,7 +519,7 @@ def _truth_metadata(sc: Any, system: Any, values: Mapping[str, Any], events: Any
     from quadsim import __version__
     from quadsim.components.catalogue import CATALOGUE
     from quadsim.orchestrator.application.assemble import adapter_model, adapter_variables
-    from quadsim.orchestrator.cosim.recorders import _jsonable
+    from quadsim.orchestrator.cosim.recorders import jsonable as _jsonable
 
     columns: dict[str, dict[str, str]] = {}
     for key in results.names[1:]:
