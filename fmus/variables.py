@@ -6,7 +6,7 @@ conversion (:mod:`quadsim.orchestrator.ssp`), the native headers (:mod:`.native`
 compiled twins all read variables as this class. :func:`read_variables` reads every
 ``<ScalarVariable>`` of a model description tree (:mod:`xml.etree.ElementTree` or lxml);
 :func:`from_fmpy` converts a variable that fmpy has read already (an FMU file run through
-fmpy); :func:`by_value_reference` (and :func:`as_dicts`, the same as plain dicts) gives the
+fmpy); :func:`by_value_reference` gives the
 value-reference table the code generator and the compiled slaves index.
 
 Attribute values follow FMI 2.0 (section 2.2.7): a variable's type element may override its
@@ -23,7 +23,7 @@ from typing import Any, Iterable, Mapping
 from xml.etree.ElementTree import fromstring
 
 __all__ = ["Variable", "EnumerationItem", "read_variables", "read_model_identity",
-           "read_fmu_variables", "from_fmpy", "by_value_reference", "as_dicts", "start_number",
+           "read_fmu_variables", "from_fmpy", "by_value_reference", "start_number",
            "TYPE_NAMES", "INITIAL_DEFAULTS"]
 
 #: the type elements of an FMI 2.0 ``<ScalarVariable>``
@@ -218,12 +218,3 @@ def by_value_reference(variables: Iterable[Variable], fmu: str = "") -> tuple[Va
     if [v.vr for v in out] != list(range(len(out))):
         raise ValueError(f"{fmu}: value references are not 0..{len(out) - 1}")
     return tuple(out)
-
-
-def as_dicts(variables: Iterable[Variable], fmu: str = "") -> list[dict]:
-    """The value-reference table of a model (:func:`by_value_reference`) as one dict a
-    variable, with keys ``name``, ``vr``, ``type``, ``causality``, ``variability``
-    (``continuous`` when absent) and ``start`` (:func:`start_number`)."""
-    return [{"name": v.name, "vr": v.vr, "type": v.type, "causality": v.causality,
-             "variability": v.variability or "continuous", "start": start_number(v)}
-            for v in by_value_reference(variables, fmu)]

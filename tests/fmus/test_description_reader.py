@@ -13,10 +13,10 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.fmus import adapters, native
 from quadsim.fmus._interface import ComponentSlave
+from quadsim.fmus.variables import start_number
 from quadsim.orchestrator.application import assemble
 
 
@@ -68,17 +68,17 @@ def test_readings_match_the_adapters_own_xml(fmu):
             sv.get("causality", "local"), typ.tag, typ.get("unit"), sv.get("variability"))
     by_vr = sorted(svs, key=lambda sv: int(sv.get("valueReference")))
     nat = native.variables(fmu)
-    assert [v["name"] for v in nat] == [sv.get("name") for sv in by_vr]
-    assert [v["vr"] for v in nat] == list(range(len(by_vr)))
+    assert [v.name for v in nat] == [sv.get("name") for sv in by_vr]
+    assert [v.vr for v in nat] == list(range(len(by_vr)))
     for v, sv in zip(nat, by_vr):
         typ = next(iter(sv))
         start = typ.get("start")
         if start is None or typ.tag == "String":
-            assert math.isnan(v["start"])
+            assert math.isnan(start_number(v))
         elif typ.tag == "Boolean":
-            assert v["start"] == (1.0 if start in ("true", "1") else 0.0)
+            assert start_number(v) == (1.0 if start in ("true", "1") else 0.0)
         else:
-            assert v["start"] == float(start)
+            assert start_number(v) == float(start)
     model = assemble.adapter_model(fmu)
     assert model["model"] == root.get("modelName") == fmu
     assert model["descriptions"] == {sv.get("name"): sv.get("description") or "" for sv in svs}

@@ -10,11 +10,17 @@ from xml.etree.ElementTree import fromstring
 
 import pytest
 from fmpy import read_model_description
-
 from quadsim.components.catalogue import CATALOGUE
 from quadsim.fmus import adapters, native
-from quadsim.fmus.variables import (EnumerationItem, Variable, as_dicts, from_fmpy,
-                                    read_fmu_variables, read_variables)
+from quadsim.fmus.variables import (
+    EnumerationItem,
+    Variable,
+    by_value_reference,
+    from_fmpy,
+    read_fmu_variables,
+    read_variables,
+    start_number,
+)
 
 XML = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="M" guid="{0}">
@@ -70,14 +76,20 @@ def test_fmu_file_reads_as_its_description(tmp_path):
 
 
 def test_value_reference_table():
-    rows = as_dicts(read_variables(fromstring(XML)))
-    assert [r["start"] for r in rows[:4]] == [1.5, 0.1, 2.0, 1.0]
-    assert math.isnan(rows[4]["start"]) and rows[4]["variability"] == "continuous"
+    rows = by_value_reference(read_variables(fromstring(XML)))
+    assert [r.vr for r in rows] == list(range(len(rows)))
+    assert [start_number(r) for r in rows[:4]] == [1.5, 0.1, 2.0, 1.0]
+    assert math.isnan(start_number(rows[4])) and rows[4].variability is None
     with pytest.raises(ValueError, match="not 0..0"):
-        as_dicts([Variable("x", "input", "Real", vr=3)], "X")
+        by_value_reference([Variable("x", "input", "Real", vr=3)], "X")
 
 
 @pytest.mark.parametrize("fmu", sorted(CATALOGUE))
 def test_adapters_and_native_tables_agree(fmu):
     assert adapters.ScalarVariable is Variable
-    assert as_dicts(adapters.scalar_variables(fmu), fmu) == native.variables(fmu)
+    # one variable model: the native build's table is the adapter's variables, in vr order
+    table = native.variables(fmu)
+    assert all(isinstance(v, Variable) for v in table)
+    assert sorted(table, key=lambda v: v.name) == sorted(adapters.scalar_variables(fmu),
+                                                         key=lambda v: v.name)
+    assert [v.vr for v in table] == list(range(len(table)))

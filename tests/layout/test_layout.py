@@ -196,3 +196,12 @@ def test_pyproject_lists_every_package() -> None:
     assert sorted(conf["packages"]) == sorted(found)
     for pkg in DATA_PACKAGES:
         assert pkg in conf["package-data"], pkg
+
+
+def test_public_batch_name_is_the_application_module() -> None:
+    # the design card's quadsim.orchestrator.batch.run_batch stays the name users import
+    from quadsim.orchestrator import batch
+    from quadsim.orchestrator.application import batch as application_batch
+
+    assert batch.run_batch is application_batch.run_batch
+    assert batch.__all__ == application_batch.__all__

@@ -68,7 +68,7 @@ def test_glue_carries_the_parameter_checks():
     line = next(x for x in text.splitlines()
                 if x.startswith("static const char PLANT_CONSTRAINT"))
     codes = line.split('"')[1]
-    names = [v["name"] for v in native.variables("Plant")]
+    names = [v.name for v in native.variables("Plant")]
     assert codes[names.index("m")] == "+" and codes[names.index("Ax")] == "0"
     assert codes[names.index("omega_1")] == "."
     assert '"0 (x), 1 (+)"' in text and '"guid-for-the-test"' in text

@@ -59,8 +59,8 @@ def test_glue_ranges_are_the_parameter_metadata(fmu, native_fmus):
     text = native.data_header_text(fmu)  # the tables the glue and the twin check with
     lows, highs = _table(text, "MINIMUM"), _table(text, "MAXIMUM")
     texts = _table(text, "RANGE_TEXT")
-    names = [v["name"] for v in native.variables(fmu)]
-    causality = {v["name"]: v["causality"] for v in native.variables(fmu)}
+    names = [v.name for v in native.variables(fmu)]
+    causality = {v.name: v.causality for v in native.variables(fmu)}
     md = {v.name: v for v in read_model_description(str(native_fmus[fmu][0])).modelVariables}
     fields = {f.name: f for f in dataclasses.fields(CATALOGUE[fmu].model_class().Params)}
     n_ranges = 0

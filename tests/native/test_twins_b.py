@@ -34,6 +34,7 @@ import numpy as np
 import pytest
 
 from quadsim.components.catalogue import CATALOGUE, model_class
+from quadsim.fmus.variables import start_number
 from quadsim.components.noise import NoiseGenerator
 from quadsim.fmus.native import NATIVE_SRC, variables, write_headers
 
@@ -108,10 +109,10 @@ class Twin:
     def __init__(self, lib: ctypes.CDLL, fmu: str, params: dict) -> None:
         self.model = QsModel.in_dll(lib, f"QS_MODEL_{fmu.upper()}")
         self.vars = variables(fmu)
-        self.vr = {v["name"]: v["vr"] for v in self.vars}
+        self.vr = {v.name: v.vr for v in self.vars}
         assert self.model.n_vars == len(self.vars)
         assert self.model.name.decode() == fmu
-        self.v = (ctypes.c_double * len(self.vars))(*[v["start"] for v in self.vars])
+        self.v = (ctypes.c_double * len(self.vars))(*[start_number(v) for v in self.vars])
         self.extra = ctypes.create_string_buffer(max(1, self.model.extra_size))
         self.msg = ctypes.create_string_buffer(512)
         for name, value in params.items():
@@ -522,10 +523,10 @@ def test_motor_ellipsoid_data(lib) -> None:
     from quadsim.components.motor import MotorParams, _ellipsoid
 
     vs = variables("Motor")
-    vr = {v["name"]: v["vr"] for v in vs}
+    vr = {v.name: v.vr for v in vs}
     for params in MOTOR_CASES + [{"Ki_w": 0.3, "Kp_w": 2.0}, {"Ki_w": 1.0}, {"Ki_w": 1e-4}]:
         p = MotorParams(**params)
-        v = (ctypes.c_double * len(vs))(*[x["start"] for x in vs])
+        v = (ctypes.c_double * len(vs))(*[start_number(x) for x in vs])
         for k, x in params.items():
             v[vr[k]] = float(x)
         for regime in (0, 1):
@@ -612,7 +613,7 @@ def test_native_flight_bit_equal_to_python(native_fmus, scenario: str) -> None:
     to the last bit (2 s here; measured over the full 150 s of both scenarios: 0 of 61 columns
     differ). Every twin is bit-equal to its model and the master exchanges the same doubles,
     so any difference would be a twin that drifted from its model."""
-    from quadsim.orchestrator.api import simulate
+    from quadsim.orchestrator.application.api import simulate
 
     assert {"Plant", "Motor", "Battery", "Sensor", "Controller", "Pilot"} <= set(native_fmus)
     folder = next(iter(native_fmus.values()))[0].parent

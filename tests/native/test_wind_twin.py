@@ -37,6 +37,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from native_helpers import NativeInstance, PythonInstance, first_difference, run_pair, unzip
 from quadsim.components import wind as W
+from quadsim.fmus.variables import start_number
 from quadsim.fmus.native import NATIVE_SRC, write_headers
 
 FMI2_ERROR = 3
@@ -127,9 +128,9 @@ def _variable_array(params: dict) -> ctypes.Array:
     from quadsim.fmus.native import variables
 
     vs = variables("Wind")
-    v = (D * len(vs))(*[x["start"] for x in vs])
+    v = (D * len(vs))(*[start_number(x) for x in vs])
     for k, x in params.items():
-        v[next(i["vr"] for i in vs if i["name"] == k)] = float(x)
+        v[next(i.vr for i in vs if i.name == k)] = float(x)
     return v
 
 
