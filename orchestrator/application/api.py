@@ -5,7 +5,8 @@ benchmarks.
 (:mod:`quadsim.orchestrator.application.assemble`): :func:`assemble` reads the scenario's (or your)
 ``.ssd`` and ``.ssv`` files and checks every connection and value against the model
 descriptions, :func:`instantiate` makes the slaves (fmpy ``FmuSlave`` of the built FMUs, or
-with ``in_process=True`` a ``LocalSlave`` of the same pythonfmu adapter class), :func:`execute`
+with ``flavour="in-process"`` a ``LocalSlave`` of the same pythonfmu adapter class; the four
+flavours: :class:`~quadsim.orchestrator.base.flavour.Flavour`), :func:`execute`
 runs the master; then the results file and the plots are written. Results are a structured
 array: ``time`` then ``instance.variable``.
 """
@@ -25,6 +26,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.base import defaults
+from quadsim.orchestrator.base.flavour import Flavour
 from quadsim.orchestrator.application.assemble import (Assembly, ScenarioError, assemble, causal_order,
                                            check_space, check_writable, collect_values,
                                            ensure_fmus, execute,
@@ -41,7 +43,7 @@ from quadsim.orchestrator.application.scenarios import Scenario
 __all__ = ["simulate", "collect_values", "run_scenario", "ScenarioError", "SignalSource",
            "scenario", "default_output", "fmu_paths", "ensure_fmus", "foreign_components",
            "prepare_fmus", "assemble", "instantiate", "execute", "Assembly", "causal_order",
-           "fast_path", "read_results"]
+           "fast_path", "read_results", "Flavour"]
 
 logger = logging.getLogger(__name__)
 
@@ -53,9 +55,9 @@ RESULTS_DIR = defaults.RESULTS_DIR
 
 
 def fast_path(scenario_name: str | None = None, ssd: str | Path | None = None) -> dict:
-    """The keyword arguments of the fastest way to run a scenario here: ``{"compiled": True}``
-    when every component of its system has a C twin and a C compiler is at hand (studies:
-    sweeps, tuning), else ``{"in_process": True}``."""
+    """The keyword arguments of the fastest way to run a scenario here:
+    ``{"flavour": Flavour.COMPILED}`` when every component of its system has a C twin and a C
+    compiler is at hand (studies: sweeps, tuning), else ``{"flavour": Flavour.IN_PROCESS}``."""
     from quadsim.components.catalogue import CATALOGUE
     from quadsim.fmus.native import NATIVE_SRC, NativeBuildError, find_compiler
     from quadsim.orchestrator.ssp import read_ssd
@@ -67,10 +69,10 @@ def fast_path(scenario_name: str | None = None, ssd: str | Path | None = None) -
     try:
         find_compiler()
     except NativeBuildError:
-        return {"in_process": True}
+        return {"flavour": Flavour.IN_PROCESS}
     if all(f in CATALOGUE and (NATIVE_SRC / f"{CATALOGUE[f].native}.c").is_file() for f in fmus):
-        return {"compiled": True}
-    return {"in_process": True}
+        return {"flavour": Flavour.COMPILED}
+    return {"flavour": Flavour.IN_PROCESS}
 
 
 #: longest variant folder name before it is shortened with a hash of the full name
@@ -103,14 +105,15 @@ def default_output(name: str, ssd: str | Path | None = None,
 def simulate(scenario_name: str | None = None, *, stop_time: float | None = None,
              step_size: float | None = None, algorithm: str | None = None,
              params: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
-             in_process: bool = False, fmu_dir: str | Path | None = None,
+             flavour: Flavour | str | None = None, fmu_dir: str | Path | None = None,
              output: str | Path | None = None, plots: str | Path | None = None,
              progress: bool | Callable[[float], None] = False,
              record: Sequence[str] | None = None, record_every: int = 1,
              ssd: str | Path | None = None, observers: Sequence[Any] = (),
              actions: Sequence[tuple[float, str, Any]] | None = None,
-             native: bool = False, compiled: bool = False,
-             coupling: str | None = None, keep_rows: bool = True) -> np.ndarray:
+             coupling: str | None = None, keep_rows: bool = True,
+             in_process: bool = False, native: bool = False,
+             compiled: bool = False) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -127,14 +130,16 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         an extra ``.ssv`` parameter set, applied after the scenario's
     overrides : mapping, optional
         ``"instance.variable" -> value``, applied last
-    in_process : bool
-        run the pythonfmu adapter classes in this process instead of the FMUs
-    native : bool
-        run the native FMUs (the C twins as FMI 2.0 FMUs, ``./fmus/native``, built when
-        missing) through the same master
-    compiled : bool
-        run the C twins linked into this process, no FMI layer: the fastest path, bit for bit
-        what ``native`` gives
+    flavour : Flavour or str, optional
+        what runs each component (:class:`~quadsim.orchestrator.base.flavour.Flavour`):
+        ``"pythonfmu"`` (default: the FMUs of ``quadsim build``, ``./fmus``, built when
+        missing), ``"native"`` (the C twins as FMI 2.0 FMUs, ``./fmus/native``, built when
+        missing, through the same master), ``"in-process"`` (the pythonfmu adapter classes in
+        this process, no FMI layer) or ``"compiled"`` (the C twins linked into this process, no
+        FMI layer: the fastest, bit for bit what ``native`` gives)
+    in_process, native, compiled : bool
+        the older spellings of ``flavour="in-process"``, ``"native"``, ``"compiled"`` (one at
+        most, and not contradicting ``flavour``)
     fmu_dir : path, optional
         folder holding the FMUs (default: ``./fmus`` for the project's systems, the SSD's
         relative paths for yours)
@@ -187,9 +192,9 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
         raise ValueError("keep_rows=False needs an output file (the rows would go nowhere)")
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
-                    in_process=in_process, fmu_dir=fmu_dir, record=record,
-                    record_every=record_every, actions=actions, native=native,
-                    compiled=compiled, coupling=coupling,
+                    flavour=flavour, in_process=in_process, native=native,
+                    compiled=compiled, fmu_dir=fmu_dir, record=record,
+                    record_every=record_every, actions=actions, coupling=coupling,
                     rows_in_memory=keep_rows or plots is not None)  # (plots read the file)
     if output is not None:  # an unwritable or too small output is found now, not after the run
         check_writable(output)
@@ -268,7 +273,7 @@ def _report_stopped(recorder: Any) -> None:
 # --------------------------------------------------------------------------------------------
 # scenarios with a follow-up procedure
 # --------------------------------------------------------------------------------------------
-BIAS_CHANNELS = {  # IMU output -> the un-biased model's subtraction parameter (spec 4.5)
+BIAS_CHANNELS = {  # IMU output -> the un-biased model's subtraction parameter (Model_W_MD_Sensors.m)
     "imu.gyro_phi_dot": "imu.Phi_dot_bias", "imu.gyro_theta_dot": "imu.Theta_dot_bias",
     "imu.gyro_psi_dot": "imu.Psi_dot_bias", "imu.accel_x": "imu.X_dot_dot_bias",
     "imu.accel_y": "imu.Y_dot_dot_bias", "imu.accel_z": "imu.Z_dot_dot_bias",
@@ -279,7 +284,10 @@ def run_scenario(name: str | None = None, *, output: str | Path | None = None,
                  plots: str | Path | None = None, **kwargs: Any) -> dict[str, np.ndarray]:
     """Run a scenario with its follow-up procedure, if it has one; returns
     ``{result name: array}``. The CSV of each result is written next to ``output``.
-    ``name`` None with ``ssd=`` in ``kwargs`` runs that system as it stands."""
+    ``name`` None with ``ssd=`` in ``kwargs`` runs that system as it stands. ``kwargs`` are
+    :func:`simulate`'s (``flavour=``, or one of the older ``in_process=``, ``native=``,
+    ``compiled=``)."""
+    _one_flavour(kwargs)
     if name is None and kwargs.get("ssd") is not None:
         ssd = Path(kwargs["ssd"])
         return {ssd.stem: simulate(None, output=output, plots=plots, **kwargs)}
@@ -291,6 +299,15 @@ def run_scenario(name: str | None = None, *, output: str | Path | None = None,
     raise ScenarioError(f"scenario {sc.name}: unknown follow-up {sc.post!r}")
 
 
+def _one_flavour(kwargs: dict[str, Any]) -> None:
+    """Fold the older booleans of ``kwargs`` into ``flavour`` (refusing two at once), so the
+    follow-up procedure's runs all get the same one."""
+    from quadsim.orchestrator.base.flavour import resolve_flavour
+
+    flags = {k: bool(kwargs.pop(k, False)) for k in ("in_process", "native", "compiled")}
+    kwargs["flavour"] = resolve_flavour(kwargs.get("flavour"), **flags)
+
+
 def _sibling(path: str | Path | None, suffix: str) -> Path | None:
     if path is None:
         return None
@@ -299,7 +316,7 @@ def _sibling(path: str | Path | None, suffix: str) -> Path | None:
 
 
 def _bias_procedure(sc: Scenario, output, plots, **kwargs: Any) -> dict[str, np.ndarray]:
-    """The Sensors script's two runs (spec 4.5): the biased model, then the un-biased model
+    """The Sensors script's two runs (Model_W_MD_Sensors.m): the biased model, then the un-biased model
     with each subtraction term set to the mean of all logged samples of its channel."""
     user = dict(kwargs.pop("overrides", None) or {})
     biased = simulate(sc.name, output=_sibling(output, "biased"),

@@ -36,10 +36,13 @@ from quadsim.orchestrator.ssp import System, Variable, check, read_ssd
 from quadsim.orchestrator.ssp.system import convert_units, read_ssv_units
 from quadsim.ssp import SSP_DIR
 from quadsim.orchestrator.base.errors import ScenarioError
+from quadsim.orchestrator.base.flavour import Flavour, resolve_flavour
 
 __all__ = ["Assembly", "ScenarioError", "assemble", "instantiate", "execute", "scenario",
            "collect_values", "fmu_paths", "ensure_fmus", "foreign_components", "causal_order",
-           "prepare_fmus", "adapter_variables"]
+           "prepare_fmus", "adapter_variables", "check_keys", "Flavour", "Timing", "Models",
+           "Wiring", "read_values", "plan_timing", "load_models", "check_values", "wire",
+           "plan_recording", "plan_actions", "exchange_order"]
 
 logger = logging.getLogger("quadsim.orchestrator.application.api")
 
@@ -84,20 +87,19 @@ class Assembly:
         the recorded ``"instance.variable"`` columns
     record_every : int
         keep every n-th macro step
-    in_process : bool
-        adapters in this process instead of FMUs
-    flavour : str
+    flavour : Flavour
         what runs each component: ``pythonfmu`` (the FMUs of ``quadsim build``), ``native``
         (the C twins' FMUs of ``quadsim build --native``), ``in-process`` (the pythonfmu
         adapters in this process) or ``compiled`` (the C twins linked in, no FMI)
     fmus : dict
-        instance -> FMU file (FMI path) ; adapters : instance -> catalogue name (in-process)
+        instance -> FMU file (pythonfmu, native); adapters : instance -> catalogue name
+        (in-process, compiled)
     variables : dict
         instance -> {variable name: :class:`~quadsim.orchestrator.ssp.Variable`}
     actions : list of tuple
         ``(t, instance, variable, value)`` set during the run (the scenario's and ``--at``)
     models : dict
-        instance -> ``{"file", "model", "guid", "transport", "descriptions"}`` from its model
+        instance -> ``{"file", "model", "guid", "descriptions"}`` from its model
         description (the results files' metadata)
     coupling : str
         ``zoh`` or ``ramp`` (:mod:`quadsim.orchestrator.application.coupling`); fast_loop : its fast loop
@@ -118,8 +120,7 @@ class Assembly:
     decimation: dict[str, int]
     record: list[str]
     record_every: int
-    in_process: bool
-    flavour: str = "pythonfmu"
+    flavour: Flavour = Flavour.PYTHONFMU
     fmus: dict[str, Path] = field(default_factory=dict)
     adapters: dict[str, str] = field(default_factory=dict)
     variables: dict[str, dict[str, Variable]] = field(default_factory=dict)
@@ -127,6 +128,11 @@ class Assembly:
     models: dict[str, dict[str, Any]] = field(default_factory=dict)
     coupling: str = defaults.COUPLING
     fast_loop: FastLoopSpec | None = None
+
+    @property
+    def in_process(self) -> bool:
+        """The older spelling of ``flavour is Flavour.IN_PROCESS``."""
+        return self.flavour is Flavour.IN_PROCESS
 
     @property
     def n_steps(self) -> int:
@@ -255,14 +261,14 @@ def adapter_model(fmu: str) -> dict[str, Any]:
     from quadsim.fmus.adapters import model_identity, scalar_variables
 
     model, guid = model_identity(fmu)
-    return {"file": f"{fmu}.fmu", "model": model, "guid": guid, "transport": "in-process",
+    return {"file": f"{fmu}.fmu", "model": model, "guid": guid,
             "descriptions": {v.name: v.description for v in scalar_variables(fmu)}}
 
 
 def description_model(path: Path, md: Any) -> dict[str, Any]:
     """Model name, GUID and variable descriptions of an fmpy model description."""
     return {"file": Path(path).name, "model": getattr(md, "modelName", None),
-            "guid": getattr(md, "guid", None), "transport": "FMI",
+            "guid": getattr(md, "guid", None),
             "descriptions": {v.name: v.description or "" for v in md.modelVariables}}
 
 
@@ -349,8 +355,11 @@ def collect_values(sc: Scenario | None, params: str | Path | None = None,
     return system, values
 
 
-def _check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, Variable]],
-                where: str, settable: bool = True) -> None:
+def check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, Variable]],
+               where: str, settable: bool = True) -> None:
+    """Every key of ``values`` an ``"instance.variable"`` of ``variables`` (and, with
+    ``settable``, a parameter or an input); else a :class:`ScenarioError` naming it and what
+    would do."""
     for key in values:
         inst, _, var = key.partition(".")
         if inst not in variables or not var:
@@ -367,6 +376,9 @@ def _check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, 
                                 f"{', '.join(can)}")
 
 
+_check_keys = check_keys  # the former private name (batch imports it)
+
+
 def _check_actions(actions: Sequence[tuple[float, str, Any]],
                    variables: Mapping[str, Mapping[str, Variable]], driven: set[str],
                    t0: float, t_stop: float, where: str) -> list[tuple[float, str, str, Any]]:
@@ -374,7 +386,7 @@ def _check_actions(actions: Sequence[tuple[float, str, Any]],
     tunable parameter or an input no connection drives, at a time of the run."""
     out = []
     for t, key, value in actions:
-        _check_keys({key: None}, variables, f"{where}: --at {t:g}:{key}")
+        check_keys({key: None}, variables, f"{where}: --at {t:g}:{key}")
         inst, _, var = key.partition(".")
         v = variables[inst][var]
         if v.causality == "parameter" and v.variability != "tunable":
@@ -548,26 +560,66 @@ def check_space(path: str | Path, rows: int, columns: int, record_every: int = 1
 # --------------------------------------------------------------------------------------------
 # the three steps
 # --------------------------------------------------------------------------------------------
-def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
-             stop_time: float | None = None, step_size: float | None = None,
-             algorithm: str | None = None, params: str | Path | None = None,
-             overrides: Mapping[str, Any] | None = None, in_process: bool = False,
-             native: bool = False, compiled: bool = False,
-             fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
-             record_every: int = 1,
-             actions: Sequence[tuple[float, str, Any]] | None = None,
-             coupling: str | None = None, rows_in_memory: bool = True) -> Assembly:
-    """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
+@dataclass
+class Timing:
+    """The timing part of a plan: start, stop and macro step (s), exchange scheme, coupling."""
 
-    ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
-    default scenario (``closed_loop``). ``rows_in_memory`` False: the recorded rows go to a
-    file only (the memory limit on them does not apply)."""
-    sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
+    t0: float
+    stop_time: float
+    step_size: float
+    algorithm: str
+    coupling: str
+
+
+@dataclass
+class Models:
+    """The models part of a plan: what runs each component and what it declares.
+
+    ``fmus``: instance -> FMU file (the FMI flavours); ``adapters``: instance -> catalogue
+    name (the in-process and compiled flavours); ``variables``: instance -> {name:
+    :class:`~quadsim.orchestrator.ssp.Variable`}; ``models``: instance -> the results'
+    metadata of its model; ``model_names``: instance -> ``modelName`` of the project's FMUs
+    (the ramp coupling's fast loop); ``foreign``: the components whose FMU is not one of the
+    project's (a user's replacement)."""
+
+    fmus: dict[str, Path]
+    adapters: dict[str, str]
+    variables: dict[str, dict[str, Variable]]
+    models: dict[str, dict[str, Any]]
+    model_names: dict[str, str]
+    descriptions: dict[str, Any] = field(default_factory=dict)
+    foreign: set[str] = field(default_factory=set)
+
+
+@dataclass
+class Wiring:
+    """The connections part of a plan: the system's connections plus the signal source's,
+    the scheduled events, the connected inputs (``driven``) and the scheduled ones."""
+
+    connections: list[tuple[str, str, str, str]]
+    events: list[tuple[float, str, float]]
+    driven: set[str]
+    scheduled: list[str]
+
+
+def read_values(sc: Scenario | None, ssd: str | Path | None, params: str | Path | None,
+                overrides: Mapping[str, Any] | None
+                ) -> tuple[System, dict[str, Any], dict[str, tuple[str, str]]]:
+    """The system and its files: the parsed system, its values in precedence order (module
+    docstring) and the units the parameter sets wrote them in (converted once the variables
+    are known: :func:`check_values`)."""
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
     units: dict[str, tuple[str, str]] = {}
     system, values = collect_values(sc, params, overrides, ssd_path, units=units)
-    label = sc.name if sc is not None else system.name
-    where = f"{system.filename} (scenario {sc.name})" if sc is not None else system.filename
+    return system, values, units
+
+
+def plan_timing(sc: Scenario | None, system: System, *, stop_time: float | None,
+                step_size: float | None, algorithm: str | None, coupling: str | None,
+                record_every: int, rows_in_memory: bool) -> Timing:
+    """The step (``step_size``, else the SSD's ``baseStepSize``, else the default), the
+    horizon (``stop_time``, else the scenario's, else the DefaultExperiment's, else the
+    default), the exchange scheme and the coupling, checked before anything is built."""
     if step_size is not None:
         h = _positive_finite(step_size, "the step size (--step-size)")
     elif system.step_size is not None:
@@ -595,58 +647,79 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     if coupling not in defaults.COUPLINGS:
         raise ScenarioError(f"unknown coupling {coupling!r}; one of "
                             f"{', '.join(defaults.COUPLINGS)}")
+    return Timing(t0, t_stop, h, algorithm, coupling)
 
-    if sum((in_process, native, compiled)) > 1:
-        raise ScenarioError("choose one of in-process, native and compiled")
-    flavour = ("in-process" if in_process else "native" if native else
-               "compiled" if compiled else "pythonfmu")
-    if native and fmu_dir is None and _is_project_system(system.path):
+
+def load_models(system: System, flavour: Flavour, fmu_dir: str | Path | None) -> Models:
+    """What runs each component and what it declares: the catalogue's adapters (in-process,
+    compiled), or the FMU files (pythonfmu, native: the project's built when missing or stale)
+    and their model descriptions, every connection checked against them; no FMU is loaded."""
+    if flavour is Flavour.NATIVE and fmu_dir is None and _is_project_system(system.path):
         fmu_dir = Path.cwd() / defaults.NATIVE_FMU_DIR
     paths = fmu_paths(system, fmu_dir)
-    variables: dict[str, dict[str, Variable]] = {}
+    if not flavour.uses_fmus:
+        return _adapter_models(system, flavour)
+    from quadsim.orchestrator.cosim.slaves import read_description
+    from quadsim.orchestrator.ssp import variables_of
+
+    build = ensure_native_fmus if flavour is Flavour.NATIVE else ensure_fmus
+    build(paths, Path(fmu_dir) if fmu_dir is not None else None)
+    # every connection checked against the model descriptions before any FMU is loaded
+    descriptions = {name: read_description(paths[name], name) for name in system.components}
+    foreign = foreign_components(descriptions)
+    check(system, descriptions, check_files=False, foreign=foreign)
+    return Models(fmus=paths, adapters={},
+                  variables={name: variables_of(md) for name, md in descriptions.items()},
+                  models={name: description_model(paths[name], md)
+                          for name, md in descriptions.items()},
+                  model_names={n: md.modelName for n, md in descriptions.items()
+                               if n not in foreign},
+                  descriptions=descriptions, foreign=foreign)
+
+
+def _adapter_models(system: System, flavour: Flavour) -> Models:
+    """The catalogue's adapters of the system's components (in-process and compiled runs)."""
+    from quadsim.components.catalogue import CATALOGUE
+
     adapters: dict[str, str] = {}
-    models: dict[str, dict[str, Any]] = {}
-    model_names: dict[str, str] = {}
-    if in_process or compiled:
-        from quadsim.components.catalogue import CATALOGUE
+    for name, comp in system.components.items():
+        fmu = comp.source.stem
+        if fmu not in CATALOGUE:
+            raise SspError(f"{system.filename}: component {name}: no {flavour} model for "
+                           f"FMU {fmu!r} ({flavour} runs need the project's own FMUs: "
+                           f"{', '.join(CATALOGUE)})")
+        adapters[name] = fmu
+    variables = {name: adapter_variables(fmu) for name, fmu in adapters.items()}
+    check(system, variables, check_files=False)
+    return Models(fmus={}, adapters=adapters, variables=variables,
+                  models={name: adapter_model(fmu) for name, fmu in adapters.items()},
+                  model_names={})
 
-        for name, comp in system.components.items():
-            fmu = comp.source.stem
-            if fmu not in CATALOGUE:
-                raise SspError(f"{system.filename}: component {name}: no {flavour} model for "
-                               f"FMU {fmu!r} ({flavour} runs need the project's own FMUs: "
-                               f"{', '.join(CATALOGUE)})")
-            adapters[name] = fmu
-            variables[name] = adapter_variables(fmu)
-            models[name] = adapter_model(fmu)
-        check(system, variables, check_files=False)
-    else:
-        from quadsim.orchestrator.cosim.slaves import read_description
-        from quadsim.orchestrator.ssp import variables_of
 
-        if native:
-            ensure_native_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
-        else:
-            ensure_fmus(paths, Path(fmu_dir) if fmu_dir is not None else None)
-        # every connection checked against the model descriptions before any FMU is loaded
-        descriptions = {name: read_description(paths[name], name) for name in system.components}
-        foreign = foreign_components(descriptions)
-        check(system, descriptions, check_files=False, foreign=foreign)
-        values = _drop_foreign_set_values(values, descriptions, set(overrides or {}), paths)
-        variables = {name: variables_of(md) for name, md in descriptions.items()}
-        models = {name: description_model(paths[name], md) for name, md in descriptions.items()}
-        model_names = {n: md.modelName for n, md in descriptions.items()
-                       if n not in foreign}
-    _check_keys(values, variables, where)
-    values = convert_units(values, units, variables)
+def check_values(values: Mapping[str, Any], units: Mapping[str, tuple[str, str]],
+                 models: Models, overrides: Mapping[str, Any] | None,
+                 where: str) -> dict[str, Any]:
+    """The values checked against the models' variables and in their units: a swapped-in FMU's
+    missing parameter-set values dropped (with a warning), every name a settable variable,
+    the values a parameter set wrote with a unit converted."""
+    if models.descriptions:
+        values = _drop_foreign_set_values(values, models.descriptions, set(overrides or {}),
+                                          models.fmus)
+    check_keys(values, models.variables, where)
+    return convert_units(values, dict(units), models.variables)
 
+
+def wire(sc: Scenario | None, system: System, variables: Mapping[str, Mapping[str, Variable]],
+         label: str) -> Wiring:
+    """The system's connections, plus one from the signal source to each scheduled input of
+    the scenario (an input both scheduled and connected is refused)."""
     connections = [(c.start_element, c.start_connector, c.end_element, c.end_connector)
                    for c in system.connections]
     driven = {f"{c.end_element}.{c.end_connector}" for c in system.connections}
     events = sc.events() if sc is not None and sc.events is not None else []
     scheduled: list[str] = []
     if events:
-        _check_keys({e[1]: None for e in events}, variables, f"scenario {label} events")
+        check_keys({e[1]: None for e in events}, variables, f"scenario {label} events")
         targets = list(dict.fromkeys(e[1] for e in events))
         for target in targets:
             if target in driven:
@@ -656,15 +729,32 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
             connections.append((SignalSource.instance_name, SignalSource.output_name(target),
                                 inst, var))
         scheduled = targets
+    return Wiring(connections, events, driven, scheduled)
+
+
+def plan_recording(record: Sequence[str] | None, variables: Mapping[str, Mapping[str, Variable]],
+                   wiring: Wiring, values: Mapping[str, Any], timing: Timing,
+                   record_every: int, rows_in_memory: bool) -> list[str]:
+    """The recorded columns (default: every output, and every scheduled or set input that no
+    connection drives), checked against the memory limit."""
     if record is None:
         record = [f"{inst}.{v.name}" for inst, vs in variables.items() for v in vs.values()
                   if v.causality == "output"]
         unconnected = {f"{inst}.{v.name}" for inst, vs in variables.items()
-                       for v in vs.values() if v.causality == "input"} - driven
-        extra = set(scheduled) | {k for k in values if k in unconnected}
+                       for v in vs.values() if v.causality == "input"} - wiring.driven
+        extra = set(wiring.scheduled) | {k for k in values if k in unconnected}
         record += [k for k in sorted(extra) if k not in record]
-    check_horizon(t0, t_stop, h, columns=len(record), record_every=record_every,
-                  in_memory=rows_in_memory)
+    check_horizon(timing.t0, timing.stop_time, timing.step_size, columns=len(record),
+                  record_every=record_every, in_memory=rows_in_memory)
+    return list(record)
+
+
+def plan_actions(sc: Scenario | None, actions: Sequence[tuple[float, str, Any]] | None,
+                 variables: Mapping[str, Mapping[str, Variable]], wiring: Wiring,
+                 timing: Timing, where: str) -> list[tuple[float, str, str, Any]]:
+    """The scenario's actions within the run (those after its end are dropped, with a
+    warning) and the caller's, checked and in time order."""
+    t_stop = timing.stop_time
     planned = list(sc.actions if sc is not None else ())
     late = [a for a in planned if float(a[0]) > t_stop]
     if late:  # a run cut short ends before the scenario's fault: it runs without it
@@ -672,21 +762,62 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                        t_stop, "s" if len(late) > 1 else "",
                        ", ".join(f"{t:g}:{k}={v!r}" for t, k, v in late))
         planned = [a for a in planned if float(a[0]) <= t_stop]
-    timed = _check_actions([*planned, *(actions or ())],
-                           variables, driven | set(scheduled), t0, t_stop, where)
+    return _check_actions([*planned, *(actions or ())], variables,
+                          wiring.driven | set(wiring.scheduled), timing.t0, t_stop, where)
+
+
+def exchange_order(sc: Scenario | None, system: System, wiring: Wiring) -> list[str] | None:
+    """The Gauss-Seidel order: the signal source first, then the system's causal order (None:
+    the master sorts the connection graph)."""
     causal = causal_order(sc.system if sc is not None else None, system)
-    order = None
-    if causal:
-        order = ([SignalSource.instance_name] if events else []) + causal
+    if not causal:
+        return None
+    return ([SignalSource.instance_name] if wiring.events else []) + causal
+
+
+def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
+             stop_time: float | None = None, step_size: float | None = None,
+             algorithm: str | None = None, params: str | Path | None = None,
+             overrides: Mapping[str, Any] | None = None,
+             flavour: Flavour | str | None = None,
+             fmu_dir: str | Path | None = None, record: Sequence[str] | None = None,
+             record_every: int = 1,
+             actions: Sequence[tuple[float, str, Any]] | None = None,
+             coupling: str | None = None, rows_in_memory: bool = True,
+             in_process: bool = False, native: bool = False,
+             compiled: bool = False) -> Assembly:
+    """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
+
+    ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
+    default scenario (``closed_loop``). ``flavour``: a :class:`Flavour` or its value (default
+    pythonfmu); ``in_process``, ``native``, ``compiled`` are the older spellings of it (one at
+    most). ``rows_in_memory`` False: the recorded rows go to a file only (the memory limit on
+    them does not apply)."""
+    sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
+    system, values, units = read_values(sc, ssd, params, overrides)
+    label = sc.name if sc is not None else system.name
+    where = f"{system.filename} (scenario {sc.name})" if sc is not None else system.filename
+    timing = plan_timing(sc, system, stop_time=stop_time, step_size=step_size,
+                         algorithm=algorithm, coupling=coupling, record_every=record_every,
+                         rows_in_memory=rows_in_memory)
+    flavour = resolve_flavour(flavour, in_process=in_process, native=native, compiled=compiled)
+    models = load_models(system, flavour, fmu_dir)
+    values = check_values(values, units, models, overrides, where)
+    wiring = wire(sc, system, models.variables, label)
+    columns = plan_recording(record, models.variables, wiring, values, timing, record_every,
+                             rows_in_memory)
+    timed = plan_actions(sc, actions, models.variables, wiring, timing, where)
+    h = timing.step_size
     return Assembly(label=label, scenario=sc, system=system, values=values,
-                    connections=connections, events=events, t0=t0, stop_time=t_stop,
-                    step_size=h, algorithm=algorithm, order=order,
-                    decimation=system.decimation(h), record=list(record),
-                    record_every=record_every, in_process=in_process, flavour=flavour,
-                    fmus=paths if not (in_process or compiled) else {}, adapters=adapters,
-                    variables=variables, actions=timed, models=models, coupling=coupling,
-                    fast_loop=fast_loop(coupling, system,
-                                        adapters if in_process or compiled else model_names, h))
+                    connections=wiring.connections, events=wiring.events, t0=timing.t0,
+                    stop_time=timing.stop_time, step_size=h, algorithm=timing.algorithm,
+                    order=exchange_order(sc, system, wiring), decimation=system.decimation(h),
+                    record=columns, record_every=record_every, flavour=flavour,
+                    fmus=models.fmus, adapters=models.adapters, variables=models.variables,
+                    actions=timed, models=models.models, coupling=timing.coupling,
+                    fast_loop=fast_loop(timing.coupling, system,
+                                        models.adapters if not flavour.uses_fmus
+                                        else models.model_names, h))
 
 
 def instantiate(assembly: Assembly) -> list[Any]:
@@ -699,11 +830,11 @@ def instantiate(assembly: Assembly) -> list[Any]:
     slaves: list[Any] = []
     try:
         for name in assembly.system.components:
-            if assembly.in_process:
+            if assembly.flavour is Flavour.IN_PROCESS:
                 from quadsim.fmus.adapters import adapter_class
 
                 slaves.append(LocalSlave(adapter_class(assembly.adapters[name]), name))
-            elif assembly.flavour == "compiled":
+            elif assembly.flavour is Flavour.COMPILED:
                 from quadsim.orchestrator.cosim.compiled import CompiledSlave
 
                 slaves.append(CompiledSlave(assembly.adapters[name], name))

@@ -38,8 +38,9 @@ def run_build(args: argparse.Namespace) -> int:
 def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
     """``quadsim validate [DIR] [--ssd FILE]``."""
     parser.add_argument("dir", nargs="?", type=Path, default=None, metavar="DIR",
-                        help="folder with the .fmu files (default: fmus/); the SSDs of ssp/ "
-                        "and of DIR are checked against them. An .ssp archive instead checks "
+                        help="folder with the .fmu files (default: fmus/; the native FMUs of "
+                        "DIR/native/ are validated too); the SSDs of ssp/ and of DIR are "
+                        "checked against each. An .ssp archive instead checks "
                         "the archive: its FMUs and its SystemStructure.ssd")
     parser.add_argument("--ssd", type=Path, action="append", default=[], metavar="FILE",
                         help="check this system file (.ssd or .ssp) and the FMUs it names, "
@@ -133,6 +134,25 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
     return problems
 
 
+def _validate_folders(fmu_dir: Path) -> list[str]:
+    """The FMUs of ``fmu_dir`` (the pythonfmu FMUs) and of its ``native/`` folder (the native
+    FMUs of ``quadsim build --native``), each validated with fmpy, and the SSDs of ssp/ (and of
+    ``fmu_dir``) checked against each set of FMUs found."""
+    from quadsim.orchestrator.base.defaults import NATIVE_FMU_DIR
+
+    native_dir = fmu_dir / Path(NATIVE_FMU_DIR).name
+    found = [d for d in (fmu_dir, native_dir) if any(d.glob("*.fmu"))]
+    if not found:
+        raise UsageError(f"nothing to check: no .fmu files in {fmu_dir} or {native_dir} (build "
+                         f"them with 'quadsim build --out {fmu_dir}', or name a system with "
+                         "--ssd)")
+    problems = []
+    for folder in found:
+        problems += validate_problems(folder, [SSP_DIR, fmu_dir] if folder == fmu_dir
+                                      else [SSP_DIR])
+    return problems
+
+
 def run_validate(args: argparse.Namespace) -> int:
     from quadsim.fmus.build import FMU_DIR
 
@@ -161,11 +181,7 @@ def run_validate(args: argparse.Namespace) -> int:
             else:
                 problems += validate_problems(args.dir, [], [ssd])
     else:
-        fmu_dir = args.dir if args.dir is not None else FMU_DIR
-        if not any(Path(fmu_dir).glob("*.fmu")):
-            raise UsageError(f"nothing to check: no .fmu files in {fmu_dir} (build them with "
-                             f"'quadsim build --out {fmu_dir}', or name a system with --ssd)")
-        problems = validate_problems(fmu_dir, [SSP_DIR, fmu_dir])
+        problems = _validate_folders(Path(args.dir if args.dir is not None else FMU_DIR))
     for p in problems:
         sys.stdout.write(p + "\n")
     logger.info("%d problem(s)", len(problems))

@@ -7,7 +7,7 @@ import logging
 import re
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from quadsim.orchestrator.cli.options import EXIT_OK, UsageError, parse_at, parse_set
 
@@ -58,9 +58,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="results file; the extension chooses the format: .csv (with a "
                         ".json sidecar of units and metadata), .parquet or .mat (default: "
                         "results/SCENARIO/SCENARIO.csv for the scenario's plain run; a run with "
-                        "--set, --params, --at, --step-size, --algorithm, --in-process, "
-                        "--native, --compiled, --ssd, --fmu-dir, --stop-time or --record-every "
-                        "writes to its own folder results/SCENARIO__<what differs>/)")
+                        "--set, --params, --at, --step-size, --algorithm, --coupling, "
+                        "--in-process, --native, --compiled, --ssd, --fmu-dir, --stop-time or "
+                        "--record-every writes to its own folder results/SCENARIO__<what "
+                        "differs>/)")
     parser.add_argument("--label", default=None, metavar="NAME",
                         help="name of this run's folder: results/SCENARIO__NAME/ (instead of "
                         "the name made from the options that differ)")
@@ -76,12 +77,16 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         "scenario, the scenario's values on your system (e.g. a copy of "
                         "ssp/quadcopter.ssd with your own FMU)")
     parser.add_argument("--no-plots", action="store_true", help="do not draw plots")
-    flavour = parser.add_mutually_exclusive_group()
-    flavour.add_argument("--in-process", action="store_true",
+    from quadsim.orchestrator.base.flavour import Flavour
+
+    flavour = parser.add_mutually_exclusive_group()  # none of them: pythonfmu, the FMUs
+    flavour.add_argument("--in-process", action="store_const", dest="flavour",
+                         const=Flavour.IN_PROCESS,
                          help="run the pythonfmu adapter classes in-process instead of the FMUs")
-    flavour.add_argument("--native", action="store_true",
+    flavour.add_argument("--native", action="store_const", dest="flavour", const=Flavour.NATIVE,
                          help="run the native FMUs (C twins, fmus/native/, built when missing)")
-    flavour.add_argument("--compiled", action="store_true",
+    flavour.add_argument("--compiled", action="store_const", dest="flavour",
+                         const=Flavour.COMPILED,
                          help="run the C twins linked into this process (no FMI; the fastest, "
                          "bit for bit what --native gives)")
     parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
@@ -96,37 +101,49 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._=+-]*")
 
 
-def variant_parts(args: argparse.Namespace) -> list[str]:
-    """What a run changes from the scenario's plain run, one short item per option (the
-    name of its results folder): ``set_<instance.variable>=<value>`` (sorted by name),
-    ``params_<file stem>``, ``step=<H>``, ``algorithm=<name>``, ``at_<T>:<name>=<value>``,
-    ``in-process``, ``native``, ``compiled``, ``fmu-dir=<folder>``, ``stop=<S>``,
-    ``every=<N>``. ``--ssd`` is in the base name."""
-    parts = []
-    if args.params is not None:
-        parts.append(f"params_{Path(args.params).stem}")
+def _set_parts(items: list[str]) -> list[str]:
     sets = {}
-    for item in args.set_values:
+    for item in items:
         key, _, value = item.partition("=")
         sets[key.strip()] = value.strip()
-    parts += [f"set_{k}={sets[k]}" for k in sorted(sets)]
-    if args.step_size is not None:
-        parts.append(f"step={args.step_size:g}")
-    if args.algorithm is not None:
-        parts.append(f"algorithm={args.algorithm}")
-    parts += [f"at_{item.strip()}" for item in sorted(args.at_values)]
-    if args.in_process:
-        parts.append("in-process")
-    if getattr(args, "native", False):
-        parts.append("native")
-    if getattr(args, "compiled", False):
-        parts.append("compiled")
-    if args.fmu_dir is not None:
-        parts.append(f"fmu-dir={Path(args.fmu_dir).resolve().name}")
-    if args.stop_time is not None:
-        parts.append(f"stop={args.stop_time:g}")
-    if args.record_every != 1:
-        parts.append(f"every={args.record_every}")
+    return [f"set_{k}={sets[k]}" for k in sorted(sets)]
+
+
+#: every option of ``quadsim run`` that changes the numbers, in the order of the parts of a
+#: variant's folder name: (argparse dest, the value of the plain run, its folder name parts)
+VARIANT_OPTIONS: tuple[tuple[str, Any, Callable[[Any], list[str]]], ...] = (
+    ("params", None, lambda v: [f"params_{Path(v).stem}"]),
+    ("set_values", [], _set_parts),
+    ("step_size", None, lambda v: [f"step={v:g}"]),
+    ("algorithm", None, lambda v: [f"algorithm={v}"]),
+    ("coupling", None, lambda v: [f"coupling={v}"]),
+    ("at_values", [], lambda v: [f"at_{item.strip()}" for item in sorted(v)]),
+    ("flavour", None, lambda v: [str(v)]),
+    ("fmu_dir", None, lambda v: [f"fmu-dir={Path(v).resolve().name}"]),
+    ("stop_time", None, lambda v: [f"stop={v:g}"]),
+    ("record_every", 1, lambda v: [f"every={v}"]),
+)
+
+#: the options that change the numbers but name the base folder instead (the scenario, and
+#: ``--ssd``: ``results/<scenario>_<ssd stem>/``)
+BASE_OPTIONS = ("scenario", "ssd")
+
+#: the options that change only where and how the results are written or shown
+OUTPUT_OPTIONS = ("output", "label", "plots", "no_plots", "quiet", "help")
+
+
+def variant_parts(args: argparse.Namespace) -> list[str]:
+    """What a run changes from the scenario's plain run, one short item per option of
+    :data:`VARIANT_OPTIONS` that differs from the plain run (the name of its results folder):
+    ``params_<file stem>``, ``set_<instance.variable>=<value>`` (sorted by name),
+    ``step=<H>``, ``algorithm=<name>``, ``coupling=<name>``, ``at_<T>:<name>=<value>``,
+    ``in-process``, ``native``, ``compiled``, ``fmu-dir=<folder>``, ``stop=<S>``,
+    ``every=<N>``. ``--ssd`` is in the base name."""
+    parts: list[str] = []
+    for dest, plain, name in VARIANT_OPTIONS:
+        value = getattr(args, dest, plain)
+        if value != plain:
+            parts += name(value)
     return parts
 
 
@@ -163,7 +180,7 @@ def run_run(args: argparse.Namespace) -> int:
                                          else Path(output).parent)
     kwargs: dict[str, Any] = {
         "stop_time": args.stop_time, "params": args.params, "overrides": overrides or None,
-        "in_process": args.in_process, "native": args.native, "compiled": args.compiled,
+        "flavour": args.flavour,
         "fmu_dir": args.fmu_dir, "output": output,
         "plots": plots, "ssd": args.ssd, "record_every": args.record_every,
         "actions": actions or None,

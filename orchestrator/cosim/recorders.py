@@ -199,8 +199,9 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
         columns[key] = {"unit": getattr(v, "unit", None) or "",
                         "description": text or "",
                         "type": getattr(v, "type", None) or "Real"}
-    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid", "transport")}
+    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid")}
             for inst, m in models.items()}
+    flavour = getattr(assembly, "flavour", None)
     return {
         "format": "quadsim-results", "metadata_version": METADATA_VERSION,
         "project": "quadsim", "project_version": __version__,
@@ -210,7 +211,7 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
         "label": assembly.label,
         "start_time": assembly.t0, "stop_time": assembly.stop_time,
         "step_size": assembly.step_size, "algorithm": assembly.algorithm,
-        "record_every": assembly.record_every, "in_process": assembly.in_process,
+        "record_every": assembly.record_every,
         "options": {"params": None if params is None else str(params),
                     "overrides": _jsonable(dict(overrides or {}))},
         "parameters": _jsonable(dict(assembly.values)),
@@ -218,7 +219,7 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
                    for t, target, value in assembly.events],
         "actions": [[float(a[0]), f"{a[1]}.{a[2]}", _jsonable(a[3])]
                     for a in getattr(assembly, "actions", None) or ()],
-        "flavour": getattr(assembly, "flavour", None),
+        "flavour": None if flavour is None else str(getattr(flavour, "value", flavour)),
         "fmus": fmus,
         "columns": columns,
     }
@@ -933,6 +934,7 @@ def read_results(path: str | os.PathLike) -> Any:
     reader = {"csv": _read_csv_frame, "parquet": _read_parquet_frame,
               "mat": _read_mat_frame}[fmt]
     df, meta, mark = reader(path)
+    meta = metadata_flavour(meta)
     cols = _columns_meta(meta, list(df.columns))
     status = meta.get("status", {})
     complete = mark is None and status.get("complete", True) is not False
@@ -943,6 +945,20 @@ def read_results(path: str | os.PathLike) -> Any:
     df.attrs["stopped"] = mark or status.get("mark")
     df.attrs["path"] = str(path)
     return df
+
+
+def metadata_flavour(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """``meta`` with its ``flavour`` (what ran the components: pythonfmu, native, in-process,
+    compiled) filled in for files written before the key existed, from their ``in_process``
+    flag or their FMUs' ``transport`` ("in-process" or "FMI")."""
+    meta = dict(meta)
+    if meta.get("flavour") is None:
+        transports = {m.get("transport") for m in (meta.get("fmus") or {}).values()
+                      if isinstance(m, Mapping)}
+        if "in_process" in meta or transports - {None}:
+            meta["flavour"] = "in-process" if meta.get("in_process") or \
+                transports == {"in-process"} else "pythonfmu"
+    return meta
 
 
 def read_array(path: str | os.PathLike) -> np.ndarray:

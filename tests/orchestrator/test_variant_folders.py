@@ -9,6 +9,7 @@ byte (the FMI baseline itself is in tests/integration/test_variant_runs.py).
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 from typing import Any
 
@@ -105,3 +106,67 @@ def test_where_the_ground_truth_writes(options: tuple[str, ...], expected: str,
     monkeypatch.setattr(truth, "ground_truth", lambda name, **kw: calls.append(kw))
     assert main(["truth", "closed_loop", *options, "--quiet"]) == 0
     assert Path(calls[0]["output"]).as_posix() == expected
+
+
+#: a value of every option that changes the numbers, differing from the plain run's
+NUMBERS_OPTIONS = {
+    "params": ("--params", "ssp/quadcopter_si.ssv"), "set_values": ("--set", "plant.m=0.3"),
+    "step_size": ("--step-size", "5e-4"), "algorithm": ("--algorithm", "jacobi"),
+    "coupling": ("--coupling", "ramp"), "at_values": ("--at", "10:motor1.health=0.5"),
+    "flavour": ("--compiled",), "fmu_dir": ("--fmu-dir", "elsewhere"),
+    "stop_time": ("--stop-time", "10"), "record_every": ("--record-every", "10"),
+    "ssd": ("--ssd", "my_system.ssd"),
+}
+#: the options that change only where or how the results are written
+OUTPUT_ONLY = {"quiet": ("--quiet",), "no_plots": ("--no-plots",),
+               "plots": ("--plots", "elsewhere"), "output": ("--output", "x/closed_loop.csv")}
+
+
+def _run_parser() -> Any:
+    import argparse
+
+    run = importlib.import_module("quadsim.orchestrator.cli.run")
+
+    parser = argparse.ArgumentParser()
+    run.add_run_arguments(parser)
+    return parser
+
+
+def test_every_run_option_is_either_in_the_folder_name_or_output_only() -> None:
+    run = importlib.import_module("quadsim.orchestrator.cli.run")
+
+    dests = {a.dest for a in _run_parser()._actions}
+    variant = {dest for dest, _, _ in run.VARIANT_OPTIONS}
+    assert dests == variant | set(run.BASE_OPTIONS) | set(run.OUTPUT_OPTIONS)
+    assert set(NUMBERS_OPTIONS) == (variant | set(run.BASE_OPTIONS)) - {"scenario"}
+    assert set(OUTPUT_ONLY) | {"label", "help"} == set(run.OUTPUT_OPTIONS)
+
+
+@pytest.mark.parametrize("dest", list(NUMBERS_OPTIONS))
+def test_each_option_that_changes_the_numbers_has_its_own_folder(
+        dest: str, captured: list[dict[str, Any]]) -> None:
+    assert main(["run", "closed_loop", "--quiet"]) == 0
+    folders = {}
+    for other, options in NUMBERS_OPTIONS.items():
+        assert main(["run", "closed_loop", *options, "--quiet"]) == 0
+        folders[other] = Path(captured[-1]["output"]).parent
+    plain = Path(captured[0]["output"]).parent
+    assert folders[dest] != plain
+    assert [d for d, f in folders.items() if f == folders[dest]] == [dest]
+
+
+@pytest.mark.parametrize("dest", list(OUTPUT_ONLY))
+def test_an_output_only_option_keeps_the_plain_folder(dest: str,
+                                                      captured: list[dict[str, Any]]) -> None:
+    assert main(["run", "closed_loop", *OUTPUT_ONLY[dest], "--quiet"]) == 0
+    out = Path(captured[0]["output"]).as_posix()
+    expected = "x/closed_loop.csv" if dest == "output" else "results/closed_loop/closed_loop.csv"
+    assert out == expected
+
+
+def test_the_ramp_coupling_does_not_write_over_the_plain_run(
+        captured: list[dict[str, Any]]) -> None:
+    assert main(["run", "closed_loop", "--coupling", "ramp", "--quiet"]) == 0
+    assert Path(captured[0]["output"]).as_posix() == \
+        "results/closed_loop__coupling=ramp/closed_loop.csv"
+    assert captured[0]["coupling"] == "ramp"

@@ -40,6 +40,7 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from quadsim.orchestrator.base import defaults, interrupts
+from quadsim.orchestrator.base.flavour import Flavour
 from quadsim.orchestrator.studies import metrics as _metrics
 from quadsim.orchestrator.studies.sweep.expansion import Expansion, Run, expand
 from quadsim.orchestrator.studies.sweep.plots import SUMMARY_PNG, plot_summary
@@ -97,22 +98,21 @@ class SimulateRun(RunFunction):
     step_size: float | None = None
     algorithm: str = defaults.ALGORITHM
     fmu_dir: str | None = None  # FMI path: the FMUs' folder (default: ./fmus)
-    path: str = "auto"          # spec.path: compiled, in-process, fmi, native or auto
+    path: str = "auto"          # spec.path: auto or a Flavour value
 
     def _flavour(self, scenario: str, in_process: bool) -> dict:
         if self.path == "auto":
             if not in_process:
-                return {}
+                return {"flavour": Flavour.PYTHONFMU}
             from quadsim.orchestrator.application.api import fast_path
             return fast_path(scenario)
-        return {"compiled": {"compiled": True}, "in-process": {"in_process": True},
-                "native": {"native": True}, "fmi": {}}[self.path]
+        return {"flavour": Flavour.parse(self.path)}
 
     def prepare(self, scenario: str, in_process: bool) -> None:
         """Build the scenario's missing or stale FMUs, once, in the client (workers that each
         rebuilt them would race on the files: "File is not a zip file" in half the runs of a
         2-worker FMI sweep, measured)."""
-        if not self._flavour(scenario, in_process):
+        if self._flavour(scenario, in_process)["flavour"] is Flavour.PYTHONFMU:
             from quadsim.orchestrator.application.assemble import ScenarioError, prepare_fmus
 
             try:

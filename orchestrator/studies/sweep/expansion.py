@@ -57,7 +57,10 @@ def run_id(spec: SweepSpec, values: Mapping[str, Any]) -> str:
     scenario, stop time, step, algorithm, path and parameter values (not the run's index, so a
     rerun recognises finished runs whatever their order)."""
     doc = {"scenario": spec.scenario, "stop_time": spec.stop_time, "step_size": spec.step_size,
-           "algorithm": spec.algorithm, "in_process": spec.in_process, "path": spec.path,
+           "algorithm": spec.algorithm, "in_process": spec.in_process,
+           # the pythonfmu FMUs under their older word, so that a study started before the
+           # rename resumes where it stopped
+           "path": "fmi" if spec.path == "pythonfmu" else spec.path,
            "parameters": {k: values[k] for k in sorted(values)}}
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_DIGITS]

@@ -19,6 +19,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.base import defaults
+from quadsim.orchestrator.base.flavour import Flavour
 from quadsim.orchestrator.studies import metrics as _metrics
 from quadsim.orchestrator.base.errors import SpecError
 
@@ -31,7 +32,9 @@ __all__ = ["SpecError", "Draw", "Linspace", "SweepSpec", "parse_spec", "load_spe
 
 PERCENT = 100.0             # relative draws are written in percent of the nominal value
 
-PATHS = ("auto", "compiled", "in-process", "fmi", "native")
+#: the values of ``path``: ``auto`` or a :class:`~quadsim.orchestrator.base.flavour.Flavour`
+#: (``fmi``, the older word for ``pythonfmu``, is still read)
+PATHS = ("auto", *(f.value for f in Flavour))
 _TOP_KEYS = {"path", "name", "scenario", "stop_time", "step_size", "algorithm", "in_process", "seed",
              "n_samples", "metrics", "parameters", "windows", "description"}
 _DISTS = {"normal": {"mean", "std"}, "uniform": {"low", "high", "percent"},
@@ -132,10 +135,12 @@ class SweepSpec:
     in_process : bool
         in-process fast path (True) or the FMUs through fmpy
     path : str
-        what runs the components: ``compiled`` (the C twins linked in), ``in-process`` (the
-        pythonfmu adapters), ``fmi`` (the pythonfmu FMUs), ``native`` (the native FMUs), or
-        ``auto`` (the default): compiled where every component has a C twin and a compiler is
-        at hand, else in-process (``in_process = false`` in the file means ``fmi``)
+        what runs the components: ``auto`` (the default: compiled where every component has a
+        C twin and a compiler is at hand, else in-process) or a flavour's value
+        (:class:`~quadsim.orchestrator.base.flavour.Flavour`): ``compiled`` (the C twins
+        linked in), ``in-process`` (the pythonfmu adapters), ``pythonfmu`` (the pythonfmu
+        FMUs; ``fmi`` in a file is read as ``pythonfmu``), ``native`` (the native FMUs);
+        ``in_process = false`` in the file means ``pythonfmu``
     seed : int
         top-level seed
     n_samples : int
@@ -370,9 +375,13 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>",
     in_process = data.get("in_process", True)
     if not isinstance(in_process, bool):
         raise SpecError(f"{source}: in_process must be true or false, got {in_process!r}")
-    path = _string(data, "path", "auto" if in_process else "fmi", source)
-    if path not in PATHS:
-        raise SpecError(f"{source}: path {path!r} is not one of {', '.join(PATHS)}")
+    path = _string(data, "path", "auto" if in_process else Flavour.PYTHONFMU.value, source)
+    if path != "auto":
+        try:
+            path = Flavour.parse(path).value
+        except ValueError:
+            raise SpecError(f"{source}: path {path!r} is not one of {', '.join(PATHS)}") \
+                from None
     if "path" in data and "in_process" in data:
         raise SpecError(f"{source}: give path or in_process, not both")
     return SweepSpec(
