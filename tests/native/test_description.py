@@ -100,3 +100,23 @@ def test_win64_binary_exactly_when_mingw_is_installed(name, native_fmus):
     imported = {line.split(":")[1].strip().lower() for line in text.splitlines()
                 if "DLL Name:" in line}
     assert imported <= {"kernel32.dll", "msvcrt.dll"}, imported
+
+
+def test_quadsim_validate_checks_the_native_fmus_it_finds(native_fmus, tmp_path, capsys):
+    """``quadsim validate DIR`` validates DIR/native/ too (the native FMUs of ``quadsim build
+    --native``), and checks the system files against them."""
+    import shutil
+
+    from quadsim.orchestrator.cli import main
+
+    native = tmp_path / "fmus" / "native"
+    native.mkdir(parents=True)
+    for fmu, _ in native_fmus.values():
+        shutil.copy(fmu, native / fmu.name)
+    assert main(["validate", str(tmp_path / "fmus")]) == 0
+    assert capsys.readouterr().out == ""
+    broken = native / f"{NAMES[0]}.fmu"
+    broken.write_bytes(broken.read_bytes()[:200])  # truncated: not a ZIP any more
+    status = main(["validate", str(tmp_path / "fmus")])
+    lines = capsys.readouterr().out.splitlines()
+    assert status >= 1 and any(broken.name in line for line in lines), lines
