@@ -2,7 +2,14 @@
 
 :func:`assemble` reads the system and the parameter sets, checks every connection, value and
 name against the model descriptions (no FMU is loaded), and returns an :class:`Assembly`: the
-connections, the values, the step, the horizon, the exchange order and what to record.
+connections, the values, the step, the horizon, the exchange order and what to record. It is
+named steps, each returning one part of the plan: :func:`read_values` (the system and its
+values in precedence order), :func:`plan_timing` (step, horizon, algorithm, coupling),
+:func:`load_models` (what runs each component: the adapters, or the FMUs, built if missing,
+and their descriptions, the connections checked against them), :func:`check_values` (the value
+names and units), :func:`wire` (the connections and the scheduled inputs),
+:func:`plan_recording` (the columns, the memory check), :func:`plan_actions` (the changes during
+the run) and :func:`exchange_order`.
 :func:`instantiate` makes one slave per component (fmpy ``FmuSlave`` of the FMU file, or the
 in-process ``LocalSlave`` of the same adapter class) plus the signal source of the scheduled
 inputs. :func:`execute` runs the master. :func:`quadsim.orchestrator.application.api.simulate` is the three
@@ -358,8 +365,8 @@ def collect_values(sc: Scenario | None, params: str | Path | None = None,
 def check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, Variable]],
                where: str, settable: bool = True) -> None:
     """Every key of ``values`` an ``"instance.variable"`` of ``variables`` (and, with
-    ``settable``, a parameter or an input); else a :class:`ScenarioError` naming it and what
-    would do."""
+    ``settable``, a parameter or an input); else a :class:`ScenarioError` naming the key (and,
+    for one that cannot be set, the variables that can)."""
     for key in values:
         inst, _, var = key.partition(".")
         if inst not in variables or not var:

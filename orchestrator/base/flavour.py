@@ -42,7 +42,7 @@ class Flavour(str, enum.Enum):
         return self in (Flavour.PYTHONFMU, Flavour.NATIVE)
 
     @classmethod
-    def parse(cls, value: Any, what: str = "flavour") -> "Flavour":
+    def parse(cls, value: Any, what: str = "flavour") -> Flavour:
         """The flavour named ``value`` (a :class:`Flavour`, one of the value strings, or an
         alias of :data:`ALIASES`); anything else is a one-line :class:`ScenarioError` listing
         the values."""

@@ -6,8 +6,9 @@ import argparse
 import logging
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from quadsim.orchestrator.cli.options import EXIT_OK, UsageError, parse_at, parse_set
 

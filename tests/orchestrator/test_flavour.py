@@ -5,7 +5,6 @@ metadata) mapped onto it, and two at once refused."""
 from __future__ import annotations
 
 import pytest
-
 from quadsim.orchestrator.application.assemble import assemble
 from quadsim.orchestrator.base.errors import ScenarioError
 from quadsim.orchestrator.base.flavour import Flavour, resolve_flavour

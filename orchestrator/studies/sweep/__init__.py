@@ -7,6 +7,8 @@ A study is a TOML file::
     step_size = 1e-3              # s, macro step (default: the system's, else 1 ms)
     algorithm = "gauss-seidel"    # or "jacobi" (default: orchestrator.defaults.ALGORITHM)
     in_process = true             # the in-process fast path (default); false = the FMUs
+                                  # (or instead: path = "auto" | a flavour: "compiled",
+                                  # "in-process", "pythonfmu" (also read as "fmi"), "native")
     seed = 2017                   # top-level seed of every random draw
     n_samples = 50                # Monte Carlo samples per grid point (default 1)
     metrics = ["altitude_rise_time", "max_tilt"]   # columns kept (default: all)
