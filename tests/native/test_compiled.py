@@ -63,7 +63,7 @@ def test_compiled_wind_equals_native_on_every_column(native_dir: Path, scenario:
     changed mid-run (a tunable parameter set by the master between steps)."""
     from quadsim.orchestrator.application.api import fast_path
 
-    assert fast_path(scenario) == {"compiled": True}  # every component has its C twin
+    assert fast_path(scenario) == {"flavour": "compiled"}  # every component has its C twin
     actions = [(1.1, "wind.steady", True), (1.1, "wind.steady_x", 1.5),
                (2.2, "wind.steady_x", -2.5)]
     runs = [simulate(scenario, stop_time=3.0, algorithm=algorithm, overrides=overrides,
