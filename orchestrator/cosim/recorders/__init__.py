@@ -31,7 +31,7 @@ from quadsim.orchestrator.cosim.recorders.csv import CSV_CHUNK_ROWS, CsvRecorder
 from quadsim.orchestrator.cosim.recorders.mat import MatRecorder
 from quadsim.orchestrator.cosim.recorders.mat5 import MAT_NAME_MAX, MAT_RESERVED, mat_layout
 from quadsim.orchestrator.cosim.recorders.metadata import (METADATA_VERSION, columns_meta, jsonable,
-                                                           run_metadata)
+                                                           metadata_flavour, run_metadata)
 from quadsim.orchestrator.cosim.recorders.parquet import (PARQUET_KEY, PARQUET_STATUS_KEY,
                                                           ParquetRecorder)
 from quadsim.orchestrator.cosim.recorders.readers import (is_incomplete, read_array, read_results,
@@ -41,7 +41,7 @@ from quadsim.orchestrator.cosim.recorders.write import (FORMATS, RECORDERS, reco
 from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",
-           "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata",
+           "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata", "metadata_flavour",
            "write_results", "read_results", "read_array", "is_incomplete", "units_of",
            "INCOMPLETE_MARK", "ResultsRecorder", "RECORDERS", "BLOCK_BYTES", "MIN_BLOCK_ROWS",
            "CSV_CHUNK_ROWS", "CSV_DIGITS", "PARQUET_KEY", "PARQUET_STATUS_KEY",

@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["run_metadata", "columns_meta", "jsonable", "METADATA_VERSION"]
+__all__ = ["run_metadata", "columns_meta", "jsonable", "metadata_flavour", "METADATA_VERSION"]
 
 #: version of the metadata layout
 METADATA_VERSION = 1
@@ -57,8 +57,9 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
         columns[key] = {"unit": getattr(v, "unit", None) or "",
                         "description": text or "",
                         "type": getattr(v, "type", None) or "Real"}
-    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid", "transport")}
+    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid")}
             for inst, m in models.items()}
+    flavour = getattr(assembly, "flavour", None)
     return {
         "format": "quadsim-results", "metadata_version": METADATA_VERSION,
         "project": "quadsim", "project_version": __version__,
@@ -68,7 +69,7 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
         "label": assembly.label,
         "start_time": assembly.t0, "stop_time": assembly.stop_time,
         "step_size": assembly.step_size, "algorithm": assembly.algorithm,
-        "record_every": assembly.record_every, "in_process": assembly.in_process,
+        "record_every": assembly.record_every,
         "options": {"params": None if params is None else str(params),
                     "overrides": jsonable(dict(overrides or {}))},
         "parameters": jsonable(dict(assembly.values)),
@@ -76,7 +77,7 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
                    for t, target, value in assembly.events],
         "actions": [[float(a[0]), f"{a[1]}.{a[2]}", jsonable(a[3])]
                     for a in getattr(assembly, "actions", None) or ()],
-        "flavour": getattr(assembly, "flavour", None),
+        "flavour": None if flavour is None else str(getattr(flavour, "value", flavour)),
         "fmus": fmus,
         "columns": columns,
     }
@@ -97,3 +98,17 @@ def columns_meta(metadata: Mapping[str, Any] | None, names: Sequence[str]
         c.setdefault("description", "")
         out[n] = c
     return out
+
+
+def metadata_flavour(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """``meta`` with its ``flavour`` (what ran the components: pythonfmu, native, in-process,
+    compiled) filled in for files written before the key existed, from their ``in_process``
+    flag or their FMUs' ``transport`` ("in-process" or "FMI")."""
+    meta = dict(meta)
+    if meta.get("flavour") is None:
+        transports = {m.get("transport") for m in (meta.get("fmus") or {}).values()
+                      if isinstance(m, Mapping)}
+        if "in_process" in meta or transports - {None}:
+            meta["flavour"] = "in-process" if meta.get("in_process") or \
+                transports == {"in-process"} else "pythonfmu"
+    return meta

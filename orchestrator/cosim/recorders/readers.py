@@ -18,7 +18,7 @@ import numpy as np
 
 from quadsim.orchestrator.cosim.recorders.base import results_format, sidecar_path
 from quadsim.orchestrator.cosim.recorders.mat5 import MAT_RESERVED
-from quadsim.orchestrator.cosim.recorders.metadata import columns_meta
+from quadsim.orchestrator.cosim.recorders.metadata import columns_meta, metadata_flavour
 from quadsim.orchestrator.cosim.recorders.parquet import PARQUET_KEY, PARQUET_STATUS_KEY
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
 
@@ -126,6 +126,7 @@ def read_results(path: str | os.PathLike) -> Any:
     reader = {"csv": _read_csv_frame, "parquet": _read_parquet_frame,
               "mat": _read_mat_frame}[fmt]
     df, meta, mark = reader(path)
+    meta = metadata_flavour(meta)
     cols = columns_meta(meta, list(df.columns))
     status = meta.get("status", {})
     complete = mark is None and status.get("complete", True) is not False
