@@ -370,6 +370,9 @@ def _check_keys(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, 
                                 f"{', '.join(can)}")
 
 
+check_keys = _check_keys  # public: each key names a variable of the system (settable)
+
+
 def _check_actions(actions: Sequence[tuple[float, str, Any]],
                    variables: Mapping[str, Mapping[str, Variable]], driven: set[str],
                    t0: float, t_stop: float, where: str) -> list[tuple[float, str, str, Any]]:

@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 __all__ = ["Plan", "Algorithm", "Jacobi", "GaussSeidel", "ALGORITHMS", "FastLoopSpec",
-           "FastLoop"]
+           "FastLoop", "Kernel", "KERNEL_CHUNKS", "choose"]
 
 
 @dataclass
@@ -54,19 +54,69 @@ class Plan:
 
 
 class Algorithm:
-    """Base class: ``step(k, t)`` advances every slave over macro step ``k``."""
+    """Base class: how the slaves of a :class:`~.exchange.Layout` exchange and step.
+
+    The execution calls :meth:`initialize` once (after every slave left initialisation mode),
+    then :meth:`step` until the run is done, with :meth:`suspend`/:meth:`resume` around the
+    manipulators' changes and :meth:`close` at the end, whatever happened.
+
+    Attributes
+    ----------
+    current : str or None
+        the instance being called (a failure names it)
+    time : float
+        the start of the macro step being made, s (the time a failure is reported at)
+    records_rows : bool
+        the algorithm hands the recorded rows of its steps to the ``sink`` itself (the C
+        kernel); otherwise the execution samples the buffer after each step
+    """
 
     name = ""
+    records_rows = False
 
-    def __init__(self, plans: Sequence[Plan], order: Sequence[Plan],
-                 take: Callable[..., Any]) -> None:
-        self.plans = list(plans)
-        self.order = list(order)
-        self.take = take
+    def __init__(self, layout: Any) -> None:
+        self.layout = layout
+        self.plans = list(layout.plans)
+        self.order = list(layout.order)
+        self.take = layout.buffer.take  # bound: numpy.take's wrapper costs ~0.7 us a call
         self.current: str | None = None
+        self.t0 = 0.0
+        self.h = 1.0
+        self.time = 0.0
 
-    def step(self, k: int, t: float) -> None:
+    def initialize(self, t0: float, step_size: float, n_steps: int, record_every: int,
+                   sink: Callable[[np.ndarray], None]) -> None:
+        """The initial exchange: every slave's outputs at ``t0``, then once through the
+        Gauss-Seidel order each slave's inputs set from its sources and its outputs re-read
+        (direct feedthrough). Every input then starts from its source's ``t0`` output."""
+        self.t0, self.h, self.time = float(t0), float(step_size), float(t0)
+        take = self.take
+        for p in self.plans:
+            self.current = p.name
+            if p.get_out is not None:
+                p.get_out()
+        for p in self.order:
+            self.current = p.name
+            if p.set_in is not None:
+                take(p.src, out=p.inbuf)
+                p.set_in()
+                if p.get_out is not None:
+                    p.get_out()
+        self.current = None
+
+    def step(self, k: int, limit: int) -> int:
+        """Make macro steps from ``k`` (at least one, none at or past ``limit``); returns
+        how many. Macro step ``k`` runs from ``t_k = t0 + k*h``."""
         raise NotImplementedError
+
+    def suspend(self) -> None:
+        """Hand the slaves' state back to the slaves (a manipulator is about to set values)."""
+
+    def resume(self) -> None:
+        """Take the slaves' state over again after :meth:`suspend`."""
+
+    def close(self) -> None:
+        """The run is over (completed or not)."""
 
 
 class Jacobi(Algorithm):
@@ -74,15 +124,15 @@ class Jacobi(Algorithm):
 
     name = "jacobi"
 
-    def __init__(self, plans: Sequence[Plan], order: Sequence[Plan],
-                 take: Callable[..., Any]) -> None:
-        super().__init__(plans, order, take)
+    def __init__(self, layout: Any) -> None:
+        super().__init__(layout)
         self._steppers = [(p.name, p.n, p.h, p.src, p.inbuf, p.set_in, p.do_step)
                           for p in self.plans]
         self._getters = [(p.name, p.n, p.get_out) for p in self.plans if p.get_out is not None]
 
-    def step(self, k: int, t: float) -> None:
+    def step(self, k: int, limit: int) -> int:
         take = self.take
+        t = self.time = self.t0 + k * self.h
         for name, n, hs, src, inbuf, set_in, do_step in self._steppers:
             if k % n == 0:
                 self.current = name
@@ -96,6 +146,7 @@ class Jacobi(Algorithm):
                 self.current = name
                 get_out()
         self.current = None
+        return 1
 
 
 class GaussSeidel(Algorithm):
@@ -103,14 +154,14 @@ class GaussSeidel(Algorithm):
 
     name = "gauss-seidel"
 
-    def __init__(self, plans: Sequence[Plan], order: Sequence[Plan],
-                 take: Callable[..., Any]) -> None:
-        super().__init__(plans, order, take)
+    def __init__(self, layout: Any) -> None:
+        super().__init__(layout)
         self._steppers = [(p.name, p.n, p.h, p.src, p.inbuf, p.set_in, p.do_step, p.get_out)
                           for p in self.order]
 
-    def step(self, k: int, t: float) -> None:
+    def step(self, k: int, limit: int) -> int:
         take = self.take
+        t = self.time = self.t0 + k * self.h
         k1 = k + 1
         for name, n, hs, src, inbuf, set_in, do_step, get_out in self._steppers:
             self.current = name
@@ -122,6 +173,7 @@ class GaussSeidel(Algorithm):
             if get_out is not None and k1 % n == 0:
                 get_out()
         self.current = None
+        return 1
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {cls.name: cls for cls in (Jacobi, GaussSeidel)}
@@ -181,10 +233,10 @@ class FastLoop(Algorithm):
 
     name = "fast-loop"
 
-    def __init__(self, plans: Sequence[Plan], order: Sequence[Plan],
-                 take: Callable[..., Any], *, base: str, buffer: np.ndarray,
-                 spec: FastLoopSpec, step_size: float) -> None:
-        super().__init__(plans, order, take)
+    def __init__(self, layout: Any, *, base: str, spec: FastLoopSpec,
+                 step_size: float) -> None:
+        super().__init__(layout)
+        buffer = layout.buffer
         if base not in ALGORITHMS:
             raise ValueError(f"fast loop: unknown base algorithm {base!r}")
         n = int(spec.substeps)
@@ -250,7 +302,8 @@ class FastLoop(Algorithm):
         if self.gauss_seidel and p.get_out is not None and (k + 1) % p.n == 0:
             p.get_out()
 
-    def step(self, k: int, t: float) -> None:
+    def step(self, k: int, limit: int) -> int:
+        t = self.time = self.t0 + k * self.h
         take, buf, idx = self.take, self.buffer, self._idx
         y_k = buf.take(idx)
         for p in self._before:
@@ -290,3 +343,83 @@ class FastLoop(Algorithm):
                     self.current = p.name
                     p.get_out()
         self.current = None
+        return 1
+
+
+class Kernel(Algorithm):
+    """The zero-order-hold exchange in C (``qs_run`` of ``loop.c``): Jacobi or Gauss-Seidel
+    over native FMUs (their raw FMI functions) and compiled twins, with the same calls in the
+    same order as :class:`Jacobi` and :class:`GaussSeidel`, hence the same numbers.
+
+    :meth:`step` runs a chunk of macro steps per call: up to ``limit`` (the next manipulation
+    or observer call), at most :data:`KERNEL_CHUNKS` chunks a run (a signal is acted on at the
+    end of a chunk). The rows recorded in C go to the ``sink`` in blocks.
+    """
+
+    name = "kernel"
+    records_rows = True
+
+    def __init__(self, layout: Any, *, jacobi: bool) -> None:
+        super().__init__(layout)
+        self.jacobi = bool(jacobi)
+        self._run: Any = None
+
+    def initialize(self, t0: float, step_size: float, n_steps: int, record_every: int,
+                   sink: Callable[[np.ndarray], None]) -> None:
+        super().initialize(t0, step_size, n_steps, record_every, sink)
+        from quadsim.orchestrator.cosim.compiled import KernelRun
+
+        self._chunk = max(1, -(-n_steps // KERNEL_CHUNKS))
+        self._run = KernelRun(self.plans, self.layout.order_index, self.jacobi,
+                              self.layout.buffer, self.layout.record_index, t0, step_size,
+                              n_steps, record_every, self._chunk)
+        self._sink = sink
+
+    def step(self, k: int, limit: int) -> int:
+        end = min(limit, (k // self._chunk + 1) * self._chunk)
+        rows, reached, error = self._run.steps(k, end)
+        self.time = self.t0 + reached * self.h
+        if len(rows):
+            self._sink(rows)
+        if error is not None:
+            raise error
+        return end - k
+
+    def suspend(self) -> None:
+        self._run.sync_back()
+
+    def resume(self) -> None:
+        self._run.sync_forward()
+
+    def close(self) -> None:
+        if self._run is not None:
+            self._run.close()
+
+
+#: the C kernel runs a run in at most this many chunks (between them: signals, progress)
+KERNEL_CHUNKS = 100
+
+
+def choose(layout: Any, algorithm: str, *, step_size: float,
+           fast_loop: FastLoopSpec | None = None, kernel: bool | None = None) -> Algorithm:
+    """The algorithm of a run: the ramp coupling's :class:`FastLoop` when ``fast_loop`` is
+    given; else the :class:`Kernel` when asked for (``kernel=True``), or by default when every
+    slave is a native FMU or a compiled twin and every value is Real; else the Python
+    ``algorithm`` (:data:`ALGORITHMS`)."""
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm must be one of {tuple(ALGORITHMS)}, got {algorithm!r}")
+    if fast_loop is not None:
+        if kernel:
+            raise ValueError("the C kernel holds every input over the step (zoh); the ramp "
+                             "coupling's fast loop runs in this master")
+        return FastLoop(layout, base=algorithm, spec=fast_loop, step_size=step_size)
+    if kernel is not False and layout.all_real:
+        from quadsim.orchestrator.cosim.compiled import kernel_eligible
+
+        ok = kernel_eligible([p.slave for p in layout.plans])
+        if kernel and not ok:
+            raise ValueError("the C kernel runs native FMUs and compiled twins only "
+                             "(Real connections)")
+        if ok:
+            return Kernel(layout, jacobi=algorithm == Jacobi.name)
+    return ALGORITHMS[algorithm](layout)

@@ -35,8 +35,9 @@ import numpy as np
 
 from quadsim.orchestrator.errors import SlaveError
 
-__all__ = ["library", "CompiledSlave", "kernel_eligible", "kernel_units", "run_kernel",
-           "CompileError", "Unit", "MESSAGE_BYTES"]
+__all__ = ["library", "CompiledSlave", "kernel_eligible", "kernel_units", "KernelRun",
+           "run_many", "check_layout", "CompileError", "Unit", "RunArgs", "QsModel", "MIRRORS",
+           "MESSAGE_BYTES"]
 
 logger = logging.getLogger(__name__)
 
@@ -71,6 +72,61 @@ class Unit(ctypes.Structure):
                 ("in_vr", ctypes.POINTER(ctypes.c_uint)), ("in_src", ctypes.POINTER(ctypes.c_long)),
                 ("inbuf", ctypes.POINTER(ctypes.c_double)), ("n_out", ctypes.c_long),
                 ("out_vr", ctypes.POINTER(ctypes.c_uint)), ("out_off", ctypes.c_long)]
+
+
+class RunArgs(ctypes.Structure):
+    """``qs_run_args`` of loop.c: the arguments of ``qs_run`` and ``qs_run_many``."""
+
+    _P, _L, _D = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
+    _fields_ = [("units", _P), ("n_units", _L), ("n_vehicles", _L), ("order", _P),
+                ("jacobi", ctypes.c_int), ("buf", _P), ("n_buf", _L), ("k0", _L), ("k1", _L),
+                ("n_total", _L), ("t0", _D), ("h", _D), ("rec_idx", _P), ("n_rec", _L),
+                ("every", _L), ("rec", _P), ("n_rows", _L), ("rows", _L), ("msg", _P),
+                ("msg_len", ctypes.c_size_t), ("failed", _L), ("failed_vehicle", _L),
+                ("last_step", _L)]
+
+
+#: C struct name -> its ctypes mirror, checked against ``qs_layout`` when the library loads
+MIRRORS: dict[str, type[ctypes.Structure]] = {"qs_model": QsModel, "qs_unit": Unit,
+                                               "qs_run_args": RunArgs}
+
+
+class _Field(ctypes.Structure):
+    """``qs_field`` of loop.c (one entry of ``qs_layout``)."""
+
+    _fields_ = [("type", ctypes.c_char_p), ("field", ctypes.c_char_p),
+                ("offset", ctypes.c_size_t), ("size", ctypes.c_size_t)]
+
+
+def check_layout(lib: ctypes.CDLL, mirrors: Mapping[str, type[ctypes.Structure]]) -> None:
+    """Compare each ctypes mirror with the sizes and offsets ``lib`` exports (``qs_layout``);
+    raises :class:`CompileError` naming the struct and the field that disagree."""
+    exported: dict[str, dict[str, tuple[int, int]]] = {}
+    table = ctypes.cast(ctypes.addressof(_Field.in_dll(lib, "qs_layout")),
+                        ctypes.POINTER(_Field))
+    i = 0
+    while table[i].type is not None:
+        e = table[i]
+        exported.setdefault(e.type.decode(), {})[e.field.decode()] = (e.offset, e.size)
+        i += 1
+    for name, mirror in mirrors.items():
+        c = exported.get(name)
+        if c is None:
+            raise CompileError(f"loop.c exports no layout of struct {name}")
+        fields = [f[0] for f in mirror._fields_]
+        missing = sorted(set(c) - {""} - set(fields)) + sorted(set(fields) - set(c))
+        if missing:
+            raise CompileError(f"the ctypes mirror of struct {name} ({mirror.__name__}) and "
+                               f"loop.c disagree on field {missing[0]} (in one, not the other)")
+        for f in fields:
+            got = (getattr(mirror, f).offset, getattr(mirror, f).size)
+            if got != c[f]:
+                raise CompileError(f"the ctypes mirror of struct {name} ({mirror.__name__}) "
+                                   f"disagrees with loop.c on field {f}: offset {got[0]}, size "
+                                   f"{got[1]} in Python, offset {c[f][0]}, size {c[f][1]} in C")
+        if ctypes.sizeof(mirror) != c[""][1]:
+            raise CompileError(f"the ctypes mirror of struct {name} ({mirror.__name__}) is "
+                               f"{ctypes.sizeof(mirror)} bytes, loop.c's {c[''][1]}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -131,17 +187,17 @@ def library(with_models: bool = True) -> ctypes.CDLL:
                 Path(staged).unlink(missing_ok=True)
                 raise
     lib = ctypes.CDLL(str(target))
+    check_layout(lib, MIRRORS)
     P, L, D = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
-    lib.qs_run.argtypes = [P, L, P, ctypes.c_int, P, L, L, L, D, D, P, L, L, P, P, ctypes.c_char_p,
-                           ctypes.c_size_t, P]
+    lib.qs_run.argtypes = [ctypes.POINTER(RunArgs)]
     lib.qs_run.restype = ctypes.c_int
+    lib.qs_run_many.argtypes = [ctypes.POINTER(RunArgs)]
+    lib.qs_run_many.restype = ctypes.c_int
     lib.qs_initialize.argtypes = [P, L, D, ctypes.c_char_p, ctypes.c_size_t, P]
     lib.qs_initial_exchange.argtypes = [P, L, P, P, ctypes.c_char_p, ctypes.c_size_t, P]
     lib.qs_refresh.argtypes = [P]
     lib.qs_refresh.restype = None
     lib.qs_step.argtypes = [P, D, D, ctypes.c_char_p, ctypes.c_size_t]
-    lib.qs_run_many.argtypes = [P, L, L, P, ctypes.c_int, P, L, L, D, D, P, L, L, P, L,
-                                ctypes.c_char_p, ctypes.c_size_t, P, P]
     _LIBS[with_models] = lib
     return lib
 
@@ -207,6 +263,10 @@ class CompiledSlave:
             raise SlaveError(self.instance_name, f"{self.fmu} (compiled) has no variable "
                              f"'{name}'")
         return entry[0]
+
+    def value_references(self, names: Sequence[str]) -> Any:
+        """The value references of ``names`` as a ctypes ``unsigned int`` array."""
+        return (ctypes.c_uint * len(names))(*[self._vr(n) for n in names])
 
     def setup_experiment(self, t0: float) -> None:
         self._t0 = float(t0)
@@ -322,21 +382,16 @@ def kernel_eligible(slaves: Sequence[Any]) -> bool:
     for s in slaves:
         if isinstance(s, CompiledSlave):
             continue
-        if isinstance(s, FmuSlave) and not s._pythonfmu:
+        if isinstance(s, FmuSlave) and not s.is_pythonfmu:
             continue
         return False
     return True
 
 
-def _vr_array(slave: Any, names: Sequence[str]) -> Any:
-    if isinstance(slave, CompiledSlave):
-        return (ctypes.c_uint * len(names))(*[slave._vr(n) for n in names])
-    return slave._vrs(names)
-
-
 def kernel_units(plans: Sequence[Any]) -> tuple[Any, list[Any]]:
-    """The ``qs_unit`` array of the master's plans (and the objects it points into, to be
-    kept alive while it runs)."""
+    """The ``qs_unit`` array of the plans (:class:`~.algorithms.Plan`) and the objects it
+    points into, to be kept alive while it runs. A compiled slave's unit is copied (its
+    variables are shared); a native FMU's unit holds its raw FMI functions."""
     units = (Unit * len(plans))()
     keep: list[Any] = [units]
     for u, p in zip(units, plans):
@@ -344,19 +399,20 @@ def kernel_units(plans: Sequence[Any]) -> tuple[Any, list[Any]]:
         if isinstance(s, CompiledSlave):
             ctypes.memmove(ctypes.addressof(u), ctypes.addressof(s.unit), ctypes.sizeof(Unit))
         else:
+            fmi = s.raw_fmi
             u.model = None
-            u.component = s._c
-            u.set_real = ctypes.cast(s._set_real, ctypes.c_void_p).value
-            u.get_real = ctypes.cast(s._get_real, ctypes.c_void_p).value
-            u.do_step = ctypes.cast(s._do_step, ctypes.c_void_p).value
+            u.component = fmi.component
+            u.set_real = ctypes.cast(fmi.set_real, ctypes.c_void_p).value
+            u.get_real = ctypes.cast(fmi.get_real, ctypes.c_void_p).value
+            u.do_step = ctypes.cast(fmi.do_step, ctypes.c_void_p).value
         u.n = p.n
-        in_vr = _vr_array(s, p.in_names)
+        in_vr = s.value_references(p.in_names)
         in_src = (ctypes.c_long * len(p.src))(*[int(x) for x in p.src])
         u.n_in = len(p.in_names)
         u.in_vr = ctypes.cast(in_vr, ctypes.POINTER(ctypes.c_uint))
         u.in_src = ctypes.cast(in_src, ctypes.POINTER(ctypes.c_long))
         u.inbuf = p.inbuf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        out_vr = _vr_array(s, p.out_names)
+        out_vr = s.value_references(p.out_names)
         u.n_out = len(p.out_names)
         u.out_vr = ctypes.cast(out_vr, ctypes.POINTER(ctypes.c_uint))
         u.out_off = p.out_off
@@ -364,38 +420,102 @@ def kernel_units(plans: Sequence[Any]) -> tuple[Any, list[Any]]:
     return units, keep
 
 
-def sync_back(units: Any, plans: Sequence[Any]) -> None:
-    """Copy the compiled units' stale-output flag and time back to their slaves."""
-    for u, p in zip(units, plans):
-        if isinstance(p.slave, CompiledSlave):
-            p.slave.unit.dirty = u.dirty
-            p.slave.unit.time = u.time
+def _args(units: Any, n_units: int, order: np.ndarray, jacobi: bool, buf: np.ndarray,
+          rec_idx: np.ndarray, t0: float, h: float, n_total: int, every: int,
+          msg: Any) -> RunArgs:
+    """The ``qs_run_args`` both entry points share (the arrays must outlive the call)."""
+    a = RunArgs()
+    a.units, a.n_units, a.order = ctypes.addressof(units), n_units, order.ctypes.data
+    a.jacobi, a.buf = int(jacobi), buf.ctypes.data
+    a.t0, a.h, a.n_total = t0, h, n_total
+    a.rec_idx, a.n_rec, a.every = rec_idx.ctypes.data, len(rec_idx), every
+    a.msg, a.msg_len = ctypes.addressof(msg), ctypes.sizeof(msg)
+    a.failed = a.failed_vehicle = -1
+    return a
 
 
-def run_kernel(units: Any, plans: Sequence[Any], order: Sequence[int], jacobi: bool,
-               outbuf: np.ndarray, k0: int, k1: int, n_total: int, t0: float, h: float,
-               rec_idx: np.ndarray, every: int, rows: np.ndarray
-               ) -> tuple[int, int, SlaveError | None]:
-    """Steps ``k0 .. k1-1`` in C; recorded rows go to ``rows`` (2-D float64, time first).
-    Returns (rows written, the step reached, None) or, on a failure, (rows written, the
-    failing step, a :class:`SlaveError` naming the unit)."""
-    lib = library(any(isinstance(p.slave, CompiledSlave) for p in plans))
-    order_arr = np.ascontiguousarray(order, dtype=np.int64)
-    rec = np.ascontiguousarray(rec_idx, dtype=np.int64)
-    written = ctypes.c_long(0)
-    failed = ctypes.c_long(-1)
+class KernelRun:
+    """The C side of the :class:`~.algorithms.Kernel` algorithm: macro steps of one run in
+    ``qs_run``, rows in a buffer of ``chunk // every + 2`` rows (the most a call of at most
+    ``chunk`` steps writes)."""
+
+    def __init__(self, plans: Sequence[Any], order: Sequence[int], jacobi: bool,
+                 buffer: np.ndarray, record_index: np.ndarray, t0: float, h: float,
+                 n_steps: int, every: int, chunk: int) -> None:
+        self.plans = list(plans)
+        self.units, self._keep = kernel_units(self.plans)
+        self._lib = library(any(isinstance(p.slave, CompiledSlave) for p in self.plans))
+        self._order = np.ascontiguousarray(order, dtype=np.int64)
+        self._rec = np.ascontiguousarray(record_index, dtype=np.int64)
+        self.rows = np.empty((chunk // every + 2, 1 + len(self._rec)), dtype=np.float64)
+        self._msg = ctypes.create_string_buffer(MESSAGE_BYTES)
+        self._args = _args(self.units, len(self.plans), self._order, jacobi, buffer, self._rec,
+                           t0, h, n_steps, every, self._msg)
+        self._args.rec = self.rows.ctypes.data
+
+    def steps(self, k0: int, k1: int) -> tuple[np.ndarray, int, SlaveError | None]:
+        """Steps ``k0 .. k1-1``: (the rows written, time first; the step reached, None) or,
+        on a failure, (the rows written, the failing step, a :class:`SlaveError` naming the
+        unit)."""
+        a = self._args
+        a.k0, a.k1, a.rows, a.failed = k0, k1, 0, -1
+        status = self._lib.qs_run(ctypes.byref(a))
+        rows = self.rows[:a.rows]
+        if status:
+            p = self.plans[a.failed]
+            text = self._msg.value.decode("utf-8", "replace")
+            messages = list(getattr(p.slave, "messages", ()))
+            return rows, a.last_step, SlaveError(p.name, f"{_label(p.slave)}: {text}",
+                                                 messages)
+        return rows, k1, None
+
+    def sync_back(self) -> None:
+        """Copy the compiled units' stale-output flag and time back to their slaves."""
+        for u, p in zip(self.units, self.plans):
+            if isinstance(p.slave, CompiledSlave):
+                p.slave.unit.dirty = u.dirty
+                p.slave.unit.time = u.time
+
+    def sync_forward(self) -> None:
+        """Copy the compiled slaves' stale-output flag into the units (after a set value)."""
+        for u, p in zip(self.units, self.plans):
+            if isinstance(p.slave, CompiledSlave):
+                u.dirty = p.slave.unit.dirty
+
+    def close(self) -> None:
+        self.sync_back()
+        self._keep = []
+
+
+def run_many(layouts: Sequence[Any], jacobi: bool, t0: float, h: float, n_total: int,
+             every: int) -> tuple[np.ndarray, tuple[int, int, str] | None]:
+    """Independent vehicles of one system in one ``qs_run_many`` call, each from its own
+    :class:`~.exchange.Layout` (its slaves initialised, the same units, order and recorded
+    columns): the initial exchange and ``n_total`` steps each, a row at ``t0``, every
+    ``every``-th step and the last. Returns the rows (vehicle, row, time then columns) and
+    None, or on a failure (vehicle, unit position, message)."""
+    first = layouts[0]
+    n_units = len(first.plans)
+    units = (Unit * (n_units * len(layouts)))()
+    keep: list[Any] = []
+    for i, layout in enumerate(layouts):
+        vu, kept = kernel_units(layout.plans)
+        keep += [vu, kept]
+        ctypes.memmove(ctypes.addressof(units) + i * n_units * ctypes.sizeof(Unit),
+                       ctypes.addressof(vu), n_units * ctypes.sizeof(Unit))
+    n_rows = 1 + n_total // every + (1 if n_total % every else 0)
+    rec = np.zeros((len(layouts), n_rows, 1 + len(first.record_index)), dtype=np.float64)
+    bufs = np.zeros((len(layouts), len(first.buffer)), dtype=np.float64)
+    order = np.ascontiguousarray(first.order_index, dtype=np.int64)
+    rec_idx = np.ascontiguousarray(first.record_index, dtype=np.int64)
     msg = ctypes.create_string_buffer(MESSAGE_BYTES)
-    status = lib.qs_run(units, len(plans), order_arr.ctypes.data, int(jacobi),
-                        outbuf.ctypes.data, k0, k1, n_total, t0, h, rec.ctypes.data, len(rec),
-                        every, rows.ctypes.data, ctypes.byref(written), msg, MESSAGE_BYTES,
-                        ctypes.byref(failed))
+    a = _args(units, n_units, order, jacobi, bufs, rec_idx, t0, h, n_total, every, msg)
+    a.n_vehicles, a.n_buf, a.rec, a.n_rows = len(layouts), bufs.shape[1], rec.ctypes.data, n_rows
+    status = library(True).qs_run_many(ctypes.byref(a))
+    del keep
     if status:
-        p = plans[failed.value]
-        text = msg.value.decode("utf-8", "replace")
-        messages = list(getattr(p.slave, "messages", ()))
-        step = ctypes.c_long.in_dll(lib, "qs_last_step").value
-        return written.value, step, SlaveError(p.name, f"{_label(p.slave)}: {text}", messages)
-    return written.value, k1, None
+        return rec, (a.failed_vehicle, a.failed, msg.value.decode("utf-8", "replace"))
+    return rec, None
 
 
 def _label(slave: Any) -> str:

@@ -20,9 +20,6 @@ typedef int (*qs_set_real_fn)(void *c, const unsigned *vr, size_t n, const doubl
 typedef int (*qs_get_real_fn)(void *c, const unsigned *vr, size_t n, double *v);
 typedef int (*qs_do_step_fn)(void *c, double t, double h, int no_prior);
 
-/* the macro step qs_run is in (read after a failure; one run at a time per process) */
-long qs_last_step = 0;
-
 typedef struct qs_unit {
     /* direct backend (model != NULL): the variables, the private block, stale outputs */
     const qs_model *model;
@@ -45,6 +42,64 @@ typedef struct qs_unit {
     const unsigned *out_vr;
     long out_off;
 } qs_unit;
+
+/* The arguments of qs_run and qs_run_many, in one struct (mirrored in ctypes and checked
+ * against qs_layout below, as qs_unit is). In: every field but those marked out. */
+typedef struct qs_run_args {
+    qs_unit *units;          /* n_units per vehicle */
+    long n_units;
+    long n_vehicles;         /* qs_run_many: vehicle i owns units[i*n_units ..] */
+    const long *order;       /* the Gauss-Seidel order (positions in units) */
+    int jacobi;              /* nonzero: Jacobi, else Gauss-Seidel in `order` */
+    double *buf;             /* the output buffer; qs_run_many: n_buf doubles a vehicle */
+    long n_buf;
+    long k0, k1, n_total;    /* qs_run: steps k0 .. k1 - 1 of a run of n_total */
+    double t0, h;            /* start time and macro step, s */
+    const long *rec_idx;     /* recorded positions in buf */
+    long n_rec;
+    long every;              /* a row every this many steps, and after the last */
+    double *rec;             /* rows (time, then the n_rec values), or NULL */
+    long n_rows;             /* qs_run_many: rows a vehicle */
+    long rows;               /* out: rows written (qs_run) */
+    char *msg;               /* out: the failure's message */
+    size_t msg_len;
+    long failed;             /* out: the failing unit (within its vehicle) */
+    long failed_vehicle;     /* out: the failing vehicle (qs_run_many) */
+    long last_step;          /* out: the macro step being run (the failing one) */
+} qs_run_args;
+
+/* Sizes and field offsets of the structs Python mirrors with ctypes: the loader
+ * (quadsim.orchestrator.cosim.compiled) refuses the library when a mirror disagrees. */
+typedef struct qs_field {
+    const char *type;        /* struct name; NULL ends the table */
+    const char *field;       /* "" for the struct's own size */
+    size_t offset;
+    size_t size;
+} qs_field;
+
+#define QS_SIZE(T) {#T, "", 0, sizeof(T)}
+#define QS_FIELD(T, f) {#T, #f, offsetof(T, f), sizeof(((T *)0)->f)}
+
+const qs_field qs_layout[] = {
+    QS_SIZE(qs_model), QS_FIELD(qs_model, name), QS_FIELD(qs_model, n_vars),
+    QS_FIELD(qs_model, extra_size), QS_FIELD(qs_model, initialize), QS_FIELD(qs_model, step),
+    QS_FIELD(qs_model, outputs),
+    QS_SIZE(qs_unit), QS_FIELD(qs_unit, model), QS_FIELD(qs_unit, v), QS_FIELD(qs_unit, extra),
+    QS_FIELD(qs_unit, dirty), QS_FIELD(qs_unit, time), QS_FIELD(qs_unit, component),
+    QS_FIELD(qs_unit, set_real), QS_FIELD(qs_unit, get_real), QS_FIELD(qs_unit, do_step),
+    QS_FIELD(qs_unit, n), QS_FIELD(qs_unit, n_in), QS_FIELD(qs_unit, in_vr),
+    QS_FIELD(qs_unit, in_src), QS_FIELD(qs_unit, inbuf), QS_FIELD(qs_unit, n_out),
+    QS_FIELD(qs_unit, out_vr), QS_FIELD(qs_unit, out_off),
+    QS_SIZE(qs_run_args), QS_FIELD(qs_run_args, units), QS_FIELD(qs_run_args, n_units),
+    QS_FIELD(qs_run_args, n_vehicles), QS_FIELD(qs_run_args, order),
+    QS_FIELD(qs_run_args, jacobi), QS_FIELD(qs_run_args, buf), QS_FIELD(qs_run_args, n_buf),
+    QS_FIELD(qs_run_args, k0), QS_FIELD(qs_run_args, k1), QS_FIELD(qs_run_args, n_total),
+    QS_FIELD(qs_run_args, t0), QS_FIELD(qs_run_args, h), QS_FIELD(qs_run_args, rec_idx),
+    QS_FIELD(qs_run_args, n_rec), QS_FIELD(qs_run_args, every), QS_FIELD(qs_run_args, rec),
+    QS_FIELD(qs_run_args, n_rows), QS_FIELD(qs_run_args, rows), QS_FIELD(qs_run_args, msg),
+    QS_FIELD(qs_run_args, msg_len), QS_FIELD(qs_run_args, failed),
+    QS_FIELD(qs_run_args, failed_vehicle), QS_FIELD(qs_run_args, last_step),
+    {NULL, NULL, 0, 0}};
 
 static int set_inputs(qs_unit *u, const double *buf, char *msg, size_t len)
 {
@@ -151,63 +206,70 @@ int qs_initial_exchange(qs_unit *units, long n_units, const long *order, double 
     return 0;
 }
 
-/* Macro steps k = k0 .. k1 - 1 from t_k = t0 + k*h. A row (time, then buf[rec_idx[..]]) is
- * written to rec after every `every`-th step and after step n_total - 1; *rows counts them.
- * Returns 0, or 1 with the failing unit in *failed and its message in msg; qs_last_step
- * holds the step being run (the failing one). */
-int qs_run(qs_unit *units, long n_units, const long *order, int jacobi, double *buf,
-           long k0, long k1, long n_total, double t0, double h, const long *rec_idx,
-           long n_rec, long every, double *rec, long *rows, char *msg, size_t len,
-           long *failed)
+/* Steps of one vehicle: units us, buffer buf, k = k0 .. k1 - 1 from t_k = t0 + k*h. A row
+ * (time, then buf[rec_idx[..]]) is written to rec after every `every`-th step and after step
+ * n_total - 1; *rows counts them. Returns 0, or 1 with the failing unit in a->failed and its
+ * message in a->msg; a->last_step holds the step being run (the failing one). */
+static int run_steps(qs_run_args *a, qs_unit *us, double *buf, long k0, long k1, double *rec,
+                     long *rows)
 {
     long k, j, r;
+    char *msg = a->msg;
+    const size_t len = a->msg_len;
     for (k = k0; k < k1; ++k) {
-        qs_last_step = k;
-        const double t = t0 + (double)k * h;
+        a->last_step = k;
+        const double t = a->t0 + (double)k * a->h;
         const long k1s = k + 1;
-        if (jacobi) {
-            for (j = 0; j < n_units; ++j) {
-                qs_unit *u = &units[j];
+        if (a->jacobi) {
+            for (j = 0; j < a->n_units; ++j) {
+                qs_unit *u = &us[j];
                 if (k % u->n == 0) {
                     if (set_inputs(u, buf, msg, len) ||
-                        do_step(u, t, (double)u->n * h, msg, len)) {
-                        *failed = j;
+                        do_step(u, t, (double)u->n * a->h, msg, len)) {
+                        a->failed = j;
                         return 1;
                     }
                 }
             }
-            for (j = 0; j < n_units; ++j) {
-                qs_unit *u = &units[j];
+            for (j = 0; j < a->n_units; ++j) {
+                qs_unit *u = &us[j];
                 if (k1s % u->n == 0 && get_outputs(u, buf, msg, len)) {
-                    *failed = j;
+                    a->failed = j;
                     return 1;
                 }
             }
         } else {
-            for (j = 0; j < n_units; ++j) {
-                qs_unit *u = &units[order[j]];
+            for (j = 0; j < a->n_units; ++j) {
+                qs_unit *u = &us[a->order[j]];
                 if (k % u->n == 0) {
                     if (set_inputs(u, buf, msg, len) ||
-                        do_step(u, t, (double)u->n * h, msg, len)) {
-                        *failed = order[j];
+                        do_step(u, t, (double)u->n * a->h, msg, len)) {
+                        a->failed = a->order[j];
                         return 1;
                     }
                 }
                 if (k1s % u->n == 0 && get_outputs(u, buf, msg, len)) {
-                    *failed = order[j];
+                    a->failed = a->order[j];
                     return 1;
                 }
             }
         }
-        if (rec != NULL && (k1s % every == 0 || k1s == n_total)) {
-            double *row = rec + (*rows) * (n_rec + 1);
-            row[0] = t0 + (double)k1s * h;
-            for (r = 0; r < n_rec; ++r)
-                row[r + 1] = buf[rec_idx[r]];
+        if (rec != NULL && (k1s % a->every == 0 || k1s == a->n_total)) {
+            double *row = rec + (*rows) * (a->n_rec + 1);
+            row[0] = a->t0 + (double)k1s * a->h;
+            for (r = 0; r < a->n_rec; ++r)
+                row[r + 1] = buf[a->rec_idx[r]];
             ++*rows;
         }
     }
     return 0;
+}
+
+/* Macro steps a->k0 .. a->k1 - 1 of one vehicle (a->units, a->buf); rows to a->rec, counted
+ * in a->rows. Returns 0, or 1 (see run_steps). */
+int qs_run(qs_run_args *a)
+{
+    return run_steps(a, a->units, a->buf, a->k0, a->k1, a->rec, &a->rows);
 }
 
 /* Set variables of a direct unit mid-run (an action: a tunable parameter or an input). */
@@ -234,31 +296,28 @@ int qs_step(qs_unit *u, double t, double h, char *msg, size_t len)
 
 /* Many independent vehicles in one call: vehicle i owns units[i*n_units .. (i+1)*n_units),
  * buffer buf + i*n_buf and, when rec is not NULL, rows rec + i*n_rows*(n_rec+1). Each
- * (initialised by the caller) gets the initial exchange and n_total steps as qs_run does. Returns 0, or 1 with
- * the vehicle in *failed_vehicle and the unit (within it) in *failed. */
-int qs_run_many(qs_unit *units, long n_units, long n_vehicles, const long *order, int jacobi,
-                double *buf, long n_buf, long n_total, double t0, double h,
-                const long *rec_idx, long n_rec, long every, double *rec, long n_rows,
-                char *msg, size_t len, long *failed_vehicle, long *failed)
+ * (initialised by the caller) gets the initial exchange and n_total steps as qs_run does.
+ * Returns 0, or 1 with the vehicle in a->failed_vehicle and the unit (within it) in
+ * a->failed. */
+int qs_run_many(qs_run_args *a)
 {
     long i;
-    for (i = 0; i < n_vehicles; ++i) {
-        qs_unit *us = units + i * n_units;
-        double *b = buf + i * n_buf;
+    for (i = 0; i < a->n_vehicles; ++i) {
+        qs_unit *us = a->units + i * a->n_units;
+        double *b = a->buf + i * a->n_buf;
         long rows = 0;
-        double *r = rec != NULL ? rec + i * n_rows * (n_rec + 1) : NULL;
-        *failed_vehicle = i;
-        if (qs_initial_exchange(us, n_units, order, b, msg, len, failed))
+        double *r = a->rec != NULL ? a->rec + i * a->n_rows * (a->n_rec + 1) : NULL;
+        a->failed_vehicle = i;
+        if (qs_initial_exchange(us, a->n_units, a->order, b, a->msg, a->msg_len, &a->failed))
             return 1;
         if (r != NULL) {
             long k;
-            r[0] = t0;
-            for (k = 0; k < n_rec; ++k)
-                r[k + 1] = b[rec_idx[k]];
+            r[0] = a->t0;
+            for (k = 0; k < a->n_rec; ++k)
+                r[k + 1] = b[a->rec_idx[k]];
             rows = 1;
         }
-        if (qs_run(us, n_units, order, jacobi, b, 0, n_total, n_total, t0, h, rec_idx, n_rec,
-                   every, r, &rows, msg, len, failed))
+        if (run_steps(a, us, b, 0, a->n_total, r, &rows))
             return 1;
     }
     return 0;

@@ -1,136 +1,57 @@
-"""Fixed-step co-simulation master over a :class:`Slave` protocol (knows nothing about fmpy).
+"""The fixed-step co-simulation master: :class:`Master` checks a run's set-up and builds its
+:class:`~.execution.Execution` (knows nothing about fmpy).
 
-Call order (as libcosim's ``slave.hpp`` documents it for its slaves)
---------------------------------------------------------------------
-For every slave, in the order given::
+The master is a facade over libcosim's four roles, each a module of its own:
 
-    setup_experiment(t0)
-    enter_initialization_mode()
-    set_values({variable: value})        # parameters and start values (SSD/SSV, overrides)
-    exit_initialization_mode()
+- :mod:`.execution`: the slaves' initialisation in the order ``setup_experiment``,
+  ``enter_initialization_mode``, ``set_values`` (every slave), then
+  ``exit_initialization_mode`` (every slave); the time loop ``t_k = t0 + k*h`` (integer
+  ``k``: no drift); the one end of a run (every observer told once, ``terminate`` and ``free``
+  on every slave, failures blamed on a component and a time, SIGINT/SIGTERM as
+  :class:`~quadsim.orchestrator.errors.RunInterrupted`);
+- :mod:`.algorithms`: the initial exchange and the macro steps. Jacobi (every slave reads the
+  outputs at ``t_k``), Gauss-Seidel (in a fixed order, each slave reading its predecessors'
+  fresh outputs), multirate by integer decimation, the ``ramp`` coupling's
+  :class:`~.algorithms.FastLoop`, and the C kernel (:class:`~.algorithms.Kernel`, chosen by
+  default when every slave is a native FMU or a compiled twin and every value is Real);
+- :mod:`.observers`: the rows (:class:`~.observers.MemoryRecorder`, the results files of
+  :mod:`.recorders`) and the progress (:class:`~.observers.ProgressReporter`);
+- :mod:`.manipulators`: the values set between steps (:class:`~.manipulators.ScheduledActions`,
+  the ``actions`` argument).
 
-then the initial exchange (below), then for each macro step ``k = 0, 1, ..., N-1``::
+The exchange layout (one float64 output buffer, one plan a slave) is :mod:`.exchange`.
 
-    set_inputs(names, values)            # zero-order hold over the step
-    do_step(t_k, n_s * h)                # only when k % n_s == 0
-    get_outputs(names)                   # only when (k + 1) % n_s == 0
-
-and finally, whatever happened, ``terminate()`` then ``free()`` on every slave (in a
-``finally``; a failure in one does not stop the others).
-
-Time
-----
-``t_k = t0 + k*h`` with an integer ``k`` (never ``t += h``), so there is no drift: after a
-million steps of 1e-3 s the communication point is exactly the float nearest
-``t0 + 1000000*0.001``. libcosim counts integer nanoseconds for the same reason.
-
-Exchange schemes
-----------------
-Jacobi
-    at macro step ``k`` every slave reads the outputs available at ``t_k`` (those of the
-    previous macro step), then all slaves step; outputs are read after all steps.
-Gauss-Seidel
-    slaves step one after the other in a fixed order; a slave reads the outputs its
-    predecessors in the order have just produced for ``t_{k+1}``. The order is the explicit
-    ``order`` argument or a topological sort of the connection graph (edge: source component
-    -> destination component). Cycles are broken deterministically: among the components not
-    yet placed, all of whose predecessors are placed come first (ties by their position in the
-    ``slaves`` list); if none is free (a cycle), the unplaced component that comes first in
-    the ``slaves`` list is placed next, reading the others' previous outputs.
-
-Multirate
-    each slave has an integer decimation factor ``n_s`` >= 1 (its communication step is
-    ``n_s*h``): it steps at ``k % n_s == 0`` over ``n_s*h`` with its inputs held, and its
-    outputs are published at the end of macro step ``k + n_s - 1``, i.e. at its own
-    communication point ``t_{k+n_s}``.
-
-Couplings
-    by default every input is held over the macro step (``zoh``). With ``fast_loop``
-    (coupling ``ramp``, :class:`~quadsim.orchestrator.cosim.algorithms.FastLoop`) a set of
-    slaves steps N times per macro step, exchanging among themselves at every sub-step, on
-    ramps of their inputs from the others; the communication with the others, the results
-    grid and the actions stay at ``t_k``.
-
-Initial exchange
-    after every slave has left initialisation, the outputs at ``t0`` are read, then, in the
-    Gauss-Seidel order, each slave's inputs are set from its sources and its outputs re-read
-    (direct feedthrough), once. Every input therefore starts from its source's ``t0`` output.
-
-Recording
-    ``record`` lists ``"instance.variable"`` names (default: every output the slaves
-    declare in ``output_names``, else the connected outputs). Rows are written into a
-    preallocated array at ``t0`` and after every ``record_every``-th macro step (and after the
-    last step). On any exception the run stops, the rows of the completed steps are kept and a
-    :class:`SimulationError` is raised carrying component, time, the FMU's message and the
-    partial :class:`Results`.
-
-Non-finite outputs
-    after the initial exchange and after every macro step the output buffer is checked for
-    NaN and infinity (one dot product with a zero vector: about 1 us a step). A non-finite
-    output stops the run, blamed on the component that produced it, at the step it appeared;
-    when a consumer refuses it first (the project's FMUs refuse non-finite inputs with
-    fmi2Error), the producer is still the one named, and the consumer's refusal follows.
-
-Signals
-    SIGINT and SIGTERM (:mod:`quadsim.orchestrator.interrupts`): a signal that arrives during
-    a macro step, even inside an FMU call, is acted on at the end of that step; the run stops
-    with :class:`~quadsim.orchestrator.errors.RunInterrupted` (the component and time it
-    arrived at, the partial results), never as a component failure.
-
-Types
-    Real connections move through one float64 output buffer (``bind_inputs``/``bind_outputs``,
-    one ``ndarray.take`` per slave into preallocated input buffers, index arrays computed
-    once). Integer and Boolean outputs are read with ``get_typed`` into the same buffer (exact:
-    float64 holds every 32-bit integer) and sent with ``set_typed``; Strings go through a small
-    store of their own. A connection between different types is refused before the run.
-
-Observers
-    the rows go to the run's observers (:mod:`.observers`): a :class:`MemoryRecorder` (the
-    returned :class:`Results`: every row, or with ``keep_rows=False`` the last one, for a run
-    whose rows go to a file) and any others given to :meth:`Master.run`.
+The Gauss-Seidel order is the explicit ``order`` argument or :func:`gauss_seidel_order` of the
+connection graph (edge: source component -> destination component). The recorded variables
+are ``record`` (default: every output the slaves declare in ``output_names``, else the
+connected outputs).
 """
 
 from __future__ import annotations
 
-import logging
+import functools
 import math
-import signal
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-import numpy as np
-
 from quadsim.orchestrator import defaults
+from quadsim.orchestrator.cosim import algorithms
 from quadsim.orchestrator.cosim.algorithms import ALGORITHMS as _ALGORITHM_CLASSES
-from quadsim.orchestrator.cosim.algorithms import FastLoop, FastLoopSpec, Plan
-from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
-from quadsim.orchestrator.cosim.protocol import Slave, exchange_type
+from quadsim.orchestrator.cosim.algorithms import FastLoopSpec
+from quadsim.orchestrator.cosim.execution import Execution
+from quadsim.orchestrator.cosim.manipulators import ACTION_TOLERANCE, ScheduledActions
+from quadsim.orchestrator.cosim.observers import PROGRESS_CALLS, ProgressReporter
+from quadsim.orchestrator.cosim.protocol import Slave
 from quadsim.orchestrator.cosim.results import Results
-from quadsim.orchestrator import interrupts
-from quadsim.orchestrator.errors import (ResultsWriteError, RunInterrupted, SimulationError,
-                                         SlaveError)
 
-__all__ = ["Slave", "Master", "ALGORITHMS", "gauss_seidel_order", "parse_connection"]
-
-logger = logging.getLogger(__name__)
+__all__ = ["Slave", "Master", "ALGORITHMS", "gauss_seidel_order", "parse_connection",
+           "STEP_COUNT_TOLERANCE", "ACTION_TOLERANCE", "PROGRESS_CALLS"]
 
 ALGORITHMS = tuple(_ALGORITHM_CLASSES)
-#: the progress callback is called at most this many times per run (plus once at the end)
-PROGRESS_CALLS = 100
 #: relative tolerance for the stop time being an integer number of macro steps
 STEP_COUNT_TOLERANCE = 1e-9
-#: s, an action at t applies at the first communication point >= t - ACTION_TOLERANCE
-ACTION_TOLERANCE = 1e-9
 
 
 Endpoint = tuple[str, str, str, str]
-
-
-class _NonFinite(Exception):
-    """An output read in this macro step is NaN or infinite (explained by the master)."""
-
-
-class _Stop(Exception):
-    """A signal is pending: stop at the end of this macro step."""
 
 
 def parse_connection(c: Any) -> Endpoint:
@@ -173,62 +94,6 @@ def gauss_seidel_order(names: Sequence[str], edges: Iterable[tuple[str, str]]) -
         done.add(nxt)
         remaining.remove(nxt)
     return placed
-
-
-def _type_of(slave: Any, name: str) -> str:
-    """The exchange type of ``slave``'s variable ``name`` (Real when the slave cannot say)."""
-    fn = getattr(slave, "variable_type", None)
-    kind = fn(name) if fn is not None else None
-    return exchange_type(kind) if kind else "Real"
-
-
-def _bind_inputs(slave: Any, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
-    binder = getattr(slave, "bind_inputs", None)
-    if binder is not None:
-        return binder(names, buf)
-    names = list(names)
-    set_inputs = slave.set_inputs
-
-    def apply() -> None:
-        set_inputs(names, buf.tolist())
-    return apply
-
-
-def _bind_outputs(slave: Any, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
-    binder = getattr(slave, "bind_outputs", None)
-    if binder is not None:
-        return binder(names, buf)
-    names = list(names)
-    get_outputs = slave.get_outputs
-
-    def fetch() -> None:
-        buf[:] = get_outputs(names)
-    return fetch
-
-
-def _chain(*fns: Callable[[], None] | None) -> Callable[[], None] | None:
-    live = [f for f in fns if f is not None]
-    if not live:
-        return None
-    if len(live) == 1:
-        return live[0]
-
-    def both() -> None:
-        for f in live:
-            f()
-    return both
-
-
-def _tell_stop(watchers: Sequence[Any], t: float) -> None:
-    """Observers with a ``stopped(t)`` method learn the time a failed run reached (s): the
-    start of the step that failed (the recorders mark incomplete files with it)."""
-    for w in watchers:
-        fn = getattr(w, "stopped", None)
-        if fn is not None:
-            try:
-                fn(t)
-            except Exception as inner:
-                logger.warning("observer %r: stopped() failed: %s", w, inner)
 
 
 class Master:
@@ -370,201 +235,24 @@ class Master:
                              f"{self.step_size!r} s steps")
         return n
 
-    def _use_kernel(self, plans: Sequence[Plan]) -> bool:
-        """Hand the loop to the C kernel: asked for (``kernel=True``), or by default when
-        every slave is a native FMU or a compiled twin and every value is Real (and the
-        coupling is the zero-order hold: the kernel has no fast loop)."""
-        if self.fast_loop is not None:
-            if self.kernel:
-                raise ValueError("the C kernel holds every input over the step (zoh); the "
-                                 "ramp coupling's fast loop runs in this master")
-            return False
-        if self.kernel is False or not self._all_real:
-            return False
-        from quadsim.orchestrator.cosim.compiled import kernel_eligible
-
-        ok = kernel_eligible([p.slave for p in plans])
-        if self.kernel and not ok:
-            raise ValueError("the C kernel runs native FMUs and compiled twins only "
-                             "(Real connections)")
-        return ok
-
-    def _run_kernel(self, plans: Sequence[Plan], gs_plans: Sequence[Plan], outbuf: np.ndarray,
-                    rec_idx: np.ndarray, n_steps: int, due: list, watchers: Sequence[Any],
-                    progress: Callable[[float], None] | None) -> None:
-        """The step loop in C, in chunks: between chunks the actions, the progress and the
-        observers (rows handed over in blocks)."""
-        from quadsim.orchestrator.cosim.compiled import kernel_units, run_kernel, sync_back
-
-        units, keep = kernel_units(plans)
-        index = {p.name: j for j, p in enumerate(plans)}
-        order = [index[p.name] for p in gs_plans]
-        jacobi = self.algorithm == "jacobi"
-        h, t0, every = self.step_size, self.t0, self.record_every
-        chunk = max(1, -(-n_steps // PROGRESS_CALLS))
-        rows = np.empty((chunk // every + 2, 1 + len(rec_idx)), dtype=np.float64)
-        bounds = sorted({0, n_steps, *range(0, n_steps, chunk),
-                         *(min(a[0], n_steps) for a in due)})
-        ai = 0
-        try:
-            for k0, k1 in zip(bounds[:-1], bounds[1:]):
-                while ai < len(due) and due[ai][0] <= k0:
-                    _, inst, var, value = due[ai]
-                    sync_back(units, plans)
-                    self.by_name[inst].set_values({var: value})
-                    j = index[inst]
-                    if hasattr(plans[j].slave, "unit"):
-                        units[j].dirty = plans[j].slave.unit.dirty
-                    ai += 1
-                n, k_reached, error = run_kernel(units, plans, order, jacobi, outbuf, k0, k1,
-                                                 n_steps, t0, h, rec_idx, every, rows)
-                self._kernel_time = t0 + k_reached * h
-                if n:
-                    block = rows[:n]
-                    for w in watchers:
-                        sample_block = getattr(w, "sample_block", None)
-                        if sample_block is not None:
-                            sample_block(block)
-                        else:
-                            for r in block:
-                                w.sample(float(r[0]), r[1:], ())
-                if error is not None:
-                    raise error
-                if progress is not None:
-                    progress(k1 / n_steps)
-                if interrupts.state.pending is not None:  # a signal during this chunk
-                    raise _Stop()
-        finally:
-            sync_back(units, plans)
-            del keep
-
-    def _check_types(self) -> None:
-        """Both ends of every connection of one exchange type; raises ValueError."""
-        for a, va, b, vb in self.connections:
-            ta, tb = _type_of(self.by_name[a], va), _type_of(self.by_name[b], vb)
-            if ta != tb:
-                raise ValueError(f"connection {a}.{va} -> {b}.{vb}: {ta} output to {tb} input "
-                                 "(a connection joins variables of one type)")
-
-    def _plans(self) -> tuple[np.ndarray, list[Plan], np.ndarray, list[tuple[str, str]]]:
-        """Output buffer, per-slave plans (in ``slaves`` order), numeric record indices and
-        the recorded String variables."""
-        out_names: dict[str, list[str]] = {s.instance_name: [] for s in self.slaves}
-        for a, va, _, _ in self.connections:
-            if va not in out_names[a]:
-                out_names[a].append(va)
-        for key in self.record:
-            inst, _, var = key.partition(".")
-            if var not in out_names[inst]:
-                out_names[inst].append(var)
-        types = {(s.instance_name, v): _type_of(s, v) for s in self.slaves
-                 for v in out_names[s.instance_name]}
-        offset: dict[tuple[str, str], int] = {}
-        i = 0
-        for s in self.slaves:  # Real first per slave (one contiguous view), then Integer/Boolean
-            for v in out_names[s.instance_name]:
-                if types[(s.instance_name, v)] == "Real":
-                    offset[(s.instance_name, v)] = i
-                    i += 1
-            for v in out_names[s.instance_name]:
-                if types[(s.instance_name, v)] in ("Integer", "Boolean"):
-                    offset[(s.instance_name, v)] = i
-                    i += 1
-        outbuf = np.zeros(i, dtype=np.float64)
-        owners: list[tuple[str, str]] = [("", "")] * i
-        for key, j in offset.items():
-            owners[j] = key
-        self._owners = owners
-        self._all_real = all(t == "Real" for t in types.values()) and all(
-            _type_of(self.by_name[b], vb) == "Real" for _, _, b, vb in self.connections)
-        strings: dict[tuple[str, str], str] = {}
-        self._strings = strings
-        plans: list[Plan] = []
-        for s in self.slaves:
-            name = s.instance_name
-            real_out = [v for v in out_names[name] if types[(name, v)] == "Real"]
-            ins = [(vb, a, va) for a, va, b, vb in self.connections if b == name]
-            real_in = [(vb, offset[(a, va)]) for vb, a, va in ins
-                       if types[(a, va)] == "Real"]
-            src = np.array([o for _, o in real_in], dtype=np.int64)
-            inbuf = np.zeros(len(real_in), dtype=np.float64)
-            set_in = get_out = None
-            if real_in:
-                set_in = _bind_inputs(s, [vb for vb, _ in real_in], inbuf)
-            if real_out:
-                start = offset[(name, real_out[0])]
-                view = outbuf[start:start + len(real_out)]
-                get_out = _bind_outputs(s, real_out, view)
-            set_in = _chain(set_in, self._typed_inputs(s, ins, types, offset, outbuf, strings))
-            get_out = _chain(get_out, self._typed_outputs(s, out_names[name], types, offset,
-                                                          outbuf, strings))
-            n = self.decimation[name]
-            plans.append(Plan(s, name, n, n * self.step_size, src, inbuf, set_in, get_out,
-                              s.do_step, [vb for vb, _ in real_in], real_out,
-                              offset[(name, real_out[0])] if real_out else 0,
-                              tuple(a for _, a, va in ins if types[(a, va)] == "Real")))
-        numeric = [k for k in self.record
-                   if types[tuple(k.split(".", 1))] != "String"]  # type: ignore[index]
-        rec_idx = np.array([offset[tuple(k.split(".", 1))] for k in numeric],  # type: ignore
-                           dtype=np.int64)
-        rec_str = [tuple(k.split(".", 1)) for k in self.record
-                   if types[tuple(k.split(".", 1))] == "String"]  # type: ignore[index]
-        self._numeric_record = numeric
-        return outbuf, plans, rec_idx, rec_str  # type: ignore[return-value]
-
-    @staticmethod
-    def _typed_inputs(slave: Any, ins: list[tuple[str, str, str]],
-                      types: Mapping[tuple[str, str], str], offset: Mapping[tuple[str, str], int],
-                      outbuf: np.ndarray, strings: dict[tuple[str, str], str]
-                      ) -> Callable[[], None] | None:
-        groups: dict[str, tuple[list[str], list[Any]]] = {}
-        for vb, a, va in ins:
-            kind = types[(a, va)]
-            if kind != "Real":
-                names, srcs = groups.setdefault(kind, ([], []))
-                names.append(vb)
-                srcs.append(offset[(a, va)] if kind != "String" else (a, va))
-        if not groups:
-            return None
-        set_typed = slave.set_typed
-        calls = [(kind, names, np.array(srcs, dtype=np.int64) if kind != "String" else srcs)
-                 for kind, (names, srcs) in groups.items()]
-
-        def apply() -> None:
-            for kind, names, srcs in calls:
-                if kind == "Integer":
-                    set_typed(kind, names, [int(v) for v in outbuf.take(srcs)])
-                elif kind == "Boolean":
-                    set_typed(kind, names, [bool(v) for v in outbuf.take(srcs)])
-                else:
-                    set_typed(kind, names, [strings.get(k, "") for k in srcs])
-        return apply
-
-    @staticmethod
-    def _typed_outputs(slave: Any, names: Sequence[str], types: Mapping[tuple[str, str], str],
-                       offset: Mapping[tuple[str, str], int], outbuf: np.ndarray,
-                       strings: dict[tuple[str, str], str]) -> Callable[[], None] | None:
-        inst = slave.instance_name
-        groups: dict[str, list[str]] = {}
-        for v in names:
-            kind = types[(inst, v)]
-            if kind != "Real":
-                groups.setdefault(kind, []).append(v)
-        if not groups:
-            return None
-        get_typed = slave.get_typed
-        calls = [(kind, vs, np.array([offset[(inst, v)] for v in vs], dtype=np.int64)
-                  if kind != "String" else [(inst, v) for v in vs]) for kind, vs in groups.items()]
-
-        def fetch() -> None:
-            for kind, vs, dst in calls:
-                values = get_typed(kind, vs)
-                if kind == "String":
-                    for key, value in zip(dst, values):
-                        strings[key] = value
-                else:
-                    outbuf[dst] = values
-        return fetch
+    def execution(self, stop_time: float, observers: Sequence[Any] = (),
+                  keep_rows: bool = True) -> Execution:
+        """The :class:`~.execution.Execution` of a run to ``stop_time`` (s): these slaves, the
+        algorithm (:func:`.algorithms.choose`), ``observers`` (and the progress, when given),
+        the ``actions`` as a :class:`~.manipulators.ScheduledActions` manipulator."""
+        n_steps = self.n_steps(stop_time)
+        watchers = [*observers]
+        if self.progress is not None:
+            watchers.append(ProgressReporter(self.progress))
+        actions = [ScheduledActions(self.actions)] if self.actions else []
+        choose = functools.partial(algorithms.choose, algorithm=self.algorithm,
+                                   step_size=self.step_size, fast_loop=self.fast_loop,
+                                   kernel=self.kernel)
+        return Execution(self.slaves, self.connections, self.step_size, t0=self.t0,
+                         n_steps=n_steps, order=self.order, decimation=self.decimation,
+                         start_values=self.start_values, record=self.record,
+                         record_every=self.record_every, algorithm=choose,
+                         observers=watchers, manipulators=actions, keep_rows=keep_rows)
 
     def run(self, stop_time: float, observers: Sequence[Any] = (),
             keep_rows: bool = True) -> Results:
@@ -586,209 +274,4 @@ class Master:
             ``stop_time`` is not t0 plus an integer number of macro steps, or a connection
             joins variables of different types
         """
-        n_steps = self.n_steps(stop_time)
-        h = self.step_size
-        t0 = self.t0
-        every = self.record_every
-        memory = MemoryRecorder(keep_rows)
-        watchers = [memory, *observers]
-        current: str | None = None
-        algorithm = None
-        outbuf: np.ndarray | None = None
-        t = t0
-        started = False
-        signals = interrupts.state
-
-        def where() -> tuple[str | None, float | None]:
-            """(component being called, macro step time): for a signal's report."""
-            name = algorithm.current if algorithm is not None else None
-            return (name or current, getattr(self, "_kernel_time", t))
-
-        signals.where = where
-        try:
-            self._check_types()
-            for s in self.slaves:
-                current = s.instance_name
-                s.setup_experiment(t0)
-                s.enter_initialization_mode()
-                if self.start_values[current]:
-                    s.set_values(self.start_values[current])
-            for s in self.slaves:
-                current = s.instance_name
-                s.exit_initialization_mode()
-            outbuf, plans, rec_idx, rec_str = self._plans()
-            strings = self._strings
-            info = RunInfo(tuple(self._numeric_record), tuple(f"{a}.{v}" for a, v in rec_str),
-                           t0, h, n_steps, every)
-            for w in watchers:
-                w.start(info)
-            started = True
-            # the buffer's bound ``take`` (numpy.take's Python wrapper costs ~0.7 us a call)
-            take = outbuf.take
-            by_name = {p.name: p for p in plans}
-            gs_plans = [by_name[n] for n in self.order]
-            # ---- initial exchange: t0 outputs, then once through the Gauss-Seidel order
-            for p in plans:
-                current = p.name
-                if p.get_out is not None:
-                    p.get_out()
-            for p in gs_plans:
-                current = p.name
-                if p.set_in is not None:
-                    take(p.src, out=p.inbuf)
-                    p.set_in()
-                    if p.get_out is not None:
-                        p.get_out()
-            current = None
-            # non-finite outputs: outbuf . zeros is 0.0 exactly when every output is finite
-            # (0 * NaN and 0 * inf are NaN; no finite product overflows)
-            finite_probe = np.zeros_like(outbuf)
-            dot = outbuf.dot
-            isfinite = math.isfinite
-            if not isfinite(dot(finite_probe)):
-                raise _NonFinite()
-            row = np.empty(len(rec_idx), dtype=np.float64)
-
-            def sample(time: float) -> None:
-                take(rec_idx, out=row)
-                texts = tuple(strings.get(k, "") for k in rec_str) if rec_str else ()
-                for w in watchers:
-                    w.sample(time, row, texts)
-
-            sample(t0)
-            progress = self.progress
-            report_every = max(1, -(-n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
-            if self.fast_loop is None:
-                algorithm = _ALGORITHM_CLASSES[self.algorithm](plans, gs_plans, take)
-            else:
-                algorithm = FastLoop(plans, gs_plans, take, base=self.algorithm, buffer=outbuf,
-                                     spec=self.fast_loop, step_size=h)
-            step = algorithm.step
-            # actions: the macro step at whose start each one applies
-            due = [(max(0, math.ceil((ta - t0) / h - ACTION_TOLERANCE / h)), inst, var, value)
-                   for ta, inst, var, value in self.actions]
-            next_action = due[0][0] if due else n_steps + 1
-            ai = 0
-            if self._use_kernel(plans):
-                algorithm = None
-                self._run_kernel(plans, gs_plans, outbuf, rec_idx, n_steps, due, watchers,
-                                 progress)
-                for w in watchers:
-                    w.finish(None)
-                return memory.results()
-            for k in range(n_steps):
-                t = t0 + k * h
-                if k >= next_action:
-                    while ai < len(due) and due[ai][0] <= k:
-                        _, inst, var, value = due[ai]
-                        current = inst
-                        logger.debug("t = %.6g s: %s.%s = %r", t, inst, var, value)
-                        self.by_name[inst].set_values({var: value})
-                        ai += 1
-                    current = None
-                    next_action = due[ai][0] if ai < len(due) else n_steps + 1
-                step(k, t)
-                if not isfinite(dot(finite_probe)):
-                    raise _NonFinite()
-                k1 = k + 1
-                if k1 % every == 0 or k1 == n_steps:
-                    sample(t0 + k1 * h)
-                if progress is not None and k1 % report_every == 0:
-                    progress(k1 / n_steps)
-                if signals.pending is not None:  # the step is complete and recorded
-                    raise _Stop()
-            if progress is not None and n_steps % report_every:
-                progress(1.0)
-            for w in watchers:
-                w.finish(None)
-            return memory.results()
-        except (Exception, KeyboardInterrupt, _Stop) as exc:  # Terminated: a KeyboardInterrupt
-            if algorithm is not None and algorithm.current is not None:
-                current = algorithm.current
-            t = getattr(self, "_kernel_time", t)
-            signum = signals.pending if signals.pending is not None else signals.received
-            if isinstance(exc, interrupts.Terminated):
-                signum = signal.SIGTERM
-            elif isinstance(exc, KeyboardInterrupt):
-                signum = signal.SIGINT if signum is None else signum
-            if signum is not None and (signals.depth > 0 or not isinstance(exc, Exception)):
-                # an interrupt, wherever it landed (an FMU may have turned it into an error)
-                at_component, at_time = signals.at if signals.pending is not None \
-                    else (current, t)
-                signals.pending = None
-                error: BaseException = RunInterrupted(
-                    interrupts.signal_name(signum), interrupts.exit_status(signum),
-                    at_component, at_time if at_time is not None else t)
-                message = str(error)
-                component = at_component
-            else:
-                component, message = self._explain(exc, current, outbuf, t)
-                error = exc
-            if started:
-                _tell_stop(watchers, t)
-                for w in watchers:
-                    try:
-                        w.finish(error)
-                    except Exception as inner:  # an observer must not hide the failure
-                        logger.warning("observer %r failed to finish: %s", w, inner)
-            else:
-                memory.error = error
-            partial = memory.results(reason=message)
-            if isinstance(error, RunInterrupted):
-                error.results = partial
-                raise error from None
-            raise SimulationError(component, t, message, partial) from exc
-        except BaseException as exc:  # SystemExit, GeneratorExit: observers learn of it
-            if started:
-                _tell_stop(watchers, t)
-                for w in watchers:
-                    try:
-                        w.finish(exc)
-                    except Exception as inner:
-                        logger.warning("observer %r failed to finish: %s", w, inner)
-            raise
-        finally:
-            signals.where = None
-            self._shutdown()
-
-    def _explain(self, exc: BaseException, current: str | None, outbuf: np.ndarray | None,
-                 t: float) -> tuple[str | None, str]:
-        """(component to blame, message) of a failure. A non-finite value among the outputs
-        read in this step is blamed on the component that produced it (the first in the
-        exchange order), whoever refused it afterwards."""
-        if isinstance(exc, SlaveError):
-            message = exc.detail  # the component is named by the SimulationError
-            component: str | None = exc.instance_name
-        elif isinstance(exc, _NonFinite):
-            message, component = "", current
-        elif isinstance(exc, ResultsWriteError):
-            return None, exc.strerror or str(exc)  # the file, not a component
-        else:
-            message = f"{type(exc).__name__}: {exc}"
-            component = current
-        if outbuf is not None:
-            bad = np.flatnonzero(~np.isfinite(outbuf))
-            if len(bad):
-                rank = {name: i for i, name in enumerate(self.order)}
-                owners = sorted((rank.get(self._owners[j][0], len(rank)), j) for j in bad)
-                inst, var = self._owners[owners[0][1]]
-                value = float(outbuf[owners[0][1]])
-                others = len({self._owners[j][0] for j in bad} - {inst})
-                text = (f"output {var} became {value!r} in the macro step from t={t:.9g} s "
-                        f"(the first non-finite value of the run")
-                if others:
-                    text += f"; {others} other component(s) too"
-                text += ")"
-                if component is not None and component != inst and message:
-                    text += f"; then {component} failed: {message}"
-                return inst, text
-        return component, message or f"{type(exc).__name__}"
-
-    def _shutdown(self) -> None:
-        """terminate() then free() every slave; log (never raise) what fails here."""
-        for s in self.slaves:
-            for method in ("terminate", "free"):
-                try:
-                    getattr(s, method)()
-                except Exception as exc:  # a slave in an error state may refuse terminate
-                    logger.warning("%s: %s() failed: %s", s.instance_name, method, exc)
+        return self.execution(stop_time, observers, keep_rows).run()

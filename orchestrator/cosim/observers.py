@@ -17,13 +17,17 @@ from __future__ import annotations
 import sys
 import time as _time
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence, TextIO
+from typing import Any, Callable, Protocol, Sequence, TextIO
 
 import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
 
-__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "rows_recorded"]
+__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "ProgressReporter",
+           "rows_recorded", "PROGRESS_CALLS"]
+
+#: a :class:`ProgressReporter` calls its callback at most this many times a run (plus 1.0)
+PROGRESS_CALLS = 100
 
 
 @dataclass(frozen=True)
@@ -200,6 +204,37 @@ class ProgressDisplay:
         if self.tty and not self.quiet and 0 <= self._last < 1000:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class ProgressReporter:
+    """An observer calling ``progress(fraction)`` at most :data:`PROGRESS_CALLS` times a run
+    (every ``ceil(n_steps/PROGRESS_CALLS)`` macro steps), and with 1.0 at the end of a run
+    that completed.
+
+    It is a step observer: besides the rows, the execution calls ``step_complete(k)`` once
+    ``k >= next_step`` macro steps are done (``next_step`` is the attribute it keeps)."""
+
+    def __init__(self, progress: Callable[[float], None]) -> None:
+        self.progress = progress
+        self.n_steps = 0
+        self.every = 1
+        self.next_step = 1
+
+    def start(self, info: RunInfo) -> None:
+        self.n_steps = info.n_steps
+        self.every = max(1, -(-info.n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
+        self.next_step = self.every
+
+    def sample(self, t: float, row: np.ndarray, strings: tuple[str, ...]) -> None:
+        pass
+
+    def step_complete(self, k: int) -> None:
+        self.progress(k / self.n_steps)
+        self.next_step = (k // self.every + 1) * self.every
+
+    def finish(self, error: BaseException | None) -> None:
+        if error is None and self.n_steps % self.every:
+            self.progress(1.0)
 
 
 def observers_of(items: Sequence[Any] | None) -> list[Any]:

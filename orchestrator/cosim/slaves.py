@@ -28,6 +28,7 @@ import logging
 import os
 import sys
 import weakref
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -39,7 +40,7 @@ from quadsim.orchestrator.errors import ArchiveError, SlaveError
 from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
 from quadsim.orchestrator.ssp.system import model_description_of
 
-__all__ = ["FmuSlave", "LocalSlave", "clear_extraction_cache"]
+__all__ = ["FmuSlave", "LocalSlave", "RawFmi", "clear_extraction_cache"]
 
 logger = logging.getLogger(__name__)
 
@@ -177,6 +178,17 @@ def read_description(fmu_path: str | os.PathLike, instance_name: str) -> Any:
     return md
 
 
+@dataclass(frozen=True)
+class RawFmi:
+    """The raw FMI 2.0 handle of an :class:`FmuSlave`: its component and three of the C
+    functions of its binary, as ctypes function objects."""
+
+    component: Any
+    set_real: Any
+    get_real: Any
+    do_step: Any
+
+
 class FmuSlave:
     """One instance of an FMI 2.0 co-simulation FMU, through fmpy.
 
@@ -259,6 +271,23 @@ class FmuSlave:
         self._set_real = f["fmi2SetReal"]
         self._get_real = f["fmi2GetReal"]
         self._do_step = f["fmi2DoStep"]
+
+    # ---- the raw FMI functions (for the master's C kernel) --------------------------------
+    @property
+    def raw_fmi(self) -> RawFmi:
+        """The instance's ``fmi2Component`` and the ctypes functions ``fmi2SetReal``,
+        ``fmi2GetReal`` and ``fmi2DoStep`` fmpy loaded (argtypes set)."""
+        return RawFmi(self._c, self._set_real, self._get_real, self._do_step)
+
+    @property
+    def is_pythonfmu(self) -> bool:
+        """The FMU is a pythonfmu FMU (its model runs in Python: no use for a C loop)."""
+        return self._pythonfmu
+
+    def value_references(self, names: Sequence[str], kind: str = "Real") -> Any:
+        """The value references of ``names`` (each of type ``kind``) as a ctypes ``unsigned
+        int`` array; :class:`SlaveError` for an unknown variable or another type."""
+        return self._vrs(names, kind)
 
     # ---- helpers -----------------------------------------------------------------------
     def _log_message(self, env: Any, instance: bytes | None, status: int,
