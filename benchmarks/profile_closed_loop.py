@@ -80,26 +80,31 @@ def wrapper_overhead() -> float:
 
 @contextlib.contextmanager
 def instrumented(times: dict[str, dict[str, list[float]]]) -> Iterator[None]:
-    """Patch :meth:`quadsim.orchestrator.cosim.master.Master._plans` so that each slave's ``set_in``,
-    ``do_step`` and ``get_out`` accumulate their wall time in ``times[name][kind]``."""
-    original = master_module.Master._plans
+    """Patch :meth:`quadsim.orchestrator.cosim.execution.Execution.layout` so that each slave's
+    ``set_in``, ``do_step`` and ``get_out`` accumulate their wall time in ``times[name][kind]``."""
+    from quadsim.orchestrator.cosim.execution import Execution
 
-    def plans(self: Any) -> Any:
-        outbuf, plan_list, rec_idx = original(self)
-        for p in plan_list:
-            slot = times[p.name]
-            if p.set_in is not None:
-                p.set_in = _timed(p.set_in, slot["set"])
-            if p.get_out is not None:
-                p.get_out = _timed(p.get_out, slot["get"])
-            p.do_step = _timed(p.do_step, slot["do_step"])
-        return outbuf, plan_list, rec_idx
+    original = Execution.layout
+    seen: dict[int, Any] = {}  # id -> layout, kept alive so that no id is reused
 
-    master_module.Master._plans = plans
+    def layout(self: Any) -> Any:
+        result = original(self)
+        if id(result) not in seen:  # made once per run: instrument it once
+            seen[id(result)] = result
+            for p in result.plans:
+                slot = times[p.name]
+                if p.set_in is not None:
+                    p.set_in = _timed(p.set_in, slot["set"])
+                if p.get_out is not None:
+                    p.get_out = _timed(p.get_out, slot["get"])
+                p.do_step = _timed(p.do_step, slot["do_step"])
+        return result
+
+    Execution.layout = layout  # type: ignore[method-assign]
     try:
         yield
     finally:
-        master_module.Master._plans = original
+        Execution.layout = original  # type: ignore[method-assign]
 
 
 def real_time_factor(stop_time: float, in_process: bool, algorithm: str,

@@ -1,9 +1,19 @@
-"""Exchange algorithms: how one macro step moves values between the slaves.
+"""Exchange algorithms: how the slaves exchange and step over a macro step.
 
-An algorithm gets the master's per-slave plans (:class:`Plan`: decimation, the bound input and
-output transfers, ``do_step``) and the output buffer's ``take``, and implements ``step(k, t)``:
-macro step ``k`` from ``t``. It records in ``current`` the instance it is calling, so that a
-failure names it. Adding an algorithm is one class here and one entry in :data:`ALGORITHMS`.
+An algorithm is built on the execution's exchange layout (:class:`~.exchange.Layout`: the
+output buffer and one :class:`Plan` a slave: decimation, the bound input and output transfers,
+``do_step``). The execution calls
+
+- ``initialize(t0, h, n_steps, record_every, sink)`` once: the initial exchange (every slave's
+  ``t0`` outputs, then once through the Gauss-Seidel order each slave's inputs set and its
+  outputs re-read);
+- ``step(k, limit) -> int`` until the run is done: macro steps from ``k`` (one for the Python
+  algorithms, a chunk for the C kernel, never at or past ``limit``), returning how many;
+- ``suspend()``/``resume()`` around a manipulator's changes, ``close()`` at the end.
+
+It records in ``current`` the instance it is calling and in ``time`` the start of the step it
+is making, so that a failure names both. Adding an algorithm is one class here and one entry
+in :data:`ALGORITHMS` (or a branch of :func:`choose`).
 
 Jacobi
     every slave reads the outputs available at ``t_k`` (those of the previous macro step), then
@@ -15,12 +25,16 @@ Gauss-Seidel
 Multirate: a slave with decimation ``n`` steps at ``k % n == 0`` over ``n*h`` with its inputs
 held, and publishes its outputs at the end of macro step ``k + n - 1``.
 
-Couplings: both schemes above hold every input constant over the macro step (the zero-order
-hold of the design card, coupling ``zoh``). :class:`FastLoop` (coupling ``ramp``) is the one
+Couplings: both schemes above hold every input constant over the macro step (a zero-order
+hold, coupling ``zoh``, as the thesis's Simulink models exchange at their fixed step). :class:`FastLoop` (coupling ``ramp``) is the one
 alternative: the same scheme for every slave but a *fast loop* of slaves (the motors and the
 battery), which it steps ``N`` times per macro step, exchanging among themselves at every
 sub-step, with their inputs from outside the loop as first-order holds (ramps) over the macro
 step instead of constants.
+
+The C kernel (:class:`Kernel`) is Jacobi or Gauss-Seidel with the zero-order hold in
+``loop.c``, for runs whose slaves are all native FMUs or compiled twins: the same calls in the
+same order, so the same numbers.
 """
 
 from __future__ import annotations

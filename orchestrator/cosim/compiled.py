@@ -4,18 +4,23 @@ Two pieces, both on ``loop.c`` (beside this file), compiled on first use with th
 compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim``, else
 ``~/.cache/quadsim``; one library per source digest, replaced atomically):
 
-- :func:`kernel_units` + :func:`run_kernel`: the fast kernel of the master. When every slave of
-  a run is a native FMU (``FmuSlave`` of a non-pythonfmu FMU) or a :class:`CompiledSlave` and
-  every connection is Real, :class:`~.master.Master` hands the step loop to ``qs_run``, which
-  makes the same FMI calls (``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal``) in the same order
-  as the Python loop, through the function pointers fmpy loaded. Same numbers, no Python per
-  step.
+- :class:`KernelRun` (the C side of :class:`~.algorithms.Kernel`, the master's fast
+  algorithm): when every slave of a run is a native FMU (``FmuSlave`` of a non-pythonfmu FMU,
+  through its :attr:`~.slaves.FmuSlave.raw_fmi` functions) or a :class:`CompiledSlave` and
+  every connection is Real, the macro steps run in ``qs_run``, which makes the same FMI calls
+  (``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal``) in the same order as the Python
+  algorithms. Same numbers, no Python per step. :func:`run_many` steps many independent
+  vehicles in one ``qs_run_many`` call (:func:`quadsim.orchestrator.batch.run_batch`).
 - :class:`CompiledSlave`: a C twin (``components/native/<name>.c``) linked into the library
   with no FMI layer: its variables in a numpy array indexed by value reference, the same
   ``initialize``/``step``/``outputs`` calls the FMI wrapper makes. ``quadsim run --compiled``
   runs a scenario with these under the same master (and kernel): bit for bit what
-  ``quadsim run --native`` gives. :func:`quadsim.orchestrator.batch.run_batch` steps many
-  independent vehicles in one call.
+  ``quadsim run --native`` gives.
+
+The structs shared with ``loop.c`` (``qs_model``, ``qs_unit``, ``qs_run_args``) are mirrored
+in ctypes (:data:`MIRRORS`); ``loop.c`` exports their sizes and field offsets (``qs_layout``)
+and :func:`library` refuses a library whose layout a mirror does not match
+(:func:`check_layout`), naming the struct and the field.
 """
 
 from __future__ import annotations

@@ -128,10 +128,15 @@ class Master:
     actions : sequence of (t, instance, variable, value), optional
         values set during the run (faults, parameter changes): at the first communication
         point ``t_k >= t`` (to 1e-9 s), before that macro step's exchange, with the slave's
-        ``set_values`` (a tunable parameter or an input that no connection drives)
+        ``set_values`` (a tunable parameter or an input that no connection drives); the
+        manipulator :class:`.manipulators.ScheduledActions`
     fast_loop : FastLoopSpec, optional
         the ``ramp`` coupling (:class:`.algorithms.FastLoop`): these slaves step N times per
         macro step on ramped inputs; None (default): every input held over the step (``zoh``)
+    kernel : bool, optional
+        True: run the steps in the C kernel (:class:`.algorithms.Kernel`; refused when a
+        slave is not a native FMU or a compiled twin); False: never; None (default): when
+        every slave and value allows it
     """
 
     def __init__(self, slaves: Sequence[Any], connections: Iterable[Any], step_size: float,

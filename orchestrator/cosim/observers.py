@@ -1,13 +1,18 @@
-"""What watches a run: recorders of the results, and the progress display.
+"""What watches a run: recorders of the results, and the progress.
 
-The master hands every recorded row to each :class:`Observer` of the run: ``start`` once with
-the column names, ``sample`` at ``t0`` and after every ``record_every``-th macro step (and the
-last one), ``finish`` once, with the exception that stopped the run or None. A new results
-format or a live plot is a new observer; the master's loop does not change.
+The execution (:mod:`.execution`) hands every recorded row to each :class:`Observer` of the
+run: ``start`` once with the column names, ``sample`` at ``t0`` and after every
+``record_every``-th macro step (and the last one), or ``sample_block`` for many rows at once
+(the C kernel's), ``finish`` once, with the exception that stopped the run or None (after
+``stopped(t)`` when it stopped early). A *step observer* also keeps ``next_step`` and gets
+``step_complete(k)`` once ``k`` macro steps are done. A new results format or a live plot is a
+new observer; the time loop does not change.
 
 - :class:`MemoryRecorder`: rows in a preallocated array, the :class:`~.results.Results` that
   :meth:`Master.run` returns; with ``keep_rows=False`` only the last row (a run whose rows go
   to a file: memory stays flat whatever the horizon).
+- :class:`ProgressReporter`: a step observer calling ``progress(fraction)`` at most
+  :data:`PROGRESS_CALLS` times a run.
 - :class:`ProgressDisplay`: the one progress display of the command line (a percentage updated
   in place on a terminal, a line every quarter otherwise), called with the fraction done.
 """
@@ -81,7 +86,7 @@ class Observer(Protocol):
     def finish(self, error: BaseException | None) -> None:
         """Called once at the end; ``error`` is what stopped the run early, else None.
 
-        An observer may also define ``stopped(t)``: the master calls it just before
+        An observer may also define ``stopped(t)``: the execution calls it just before
         ``finish(error)`` of a run that stopped early, with the time the run reached (s).
         The results files are observers too (:mod:`.recorders`)."""
 

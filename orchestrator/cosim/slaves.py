@@ -15,8 +15,10 @@ Integer/Boolean ones) with the same value references, ``do_step``. The values pa
 same Python floats the wrapper would pass, so the trajectories are bit-identical to the FMU
 path; only the transport differs.
 
-Both implement :class:`quadsim.orchestrator.cosim.master.Slave`; errors are :class:`SlaveError` naming the
-instance, the FMU file (or adapter class) and the variable or FMI call.
+Both implement :class:`quadsim.orchestrator.cosim.protocol.Slave`; errors are
+:class:`SlaveError` naming the instance, the FMU file (or adapter class) and the variable or
+FMI call. :attr:`FmuSlave.raw_fmi` is the instance's raw FMI handle (its component and C
+functions), for the C kernel of :mod:`.compiled`.
 """
 
 from __future__ import annotations
@@ -491,7 +493,8 @@ class LocalSlave:
     Parameters
     ----------
     adapter_class : type
-        a ``pythonfmu.Fmi2Slave`` subclass (``quadsim.fmus.motor_fmu.Motor``, ...)
+        a ``pythonfmu.Fmi2Slave`` subclass (``quadsim.fmus.adapters.adapter_class("Motor")``,
+        ...)
     instance_name : str
         instance name
     resources : str or path-like, optional
