@@ -191,7 +191,7 @@ class Execution:
 
     def _loop(self) -> None:
         """The time loop: a step (or a chunk of steps) of the algorithm, the non-finite check,
-        the row, the signals, then the observers and manipulators due."""
+        the row, the step observers, the signals, then the manipulators due."""
         assert self.algorithm is not None and self._layout is not None
         n, every, t0, h = self.n_steps, self.record_every, self.t0, self.step_size
         step, sample, signals = self.algorithm.step, self._sample, interrupts.state
@@ -200,23 +200,28 @@ class Execution:
             math.isfinite
         check = not self.algorithm.records_rows  # the kernel: its consumers refuse in C
         next_row = n + 1 if self.algorithm.records_rows else min(every, n)
-        next_event = self._events(0)
+        next_seen, next_set = self._observe(0), self._manipulate(0)
+        limit = min(next_seen, next_set)  # the algorithm steps up to the next of either
         k = 0
         while k < n:
-            k += step(k, next_event)
+            k += step(k, limit)
             if check and not isfinite(dot(zeros)):
                 raise _NonFinite()
             if k >= next_row:
                 sample(t0 + k * h)
                 next_row = min(k + every, n)
+            if k >= next_seen:
+                next_seen = self._observe(k)
+                limit = min(next_seen, next_set)
             if signals.pending is not None:  # the step is complete and recorded
                 raise _Stop()
-            if k >= next_event:
-                next_event = self._events(k)
+            if k >= next_set:
+                next_set = self._manipulate(k)
+                limit = min(next_seen, next_set)
 
-    def _events(self, k: int) -> int:
-        """The observers' step calls and the manipulations due at macro step ``k`` (after
-        step ``k - 1``, before step ``k``); returns the next step at which one is due."""
+    def _observe(self, k: int) -> int:
+        """``step_complete(k)`` of the step observers due once ``k`` macro steps are done;
+        returns the next step at which one is due (at most ``n_steps``)."""
         due = self.n_steps
         for w in self.observers:
             at = getattr(w, "next_step", None)
@@ -225,6 +230,12 @@ class Execution:
                     w.step_complete(k)
                     at = w.next_step
                 due = min(due, at)
+        return due
+
+    def _manipulate(self, k: int) -> int:
+        """The manipulations due before macro step ``k`` (the algorithm hands the slaves'
+        state back meanwhile); returns the next step at which one is due (at most
+        ``n_steps``)."""
         if k < self.n_steps and any(m.next_step <= k for m in self.manipulators):
             assert self.algorithm is not None
             self.algorithm.suspend()
@@ -233,7 +244,7 @@ class Execution:
                 if m.next_step <= k:
                     m.apply(k)
             self.algorithm.resume()
-        return min([due, *(m.next_step for m in self.manipulators)])
+        return min([self.n_steps, *(m.next_step for m in self.manipulators)])
 
     def _sample(self, t: float) -> None:
         """One row from the buffer to every observer."""
