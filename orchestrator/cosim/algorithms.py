@@ -8,7 +8,8 @@ output buffer and one :class:`Plan` a slave: decimation, the bound input and out
   ``t0`` outputs, then once through the Gauss-Seidel order each slave's inputs set and its
   outputs re-read);
 - ``step(k, limit) -> int`` until the run is done: macro steps from ``k`` (one for the Python
-  algorithms, a chunk for the C kernel, never at or past ``limit``), returning how many;
+  algorithms, a chunk for the C kernel, never past ``limit``), returning the number of steps
+  done after them;
 - ``suspend()``/``resume()`` around a manipulator's changes, ``close()`` at the end.
 
 It records in ``current`` the instance it is calling and in ``time`` the start of the step it
@@ -119,8 +120,9 @@ class Algorithm:
         self.current = None
 
     def step(self, k: int, limit: int) -> int:
-        """Make macro steps from ``k`` (at least one, none at or past ``limit``); returns
-        how many. Macro step ``k`` runs from ``t_k = t0 + k*h``."""
+        """Make macro steps from ``k`` (at least one, none at or past ``limit`` unless
+        ``limit <= k``); returns the number of steps done after them (``k + 1`` for one
+        step). Macro step ``k`` runs from ``t_k = t0 + k*h``."""
         raise NotImplementedError
 
     def suspend(self) -> None:
@@ -160,7 +162,7 @@ class Jacobi(Algorithm):
                 self.current = name
                 get_out()
         self.current = None
-        return 1
+        return k + 1
 
 
 class GaussSeidel(Algorithm):
@@ -187,7 +189,7 @@ class GaussSeidel(Algorithm):
             if get_out is not None and k1 % n == 0:
                 get_out()
         self.current = None
-        return 1
+        return k + 1
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {cls.name: cls for cls in (Jacobi, GaussSeidel)}
@@ -357,7 +359,7 @@ class FastLoop(Algorithm):
                     self.current = p.name
                     p.get_out()
         self.current = None
-        return 1
+        return k + 1
 
 
 class Kernel(Algorithm):
@@ -397,7 +399,7 @@ class Kernel(Algorithm):
             self._sink(rows)
         if error is not None:
             raise error
-        return end - k
+        return end
 
     def suspend(self) -> None:
         self._run.sync_back()

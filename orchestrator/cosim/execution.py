@@ -179,7 +179,7 @@ class Execution:
         for w in self.observers:
             w.start(info)
         self._started = True
-        self._row = np.empty(len(layout.record_index), dtype=np.float64)
+        self._sample = self._sampler(layout)
         algorithm.initialize(self.t0, self.step_size, self.n_steps, self.record_every,
                              self._sample_block)
         self.current = None
@@ -191,7 +191,8 @@ class Execution:
 
     def _loop(self) -> None:
         """The time loop: a step (or a chunk of steps) of the algorithm, the non-finite check,
-        the row, the step observers, the signals, then the manipulators due."""
+        the row, the signals; at the steps where one is due, the step observers, the signals,
+        then the manipulators (:meth:`_events`)."""
         assert self.algorithm is not None and self._layout is not None
         n, every, t0, h = self.n_steps, self.record_every, self.t0, self.step_size
         step, sample, signals = self.algorithm.step, self._sample, interrupts.state
@@ -200,29 +201,27 @@ class Execution:
             math.isfinite
         check = not self.algorithm.records_rows  # the kernel: its consumers refuse in C
         next_row = n + 1 if self.algorithm.records_rows else min(every, n)
-        next_seen, next_set = self._observe(0), self._manipulate(0)
-        limit = min(next_seen, next_set)  # the algorithm steps up to the next of either
+        next_event = self._events(0)
         k = 0
         while k < n:
-            k += step(k, limit)
+            k = step(k, next_event)
             if check and not isfinite(dot(zeros)):
                 raise _NonFinite()
             if k >= next_row:
                 sample(t0 + k * h)
-                next_row = min(k + every, n)
-            if k >= next_seen:
-                next_seen = self._observe(k)
-                limit = min(next_seen, next_set)
-            if signals.pending is not None:  # the step is complete and recorded
+                next_row = k + every if k + every < n else n
+            if k >= next_event:
+                next_event = self._events(k)
+            elif signals.pending is not None:  # the step is complete and recorded
                 raise _Stop()
-            if k >= next_set:
-                next_set = self._manipulate(k)
-                limit = min(next_seen, next_set)
 
-    def _observe(self, k: int) -> int:
-        """``step_complete(k)`` of the step observers due once ``k`` macro steps are done;
-        returns the next step at which one is due (at most ``n_steps``)."""
-        due = self.n_steps
+    def _events(self, k: int) -> int:
+        """After ``k`` macro steps: ``step_complete(k)`` of the step observers due, the signals
+        (a pending one stops the run here), then the manipulations due before step ``k`` (the
+        algorithm hands the slaves' state back meanwhile). Returns the next step at which one
+        is due (at most ``n_steps``)."""
+        n = self.n_steps
+        due = n
         for w in self.observers:
             at = getattr(w, "next_step", None)
             if at is not None:
@@ -230,13 +229,9 @@ class Execution:
                     w.step_complete(k)
                     at = w.next_step
                 due = min(due, at)
-        return due
-
-    def _manipulate(self, k: int) -> int:
-        """The manipulations due before macro step ``k`` (the algorithm hands the slaves'
-        state back meanwhile); returns the next step at which one is due (at most
-        ``n_steps``)."""
-        if k < self.n_steps and any(m.next_step <= k for m in self.manipulators):
+        if interrupts.state.pending is not None:
+            raise _Stop()
+        if k < n and any(m.next_step <= k for m in self.manipulators):
             assert self.algorithm is not None
             self.algorithm.suspend()
             self.algorithm.time = self.t0 + k * self.step_size
@@ -244,18 +239,22 @@ class Execution:
                 if m.next_step <= k:
                     m.apply(k)
             self.algorithm.resume()
-        return min([self.n_steps, *(m.next_step for m in self.manipulators)])
+        return min([due, *(m.next_step for m in self.manipulators)])
 
-    def _sample(self, t: float) -> None:
-        """One row from the buffer to every observer."""
-        layout, row = self._layout, self._row
-        assert layout is not None
-        layout.buffer.take(layout.record_index, out=row)
-        strings = layout.strings
-        texts = tuple(strings.get(k, "") for k in layout.string_record) \
-            if layout.string_record else ()
-        for w in self.observers:
-            w.sample(t, row, texts)
+    def _sampler(self, layout: Layout) -> Callable[[float], None]:
+        """``sample(t)``: one row from the buffer to every observer (its lookups made once:
+        it runs after every recorded step)."""
+        take, index = layout.buffer.take, layout.record_index
+        row = np.empty(len(index), dtype=np.float64)
+        strings, string_record = layout.strings, layout.string_record
+        samplers = [w.sample for w in self.observers]
+
+        def sample(t: float) -> None:
+            take(index, out=row)
+            texts = tuple(strings.get(k, "") for k in string_record) if string_record else ()
+            for fn in samplers:
+                fn(t, row, texts)
+        return sample
 
     def _sample_block(self, block: np.ndarray) -> None:
         """Rows the algorithm recorded (time first) to every observer."""

@@ -75,7 +75,7 @@ def test_initialize_sets_up_every_slave_then_lets_every_slave_leave_initialisati
     assert layout.all_real and execution.n_steps == 4
 
 
-def test_algorithms_step_once_a_call_and_report_the_steps() -> None:
+def test_the_python_algorithms_make_one_step_a_call() -> None:
     log: list = []
     execution = _master(log).execution(1.0)
     execution.initialize()
@@ -83,7 +83,7 @@ def test_algorithms_step_once_a_call_and_report_the_steps() -> None:
         algorithm: Algorithm = cls(execution.layout())
         algorithm.initialize(0.0, 0.5, 2, 1, lambda rows: None)
         assert algorithm.step(0, 2) == 1 and algorithm.time == 0.0
-        assert algorithm.step(1, 2) == 1 and algorithm.time == 0.5
+        assert algorithm.step(1, 2) == 2 and algorithm.time == 0.5  # steps done
 
 
 def test_every_observer_is_told_once_when_a_results_file_fails_at_the_end() -> None:
