@@ -45,11 +45,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from quadsim.orchestrator import interrupts
 from quadsim.orchestrator.cosim.algorithms import Algorithm
 from quadsim.orchestrator.cosim.exchange import Layout, build_layout, check_types
 from quadsim.orchestrator.cosim.observers import MemoryRecorder, RunInfo
 from quadsim.orchestrator.cosim.results import Results
-from quadsim.orchestrator import interrupts
 from quadsim.orchestrator.errors import (ResultsWriteError, RunInterrupted, SimulationError,
                                          SlaveError)
 
@@ -209,7 +209,7 @@ class Execution:
                 raise _NonFinite()
             if k >= next_row:
                 sample(t0 + k * h)
-                next_row = k + every if k + every < n else n
+                next_row = k + every if k + every < n else n  # noqa: FURB136 (faster)
             if k >= next_event:
                 next_event = self._events(k)
             elif signals.pending is not None:  # the step is complete and recorded
@@ -364,7 +364,7 @@ class Execution:
         if not len(bad):
             return None
         rank = {name: i for i, name in enumerate(self.order)}
-        first = sorted((rank.get(owners[j][0], len(rank)), j) for j in bad)[0][1]
+        first = min((rank.get(owners[j][0], len(rank)), j) for j in bad)[1]
         inst, var = owners[first]
         others = len({owners[j][0] for j in bad} - {inst})
         text = (f"output {var} became {float(buffer[first])!r} in the macro step from "
