@@ -27,11 +27,11 @@ Multirate: a slave with decimation ``n`` steps at ``k % n == 0`` over ``n*h`` wi
 held, and publishes its outputs at the end of macro step ``k + n - 1``.
 
 Couplings: both schemes above hold every input constant over the macro step (a zero-order
-hold, coupling ``zoh``, as the thesis's Simulink models exchange at their fixed step). :class:`FastLoop` (coupling ``ramp``) is the one
-alternative: the same scheme for every slave but a *fast loop* of slaves (the motors and the
-battery), which it steps ``N`` times per macro step, exchanging among themselves at every
-sub-step, with their inputs from outside the loop as first-order holds (ramps) over the macro
-step instead of constants.
+hold, coupling ``zoh``). :class:`FastLoop` (coupling ``ramp``) is the one alternative: the
+same scheme for every slave but a *fast loop* of slaves (the motors and the battery), which it
+steps ``N`` times per macro step, exchanging among themselves at every sub-step, with their
+inputs from outside the loop as first-order holds (ramps) over the macro step instead of
+constants.
 
 The C kernel (:class:`Kernel`) is Jacobi or Gauss-Seidel with the zero-order hold in
 ``loop.c``, for runs whose slaves are all native FMUs or compiled twins: the same calls in the

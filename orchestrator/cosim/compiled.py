@@ -48,8 +48,9 @@ logger = logging.getLogger(__name__)
 
 LOOP_SRC = Path(__file__).resolve().with_name("loop.c")
 MESSAGE_BYTES = 1024
-#: extra compiler flags on top of the native FMUs' (C99: no contraction into fused multiply-adds, IEEE
-#: semantics kept, so the numbers stay those of the FMUs): optimise harder for this machine
+#: extra compiler flags on top of the native FMUs' (C99: no contraction into fused
+#: multiply-adds, IEEE semantics kept, so the numbers stay those of the FMUs): optimise harder
+#: for this machine
 KERNEL_CFLAGS = tuple(os.environ.get("QUADSIM_KERNEL_CFLAGS", "").split())
 
 
@@ -161,7 +162,8 @@ def library(with_models: bool = True) -> ctypes.CDLL:
         gen = Path(tmp) / "gen"
         files = [LOOP_SRC]
         if with_models:
-            names = [n for n, e in CATALOGUE.items() if (native.NATIVE_SRC / f"{e.native}.c").is_file()]
+            names = [n for n, e in CATALOGUE.items()
+                     if (native.NATIVE_SRC / f"{e.native}.c").is_file()]
             native.write_headers(gen, names)
             files += [native.NATIVE_SRC / f"{CATALOGUE[n].native}.c" for n in names]
         else:

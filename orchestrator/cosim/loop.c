@@ -2,10 +2,14 @@
  * order, integer decimation, recording), over units that are either FMI 2.0 co-simulation
  * instances (function pointers of the loaded FMU: the fast kernel of the fmpy master) or the
  * C twins' qs_model linked in directly (the compiled path). The two backends do the same
- * operations in the same order as the Python master (orchestrator/cosim/master.py and
- * algorithms.py) and as the FMI wrapper of the native FMUs (components/native/fmi2_wrapper.c:
- * a set input marks the outputs stale, doStep computes them, a get after a set without a step
- * recomputes the feedthrough outputs), so a run gives the same numbers through either.
+ * operations in the same order as the Python algorithms (orchestrator/cosim/algorithms.py:
+ * Jacobi, GaussSeidel) and as the FMI wrapper of the native FMUs
+ * (components/native/fmi2_wrapper.c: a set input marks the outputs stale, doStep computes
+ * them, a get after a set without a step recomputes the feedthrough outputs), so a run gives
+ * the same numbers through either.
+ *
+ * The structs Python mirrors with ctypes (qs_model, qs_unit, qs_run_args) are described in
+ * qs_layout (sizes and field offsets); the loader refuses the library when a mirror disagrees.
  *
  * C99, libm only. Built on first use by quadsim.orchestrator.cosim.compiled.
  */

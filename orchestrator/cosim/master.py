@@ -110,7 +110,8 @@ class Master:
     step_size : float
         macro step h, s (> 0)
     algorithm : {"jacobi", "gauss-seidel"}
-        exchange scheme (:mod:`.algorithms`; default :data:`quadsim.orchestrator.defaults.ALGORITHM`)
+        exchange scheme (:mod:`.algorithms`; default
+        :data:`quadsim.orchestrator.defaults.ALGORITHM`)
     decimation : mapping of str to int, optional
         instance -> integer factor n >= 1 (communication step n*h); default 1
     t0 : float
