@@ -141,10 +141,10 @@ def breakdown(stop_time: float, in_process: bool, algorithm: str) -> str:
     run_time = [0.0]
     original_run = master_module.Master.run
 
-    def run(self: Any, stop: float) -> Any:
+    def run(self: Any, stop: float, *args: Any, **kwargs: Any) -> Any:
         t0 = time.perf_counter()
         try:
-            return original_run(self, stop)
+            return original_run(self, stop, *args, **kwargs)
         finally:
             run_time[0] += time.perf_counter() - t0
 
