@@ -229,7 +229,7 @@ class Execution:
                     w.step_complete(k)
                     at = w.next_step
                 due = min(due, at)
-        if interrupts.state.pending is not None:
+        if k and interrupts.state.pending is not None:  # (one before the run: after step 0)
             raise _Stop()
         if k < n and any(m.next_step <= k for m in self.manipulators):
             assert self.algorithm is not None
