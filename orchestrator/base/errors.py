@@ -32,7 +32,7 @@ from quadsim.components.units import ParameterError
 __all__ = ["SspError", "SlaveError", "SimulationError", "ParameterError", "ArchiveError",
            "RunInterrupted", "ResultsWriteError", "ResultsFormatError", "Terminated",
            "ScenarioError", "IdentificationError", "SweepInterrupted", "SpecError", "TruthError",
-           "UsageError"]
+           "UsageError", "CompileError"]
 
 
 class SspError(ValueError):
@@ -231,3 +231,8 @@ class TruthError(ValueError):
 
 class UsageError(ValueError):
     """A malformed command-line value (exit status 2)."""
+
+
+class CompileError(OSError):
+    """The C kernel or the compiled twins could not be built (the message says what to
+    install or what the compiler printed)."""

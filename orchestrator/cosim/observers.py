@@ -1,13 +1,18 @@
-"""What watches a run: recorders of the results, and the progress display.
+"""What watches a run: recorders of the results, and the progress.
 
-The master hands every recorded row to each :class:`Observer` of the run: ``start`` once with
-the column names, ``sample`` at ``t0`` and after every ``record_every``-th macro step (and the
-last one), ``finish`` once, with the exception that stopped the run or None. A new results
-format or a live plot is a new observer; the master's loop does not change.
+The execution (:mod:`.execution`) hands every recorded row to each :class:`Observer` of the
+run: ``start`` once with the column names, ``sample`` at ``t0`` and after every
+``record_every``-th macro step (and the last one), or ``sample_block`` for many rows at once
+(the C kernel's), ``finish`` once, with the exception that stopped the run or None (after
+``stopped(t)`` when it stopped early). A *step observer* also keeps ``next_step`` and gets
+``step_complete(k)`` once ``k`` macro steps are done. A new results format or a live plot is a
+new observer; the time loop does not change.
 
 - :class:`MemoryRecorder`: rows in a preallocated array, the :class:`~.results.Results` that
   :meth:`Master.run` returns; with ``keep_rows=False`` only the last row (a run whose rows go
   to a file: memory stays flat whatever the horizon).
+- :class:`ProgressReporter`: a step observer calling ``progress(fraction)`` at most
+  :data:`PROGRESS_CALLS` times a run.
 - :class:`ProgressDisplay`: the one progress display of the command line (a percentage updated
   in place on a terminal, a line every quarter otherwise), called with the fraction done.
 """
@@ -17,13 +22,17 @@ from __future__ import annotations
 import sys
 import time as _time
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence, TextIO
+from typing import Any, Callable, Protocol, Sequence, TextIO
 
 import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
 
-__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "rows_recorded"]
+__all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "ProgressReporter",
+           "rows_recorded", "PROGRESS_CALLS"]
+
+#: a :class:`ProgressReporter` calls its callback at most this many times a run (plus 1.0)
+PROGRESS_CALLS = 100
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,7 @@ class Observer(Protocol):
     def finish(self, error: BaseException | None) -> None:
         """Called once at the end; ``error`` is what stopped the run early, else None.
 
-        An observer may also define ``stopped(t)``: the master calls it just before
+        An observer may also define ``stopped(t)``: the execution calls it just before
         ``finish(error)`` of a run that stopped early, with the time the run reached (s).
         The results files are observers too (:mod:`.recorders`)."""
 
@@ -200,6 +209,37 @@ class ProgressDisplay:
         if self.tty and not self.quiet and 0 <= self._last < 1000:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class ProgressReporter:
+    """An observer calling ``progress(fraction)`` at most :data:`PROGRESS_CALLS` times a run
+    (every ``ceil(n_steps/PROGRESS_CALLS)`` macro steps), and with 1.0 at the end of a run
+    that completed.
+
+    It is a step observer: besides the rows, the execution calls ``step_complete(k)`` once
+    ``k >= next_step`` macro steps are done (``next_step`` is the attribute it keeps)."""
+
+    def __init__(self, progress: Callable[[float], None]) -> None:
+        self.progress = progress
+        self.n_steps = 0
+        self.every = 1
+        self.next_step = 1
+
+    def start(self, info: RunInfo) -> None:
+        self.n_steps = info.n_steps
+        self.every = max(1, -(-info.n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
+        self.next_step = self.every
+
+    def sample(self, t: float, row: np.ndarray, strings: tuple[str, ...]) -> None:
+        pass
+
+    def step_complete(self, k: int) -> None:
+        self.progress(k / self.n_steps)
+        self.next_step = (k // self.every + 1) * self.every
+
+    def finish(self, error: BaseException | None) -> None:
+        if error is None and self.n_steps % self.every:
+            self.progress(1.0)
 
 
 def observers_of(items: Sequence[Any] | None) -> list[Any]:

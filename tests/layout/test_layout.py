@@ -199,7 +199,7 @@ def test_pyproject_lists_every_package() -> None:
 
 
 def test_public_batch_name_is_the_application_module() -> None:
-    # the design card's quadsim.orchestrator.batch.run_batch stays the name users import
+    # quadsim.orchestrator.batch.run_batch stays the name users import (README, examples)
     from quadsim.orchestrator import batch
     from quadsim.orchestrator.application import batch as application_batch
 
