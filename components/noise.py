@@ -21,7 +21,7 @@ generator is defined here, operation by operation, instead of taken from a libra
    IEEE double platform, in Python and in C compiled without floating-point contraction).
 
 Every step is integer arithmetic or a correctly rounded double operation in a fixed order, so
-the C version gives identical doubles (tests/native/test_twins_b.py checks the first outputs
+the C version gives identical doubles (tests/native/test_twins_motor_sensor_controller.py checks the first outputs
 of several seeds against it, and tests/components/test_noise.py pins known answers and the
 statistics).
 

@@ -1,6 +1,6 @@
 """The project's random generator (components/noise.py): known answers, the logarithm, the
 normal's statistics, state copies. The C twin (qs_noise.h) is checked against the same numbers
-in tests/native/test_twins_b.py."""
+in tests/native/test_twins_motor_sensor_controller.py."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def test_splitmix64_known_answer() -> None:
 
 
 #: first outputs, computed once with this module and reproduced by the C header
-#: (tests/native/test_twins_b.py::test_noise_generator_c_equals_python)
+#: (tests/native/test_twins_motor_sensor_controller.py::test_noise_generator_c_equals_python)
 KNOWN_U64_SEED0 = (0x99EC5F36CB75F2B4, 0xBF6E1F784956452A, 0x1A5F849D4933E6E0,
                    0x6AA594F1262D2D2C)
 KNOWN_NORMALS = {

@@ -5,8 +5,8 @@ the file, member, option, component or time, a defined exit status (1 for a refu
 failed run, 130/143 for SIGINT/SIGTERM), nothing run that should not run and no temporary
 folder left behind. The FMUs are the session's (``fmu_dir``); hostile variants are copies
 edited with :mod:`zipfile` in ``tmp_path``. The parameter-set unit cases are in
-``tests/orchestrator/test_ssv_units.py``, the master's own non-finite and signal cases (fake
-slaves) in ``tests/orchestrator/test_master_failures.py``.
+``tests/orchestrator/ssp/test_ssv_units.py``, the master's own non-finite and signal cases (fake
+slaves) in ``tests/orchestrator/cosim/test_master_failures.py``.
 """
 
 from __future__ import annotations

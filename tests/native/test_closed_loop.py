@@ -6,7 +6,7 @@ Measured over the thesis's whole 150 s flight (1 ms steps, 150 001 rows), with t
 twins and the pythonfmu Wind: no column differs in any bit (and with native Plant, Battery and
 Pilot only: none either). Here 3 s are flown (the spin-up, lift-off and the first reference
 changes), equality asserted on every column and row: the twins' arithmetic is the Python
-models' (test_differential.py, test_twins_b.py), and the exchange is the same master's.
+models' (test_twins_plant_battery_pilot.py, test_twins_motor_sensor_controller.py), and the exchange is the same master's.
 """
 
 from __future__ import annotations

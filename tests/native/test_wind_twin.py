@@ -22,7 +22,7 @@ functions not correctly rounded by IEEE 754 (exp, expm1, pow, sin, cos) are the 
 the very functions Python's ``math`` module and ``float.__pow__`` call, loaded once in this
 process (libm.so.6), so they return the same bits for the same argument; sqrt is correctly
 rounded on both sides. The noise comes from the project's generator, implemented bit-equal in
-both languages (qs_noise.h, components/noise.py; test_twins_b.py pins them together).
+both languages (qs_noise.h, components/noise.py; test_twins_motor_sensor_controller.py pins them together).
 """
 
 from __future__ import annotations

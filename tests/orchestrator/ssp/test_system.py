@@ -1,4 +1,4 @@
-"""SSP reading and checking on small hand-written, FMU-free systems (tests/orchestrator/data/).
+"""SSP reading and checking on small hand-written, FMU-free systems (tests/orchestrator/ssp/data/).
 
 The systems are a two-component loop (integ, gain); the FMUs are replaced by fake model
 descriptions (dicts of variables), so every check runs without building anything.

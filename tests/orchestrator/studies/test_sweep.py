@@ -229,7 +229,7 @@ def test_cli_registration():
     assert sweep_cli._execute(argparse.Namespace(spec=Path("/nonexistent.toml"))) == 2
 
 
-@pytest.mark.parametrize("path", sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml")))
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[3] / "sweeps").glob("*.toml")))
 def test_ready_made_studies_parse(path):
     spec = sweep.load_spec(path)
     runs = sweep.expand(spec)
