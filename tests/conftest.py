@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -64,3 +66,147 @@ def _counting_motor_rk4():
 def motor_rk4_counter():
     """``with motor_rk4_counter() as counts:`` counts the motors' RK4 sub-steps (any scope)."""
     return _counting_motor_rk4
+
+
+@pytest.fixture(scope="session")
+def pythonfmu_fmus(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Folder holding the project's pythonfmu FMUs (every name of ``quadsim.fmus.build.FMUS``),
+    built once per test run and shared by every test folder. An FMU that fails to build is
+    missing from the folder; its error is in ``build_errors.txt`` beside the folder (its
+    parent), so the tests of the other FMUs still run."""
+    from quadsim.fmus.build import FMUS, build_one
+
+    out = tmp_path_factory.mktemp("pythonfmu") / "fmus"
+    errors = {}
+    for name in FMUS:
+        try:
+            build_one(name, out)
+        except Exception as exc:  # reported by the tests that need this FMU
+            errors[name] = exc
+    (out.parent / "build_errors.txt").write_text(
+        "\n".join(f"{k}: {v}" for k, v in errors.items()), encoding="utf-8")
+    return out
+
+
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
+    """The native FMUs (every catalogue entry whose C twin exists, as ``build_native`` builds
+    by default), built once per test run: FMU name -> (path of the FMU, the folder it is
+    unpacked in). All the FMUs lie in one folder: ``next(iter(native_fmus.values()))[0].parent``."""
+    from quadsim.fmus.native import build_native
+
+    out = tmp_path_factory.mktemp("native")
+    fmus = {}
+    for path in build_native(out / "fmus"):
+        into = out / "unzipped" / path.stem
+        into.mkdir(parents=True)
+        with zipfile.ZipFile(path) as zf:
+            zf.extractall(into)
+        fmus[path.stem] = (path, into)
+    return fmus
+
+
+# --------------------------------------------------------------------------------------------
+# marks follow what a test does
+# --------------------------------------------------------------------------------------------
+#: fixture -> the mark of a test that uses it (it builds FMUs or compiles C)
+FIXTURE_MARKS = {"pythonfmu_fmus": "integration", "fmu_dir": "integration",
+                 "fmus_and_toy": "integration", "native_fmus": "native", "host_program": "native"}
+COMPILERS = ("cc", "gcc", "clang")
+ANY = ("integration", "native", "cluster")
+#: (module, object path, marks of which one is needed, what the call does)
+WATCHED = [
+    ("multiprocessing.process", "BaseProcess.start", ("cluster",), "starts a process"),
+    ("quadsim.orchestrator.cosim.compiled", "library", ("native",),
+     "uses the compiled twins' library"),
+    ("quadsim.orchestrator.application.batch", "library", ("native",),
+     "uses the compiled twins' library"),
+    ("quadsim.fmus.build", "build_one", ("integration",), "builds a pythonfmu FMU"),
+    ("quadsim.fmus.build", "build_script", ("integration",), "builds a pythonfmu FMU"),
+    ("fmpy.fmi1", "_FMU.__init__", ("integration", "native"), "loads an FMU through fmpy"),
+]
+_current: list = [None]                     # the test being set up, run or torn down
+_done: dict[str, set[str]] = {}             # node id -> what it did without its mark
+
+
+def _note(needs: tuple[str, ...], what: str) -> None:
+    item = _current[0]
+    if item is not None and not set(needs) & {m.name for m in item.iter_markers()}:
+        _done.setdefault(item.nodeid, set()).add(f"{what} (mark: {' or '.join(needs)})")
+
+
+def _watch(module: str, path: str, needs: tuple[str, ...], what: str) -> None:
+    import importlib
+
+    try:
+        owner = importlib.import_module(module)
+    except ImportError:
+        return
+    *parents, name = path.split(".")
+    for p in parents:
+        owner = getattr(owner, p)
+    original = getattr(owner, name, None)
+    if original is None:
+        return
+
+    def watched(*args, **kwargs):
+        _note(needs, what)
+        return original(*args, **kwargs)
+    setattr(owner, name, watched)
+
+
+def _watch_popen() -> None:
+    import os
+    import subprocess
+
+    original = subprocess.Popen.__init__
+
+    def init(self, args, *more, **kwargs):
+        argv = [args] if isinstance(args, (str, bytes, os.PathLike)) else list(args)
+        prog = os.path.basename(os.fsdecode(argv[0]).split()[0]) if argv else ""
+        if prog in COMPILERS or prog.endswith(("-gcc", "-cc")):
+            _note(("native",), f"runs the C compiler {prog}")
+        else:
+            _note(ANY, f"runs a subprocess ({prog})")
+        original(self, args, *more, **kwargs)
+    subprocess.Popen.__init__ = init
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Watch what needs a mark (``WATCHED``): a subprocess (``integration``, or ``native`` for a
+    compiled C program), the C compiler or the compiled twins' library (``native``), a new
+    process (``cluster``: a Dask LocalCluster starts its workers so), a pythonfmu FMU built or
+    any FMU loaded through fmpy (``integration``; ``native`` for the C twins'). A test that does
+    one without the mark fails at its teardown."""
+    _watch_popen()
+    for watched in WATCHED:
+        _watch(*watched)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem):
+    _current[0] = item
+    yield
+    _current[0] = None
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """A test that uses a fixture of ``FIXTURE_MARKS`` without its mark fails before the
+    fixture is set up."""
+    marks = {m.name for m in item.iter_markers()}
+    missing = [f"uses {f} (mark: {m})" for f, m in FIXTURE_MARKS.items()
+               if f in getattr(item, "fixturenames", ()) and m not in marks]
+    if missing:
+        pytest.fail(f"{item.nodeid} without its mark: " + "; ".join(missing), pytrace=False)
+
+
+@pytest.fixture(autouse=True)
+def _marks_follow_what_the_test_does(request: pytest.FixtureRequest):
+    """Fails a test that does what ``WATCHED`` lists (in its own code or in a fixture set up
+    for it) without the mark that says so."""
+    yield
+    done = _done.pop(request.node.nodeid, set())
+    if done:
+        pytest.fail(f"{request.node.nodeid} without its mark: " + "; ".join(sorted(done)),
+                    pytrace=False)

@@ -80,15 +80,15 @@ def output_names(cls):
 
 
 @pytest.mark.parametrize("name", list(FMUS) + ["ToySlave"])
-def test_validate_fmu_no_problems(fmu_dir, name):
-    assert validate_fmu(str(fmu_path(fmu_dir, name))) == []
+def test_validate_fmu_no_problems(fmus_and_toy, name):
+    assert validate_fmu(str(fmu_path(fmus_and_toy, name))) == []
 
 
 @pytest.mark.parametrize("name", list(FMUS))
-def test_fmpy_equals_in_process(fmu_dir, name):
+def test_fmpy_equals_in_process(fmus_and_toy, name):
     cls = slave_class(name)
     outs = output_names(cls)
-    fmu = FmpyRunner(fmu_path(fmu_dir, name), "a")
+    fmu = FmpyRunner(fmu_path(fmus_and_toy, name), "a")
     fmu.exit_init()
     local = InProcess(cls)
     worst = 0.0
@@ -108,9 +108,9 @@ def test_fmpy_equals_in_process(fmu_dir, name):
     assert worst <= 1e-12
 
 
-def test_toy_through_fmpy_equals_in_process(fmu_dir):
+def test_toy_through_fmpy_equals_in_process(fmus_and_toy):
     params = {"sigma": 0.2, "seed": 4, "mass": 1.5}
-    fmu = FmpyRunner(fmu_path(fmu_dir, "ToySlave"), "toy", params=params)
+    fmu = FmpyRunner(fmu_path(fmus_and_toy, "ToySlave"), "toy", params=params)
     fmu.exit_init()
     local = InProcess(ToySlave, params)
     outs = ["pos", "vel", "force", "noise"]
@@ -129,12 +129,12 @@ def test_toy_through_fmpy_equals_in_process(fmu_dir):
 @pytest.mark.parametrize("name, params", [("ToySlave", {"sigma": 0.4, "seed": 9}),
                                           ("Motor", {}), ("Plant", {}), ("Controller", {}),
                                           ("Battery", {}), ("Sensor", "noise")])
-def test_fmu_state_save_restore(fmu_dir, name, params):
+def test_fmu_state_save_restore(fmus_and_toy, name, params):
     if params == "noise":
         params = SENSOR_NOISE_ON
     cls = ToySlave if name == "ToySlave" else slave_class(name)
     outs = output_names(cls)
-    fmu = FmpyRunner(fmu_path(fmu_dir, name), "s", params=params)
+    fmu = FmpyRunner(fmu_path(fmus_and_toy, name), "s", params=params)
     fmu.exit_init()
     base = {"ToySlave": {"F_cmd": 1.0}}.get(name, BASE_INPUTS.get(name, {}))
     for k in range(30):
@@ -173,8 +173,8 @@ def test_fmu_state_save_restore(fmu_dir, name, params):
         assert quiet.get(outs) != first[-1]
 
 
-def test_nan_input_reported(fmu_dir):
-    fmu = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor1")
+def test_nan_input_reported(fmus_and_toy):
+    fmu = FmpyRunner(fmu_path(fmus_and_toy, "Motor"), "motor1")
     fmu.exit_init()
     with pytest.raises(FMICallException) as info:
         fmu.set("omega_cmd", math.nan)
@@ -189,8 +189,8 @@ def test_nan_input_reported(fmu_dir):
     ("Plant", "m", -0.1), ("Plant", "Ixx", 0.0), ("Motor", "Jr", 0.0), ("Motor", "R", -1.0),
     ("Battery", "Amps", 0.0), ("Battery", "R_b", -0.1),
 ])
-def test_bad_parameter_at_exit_initialization(fmu_dir, name, param, value):
-    fmu = FmpyRunner(fmu_path(fmu_dir, name), "bad", params={param: value})
+def test_bad_parameter_at_exit_initialization(fmus_and_toy, name, param, value):
+    fmu = FmpyRunner(fmu_path(fmus_and_toy, name), "bad", params={param: value})
     with pytest.raises(FMICallException) as info:
         fmu.exit_init()
     assert info.value.status == FMI2_FATAL
@@ -199,8 +199,8 @@ def test_bad_parameter_at_exit_initialization(fmu_dir, name, param, value):
     fmu.slave.freeInstance()
 
 
-def test_four_motor_instances_independent(fmu_dir):
-    path = fmu_path(fmu_dir, "Motor")
+def test_four_motor_instances_independent(fmus_and_toy):
+    path = fmu_path(fmus_and_toy, "Motor")
     motors = [FmpyRunner(path, f"motor{i}") for i in range(1, 5)]
     commands = [1000.0, 1500.0, 2000.0, 2500.0]
     try:
@@ -224,9 +224,9 @@ def test_four_motor_instances_independent(fmu_dir):
     assert len(set(omegas)) == 4 and omegas == sorted(omegas)
 
 
-def test_two_different_fmus_in_one_process(fmu_dir):
-    motor = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor1")
-    plant = FmpyRunner(fmu_path(fmu_dir, "Plant"), "plant")
+def test_two_different_fmus_in_one_process(fmus_and_toy):
+    motor = FmpyRunner(fmu_path(fmus_and_toy, "Motor"), "motor1")
+    plant = FmpyRunner(fmu_path(fmus_and_toy, "Plant"), "plant")
     try:
         motor.exit_init()
         plant.exit_init()
@@ -245,14 +245,14 @@ def test_two_different_fmus_in_one_process(fmu_dir):
 
 
 @pytest.mark.parametrize("name", list(FMUS))
-def test_libcosim_equals_fmpy(fmu_dir, name):
+def test_libcosim_equals_fmpy(fmus_and_toy, name):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     log_output_level(CosimLogLevel.ERROR)
-    path = fmu_path(fmu_dir, name)
+    path = fmu_path(fmus_and_toy, name)
     cls = slave_class(name)
     outs = output_names(cls)
     inputs = BASE_INPUTS[name]

@@ -225,17 +225,18 @@ def test_state_of_another_shape_refused_and_nothing_changed():
         s._set_fmu_state(cls._fmu_state_from_bytes(cls._fmu_state_to_bytes(state)))
 
 
-def test_hostile_states_through_fmpy(fmu_dir, tmp_path):
+@pytest.mark.integration
+def test_hostile_states_through_fmpy(pythonfmu_fmus, tmp_path):
     """Each hostile state given to the built Motor.fmu: refused (fmi2Fatal: pythonfmu 0.7 cannot
     return fmi2Error) with the reason logged with status fmi2Error and the instance named, and
     the shell command of the pickle never runs. fmi2DeSerializeFMUstate returns a marker (the
     class-level call cannot tell which instance asked, fmus/_interface.py) and the
     fmi2SetFMUstate that would apply it is the call that fails; with one and with two Motor
     instances alive."""
-    md = fmpy.read_model_description(str(fmu_path(fmu_dir, "Motor")))
+    md = fmpy.read_model_description(str(fmu_path(pythonfmu_fmus, "Motor")))
     blobs = []
     for name in ("Motor", "Plant"):
-        fmu = FmpyRunner(fmu_path(fmu_dir, name), "x")
+        fmu = FmpyRunner(fmu_path(pythonfmu_fmus, name), "x")
         fmu.exit_init()
         blobs.append(fmu.slave.serializeFMUstate(fmu.slave.getFMUstate()))
         fmu.close()
@@ -243,9 +244,9 @@ def test_hostile_states_through_fmpy(fmu_dir, tmp_path):
     states = hostile_states(tmp_path, blobs[0], md.guid, blobs[1])
     for n, (label, blob, words) in enumerate(states):
         if n == len(states) // 2:  # from here on a second Motor instance is alive
-            other = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor9")
+            other = FmpyRunner(fmu_path(pythonfmu_fmus, "Motor"), "motor9")
             other.exit_init()
-        fmu = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor1")
+        fmu = FmpyRunner(fmu_path(pythonfmu_fmus, "Motor"), "motor1")
         fmu.exit_init()
         state = fmu.slave.deSerializeFMUstate(blob)  # the marker
         assert fmu.slave.serializeFMUstate(state) == b""  # a refused state stays refused
@@ -261,8 +262,9 @@ def test_hostile_states_through_fmpy(fmu_dir, tmp_path):
     assert not (tmp_path / "marker").exists()
 
 
-def test_serialized_state_through_fmpy_continues_bit_identically(fmu_dir):
-    fmu = FmpyRunner(fmu_path(fmu_dir, "Sensor"), "imu", params=SENSOR_NOISE)
+@pytest.mark.integration
+def test_serialized_state_through_fmpy_continues_bit_identically(pythonfmu_fmus):
+    fmu = FmpyRunner(fmu_path(pythonfmu_fmus, "Sensor"), "imu", params=SENSOR_NOISE)
     fmu.exit_init()
     outs = [p.name for p in adapter_class("Sensor").model_class.outputs]
 
@@ -331,14 +333,15 @@ MISUSE = {
 }
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("label", list(MISUSE))
-def test_misuse_refused_through_fmpy(fmu_dir, label):
+def test_misuse_refused_through_fmpy(pythonfmu_fmus, label):
     calls, words = MISUSE[label]
-    fmu = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor1")
+    fmu = FmpyRunner(fmu_path(pythonfmu_fmus, "Motor"), "motor1")
     if label == "getReal before initialisation mode":  # a fresh instance, no set-up at all
         fmu.slave.freeInstance()
         fmu = FmpyRunner.__new__(FmpyRunner)
-        raw = _raw_instance(fmu_path(fmu_dir, "Motor"), fmu)
+        raw = _raw_instance(fmu_path(pythonfmu_fmus, "Motor"), fmu)
         assert raw
     with pytest.raises(FMICallException) as info:
         calls(fmu)
@@ -478,9 +481,10 @@ def test_every_default_and_parameter_set_is_valid():
 
 
 # ---- 4. model descriptions ---------------------------------------------------------------
-def test_model_descriptions_carry_the_new_fields(fmu_dir):
+@pytest.mark.integration
+def test_model_descriptions_carry_the_new_fields(pythonfmu_fmus):
     for name in CATALOGUE:
-        path = fmu_path(fmu_dir, name)
+        path = fmu_path(pythonfmu_fmus, name)
         assert validate_fmu(str(path)) == []
         md = fmpy.read_model_description(str(path))
         de = md.defaultExperiment
@@ -517,19 +521,20 @@ def test_model_descriptions_carry_the_new_fields(fmu_dir):
                 assert items == set(f.metadata["options"]), f.name
 
 
-def test_enumerations_set_as_integers_through_fmpy(fmu_dir):
+@pytest.mark.integration
+def test_enumerations_set_as_integers_through_fmpy(pythonfmu_fmus):
     """The choice parameters are Enumerations and fmpy sets them with fmi2SetInteger."""
-    md = fmpy.read_model_description(str(fmu_path(fmu_dir, "Controller")))
+    md = fmpy.read_model_description(str(fmu_path(pythonfmu_fmus, "Controller")))
     mode = next(v for v in md.modelVariables if v.name == "mode")
     assert mode.type == "Enumeration" and mode.declaredType.name == "Controller.mode"
     assert [i.name for i in mode.declaredType.items] == ["continuous", "discrete", "stick"]
-    fmu = FmpyRunner(fmu_path(fmu_dir, "Controller"), "controller")
+    fmu = FmpyRunner(fmu_path(pythonfmu_fmus, "Controller"), "controller")
     fmu.slave.setInteger([mode.valueReference], [2])
     fmu.exit_init()
     assert fmu.slave.getInteger([mode.valueReference]) == [2]
     fmu.close()
     motor = {v.name: v for v in fmpy.read_model_description(
-        str(fmu_path(fmu_dir, "Motor"))).modelVariables}
+        str(fmu_path(pythonfmu_fmus, "Motor"))).modelVariables}
     assert (motor["omega"].min, motor["current"].min, motor["w"].min) == ("0.0",) * 3
 
 
@@ -547,11 +552,12 @@ def test_value_references_unchanged():
         assert len(names) == len(expected) + len(m.state_names) + len(m.discrete_names)
 
 
-def test_guid_is_name_based_and_shared_by_description_and_code(fmu_dir):
+@pytest.mark.integration
+def test_guid_is_name_based_and_shared_by_description_and_code(pythonfmu_fmus):
     """The GUID a built FMU declares is the one its packed code computes (a serialized state
     records it): a state of that FMU is accepted, one of another build or FMU is not."""
-    md = fmpy.read_model_description(str(fmu_path(fmu_dir, "Motor")))
-    fmu = FmpyRunner(fmu_path(fmu_dir, "Motor"), "motor1")
+    md = fmpy.read_model_description(str(fmu_path(pythonfmu_fmus, "Motor")))
+    fmu = FmpyRunner(fmu_path(pythonfmu_fmus, "Motor"), "motor1")
     fmu.exit_init()
     try:
         blob = fmu.slave.serializeFMUstate(fmu.slave.getFMUstate())
@@ -643,6 +649,7 @@ def test_motor_expm_and_lyapunov_match_scipy_over_the_parameter_ranges():
     assert rel(lyapunov_p(A), 0.5 * (ref + ref.T)) < 1e-13
 
 
+@pytest.mark.integration
 def test_motor_runs_without_scipy():
     """Import and step the motor in a process where scipy cannot be imported."""
     code = ("import sys; sys.modules['scipy'] = None\n"

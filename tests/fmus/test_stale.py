@@ -12,8 +12,9 @@ from quadsim.fmus.build import FMU_DIR, PROJECT_DIRS, stale_sources
 
 
 @pytest.mark.integration
-def test_fresh_build_is_current_and_an_edit_makes_it_stale(fmu_dir: Path, tmp_path: Path) -> None:
-    motor = fmu_dir / "Motor.fmu"
+def test_fresh_build_is_current_and_an_edit_makes_it_stale(pythonfmu_fmus: Path,
+                                                           tmp_path: Path) -> None:
+    motor = pythonfmu_fmus / "Motor.fmu"
     assert stale_sources(motor) == []
     # a checkout whose motor model differs by one byte: exactly that file is reported
     dirs = []

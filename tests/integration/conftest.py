@@ -1,5 +1,6 @@
-"""Session fixtures of the integration tests: the six project FMUs, built once per test run
-into a temporary folder (``quadsim.fmus.build.build_all``), shared by every integration test."""
+"""Fixtures of the integration tests: ``fmu_dir`` is the folder of the project's pythonfmu FMUs
+(``pythonfmu_fmus`` of tests/conftest.py, built once per test run for every test folder), under
+the name the many integration tests use; every FMU must have been built."""
 
 from __future__ import annotations
 
@@ -9,20 +10,9 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Folder holding Pilot.fmu, Controller.fmu, Motor.fmu, Battery.fmu, Plant.fmu, Sensor.fmu."""
-    from quadsim.fmus.build import build_all
-
-    out = tmp_path_factory.mktemp("integration_fmus")
-    build_all(out)
-    return out
-
-
-@pytest.fixture(scope="session")
-def native_fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Folder holding the native FMUs (the C twins), built once."""
-    from quadsim.fmus.native import build_native
-
-    out = tmp_path_factory.mktemp("integration_native")
-    build_native(out)
-    return out
+def fmu_dir(pythonfmu_fmus: Path) -> Path:
+    """Folder holding Pilot.fmu, Controller.fmu, Motor.fmu, Battery.fmu, Plant.fmu, Sensor.fmu
+    (and the other FMUs of the catalogue)."""
+    errors = (pythonfmu_fmus.parent / "build_errors.txt").read_text(encoding="utf-8")
+    assert not errors, f"the pythonfmu FMUs were not all built: {errors}"
+    return pythonfmu_fmus

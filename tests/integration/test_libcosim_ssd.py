@@ -68,11 +68,12 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
         assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), (key, a, b)
 
 
-def test_libcosim_runs_the_native_fmus_as_our_master_does(native_fmu_dir: Path,
+def test_libcosim_runs_the_native_fmus_as_our_master_does(native_fmus: dict,
                                                           tmp_path: Path) -> None:
     """The worked example of the README: libcosim on a copy of ssp/quadcopter.ssd whose
     fmus/ folder holds the native FMUs (no Python in them), against our Jacobi run of the same
     native FMUs (same 1e-9 relative bound and reason as above)."""
+    native_fmu_dir = next(iter(native_fmus.values()))[0].parent
     ssp = tmp_path / "ssp"
     ssp.mkdir()
     for f in SSP_DIR.glob("quadcopter*.ss?"):

@@ -1,5 +1,5 @@
-"""Session fixtures of the native-FMU tests: every native FMU whose C twin exists is built once
-per test run into a temporary folder (and unpacked once); the C host is compiled once."""
+"""Session fixtures of the native-FMU tests: the C host, compiled once (the native FMUs
+themselves are ``native_fmus`` of tests/conftest.py, built and unpacked once per test run)."""
 
 from __future__ import annotations
 
@@ -10,17 +10,6 @@ from pathlib import Path
 import pytest
 
 HERE = Path(__file__).resolve().parent
-
-
-@pytest.fixture(scope="session")
-def native_fmus(tmp_path_factory) -> dict[str, tuple[Path, Path]]:
-    """FMU name -> (path of the built native FMU, the folder it is unpacked in)."""
-    from native_helpers import twin_names, unzip
-    from quadsim.fmus.native import build_native
-
-    out = tmp_path_factory.mktemp("native")
-    paths = build_native(out / "fmus", twin_names())
-    return {p.stem: (p, unzip(p, out / "unzipped" / p.stem)) for p in paths}
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,8 @@ Measured over the thesis's whole 150 s flight (1 ms steps, 150 001 rows), with t
 twins and the pythonfmu Wind: no column differs in any bit (and with native Plant, Battery and
 Pilot only: none either). Here 3 s are flown (the spin-up, lift-off and the first reference
 changes), equality asserted on every column and row: the twins' arithmetic is the Python
-models' (test_twins_plant_battery_pilot.py, test_twins_motor_sensor_controller.py), and the exchange is the same master's.
+models' (test_twins_plant_battery_pilot.py, test_twins_motor_sensor_controller.py), and the
+exchange is the same master's.
 """
 
 from __future__ import annotations
@@ -16,14 +17,14 @@ import shutil
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.native
+
 
 @pytest.mark.integration
-def test_mixed_flight_equals_the_pythonfmu_flight(native_fmus, tmp_path):
-    from quadsim.fmus.build import build_all
+def test_mixed_flight_equals_the_pythonfmu_flight(native_fmus, pythonfmu_fmus, tmp_path):
     from quadsim.orchestrator.application.api import simulate
 
-    python_dir = tmp_path / "pythonfmu"
-    build_all(python_dir)
+    python_dir = pythonfmu_fmus
     mixed_dir = tmp_path / "mixed"
     shutil.copytree(python_dir, mixed_dir)
     for name, (fmu, _) in native_fmus.items():
