@@ -34,7 +34,7 @@ import pytest
 from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.studies.truth import ground_truth
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
 TRUTH_STEP = 1e-4     # s, RK4 step of the ground truth (see the module docstring)
 HORIZON = 30.0        # s

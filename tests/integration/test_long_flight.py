@@ -16,6 +16,8 @@ import pytest
 
 from quadsim.orchestrator.application.api import simulate
 
+pytestmark = pytest.mark.integration
+
 STOP = 6.0          # s
 FADE = 0.99         # the largest fade the battery accepts: the counter empties at 2.6 s
 SUBSTEPS_PER_SECOND = 4 * 20 * 1000  # four motors, 20 sub-steps of 50 us per 1 ms step
@@ -51,6 +53,7 @@ def test_a_drained_battery_takes_no_rk4_substeps(drained_in_process) -> None:
     assert rk4 <= 20 * seconds, (rk4, seconds, SUBSTEPS_PER_SECOND * seconds)
 
 
+@pytest.mark.native
 def test_the_compiled_twins_equal_the_python_on_a_drained_battery(drained_in_process) -> None:
     """The same drained flight through the C twins linked in (``--compiled``) equals the
     in-process Python models on every recorded column to the last bit: the twins step the

@@ -10,6 +10,8 @@ import pytest
 from quadsim.analysis.tune import QR_CASES, cost, cost_1d
 from quadsim.orchestrator.application.api import simulate
 
+pytestmark = pytest.mark.integration
+
 OPTIMUM_Q1_R10 = (0.6003, 0.6642, 0.1963)  # spec 10.6, (Q, R) = (1, 10)
 
 

@@ -20,6 +20,8 @@ from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import read_csv
 from quadsim.orchestrator.application.scenarios import SCENARIOS
 
+pytestmark = pytest.mark.integration
+
 #: the short horizon of the "runs and writes" test, s
 SHORT_STOP = 1.0
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -14,6 +14,8 @@ import pytest
 from quadsim.components.frames import wrap
 from quadsim.fmus.native import NATIVE_SRC
 
+pytestmark = pytest.mark.native
+
 PROGRAM = r"""
 #include <stdio.h>
 #include <stdlib.h>

@@ -9,6 +9,8 @@ import pytest
 from native_helpers import twin_names
 from quadsim.fmus import native
 
+pytestmark = pytest.mark.native
+
 
 def test_cli_builds_the_native_fmus(tmp_path, monkeypatch, capsys):
     from quadsim.orchestrator.cli import main

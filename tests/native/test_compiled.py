@@ -18,7 +18,7 @@ from quadsim.orchestrator.cosim import master as master_module
 from quadsim.orchestrator.application.batch import run_batch
 from quadsim.orchestrator.base.errors import SimulationError
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.native]
 
 
 def _equal(a: np.ndarray, b: np.ndarray) -> list[str]:

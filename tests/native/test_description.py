@@ -11,6 +11,8 @@ from fmpy.validation import validate_fmu
 from native_helpers import twin_names
 from quadsim.fmus.native import model_description_xml
 
+pytestmark = pytest.mark.native
+
 NAMES = twin_names()
 
 

@@ -13,6 +13,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from native_helpers import NativeInstance, python_refusal
 
+pytestmark = pytest.mark.native
+
 FMI2_ERROR = 3
 HEADER = 104  # bytes before the variable array in a serialised state
 

@@ -15,6 +15,8 @@ import pytest
 from fmpy import read_model_description
 from native_helpers import real_vrs, twin_names
 
+pytestmark = pytest.mark.native
+
 NAMES = twin_names()
 
 

@@ -30,6 +30,8 @@ from quadsim.components.units import ParameterError, range_text
 from quadsim.fmus import native
 from quadsim.fmus.adapters import adapter_class
 
+pytestmark = pytest.mark.native
+
 FMI2_ERROR = 3
 
 

@@ -20,6 +20,8 @@ import numpy as np
 import pytest
 from native_helpers import NativeInstance, first_difference, run_pair, unzip
 
+pytestmark = pytest.mark.native
+
 INPUT_RANGES = {"Plant": (2000.0, 3000.0), "Battery": (0.0, 20.0), "Pilot": (0.0, 0.0),
                 "Wind": (0.0, 0.0)}
 PARAMS = {"Wind": {"steady": True, "steady_x": 1.0, "gust": True, "gust_start_y": 0.5,

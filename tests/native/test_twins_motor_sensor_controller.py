@@ -37,6 +37,8 @@ from quadsim.components.catalogue import CATALOGUE, model_class
 from quadsim.components.noise import NoiseGenerator
 from quadsim.fmus.native import NATIVE_SRC, variables, write_headers
 
+pytestmark = pytest.mark.native
+
 TWINS = ("Motor", "Sensor", "Controller")
 
 

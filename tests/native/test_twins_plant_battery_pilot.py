@@ -27,6 +27,8 @@ import numpy as np
 import pytest
 from native_helpers import NativeInstance, PythonInstance, first_difference, run_pair
 
+pytestmark = pytest.mark.native
+
 # ---- plant -----------------------------------------------------------------------------------
 
 

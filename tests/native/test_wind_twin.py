@@ -39,6 +39,8 @@ from native_helpers import NativeInstance, PythonInstance, first_difference, run
 from quadsim.components import wind as W
 from quadsim.fmus.native import NATIVE_SRC, write_headers
 
+pytestmark = pytest.mark.native
+
 FMI2_ERROR = 3
 
 # ---- (1) the arithmetic, through a shim ----------------------------------------------------

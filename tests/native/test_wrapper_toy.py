@@ -13,6 +13,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from native_helpers import NativeInstance
 
+pytestmark = pytest.mark.native
+
 HERE = Path(__file__).resolve().parent
 K, C, U, Y, X, MODE, FLAG = range(7)
 

@@ -22,6 +22,8 @@ import pytest
 from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.cli import main
 
+pytestmark = [pytest.mark.native, pytest.mark.integration]
+
 HERE = Path(__file__).resolve().parent / "cfmus"
 
 # name, causality, variability, type, start (None: no start attribute)

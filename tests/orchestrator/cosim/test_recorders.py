@@ -297,6 +297,7 @@ def _memory(fmt: str, n_rows: int, folder: Path) -> tuple[int, int]:
     return peak, rss
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_peak_memory_does_not_grow_with_the_rows(fmt: str, tmp_path: Path) -> None:
     """21 float64 columns in blocks of 64 KiB: 3 000 rows are 0.5 MB of numbers, 24 000
@@ -431,6 +432,7 @@ SIGTERM_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("where,fmt", [("final-write", "csv"), ("final-write", "parquet"),
                                        ("mat-copy", "mat")])
 def test_sigterm_during_the_final_write_leaves_no_temporary(where: str, fmt: str,

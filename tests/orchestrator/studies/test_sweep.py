@@ -86,6 +86,7 @@ def full(client, tmp_path_factory):
     return sweep.run_sweep(sweep.parse_spec(SPEC), out, client=client, run_fn=analytic_run)
 
 
+@pytest.mark.cluster
 def test_table_columns_and_closed_forms(full):
     df = full.table
     assert full.n_executed == N_RUNS and full.n_failed == 0 and len(df) == N_RUNS
@@ -159,6 +160,7 @@ def test_relative_draws_statistics():
     assert [r.values["imu.seed"] for r in runs] == [r.seed for r in runs]
 
 
+@pytest.mark.cluster
 def test_resume_after_interruption(client, full, tmp_path):
     spec = sweep.parse_spec(SPEC)
     part = sweep.run_sweep(spec, tmp_path, client=client, run_fn=analytic_run, max_runs=2)
@@ -173,6 +175,7 @@ def test_resume_after_interruption(client, full, tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))  # no temporary file left behind
 
 
+@pytest.mark.cluster
 def test_failed_run_is_recorded(client, tmp_path):
     spec = sweep.parse_spec({**SPEC, "n_samples": 1,
                              "parameters": {**SPEC["parameters"], "plant.tau": [0.5, -1.0]}})
@@ -243,6 +246,7 @@ HOVER_CURRENT = 9.44      # A, total hover current of the default flight (spec 1
 CAPACITY_AS = 0.7 * 3600  # A.s, the 700 mAh pack (spec 2.1)
 
 
+@pytest.mark.cluster
 def test_real_closed_loop_sweep(client, tmp_path):
     """4 runs of the default flight, 2 s each, through api.simulate on the 2 workers."""
     stop = 2.0
@@ -268,6 +272,8 @@ def test_real_closed_loop_sweep(client, tmp_path):
     assert np.all(drop < 3 * HOVER_CURRENT * stop / CAPACITY_AS)
 
 
+@pytest.mark.integration
+@pytest.mark.cluster
 def test_fmi_sweep_builds_the_fmus_once_before_the_workers(client, tmp_path):
     """The FMI path on 2 workers with no FMUs built yet: they are built once in the client
     (workers that each built them raced on the files: "File is not a zip file"), and every
@@ -291,6 +297,8 @@ def test_fmi_sweep_builds_the_fmus_once_before_the_workers(client, tmp_path):
         np.testing.assert_array_equal(table[False][col], table[True][col])
 
 
+@pytest.mark.native
+@pytest.mark.cluster
 def test_a_sweep_on_the_compiled_twins_equals_one_on_the_native_fmus(tmp_path):
     """path = "compiled" (the default where every component has a C twin) and path =
     "native" (the same C code as FMUs through fmpy) give the same metrics, bit for bit."""

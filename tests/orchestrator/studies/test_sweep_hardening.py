@@ -112,6 +112,7 @@ def test_linspace_axis_equals_numpy(start, stop, num):
     assert list(axis) == np.linspace(start, stop, num).tolist()  # exact: the same IEEE operations
 
 
+@pytest.mark.cluster
 def test_max_runs_applies_before_the_expansion(client, tmp_path):
     spec = sweep.parse_spec(_huge_spec(0.1, 0.5))  # tau <= 0.5 s: the rise ends before STOP
     first = sweep.run_sweep(spec, tmp_path, client=client, run_fn=first_order_run, max_runs=3,
@@ -129,6 +130,7 @@ def test_max_runs_applies_before_the_expansion(client, tmp_path):
                            plot=False).n_executed == 0
 
 
+@pytest.mark.cluster
 def test_repeated_values_run_once(client, tmp_path):
     spec = sweep.parse_spec({"scenario": "analytic", "stop_time": STOP, "n_samples": 3,
                              "parameters": {"plant.tau": [0.5, 0.5, 1.0]}})
@@ -183,6 +185,7 @@ def test_step_and_algorithm_defaults_come_from_defaults(monkeypatch):
     assert sweep.SimulateRun(2e-3, "jacobi").step_size == 2e-3
 
 
+@pytest.mark.native
 def test_sweep_step_is_the_systems(tmp_path):
     """With no step in the spec, a run steps at the system's baseStepSize (1 ms in the
     project's SSDs): the recorded time axis is k * 1 ms exactly up to rounding of t0 + k h."""
@@ -265,6 +268,7 @@ def _interrupt_spec(marker: Path, signum: int = signal.SIGINT) -> sweep.SweepSpe
         "windows": {"altitude": [0.0, STOP]}, "metrics": ["altitude_rise_time", "altitude_iae"]})
 
 
+@pytest.mark.cluster
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_interrupt_keeps_the_table_and_resumes(client, tmp_path, signum, status):
     """From Python (no ``quadsim`` handlers installed: SIGTERM would otherwise kill the
@@ -378,6 +382,8 @@ def _one_line(err: str) -> str:
     return others[0]
 
 
+@pytest.mark.integration
+@pytest.mark.cluster
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process groups from /proc")
 def test_ctrl_c_on_the_cli(tmp_path):
     """Ctrl-C in a terminal (SIGINT to the whole process group, workers included) while the
@@ -398,6 +404,8 @@ def test_ctrl_c_on_the_cli(tmp_path):
     assert f"{len(kept)} already done" in res.stderr
 
 
+@pytest.mark.integration
+@pytest.mark.cluster
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process groups from /proc")
 def test_sigterm_on_the_cli(client, tmp_path):
     """SIGTERM to the process group (what a service manager's stop or ``kill -TERM -PGID``
