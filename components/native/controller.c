@@ -1,7 +1,8 @@
 /* controller.c: the C twin of components/controller.py (the flight controller: PI-D loops with
  * tilt compensation and mixer inversion, thesis sections 3.7, 4.9, 4.10), same modes,
  * switches and quirks, the same floating-point operations in the same order (bit-equal:
- * tests/native/test_twins_b.py). See the Python module's docstring for the equations. */
+ * tests/native/test_twins_motor_sensor_controller.py). See the Python module's docstring for
+ * the equations. */
 #include "qs_model.h"
 #include "qs_twin.h"
 #include "controller_vr.h"

@@ -14,8 +14,8 @@
  * Pade 13 with BLAS products and LAPACK solves, against the scaling-and-squaring Pade
  * approximant below), the equilibrium map S = -Ad^-1 Bd, and the Lyapunov matrix P with the
  * ellipsoid's gains (scipy's Bartels-Stewart solver against a direct 6x6 solve; only with
- * Ki_w > 0). They agree to a few ulp; tests/native/test_twins_b.py measures the differences
- * this leaves on the states and outputs. */
+ * Ki_w > 0). They agree to a few ulp; tests/native/test_twins_motor_sensor_controller.py
+ * measures the differences this leaves on the states and outputs. */
 #include "qs_model.h"
 #include "qs_twin.h"
 #include "motor_vr.h"

@@ -5,7 +5,8 @@
  * switches, quirks and floating-point operations in the same order. The noise comes from the
  * project's generator (qs_noise.h, the twin of components/noise.py), one stream per channel
  * seeded with seed_j + seed (seed_j = 1..6), so the same seed gives the same samples.
- * Bit-equal to the Python in every variant (tests/native/test_twins_b.py). */
+ * Bit-equal to the Python in every variant
+ * (tests/native/test_twins_motor_sensor_controller.py). */
 #include "qs_model.h"
 #include "qs_noise.h"
 #include "qs_twin.h"
