@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+import pytest
 from quadsim.analysis import cli
 
 
@@ -40,6 +41,7 @@ def test_identify_bad_csv(tmp_path, capsys, caplog):
     assert rc == 1 and "bad.csv" in text and "Torque" in text
 
 
+@pytest.mark.slow
 def test_other_commands(tmp_path, capsys):
     rc, text = _run(["motor-analysis", "--plots", str(tmp_path / "m")], capsys)
     assert rc == 0 and "27.19 dB at 1000 rad/s" in text
@@ -58,6 +60,7 @@ def test_tune_parsing():
     assert _parser().parse_args(["tune", "--all"]).all
 
 
+@pytest.mark.slow
 def test_tune_runs(tmp_path, capsys, caplog):
     caplog.set_level("INFO", logger="quadsim.analysis")
     rc, text = _run(["tune", "--plots", str(tmp_path)], capsys)

@@ -48,6 +48,7 @@ def test_simplex_like_fminsearch():
     np.testing.assert_array_equal(s, [[1, 0, 2], [1.05, 0, 2], [1, 0.00025, 2], [1, 0, 2.1]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("qr", list(SPEC_10_6))
 def test_optimum_matches_spec(qr):
     x_spec, j_spec = SPEC_10_6[qr]

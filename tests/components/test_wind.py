@@ -191,6 +191,7 @@ def _segments_stderr(x: np.ndarray, n_seg: int) -> float:
     return float(np.std(x, ddof=1) / math.sqrt(n_seg))
 
 
+@pytest.mark.slow
 def test_turbulence_variance_and_autocorrelation(turbulence_run) -> None:
     """Sample variance and the autocorrelation at lags 0.1 tau .. 2 tau against MIL-F-8785C
     (R_u = s^2 exp(-r/tau), R_v = R_w = s^2 exp(-r/tau)(1 - r/(2 tau))), with the
@@ -219,6 +220,7 @@ def test_turbulence_variance_and_autocorrelation(turbulence_run) -> None:
             assert abs(r_seg.mean() - expected) < 4.5 * se + 1e-12, (axis, frac)
 
 
+@pytest.mark.slow
 def test_turbulence_spectrum_is_the_dryden_spectrum(turbulence_run) -> None:
     """Band-averaged periodograms (Hann window, 120 segments of 100 s) against the one-sided
     Dryden spectrum 2*pi*Phi(2*pi*f) (per Hz) in bands from 0.1 Hz to 5 Hz. Aliasing (the

@@ -568,6 +568,7 @@ def test_guid_is_name_based_and_shared_by_description_and_code(pythonfmu_fmus):
 
 
 # ---- 5. the Motor runs on numpy alone ------------------------------------------------------
+@pytest.mark.slow
 def test_motor_expm_and_lyapunov_match_scipy_over_the_parameter_ranges():
     """The motor's numpy-free expm (quadsim.components.expm) and its Lyapunov matrix
     (motor.lyapunov_p) against scipy.linalg.expm and solve_continuous_lyapunov, on the motor's

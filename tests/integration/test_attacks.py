@@ -247,7 +247,7 @@ def _guarded_fmu(tmp_path: Path, binary_guid: str, declared_guid: str) -> Path:
     with a modelDescription.xml that declares ``declared_guid``."""
     import fmpy
 
-    sys.path.insert(0, str(ROOT / "tests" / "orchestrator"))
+    sys.path.insert(0, str(ROOT / "tests" / "orchestrator" / "application"))
     try:
         from test_foreign_system import COUNTER, HERE, _model_description
     finally:
@@ -268,6 +268,7 @@ def _guarded_fmu(tmp_path: Path, binary_guid: str, declared_guid: str) -> Path:
     return fmu
 
 
+@pytest.mark.native
 def test_a_wrong_guid_is_a_clear_error(tmp_path: Path) -> None:
     from quadsim.orchestrator.cosim.slaves import FmuSlave
 
@@ -580,6 +581,7 @@ def test_a_signal_mid_run_is_reported_as_an_interrupt(signum: int, status: int, 
     assert list(tmp.iterdir()) == [], "temporary folders left behind"
 
 
+@pytest.mark.native
 def test_a_native_fmu_refuses_a_wrong_guid(tmp_path: Path) -> None:
     """The project's native Pilot.fmu with another GUID written into its model description:
     its fmi2Instantiate refuses, and the one line says so with both GUIDs."""

@@ -68,6 +68,7 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
         assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), (key, a, b)
 
 
+@pytest.mark.native
 def test_libcosim_runs_the_native_fmus_as_our_master_does(native_fmus: dict,
                                                           tmp_path: Path) -> None:
     """The worked example of the README: libcosim on a copy of ssp/quadcopter.ssd whose

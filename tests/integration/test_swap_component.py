@@ -26,7 +26,7 @@ from quadsim.orchestrator.cli import EXIT_FAILURE, main
 from quadsim.orchestrator.base.errors import SimulationError
 from quadsim.orchestrator.application.systems import SSP_DIR
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.native]
 
 ROOT = Path(__file__).resolve().parents[2]
 H = 1e-3

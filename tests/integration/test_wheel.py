@@ -116,6 +116,7 @@ def test_validate_with_nothing_to_check_is_an_error(installed, tmp_path: Path) -
     assert proc.returncode == 2 and "nothing to check" in proc.stderr
 
 
+@pytest.mark.native
 def test_native_fmus_build_from_the_wheel(installed, tmp_path: Path) -> None:
     """The wheel carries the C twins: ``quadsim build --native`` works from an empty folder and
     writes under it, not into the installed package."""

@@ -72,6 +72,7 @@ def _peak(n_steps: int, folder, keep_rows: bool) -> tuple[int, int]:
     return peak, rows
 
 
+@pytest.mark.slow
 def test_memory_of_a_run_to_a_file_is_independent_of_the_horizon(tmp_path):
     _peak(10, tmp_path, keep_rows=False)  # one-time allocations (imports, caches) first
     short, n_short = _peak(SHORT, tmp_path, keep_rows=False)
