@@ -92,7 +92,7 @@ def pythonfmu_fmus(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
     """The native FMUs (every catalogue entry whose C twin exists, as ``build_native`` builds
     by default), built once per test run: FMU name -> (path of the FMU, the folder it is
-    unpacked in). All the FMUs lie in one folder: ``next(iter(native_fmus.values()))[0].parent``."""
+    unpacked in). The FMUs lie in one folder, ``next(iter(native_fmus.values()))[0].parent``."""
     from quadsim.fmus.native import build_native
 
     out = tmp_path_factory.mktemp("native")
@@ -163,7 +163,8 @@ def _watch_popen() -> None:
 
     def init(self, args, *more, **kwargs):
         argv = [args] if isinstance(args, (str, bytes, os.PathLike)) else list(args)
-        prog = os.path.basename(os.fsdecode(argv[0]).split()[0]) if argv else ""
+        words = os.fsdecode(argv[0]).split() if argv else []
+        prog = os.path.basename(words[0]) if words else ""
         if prog in COMPILERS or prog.endswith(("-gcc", "-cc")):
             _note(("native",), f"runs the C compiler {prog}")
         else:
