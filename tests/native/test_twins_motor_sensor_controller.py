@@ -38,6 +38,8 @@ from quadsim.fmus.variables import start_number
 from quadsim.components.noise import NoiseGenerator
 from quadsim.fmus.native import NATIVE_SRC, variables, write_headers
 
+pytestmark = pytest.mark.native
+
 TWINS = ("Motor", "Sensor", "Controller")
 
 
