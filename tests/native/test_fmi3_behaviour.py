@@ -16,6 +16,8 @@ from fmi3_helpers import Native3Instance
 from fmpy.fmi1 import FMICallException
 from native_helpers import NativeInstance
 
+pytestmark = pytest.mark.native
+
 FMI3_ERROR = 3
 HEADER = 104  # bytes before the variable array in a serialised state
 

@@ -4,9 +4,12 @@ package alone, and refuses --fmi-version 3 without --native."""
 
 from __future__ import annotations
 
+import pytest
 import zipfile
 
 from quadsim.fmus import native, native3
+
+pytestmark = pytest.mark.native
 
 
 def test_default_folder_and_layout(tmp_path, monkeypatch):

@@ -14,7 +14,7 @@ from native_helpers import twin_names
 
 from quadsim.components.catalogue import model_class
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.native]
 
 NAMES = twin_names()
 #: FMI 2.0 type -> FMI 3.0 type

@@ -15,6 +15,8 @@ import pytest
 from fmpy import read_model_description
 from native_helpers import twin_names
 
+pytestmark = pytest.mark.native
+
 HERE = Path(__file__).resolve().parent
 NAMES = twin_names()
 

@@ -11,7 +11,7 @@ from quadsim.orchestrator.cosim import compiled
 from quadsim.orchestrator.cosim.compiled import (MIRRORS, CompileError, QsModel, RunArgs, Unit,
                                                  check_layout, library)
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.native
 
 
 def _with_fields(base: type[ctypes.Structure], fields: list) -> type[ctypes.Structure]:

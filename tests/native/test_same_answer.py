@@ -33,7 +33,7 @@ import pytest
 from native_helpers import NativeInstance, PythonInstance, real_vrs, twin_names
 from quadsim.components.catalogue import CATALOGUE
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.native]
 
 STEPS = 12
 H = 1e-4  # s: 1.2 ms in all, past the first 1 ms sample instants (h_int = 1e-8: 1e5 sub-steps)
