@@ -69,9 +69,9 @@ def test_c_host_sees_a_wrong_token(native3_fmus, host3_program):
     assert "does not match this binary" in proc.stderr
 
 
-@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 @pytest.mark.parametrize("name", ["Plant", "Controller"])
 def test_no_memory_error_under_valgrind(name, native3_fmus, host3_program):
+    assert shutil.which("valgrind"), "this test needs valgrind (Debian: apt-get install valgrind)"
     fmu, unzipped = native3_fmus[name]
     md = read_model_description(str(fmu))
     lib = unzipped / "binaries" / "x86_64-linux" / f"{name}.so"
