@@ -12,7 +12,8 @@
  *
  * The matrix exponential (expm below), the linear solves and the Lyapunov matrix of the
  * ellipsoid are written out as components/expm.py and motor.lyapunov_p write them, operation
- * by operation, so the exact steps are bit-equal too (tests/native/test_twins_motor_sensor_controller.py).
+ * by operation, so the exact steps are bit-equal too
+ * (tests/native/test_twins_motor_sensor_controller.py).
  *
  * The constants (loop, supply and regime numbers, STEP_KEY_DIGITS, LYAPUNOV_TOL, HEALTHY,
  * H_INT_MAX), the parameter-check tables and the words of the refusals come from the Python

@@ -22,8 +22,7 @@ static void log_message(fmi3InstanceEnvironment env, fmi3Status status, fmi3Stri
                         fmi3String message)
 {
     (void)env;
-    fprintf(stderr, "[%d|%s] %s\n", (int)status, category ? category : "",
-            message ? message : "");
+    fprintf(stderr, "[%d|%s] %s\n", (int)status, category ? category : "", message ? message : "");
 }
 
 static void *need(void *lib, const char *name)
@@ -36,13 +35,13 @@ static void *need(void *lib, const char *name)
     return f;
 }
 
-#define CHECK(call)                                                                           \
-    do {                                                                                      \
-        fmi3Status s_ = (call);                                                               \
-        if (s_ != fmi3OK) {                                                                   \
-            fprintf(stderr, "host3: %s returned %d\n", #call, (int)s_);                       \
-            return 1;                                                                         \
-        }                                                                                     \
+#define CHECK(call)                                                                                \
+    do {                                                                                           \
+        fmi3Status s_ = (call);                                                                    \
+        if (s_ != fmi3OK) {                                                                        \
+            fprintf(stderr, "host3: %s returned %d\n", #call, (int)s_);                            \
+            return 1;                                                                              \
+        }                                                                                          \
     } while (0)
 
 /* Get, serialise, free, deserialise and set the FMU state: the instance continues from the
@@ -120,8 +119,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "host3: fmi3GetVersion says %s\n", version());
         return 1;
     }
-    c = instantiate("host3", argv[2], "", fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0,
-                    NULL, log_message, NULL);
+    c = instantiate("host3", argv[2], "", fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, NULL,
+                    log_message, NULL);
     if (c == NULL) {
         fprintf(stderr, "host3: fmi3InstantiateCoSimulation failed\n");
         return 1;
@@ -135,16 +134,18 @@ int main(int argc, char **argv)
         }
         CHECK(do_step(c, t, h, fmi3True, &event, &stop, &early, &last));
         if (event || stop || early || last != t + h) {
-            fprintf(stderr, "host3: fmi3DoStep(t=%.17g): event %d, terminate %d, early %d, "
-                    "lastSuccessfulTime %.17g\n", t, (int)event, (int)stop, (int)early, last);
+            fprintf(stderr,
+                    "host3: fmi3DoStep(t=%.17g): event %d, terminate %d, early %d, "
+                    "lastSuccessfulTime %.17g\n",
+                    t, (int)event, (int)stop, (int)early, last);
             return 1;
         }
         t = (double)(k + 1) * h;
         CHECK(get_float64(c, vr, (size_t)nvr, values, (size_t)nvr));
         for (i = 0; i < nvr; ++i) {
             if (!isfinite(values[i])) {
-                fprintf(stderr, "host3: value reference %u = %g after step %ld\n",
-                        (unsigned)vr[i], values[i], k);
+                fprintf(stderr, "host3: value reference %u = %g after step %ld\n", (unsigned)vr[i],
+                        values[i], k);
                 return 1;
             }
         }

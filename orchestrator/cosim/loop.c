@@ -37,12 +37,12 @@ typedef struct qs_unit {
     qs_get_real_fn get_real;
     qs_do_step_fn do_step;
     /* exchange plan */
-    long n;                  /* decimation factor */
-    long n_in;               /* Real inputs: value references and their source in the buffer */
+    long n;    /* decimation factor */
+    long n_in; /* Real inputs: value references and their source in the buffer */
     const unsigned *in_vr;
     const long *in_src;
     double *inbuf;
-    long n_out;              /* Real outputs read into buffer[out_off .. out_off + n_out) */
+    long n_out; /* Real outputs read into buffer[out_off .. out_off + n_out) */
     const unsigned *out_vr;
     long out_off;
 } qs_unit;
@@ -50,60 +50,96 @@ typedef struct qs_unit {
 /* The arguments of qs_run and qs_run_many, in one struct (mirrored in ctypes and checked
  * against qs_layout below, as qs_unit is). In: every field but those marked out. */
 typedef struct qs_run_args {
-    qs_unit *units;          /* n_units per vehicle */
+    qs_unit *units; /* n_units per vehicle */
     long n_units;
-    long n_vehicles;         /* qs_run_many: vehicle i owns units[i*n_units ..] */
-    const long *order;       /* the Gauss-Seidel order (positions in units) */
-    int jacobi;              /* nonzero: Jacobi, else Gauss-Seidel in `order` */
-    double *buf;             /* the output buffer; qs_run_many: n_buf doubles a vehicle */
+    long n_vehicles;   /* qs_run_many: vehicle i owns units[i*n_units ..] */
+    const long *order; /* the Gauss-Seidel order (positions in units) */
+    int jacobi;        /* nonzero: Jacobi, else Gauss-Seidel in `order` */
+    double *buf;       /* the output buffer; qs_run_many: n_buf doubles a vehicle */
     long n_buf;
-    long k0, k1, n_total;    /* qs_run: steps k0 .. k1 - 1 of a run of n_total */
-    double t0, h;            /* start time and macro step, s */
-    const long *rec_idx;     /* recorded positions in buf */
+    long k0, k1, n_total; /* qs_run: steps k0 .. k1 - 1 of a run of n_total */
+    double t0, h;         /* start time and macro step, s */
+    const long *rec_idx;  /* recorded positions in buf */
     long n_rec;
-    long every;              /* a row every this many steps, and after the last */
-    double *rec;             /* rows (time, then the n_rec values), or NULL */
-    long n_rows;             /* qs_run_many: rows a vehicle */
-    long rows;               /* out: rows written (qs_run) */
-    char *msg;               /* out: the failure's message */
+    long every;  /* a row every this many steps, and after the last */
+    double *rec; /* rows (time, then the n_rec values), or NULL */
+    long n_rows; /* qs_run_many: rows a vehicle */
+    long rows;   /* out: rows written (qs_run) */
+    char *msg;   /* out: the failure's message */
     size_t msg_len;
-    long failed;             /* out: the failing unit (within its vehicle) */
-    long failed_vehicle;     /* out: the failing vehicle (qs_run_many) */
-    long last_step;          /* out: the macro step being run (the failing one) */
+    long failed;         /* out: the failing unit (within its vehicle) */
+    long failed_vehicle; /* out: the failing vehicle (qs_run_many) */
+    long last_step;      /* out: the macro step being run (the failing one) */
 } qs_run_args;
 
 /* Sizes and field offsets of the structs Python mirrors with ctypes: the loader
  * (quadsim.orchestrator.cosim.compiled) refuses the library when a mirror disagrees. */
 typedef struct qs_field {
-    const char *type;        /* struct name; NULL ends the table */
-    const char *field;       /* "" for the struct's own size */
+    const char *type;  /* struct name; NULL ends the table */
+    const char *field; /* "" for the struct's own size */
     size_t offset;
     size_t size;
 } qs_field;
 
-#define QS_SIZE(T) {#T, "", 0, sizeof(T)}
-#define QS_FIELD(T, f) {#T, #f, offsetof(T, f), sizeof(((T *)0)->f)}
+#define QS_SIZE(T)                                                                                 \
+    {                                                                                              \
+#T, "", 0, sizeof(T)                                                                       \
+    }
+#define QS_FIELD(T, f)                                                                             \
+    {                                                                                              \
+#T, #f, offsetof(T, f), sizeof(((T *)0)->f)                                                \
+    }
 
-const qs_field qs_layout[] = {
-    QS_SIZE(qs_model), QS_FIELD(qs_model, name), QS_FIELD(qs_model, n_vars),
-    QS_FIELD(qs_model, extra_size), QS_FIELD(qs_model, initialize), QS_FIELD(qs_model, step),
-    QS_FIELD(qs_model, outputs),
-    QS_SIZE(qs_unit), QS_FIELD(qs_unit, model), QS_FIELD(qs_unit, v), QS_FIELD(qs_unit, extra),
-    QS_FIELD(qs_unit, dirty), QS_FIELD(qs_unit, time), QS_FIELD(qs_unit, component),
-    QS_FIELD(qs_unit, set_real), QS_FIELD(qs_unit, get_real), QS_FIELD(qs_unit, do_step),
-    QS_FIELD(qs_unit, n), QS_FIELD(qs_unit, n_in), QS_FIELD(qs_unit, in_vr),
-    QS_FIELD(qs_unit, in_src), QS_FIELD(qs_unit, inbuf), QS_FIELD(qs_unit, n_out),
-    QS_FIELD(qs_unit, out_vr), QS_FIELD(qs_unit, out_off),
-    QS_SIZE(qs_run_args), QS_FIELD(qs_run_args, units), QS_FIELD(qs_run_args, n_units),
-    QS_FIELD(qs_run_args, n_vehicles), QS_FIELD(qs_run_args, order),
-    QS_FIELD(qs_run_args, jacobi), QS_FIELD(qs_run_args, buf), QS_FIELD(qs_run_args, n_buf),
-    QS_FIELD(qs_run_args, k0), QS_FIELD(qs_run_args, k1), QS_FIELD(qs_run_args, n_total),
-    QS_FIELD(qs_run_args, t0), QS_FIELD(qs_run_args, h), QS_FIELD(qs_run_args, rec_idx),
-    QS_FIELD(qs_run_args, n_rec), QS_FIELD(qs_run_args, every), QS_FIELD(qs_run_args, rec),
-    QS_FIELD(qs_run_args, n_rows), QS_FIELD(qs_run_args, rows), QS_FIELD(qs_run_args, msg),
-    QS_FIELD(qs_run_args, msg_len), QS_FIELD(qs_run_args, failed),
-    QS_FIELD(qs_run_args, failed_vehicle), QS_FIELD(qs_run_args, last_step),
-    {NULL, NULL, 0, 0}};
+const qs_field qs_layout[] = {QS_SIZE(qs_model),
+                              QS_FIELD(qs_model, name),
+                              QS_FIELD(qs_model, n_vars),
+                              QS_FIELD(qs_model, extra_size),
+                              QS_FIELD(qs_model, initialize),
+                              QS_FIELD(qs_model, step),
+                              QS_FIELD(qs_model, outputs),
+                              QS_SIZE(qs_unit),
+                              QS_FIELD(qs_unit, model),
+                              QS_FIELD(qs_unit, v),
+                              QS_FIELD(qs_unit, extra),
+                              QS_FIELD(qs_unit, dirty),
+                              QS_FIELD(qs_unit, time),
+                              QS_FIELD(qs_unit, component),
+                              QS_FIELD(qs_unit, set_real),
+                              QS_FIELD(qs_unit, get_real),
+                              QS_FIELD(qs_unit, do_step),
+                              QS_FIELD(qs_unit, n),
+                              QS_FIELD(qs_unit, n_in),
+                              QS_FIELD(qs_unit, in_vr),
+                              QS_FIELD(qs_unit, in_src),
+                              QS_FIELD(qs_unit, inbuf),
+                              QS_FIELD(qs_unit, n_out),
+                              QS_FIELD(qs_unit, out_vr),
+                              QS_FIELD(qs_unit, out_off),
+                              QS_SIZE(qs_run_args),
+                              QS_FIELD(qs_run_args, units),
+                              QS_FIELD(qs_run_args, n_units),
+                              QS_FIELD(qs_run_args, n_vehicles),
+                              QS_FIELD(qs_run_args, order),
+                              QS_FIELD(qs_run_args, jacobi),
+                              QS_FIELD(qs_run_args, buf),
+                              QS_FIELD(qs_run_args, n_buf),
+                              QS_FIELD(qs_run_args, k0),
+                              QS_FIELD(qs_run_args, k1),
+                              QS_FIELD(qs_run_args, n_total),
+                              QS_FIELD(qs_run_args, t0),
+                              QS_FIELD(qs_run_args, h),
+                              QS_FIELD(qs_run_args, rec_idx),
+                              QS_FIELD(qs_run_args, n_rec),
+                              QS_FIELD(qs_run_args, every),
+                              QS_FIELD(qs_run_args, rec),
+                              QS_FIELD(qs_run_args, n_rows),
+                              QS_FIELD(qs_run_args, rows),
+                              QS_FIELD(qs_run_args, msg),
+                              QS_FIELD(qs_run_args, msg_len),
+                              QS_FIELD(qs_run_args, failed),
+                              QS_FIELD(qs_run_args, failed_vehicle),
+                              QS_FIELD(qs_run_args, last_step),
+                              {NULL, NULL, 0, 0}};
 
 static int set_inputs(qs_unit *u, const double *buf, char *msg, size_t len)
 {
@@ -115,8 +151,8 @@ static int set_inputs(qs_unit *u, const double *buf, char *msg, size_t len)
     if (u->model != NULL) {
         for (i = 0; i < u->n_in; ++i) {
             if (!isfinite(u->inbuf[i])) {
-                snprintf(msg, len, "input value reference %u is not finite (%g)",
-                         u->in_vr[i], u->inbuf[i]);
+                snprintf(msg, len, "input value reference %u is not finite (%g)", u->in_vr[i],
+                         u->inbuf[i]);
                 return 1;
             }
         }
@@ -188,8 +224,8 @@ int qs_initialize(qs_unit *units, long n_units, double t0, char *msg, size_t len
 
 /* The initial exchange: every unit's outputs at t0, then once through the Gauss-Seidel order
  * each unit's inputs set from its sources and its outputs re-read. */
-int qs_initial_exchange(qs_unit *units, long n_units, const long *order, double *buf,
-                        char *msg, size_t len, long *failed)
+int qs_initial_exchange(qs_unit *units, long n_units, const long *order, double *buf, char *msg,
+                        size_t len, long *failed)
 {
     long j;
     for (j = 0; j < n_units; ++j) {

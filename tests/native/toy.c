@@ -56,9 +56,9 @@ const qs_model QS_MODEL_TOY = {"Toy", 7, sizeof(int), toy_initialize, toy_step, 
 static const double START[7] = {2.0, 1.0, 0.0, NAN, NAN, 0.0, 0.0};
 static const char *const NAMES[7] = {"k", "c", "u", "y", "x", "mode", "flag"};
 static const char *const OPTIONS[7] = {NULL, NULL, NULL, NULL, NULL, "0,1", NULL};
-static const char *const OPTION_TEXT[7] = {NULL, NULL, NULL, NULL, NULL, "0 (off), 1 (on)",
-                                           NULL};
+static const char *const OPTION_TEXT[7] = {NULL, NULL, NULL, NULL, NULL, "0 (off), 1 (on)", NULL};
 
 /* no ranges (NULL tables): the toy's parameters are checked by sign and choice only */
-const qs_fmu QS_FMU = {&QS_MODEL_TOY, "toy-guid", 7, START, "RRRRRIB", "ppiolpp", "tfccdff",
-                       NAMES, "+0.....", OPTIONS, OPTION_TEXT, NULL, NULL, NULL};
+const qs_fmu QS_FMU = {&QS_MODEL_TOY, "toy-guid", 7,     START,     "RRRRRIB",
+                       "ppiolpp",     "tfccdff",  NAMES, "+0.....", OPTIONS,
+                       OPTION_TEXT,   NULL,       NULL,  NULL};

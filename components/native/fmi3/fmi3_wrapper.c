@@ -71,10 +71,9 @@ static const char QS_STATE_MAGIC[8] = {'Q', 'S', 'F', 'M', 'U', 'S', 'T', '\0'};
 #define QS_BYTE_ORDER 0x01020304u
 #define QS_HEADER_SIZE 104u
 
-enum qs_machine { QS_INSTANTIATED = 0, QS_INIT = 1, QS_STEP = 2, QS_TERMINATED = 3,
-                  QS_ERROR = 4 };
-static const char *const QS_STATE_NAMES[] = {"Instantiated", "InitializationMode",
-                                             "StepMode", "Terminated", "error"};
+enum qs_machine { QS_INSTANTIATED = 0, QS_INIT = 1, QS_STEP = 2, QS_TERMINATED = 3, QS_ERROR = 4 };
+static const char *const QS_STATE_NAMES[] = {"Instantiated", "InitializationMode", "StepMode",
+                                             "Terminated", "error"};
 
 #define M_INSTANTIATED (1u << QS_INSTANTIATED)
 #define M_INIT (1u << QS_INIT)
@@ -88,8 +87,7 @@ static const char *const QS_STATE_NAMES[] = {"Instantiated", "InitializationMode
 /* logging categories of the model description */
 enum { CAT_WARNING, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_ALL, N_CATS };
 static const char *const QS_CATEGORIES[N_CATS] = {"logStatusWarning", "logStatusDiscard",
-                                                  "logStatusError", "logStatusFatal",
-                                                  "logAll"};
+                                                  "logStatusError", "logStatusFatal", "logAll"};
 
 typedef struct qs_instance {
     uint32_t magic;
@@ -169,19 +167,21 @@ static int qs_state_ok(qs_instance *in, unsigned allowed, const char *call)
     if ((1u << in->state) & allowed)
         return 1;
     if (in->state == QS_ERROR)
-        qs_fail(in, "%s is not allowed in state error (an earlier call failed; only "
-                "fmi3Get*, fmi3SetFMUState, fmi3Reset and fmi3FreeInstance are)", call);
+        qs_fail(in,
+                "%s is not allowed in state error (an earlier call failed; only "
+                "fmi3Get*, fmi3SetFMUState, fmi3Reset and fmi3FreeInstance are)",
+                call);
     else
         qs_fail(in, "%s is not allowed in state %s", call, QS_STATE_NAMES[in->state]);
     return 0;
 }
 
-#define QS_ENTER(c, allowed, call)                                                            \
-    qs_instance *in = qs_get(c);                                                              \
-    if (in == NULL)                                                                           \
-        return fmi3Error;                                                                     \
-    if (!qs_state_ok(in, (allowed), (call)))                                                  \
-        return fmi3Error
+#define QS_ENTER(c, allowed, call)                                                                 \
+    qs_instance *in = qs_get(c);                                                                   \
+    if (in == NULL)                                                                                \
+        return fmi3Error;                                                                          \
+    if (!qs_state_ok(in, (allowed), (call)))                                                       \
+    return fmi3Error
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
@@ -223,10 +223,7 @@ static const char *qs_causality_name(char c)
 }
 
 /* The type code and name of value reference vr (< n_vars + 1). */
-static char qs_type_of(fmi3ValueReference vr)
-{
-    return vr == QS_TIME_VR ? 'R' : QS_FMU.type[vr];
-}
+static char qs_type_of(fmi3ValueReference vr) { return vr == QS_TIME_VR ? 'R' : QS_FMU.type[vr]; }
 
 static const char *qs_name_of(fmi3ValueReference vr)
 {
@@ -381,9 +378,10 @@ static fmi3Status qs_check_vr(qs_instance *in, const fmi3ValueReference vr[], si
                            type == 'E' ? "Int64 or Enumeration" : qs_type_name(type));
     }
     if (nValues != nvr)
-        return qs_fail(in, "%s: nValues = %u but %u value reference(s) given (every variable "
-                       "of this FMU is a scalar: nValues must equal nValueReferences)", call,
-                       (unsigned)nValues, (unsigned)nvr);
+        return qs_fail(in,
+                       "%s: nValues = %u but %u value reference(s) given (every variable "
+                       "of this FMU is a scalar: nValues must equal nValueReferences)",
+                       call, (unsigned)nValues, (unsigned)nvr);
     if (nvr > 0 && values == NULL)
         return qs_fail(in, "%s: the value array is NULL", call);
     return fmi3OK;
@@ -395,16 +393,17 @@ static fmi3Status qs_check_settable(qs_instance *in, fmi3ValueReference vr, cons
     char c, var;
     const char *name = qs_name_of(vr);
     if (vr == QS_TIME_VR)
-        return qs_fail(in, "%s: variable time is the independent variable and cannot be set",
-                       call);
+        return qs_fail(in, "%s: variable time is the independent variable and cannot be set", call);
     c = QS_FMU.causality[vr];
     var = QS_FMU.variability[vr];
     if (c == 'i')
         return fmi3OK;
     if (c == 'p' && var != 'k') {
         if (in->state == QS_STEP && var != 't')
-            return qs_fail(in, "%s: parameter %s is fixed and cannot be set after "
-                           "initialisation", call, name);
+            return qs_fail(in,
+                           "%s: parameter %s is fixed and cannot be set after "
+                           "initialisation",
+                           call, name);
         return fmi3OK;
     }
     return qs_fail(in, "%s: variable %s is %s (%s) and cannot be set", call, name,
@@ -453,8 +452,7 @@ static fmi3Status qs_set_checked(qs_instance *in, const fmi3ValueReference vr[],
         if (QS_FMU.type[vr[i]] == 'R' && !isfinite(d[i])) {
             qs_format_double(num, sizeof num, d[i]);
             return qs_fail(in, "%s: %s %s = %s is not a finite number", call,
-                           qs_causality_name(QS_FMU.causality[vr[i]]), QS_FMU.names[vr[i]],
-                           num);
+                           qs_causality_name(QS_FMU.causality[vr[i]]), QS_FMU.names[vr[i]], num);
         }
     }
     return qs_store(in, vr, nvr, d, call);
@@ -478,9 +476,11 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCa
             if (categories[i] != NULL && strcmp(categories[i], QS_CATEGORIES[k]) == 0)
                 found = 1;
         if (!found)
-            return qs_fail(in, "fmi3SetDebugLogging: unknown log category '%s' (known: "
+            return qs_fail(in,
+                           "fmi3SetDebugLogging: unknown log category '%s' (known: "
                            "logStatusWarning, logStatusDiscard, logStatusError, "
-                           "logStatusFatal, logAll)", categories[i] ? categories[i] : "(null)");
+                           "logStatusFatal, logAll)",
+                           categories[i] ? categories[i] : "(null)");
     }
     in->logging_on = loggingOn ? 1 : 0;
     for (k = 0; k < N_CATS; ++k)
@@ -507,9 +507,8 @@ static void qs_release(qs_instance *in)
 
 /* The arguments of fmi3InstantiateCoSimulation this FMU cannot accept: a message in tmp's
  * log and 1, else 0. */
-static int qs_refuse_instantiation(qs_instance *tmp, fmi3String instanceName,
-                                   fmi3String token, fmi3Boolean eventModeUsed,
-                                   size_t nRequiredIntermediateVariables)
+static int qs_refuse_instantiation(qs_instance *tmp, fmi3String instanceName, fmi3String token,
+                                   fmi3Boolean eventModeUsed, size_t nRequiredIntermediateVariables)
 {
     const qs_model *m = QS_FMU.model;
     if (instanceName == NULL || instanceName[0] == '\0') {
@@ -518,27 +517,32 @@ static int qs_refuse_instantiation(qs_instance *tmp, fmi3String instanceName,
         return 1;
     }
     if (token == NULL || strcmp(token, QS_FMU.guid) != 0) {
-        qs_log(tmp, fmi3Error, "%s: fmi3InstantiateCoSimulation: instantiationToken %s does "
+        qs_log(tmp, fmi3Error,
+               "%s: fmi3InstantiateCoSimulation: instantiationToken %s does "
                "not match this binary's %s (model description and binary of different "
-               "builds)", instanceName, token ? token : "(null)", QS_FMU.guid);
+               "builds)",
+               instanceName, token ? token : "(null)", QS_FMU.guid);
         return 1;
     }
     if (eventModeUsed) {
-        qs_log(tmp, fmi3Error, "%s: fmi3InstantiateCoSimulation: eventModeUsed is true but "
+        qs_log(tmp, fmi3Error,
+               "%s: fmi3InstantiateCoSimulation: eventModeUsed is true but "
                "%s.fmu has no Event Mode (hasEventMode=\"false\": no clocks, no events)",
                instanceName, m->name);
         return 1;
     }
     if (nRequiredIntermediateVariables > 0) {
-        qs_log(tmp, fmi3Error, "%s: fmi3InstantiateCoSimulation: %u required intermediate "
-               "variable(s) but %s.fmu provides no intermediate update", instanceName,
-               (unsigned)nRequiredIntermediateVariables, m->name);
+        qs_log(tmp, fmi3Error,
+               "%s: fmi3InstantiateCoSimulation: %u required intermediate "
+               "variable(s) but %s.fmu provides no intermediate update",
+               instanceName, (unsigned)nRequiredIntermediateVariables, m->name);
         return 1;
     }
     if (m->n_vars != QS_FMU.n_vars) {
-        qs_log(tmp, fmi3Error, "%s: fmi3InstantiateCoSimulation: the model has %u variables, "
-               "its description %u", instanceName, (unsigned)m->n_vars,
-               (unsigned)QS_FMU.n_vars);
+        qs_log(tmp, fmi3Error,
+               "%s: fmi3InstantiateCoSimulation: the model has %u variables, "
+               "its description %u",
+               instanceName, (unsigned)m->n_vars, (unsigned)QS_FMU.n_vars);
         return 1;
     }
     return 0;
@@ -565,15 +569,12 @@ static qs_instance *qs_allocate(fmi3String instanceName)
     return in;
 }
 
-fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
-                                         fmi3String resourcePath, fmi3Boolean visible,
-                                         fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-                                         fmi3Boolean earlyReturnAllowed,
-                                         const fmi3ValueReference requiredIntermediateVariables[],
-                                         size_t nRequiredIntermediateVariables,
-                                         fmi3InstanceEnvironment instanceEnvironment,
-                                         fmi3LogMessageCallback logMessage,
-                                         fmi3IntermediateUpdateCallback intermediateUpdate)
+fmi3Instance fmi3InstantiateCoSimulation(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate)
 {
     qs_instance tmp;
     qs_instance *in;
@@ -592,8 +593,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         return NULL;
     in = qs_allocate(instanceName);
     if (in == NULL) {
-        qs_log(&tmp, fmi3Error, "%s: fmi3InstantiateCoSimulation: out of memory",
-               instanceName);
+        qs_log(&tmp, fmi3Error, "%s: fmi3InstantiateCoSimulation: out of memory", instanceName);
         return NULL;
     }
     in->magic = QS_INSTANCE_MAGIC;
@@ -607,14 +607,16 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     return in;
 }
 
-fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
-                                          fmi3String instantiationToken,
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible,
                                           fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage)
 {
-    (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    (void)instantiationToken;
+    (void)resourcePath;
+    (void)visible;
+    (void)loggingOn;
     if (logMessage != NULL)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                    "fmi3InstantiateModelExchange: this FMU supports co-simulation only");
@@ -622,28 +624,27 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
     return NULL;
 }
 
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName,
-                                               fmi3String instantiationToken,
-                                               fmi3String resourcePath, fmi3Boolean visible,
-                                               fmi3Boolean loggingOn,
-                                               fmi3InstanceEnvironment instanceEnvironment,
-                                               fmi3LogMessageCallback logMessage,
-                                               fmi3ClockUpdateCallback clockUpdate,
-                                               fmi3LockPreemptionCallback lockPreemption,
-                                               fmi3UnlockPreemptionCallback unlockPreemption)
+fmi3Instance fmi3InstantiateScheduledExecution(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+    fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption)
 {
-    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible;
-    (void)loggingOn; (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
+    (void)instanceName;
+    (void)instantiationToken;
+    (void)resourcePath;
+    (void)visible;
+    (void)loggingOn;
+    (void)clockUpdate;
+    (void)lockPreemption;
+    (void)unlockPreemption;
     if (logMessage != NULL)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                    "fmi3InstantiateScheduledExecution: this FMU supports co-simulation only");
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance c)
-{
-    qs_release(qs_get(c));
-}
+void fmi3FreeInstance(fmi3Instance c) { qs_release(qs_get(c)); }
 
 /* ---- FMI 3.0: initialisation, termination, reset ----------------------------------------- */
 
@@ -657,13 +658,17 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
     (void)tolerance;
     if (!isfinite(startTime)) {
         qs_format_double(num, sizeof num, startTime);
-        return qs_fail(in, "fmi3EnterInitializationMode: start time %s is not a finite "
-                       "number", num);
+        return qs_fail(in,
+                       "fmi3EnterInitializationMode: start time %s is not a finite "
+                       "number",
+                       num);
     }
     if (stopTimeDefined && !(stopTime >= startTime)) {
         qs_format_double(num, sizeof num, stopTime);
-        return qs_fail(in, "fmi3EnterInitializationMode: stop time %s is before the start "
-                       "time", num);
+        return qs_fail(in,
+                       "fmi3EnterInitializationMode: stop time %s is before the start "
+                       "time",
+                       num);
     }
     in->t0 = startTime;
     in->time = startTime;
@@ -702,44 +707,44 @@ fmi3Status fmi3Reset(fmi3Instance c)
 /* ---- FMI 3.0: getting and setting values -------------------------------------------------- */
 
 /* A typed getter: checks, outputs brought up to date, each value converted from its double. */
-#define QS_GETTER(FN, CTYPE, CODE, CONVERT)                                                   \
-    fmi3Status FN(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, CTYPE values[],  \
-                  size_t nValues)                                                             \
-    {                                                                                         \
-        size_t i;                                                                             \
-        QS_ENTER(c, QS_GET_STATES, #FN);                                                      \
-        if (qs_check_vr(in, vr, nvr, values, nValues, CODE, #FN) != fmi3OK)                   \
-            return fmi3Error;                                                                 \
-        if (qs_refresh(in, vr, nvr, #FN) != fmi3OK)                                           \
-            return fmi3Error;                                                                 \
-        for (i = 0; i < nvr; ++i) {                                                           \
-            double x = vr[i] == QS_TIME_VR ? in->time : in->v[vr[i]];                         \
-            values[i] = CONVERT;                                                              \
-        }                                                                                     \
-        return fmi3OK;                                                                        \
+#define QS_GETTER(FN, CTYPE, CODE, CONVERT)                                                        \
+    fmi3Status FN(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, CTYPE values[],       \
+                  size_t nValues)                                                                  \
+    {                                                                                              \
+        size_t i;                                                                                  \
+        QS_ENTER(c, QS_GET_STATES, #FN);                                                           \
+        if (qs_check_vr(in, vr, nvr, values, nValues, CODE, #FN) != fmi3OK)                        \
+            return fmi3Error;                                                                      \
+        if (qs_refresh(in, vr, nvr, #FN) != fmi3OK)                                                \
+            return fmi3Error;                                                                      \
+        for (i = 0; i < nvr; ++i) {                                                                \
+            double x = vr[i] == QS_TIME_VR ? in->time : in->v[vr[i]];                              \
+            values[i] = CONVERT;                                                                   \
+        }                                                                                          \
+        return fmi3OK;                                                                             \
     }
 
 /* A typed setter: checks, the values as doubles, each settable (and finite), stored. */
-#define QS_SETTER(FN, CTYPE, CODE, CONVERT)                                                   \
-    fmi3Status FN(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,                  \
-                  const CTYPE values[], size_t nValues)                                       \
-    {                                                                                         \
-        size_t i;                                                                             \
-        double buf[64];                                                                       \
-        double *d;                                                                            \
-        fmi3Status status;                                                                    \
-        QS_ENTER(c, QS_SET_STATES, #FN);                                                      \
-        if (qs_check_vr(in, vr, nvr, values, nValues, CODE, #FN) != fmi3OK)                   \
-            return fmi3Error;                                                                 \
-        d = nvr <= 64 ? buf : (double *)malloc(nvr * sizeof(double));                         \
-        if (d == NULL)                                                                        \
-            return qs_fail(in, "%s: out of memory", #FN);                                     \
-        for (i = 0; i < nvr; ++i)                                                             \
-            d[i] = CONVERT;                                                                   \
-        status = qs_set_checked(in, vr, nvr, d, #FN);                                         \
-        if (d != buf)                                                                         \
-            free(d);                                                                          \
-        return status;                                                                        \
+#define QS_SETTER(FN, CTYPE, CODE, CONVERT)                                                        \
+    fmi3Status FN(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const CTYPE values[], \
+                  size_t nValues)                                                                  \
+    {                                                                                              \
+        size_t i;                                                                                  \
+        double buf[64];                                                                            \
+        double *d;                                                                                 \
+        fmi3Status status;                                                                         \
+        QS_ENTER(c, QS_SET_STATES, #FN);                                                           \
+        if (qs_check_vr(in, vr, nvr, values, nValues, CODE, #FN) != fmi3OK)                        \
+            return fmi3Error;                                                                      \
+        d = nvr <= 64 ? buf : (double *)malloc(nvr * sizeof(double));                              \
+        if (d == NULL)                                                                             \
+            return qs_fail(in, "%s: out of memory", #FN);                                          \
+        for (i = 0; i < nvr; ++i)                                                                  \
+            d[i] = CONVERT;                                                                        \
+        status = qs_set_checked(in, vr, nvr, d, #FN);                                              \
+        if (d != buf)                                                                              \
+            free(d);                                                                               \
+        return status;                                                                             \
     }
 
 QS_GETTER(fmi3GetFloat64, fmi3Float64, 'R', x)
@@ -833,9 +838,24 @@ static uint64_t qs_fnv1a(const unsigned char *p, size_t n)
 
 static void qs_put32(unsigned char *p, uint32_t x) { memcpy(p, &x, 4); }
 static void qs_put64(unsigned char *p, uint64_t x) { memcpy(p, &x, 8); }
-static uint32_t qs_get32(const unsigned char *p) { uint32_t x; memcpy(&x, p, 4); return x; }
-static uint64_t qs_get64(const unsigned char *p) { uint64_t x; memcpy(&x, p, 8); return x; }
-static double qs_getd(const unsigned char *p) { double x; memcpy(&x, p, 8); return x; }
+static uint32_t qs_get32(const unsigned char *p)
+{
+    uint32_t x;
+    memcpy(&x, p, 4);
+    return x;
+}
+static uint64_t qs_get64(const unsigned char *p)
+{
+    uint64_t x;
+    memcpy(&x, p, 8);
+    return x;
+}
+static double qs_getd(const unsigned char *p)
+{
+    double x;
+    memcpy(&x, p, 8);
+    return x;
+}
 
 static void qs_write_state(const qs_instance *in, unsigned char *p)
 {
@@ -885,16 +905,17 @@ static int qs_check_state_header(qs_instance *in, const unsigned char *p, size_t
     memcpy(guid, p + 16, QS_GUID_FIELD);
     guid[QS_GUID_FIELD] = '\0';
     if (strcmp(guid, QS_FMU.guid) != 0) {
-        qs_fail(in, "%s: the state belongs to another FMU (instantiation token %s, this FMU "
-                "is %s)", call, guid, QS_FMU.guid);
+        qs_fail(in,
+                "%s: the state belongs to another FMU (instantiation token %s, this FMU "
+                "is %s)",
+                call, guid, QS_FMU.guid);
         return 1;
     }
     return 0;
 }
 
 /* Check a serialised state; 0 if usable, else fmi3Error logged naming the defect. */
-static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size,
-                          const char *call)
+static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size, const char *call)
 {
     size_t expect = qs_state_size();
     uint32_t machine, flags;
@@ -902,9 +923,11 @@ static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size,
         return 1;
     if (qs_get64(p + 64) != (uint64_t)QS_FMU.n_vars ||
         qs_get64(p + 72) != (uint64_t)QS_FMU.model->extra_size || size != expect) {
-        qs_fail(in, "%s: the state has the wrong size (%u bytes, %u variables, %u extra; "
-                "expected %u bytes)", call, (unsigned)size, (unsigned)qs_get64(p + 64),
-                (unsigned)qs_get64(p + 72), (unsigned)expect);
+        qs_fail(in,
+                "%s: the state has the wrong size (%u bytes, %u variables, %u extra; "
+                "expected %u bytes)",
+                call, (unsigned)size, (unsigned)qs_get64(p + 64), (unsigned)qs_get64(p + 72),
+                (unsigned)expect);
         return 1;
     }
     if (qs_get64(p + size - 8) != qs_fnv1a(p, size - 8)) {
@@ -955,7 +978,7 @@ fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *FMUState)
         st = qs_state_of(*FMUState);
         if (st == NULL)
             return qs_fail(in, "fmi3GetFMUState: *FMUState is neither NULL nor a state "
-                           "of this FMU");
+                               "of this FMU");
         if (st->size != size)
             return qs_fail(in, "fmi3GetFMUState: *FMUState is a state of another FMU");
     } else {
@@ -1019,8 +1042,8 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState FMUState, siz
     return fmi3OK;
 }
 
-fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState FMUState,
-                                 fmi3Byte serializedState[], size_t size)
+fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size)
 {
     qs_state *st;
     QS_ENTER(c, M_ANY, "fmi3SerializeFMUState");
@@ -1028,21 +1051,22 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState FMUState,
     if (st == NULL)
         return qs_fail(in, "fmi3SerializeFMUState: not a state of this FMU");
     if (serializedState == NULL || size < st->size)
-        return qs_fail(in, "fmi3SerializeFMUState: the buffer (%u bytes) is smaller than "
-                       "the state (%u bytes)", (unsigned)size, (unsigned)st->size);
+        return qs_fail(in,
+                       "fmi3SerializeFMUState: the buffer (%u bytes) is smaller than "
+                       "the state (%u bytes)",
+                       (unsigned)size, (unsigned)st->size);
     memcpy(serializedState, st->data, st->size);
     return fmi3OK;
 }
 
-fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[],
-                                   size_t size, fmi3FMUState *FMUState)
+fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState)
 {
     qs_state *st;
     QS_ENTER(c, M_ANY, "fmi3DeserializeFMUState");
     if (FMUState == NULL)
         return qs_fail(in, "fmi3DeserializeFMUState: the state pointer is NULL");
-    if (qs_check_state(in, (const unsigned char *)serializedState, size,
-                       "fmi3DeserializeFMUState"))
+    if (qs_check_state(in, (const unsigned char *)serializedState, size, "fmi3DeserializeFMUState"))
         return fmi3Error;
     st = qs_state_of(*FMUState); /* a state of ours to reuse, as fmi3GetFMUState does */
     if (st == NULL || st->size != size) {
@@ -1070,16 +1094,20 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint,
     qs_format_double(nh, sizeof nh, communicationStepSize);
     if (eventHandlingNeeded == NULL || terminateSimulation == NULL || earlyReturn == NULL ||
         lastSuccessfulTime == NULL)
-        return qs_fail(in, "fmi3DoStep(t=%s, h=%s): an out-argument (eventHandlingNeeded, "
-                       "terminateSimulation, earlyReturn, lastSuccessfulTime) is NULL", nt, nh);
+        return qs_fail(in,
+                       "fmi3DoStep(t=%s, h=%s): an out-argument (eventHandlingNeeded, "
+                       "terminateSimulation, earlyReturn, lastSuccessfulTime) is NULL",
+                       nt, nh);
     *eventHandlingNeeded = fmi3False; /* no events */
     *terminateSimulation = fmi3False; /* the FMU never asks to end the simulation */
     *earlyReturn = fmi3False;         /* every step is completed */
     *lastSuccessfulTime = in->time;
     if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize) ||
         !isfinite(currentCommunicationPoint))
-        return qs_fail(in, "fmi3DoStep(t=%s, h=%s): the step size must be a finite number "
-                       "> 0 at a finite time", nt, nh);
+        return qs_fail(in,
+                       "fmi3DoStep(t=%s, h=%s): the step size must be a finite number "
+                       "> 0 at a finite time",
+                       nt, nh);
     in->msg[0] = '\0';
     if (QS_FMU.model->step(in->v, in->extra, currentCommunicationPoint, communicationStepSize,
                            in->msg, sizeof in->msg))
@@ -1093,12 +1121,13 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint,
 
 /* ---- FMI 3.0: what these FMUs do not provide (each an fmi3Error saying why) ---------------- */
 
-#define QS_NOT_PROVIDED(call, why)                                                            \
-    QS_ENTER(c, M_ANY, call);                                                                 \
+#define QS_NOT_PROVIDED(call, why)                                                                 \
+    QS_ENTER(c, M_ANY, call);                                                                      \
     return qs_fail(in, "%s: not provided (%s)", call, why)
 
-#define QS_NO_EVENTS "hasEventMode is false: no clocks, no events; the controller's sample is " \
-                     "internal to its step"
+#define QS_NO_EVENTS                                                                               \
+    "hasEventMode is false: no clocks, no events; the controller's sample is "                     \
+    "internal to its step"
 #define QS_NO_ME "a co-simulation FMU, not a model-exchange one"
 
 fmi3Status fmi3EnterEventMode(fmi3Instance c)
@@ -1108,8 +1137,8 @@ fmi3Status fmi3EnterEventMode(fmi3Instance c)
 
 fmi3Status fmi3EnterStepMode(fmi3Instance c)
 {
-    QS_NOT_PROVIDED("fmi3EnterStepMode", "Step Mode follows fmi3ExitInitializationMode; "
-                    QS_NO_EVENTS);
+    QS_NOT_PROVIDED("fmi3EnterStepMode",
+                    "Step Mode follows fmi3ExitInitializationMode; " QS_NO_EVENTS);
 }
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c)
@@ -1121,12 +1150,14 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesN
                                     fmi3Boolean *terminateSimulation,
                                     fmi3Boolean *nominalsOfContinuousStatesChanged,
                                     fmi3Boolean *valuesOfContinuousStatesChanged,
-                                    fmi3Boolean *nextEventTimeDefined,
-                                    fmi3Float64 *nextEventTime)
+                                    fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
 {
-    (void)discreteStatesNeedUpdate; (void)terminateSimulation;
-    (void)nominalsOfContinuousStatesChanged; (void)valuesOfContinuousStatesChanged;
-    (void)nextEventTimeDefined; (void)nextEventTime;
+    (void)discreteStatesNeedUpdate;
+    (void)terminateSimulation;
+    (void)nominalsOfContinuousStatesChanged;
+    (void)valuesOfContinuousStatesChanged;
+    (void)nextEventTimeDefined;
+    (void)nextEventTime;
     QS_NOT_PROVIDED("fmi3UpdateDiscreteStates", QS_NO_EVENTS);
 }
 
@@ -1143,7 +1174,8 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance c)
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr,
                                                size_t *nDependencies)
 {
-    (void)vr; (void)nDependencies;
+    (void)vr;
+    (void)nDependencies;
     QS_NOT_PROVIDED("fmi3GetNumberOfVariableDependencies",
                     "providesPerElementDependencies is false; see the ModelStructure");
 }
@@ -1152,11 +1184,14 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
                                        size_t elementIndicesOfDependent[],
                                        fmi3ValueReference independents[],
                                        size_t elementIndicesOfIndependents[],
-                                       fmi3DependencyKind dependencyKinds[],
-                                       size_t nDependencies)
+                                       fmi3DependencyKind dependencyKinds[], size_t nDependencies)
 {
-    (void)dependent; (void)elementIndicesOfDependent; (void)independents;
-    (void)elementIndicesOfIndependents; (void)dependencyKinds; (void)nDependencies;
+    (void)dependent;
+    (void)elementIndicesOfDependent;
+    (void)independents;
+    (void)elementIndicesOfIndependents;
+    (void)dependencyKinds;
+    (void)nDependencies;
     QS_NOT_PROVIDED("fmi3GetVariableDependencies",
                     "providesPerElementDependencies is false; see the ModelStructure");
 }
@@ -1166,8 +1201,14 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference
                                         size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
                                         fmi3Float64 sensitivity[], size_t nSensitivity)
 {
-    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed;
-    (void)sensitivity; (void)nSensitivity;
+    (void)unknowns;
+    (void)nUnknowns;
+    (void)knowns;
+    (void)nKnowns;
+    (void)seed;
+    (void)nSeed;
+    (void)sensitivity;
+    (void)nSensitivity;
     QS_NOT_PROVIDED("fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is false");
 }
 
@@ -1176,23 +1217,35 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unk
                                     size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
                                     fmi3Float64 sensitivity[], size_t nSensitivity)
 {
-    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed;
-    (void)sensitivity; (void)nSensitivity;
+    (void)unknowns;
+    (void)nUnknowns;
+    (void)knowns;
+    (void)nKnowns;
+    (void)seed;
+    (void)nSeed;
+    (void)sensitivity;
+    (void)nSensitivity;
     QS_NOT_PROVIDED("fmi3GetAdjointDerivative", "providesAdjointDerivatives is false");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
-                                    const fmi3Int32 orders[], fmi3Float64 values[],
-                                    size_t nValues)
+                                    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
 {
-    (void)vr; (void)nvr; (void)orders; (void)values; (void)nValues;
+    (void)vr;
+    (void)nvr;
+    (void)orders;
+    (void)values;
+    (void)nValues;
     QS_NOT_PROVIDED("fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                   fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
 {
-    (void)vr; (void)nvr; (void)intervals; (void)qualifiers;
+    (void)vr;
+    (void)nvr;
+    (void)intervals;
+    (void)qualifiers;
     QS_NOT_PROVIDED("fmi3GetIntervalDecimal", QS_NO_EVENTS);
 }
 
@@ -1200,58 +1253,78 @@ fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[]
                                    fmi3UInt64 counters[], fmi3UInt64 resolutions[],
                                    fmi3IntervalQualifier qualifiers[])
 {
-    (void)vr; (void)nvr; (void)counters; (void)resolutions; (void)qualifiers;
+    (void)vr;
+    (void)nvr;
+    (void)counters;
+    (void)resolutions;
+    (void)qualifiers;
     QS_NOT_PROVIDED("fmi3GetIntervalFraction", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                fmi3Float64 shifts[])
 {
-    (void)vr; (void)nvr; (void)shifts;
+    (void)vr;
+    (void)nvr;
+    (void)shifts;
     QS_NOT_PROVIDED("fmi3GetShiftDecimal", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                 fmi3UInt64 counters[], fmi3UInt64 resolutions[])
 {
-    (void)vr; (void)nvr; (void)counters; (void)resolutions;
+    (void)vr;
+    (void)nvr;
+    (void)counters;
+    (void)resolutions;
     QS_NOT_PROVIDED("fmi3GetShiftFraction", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                   const fmi3Float64 intervals[])
 {
-    (void)vr; (void)nvr; (void)intervals;
+    (void)vr;
+    (void)nvr;
+    (void)intervals;
     QS_NOT_PROVIDED("fmi3SetIntervalDecimal", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
 {
-    (void)vr; (void)nvr; (void)counters; (void)resolutions;
+    (void)vr;
+    (void)nvr;
+    (void)counters;
+    (void)resolutions;
     QS_NOT_PROVIDED("fmi3SetIntervalFraction", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                const fmi3Float64 shifts[])
 {
-    (void)vr; (void)nvr; (void)shifts;
+    (void)vr;
+    (void)nvr;
+    (void)shifts;
     QS_NOT_PROVIDED("fmi3SetShiftDecimal", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                                 const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
 {
-    (void)vr; (void)nvr; (void)counters; (void)resolutions;
+    (void)vr;
+    (void)nvr;
+    (void)counters;
+    (void)resolutions;
     QS_NOT_PROVIDED("fmi3SetShiftFraction", QS_NO_EVENTS);
 }
 
 fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime)
 {
-    (void)clockReference; (void)activationTime;
+    (void)clockReference;
+    (void)activationTime;
     QS_NOT_PROVIDED("fmi3ActivateModelPartition", "a co-simulation FMU, not a scheduled-"
-                    "execution one");
+                                                  "execution one");
 }
 
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c)
@@ -1259,12 +1332,13 @@ fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c)
     QS_NOT_PROVIDED("fmi3EnterContinuousTimeMode", QS_NO_ME);
 }
 
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c,
-                                       fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi3Boolean *enterEventMode,
                                        fmi3Boolean *terminateSimulation)
 {
-    (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    (void)enterEventMode;
+    (void)terminateSimulation;
     QS_NOT_PROVIDED("fmi3CompletedIntegratorStep", QS_NO_ME);
 }
 
@@ -1277,35 +1351,40 @@ fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time)
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates)
 {
-    (void)continuousStates; (void)nContinuousStates;
+    (void)continuousStates;
+    (void)nContinuousStates;
     QS_NOT_PROVIDED("fmi3SetContinuousStates", QS_NO_ME);
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 derivatives[],
                                              size_t nContinuousStates)
 {
-    (void)derivatives; (void)nContinuousStates;
+    (void)derivatives;
+    (void)nContinuousStates;
     QS_NOT_PROVIDED("fmi3GetContinuousStateDerivatives", QS_NO_ME);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 eventIndicators[],
                                   size_t nEventIndicators)
 {
-    (void)eventIndicators; (void)nEventIndicators;
+    (void)eventIndicators;
+    (void)nEventIndicators;
     QS_NOT_PROVIDED("fmi3GetEventIndicators", QS_NO_ME);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 continuousStates[],
                                    size_t nContinuousStates)
 {
-    (void)continuousStates; (void)nContinuousStates;
+    (void)continuousStates;
+    (void)nContinuousStates;
     QS_NOT_PROVIDED("fmi3GetContinuousStates", QS_NO_ME);
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 nominals[],
                                              size_t nContinuousStates)
 {
-    (void)nominals; (void)nContinuousStates;
+    (void)nominals;
+    (void)nContinuousStates;
     QS_NOT_PROVIDED("fmi3GetNominalsOfContinuousStates", QS_NO_ME);
 }
 

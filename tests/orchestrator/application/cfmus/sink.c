@@ -6,7 +6,8 @@ static const char TYPE[N_VARS] = {'I', 'B', 'R', 'S', 'I', 'B', 'R', 'S', 'I'};
 static const double START_R[N_VARS] = {0, 0, 0, 0, -1, 0, -1, 0, -1};
 static const char *START_S[N_VARS] = {0, 0, 0, "", 0, 0, 0, "-", 0};
 #include "typed_core.h"
-static void model_step(Inst *m) {
+static void model_step(Inst *m)
+{
     m->r[K_OUT] = m->r[K_IN];
     m->r[B_OUT] = m->r[B_IN];
     m->r[R_OUT] = m->r[R_IN];
