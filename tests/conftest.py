@@ -88,6 +88,18 @@ def pythonfmu_fmus(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+def _unpacked(paths: list[Path], into: Path) -> dict[str, tuple[Path, Path]]:
+    """FMU name -> (the FMU, the folder ``into/<name>`` it is unpacked in)."""
+    fmus = {}
+    for path in paths:
+        folder = into / path.stem
+        folder.mkdir(parents=True)
+        with zipfile.ZipFile(path) as zf:
+            zf.extractall(folder)
+        fmus[path.stem] = (path, folder)
+    return fmus
+
+
 @pytest.fixture(scope="session")
 def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
     """The native FMUs (every catalogue entry whose C twin exists, as ``build_native`` builds
@@ -96,14 +108,7 @@ def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Pat
     from quadsim.fmus.native import build_native
 
     out = tmp_path_factory.mktemp("native")
-    fmus = {}
-    for path in build_native(out / "fmus"):
-        into = out / "unzipped" / path.stem
-        into.mkdir(parents=True)
-        with zipfile.ZipFile(path) as zf:
-            zf.extractall(into)
-        fmus[path.stem] = (path, into)
-    return fmus
+    return _unpacked(build_native(out / "fmus"), out / "unzipped")
 
 
 @pytest.fixture(scope="session")
@@ -113,14 +118,7 @@ def native3_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Pa
     from quadsim.fmus.native3 import build_native3
 
     out = tmp_path_factory.mktemp("native3")
-    fmus = {}
-    for path in build_native3(out / "fmus"):
-        into = out / "unzipped" / path.stem
-        into.mkdir(parents=True)
-        with zipfile.ZipFile(path) as zf:
-            zf.extractall(into)
-        fmus[path.stem] = (path, into)
-    return fmus
+    return _unpacked(build_native3(out / "fmus"), out / "unzipped")
 
 
 # --------------------------------------------------------------------------------------------
