@@ -113,7 +113,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
              actions: Sequence[tuple[float, str, Any]] | None = None,
              coupling: str | None = None, keep_rows: bool = True,
              in_process: bool = False, native: bool = False,
-             compiled: bool = False) -> np.ndarray:
+             compiled: bool = False, fmi_version: str | int | None = None) -> np.ndarray:
     """Run one scenario (or one system) and return its results.
 
     Parameters
@@ -140,6 +140,9 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     in_process, native, compiled : bool
         the older spellings of ``flavour="in-process"``, ``"native"``, ``"compiled"`` (one at
         most, and not contradicting ``flavour``)
+    fmi_version : {2, 3}, optional
+        with ``flavour="native"``: 3 runs the C twins as FMI 3.0 FMUs (``./fmus/native3``,
+        built when missing); default 2
     fmu_dir : path, optional
         folder holding the FMUs (default: ``./fmus`` for the project's systems, the SSD's
         relative paths for yours)
@@ -193,7 +196,7 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     plan = assemble(scenario_name, ssd=ssd, stop_time=stop_time, step_size=step_size,
                     algorithm=algorithm, params=params, overrides=overrides,
                     flavour=flavour, in_process=in_process, native=native,
-                    compiled=compiled, fmu_dir=fmu_dir, record=record,
+                    compiled=compiled, fmi_version=fmi_version, fmu_dir=fmu_dir, record=record,
                     record_every=record_every, actions=actions, coupling=coupling,
                     rows_in_memory=keep_rows or plots is not None)  # (plots read the file)
     if output is not None:  # an unwritable or too small output is found now, not after the run

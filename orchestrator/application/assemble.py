@@ -112,6 +112,10 @@ class Assembly:
     coupling : str
         ``zoh`` or ``ramp`` (:mod:`quadsim.orchestrator.application.coupling`); fast_loop : its fast loop
         (None: every input held over the step)
+    fmi_version : str
+        ``2.0`` or ``3.0``: the FMI version of the project's native FMUs a ``native`` run takes
+        (``./fmus/native`` or ``./fmus/native3``); a system's own FMU files are run as their
+        model descriptions say (FMI 2.0 and 3.0 mixed)
     """
 
     label: str
@@ -136,6 +140,7 @@ class Assembly:
     models: dict[str, dict[str, Any]] = field(default_factory=dict)
     coupling: str = defaults.COUPLING
     fast_loop: FastLoopSpec | None = None
+    fmi_version: str = "2.0"
 
     @property
     def in_process(self) -> bool:
@@ -236,6 +241,33 @@ def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None)
         native.build_native(build_dir, missing)
 
 
+def ensure_native3_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
+    """Build the project's FMI 3.0 native FMUs that are missing from ``build_dir`` (default
+    ``./fmus/native3``) or whose C sources differ from this version's."""
+    import zipfile
+
+    from quadsim.fmus import native3
+
+    build_dir = Path(build_dir or Path.cwd() / native3.NATIVE3_DIR).resolve()
+    missing = []
+    for path, ours in _project_fmus(paths, build_dir):
+        if not path.is_file():
+            missing.append(path.stem)
+        elif ours:
+            try:
+                with zipfile.ZipFile(path) as z:
+                    packed = {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
+                              if n.startswith("sources/") and n.count("/") == 1}
+            except (OSError, zipfile.BadZipFile):
+                packed = {}
+            current = {f.name: f.read_bytes() for f in native3.source_files3(path.stem)}
+            if any(packed.get(n) != b for n, b in current.items()):
+                missing.append(path.stem)
+    if missing:
+        logger.info("building FMI 3.0 native FMU(s) %s into %s", ", ".join(missing), build_dir)
+        native3.build_native3(build_dir, missing)
+
+
 def _is_pythonfmu(path: Path) -> bool:
     import zipfile
 
@@ -274,9 +306,11 @@ def adapter_model(fmu: str) -> dict[str, Any]:
 
 
 def description_model(path: Path, md: Any) -> dict[str, Any]:
-    """Model name, GUID and variable descriptions of an fmpy model description."""
+    """Model name, GUID (FMI 3.0: instantiation token), FMI version and variable
+    descriptions of an fmpy model description."""
     return {"file": Path(path).name, "model": getattr(md, "modelName", None),
             "guid": getattr(md, "guid", None),
+            "fmi_version": str(getattr(md, "fmiVersion", None) or "2.0"),
             "descriptions": {v.name: v.description or "" for v in md.modelVariables}}
 
 
@@ -658,19 +692,23 @@ def plan_timing(sc: Scenario | None, system: System, *, stop_time: float | None,
     return Timing(t0, t_stop, h, algorithm, coupling)
 
 
-def load_models(system: System, flavour: Flavour, fmu_dir: str | Path | None) -> Models:
+def load_models(system: System, flavour: Flavour, fmu_dir: str | Path | None,
+                fmi_version: str = "2.0") -> Models:
     """What runs each component and what it declares: the catalogue's adapters (in-process,
-    compiled), or the FMU files (pythonfmu, native: the project's built when missing or stale)
-    and their model descriptions, every connection checked against them; no FMU is loaded."""
+    compiled), or the FMU files (pythonfmu, native: the project's built when missing or stale;
+    ``fmi_version`` 3.0: the FMI 3.0 native FMUs, ``./fmus/native3``) and their model
+    descriptions, every connection checked against them; no FMU is loaded."""
+    native3 = flavour is Flavour.NATIVE and fmi_version == "3.0"
     if flavour is Flavour.NATIVE and fmu_dir is None and _is_project_system(system.path):
-        fmu_dir = Path.cwd() / defaults.NATIVE_FMU_DIR
+        fmu_dir = Path.cwd() / (defaults.NATIVE3_FMU_DIR if native3 else defaults.NATIVE_FMU_DIR)
     paths = fmu_paths(system, fmu_dir)
     if not flavour.uses_fmus:
         return _adapter_models(system, flavour)
     from quadsim.orchestrator.cosim.slaves import read_description
     from quadsim.orchestrator.ssp import variables_of
 
-    build = ensure_native_fmus if flavour is Flavour.NATIVE else ensure_fmus
+    build = (ensure_native3_fmus if native3 else
+             ensure_native_fmus if flavour is Flavour.NATIVE else ensure_fmus)
     build(paths, Path(fmu_dir) if fmu_dir is not None else None)
     # every connection checked against the model descriptions before any FMU is loaded
     descriptions = {name: read_description(paths[name], name) for name in system.components}
@@ -793,14 +831,15 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
              actions: Sequence[tuple[float, str, Any]] | None = None,
              coupling: str | None = None, rows_in_memory: bool = True,
              in_process: bool = False, native: bool = False,
-             compiled: bool = False) -> Assembly:
+             compiled: bool = False, fmi_version: str | int | None = None) -> Assembly:
     """Step 1: read, check and plan a run (see the module docstring); nothing is loaded.
 
     ``scenario_name`` None with ``ssd`` runs that system as it stands; both None runs the
     default scenario (``closed_loop``). ``flavour``: a :class:`Flavour` or its value (default
     pythonfmu); ``in_process``, ``native``, ``compiled`` are the older spellings of it (one at
     most). ``rows_in_memory`` False: the recorded rows go to a file only (the memory limit on
-    them does not apply)."""
+    them does not apply). ``fmi_version`` ``3`` (or ``"3.0"``) with the native flavour runs the
+    FMI 3.0 native FMUs (default ``2``)."""
     sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
     system, values, units = read_values(sc, ssd, params, overrides)
     label = sc.name if sc is not None else system.name
@@ -809,7 +848,8 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                          algorithm=algorithm, coupling=coupling, record_every=record_every,
                          rows_in_memory=rows_in_memory)
     flavour = resolve_flavour(flavour, in_process=in_process, native=native, compiled=compiled)
-    models = load_models(system, flavour, fmu_dir)
+    version = check_fmi_version(fmi_version, flavour)
+    models = load_models(system, flavour, fmu_dir, version)
     values = check_values(values, units, models, overrides, where)
     wiring = wire(sc, system, models.variables, label)
     columns = plan_recording(record, models.variables, wiring, values, timing, record_every,
@@ -825,13 +865,28 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
                     actions=timed, models=models.models, coupling=timing.coupling,
                     fast_loop=fast_loop(timing.coupling, system,
                                         models.adapters if not flavour.uses_fmus
-                                        else models.model_names, h))
+                                        else models.model_names, h), fmi_version=version)
+
+
+def check_fmi_version(fmi_version: str | int | None, flavour: Flavour) -> str:
+    """``2.0`` or ``3.0`` from ``2``, ``3``, ``"2.0"``, ``"3.0"`` (None: ``2.0``); FMI 3.0
+    is for the native flavour only (the pythonfmu FMUs are FMI 2.0)."""
+    if fmi_version is None:
+        return "2.0"
+    word = str(fmi_version).strip()
+    version = {"2": "2.0", "2.0": "2.0", "3": "3.0", "3.0": "3.0"}.get(word)
+    if version is None:
+        raise ScenarioError(f"unknown FMI version {fmi_version!r}; one of 2, 3")
+    if version == "3.0" and flavour is not Flavour.NATIVE:
+        raise ScenarioError(f"FMI version 3 is for the native FMUs (--native); the {flavour} "
+                            f"flavour has no FMI 3.0 form")
+    return version
 
 
 def instantiate(assembly: Assembly) -> list[Any]:
     """Step 2: one slave per component (and the signal source); on failure every slave made
     so far is freed."""
-    from quadsim.orchestrator.cosim.slaves import FmuSlave, LocalSlave
+    from quadsim.orchestrator.cosim.slaves import LocalSlave, fmu_slave
 
     from quadsim.orchestrator.base.interrupts import check_pending
 
@@ -847,7 +902,7 @@ def instantiate(assembly: Assembly) -> list[Any]:
 
                 slaves.append(CompiledSlave(assembly.adapters[name], name))
             else:
-                slaves.append(FmuSlave(assembly.fmus[name], name))
+                slaves.append(fmu_slave(assembly.fmus[name], name))
             check_pending()  # a signal during fmi2Instantiate stops here
         if assembly.events:
             source = SignalSource(assembly.events, {k: float(v) for k, v in

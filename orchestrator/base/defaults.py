@@ -14,7 +14,7 @@ from quadsim.components.catalogue import NATIVE_FMU_DIR as _NATIVE_FMU_DIR
 from quadsim.components.parameters import MACRO_STEP
 
 __all__ = ["STEP_SIZE", "ALGORITHM", "ALGORITHMS", "COUPLING", "COUPLINGS", "RAMP_SUBSTEPS",
-           "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR", "START_TIME", "STOP_TIME", "SWEEP_DIR",
+           "RESULTS_DIR", "FMU_DIR", "NATIVE_FMU_DIR", "NATIVE3_FMU_DIR", "START_TIME", "STOP_TIME", "SWEEP_DIR",
            "MAX_STEPS", "MAX_RECORD_BYTES"]
 
 STEP_SIZE = MACRO_STEP
@@ -65,6 +65,10 @@ FMU_DIR = _FMU_DIR
 
 NATIVE_FMU_DIR = _NATIVE_FMU_DIR
 """Where ``quadsim build --native`` writes the native FMUs, relative to the working directory."""
+
+NATIVE3_FMU_DIR = _FMU_DIR / "native3"
+"""Where ``quadsim build --native --fmi-version 3`` writes the FMI 3.0 native FMUs, relative to
+the working directory."""
 
 MAX_STEPS = 10**9
 """The most macro steps (or ground-truth RK4 steps) a run may have: a billion, 11.6 simulated

@@ -60,7 +60,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         ".json sidecar of units and metadata), .parquet or .mat (default: "
                         "results/SCENARIO/SCENARIO.csv for the scenario's plain run; a run with "
                         "--set, --params, --at, --step-size, --algorithm, --coupling, "
-                        "--in-process, --native, --compiled, --ssd, --fmu-dir, --stop-time or "
+                        "--in-process, --native, --compiled, --fmi-version 3, --ssd, --fmu-dir, "
+                        "--stop-time or "
                         "--record-every writes to its own folder results/SCENARIO__<what "
                         "differs>/)")
     parser.add_argument("--label", default=None, metavar="NAME",
@@ -90,6 +91,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                          const=Flavour.COMPILED,
                          help="run the C twins linked into this process (no FMI; the fastest, "
                          "bit for bit what --native gives)")
+    parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=None,
+                        dest="fmi_version", help="with --native: 3 runs the FMI 3.0 FMUs of the "
+                        "C twins (fmus/native3/, built when missing); default 2")
     parser.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
                         help="folder of the built FMUs (default: fmus/)")
     parser.add_argument("--record-every", type=int, default=1, metavar="N",
@@ -120,6 +124,7 @@ VARIANT_OPTIONS: tuple[tuple[str, Any, Callable[[Any], list[str]]], ...] = (
     ("coupling", None, lambda v: [f"coupling={v}"]),
     ("at_values", [], lambda v: [f"at_{item.strip()}" for item in sorted(v)]),
     ("flavour", None, lambda v: [str(v)]),
+    ("fmi_version", None, lambda v: [f"fmi{v}"] if v != 2 else []),
     ("fmu_dir", None, lambda v: [f"fmu-dir={Path(v).resolve().name}"]),
     ("stop_time", None, lambda v: [f"stop={v:g}"]),
     ("record_every", 1, lambda v: [f"every={v}"]),
@@ -138,7 +143,7 @@ def variant_parts(args: argparse.Namespace) -> list[str]:
     :data:`VARIANT_OPTIONS` that differs from the plain run (the name of its results folder):
     ``params_<file stem>``, ``set_<instance.variable>=<value>`` (sorted by name),
     ``step=<H>``, ``algorithm=<name>``, ``coupling=<name>``, ``at_<T>:<name>=<value>``,
-    ``in-process``, ``native``, ``compiled``, ``fmu-dir=<folder>``, ``stop=<S>``,
+    ``in-process``, ``native``, ``compiled``, ``fmi3``, ``fmu-dir=<folder>``, ``stop=<S>``,
     ``every=<N>``. ``--ssd`` is in the base name."""
     parts: list[str] = []
     for dest, plain, name in VARIANT_OPTIONS:
@@ -195,6 +200,8 @@ def run_run(args: argparse.Namespace) -> int:
         kwargs["algorithm"] = args.algorithm
     if args.coupling is not None:
         kwargs["coupling"] = args.coupling
+    if args.fmi_version is not None:
+        kwargs["fmi_version"] = args.fmi_version
     try:
         results = run_scenario(None if generic else name, **kwargs)
     finally:  # a run stopped part-way ends the progress line before the message

@@ -23,9 +23,17 @@ VALUE_TYPES = ("Real", "Integer", "Boolean", "String")
 """The FMI 2.0 value types the master moves (Enumeration travels as Integer)."""
 
 
+#: FMI 3.0 variable types exchanged as FMI 2.0's Real and Integer
+_FMI3_KINDS = {"Float64": "Real", "Float32": "Real", **{t: "Integer" for t in (
+    "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")}}
+
+
 def exchange_type(fmi_type: str) -> str:
-    """The type a variable is exchanged as: ``Enumeration`` -> ``Integer``, others as given."""
-    return "Integer" if fmi_type == "Enumeration" else fmi_type
+    """The type a variable is exchanged as: ``Enumeration`` -> ``Integer``; FMI 3.0's
+    Float64/Float32 -> ``Real`` and its integer types -> ``Integer``; others as given."""
+    if fmi_type == "Enumeration":
+        return "Integer"
+    return _FMI3_KINDS.get(fmi_type, fmi_type)
 
 
 @runtime_checkable

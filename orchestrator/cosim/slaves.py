@@ -19,6 +19,9 @@ Both implement :class:`quadsim.orchestrator.cosim.protocol.Slave`; errors are
 :class:`SlaveError` naming the instance, the FMU file (or adapter class) and the variable or
 FMI call. :attr:`FmuSlave.raw_fmi` is the instance's raw FMI handle (its component and C
 functions), for the C kernel of :mod:`.compiled`.
+
+:class:`Fmu3Slave` is the same for an FMI 3.0 co-simulation FMU (fmpy's ``FMU3Slave``);
+:func:`fmu_slave` makes the one or the other by the model description's ``fmiVersion``.
 """
 
 from __future__ import annotations
@@ -41,8 +44,10 @@ from quadsim.orchestrator.cosim.protocol import exchange_type
 from quadsim.orchestrator.base.errors import ArchiveError, SlaveError
 from quadsim.orchestrator.ssp.extraction import ExtractionCache, check_archive, safe_extract
 from quadsim.orchestrator.ssp.descriptions import model_description_of
+from quadsim.fmus.variables import array_problem
 
-__all__ = ["FmuSlave", "LocalSlave", "RawFmi", "clear_extraction_cache"]
+__all__ = ["FmuSlave", "Fmu3Slave", "fmu_slave", "LocalSlave", "RawFmi",
+           "clear_extraction_cache"]
 
 logger = logging.getLogger(__name__)
 
@@ -485,6 +490,272 @@ class FmuSlave:
         if self._pythonfmu:
             pythonfmu_exit.release(fmu.dll)  # see orchestrator.pythonfmu_exit
         fmu.freeLibrary()
+
+
+#: FMI 3.0 variable type -> the fmpy getter/setter suffix it is exchanged with (an
+#: Enumeration is an Int64 in FMI 3.0's API)
+FMI3_CALLS = {"Float64": "Float64", "Float32": "Float32", "Int8": "Int8", "UInt8": "UInt8",
+              "Int16": "Int16", "UInt16": "UInt16", "Int32": "Int32", "UInt32": "UInt32",
+              "Int64": "Int64", "UInt64": "UInt64", "Boolean": "Boolean", "String": "String",
+              "Enumeration": "Int64"}
+
+
+class Fmu3Slave:
+    """One instance of an FMI 3.0 co-simulation FMU, through fmpy's ``FMU3Slave``.
+
+    The same contract as :class:`FmuSlave`: ``fmi3InstantiateCoSimulation`` (no event mode,
+    no early return), ``fmi3EnterInitializationMode`` with the start time of
+    :meth:`setup_experiment`, the typed setters and getters (a variable is exchanged as the
+    master's ``Real``/``Integer``/``Boolean``/``String`` kind and called with its own FMI 3.0
+    type: ``fmi3SetFloat64``, ``fmi3SetInt32``, ``fmi3SetInt64`` for an Enumeration, ...),
+    ``fmi3DoStep`` with its out-arguments (``terminateSimulation`` set by the FMU is an error
+    naming ``lastSuccessfulTime``), ``fmi3Terminate``/``fmi3FreeInstance``. The FMU's log
+    messages go to :mod:`logging` and the most recent are quoted in a :class:`SlaveError`.
+    Array variables are refused when the model description is read.
+    """
+
+    fmi_version = "3.0"
+    is_pythonfmu = False
+
+    def __init__(self, fmu_path: str | os.PathLike, instance_name: str, *,
+                 logging_on: bool = True, visible: bool = False) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        self.fmu_path = Path(fmu_path)
+        self.instance_name = instance_name
+        self.messages: collections.deque[str] = collections.deque(maxlen=KEPT_MESSAGES)
+        self._fmu: Any = None
+        self._t0 = 0.0
+        self._initialized = self._terminated = self._freed = False
+        md = read_description(self.fmu_path, instance_name)
+        arrays = [v.name for v in md.modelVariables if getattr(v, "dimensions", None)]
+        if arrays:
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: "
+                             + array_problem(arrays))
+        self.model_description = md
+        self._vars = {v.name: v for v in md.modelVariables}
+        self.output_names = [v.name for v in md.modelVariables if v.causality == "output"]
+        try:
+            unzipdir = _unzipped(self.fmu_path)
+            fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir,
+                            modelIdentifier=md.coSimulation.modelIdentifier,
+                            instanceName=instance_name)
+        except Exception as exc:  # no binary for this platform, unloadable library
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: cannot load its binary: "
+                             f"{exc}", self.messages) from exc
+        try:
+            fmu.instantiate(visible=visible, loggingOn=logging_on, logMessage=self._log)
+        except Exception as exc:  # fmi3InstantiateCoSimulation returned NULL
+            raise SlaveError(instance_name, f"{self.fmu_path.name}: "
+                             f"fmi3InstantiateCoSimulation refused the instance (its "
+                             f"modelDescription.xml declares instantiationToken "
+                             f"'{md.guid}')", self.messages) from exc
+        self._fmu = fmu
+        self._c = fmu.component
+        f = fmu._functions  # the ctypes functions fmpy loaded, with argtypes set
+        self._set_f64, self._get_f64 = f["fmi3SetFloat64"], f["fmi3GetFloat64"]
+        self._step = f["fmi3DoStep"]
+        self._flags = [ctypes.c_bool() for _ in range(3)]
+        self._last = ctypes.c_double()
+
+    def _log(self, env: Any, status: int, category: bytes | None,
+             message: bytes | None) -> None:
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        self.messages.append(f"[{STATUS_LABELS[status] if 0 <= status < 6 else status}] {text}")
+        logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s [%s]: %s",
+                   self.instance_name, cat, text)
+
+    def _fail(self, call: str, status: int, detail: str = "") -> None:
+        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+        extra = f" ({detail})" if detail else ""
+        raise SlaveError(self.instance_name, f"{self.fmu_path.name}: {call} returned "
+                         f"{label}{extra}", self.messages)
+
+    def _call(self, call: str, fn: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return fn(*args)
+        except Exception as exc:  # fmpy's FMICallException carries the status
+            self._fail(call, getattr(exc, "status", FMI2_ERROR))
+
+    def _variable(self, name: str) -> Any:
+        var = self._vars.get(name)
+        if var is None:
+            raise SlaveError(self.instance_name, f"{self.fmu_path.name} has no variable "
+                             f"'{name}'")
+        return var
+
+    def _typed_vrs(self, kind: str, names: Sequence[str]) -> list[int]:
+        vrs = []
+        for n in names:
+            var = self._variable(n)
+            if exchange_type(var.type) != kind:
+                raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable '{n}' "
+                                 f"is {var.type}, expected {kind}")
+            vrs.append(var.valueReference)
+        return vrs
+
+    def _vrs(self, names: Sequence[str]) -> Any:
+        """The value references of the Float64 variables ``names`` as a ctypes array."""
+        vrs = self._typed_vrs("Real", names)
+        bad = [n for n in names if self._vars[n].type != "Float64"]
+        if bad:
+            raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable '{bad[0]}' "
+                             f"is {self._vars[bad[0]].type}: the exchange of Real connections "
+                             f"takes Float64")
+        return (ctypes.c_uint * len(vrs))(*vrs)
+
+    def value_references(self, names: Sequence[str], kind: str = "Real") -> Any:
+        """The value references of ``names`` (each exchanged as ``kind``), a ctypes array."""
+        vrs = self._typed_vrs(kind, names)
+        return (ctypes.c_uint * len(vrs))(*vrs)
+
+    # ---- Slave protocol ----------------------------------------------------------------
+    def setup_experiment(self, t0: float) -> None:
+        """FMI 3.0 has no ``fmi2SetupExperiment``: the start time goes to
+        ``fmi3EnterInitializationMode``."""
+        self._t0 = float(t0)
+
+    def enter_initialization_mode(self) -> None:
+        self._call("fmi3EnterInitializationMode", self._fmu.enterInitializationMode, None,
+                   self._t0, None)
+
+    def exit_initialization_mode(self) -> None:
+        self._call("fmi3ExitInitializationMode", self._fmu.exitInitializationMode)
+        self._initialized = True
+
+    def _set(self, names: Sequence[str], values: Sequence[Any]) -> None:
+        """Set variables of any type, grouped by their FMI 3.0 type."""
+        groups: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in zip(names, values):
+            var = self._variable(name)
+            kind = exchange_type(var.type)
+            vr, vals = groups.setdefault(FMI3_CALLS[var.type], ([], []))
+            vr.append(var.valueReference)
+            try:
+                vals.append(coerce(kind, value))
+            except (TypeError, ValueError) as exc:
+                raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable "
+                                 f"'{name}' ({var.type}) cannot take {value!r}") from exc
+        for call, (vr, vals) in groups.items():
+            self._call(f"fmi3Set{call}", getattr(self._fmu, f"set{call}"), vr, vals)
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        """Set parameters/start values by name (every scalar FMI 3.0 type)."""
+        self._set(list(values), list(values.values()))
+
+    def _get(self, names: Sequence[str]) -> list[Any]:
+        out = []
+        for n in names:
+            var = self._variable(n)
+            call = FMI3_CALLS[var.type]
+            value = self._call(f"fmi3Get{call}", getattr(self._fmu, f"get{call}"),
+                               [var.valueReference])[0]
+            out.append(value.decode("utf-8", "replace") if isinstance(value, bytes) else value)
+        return out
+
+    def get_values(self, names: Sequence[str]) -> dict[str, Any]:
+        """Current values of any variables, by name."""
+        return dict(zip(names, self._get(names)))
+
+    def set_inputs(self, names: Sequence[str], values: Sequence[float]) -> None:
+        vrs = self._vrs(names)
+        buf = (ctypes.c_double * len(vrs))(*values)
+        status = self._set_f64(self._c, vrs, len(vrs), buf, len(vrs))
+        if status > FMI2_WARNING:
+            self._fail("fmi3SetFloat64", status, ", ".join(names))
+
+    def get_outputs(self, names: Sequence[str]) -> list[float]:
+        vrs = self._vrs(names)
+        buf = (ctypes.c_double * len(vrs))()
+        status = self._get_f64(self._c, vrs, len(vrs), buf, len(vrs))
+        if status > FMI2_WARNING:
+            self._fail("fmi3GetFloat64", status, ", ".join(names))
+        return list(buf)
+
+    def variable_type(self, name: str) -> str | None:
+        """``Real``/``Integer``/``Boolean``/``String`` (the exchange kind), None if the FMU
+        has no such variable."""
+        var = self._vars.get(name)
+        return None if var is None else exchange_type(var.type)
+
+    def input_names(self) -> list[str]:
+        return [v.name for v in self.model_description.modelVariables if v.causality == "input"]
+
+    def set_typed(self, kind: str, names: Sequence[str], values: Sequence[Any]) -> None:
+        """Set Integer (any FMI 3.0 integer type, Enumeration), Boolean or String variables."""
+        self._typed_vrs(kind, names)
+        self._set(names, values)
+
+    def get_typed(self, kind: str, names: Sequence[str]) -> list[Any]:
+        """Get Integer, Boolean or String variables."""
+        self._typed_vrs(kind, names)
+        values = self._get(names)
+        return [str(v) for v in values] if kind == "String" else values
+
+    def _bound(self, fn: Any, call: str, names: Sequence[str], buf: np.ndarray
+               ) -> Callable[[], None]:
+        if not buf.flags.c_contiguous:
+            raise ValueError("exchange buffer must be contiguous")
+        vrs = self._vrs(names)
+        n = len(vrs)
+        ptr = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        c, fail, label = self._c, self._fail, ", ".join(names)
+
+        def run() -> None:
+            status = fn(c, vrs, n, ptr, n)
+            if status > FMI2_WARNING:
+                fail(call, status, label)
+        run._keep = (buf, vrs)  # type: ignore[attr-defined]  # keep memory alive
+        return run
+
+    def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+        """A callable that sends ``buf`` (float64, contiguous) to the Float64 inputs."""
+        return self._bound(self._set_f64, "fmi3SetFloat64", names, buf)
+
+    def bind_outputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
+        """A callable that reads the Float64 outputs ``names`` into ``buf``."""
+        return self._bound(self._get_f64, "fmi3GetFloat64", names, buf)
+
+    def do_step(self, t: float, h: float) -> None:
+        event, stop, early = self._flags
+        status = self._step(self._c, t, h, True, ctypes.byref(event), ctypes.byref(stop),
+                            ctypes.byref(early), ctypes.byref(self._last))
+        if status > FMI2_WARNING:
+            self._fail("fmi3DoStep", status, f"t={t:.9g} s, h={h:g} s")
+        if stop.value:
+            raise SlaveError(self.instance_name, f"{self.fmu_path.name}: fmi3DoStep(t={t:.9g}"
+                             f" s, h={h:g} s) asked to terminate the simulation "
+                             f"(lastSuccessfulTime {self._last.value:.9g} s)", self.messages)
+
+    def get_state(self) -> Any:
+        """FMU state handle (``fmi3GetFMUState``)."""
+        return self._call("fmi3GetFMUState", self._fmu.getFMUState)
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state from :meth:`get_state` (``fmi3SetFMUState``)."""
+        self._call("fmi3SetFMUState", self._fmu.setFMUState, state)
+
+    def terminate(self) -> None:
+        if self._fmu is None or self._terminated or not self._initialized:
+            return
+        self._terminated = True
+        self._call("fmi3Terminate", self._fmu.terminate)
+
+    def free(self) -> None:
+        if self._fmu is None or self._freed:
+            return
+        self._freed = True
+        self._fmu.freeInstance()  # fmi3FreeInstance, then the library is unloaded
+
+
+def fmu_slave(fmu_path: str | os.PathLike, instance_name: str, **kwargs: Any) -> Any:
+    """An :class:`FmuSlave` or an :class:`Fmu3Slave`, by the model description's
+    ``fmiVersion``."""
+    md = read_description(fmu_path, instance_name)
+    if str(md.fmiVersion).startswith("3"):
+        return Fmu3Slave(fmu_path, instance_name, **kwargs)
+    return FmuSlave(fmu_path, instance_name, **kwargs)
 
 
 class LocalSlave:

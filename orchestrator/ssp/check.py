@@ -22,7 +22,18 @@ from quadsim.orchestrator.ssp.model import (KIND_TO_CAUSALITY, SOURCE_KINDS,
                                             SYSTEM_SOURCE_KINDS, Component, Connection,
                                             Connector, System, Variable)
 
-__all__ = ["check"]
+__all__ = ["check", "ssp_type"]
+
+#: FMI 3.0 variable type -> the SSP 1.0 connector type it is exchanged as
+SSP_TYPES = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer",
+             "Int16": "Integer", "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer",
+             "Int64": "Integer", "UInt64": "Integer"}
+
+
+def ssp_type(fmi_type: str | None) -> str | None:
+    """The SSP 1.0 connector type of an FMI 2.0 or 3.0 variable type (:data:`SSP_TYPES`;
+    FMI 2.0's types and Boolean, String, Enumeration map onto themselves)."""
+    return SSP_TYPES.get(fmi_type, fmi_type) if fmi_type is not None else None
 
 #: connector kinds that may end a connection: of an element, of the system itself
 SINK_KINDS = ("input", "inout")
@@ -87,7 +98,13 @@ def fmu_variables(fname: str, comp: Component, md: Any, check_files: bool,
         except Exception as exc:  # fmpy raises plain Exception for a broken FMU
             problems.append(f"{fname}: Component {comp.name}: cannot read "
                             f"'{comp.source_uri}': {exc}")
-    return variables_of(md) if md is not None else None
+    if md is None:
+        return None
+    try:
+        return variables_of(md)
+    except ValueError as exc:  # an FMI 3.0 array variable (quadsim.fmus.variables)
+        problems.append(f"{fname}: Component {comp.name}: {exc}")
+        return None
 
 
 def connector_problems(fname: str, comp: Component, variables: Mapping[str, Variable]
@@ -105,7 +122,7 @@ def connector_problems(fname: str, comp: Component, variables: Mapping[str, Vari
         if var.causality not in KIND_TO_CAUSALITY.get(con.kind, ()):
             problems.append(f"{where}: kind '{con.kind}' but {fmu} declares causality "
                             f"'{var.causality}'")
-        if con.type is not None and con.type != var.type:
+        if con.type is not None and con.type != ssp_type(var.type):
             problems.append(f"{where}: type {con.type} but {fmu} declares {var.type}")
         if con.unit is not None and var.unit is not None and con.unit != var.unit:
             problems.append(f"{where}: unit '{con.unit}' but {fmu} declares '{var.unit}'")
@@ -126,7 +143,7 @@ class Endpoint:
         """The connector's type, else its variable's."""
         if self.connector is not None and self.connector.type:
             return self.connector.type
-        return self.variable.type if self.variable else None
+        return ssp_type(self.variable.type) if self.variable else None
 
     @property
     def unit(self) -> str | None:

@@ -31,7 +31,9 @@ def variables_of(description: Any) -> dict[str, Variable]:
         the tests)
     """
     if hasattr(description, "modelVariables"):
-        return {v.name: from_fmpy(v) for v in description.modelVariables}
+        version = "3.0" if str(getattr(description, "fmiVersion", "2.0")).startswith("3") \
+            else "2.0"
+        return {v.name: from_fmpy(v, version) for v in description.modelVariables}
     if hasattr(description, "iter") and hasattr(description, "tag"):
         return {v.name: v for v in read_variables(description)}
     out = {}

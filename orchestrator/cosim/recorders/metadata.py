@@ -43,8 +43,9 @@ def jsonable(value: Any) -> Any:
 def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
                  overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The metadata of a run from its :class:`~quadsim.orchestrator.application.assemble.Assembly`:
-    project version, scenario, system, step, algorithm, horizon, values used, events, FMUs and
-    the unit and description of every recorded column."""
+    project version, scenario, system, step, algorithm, horizon, values used, events, FMUs
+    (file, model, guid or instantiation token, FMI version: ``2.0``/``3.0``, None where no FMU
+    ran) and the unit and description of every recorded column."""
     from quadsim import __version__
 
     sc = assembly.scenario
@@ -57,8 +58,8 @@ def run_metadata(assembly: Any, *, params: str | os.PathLike | None = None,
         columns[key] = {"unit": getattr(v, "unit", None) or "",
                         "description": text or "",
                         "type": getattr(v, "type", None) or "Real"}
-    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid")}
-            for inst, m in models.items()}
+    fmus = {inst: {k: m.get(k) for k in ("file", "model", "guid", "fmi_version")}
+            for inst, m in models.items()}  # fmi_version None: no FMU (in-process, compiled)
     flavour = getattr(assembly, "flavour", None)
     return {
         "format": "quadsim-results", "metadata_version": METADATA_VERSION,
