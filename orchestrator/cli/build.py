@@ -50,7 +50,7 @@ def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
     """``quadsim validate [DIR] [--ssd FILE]``."""
     parser.add_argument("dir", nargs="?", type=Path, default=None, metavar="DIR",
                         help="folder with the .fmu files (default: fmus/; the native FMUs of "
-                        "DIR/native/ are validated too); the SSDs of ssp/ and of DIR are "
+                        "DIR/native/ and DIR/native3/ are validated too); the SSDs of ssp/ and of DIR are "
                         "checked against each. An .ssp archive instead checks "
                         "the archive: its FMUs and its SystemStructure.ssd")
     parser.add_argument("--ssd", type=Path, action="append", default=[], metavar="FILE",
@@ -146,13 +146,15 @@ def validate_problems(fmu_dir: Path | None, ssd_dirs: Sequence[Path],
 
 
 def _validate_folders(fmu_dir: Path) -> list[str]:
-    """The FMUs of ``fmu_dir`` (the pythonfmu FMUs) and of its ``native/`` folder (the native
-    FMUs of ``quadsim build --native``), each validated with fmpy, and the SSDs of ssp/ (and of
-    ``fmu_dir``) checked against each set of FMUs found."""
-    from quadsim.orchestrator.base.defaults import NATIVE_FMU_DIR
+    """The FMUs of ``fmu_dir`` (the pythonfmu FMUs), of its ``native/`` folder (the native
+    FMUs of ``quadsim build --native``) and of its ``native3/`` folder (the FMI 3.0 ones of
+    ``--fmi-version 3``), each validated with fmpy, and the SSDs of ssp/ (and of ``fmu_dir``)
+    checked against each set of FMUs found."""
+    from quadsim.orchestrator.base.defaults import NATIVE3_FMU_DIR, NATIVE_FMU_DIR
 
     native_dir = fmu_dir / Path(NATIVE_FMU_DIR).name
-    found = [d for d in (fmu_dir, native_dir) if any(d.glob("*.fmu"))]
+    native3_dir = fmu_dir / Path(NATIVE3_FMU_DIR).name
+    found = [d for d in (fmu_dir, native_dir, native3_dir) if any(d.glob("*.fmu"))]
     if not found:
         raise UsageError(f"nothing to check: no .fmu files in {fmu_dir} or {native_dir} (build "
                          f"them with 'quadsim build --out {fmu_dir}', or name a system with "
