@@ -240,12 +240,15 @@ def _variable3(el: Any, declared: Mapping[str, tuple[Any, tuple[EnumerationItem,
     vr = el.get("valueReference")
     causality = el.get("causality", "local")
     variability = el.get("variability")
+    start = el.get("start")
+    if start is None and el.tag == "String":  # FMI 3.0: <String><Start value="..."/>
+        start = next((c.get("value") for c in _elements(el) if c.tag == "Start"), None)
     initial = el.get("initial") or INITIAL_DEFAULTS.get(
         variability or ("continuous" if el.tag.startswith("Float") else "discrete"),
         {}).get(causality)
     return Variable(
         name=el.get("name"), causality=causality, type=el.tag, unit=attr("unit"),
-        variability=variability, vr=None if vr is None else int(vr), start=el.get("start"),
+        variability=variability, vr=None if vr is None else int(vr), start=start,
         description=el.get("description") or "", declared_type=dt, initial=initial,
         display_unit=attr("displayUnit"), min=_float(attr("min")), max=_float(attr("max")),
         items=items, fmi_version="3.0")
