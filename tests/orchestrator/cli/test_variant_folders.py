@@ -115,7 +115,7 @@ NUMBERS_OPTIONS = {
     "coupling": ("--coupling", "ramp"), "at_values": ("--at", "10:motor1.health=0.5"),
     "flavour": ("--compiled",), "fmu_dir": ("--fmu-dir", "elsewhere"),
     "stop_time": ("--stop-time", "10"), "record_every": ("--record-every", "10"),
-    "ssd": ("--ssd", "my_system.ssd"),
+    "ssd": ("--ssd", "my_system.ssd"), "fmi_version": ("--native", "--fmi-version", "3"),
 }
 #: the options that change only where or how the results are written
 OUTPUT_ONLY = {"quiet": ("--quiet",), "no_plots": ("--no-plots",),
