@@ -124,3 +124,43 @@ def test_validate_checks_the_fmi3_fmus(native3_fmus, tmp_path, capsys):
     _folder(native3_fmus, tmp_path / "fmus" / "native3")
     assert main(["validate", str(tmp_path / "fmus")]) == 0
     assert "declares Float64" not in capsys.readouterr().out
+
+
+def test_the_fmus_messages_are_in_the_error(native3_fmus):
+    from quadsim.orchestrator.base.errors import SlaveError
+    from quadsim.orchestrator.cosim.slaves import Fmu3Slave, fmu_slave
+
+    slave = fmu_slave(native3_fmus["Motor"][0], "motor1")
+    assert isinstance(slave, Fmu3Slave)
+    try:
+        slave.setup_experiment(0.0)
+        slave.enter_initialization_mode()
+        slave.set_values({"Jr": 1.0, "loop": 1, "current_clamp": False})
+        assert slave.get_values(["loop", "current_clamp"]) == {"loop": 1,
+                                                               "current_clamp": False}
+        with pytest.raises(SlaveError, match=r"fmi3ExitInitializationMode returned error.*"
+                                             r"parameter Jr = 1.0 kg.m2 is out of range"):
+            slave.exit_initialization_mode()
+    finally:
+        slave.free()
+
+
+def test_an_array_variable_is_refused_by_name(native3_fmus, tmp_path):
+    import zipfile
+
+    def with_array(fmu: Path, into: Path) -> None:
+        with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(into, "w") as dst:
+            for item in src.infolist():
+                data = src.read(item)
+                if item.filename == "modelDescription.xml":
+                    data = data.replace(b"</ModelVariables>",
+                                        b'<Float64 name="gains" valueReference="99" '
+                                        b'causality="parameter" variability="fixed" '
+                                        b'start="1 2"><Dimension start="2"/></Float64>'
+                                        b"</ModelVariables>")
+                dst.writestr(item, data)
+
+    ssd = _motor_battery(tmp_path, native3_fmus)
+    with_array(native3_fmus["Motor"][0], tmp_path / "fmus" / "Motor.fmu")
+    with pytest.raises(SspError, match=r"Component motor: array variable\(s\) 'gains'"):
+        assemble(None, ssd=ssd, stop_time=0.01)
