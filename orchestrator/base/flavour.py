@@ -7,6 +7,7 @@ flavour        what runs each component                                         
 =============  ==================================================================  ==========
 pythonfmu      the pythonfmu FMUs of ``quadsim build`` (``./fmus``), through fmpy  yes
 native         the C twins built as FMI 2.0 FMUs (``./fmus/native``), through fmpy yes
+               (with ``fmi_version=3``: as FMI 3.0 FMUs, ``./fmus/native3``)
 in-process     the same pythonfmu adapter classes, called in this process          no
 compiled       the C twins linked into this process                                no
 =============  ==================================================================  ==========

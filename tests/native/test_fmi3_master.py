@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.application.assemble import assemble
 from quadsim.orchestrator.base.errors import SspError
