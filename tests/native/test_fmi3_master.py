@@ -163,3 +163,17 @@ def test_an_array_variable_is_refused_by_name(native3_fmus, tmp_path):
     with_array(native3_fmus["Motor"][0], tmp_path / "fmus" / "Motor.fmu")
     with pytest.raises(SspError, match=r"Component motor: array variable\(s\) 'gains'"):
         assemble(None, ssd=ssd, stop_time=0.01)
+
+
+def test_one_reading_of_the_fmi3_variables(native3_fmus):
+    from fmpy import read_model_description
+    from quadsim.fmus.variables import from_fmpy, read_fmu_variables
+
+    for name, (fmu, _) in native3_fmus.items():
+        ours = read_fmu_variables(fmu)
+        theirs = tuple(from_fmpy(v, "3.0") for v in read_model_description(str(fmu))
+                       .modelVariables)
+        assert ours == theirs, name
+        assert {v.fmi_version for v in ours} == {"3.0"}
+        assert {v.type for v in ours} <= {"Float64", "Int32", "Boolean", "String",
+                                          "Enumeration"}
