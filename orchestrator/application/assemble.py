@@ -214,58 +214,57 @@ def ensure_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> Non
                                ", ".join(stale[:3]), path.parent)
 
 
-def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
+def ensure_native_fmus(paths: Mapping[str, Path], build_dir: Path | None = None,
+                       fmi_version: str = "2.0") -> None:
     """Build the project's native FMUs that are missing from ``build_dir`` (default
-    ``./fmus/native``) or whose C sources differ from this version's."""
-    import zipfile
-
-    from quadsim.fmus import native
-
-    build_dir = Path(build_dir or Path.cwd() / defaults.NATIVE_FMU_DIR).resolve()
-    missing = []
+    ``./fmus/native``, for ``fmi_version`` 3.0 ``./fmus/native3``) or whose C sources differ
+    from this version's. A missing FMU is built for ``fmi_version``; a stale one again for the
+    FMI version it has (an FMI 3.0 FMU placed among FMI 2.0 ones stays FMI 3.0)."""
+    default = defaults.NATIVE3_FMU_DIR if fmi_version == "3.0" else defaults.NATIVE_FMU_DIR
+    build_dir = Path(build_dir or Path.cwd() / default).resolve()
+    missing: dict[str, list[str]] = {"2.0": [], "3.0": []}
     for path, ours in _project_fmus(paths, build_dir):
         if not path.is_file():
-            missing.append(path.stem)
+            missing[fmi_version].append(path.stem)
         elif ours:
-            try:
-                with zipfile.ZipFile(path) as z:
-                    packed = {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
-                              if n.startswith("sources/") and n.count("/") == 1}
-            except (OSError, zipfile.BadZipFile):
-                packed = {}
-            current = {f.name: f.read_bytes() for f in native.source_files(path.stem)}
-            if any(packed.get(n) != b for n, b in current.items()):
-                missing.append(path.stem)
-    if missing:
-        logger.info("building native FMU(s) %s into %s", ", ".join(missing), build_dir)
-        native.build_native(build_dir, missing)
+            version, stale = _native_state(path)
+            if stale:
+                missing[version].append(path.stem)
+    if missing["2.0"]:
+        from quadsim.fmus import native
+
+        logger.info("building native FMU(s) %s into %s", ", ".join(missing["2.0"]), build_dir)
+        native.build_native(build_dir, missing["2.0"])
+    if missing["3.0"]:
+        from quadsim.fmus import native3
+
+        logger.info("building FMI 3.0 native FMU(s) %s into %s", ", ".join(missing["3.0"]),
+                    build_dir)
+        native3.build_native3(build_dir, missing["3.0"])
 
 
 def ensure_native3_fmus(paths: Mapping[str, Path], build_dir: Path | None = None) -> None:
-    """Build the project's FMI 3.0 native FMUs that are missing from ``build_dir`` (default
-    ``./fmus/native3``) or whose C sources differ from this version's."""
+    """:func:`ensure_native_fmus` for the FMI 3.0 native FMUs (default ``./fmus/native3``)."""
+    ensure_native_fmus(paths, build_dir, "3.0")
+
+
+def _native_state(path: Path) -> tuple[str, bool]:
+    """The FMI version of a project's native FMU (its packed wrapper: the FMI 3.0 one, else
+    FMI 2.0) and whether its packed C sources differ from this version's."""
     import zipfile
 
-    from quadsim.fmus import native3
+    from quadsim.fmus import native, native3
 
-    build_dir = Path(build_dir or Path.cwd() / native3.NATIVE3_DIR).resolve()
-    missing = []
-    for path, ours in _project_fmus(paths, build_dir):
-        if not path.is_file():
-            missing.append(path.stem)
-        elif ours:
-            try:
-                with zipfile.ZipFile(path) as z:
-                    packed = {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
-                              if n.startswith("sources/") and n.count("/") == 1}
-            except (OSError, zipfile.BadZipFile):
-                packed = {}
-            current = {f.name: f.read_bytes() for f in native3.source_files3(path.stem)}
-            if any(packed.get(n) != b for n, b in current.items()):
-                missing.append(path.stem)
-    if missing:
-        logger.info("building FMI 3.0 native FMU(s) %s into %s", ", ".join(missing), build_dir)
-        native3.build_native3(build_dir, missing)
+    try:
+        with zipfile.ZipFile(path) as z:
+            packed = {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
+                      if n.startswith("sources/") and n.count("/") == 1}
+    except (OSError, zipfile.BadZipFile):
+        packed = {}
+    version = "3.0" if "fmi3_wrapper.c" in packed else "2.0"
+    files = native3.source_files3(path.stem) if version == "3.0" \
+        else native.source_files(path.stem)
+    return version, any(packed.get(f.name) != f.read_bytes() for f in files)
 
 
 def _is_pythonfmu(path: Path) -> bool:

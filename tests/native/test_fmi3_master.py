@@ -49,12 +49,16 @@ def test_fmi3_plant_among_fmi2_components(native_fmus, native3_fmus, tmp_path):
     dir2 = _folder(native_fmus, tmp_path / "native")
     mixed = _folder(native_fmus, tmp_path / "mixed")
     shutil.copy(native3_fmus["Plant"][0], mixed / "Plant.fmu")
-    plan = assemble("closed_loop", stop_time=2.0, fmu_dir=mixed)
+    packed = (mixed / "Plant.fmu").read_bytes()
+    # --native keeps an FMI 3.0 FMU among the FMI 2.0 ones (up to date: not rebuilt)
+    plan = assemble("closed_loop", stop_time=2.0, flavour="native", fmu_dir=mixed)
+    assert (mixed / "Plant.fmu").read_bytes() == packed
     assert plan.models["plant"]["fmi_version"] == "3.0"
     assert plan.models["motor1"]["fmi_version"] == "2.0"
     a = simulate("closed_loop", stop_time=2.0, flavour="native", fmu_dir=dir2)
-    b = simulate("closed_loop", stop_time=2.0, fmu_dir=mixed)  # the files as they are
-    assert _equal(a, b) == []
+    b = simulate("closed_loop", stop_time=2.0, flavour="native", fmu_dir=mixed)
+    c = simulate("closed_loop", stop_time=2.0, fmu_dir=mixed)  # the files as they are
+    assert _equal(a, b) == [] and _equal(a, c) == []
 
 
 def _motor_battery(tmp_path: Path, fmus: dict, edit=None) -> Path:
@@ -177,3 +181,26 @@ def test_one_reading_of_the_fmi3_variables(native3_fmus):
         assert {v.fmi_version for v in ours} == {"3.0"}
         assert {v.type for v in ours} <= {"Float64", "Int32", "Boolean", "String",
                                           "Enumeration"}
+
+
+def test_a_stale_fmi3_fmu_is_rebuilt_as_fmi3(native3_fmus, tmp_path):
+    import zipfile
+
+    from quadsim.fmus.native3 import source_files3
+
+    dir3 = _folder(native3_fmus, tmp_path / "native3")
+    plant = dir3 / "Plant.fmu"
+    edited = tmp_path / "edited.fmu"
+    with zipfile.ZipFile(plant) as src, zipfile.ZipFile(edited, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "sources/plant.c":
+                data += b"\n/* edited */\n"
+            dst.writestr(item, data)
+    shutil.move(edited, plant)
+    plan = assemble("closed_loop", stop_time=0.01, flavour="native", fmi_version=3,
+                    fmu_dir=dir3)
+    assert plan.models["plant"]["fmi_version"] == "3.0"
+    with zipfile.ZipFile(plant) as z:
+        packed = {f.name: z.read(f"sources/{f.name}") for f in source_files3("Plant")}
+    assert packed == {f.name: f.read_bytes() for f in source_files3("Plant")}
