@@ -35,6 +35,7 @@ def ssp_type(fmi_type: str | None) -> str | None:
     FMI 2.0's types and Boolean, String, Enumeration map onto themselves)."""
     return SSP_TYPES.get(fmi_type, fmi_type) if fmi_type is not None else None
 
+
 #: connector kinds that may end a connection: of an element, of the system itself
 SINK_KINDS = ("input", "inout")
 SYSTEM_SINK_KINDS = ("output", "inout")
