@@ -204,3 +204,26 @@ def test_a_stale_fmi3_fmu_is_rebuilt_as_fmi3(native3_fmus, tmp_path):
     with zipfile.ZipFile(plant) as z:
         packed = {f.name: z.read(f"sources/{f.name}") for f in source_files3("Plant")}
     assert packed == {f.name: f.read_bytes() for f in source_files3("Plant")}
+
+
+def test_an_ssp_archive_of_the_fmi3_fmus_flies_as_the_fmi2_one(native_fmus, native3_fmus,
+                                                               tmp_path):
+    """``quadsim export-ssp`` packs the FMI 3.0 FMUs as it packs the FMI 2.0 ones; the two
+    archives fly the closed loop to the same bits."""
+    import zipfile
+
+    from quadsim.orchestrator.cli import main
+
+    archives = {}
+    for version, fmus in (("2.0", native_fmus), ("3.0", native3_fmus)):
+        folder = _folder(fmus, tmp_path / version)
+        out = tmp_path / f"quadcopter-{version}.ssp"
+        assert main(["export-ssp", "--fmu-dir", str(folder), "--out", str(out),
+                     "--quiet"]) == 0
+        with zipfile.ZipFile(out) as z, zipfile.ZipFile(z.open("resources/Plant.fmu")) as fmu:
+            assert f'fmiVersion="{version}"' in fmu.read("modelDescription.xml").decode()
+        archives[version] = out
+    a = simulate("closed_loop", stop_time=0.5, ssd=archives["2.0"])
+    b = simulate("closed_loop", stop_time=0.5, ssd=archives["3.0"])
+    assert len(a) == 501 and _equal(a, b) == []
+    assert float(a["motor1.omega"][-1]) > 1000.0  # the loop spun up
