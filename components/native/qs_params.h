@@ -1,9 +1,10 @@
 /* qs_params.h: the generic parameter checks of quadsim.components.units.check_params in C,
  * with the words of its messages (ParameterError's), over the tables that quadsim.fmus.native
  * generates from the Params field metadata into each twin's <name>_data.h. Used by the FMI
- * wrapper (fmi2ExitInitializationMode, a tunable parameter set in stepComplete) and by every
- * twin's initialize() before its own checks (the model's validate_params), so a twin compiled
- * without the wrapper refuses the same values with the same words. C99, header only. */
+ * wrappers through qs_instance.h (at the exit of initialisation, a tunable parameter set in
+ * the step state) and by every twin's initialize() before its own checks (the model's
+ * validate_params), so a twin compiled without a wrapper refuses the same values with the
+ * same words. C99, header only. */
 #ifndef QS_PARAMS_H
 #define QS_PARAMS_H
 
