@@ -553,7 +553,6 @@ class Fmu3Slave:
         self._fmu = fmu
         self._c = fmu.component
         f = fmu._functions  # the ctypes functions fmpy loaded, with argtypes set
-        self._set_f64, self._get_f64 = f["fmi3SetFloat64"], f["fmi3GetFloat64"]
         self._step = f["fmi3DoStep"]
         self._flags = [ctypes.c_bool() for _ in range(3)]
         self._last = ctypes.c_double()
@@ -595,15 +594,16 @@ class Fmu3Slave:
             vrs.append(var.valueReference)
         return vrs
 
-    def _vrs(self, names: Sequence[str]) -> Any:
-        """The value references of the Float64 variables ``names`` as a ctypes array."""
+    def _real_groups(self, names: Sequence[str]) -> tuple[list[int], Any, list[int], Any]:
+        """The positions in ``names`` and the value references (ctypes arrays) of its
+        Float64 variables, then of its Float32 variables (``names`` all exchanged as Real)."""
         vrs = self._typed_vrs("Real", names)
-        bad = [n for n in names if self._vars[n].type != "Float64"]
-        if bad:
-            raise SlaveError(self.instance_name, f"{self.fmu_path.name}: variable '{bad[0]}' "
-                             f"is {self._vars[bad[0]].type}: the exchange of Real connections "
-                             f"takes Float64")
-        return (ctypes.c_uint * len(vrs))(*vrs)
+        i64 = [j for j, n in enumerate(names) if self._vars[n].type == "Float64"]
+        i32 = [j for j, n in enumerate(names) if self._vars[n].type == "Float32"]
+
+        def refs(idx: list[int]) -> Any:
+            return (ctypes.c_uint * len(idx))(*(vrs[j] for j in idx))
+        return i64, refs(i64), i32, refs(i32)
 
     def value_references(self, names: Sequence[str], kind: str = "Real") -> Any:
         """The value references of ``names`` (each exchanged as ``kind``), a ctypes array."""
@@ -659,19 +659,14 @@ class Fmu3Slave:
         return dict(zip(names, self._get(names)))
 
     def set_inputs(self, names: Sequence[str], values: Sequence[float]) -> None:
-        vrs = self._vrs(names)
-        buf = (ctypes.c_double * len(vrs))(*values)
-        status = self._set_f64(self._c, vrs, len(vrs), buf, len(vrs))
-        if status > FMI2_WARNING:
-            self._fail("fmi3SetFloat64", status, ", ".join(names))
+        """Set Real inputs (Float64, or Float32 rounded to the nearest float32)."""
+        self.bind_inputs(names, np.array(values, dtype=np.float64))()
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
-        vrs = self._vrs(names)
-        buf = (ctypes.c_double * len(vrs))()
-        status = self._get_f64(self._c, vrs, len(vrs), buf, len(vrs))
-        if status > FMI2_WARNING:
-            self._fail("fmi3GetFloat64", status, ", ".join(names))
-        return list(buf)
+        """Read Real outputs (a Float32 value is exact as a float)."""
+        buf = np.zeros(len(names))
+        self.bind_outputs(names, buf)()
+        return buf.tolist()
 
     def variable_type(self, name: str) -> str | None:
         """``Real``/``Integer``/``Boolean``/``String`` (the exchange kind), None if the FMU
@@ -693,29 +688,70 @@ class Fmu3Slave:
         values = self._get(names)
         return [str(v) for v in values] if kind == "String" else values
 
-    def _bound(self, fn: Any, call: str, names: Sequence[str], buf: np.ndarray
-               ) -> Callable[[], None]:
+    def _exchange(self, names: Sequence[str], buf: np.ndarray, setting: bool
+                  ) -> tuple[Callable[[], None], tuple[Any, ...]]:
+        """One callable per FMI 3.0 type among the Real ``names``: Float64 straight from or
+        into ``buf`` when every variable is Float64, else through a float64 and a float32
+        scratch array (``buf``'s values rounded to float32 by numpy's cast on the way in,
+        widened exactly on the way out)."""
         if not buf.flags.c_contiguous:
             raise ValueError("exchange buffer must be contiguous")
-        vrs = self._vrs(names)
+        i64, vr64, i32, vr32 = self._real_groups(names)
+        verb = "Set" if setting else "Get"
+        f = self._fmu._functions  # the ctypes functions fmpy loaded, argtypes set
+        if not i32:
+            return self._one_call(f[f"fmi3{verb}Float64"], f"fmi3{verb}Float64", vr64,
+                                  buf, names), (buf, vr64)
+        s64, s32 = np.zeros(len(i64)), np.zeros(len(i32), dtype=np.float32)
+        call64 = self._one_call(f[f"fmi3{verb}Float64"], f"fmi3{verb}Float64", vr64, s64,
+                                [names[j] for j in i64])
+        call32 = self._one_call(f[f"fmi3{verb}Float32"], f"fmi3{verb}Float32", vr32, s32,
+                                [names[j] for j in i32])
+
+        def put() -> None:
+            s64[:] = buf[i64]
+            s32[:] = buf[i32]
+            call64()
+            call32()
+
+        def take() -> None:
+            call64()
+            call32()
+            buf[i64] = s64
+            buf[i32] = s32
+        return (put if setting else take), (buf, s64, s32, vr64, vr32)
+
+    def _one_call(self, fn: Any, call: str, vrs: Any, array: np.ndarray,
+                  names: Sequence[str]) -> Callable[[], None]:
+        """``fn(instance, vrs, n, array, n)`` (a typed fmi3Get/Set of ``array``'s dtype),
+        an error naming the variables if it fails; nothing when there are none."""
         n = len(vrs)
-        ptr = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        if n == 0:
+            return lambda: None
+        ctype = ctypes.c_float if array.dtype == np.float32 else ctypes.c_double
+        ptr = array.ctypes.data_as(ctypes.POINTER(ctype))
         c, fail, label = self._c, self._fail, ", ".join(names)
 
         def run() -> None:
             status = fn(c, vrs, n, ptr, n)
             if status > FMI2_WARNING:
                 fail(call, status, label)
-        run._keep = (buf, vrs)  # type: ignore[attr-defined]  # keep memory alive
+        return run
+
+    def _bound(self, names: Sequence[str], buf: np.ndarray, setting: bool
+               ) -> Callable[[], None]:
+        run, keep = self._exchange(names, buf, setting)
+        run._keep = keep  # type: ignore[attr-defined]  # keep memory alive
         return run
 
     def bind_inputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
-        """A callable that sends ``buf`` (float64, contiguous) to the Float64 inputs."""
-        return self._bound(self._set_f64, "fmi3SetFloat64", names, buf)
+        """A callable that sends ``buf`` (float64, contiguous) to the Real inputs: Float64
+        as they are, Float32 rounded to the nearest float32."""
+        return self._bound(names, buf, True)
 
     def bind_outputs(self, names: Sequence[str], buf: np.ndarray) -> Callable[[], None]:
-        """A callable that reads the Float64 outputs ``names`` into ``buf``."""
-        return self._bound(self._get_f64, "fmi3GetFloat64", names, buf)
+        """A callable that reads the Real outputs ``names`` (Float64, Float32) into ``buf``."""
+        return self._bound(names, buf, False)
 
     def do_step(self, t: float, h: float) -> None:
         event, stop, early = self._flags

@@ -1,5 +1,5 @@
 """A small FMI 3.0 C FMU written for the tests (``data/typed3.c``: a Float64 parameter, and a
-Float64, Int32, Boolean, Enumeration and String input and output) wired as two instances in an
+Float64, Float32, Int32, Boolean, Enumeration and String input and output) wired as two instances in an
 SSD: the master exchanges every type through the FMI 3.0 typed calls, Gauss-Seidel delivers a
 connection in the same step, Jacobi one step late."""
 
@@ -9,6 +9,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from quadsim.orchestrator.application.api import simulate
 
@@ -16,7 +17,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.native]
 
 DATA = Path(__file__).parent / "data"
 PORTS = [("y", "x", "Real"), ("k_out", "k", "Integer"), ("b_out", "b", "Boolean"),
-         ("e_out", "e", "Enumeration"), ("s_out", "s", "String")]
+         ("e_out", "e", "Enumeration"), ("s_out", "s", "String"), ("f_out", "f", "Real")]
 
 
 def _build(tmp: Path) -> Path:
@@ -77,7 +78,7 @@ def typed_system(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("algorithm, late", [("gauss-seidel", 0), ("jacobi", 1)])
 def test_every_type_crosses_a_connection(typed_system, algorithm, late):
     r = simulate(None, ssd=typed_system, step_size=0.1, algorithm=algorithm,
-                 overrides={"a.gain": 3.0, "a.x": 2.0}, record=[f"{i}.{p}" for i in "ab"
+                 overrides={"a.gain": 3.0, "a.x": 2.0, "a.f": 0.1}, record=[f"{i}.{p}" for i in "ab"
                                                     for p, _, _ in PORTS])
     assert len(r) == 6
     last = r[-1]
@@ -89,3 +90,10 @@ def test_every_type_crosses_a_connection(typed_system, algorithm, late):
     assert last["b.y"] == 2.0 * 7.0 + 1.0  # b's gain stays 2
     assert last["b.k_out"] == (n - late) + n
     assert (bool(last["b.b_out"]), last["b.e_out"], last["b.s_out"]) == (False, 1, "a++")
+    # Float32: a.f is 0.1 rounded to float32; f_out = f + n in float arithmetic; the value
+    # crosses the float64 exchange exactly
+    f32 = np.float32
+    a_f_out = f32(f32(0.1) + f32(n))
+    assert last["a.f_out"] == float(a_f_out)
+    b_f = a_f_out if not late else f32(f32(0.1) + f32(n - 1))
+    assert last["b.f_out"] == float(f32(b_f + f32(n)))

@@ -1,7 +1,7 @@
 /* A small FMI 3.0 co-simulation FMU with one port of each scalar type, for the master's tests.
  * At each fmi3DoStep (n: the steps done, counted after the step):
  *   y = gain * x + 1;  k_out = k + n;  b_out = !b;  e_out = 3 - e (levels 1, 2);
- *   s_out = s + "+"
+ *   s_out = s + "+";  f_out = f + n (Float32, in float arithmetic)
  * The outputs are computed from the inputs at fmi3ExitInitializationMode (n = 0) and at the
  * end of each step. */
 #include <stdlib.h>
@@ -15,6 +15,7 @@ typedef struct {
     bool b, b_out;
     int64_t e, e_out;
     char s[64], s_out[66];
+    float f, f_out;
 } Model;
 
 static void outputs(Model *m)
@@ -24,6 +25,7 @@ static void outputs(Model *m)
     m->b_out = !m->b;
     m->e_out = 3 - m->e;
     snprintf(m->s_out, sizeof m->s_out, "%s+", m->s);
+    m->f_out = m->f + (float)m->n;
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String res,
@@ -52,6 +54,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     m->gain = 2.0;
     m->e = 1;
     strcpy(m->s, "a");
+    m->f = 0.5f;
     return m;
 }
 void fmi3FreeInstance(fmi3Instance i) { free(i); }
@@ -124,6 +127,34 @@ fmi3Status fmi3GetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
         case 3: v[j] = m->y; break;
         default: return fmi3Error;
         }
+    }
+    return fmi3OK;
+}
+fmi3Status fmi3SetFloat32(fmi3Instance i, const fmi3ValueReference vr[], size_t n,
+                          const fmi3Float32 v[], size_t nv)
+{
+    if (n != nv)
+        return fmi3Error;
+    for (size_t j = 0; j < n; j++) {
+        if (vr[j] != 12)
+            return fmi3Error;
+        ((Model *)i)->f = v[j];
+    }
+    return fmi3OK;
+}
+fmi3Status fmi3GetFloat32(fmi3Instance i, const fmi3ValueReference vr[], size_t n, fmi3Float32 v[],
+                          size_t nv)
+{
+    Model *m = i;
+    if (n != nv)
+        return fmi3Error;
+    for (size_t j = 0; j < n; j++) {
+        if (vr[j] == 12)
+            v[j] = m->f;
+        else if (vr[j] == 13)
+            v[j] = m->f_out;
+        else
+            return fmi3Error;
     }
     return fmi3OK;
 }

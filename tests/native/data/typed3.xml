@@ -18,9 +18,11 @@
     <Enumeration name="e_out" valueReference="9" declaredType="Level" causality="output" variability="discrete"/>
     <String name="s" valueReference="10" causality="input" variability="discrete"><Start value="a"/></String>
     <String name="s_out" valueReference="11" causality="output" variability="discrete"/>
+    <Float32 name="f" valueReference="12" causality="input" start="0.5"/>
+    <Float32 name="f_out" valueReference="13" causality="output"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="3"/><Output valueReference="5"/><Output valueReference="7"/>
-    <Output valueReference="9"/><Output valueReference="11"/>
+    <Output valueReference="9"/><Output valueReference="11"/><Output valueReference="13"/>
   </ModelStructure>
 </fmiModelDescription>
