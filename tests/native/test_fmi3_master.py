@@ -1,8 +1,9 @@
 """The master runs FMI 3.0 FMUs (fmpy's FMI 3.0 slave, chosen by the model description's
 ``fmiVersion``): the project's flight through the FMI 3.0 native FMUs is the FMI 2.0 native
-flight bit for bit on every column (the default flight and a wind scenario); a system that mixes
+flight bit for bit on every column (every scenario of ssp/quadcopter.ssd and
+ssp/quadcopter_wind.ssd); a system that mixes
 an FMI 3.0 plant with FMI 2.0 components is the all-FMI 2.0 flight; SSP ``Real`` connectors
-fit ``Float64`` variables, and a mismatch of types is refused when the system is planned, before
+fit ``Float64`` (and ``Float32``) variables, and a mismatch of types is refused when the system is planned, before
 any FMU loads; ``quadsim validate`` checks the FMI 3.0 FMUs and the SSDs against them; the
 results' metadata name each FMU's FMI version."""
 
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 from quadsim.orchestrator.application.api import simulate
 from quadsim.orchestrator.application.assemble import assemble
+from quadsim.orchestrator.application.scenarios import SCENARIOS
 from quadsim.orchestrator.base.errors import SspError
 from quadsim.ssp import SSP_DIR
 
@@ -34,13 +36,21 @@ def _equal(a: np.ndarray, b: np.ndarray) -> list[str]:
     return [n for n in a.dtype.names if not np.array_equal(a[n], b[n])]
 
 
-@pytest.mark.parametrize("scenario", ["closed_loop", "wind_steady"])
+#: every scenario of ssp/quadcopter.ssd and ssp/quadcopter_wind.ssd, 2 s, or just past the
+#: scenario's own event where it is later (a motor fails at 5 s, a gyro bias steps at 10 s, the
+#: first gust starts at 13 s)
+FLIGHTS = {name: {"motor_failure": 5.5, "gyro_bias_step": 10.5, "wind_gust": 14.0}.get(name, 2.0)
+           for name, s in SCENARIOS.items() if s.system in ("quadcopter", "quadcopter_wind")}
+
+
+@pytest.mark.parametrize("scenario", sorted(FLIGHTS))
 def test_fmi3_flight_equals_the_fmi2_flight(native_fmus, native3_fmus, tmp_path, scenario):
+    stop = FLIGHTS[scenario]
     dir2 = _folder(native_fmus, tmp_path / "native")
     dir3 = _folder(native3_fmus, tmp_path / "native3")
-    a = simulate(scenario, stop_time=2.0, flavour="native", fmu_dir=dir2)
-    b = simulate(scenario, stop_time=2.0, flavour="native", fmi_version=3, fmu_dir=dir3)
-    assert len(a) == 2001
+    a = simulate(scenario, stop_time=stop, flavour="native", fmu_dir=dir2)
+    b = simulate(scenario, stop_time=stop, flavour="native", fmi_version=3, fmu_dir=dir3)
+    assert len(a) == round(stop * 1000) + 1
     assert _equal(a, b) == []
     assert a["plant.z"].min() < -0.1  # it flew
 
