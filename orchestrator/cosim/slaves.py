@@ -690,10 +690,11 @@ class Fmu3Slave:
 
     def _exchange(self, names: Sequence[str], buf: np.ndarray, setting: bool
                   ) -> tuple[Callable[[], None], tuple[Any, ...]]:
-        """One callable per FMI 3.0 type among the Real ``names``: Float64 straight from or
-        into ``buf`` when every variable is Float64, else through a float64 and a float32
-        scratch array (``buf``'s values rounded to float32 by numpy's cast on the way in,
-        widened exactly on the way out)."""
+        """The callable that sets (``setting``) or gets the Real ``names`` from or into
+        ``buf``, and the objects it needs kept alive: one ``fmi3Set/GetFloat64`` straight on
+        ``buf`` when every variable is Float64, else a Float64 and a Float32 call through
+        scratch arrays (``buf``'s values rounded to the nearest float32 by numpy's cast on the
+        way in, widened exactly on the way out)."""
         if not buf.flags.c_contiguous:
             raise ValueError("exchange buffer must be contiguous")
         i64, vr64, i32, vr32 = self._real_groups(names)
