@@ -121,6 +121,7 @@ class Execution:
         self.current: str | None = None  # the instance being called outside the algorithm
         self._layout: Layout | None = None
         self._started = False
+        self._made = 0  # macro steps the time loop has completed
 
     # ---- the public steps of a run --------------------------------------------------------
     def initialize(self) -> None:
@@ -204,7 +205,7 @@ class Execution:
         next_event = self._events(0)
         k = 0
         while k < n:
-            k = step(k, next_event)
+            k = self._made = step(k, next_event)
             if check and not isfinite(dot(zeros)):
                 raise _NonFinite()
             if k >= next_row:
@@ -324,6 +325,10 @@ class Execution:
             # an interrupt, wherever it landed (an FMU may have turned it into an error)
             at_component, at_time = signals.at if signals.pending is not None \
                 else (self._who(), t)
+            if isinstance(exc, _Stop) and self._made and not self.algorithm.records_rows:
+                # stopped at the check after a completed step: that step is the one reported,
+                # wherever between the last check and this one the signal landed
+                at_time = self.t0 + (self._made - 1) * self.step_size
             signals.pending = None
             error = RunInterrupted(interrupts.signal_name(signum),
                                    interrupts.exit_status(signum), at_component,
