@@ -196,7 +196,54 @@ class RawFmi:
     do_step: Any
 
 
-class FmuSlave:
+class _FmuBase:
+    """What the FMI 2.0 and FMI 3.0 slaves share: the FMU's log messages (kept for the
+    errors, and logged), the refusal of a failed call, and the variables by name. A subclass
+    sets ``instance_name``, ``fmu_path``, ``model_description``, ``messages`` and ``_vars``."""
+
+    instance_name: str
+    fmu_path: Path
+    model_description: Any
+    messages: collections.deque[str]
+    _vars: dict[str, Any]
+
+    def _record(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        self.messages.append(f"[{STATUS_LABELS[status] if 0 <= status < 6 else status}] {text}")
+        logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s [%s]: %s",
+                   self.instance_name, cat, text)
+
+    def _fail(self, call: str, status: int, detail: str = "") -> None:
+        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+        extra = f" ({detail})" if detail else ""
+        raise SlaveError(self.instance_name, f"{self.fmu_path.name}: {call} returned "
+                         f"{label}{extra}", self.messages)
+
+    def _call(self, call: str, fn: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return fn(*args)
+        except Exception as exc:  # fmpy's FMICallException carries the status
+            self._fail(call, getattr(exc, "status", FMI2_ERROR))
+
+    def _variable(self, name: str) -> Any:
+        var = self._vars.get(name)
+        if var is None:
+            raise SlaveError(self.instance_name, f"{self.fmu_path.name} has no variable "
+                             f"'{name}'")
+        return var
+
+    def variable_type(self, name: str) -> str | None:
+        """``Real``/``Integer``/``Boolean``/``String`` (the exchange kind; an Enumeration as
+        Integer), None if the FMU has no such variable."""
+        var = self._vars.get(name)
+        return None if var is None else exchange_type(var.type)
+
+    def input_names(self) -> list[str]:
+        return [v.name for v in self.model_description.modelVariables if v.causality == "input"]
+
+
+class FmuSlave(_FmuBase):
     """One instance of an FMI 2.0 co-simulation FMU, through fmpy.
 
     Parameters
@@ -299,24 +346,7 @@ class FmuSlave:
     # ---- helpers -----------------------------------------------------------------------
     def _log_message(self, env: Any, instance: bytes | None, status: int,
                      category: bytes | None, message: bytes | None) -> None:
-        text = message.decode("utf-8", "replace") if message else ""
-        cat = category.decode("utf-8", "replace") if category else ""
-        self.messages.append(f"[{STATUS_LABELS[status] if 0 <= status < 6 else status}] {text}")
-        logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s [%s]: %s",
-                   self.instance_name, cat, text)
-
-    def _fail(self, call: str, status: int, detail: str = "") -> None:
-        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
-        extra = f" ({detail})" if detail else ""
-        raise SlaveError(self.instance_name, f"{self.fmu_path.name}: {call} returned "
-                         f"{label}{extra}", self.messages)
-
-    def _variable(self, name: str) -> Any:
-        var = self._vars.get(name)
-        if var is None:
-            raise SlaveError(self.instance_name, f"{self.fmu_path.name} has no variable "
-                             f"'{name}'")
-        return var
+        self._record(status, category, message)
 
     def _vrs(self, names: Sequence[str], kind: str = "Real") -> Any:
         vrs = []
@@ -327,13 +357,6 @@ class FmuSlave:
                                  f"is {var.type}, expected {kind}")
             vrs.append(var.valueReference)
         return (ctypes.c_uint * len(vrs))(*vrs)
-
-    def _call(self, call: str, fn: Callable[..., Any], *args: Any) -> None:
-        try:
-            fn(*args)
-        except Exception as exc:  # fmpy's FMICallException carries the status
-            status = getattr(exc, "status", FMI2_ERROR)
-            self._fail(call, status)
 
     # ---- Slave protocol ----------------------------------------------------------------
     def setup_experiment(self, t0: float) -> None:
@@ -389,15 +412,6 @@ class FmuSlave:
                       "String": self._fmu.getString}[exchange_type(var.type)]
             out[n] = getter([var.valueReference])[0]
         return out
-
-    def variable_type(self, name: str) -> str | None:
-        """``Real``/``Integer``/``Boolean``/``String`` (Enumeration as Integer), None if
-        the FMU has no such variable."""
-        var = self._vars.get(name)
-        return None if var is None else exchange_type(var.type)
-
-    def input_names(self) -> list[str]:
-        return [v.name for v in self.model_description.modelVariables if v.causality == "input"]
 
     def _typed_vrs(self, kind: str, names: Sequence[str]) -> list[int]:
         vrs = []
@@ -500,7 +514,7 @@ FMI3_CALLS = {"Float64": "Float64", "Float32": "Float32", "Int8": "Int8", "UInt8
               "Enumeration": "Int64"}
 
 
-class Fmu3Slave:
+class Fmu3Slave(_FmuBase):
     """One instance of an FMI 3.0 co-simulation FMU, through fmpy's ``FMU3Slave``.
 
     The same contract as :class:`FmuSlave`: ``fmi3InstantiateCoSimulation`` (no event mode,
@@ -559,30 +573,7 @@ class Fmu3Slave:
 
     def _log(self, env: Any, status: int, category: bytes | None,
              message: bytes | None) -> None:
-        text = message.decode("utf-8", "replace") if message else ""
-        cat = category.decode("utf-8", "replace") if category else ""
-        self.messages.append(f"[{STATUS_LABELS[status] if 0 <= status < 6 else status}] {text}")
-        logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s [%s]: %s",
-                   self.instance_name, cat, text)
-
-    def _fail(self, call: str, status: int, detail: str = "") -> None:
-        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
-        extra = f" ({detail})" if detail else ""
-        raise SlaveError(self.instance_name, f"{self.fmu_path.name}: {call} returned "
-                         f"{label}{extra}", self.messages)
-
-    def _call(self, call: str, fn: Callable[..., Any], *args: Any) -> Any:
-        try:
-            return fn(*args)
-        except Exception as exc:  # fmpy's FMICallException carries the status
-            self._fail(call, getattr(exc, "status", FMI2_ERROR))
-
-    def _variable(self, name: str) -> Any:
-        var = self._vars.get(name)
-        if var is None:
-            raise SlaveError(self.instance_name, f"{self.fmu_path.name} has no variable "
-                             f"'{name}'")
-        return var
+        self._record(status, category, message)
 
     def _typed_vrs(self, kind: str, names: Sequence[str]) -> list[int]:
         vrs = []
@@ -667,15 +658,6 @@ class Fmu3Slave:
         buf = np.zeros(len(names))
         self.bind_outputs(names, buf)()
         return buf.tolist()
-
-    def variable_type(self, name: str) -> str | None:
-        """``Real``/``Integer``/``Boolean``/``String`` (the exchange kind), None if the FMU
-        has no such variable."""
-        var = self._vars.get(name)
-        return None if var is None else exchange_type(var.type)
-
-    def input_names(self) -> list[str]:
-        return [v.name for v in self.model_description.modelVariables if v.causality == "input"]
 
     def set_typed(self, kind: str, names: Sequence[str], values: Sequence[Any]) -> None:
         """Set Integer (any FMI 3.0 integer type, Enumeration), Boolean or String variables."""
