@@ -1,0 +1,118 @@
+"""Sign mutants of the component models: does a component test catch every flipped term?
+
+Not a test module (pytest does not collect it): a tool for the component tests' authors. For each
+``+``/``-`` between two terms and each unary minus inside a function of a model in
+``components/``, it writes the model with that one sign flipped (or the minus dropped), runs the
+model's component tests with ``-x`` and reports the mutants no test killed. The file is restored
+after every mutant, also when interrupted.
+
+    python tests/mutants.py controller plant        # the models to mutate (default: all)
+    python tests/mutants.py controller --lines 380-400
+
+A surviving mutant is either a gap in the tests (add a test that asserts the term's effect) or a
+sign that cannot matter (e.g. in an error message's arithmetic): the report says where it is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the component tests that cover each model
+TESTS = {
+    "battery": ["test_battery.py", "test_battery_faults.py"],
+    "controller": ["test_controller.py", "test_controller_terms.py"],
+    "frames": ["test_frames.py"],
+    "mixer": ["test_mixer.py"],
+    "motor": ["test_motor.py", "test_motor_exact.py"],
+    "noise": ["test_noise.py"],
+    "pilot": ["test_pilot.py"],
+    "plant": ["test_plant.py", "test_plant_terms.py"],
+    "sensor": ["test_sensor.py"],
+    "wind": ["test_wind.py"],
+}
+
+
+def mutants(source: str) -> list[tuple[int, int, str, str]]:
+    """(line, column, old, new) of every sign mutant inside a function body: the operator of a
+    binary ``+``/``-`` swapped, a unary minus dropped."""
+    out = []
+    lines = source.splitlines()
+    for fn in ast.walk(ast.parse(source)):
+        if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub)):
+                op = "+" if isinstance(node.op, ast.Add) else "-"
+                where = _operator_position(lines, node, op)
+                if where:
+                    out.append((*where, op, "-" if op == "+" else "+"))
+            elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+                out.append((node.lineno, node.col_offset, "-", ""))
+    return sorted(set(out))
+
+
+def _operator_position(lines, node, op):
+    """Line and column of ``node``'s operator: the first ``op`` after its left operand."""
+    line, col = node.left.end_lineno, node.left.end_col_offset
+    while line <= node.right.lineno:
+        text = lines[line - 1]
+        stop = node.right.col_offset if line == node.right.lineno else len(text)
+        i = text.find(op, col, stop)
+        if i >= 0:
+            return line, i
+        line, col = line + 1, 0
+    return None
+
+
+def apply(source: str, mutant: tuple[int, int, str, str]) -> str:
+    line, col, old, new = mutant
+    lines = source.splitlines(keepends=True)
+    text = lines[line - 1]
+    assert text[col] == old, (line, col, text)
+    lines[line - 1] = text[:col] + new + text[col + 1:]
+    return "".join(lines)
+
+
+def killed(model: str) -> bool:
+    tests = [str(ROOT / "tests" / "components" / t) for t in TESTS[model]]
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+    try:
+        run = subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=600)
+    except subprocess.TimeoutExpired:
+        return True  # a mutant that makes the tests hang is found
+    return run.returncode != 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("models", nargs="*", default=sorted(TESTS))
+    ap.add_argument("--lines", help="only mutants on these lines, e.g. 380-400")
+    args = ap.parse_args(argv)
+    lo, hi = map(int, args.lines.split("-")) if args.lines else (0, 10**9)
+    survivors = 0
+    for model in args.models:
+        path = ROOT / "components" / f"{model}.py"
+        source = path.read_text()
+        todo = [m for m in mutants(source) if lo <= m[0] <= hi]
+        print(f"{model}: {len(todo)} mutants", flush=True)
+        try:
+            for m in todo:
+                path.write_text(apply(source, m))
+                if not killed(model):
+                    survivors += 1
+                    code = source.splitlines()[m[0] - 1].strip()
+                    print(f"  SURVIVED {path.name}:{m[0]}:{m[1]} '{m[2]}'->'{m[3]}': {code}",
+                          flush=True)
+        finally:
+            path.write_text(source)
+    print(f"{survivors} mutants survived")
+    return 1 if survivors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
