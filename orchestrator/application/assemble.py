@@ -326,11 +326,14 @@ def causal_order(system_name: str | None, system: System) -> list[str] | None:
     """The Gauss-Seidel order of a project system (the thesis's causal signal flow) for
     ``system``, when ``system`` has exactly its instances: the scenario's own SSD, a user's copy
     of it with a component swapped, or its ``.ssp`` archive all run in the same order, hence to
-    the same results. None for any other system (the master then sorts its connections)."""
-    from quadsim.orchestrator.application.systems import SYSTEMS
+    the same results (and the learning systems of
+    :data:`~.systems.LEARNING_SYSTEMS`). None for any other system (the master then sorts its
+    connections)."""
+    from quadsim.orchestrator.application.systems import LEARNING_SYSTEMS, SYSTEMS
 
     candidates = [SYSTEMS[system_name]] if system_name in SYSTEMS else []
     candidates += [spec for name, spec in SYSTEMS.items() if name != system_name]
+    candidates += list(LEARNING_SYSTEMS.values())
     names = set(system.components)
     for spec in candidates:
         if spec.order and set(spec.instances) == names and set(spec.order) == names:

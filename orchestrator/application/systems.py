@@ -307,6 +307,58 @@ def write_all(directory: Path = SSP_DIR) -> list[Path]:
     return written
 
 
+def write_system(spec: SystemSpec, directory: Path) -> Path:
+    """Write ``spec`` as ``<name>.ssd`` into ``directory`` (its parameter set beside it, when
+    it names one of the project's) and return the file: a system of the project's components
+    wired as one likes (e.g. :func:`learning_system`), to run or to make a fleet of."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    texts = {f"{spec.name}.ssd": render_ssd(spec)}
+    if spec.parameter_set:
+        texts[spec.parameter_set] = files()[spec.parameter_set]
+    for name, text in texts.items():
+        atomic_write(directory / name, lambda tmp, text=text: tmp.write_text(text, "utf-8"))
+    return directory / f"{spec.name}.ssd"
+
+
+def learning_system(*, controller: bool = False, wind: bool = False,
+                    name: str | None = None) -> SystemSpec:
+    """The plant, four motors, the battery and the IMU (and the wind), with the motors'
+    ``omega_cmd`` free inputs; with ``controller``, the controller closes the loop from the
+    IMU to the motors and its references (``z_ref``, ``phi_ref``, ``theta_ref``,
+    ``psi_dot_ref``, ``throttle`` and the sticks) are the free inputs. The thesis's parameter
+    values (the components' defaults); the order of the closed loop."""
+    instances = {"plant": "Plant", "imu": "Sensor", "battery": "Battery",
+                 **{f"motor{i}": "Motor" for i in range(1, 5)}}
+    connections = [c for i in range(1, 5) for c in _rotor(i)] + _PLANT_TO_IMU
+    order = ["plant", "imu", "battery", "motor1", "motor2", "motor3", "motor4"]
+    if controller:
+        instances["controller"] = "Controller"
+        connections += _IMU_TO_CONTROLLER + [(f"controller.omega_cmd_{i}", f"motor{i}.omega_cmd")
+                                             for i in range(1, 5)]
+        order.insert(2, "controller")
+    if wind:
+        instances["wind"] = "Wind"
+        connections += [(f"wind.wind_{a}", f"plant.wind_{a}") for a in "xyz"]
+        order.insert(0, "wind")
+    default = "hover" + ("_controller" if controller else "_motors") + ("_wind" if wind else "")
+    return SystemSpec(name=name or default,
+                      description="Plant, motors, battery and IMU"
+                      + (" with the controller" if controller else "")
+                      + (" in moving air" if wind else "")
+                      + (": the controller's references are free inputs" if controller
+                         else ": the motors' omega_cmd are free inputs"),
+                      instances=instances, connections=connections, stop_time=10.0,
+                      order=tuple(order))
+
+
+#: the systems :func:`learning_system` makes, by name (not written to ssp/; their Gauss-Seidel
+#: order is the one any system of the same instances runs in, see ``assemble.causal_order``)
+LEARNING_SYSTEMS: dict[str, SystemSpec] = {
+    spec.name: spec for spec in (learning_system(controller=c, wind=w)
+                                 for c in (False, True) for w in (False, True))}
+
+
 if __name__ == "__main__":  # pragma: no cover
     import logging
     logging.basicConfig(level=logging.INFO)

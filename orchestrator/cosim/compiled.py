@@ -201,6 +201,13 @@ def library(with_models: bool = True) -> ctypes.CDLL:
     lib.qs_refresh.argtypes = [P]
     lib.qs_refresh.restype = None
     lib.qs_step.argtypes = [P, D, D, ctypes.c_char_p, ctypes.c_size_t]
+    lib.qs_step_many.argtypes = [ctypes.POINTER(RunArgs), P, P, L]
+    lib.qs_step_many.restype = L
+    lib.qs_exchange_many.argtypes = [ctypes.POINTER(RunArgs), P, L, P]
+    lib.qs_exchange_many.restype = L
+    lib.qs_initialize_many.argtypes = [P, L, P, L, D, ctypes.c_char_p, ctypes.c_size_t, P]
+    lib.qs_refresh_many.argtypes = [P, L, L]
+    lib.qs_refresh_many.restype = None
     _LIBS[with_models] = lib
     return lib
 
@@ -243,6 +250,8 @@ class CompiledSlave:
         self.output_names = [v.name for v in vs if v.causality == "output"]
         self._inputs = [v.name for v in vs if v.causality == "input"]
         self.v = np.array([start_number(v) for v in vs], dtype=np.float64)
+        #: the variables before any value is set (a fleet's vehicles start from them)
+        self.start_v = self.v.copy()
         self.extra = np.zeros(max(1, self._model.extra_size), dtype=np.uint8)
         self.unit = Unit()
         self.unit.model = ctypes.addressof(self._model)
@@ -278,35 +287,44 @@ class CompiledSlave:
     def enter_initialization_mode(self) -> None:
         pass
 
-    def set_values(self, values: Mapping[str, Any]) -> None:
+    def encode(self, name: str, value: Any) -> tuple[int, float]:
+        """(value reference, the value as stored: a float) of ``name = value``; raises
+        :class:`SlaveError` naming the variable when the value does not fit its type or a
+        Real is not finite."""
         from quadsim.orchestrator.cosim.slaves import coerce
 
+        kind = self.variable_type(name) or "Real"
+        try:
+            x = float(coerce(kind, value))
+        except (TypeError, ValueError) as exc:
+            raise SlaveError(self.instance_name, f"{self.fmu} (compiled): variable "
+                             f"'{name}' ({kind}) cannot take {value!r}") from exc
+        if kind == "Real" and not math.isfinite(x):
+            raise SlaveError(self.instance_name, f"{self.fmu} (compiled): {name} = {x!r} "
+                             "is not finite")
+        return self._vr(name), x
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
         for name, value in values.items():
-            kind = self.variable_type(name) or "Real"
-            try:
-                x = float(coerce(kind, value))
-            except (TypeError, ValueError) as exc:
-                raise SlaveError(self.instance_name, f"{self.fmu} (compiled): variable "
-                                 f"'{name}' ({kind}) cannot take {value!r}") from exc
-            if kind == "Real" and not math.isfinite(x):
-                raise SlaveError(self.instance_name, f"{self.fmu} (compiled): {name} = {x!r} "
-                                 "is not finite")
-            self.v[self._vr(name)] = x
+            vr, x = self.encode(name, value)
+            self.v[vr] = x
         self.unit.dirty = 1
 
-    def _check_parameters(self) -> None:
+    def _check_parameters(self, v: np.ndarray | None = None) -> None:
         """The generic checks the FMI wrapper makes (those of the Python model's
-        ``check_params``, with the same messages) before the twin's own ``initialize``."""
+        ``check_params``, with the same messages) before the twin's own ``initialize``, on
+        ``v`` (default: this slave's variables)."""
         import dataclasses
 
         from quadsim.components.catalogue import model_class
         from quadsim.components.units import ParameterError, check_params
 
+        v = self.v if v is None else v
         cls = model_class(self.fmu)
         values = {}
         for f in dataclasses.fields(cls.Params):
             if f.name in self._vars:
-                x = float(self.v[self._vars[f.name][0]])
+                x = float(v[self._vars[f.name][0]])
                 kind = f.metadata.get("kind", "real")
                 values[f.name] = bool(x) if kind == "bool" else int(x) if kind == "int" else x
         try:

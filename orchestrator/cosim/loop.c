@@ -362,3 +362,78 @@ int qs_run_many(qs_run_args *a)
     }
     return 0;
 }
+
+/* A fleet's steps: vehicle i (units a->units + i*n_units, buffer a->buf + i*n_buf) makes n
+ * macro steps from its own step k[i], which advances, unless failed[i] >= 0 (a failed vehicle
+ * stays where it stopped). With a->rec, its rows go to rec + i*n_rows*(n_rec+1) as in qs_run.
+ * Returns the vehicles that failed in this call: each one's unit in failed[i], its failing
+ * step in k[i]; the first one in a->failed_vehicle, its message in a->msg. */
+long qs_step_many(qs_run_args *a, long *k, long *failed, long n)
+{
+    long i, count = 0;
+    char scratch[256];
+    char *first_msg = a->msg;
+    const size_t first_len = a->msg_len;
+    a->failed_vehicle = -1;
+    for (i = 0; i < a->n_vehicles; ++i) {
+        qs_unit *us = a->units + i * a->n_units;
+        double *b = a->buf + i * a->n_buf;
+        double *r = a->rec != NULL ? a->rec + i * a->n_rows * (a->n_rec + 1) : NULL;
+        long rows = 0;
+        if (failed[i] >= 0)
+            continue;
+        if (run_steps(a, us, b, k[i], k[i] + n, r, &rows)) {
+            failed[i] = a->failed;
+            k[i] = a->last_step;
+            if (count++ == 0) {
+                a->failed_vehicle = i;
+                a->msg = scratch;
+                a->msg_len = sizeof scratch;
+            }
+            continue;
+        }
+        k[i] += n;
+    }
+    a->msg = first_msg;
+    a->msg_len = first_len;
+    return count;
+}
+
+/* The initial exchange of the vehicles listed in which[0 .. n_which) (a fleet's set-up and
+ * its resets). Returns the vehicles that failed: the unit in failed[vehicle]. */
+long qs_exchange_many(qs_run_args *a, const long *which, long n_which, long *failed)
+{
+    long j, count = 0;
+    for (j = 0; j < n_which; ++j) {
+        const long i = which[j];
+        failed[i] = -1;
+        if (qs_initial_exchange(a->units + i * a->n_units, a->n_units, a->order,
+                                a->buf + i * a->n_buf, a->msg, a->msg_len, &failed[i]))
+            ++count;
+    }
+    return count;
+}
+
+/* Initialise units[which[j]*stride] for the listed vehicles (a fleet's units of one component
+ * whose parameters differ from the template's). Returns 0, or 1 with the vehicle in *failed. */
+int qs_initialize_many(qs_unit *units, long stride, const long *which, long n_which, double t0,
+                       char *msg, size_t len, long *failed)
+{
+    long j, unit;
+    for (j = 0; j < n_which; ++j) {
+        if (qs_initialize(&units[which[j] * stride], 1, t0, msg, len, &unit)) {
+            *failed = which[j];
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Recompute the stale feedthrough outputs of count units, stride apart (one component of
+ * every vehicle of a fleet, before its outputs are read). */
+void qs_refresh_many(qs_unit *units, long count, long stride)
+{
+    long i;
+    for (i = 0; i < count; ++i)
+        qs_refresh(&units[i * stride]);
+}
