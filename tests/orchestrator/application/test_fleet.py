@@ -54,6 +54,20 @@ def test_a_vehicle_equals_its_own_compiled_run() -> None:
             assert _same(fleet, 1, _row(plain, k * 1e-3)) == []
 
 
+def test_a_vehicle_equals_quadsim_run_compiled(tmp_path, monkeypatch) -> None:
+    """``quadsim run --compiled`` writes full-precision numbers: its last row is the fleet's."""
+    from quadsim.orchestrator.cli import main
+    from quadsim.orchestrator.cosim.recorders import read_array
+
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "run.csv"
+    assert main(["run", "closed_loop", "--compiled", "--stop-time", "0.2", "--set",
+                 "plant.m=0.03", "--output", str(out), "--no-plots", "--quiet"]) == 0
+    fleet = Fleet("closed_loop", 2, [{}, {"plant.m": 0.03}])
+    fleet.step(200)
+    assert _same(fleet, 1, read_array(out)[-1]) == []
+
+
 def test_reset_restarts_chosen_vehicles_with_new_values_and_leaves_the_others() -> None:
     fleet = Fleet("closed_loop", 3)
     m0 = fleet.get("plant.m")[0]  # the scenario's mass
