@@ -16,7 +16,8 @@ the worker runs) and wall time:
 2. throughput in vehicle-steps per CPU-second: the C kernel alone (``qs_step_many`` called
    directly with ``--steps`` steps), ``Fleet.step(steps)`` (one call), and ``Fleet.step(1)``
    ``--steps`` times with a ``set`` of ``plant.wind_x`` and a ``get`` of ``plant.z`` between
-   steps (a controller in the loop) - target: the fleet within 1.5x of the kernel alone;
+   steps (a controller in the loop), each from t0 (the fleet reset: a step's cost depends on
+   the flight's phase) - target: the fleet within 1.5x of the kernel alone;
 3. ``run_batch`` of ``--batch`` vehicles to ``--batch-time`` s in this process and with
    ``workers=2``: the numbers bit for bit the same, the speed-up of the wall time.
 
@@ -102,6 +103,7 @@ def throughput(n: int, steps: int) -> dict[str, tuple[float, float]]:
             fleet.get("plant.z")
     for name, fn in (("C kernel alone", kernel), ("Fleet.step(steps)", lambda: fleet.step(steps)),
                      ("Fleet.step(1) + set + get", loop)):
+        fleet.reset(np.arange(n))  # each way flies the same stretch (a step's cost varies)
         c, w, _ = _timed(fn)
         out[name] = (n * steps / c, n * steps / w)
     assert not fleet.failed.any()

@@ -85,6 +85,7 @@ class Fleet:
                                 "or actions (set inputs between steps with Fleet.set)")
         self.where = (f"{plan.system.filename} (scenario {plan.label})"
                       if plan.scenario is not None else plan.system.filename)
+        self._found: dict[str, tuple[int, int, Any]] = {}
         self._template(plan)
         self._listings(plan)
         self._stored: dict[tuple[int, int], np.ndarray] = {}
@@ -118,10 +119,14 @@ class Fleet:
         self.parameters = tuple(f"{i}.{v.name}" for i, v in names
                                 if v.causality == "parameter" and v.variability == "tunable")
         self.outputs = tuple(f"{i}.{v.name}" for i, v in names if v.causality == "output")
+        self._settable = frozenset(self.inputs + self.parameters)
 
     # ---- values -----------------------------------------------------------------------------
     def _locate(self, name: str) -> tuple[int, int, Any]:
         """(unit, value reference, slave) of ``"instance.variable"``; refuses an unknown one."""
+        found = self._found.get(name)
+        if found is not None:
+            return found
         inst, _, var = str(name).partition(".")
         j = self._unit.get(inst)
         if j is None or not var:
@@ -131,34 +136,38 @@ class Fleet:
         if slave.variable_type(var) is None:
             raise ScenarioError(f"{self.where}: {name!r}: instance {inst!r} has no variable "
                                 f"{var!r}")
-        return j, slave._vr(var), slave
+        self._found[name] = found = (j, slave._vr(var), slave)
+        return found
 
     def _encode(self, name: str, values: Any, count: int) -> tuple[int, int, np.ndarray]:
         """(unit, value reference, ``count`` values as stored) of ``name``; a scalar is
         broadcast; refuses a wrong length, a value of the wrong type or a non-finite Real."""
         j, vr, slave = self._locate(name)
         var = name.partition(".")[2]
-        raw = np.asarray(values, dtype=object if not np.isscalar(values) else None)
-        if raw.ndim == 0:
-            raw = np.full(count, values, dtype=object)
-        if raw.shape != (count,):
-            raise ScenarioError(f"{self.where}: {name}: {raw.size} values for {count} vehicles "
-                                f"(give one value or {count})")
-        kind = slave.variable_type(var)
-        if kind == "Real":
+        if slave.variable_type(var) != "Real":
+            raw = np.asarray(values, dtype=object)
+            raw = np.full(count, values, dtype=object) if raw.ndim == 0 else raw
+            self._check_length(name, raw, count)
             try:
-                out = raw.astype(np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ScenarioError(f"{self.where}: {name}: not numbers ({exc})") from None
-            bad = np.flatnonzero(~np.isfinite(out))
-            if len(bad):
-                raise ScenarioError(f"{self.where}: {name} = {float(out[bad[0]])!r} (vehicle "
-                                    f"{int(bad[0])} of those given) is not finite")
-            return j, vr, out
+                return j, vr, np.array([slave.encode(var, x)[1] for x in raw], dtype=np.float64)
+            except SlaveError as exc:
+                raise ScenarioError(f"{self.where}: {name}: {exc.detail}") from None
         try:
-            return j, vr, np.array([slave.encode(var, x)[1] for x in raw], dtype=np.float64)
-        except SlaveError as exc:
-            raise ScenarioError(f"{self.where}: {name}: {exc.detail}") from None
+            out = np.asarray(values, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(f"{self.where}: {name}: not numbers ({exc})") from None
+        out = np.full(count, out) if out.ndim == 0 else out
+        self._check_length(name, out, count)
+        if not np.isfinite(out).all():
+            bad = int(np.flatnonzero(~np.isfinite(out))[0])
+            raise ScenarioError(f"{self.where}: {name} = {float(out[bad])!r} (vehicle {bad} "
+                                "of those given) is not finite")
+        return j, vr, out
+
+    def _check_length(self, name: str, values: np.ndarray, count: int) -> None:
+        if values.shape != (count,):
+            raise ScenarioError(f"{self.where}: {name}: {values.size} values for {count} "
+                                f"vehicles (give one value or {count})")
 
     def _per_vehicle(self, which: np.ndarray, values: Values,
                      seeds: Sequence[int] | None) -> dict[str, tuple[np.ndarray, Any]]:
@@ -216,7 +225,7 @@ class Fleet:
     def set(self, name: str, values: Any) -> None:
         """Set the free input or tunable parameter ``name`` of every vehicle: an array of
         :attr:`n` values, or one value for all."""
-        if name not in self.inputs and name not in self.parameters:
+        if name not in self._settable:
             self._locate(name)
             raise ScenarioError(f"{self.where}: {name!r} is not a free input or a tunable "
                                 f"parameter (free inputs: {', '.join(self.inputs) or 'none'}; "

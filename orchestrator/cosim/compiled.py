@@ -9,8 +9,9 @@ compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim
   through its :attr:`~.slaves.FmuSlave.raw_fmi` functions) or a :class:`CompiledSlave` and
   every connection is Real, the macro steps run in ``qs_run``, which makes the same FMI calls
   (``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal``) in the same order as the Python
-  algorithms. Same numbers, no Python per step. :func:`run_many` steps many independent
-  vehicles in one ``qs_run_many`` call (:func:`quadsim.orchestrator.application.batch.run_batch`).
+  algorithms. Same numbers, no Python per step. ``qs_step_many`` steps many independent
+  vehicles in one call (:class:`~.vehicles.Vehicles`, the kernel of
+  :class:`quadsim.orchestrator.application.batch.Fleet` and ``run_batch``).
 - :class:`CompiledSlave`: a C twin (``components/native/<name>.c``) linked into the library
   with no FMI layer: its variables in a numpy array indexed by value reference, the same
   ``initialize``/``step``/``outputs`` calls the FMI wrapper makes. ``quadsim run --compiled``
@@ -42,7 +43,7 @@ from quadsim.fmus.variables import Variable, start_number
 from quadsim.orchestrator.base.errors import CompileError, SlaveError
 
 __all__ = ["library", "CompiledSlave", "kernel_eligible", "kernel_units", "KernelRun",
-           "run_many", "check_layout", "CompileError", "Unit", "RunArgs", "QsModel", "MIRRORS",
+           "check_layout", "CompileError", "Unit", "RunArgs", "QsModel", "MIRRORS",
            "MESSAGE_BYTES"]
 
 logger = logging.getLogger(__name__)
@@ -77,7 +78,7 @@ class Unit(ctypes.Structure):
 
 
 class RunArgs(ctypes.Structure):
-    """``qs_run_args`` of loop.c: the arguments of ``qs_run`` and ``qs_run_many``."""
+    """``qs_run_args`` of loop.c: the arguments of ``qs_run`` and ``qs_step_many``."""
 
     _P, _L, _D = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
     _fields_ = [("units", _P), ("n_units", _L), ("n_vehicles", _L), ("order", _P),
@@ -194,8 +195,6 @@ def library(with_models: bool = True) -> ctypes.CDLL:
     P, L, D = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
     lib.qs_run.argtypes = [ctypes.POINTER(RunArgs)]
     lib.qs_run.restype = ctypes.c_int
-    lib.qs_run_many.argtypes = [ctypes.POINTER(RunArgs)]
-    lib.qs_run_many.restype = ctypes.c_int
     lib.qs_initialize.argtypes = [P, L, D, ctypes.c_char_p, ctypes.c_size_t, P]
     lib.qs_initial_exchange.argtypes = [P, L, P, P, ctypes.c_char_p, ctypes.c_size_t, P]
     lib.qs_refresh.argtypes = [P]
@@ -507,37 +506,6 @@ class KernelRun:
     def close(self) -> None:
         self.sync_back()
         self._keep = []
-
-
-def run_many(layouts: Sequence[Any], jacobi: bool, t0: float, h: float, n_total: int,
-             every: int) -> tuple[np.ndarray, tuple[int, int, str] | None]:
-    """Independent vehicles of one system in one ``qs_run_many`` call, each from its own
-    :class:`~.exchange.Layout` (its slaves initialised, the same units, order and recorded
-    columns): the initial exchange and ``n_total`` steps each, a row at ``t0``, every
-    ``every``-th step and the last. Returns the rows (vehicle, row, time then columns) and
-    None, or on a failure (vehicle, unit position, message)."""
-    first = layouts[0]
-    n_units = len(first.plans)
-    units = (Unit * (n_units * len(layouts)))()
-    keep: list[Any] = []
-    for i, layout in enumerate(layouts):
-        vu, kept = kernel_units(layout.plans)
-        keep += [vu, kept]
-        ctypes.memmove(ctypes.addressof(units) + i * n_units * ctypes.sizeof(Unit),
-                       ctypes.addressof(vu), n_units * ctypes.sizeof(Unit))
-    n_rows = 1 + n_total // every + (1 if n_total % every else 0)
-    rec = np.zeros((len(layouts), n_rows, 1 + len(first.record_index)), dtype=np.float64)
-    bufs = np.zeros((len(layouts), len(first.buffer)), dtype=np.float64)
-    order = np.ascontiguousarray(first.order_index, dtype=np.int64)
-    rec_idx = np.ascontiguousarray(first.record_index, dtype=np.int64)
-    msg = ctypes.create_string_buffer(MESSAGE_BYTES)
-    a = _args(units, n_units, order, jacobi, bufs, rec_idx, t0, h, n_total, every, msg)
-    a.n_vehicles, a.n_buf, a.rec, a.n_rows = len(layouts), bufs.shape[1], rec.ctypes.data, n_rows
-    status = library(True).qs_run_many(ctypes.byref(a))
-    del keep
-    if status:
-        return rec, (a.failed_vehicle, a.failed, msg.value.decode("utf-8", "replace"))
-    return rec, None
 
 
 def _label(slave: Any) -> str:

@@ -47,15 +47,15 @@ typedef struct qs_unit {
     long out_off;
 } qs_unit;
 
-/* The arguments of qs_run and qs_run_many, in one struct (mirrored in ctypes and checked
+/* The arguments of qs_run and qs_step_many, in one struct (mirrored in ctypes and checked
  * against qs_layout below, as qs_unit is). In: every field but those marked out. */
 typedef struct qs_run_args {
     qs_unit *units; /* n_units per vehicle */
     long n_units;
-    long n_vehicles;   /* qs_run_many: vehicle i owns units[i*n_units ..] */
+    long n_vehicles;   /* qs_step_many: vehicle i owns units[i*n_units ..] */
     const long *order; /* the Gauss-Seidel order (positions in units) */
     int jacobi;        /* nonzero: Jacobi, else Gauss-Seidel in `order` */
-    double *buf;       /* the output buffer; qs_run_many: n_buf doubles a vehicle */
+    double *buf;       /* the output buffer; qs_step_many: n_buf doubles a vehicle */
     long n_buf;
     long k0, k1, n_total; /* qs_run: steps k0 .. k1 - 1 of a run of n_total */
     double t0, h;         /* start time and macro step, s */
@@ -63,12 +63,12 @@ typedef struct qs_run_args {
     long n_rec;
     long every;  /* a row every this many steps, and after the last */
     double *rec; /* rows (time, then the n_rec values), or NULL */
-    long n_rows; /* qs_run_many: rows a vehicle */
+    long n_rows; /* qs_step_many: rows a vehicle */
     long rows;   /* out: rows written (qs_run) */
     char *msg;   /* out: the failure's message */
     size_t msg_len;
     long failed;         /* out: the failing unit (within its vehicle) */
-    long failed_vehicle; /* out: the failing vehicle (qs_run_many) */
+    long failed_vehicle; /* out: the failing vehicle (qs_step_many) */
     long last_step;      /* out: the macro step being run (the failing one) */
 } qs_run_args;
 
@@ -334,40 +334,13 @@ int qs_step(qs_unit *u, double t, double h, char *msg, size_t len)
     return do_step(u, t, h, msg, len);
 }
 
-/* Many independent vehicles in one call: vehicle i owns units[i*n_units .. (i+1)*n_units),
- * buffer buf + i*n_buf and, when rec is not NULL, rows rec + i*n_rows*(n_rec+1). Each
- * (initialised by the caller) gets the initial exchange and n_total steps as qs_run does.
- * Returns 0, or 1 with the vehicle in a->failed_vehicle and the unit (within it) in
- * a->failed. */
-int qs_run_many(qs_run_args *a)
-{
-    long i;
-    for (i = 0; i < a->n_vehicles; ++i) {
-        qs_unit *us = a->units + i * a->n_units;
-        double *b = a->buf + i * a->n_buf;
-        long rows = 0;
-        double *r = a->rec != NULL ? a->rec + i * a->n_rows * (a->n_rec + 1) : NULL;
-        a->failed_vehicle = i;
-        if (qs_initial_exchange(us, a->n_units, a->order, b, a->msg, a->msg_len, &a->failed))
-            return 1;
-        if (r != NULL) {
-            long k;
-            r[0] = a->t0;
-            for (k = 0; k < a->n_rec; ++k)
-                r[k + 1] = b[a->rec_idx[k]];
-            rows = 1;
-        }
-        if (run_steps(a, us, b, 0, a->n_total, r, &rows))
-            return 1;
-    }
-    return 0;
-}
-
-/* A fleet's steps: vehicle i (units a->units + i*n_units, buffer a->buf + i*n_buf) makes n
- * macro steps from its own step k[i], which advances, unless failed[i] >= 0 (a failed vehicle
- * stays where it stopped). With a->rec, its rows go to rec + i*n_rows*(n_rec+1) as in qs_run.
- * Returns the vehicles that failed in this call: each one's unit in failed[i], its failing
- * step in k[i]; the first one in a->failed_vehicle, its message in a->msg. */
+/* Many independent vehicles (a fleet: quadsim.orchestrator.cosim.vehicles), each initialised
+ * by the caller and given its initial exchange by qs_exchange_many. Vehicle i (units
+ * a->units + i*n_units, buffer a->buf + i*n_buf) makes n macro steps from its own step k[i],
+ * which advances, unless failed[i] >= 0 (a failed vehicle stays where it stopped). With
+ * a->rec, its rows go to rec + i*n_rows*(n_rec+1) as in qs_run. Returns the vehicles that failed in
+ * this call: each one's unit in failed[i], its failing step in k[i]; the first one in
+ * a->failed_vehicle, its message in a->msg. */
 long qs_step_many(qs_run_args *a, long *k, long *failed, long n)
 {
     long i, count = 0;

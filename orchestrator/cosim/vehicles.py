@@ -6,7 +6,7 @@ vehicle (its slaves all :class:`~.compiled.CompiledSlave`, after
 :meth:`~.execution.Execution.initialize`). Each component's variables of every vehicle are the
 rows of one array (``v[j]``: vehicles x variables), its private blocks the rows of another
 (``extra[j]``), and one ``qs_unit`` array holds every vehicle's units, vehicle after vehicle, as
-``qs_run_many`` reads them. A vehicle is a copy of the initialised template's rows; one whose
+``qs_step_many`` reads them. A vehicle is a copy of the initialised template's rows; one whose
 values differ from the template's for a component starts from that component's variables
 before initialisation (``pre``: the start values and the run's values), gets its own values,
 the parameter checks and the twin's ``initialize`` — what a run of its own makes, so its
@@ -70,6 +70,10 @@ class Vehicles:
         self._words = np.frombuffer(self.units, dtype=np.uint64).reshape(
             self.n, self.n_units, _WORDS)
         self._clone_units()
+        self._dirty = self._field("dirty", np.int32)
+        self._time = self._field("time", np.float64)
+        self._bases = [ctypes.addressof(self.units) + j * ctypes.sizeof(Unit)
+                       for j in range(self.n_units)]
         self.k = np.zeros(self.n, dtype=np.int64)
         self.failed = np.full(self.n, -1, dtype=np.int64)
         self._lib = library(True)
@@ -80,6 +84,7 @@ class Vehicles:
         self._a = _args(self.units, self.n_units, self._order, jacobi, self.buf, self._rec,
                         self.t0, self.h, 0, 1, self._msg)
         self._a.n_vehicles, self._a.n_buf = self.n, self.buf.shape[1]
+        self._call = (ctypes.byref(self._a), self.k.ctypes.data, self.failed.ctypes.data)
 
     def _field(self, name: str, dtype: Any = np.uint64) -> np.ndarray:
         """The field ``name`` of every unit as a (vehicle, unit) view of ``dtype``."""
@@ -108,7 +113,7 @@ class Vehicles:
         vehicles whose value differs from the template's (those are initialised again).
         Raises :class:`SlaveError` naming the component and the vehicle."""
         which = np.ascontiguousarray(which, dtype=np.int64)
-        dirty, time = self._field("dirty", np.int32), self._field("time", np.float64)
+        dirty, time = self._dirty, self._time
         for j, s in enumerate(self.slaves):
             self.v[j][which] = self.post[j]
             self.extra[j][which, :len(self.post_extra[j])] = self.post_extra[j]
@@ -143,8 +148,7 @@ class Vehicles:
             except SlaveError as exc:
                 raise SlaveError(s.instance_name, f"vehicle {int(i)}: {exc.detail}") from None
         failed = ctypes.c_long(-1)
-        base = ctypes.addressof(self.units) + j * ctypes.sizeof(Unit)
-        if self._lib.qs_initialize_many(base, self.n_units, changed.ctypes.data, len(changed),
+        if self._lib.qs_initialize_many(self._bases[j], self.n_units, changed.ctypes.data, len(changed),
                                         self.t0, self._msg, MESSAGE_BYTES, ctypes.byref(failed)):
             raise SlaveError(s.instance_name, f"{s.fmu} (compiled), vehicle {failed.value}: "
                              f"{self._msg.value.decode('utf-8', 'replace')}")
@@ -158,13 +162,13 @@ class Vehicles:
         failed vehicles stay where they stopped (:attr:`failed`), the others made their
         steps."""
         a = self._a
-        a.rec, a.n_rows, a.every, a.n_total = None, 0, max(1, int(every)), int(n)
         if rows is not None:
-            a.rec = rows.ctypes.data + rows.strides[1]
-            a.n_rows = rows.shape[1]
-        count = self._lib.qs_step_many(ctypes.byref(a), self.k.ctypes.data,
-                                       self.failed.ctypes.data, int(n))
-        a.rec = None
+            a.rec, a.n_rows = rows.ctypes.data + rows.strides[1], rows.shape[1]
+            a.every, a.n_total = max(1, int(every)), int(n)
+        try:
+            count = self._lib.qs_step_many(*self._call, n)
+        finally:
+            a.rec = None
         if count:
             i = a.failed_vehicle
             return i, int(self.failed[i]), self._msg.value.decode("utf-8", "replace")
@@ -173,12 +177,11 @@ class Vehicles:
     def set(self, j: int, vr: int, values: np.ndarray) -> None:
         """Variable ``vr`` of component j of every vehicle (its outputs become stale)."""
         self.v[j][:, vr] = values
-        self._field("dirty", np.int32)[:, j] = 1
+        self._dirty[:, j] = 1
 
     def get(self, j: int, vr: int) -> np.ndarray:
         """Variable ``vr`` of component j of every vehicle (stale outputs recomputed first)."""
-        base = ctypes.addressof(self.units) + j * ctypes.sizeof(Unit)
-        self._lib.qs_refresh_many(base, self.n, self.n_units)
+        self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
         return self.v[j][:, vr].copy()
 
     @property
