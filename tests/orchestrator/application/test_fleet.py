@@ -195,3 +195,16 @@ def test_a_dask_cluster_gives_the_same_numbers_bit_for_bit() -> None:
         spread = run_batch("closed_loop", VARIANTS, stop_time=0.2, record_every=50,
                            client=client)
     assert [r.tobytes() for r in one] == [r.tobytes() for r in spread]
+
+
+def test_the_docs_examples_print_what_the_page_says(capsys) -> None:
+    """docs/fleet.md: each executed Python block followed by "It prints" prints that block."""
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[3] / "docs" / "fleet.md").read_text()
+    pairs = re.findall(r"```python\n(.*?)```\s*It prints\s*```text\n(.*?)```", page, re.S)
+    assert len(pairs) == 2
+    for code, printed in pairs:
+        exec(compile(code, "docs/fleet.md", "exec"), {})
+        assert capsys.readouterr().out == printed
