@@ -234,8 +234,15 @@ class Fleet:
         j, vr, enc = self._encode(name, values, self.n)
         self.vehicles.set(j, vr, enc)
 
-    def get(self, name: str) -> np.ndarray:
-        """The variable ``name`` (an output, an input, a parameter) of every vehicle."""
+    def get(self, name: str | Sequence[str]) -> np.ndarray:
+        """The variable ``name`` (an output, an input, a parameter) of every vehicle: an array
+        of :attr:`n`; for a list of names, an array of :attr:`n` rows, one column a name."""
+        if not isinstance(name, str):
+            names = list(name)
+            out = np.empty((self.n, len(names)))
+            for c, one in enumerate(names):
+                out[:, c] = self.get(one)
+            return out
         j, vr, _ = self._locate(name)
         return self.vehicles.get(j, vr)
 

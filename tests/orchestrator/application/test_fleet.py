@@ -127,6 +127,8 @@ def test_a_learning_system_with_free_motor_commands(tmp_path) -> None:
     stepped.step(1000)
     omega = stepped.get("motor1.omega")
     assert omega[0] < omega[1] < omega[2]
+    both = stepped.get(["motor1.omega", "plant.z"])  # a list: one column a name
+    assert both.shape == (3, 2) and both[:, 0].tobytes() == omega.tobytes()
     # only 2700 rad/s beats the weight within 1 s (z is down; the ground holds the others)
     assert stepped.get("plant.z")[2] < -0.1 and stepped.get("plant.z")[:2].tolist() == [0, 0]
 
