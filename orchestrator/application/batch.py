@@ -83,6 +83,9 @@ class Fleet:
         if plan.events or plan.actions:
             raise ScenarioError(f"{plan.label}: a fleet runs systems without scheduled inputs "
                                 "or actions (set inputs between steps with Fleet.set)")
+        if plan.fast_loop is not None:
+            raise ScenarioError(f"{plan.label}: a fleet holds every input over the step (the "
+                                f"zoh coupling); the {plan.coupling} coupling runs in simulate")
         self.where = (f"{plan.system.filename} (scenario {plan.label})"
                       if plan.scenario is not None else plan.system.filename)
         self._found: dict[str, tuple[int, int, Any]] = {}

@@ -54,6 +54,18 @@ def test_a_vehicle_equals_its_own_compiled_run() -> None:
             assert _same(fleet, 1, _row(plain, k * 1e-3)) == []
 
 
+@pytest.mark.parametrize("scenario,algorithm", [
+    ("closed_loop", "jacobi"), ("circle", "gauss-seidel"), ("discrete", "gauss-seidel"),
+    ("optimal_pid", "gauss-seidel"), ("propulsion_open_loop", "gauss-seidel"),
+    ("wind_turbulence_light", "gauss-seidel"), ("closed_loop_cf", "jacobi")])
+def test_a_vehicle_of_each_system_equals_its_run(scenario: str, algorithm: str) -> None:
+    """Other systems (no motors, no controller, the wind), noise on, either algorithm."""
+    fleet = Fleet(scenario, 2, seeds=None, algorithm=algorithm)
+    fleet.step(200)
+    run = simulate(scenario, compiled=True, stop_time=0.2, algorithm=algorithm)
+    assert _same(fleet, 1, run[-1]) == []
+
+
 def test_a_vehicle_equals_quadsim_run_compiled(tmp_path, monkeypatch) -> None:
     """``quadsim run --compiled`` writes full-precision numbers: its last row is the fleet's."""
     from quadsim.orchestrator.cli import main
@@ -154,7 +166,10 @@ def test_refusals_name_the_variable() -> None:
              (lambda: fleet.reset([2]), "reset: vehicle 2 of 2"),
              (lambda: Fleet("closed_loop", 2, {"plant.m": [1.0, np.inf]}), "plant.m = inf"),
              (lambda: Fleet("closed_loop", 2, {"plant.z": 1.0}), "'plant.z' is an output"),
-             (lambda: Fleet("closed_loop", 2, [{}]), "1 sets of values for 2 vehicles")]
+             (lambda: Fleet("closed_loop", 2, [{}]), "1 sets of values for 2 vehicles"),
+             (lambda: Fleet("motor_failure"), "without scheduled inputs or actions"),
+             (lambda: Fleet("motor_pi_loop"), "without scheduled inputs or actions"),
+             (lambda: Fleet("closed_loop", coupling="ramp"), "the ramp coupling runs in")]
     for call, words in cases:
         with pytest.raises(ScenarioError) as info:
             call()
