@@ -54,7 +54,8 @@ class Fleet:
     seeds : sequence of int, optional
         each vehicle's seed, given to every component's ``seed`` parameter (``values`` win)
     system : path or SystemSpec, optional
-        an .ssd file, or a system of :mod:`quadsim.orchestrator.application.systems`
+        an .ssd file (``ssd=`` too, as simulate takes it), or a system of
+        :mod:`quadsim.orchestrator.application.systems` (:func:`~.systems.learning_system`)
     **assemble_kwargs
         as for :func:`~.assemble.assemble` (``stop_time``, ``step_size``, ``algorithm``,
         ``params``, ``overrides``, ``record``, ...)
@@ -75,6 +76,7 @@ class Fleet:
         if int(n) < 1:
             raise ScenarioError(f"a fleet needs at least one vehicle (n = {n})")
         self.n = int(n)
+        system = system if system is not None else assemble_kwargs.pop("ssd", None)
         assemble_kwargs.setdefault("rows_in_memory", False)
         with tempfile.TemporaryDirectory(prefix="quadsim_fleet_") as tmp:
             ssd = _system_file(system, tmp) if system is not None else None
@@ -325,7 +327,8 @@ def run_batch(scenario: str | None = None, variants: Sequence[Mapping[str, Any]]
     ----------
     scenario : str, optional
         as for :func:`quadsim.orchestrator.application.api.simulate` (its system must be the C
-        twins'); ``ssd=`` (in ``assemble_kwargs``) runs a system file instead
+        twins'); ``ssd=`` or ``system=`` (in ``assemble_kwargs``) runs a system instead, as
+        :class:`Fleet` takes it
     variants : sequence of mapping
         per vehicle, the overrides applied after the scenario's values
     stop_time : float, optional

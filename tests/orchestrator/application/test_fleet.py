@@ -131,8 +131,11 @@ def test_a_learning_system_with_free_motor_commands(tmp_path) -> None:
     cmd = {f"motor{i}.omega_cmd": 2700.0 for i in range(1, 5)}
     fleet = Fleet(system=spec, n=2, values=[cmd, {}])
     fleet.step(500)
-    own = simulate(ssd=write_system(spec, tmp_path), compiled=True, stop_time=0.5, overrides=cmd)
+    ssd = write_system(spec, tmp_path)
+    own = simulate(ssd=ssd, compiled=True, stop_time=0.5, overrides=cmd)
     assert _same(fleet, 0, own[-1]) == []
+    (batch,) = run_batch(variants=[cmd], ssd=ssd, stop_time=0.5)  # the file, as simulate
+    assert _same(fleet, 0, batch[-1]) == []
     stepped = Fleet(system=spec, n=3)
     for i in range(1, 5):
         stepped.set(f"motor{i}.omega_cmd", np.array([2400.0, 2520.0, 2700.0]))
