@@ -225,7 +225,7 @@ class Fleet:
         if failure is not None:
             i, unit, message = failure
             raise SimulationError(self.vehicles.plans[unit].name, float(self.time[i]),
-                                  f"vehicle {i}: {message}")
+                                  f"{self.where}: vehicle {i}: {message}")
 
     def set(self, name: str, values: Any) -> None:
         """Set the free input or tunable parameter ``name`` of every vehicle: an array of
