@@ -210,7 +210,7 @@ def test_a_dask_cluster_gives_the_same_numbers_bit_for_bit(tmp_path) -> None:
     import distributed
     one = run_batch("closed_loop", VARIANTS, stop_time=0.2, record_every=50)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                                  dashboard_address=":0",
                                   local_directory=str(tmp_path)) as cluster, \
             distributed.Client(cluster) as client:
         spread = run_batch("closed_loop", VARIANTS, stop_time=0.2, record_every=50,
