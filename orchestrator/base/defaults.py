@@ -79,3 +79,11 @@ MAX_RECORD_BYTES = 4 * 2**30
 """bytes, the most memory the recorded rows of one run may take (rows x (columns + 1) x 8,
 preallocated when the run starts): 4 GiB. The 150 s thesis flight needs 72 MiB at every step;
 a run that needs more is refused before it starts, with the ``--record-every`` that fits."""
+
+TRUTH_STEP = 1e-5
+"""s, the default RK4 step of the ground truth (``quadsim truth``): the motor rings at
+5798 rad/s, h*wn = 0.058."""
+
+TRUTH_WALL_PER_STEP = 1.6e-4
+"""s of wall time per RK4 step of the closed loop's ground truth (measured: 1 s simulated at
+1e-5 s in 15.8 s, 2 cores)."""

@@ -8,9 +8,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.studies.compare import (TIME_TOL, aligned, differences, metrics_table,
-                                                 plot_compare, report_lines, span)
-
 logger = logging.getLogger("quadsim")
 
 
@@ -35,6 +32,9 @@ def register(subparsers: Any) -> None:
 
 def _execute(args: argparse.Namespace) -> int:
     from quadsim.orchestrator.cosim.recorders import read_results
+    from quadsim.orchestrator.studies.compare import (TIME_TOL, aligned, differences,
+                                                     metrics_table, plot_compare, report_lines,
+                                                     span)
 
     runs, units, incomplete, scenarios = [], {}, [], []
     for path in (args.a, args.b):

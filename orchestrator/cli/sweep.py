@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from quadsim.orchestrator.cli.options import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError
-from quadsim.orchestrator.studies.sweep import (DEFAULT_OUT, TABLE_CSV, SpecError,
-                                               SweepInterrupted, load_spec, run_sweep)
+from quadsim.orchestrator.base.errors import SpecError, SweepInterrupted
+from quadsim.orchestrator.studies.sweep.tables import DEFAULT_OUT, TABLE_CSV
 
 logger = logging.getLogger("quadsim")
 
@@ -49,6 +49,8 @@ def _execute(args: argparse.Namespace) -> int:
     """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 a bad
     command line or spec (checked before any worker starts), 130 interrupted by Ctrl-C
     (SIGINT), 143 by SIGTERM (one line: the signal, the runs finished, how to resume)."""
+    from quadsim.orchestrator.studies.sweep import load_spec, run_sweep
+
     check_counts(args)
     try:
         spec = load_spec(args.spec)

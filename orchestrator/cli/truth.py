@@ -7,12 +7,27 @@ import logging
 from pathlib import Path
 from typing import Any
 
+from quadsim.orchestrator.base.defaults import TRUTH_STEP as DEFAULT_STEP
+from quadsim.orchestrator.base.defaults import TRUTH_WALL_PER_STEP as WALL_PER_STEP
 from quadsim.orchestrator.cli.options import UsageError, parse_set
-from quadsim.orchestrator.cosim.observers import ProgressDisplay as Progress
-from quadsim.orchestrator.studies.truth import (DEFAULT_STEP, WALL_PER_STEP,
-                                                check_truth_horizon, ground_truth)
 
 logger = logging.getLogger("quadsim")
+
+
+# the studies module (numpy, the models) is imported when the command runs, not when the
+# command line is built: `quadsim --version` and `--help` stay light
+def check_truth_horizon(*args: Any, **kwargs: Any) -> Any:
+    """:func:`quadsim.orchestrator.studies.truth.check_truth_horizon`."""
+    from quadsim.orchestrator.studies.truth import check_truth_horizon as check
+
+    return check(*args, **kwargs)
+
+
+def ground_truth(*args: Any, **kwargs: Any) -> Any:
+    """:func:`quadsim.orchestrator.studies.truth.ground_truth`."""
+    from quadsim.orchestrator.studies.truth import ground_truth as run
+
+    return run(*args, **kwargs)
 
 
 def register(subparsers: Any) -> None:
@@ -61,6 +76,7 @@ def _default_output(args: argparse.Namespace, name: str) -> Path:
 
 def _execute(args: argparse.Namespace) -> int:
     from quadsim.orchestrator.application.api import scenario
+    from quadsim.orchestrator.cosim.observers import ProgressDisplay as Progress
 
     overrides = parse_set(args.set_values)
     if args.output is not None:

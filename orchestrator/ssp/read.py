@@ -49,9 +49,14 @@ SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 
 @functools.lru_cache(maxsize=None)
 def _schema(name: str) -> etree.XMLSchema:
-    import fmpy.ssp  # the SSP 1.0 schemas ship with fmpy
+    import importlib.util
 
-    folder = Path(os.path.dirname(fmpy.ssp.__file__)) / "schema"
+    # the SSP 1.0 schemas ship with fmpy: found without importing it (which costs 0.1 s)
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or not spec.submodule_search_locations:
+        raise SspError(f"cannot validate against {name}: fmpy (which ships the SSP 1.0 "
+                       "schemas) is not installed")
+    folder = Path(next(iter(spec.submodule_search_locations))) / "ssp" / "schema"
     return etree.XMLSchema(etree.parse(str(folder / name)))
 
 

@@ -70,6 +70,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.cosim.results import Results
 from quadsim.orchestrator.ssp.model import System
 from quadsim.orchestrator.base.errors import TruthError
@@ -79,10 +80,10 @@ __all__ = ["DEFAULT_STEP", "GroundTruth", "ground_truth", "feedthrough_of",
 
 logger = logging.getLogger(__name__)
 
-#: default RK4 step of the ground truth, s (the motor rings at 5798 rad/s: h*wn = 0.058)
-DEFAULT_STEP = 1e-5
-#: s of wall time per RK4 step of the closed loop (measured: 1 s at 1e-5 s in 15.8 s, 2 cores)
-WALL_PER_STEP = 1.6e-4
+#: default RK4 step of the ground truth, s (:data:`~quadsim.orchestrator.base.defaults.TRUTH_STEP`)
+DEFAULT_STEP = defaults.TRUTH_STEP
+#: s of wall time per RK4 step of the closed loop (``defaults.TRUTH_WALL_PER_STEP``)
+WALL_PER_STEP = defaults.TRUTH_WALL_PER_STEP
 #: an instant within this fraction of the shortest period counts as that instant (base.Model)
 TIME_TOL = 1e-9
 #: seeded permutations of the instance order tried for the shortest output schedule

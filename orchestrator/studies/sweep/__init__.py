@@ -62,18 +62,23 @@ structured array`` (``time`` then ``instance.variable`` columns); the default
 
 from __future__ import annotations
 
-from quadsim.orchestrator.studies.sweep.execute import (FLUSH_INTERVAL, PROGRESS_FRACTION,
-                                                        RunFn, RunFunction, SimulateRun,
-                                                        SweepInterrupted, SweepResult,
-                                                        close_client, execute_run, make_client,
-                                                        run_sweep)
-from quadsim.orchestrator.studies.sweep.expansion import (RUN_ID_DIGITS, SEED_BITS, Expansion, Run,
-                                                       expand, iter_runs, run_id)
-from quadsim.orchestrator.studies.sweep.plots import SUMMARY_PNG, plot_summary
-from quadsim.orchestrator.studies.sweep.spec import (PERCENT, Draw, Linspace, SpecError,
-                                                     SweepSpec, load_spec, parse_spec)
-from quadsim.orchestrator.studies.sweep.tables import (DEFAULT_OUT, TABLE_CSV, TABLE_PARQUET,
-                                                       read_table, write_table)
+from typing import Any
+
+#: public name -> the submodule defining it; each submodule is imported on first use (PEP 562),
+#: so ``import quadsim.orchestrator.studies.sweep.tables`` or the CLI's registration loads
+#: neither Dask nor matplotlib
+_SOURCES = {
+    **dict.fromkeys(("FLUSH_INTERVAL", "PROGRESS_FRACTION", "RunFn", "RunFunction",
+                     "SimulateRun", "SweepInterrupted", "SweepResult", "close_client",
+                     "execute_run", "make_client", "run_sweep"), "execute"),
+    **dict.fromkeys(("RUN_ID_DIGITS", "SEED_BITS", "Expansion", "Run", "expand", "iter_runs",
+                     "run_id"), "expansion"),
+    **dict.fromkeys(("SUMMARY_PNG", "plot_summary"), "plots"),
+    **dict.fromkeys(("PERCENT", "Draw", "Linspace", "SpecError", "SweepSpec", "load_spec",
+                     "parse_spec"), "spec"),
+    **dict.fromkeys(("DEFAULT_OUT", "TABLE_CSV", "TABLE_PARQUET", "read_table", "write_table"),
+                    "tables"),
+}
 
 __all__ = [
     "SpecError", "Draw", "Linspace", "SweepSpec", "load_spec", "parse_spec", "PERCENT",
@@ -83,3 +88,18 @@ __all__ = [
     "TABLE_CSV", "TABLE_PARQUET", "DEFAULT_OUT", "read_table", "write_table",
     "SUMMARY_PNG", "plot_summary",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _SOURCES.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
