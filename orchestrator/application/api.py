@@ -206,8 +206,10 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
     if plots is not None and plan.scenario is not None and plan.scenario.plots:
         check_writable(Path(plots) / ".plots", "--plots")
     label = f"{plan.label} ({plan.flavour})"
-    reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \
-        else (progress or None)
+    reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0, t0=plan.t0) \
+        if progress is True else (progress or None)
+    if isinstance(reporter, ProgressDisplay) and reporter.span is None:  # the CLI's display
+        reporter.span, reporter.t0 = plan.stop_time - plan.t0, plan.t0
     recorder = None
     if output is not None:
         recorder = recorder_for(output, run_metadata(plan, params=params, overrides=overrides))

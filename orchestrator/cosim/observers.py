@@ -11,14 +11,16 @@ new observer; the time loop does not change.
 - :class:`MemoryRecorder`: rows in a preallocated array, the :class:`~.results.Results` that
   :meth:`Master.run` returns; with ``keep_rows=False`` only the last row (a run whose rows go
   to a file: memory stays flat whatever the horizon).
-- :class:`ProgressReporter`: a step observer calling ``progress(fraction)`` at most
-  :data:`PROGRESS_CALLS` times a run.
-- :class:`ProgressDisplay`: the one progress display of the command line (a percentage updated
-  in place on a terminal, a line every quarter otherwise), called with the fraction done.
+- :class:`ProgressReporter`: a step observer calling ``progress(fraction)`` about every
+  :data:`PROGRESS_INTERVAL` s of wall time (and at each hundredth of the run).
+- :class:`ProgressDisplay`: the one progress display of the command line (a bar with the
+  simulated time, the real-time factor and the ETA, redrawn in place on a terminal; a line
+  every tenth otherwise), called with the fraction done.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time as _time
 from dataclasses import dataclass
@@ -29,10 +31,14 @@ import numpy as np
 from quadsim.orchestrator.cosim.results import Results
 
 __all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "ProgressReporter",
-           "rows_recorded", "PROGRESS_CALLS"]
+           "rows_recorded", "PROGRESS_CALLS", "PROGRESS_INTERVAL"]
 
-#: a :class:`ProgressReporter` calls its callback at most this many times a run (plus 1.0)
+#: a :class:`ProgressReporter` reports at least at every 1/PROGRESS_CALLS of a run (and more
+#: often when that takes longer than :data:`PROGRESS_INTERVAL`)
 PROGRESS_CALLS = 100
+#: s of wall time a :class:`ProgressReporter` aims at between two calls (a terminal's display is
+#: then redrawn 4 times a second)
+PROGRESS_INTERVAL = 0.25
 
 
 @dataclass(frozen=True)
@@ -161,84 +167,131 @@ class MemoryRecorder:
 class ProgressDisplay:
     """Progress on a stream (default stderr): ``ProgressDisplay(label)(fraction)``.
 
-    On a terminal, one line ``<label>:  42 %  t = 63.0 s  6.1x real time`` rewritten in place;
-    otherwise a line at each quarter. Nothing when ``quiet``. ``span`` (s, optional) adds the
-    simulated time and the speed.
+    On a terminal, one line rewritten in place at most every :attr:`REDRAW` s (and at the end):
+    ``<label>:  42.0 % [########..........]  t = 63.00 / 150.00 s  6.1x real time  ETA 0:14``;
+    otherwise a plain line each time another tenth is done. Nothing when ``quiet``. ``span``
+    (s, optional; set by the run when None) adds the simulated time from ``t0`` (s) and the
+    real-time factor; the ETA is the elapsed wall time scaled by the fraction left. The wall
+    clock starts at the first call (the run's start, not the set-up before it).
     """
 
-    QUARTERS = 4
+    STEPS = 10  # a line each tenth when the stream is not a terminal
+    REDRAW = 0.1  # s, the shortest interval between two redraws on a terminal
+    BAR = 20  # characters of the bar
 
     def __init__(self, label: str = "run", stream: TextIO | None = None, quiet: bool = False,
-                 span: float | None = None) -> None:
+                 span: float | None = None, t0: float = 0.0,
+                 clock: Callable[[], float] = _time.perf_counter) -> None:
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
         self.quiet = quiet
         self.span = span
+        self.t0 = t0
+        self.clock = clock
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._last = -1
-        self._start = _time.perf_counter()
+        self._last = -1  # the tenth last printed (not a terminal)
+        self._drawn = -math.inf  # clock of the last redraw (a terminal)
+        self._open = False  # an in-place line waiting for its end
+        self._start: float | None = None
 
-    def _text(self, fraction: float) -> str:
+    def _text(self, fraction: float, elapsed: float) -> str:
         text = f"{self.label}: {100 * fraction:5.1f} %"
+        if self.tty:
+            full = int(self.BAR * min(max(fraction, 0.0), 1.0))
+            text += f" [{'#' * full}{'.' * (self.BAR - full)}]"
         if self.span:
-            elapsed = _time.perf_counter() - self._start
             sim = fraction * self.span
-            speed = f"{sim / elapsed:6.1f}x real time" if elapsed > 0 else ""
-            text += f"  t = {sim:8.2f} s  {speed}"
+            d = max(1, min(6, 3 - math.floor(math.log10(self.span))))  # 150 s: 0.1 s
+            text += f"  t = {self.t0 + sim:.{d}f} / {self.t0 + self.span:.{d}f} s"
+            if elapsed > 0 and sim > 0:
+                text += f"  {sim / elapsed:.3g}x real time"
+        if 0 < fraction < 1 and elapsed > 0:
+            text += f"  ETA {_clock_text(elapsed * (1 - fraction) / fraction)}"
+        elif fraction >= 1:
+            text += f"  in {_clock_text(elapsed)}"
         return text
 
     def __call__(self, fraction: float) -> None:
         if self.quiet:
             return
+        now = self.clock()
+        if self._start is None:
+            self._start = now
+        elapsed = now - self._start
         if self.tty:
-            pct = int(1000 * fraction)
-            if pct != self._last:
-                self._last = pct
-                end = "\n" if fraction >= 1.0 else ""
-                self.stream.write("\r" + self._text(fraction) + end)
+            if fraction >= 1.0 or now - self._drawn >= self.REDRAW:
+                self._drawn = now
+                self._open = fraction < 1.0
+                self.stream.write("\r" + self._text(fraction, elapsed).ljust(79)
+                                  + ("" if self._open else "\n"))
                 self.stream.flush()
             return
-        quarter = int(self.QUARTERS * fraction + 1e-9)
-        if quarter > self._last and quarter > 0:
-            self._last = quarter
-            self.stream.write(self._text(quarter / self.QUARTERS) + "\n")
+        step = int(self.STEPS * fraction + 1e-9)
+        if step > self._last and step > 0:
+            self._last = step
+            self.stream.write(self._text(fraction, elapsed) + "\n")
             self.stream.flush()
 
     def close(self) -> None:
         """End an in-place line (after an interrupted run)."""
-        if self.tty and not self.quiet and 0 <= self._last < 1000:
+        if self._open:
+            self._open = False
             self.stream.write("\n")
             self.stream.flush()
 
 
+def _clock_text(seconds: float) -> str:
+    """``m:ss``, or ``h:mm:ss`` from an hour."""
+    s = int(round(seconds))
+    h, rest = divmod(s, 3600)
+    return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
+
+
 class ProgressReporter:
-    """An observer calling ``progress(fraction)`` at most :data:`PROGRESS_CALLS` times a run
-    (every ``ceil(n_steps/PROGRESS_CALLS)`` macro steps), and with 1.0 at the end of a run
-    that completed.
+    """An observer calling ``progress(fraction)`` with 0.0 when the run starts, then about
+    every :data:`PROGRESS_INTERVAL` s of wall time and at least at each hundredth of the run
+    (:data:`PROGRESS_CALLS`), and with 1.0 at the end of a run that completed.
 
     It is a step observer: besides the rows, the execution calls ``step_complete(k)`` once
-    ``k >= next_step`` macro steps are done (``next_step`` is the attribute it keeps)."""
+    ``k >= next_step`` macro steps are done (``next_step`` is the attribute it keeps). The
+    next call is placed by the speed measured since the last one, as a step count (the time
+    loop and the C kernel never read the clock; the kernel's chunk ends there), at most 4
+    times further than the last interval's steps. It never changes what the run computes."""
 
-    def __init__(self, progress: Callable[[float], None]) -> None:
+    def __init__(self, progress: Callable[[float], None], *,
+                 interval: float = 0.0, clock: Callable[[], float] = _time.perf_counter) -> None:
         self.progress = progress
+        self.interval = interval or PROGRESS_INTERVAL
+        self.clock = clock
         self.n_steps = 0
-        self.every = 1
         self.next_step = 1
+        self._k = 0
+        self._at = 0.0
 
     def start(self, info: RunInfo) -> None:
         self.n_steps = info.n_steps
-        self.every = max(1, -(-info.n_steps // PROGRESS_CALLS))  # ceil: <= 100 calls
-        self.next_step = self.every
+        self.next_step = min(1, info.n_steps) or 1
+        self._k, self._at = 0, self.clock()
+        if info.n_steps:
+            self.progress(0.0)
 
     def sample(self, t: float, row: np.ndarray, strings: tuple[str, ...]) -> None:
         pass
 
     def step_complete(self, k: int) -> None:
-        self.progress(k / self.n_steps)
-        self.next_step = (k // self.every + 1) * self.every
+        n = self.n_steps
+        if k < n:
+            self.progress(k / n)
+        now = self.clock()
+        made, took = k - self._k, now - self._at
+        ahead = int(made * self.interval / took) if took > 0 else 4 * made
+        ahead = max(1, min(ahead, 4 * made))
+        hundredth = -(-(k * PROGRESS_CALLS // n + 1) * n // PROGRESS_CALLS)  # ceil: > k
+        self.next_step = min(k + ahead, hundredth, n)
+        self._k, self._at = k, now
 
     def finish(self, error: BaseException | None) -> None:
-        if error is None and self.n_steps % self.every:
+        if error is None and self.n_steps:
             self.progress(1.0)
 
 

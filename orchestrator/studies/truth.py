@@ -71,6 +71,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from quadsim.orchestrator.base import defaults
+from quadsim.orchestrator.cosim.observers import PROGRESS_INTERVAL, ProgressDisplay
 from quadsim.orchestrator.cosim.results import Results
 from quadsim.orchestrator.ssp.model import System
 from quadsim.orchestrator.base.errors import TruthError
@@ -360,7 +361,8 @@ class GroundTruth:
         record_step : float
             recording period, s
         progress : callable, optional
-            ``progress(fraction)``, called at most about 100 times
+            ``progress(fraction)``, called each hundredth of the run and about every
+            :data:`~quadsim.orchestrator.cosim.observers.PROGRESS_INTERVAL` s of wall time
 
         Returns
         -------
@@ -387,7 +389,10 @@ class GroundTruth:
         rec_k = 0
         t = t0
         vals = self.vals
-        report = max(1, n_rec // 100)
+        report = max(1, n_rec // 100)  # a call each hundredth, and each PROGRESS_INTERVAL s
+        if isinstance(progress, ProgressDisplay) and progress.span is None:
+            progress.span, progress.t0 = stop_time - t0, t0
+        due = _time.perf_counter() + PROGRESS_INTERVAL
         while True:
             # ---- the instant t: events due (at t0 before the first row), outputs, row, updates
             if rec_k == 0:
@@ -401,8 +406,10 @@ class GroundTruth:
                 row[0] = t_rec
                 row[1:] = [vals[j] for j in self.rec_idx]
                 rec_k += 1
-                if progress is not None and rec_k % report == 0:
+                if progress is not None and (rec_k % report == 0
+                                             or _time.perf_counter() >= due):
                     progress(min(1.0, rec_k / (n_rec + 1)))
+                    due = _time.perf_counter() + PROGRESS_INTERVAL
                 if rec_k > n_rec:
                     break
             while ev < len(events) and events[ev][0] <= t + tol:

@@ -135,12 +135,15 @@ def test_actions_are_one_manipulator_applied_before_their_step() -> None:
 
 def test_the_progress_is_a_step_observer() -> None:
     seen: list[float] = []
-    reporter = ProgressReporter(seen.append)
+    # a clock that never moves: the calls are the start, each hundredth's step and the end
+    reporter = ProgressReporter(seen.append, clock=lambda: 0.0)
     log: list = []
     Master([Counter("a", log)], [], 0.001, algorithm="jacobi").run(
         0.25, observers=[reporter])
-    assert reporter.every == 3 and len(seen) == 84 and seen[-1] == 1.0
-    assert seen[:2] == [3 / 250, 6 / 250]
+    # 250 steps: 0.0 at the start, step 1 (the first speed probe), then the steps
+    # ceil(j*250/100) for j = 1..99 (3, 5, 8, 10, ...: each once), then 1.0 at the end
+    steps = sorted({1, *(-(-j * 250 // 100) for j in range(1, 100))})
+    assert seen == [0.0, *(k / 250 for k in steps), 1.0]
 
 
 def test_an_execution_can_be_built_without_the_master() -> None:

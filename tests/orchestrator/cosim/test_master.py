@@ -253,12 +253,15 @@ def test_failure_keeps_partial_results_and_cleans_up():
         assert s.calls[-2:] == ["terminate", "free"], s.instance_name
 
 
-def test_progress_is_called_at_most_about_a_hundred_times():
+def test_progress_is_called_at_each_hundredth_of_a_fast_run():
     seen: list[float] = []
     Master([Gain("g", 1.0)], [], 1e-3, progress=seen.append, algorithm="jacobi").run(1.234)
-    # 1234 steps reported every ceil(1234/100) = 13 steps: 94 calls, plus the final 1.0
-    assert len(seen) == 95
-    assert seen[-1] == 1.0 and all(b > a for a, b in zip(seen, seen[1:]))
+    # 1234 fake steps take far less than PROGRESS_INTERVAL (0.25 s) each hundredth: the calls
+    # are 0.0, the steps ceil(j*1234/100) for j = 1..99, and 1.0 (a wall-time call can only
+    # add a step in between, on a machine that stalls for 0.25 s)
+    hundredths = {-(-j * 1234 // 100) / 1234 for j in range(1, 100)}
+    assert seen[0] == 0.0 and seen[-1] == 1.0 and hundredths <= set(seen)
+    assert 101 <= len(seen) <= 120 and all(b > a for a, b in zip(seen, seen[1:]))
 
 
 def test_record_every_and_last_row():
