@@ -284,7 +284,7 @@ class ProgressReporter:
             self.progress(k / n)
         now = self.clock()
         made, took = k - self._k, now - self._at
-        ahead = int(made * self.interval / took) if took > 0 else 4 * made
+        ahead = round(made * self.interval / took) if took > 0 else 4 * made
         ahead = max(1, min(ahead, 4 * made))
         hundredth = -(-(k * PROGRESS_CALLS // n + 1) * n // PROGRESS_CALLS)  # ceil: > k
         self.next_step = min(k + ahead, hundredth, n)
