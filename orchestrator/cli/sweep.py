@@ -34,7 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--retry-failed", action="store_true",
                         help="rerun the runs recorded with an error")
     parser.add_argument("--progress-every", metavar="N", type=int, default=None,
-                        help="progress line every N >= 1 runs (default: every 5 %%)")
+                        help="progress line every N >= 1 runs (default: every 5 %%); on a "
+                             "terminal, a progress bar instead")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar or lines (warnings and errors only)")
 
 
 def check_counts(args: argparse.Namespace) -> None:
@@ -58,16 +61,26 @@ def _execute(args: argparse.Namespace) -> int:
         logger.error("%s", exc)
         return EXIT_USAGE
     out = args.out if args.out is not None else Path(DEFAULT_OUT) / spec.name
+    progress = None  # off a terminal: the progress lines (every 5 %, --progress-every)
+    if sys.stderr.isatty() and not getattr(args, "quiet", False):
+        from quadsim.orchestrator.cosim.observers import ProgressDisplay
+
+        progress = ProgressDisplay(f"sweep {spec.name}")
     try:
         result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
                            max_runs=args.max_runs, retry_failed=args.retry_failed,
-                           progress_every=args.progress_every)
+                           progress_every=args.progress_every, progress=progress)
     except SpecError as exc:
         logger.error("%s", exc)
         return EXIT_USAGE
     except SweepInterrupted as exc:
+        if progress is not None:  # the bar's line ends before the message
+            progress.close()
         sys.stderr.write(f"quadsim: {exc}\n")
         return exc.exit_status
+    finally:
+        if progress is not None:
+            progress.close()
     failed = int((result.table["error"] != "").sum()) if len(result.table) else 0
     logger.info("sweep %s: %d/%d runs in %s (%d failed); table %s", spec.name,
                 len(result.table), result.n_total, out, failed, out / TABLE_CSV)

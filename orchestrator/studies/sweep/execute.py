@@ -355,7 +355,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
               scheduler: str | None = None, n_workers: int | None = None,
               max_runs: int | None = None, run_fn: RunFn | None = None,
               retry_failed: bool = False, progress_every: int | None = None,
-              plot: bool = True) -> SweepResult:
+              plot: bool = True, progress: Callable[[float], None] | None = None
+              ) -> SweepResult:
     """Run (or resume) a sweep on dask.distributed and write its table.
 
     Parameters
@@ -380,6 +381,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
         log a progress line every this many (>= 1) completed runs (default: N/20, at least 1)
     plot : bool
         write ``summary.png`` at the end
+    progress : callable, optional
+        ``progress(fraction of the planned runs done)`` after each finished run, instead of
+        the progress lines (e.g. a terminal's
+        :class:`~quadsim.orchestrator.cosim.observers.ProgressDisplay`)
 
     Returns
     -------
@@ -430,7 +435,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
         if max_runs is not None:
             queue = itertools.islice(queue, max_runs)
         n_new, n_failed, elapsed = _execute(spec, fn, queue, rows, columns, out, client,
-                                            scheduler, n_workers, planned, every, len(runs))
+                                            scheduler, n_workers, planned, every, len(runs),
+                                            progress)
     table = frame(rows, columns)
     if n_new == 0 and previous is None:
         write_table(table, out)
@@ -501,8 +507,8 @@ class _SafePoints:
 
 def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[str, Any]],
              columns: list[str], out: Path, client, scheduler: str | None,
-             n_workers: int | None, planned: int, every: int,
-             n_total: int) -> tuple[int, int, float]:
+             n_workers: int | None, planned: int, every: int, n_total: int,
+             progress: Callable[[float], None] | None = None) -> tuple[int, int, float]:
     """Submit the runs of ``queue`` as workers free up, gather their rows into ``rows`` and
     write the table; -> (runs executed, failed, elapsed s). A signal stops it at a safe point
     (:class:`_SafePoints`)."""
@@ -551,7 +557,9 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
                 # workers that joined a running scheduler since: give them runs too
                 for run in itertools.islice(queue, max(0, _window(client) - len(in_flight))):
                     submit(run)
-            if logged != n_new and (n_new % every == 0 or n_new >= planned or not in_flight):
+            if progress is not None:
+                progress(min(1.0, n_new / planned))
+            elif logged != n_new and (n_new % every == 0 or n_new >= planned or not in_flight):
                 dt = time.perf_counter() - t0
                 rate = n_new / dt if dt > 0 else math.nan
                 left = max(0, planned - n_new)

@@ -155,3 +155,40 @@ def test_the_cli_logs_ten_lines_off_a_terminal_and_none_when_quiet(
     assert [line.split("%")[0] for line in lines] == [
         f"basic_thrust: {10.0 * j:5.1f} " for j in range(1, 11)]
     assert "t = 0.0500 / 0.5000 s" in lines[0] and "x real time" in lines[0]
+
+
+@pytest.mark.native
+@pytest.mark.integration
+def test_the_cli_draws_the_bar_on_a_real_terminal(tmp_path: Path) -> None:
+    import os
+    import pty
+    import select
+    import subprocess
+    import sys
+
+    main, sub = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", "closed_loop", "--compiled",
+                             "--stop-time", "3", "--no-plots", "--output",
+                             str(tmp_path / "run.csv")], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=sub, cwd=tmp_path)
+    os.close(sub)
+    seen = b""
+    try:
+        while select.select([main], [], [], 120)[0]:
+            try:
+                chunk = os.read(main, 4096)
+            except OSError:  # EIO: the child closed the terminal
+                break
+            if not chunk:
+                break
+            seen += chunk
+        assert proc.wait(timeout=120) == 0
+    finally:
+        os.close(main)
+    text = seen.decode(errors="replace")
+    draws = [d for d in re.split(r"[\r\n]+", text) if d.startswith("closed_loop:")]
+    assert draws[0].startswith("closed_loop:   0.0 % [....................]  t = 0.000 / 3.000 s")
+    assert any(re.search(r" % \[#+\.*\]  t = \d\.\d{3} / 3\.000 s  \S+x real time  ETA \d+:\d\d",
+                         d) for d in draws), draws
+    assert re.search(r"closed_loop: 100\.0 % \[#{20}\]  t = 3\.000 / 3\.000 s  \S+x real time  "
+                     r"in \d+:\d\d *\r?\n", text), text

@@ -194,6 +194,21 @@ def test_failed_run_is_recorded(client, tmp_path):
                            retry_failed=True).n_executed == 1
 
 
+@pytest.mark.cluster
+def test_a_progress_callable_replaces_the_progress_lines(client, tmp_path, caplog):
+    # the command line's bar on a terminal: the fraction of the planned runs after each one
+    spec = sweep.parse_spec(SPEC)
+    seen: list[float] = []
+    with caplog.at_level("INFO", logger="quadsim.orchestrator.studies.sweep"):
+        res = sweep.run_sweep(spec, tmp_path, client=client, run_fn=analytic_run, plot=False,
+                              progress=seen.append)
+    assert res.n_executed == N_RUNS
+    assert seen == [k / N_RUNS for k in range(1, N_RUNS + 1)]
+    said = [r.getMessage() for r in caplog.records]
+    assert f"sweep analytic: {N_RUNS} runs, 0 already done, {N_RUNS} to run now" in said
+    assert not [m for m in said if "runs done" in m]
+
+
 def test_spec_errors_and_toml(tmp_path):
     bad = {
         "unknown top key": {"stoptime": 1.0},
