@@ -14,8 +14,10 @@ command group (:data:`COMMAND_MODULES`), each with ``register(subparsers)``; sha
 
 Each subcommand is an ``add_arguments(parser)`` function and a handler bound with
 ``parser.set_defaults(execute=...)``. Heavy modules (fmpy, the scenarios, the API) are imported
-inside the handlers, so ``quadsim --help`` is fast. Logging goes to stderr; progress too (a
-percentage updated in place on a terminal, a few lines otherwise). A failure prints one line,
+inside the handlers (the studies' modules too: ``quadsim --version`` and ``--help`` load no
+numpy). Logging goes to stderr; progress too (a bar with the simulated time, the real-time
+factor and the ETA, redrawn in place on a terminal; a line every 10 % otherwise; none with
+``--quiet``). A failure prints one line,
 ``quadsim: error: <message>``, and exits 1 (2 for a malformed command line, as argparse does).
 Ctrl-C (SIGINT) and SIGTERM print one line, ``quadsim: interrupted by SIGINT at t=... s (in
 component ...)``, and exit 130 and 143 (:mod:`quadsim.orchestrator.base.interrupts`).

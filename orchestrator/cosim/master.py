@@ -125,7 +125,9 @@ class Master:
     record_every : int
         record every this many macro steps (>= 1)
     progress : callable, optional
-        ``progress(fraction)`` with fraction in [0, 1], called at most ~100 times
+        ``progress(fraction)`` with fraction in [0, 1]: 0.0 at the start, then about every
+        0.25 s of wall time and at each hundredth of the run, 1.0 at the end
+        (:class:`~.observers.ProgressReporter`)
     actions : sequence of (t, instance, variable, value), optional
         values set during the run (faults, parameter changes): at the first communication
         point ``t_k >= t`` (to 1e-9 s), before that macro step's exchange, with the slave's

@@ -393,6 +393,8 @@ class GroundTruth:
         if isinstance(progress, ProgressDisplay) and progress.span is None:
             progress.span, progress.t0 = stop_time - t0, t0
         due = _time.perf_counter() + PROGRESS_INTERVAL
+        if progress is not None:
+            progress(0.0)
         while True:
             # ---- the instant t: events due (at t0 before the first row), outputs, row, updates
             if rec_k == 0:

@@ -192,3 +192,22 @@ def test_the_cli_draws_the_bar_on_a_real_terminal(tmp_path: Path) -> None:
                          d) for d in draws), draws
     assert re.search(r"closed_loop: 100\.0 % \[#{20}\]  t = 3\.000 / 3\.000 s  \S+x real time  "
                      r"in \d+:\d\d *\r?\n", text), text
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_the_ground_truth_logs_its_progress_off_a_terminal_and_none_when_quiet(
+        quiet: bool, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from quadsim.orchestrator.cli import main
+
+    assert main(["truth", "basic_thrust", "--stop-time", "0.05", "--output",
+                 str(tmp_path / "truth.csv"), *(["--quiet"] if quiet else [])]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines()
+             if line.startswith("basic_thrust (ground truth):")]
+    if quiet:
+        assert lines == []
+        return
+    # 50 rows recorded (1 ms) after t0: a call at each row k, fraction k/51; a line at the
+    # first call past each tenth (k = 6, 11, 16, ..., 46, then the end)
+    assert [line.split("%")[0].split(": ")[1] for line in lines] == [
+        f"{100 * k / 51:5.1f} " for k in (6, 11, 16, 21, 26, 31, 36, 41, 46)] + ["100.0 "]
+    assert "t = 0.00588 / 0.05000 s" in lines[0] and "x real time" in lines[0]
