@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 from pathlib import Path
@@ -62,14 +63,17 @@ def _execute(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     out = args.out if args.out is not None else Path(DEFAULT_OUT) / spec.name
     progress = None  # off a terminal: the progress lines (every 5 %, --progress-every)
+    ticker: Any = contextlib.nullcontext()
     if sys.stderr.isatty() and not getattr(args, "quiet", False):
-        from quadsim.orchestrator.cosim.observers import ProgressDisplay
+        from quadsim.orchestrator.cosim.observers import ProgressDisplay, ticking
 
         progress = ProgressDisplay(f"sweep {spec.name}")
+        ticker = ticking(progress)  # redrawn every second, whatever a run takes
     try:
-        result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
-                           max_runs=args.max_runs, retry_failed=args.retry_failed,
-                           progress_every=args.progress_every, progress=progress)
+        with ticker:
+            result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
+                               max_runs=args.max_runs, retry_failed=args.retry_failed,
+                               progress_every=args.progress_every, progress=progress)
     except SpecError as exc:
         logger.error("%s", exc)
         return EXIT_USAGE

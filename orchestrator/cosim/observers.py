@@ -20,18 +20,20 @@ new observer; the time loop does not change.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol, Sequence, TextIO
+from typing import Any, Callable, Iterator, Protocol, Sequence, TextIO
 
 import numpy as np
 
 from quadsim.orchestrator.cosim.results import Results
 
 __all__ = ["RunInfo", "Observer", "MemoryRecorder", "ProgressDisplay", "ProgressReporter",
-           "rows_recorded", "PROGRESS_CALLS", "PROGRESS_INTERVAL"]
+           "rows_recorded", "ticking", "PROGRESS_CALLS", "PROGRESS_INTERVAL"]
 
 #: a :class:`ProgressReporter` reports at least at every 1/PROGRESS_CALLS of a run (and more
 #: often when that takes longer than :data:`PROGRESS_INTERVAL`)
@@ -193,6 +195,8 @@ class ProgressDisplay:
         self._drawn = -math.inf  # clock of the last redraw (a terminal)
         self._open = False  # an in-place line waiting for its end
         self._start: float | None = None
+        self._fraction: float | None = None  # the last one drawn (for :meth:`tick`)
+        self._lock = threading.Lock()  # whole lines when a ticker thread redraws
 
     def _text(self, fraction: float, elapsed: float) -> str:
         text = f"{self.label}: {100 * fraction:5.1f} %"
@@ -214,6 +218,17 @@ class ProgressDisplay:
     def __call__(self, fraction: float) -> None:
         if self.quiet:
             return
+        with self._lock:
+            self._draw(fraction)
+
+    def tick(self) -> None:
+        """Redraw the last fraction on a terminal (the ETA moves on between two calls: a
+        sweep's long runs); :func:`ticking` calls it every second."""
+        if self.tty and not self.quiet and self._open and self._fraction is not None:
+            self(self._fraction)
+
+    def _draw(self, fraction: float) -> None:
+        self._fraction = fraction
         now = self.clock()
         if self._start is None:
             self._start = now
@@ -234,10 +249,30 @@ class ProgressDisplay:
 
     def close(self) -> None:
         """End an in-place line (after an interrupted run)."""
-        if self._open:
-            self._open = False
-            self.stream.write("\n")
-            self.stream.flush()
+        with self._lock:
+            if self._open:
+                self._open = False
+                self.stream.write("\n")
+                self.stream.flush()
+
+
+@contextlib.contextmanager
+def ticking(display: ProgressDisplay, every: float = 1.0) -> Iterator[ProgressDisplay]:
+    """``display.tick()`` every ``every`` s from a daemon thread while the block runs (the
+    display is redrawn at least once a second even when nothing is done meanwhile)."""
+    stop = threading.Event()
+
+    def loop() -> None:
+        while not stop.wait(every):
+            display.tick()
+
+    thread = threading.Thread(target=loop, name="quadsim-progress", daemon=True)
+    thread.start()
+    try:
+        yield display
+    finally:
+        stop.set()
+        thread.join()
 
 
 def _clock_text(seconds: float) -> str:

@@ -382,8 +382,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, client=None,
     plot : bool
         write ``summary.png`` at the end
     progress : callable, optional
-        ``progress(fraction of the planned runs done)`` after each finished run, instead of
-        the progress lines (e.g. a terminal's
+        ``progress(fraction of the planned runs done)``: 0.0 when the first run is submitted,
+        then after each finished run, instead of the progress lines (e.g. a terminal's
         :class:`~quadsim.orchestrator.cosim.observers.ProgressDisplay`)
 
     Returns
@@ -534,6 +534,8 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
             pool.add(fut)
 
         t0 = time.perf_counter()
+        if progress is not None:
+            progress(0.0)
         for run in itertools.islice(queue, _window(client)):
             submit(run)
         last_flush = -math.inf

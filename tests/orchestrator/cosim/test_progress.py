@@ -211,3 +211,25 @@ def test_the_ground_truth_logs_its_progress_off_a_terminal_and_none_when_quiet(
     assert [line.split("%")[0].split(": ")[1] for line in lines] == [
         f"{100 * k / 51:5.1f} " for k in (6, 11, 16, 21, 26, 31, 36, 41, 46)] + ["100.0 "]
     assert "t = 0.00588 / 0.05000 s" in lines[0] and "x real time" in lines[0]
+
+
+def test_a_ticker_redraws_the_bar_while_nothing_is_done() -> None:
+    import time
+
+    from quadsim.orchestrator.cosim.observers import ticking
+
+    stream = Terminal()
+    display = ProgressDisplay("sweep", stream=stream)
+    display(0.5)  # e.g. half of a sweep's runs, then a long run
+    with ticking(display, every=0.01):
+        deadline = time.monotonic() + 60
+        while stream.getvalue().count("\r") < 3 and time.monotonic() < deadline:
+            time.sleep(0.01)
+    drawn = stream.getvalue().count("\r")
+    assert drawn >= 3  # redrawn by the ticker (at most every REDRAW = 0.1 s)
+    assert all(d.startswith("sweep:  50.0 % [##########..........]")
+               for d in stream.getvalue().split("\r")[1:])
+    time.sleep(0.05)
+    assert stream.getvalue().count("\r") == drawn  # the ticker stopped with the block
+    display.close()
+    assert stream.getvalue().endswith("\n")

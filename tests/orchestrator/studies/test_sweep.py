@@ -203,7 +203,7 @@ def test_a_progress_callable_replaces_the_progress_lines(client, tmp_path, caplo
         res = sweep.run_sweep(spec, tmp_path, client=client, run_fn=analytic_run, plot=False,
                               progress=seen.append)
     assert res.n_executed == N_RUNS
-    assert seen == [k / N_RUNS for k in range(1, N_RUNS + 1)]
+    assert seen == [k / N_RUNS for k in range(N_RUNS + 1)]
     said = [r.getMessage() for r in caplog.records]
     assert f"sweep analytic: {N_RUNS} runs, 0 already done, {N_RUNS} to run now" in said
     assert not [m for m in said if "runs done" in m]
