@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 from pathlib import Path
 from typing import Any
 
 from quadsim.orchestrator.cli.options import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError
-from quadsim.orchestrator.studies.sweep import (DEFAULT_OUT, TABLE_CSV, SpecError,
-                                               SweepInterrupted, load_spec, run_sweep)
+from quadsim.orchestrator.base.errors import SpecError, SweepInterrupted
+from quadsim.orchestrator.studies.sweep.tables import DEFAULT_OUT, TABLE_CSV
 
 logger = logging.getLogger("quadsim")
 
@@ -34,7 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--retry-failed", action="store_true",
                         help="rerun the runs recorded with an error")
     parser.add_argument("--progress-every", metavar="N", type=int, default=None,
-                        help="progress line every N >= 1 runs (default: every 5 %%)")
+                        help="progress line every N >= 1 runs (default: every 5 %%); on a "
+                             "terminal, a progress bar instead")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar or lines (warnings and errors only)")
 
 
 def check_counts(args: argparse.Namespace) -> None:
@@ -49,6 +53,8 @@ def _execute(args: argparse.Namespace) -> int:
     """Handler of ``quadsim sweep``: 0 if every run succeeded, 1 if some failed, 2 a bad
     command line or spec (checked before any worker starts), 130 interrupted by Ctrl-C
     (SIGINT), 143 by SIGTERM (one line: the signal, the runs finished, how to resume)."""
+    from quadsim.orchestrator.studies.sweep import load_spec, run_sweep
+
     check_counts(args)
     try:
         spec = load_spec(args.spec)
@@ -56,16 +62,29 @@ def _execute(args: argparse.Namespace) -> int:
         logger.error("%s", exc)
         return EXIT_USAGE
     out = args.out if args.out is not None else Path(DEFAULT_OUT) / spec.name
+    progress = None  # off a terminal: the progress lines (every 5 %, --progress-every)
+    ticker: Any = contextlib.nullcontext()
+    if sys.stderr.isatty() and not getattr(args, "quiet", False):
+        from quadsim.orchestrator.cosim.observers import ProgressDisplay, ticking
+
+        progress = ProgressDisplay(f"sweep {spec.name}")
+        ticker = ticking(progress)  # redrawn every second, whatever a run takes
     try:
-        result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
-                           max_runs=args.max_runs, retry_failed=args.retry_failed,
-                           progress_every=args.progress_every)
+        with ticker:
+            result = run_sweep(spec, out, scheduler=args.scheduler, n_workers=args.workers,
+                               max_runs=args.max_runs, retry_failed=args.retry_failed,
+                               progress_every=args.progress_every, progress=progress)
     except SpecError as exc:
         logger.error("%s", exc)
         return EXIT_USAGE
     except SweepInterrupted as exc:
+        if progress is not None:  # the bar's line ends before the message
+            progress.close()
         sys.stderr.write(f"quadsim: {exc}\n")
         return exc.exit_status
+    finally:
+        if progress is not None:
+            progress.close()
     failed = int((result.table["error"] != "").sum()) if len(result.table) else 0
     logger.info("sweep %s: %d/%d runs in %s (%d failed); table %s", spec.name,
                 len(result.table), result.n_total, out, failed, out / TABLE_CSV)
