@@ -45,11 +45,11 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="macro step, s (default: the SSD's, 1e-3)")
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=None,
                         help="exchange scheme (default: gauss-seidel in the system's causal "
-                        "order; see README)")
+                        "order; see the coupling page of the documentation)")
     parser.add_argument("--coupling", choices=("zoh", "ramp"), default=None,
                         help="zoh (default): every input held over the macro step; ramp: the "
                         "motors and battery sub-stepped on ramps of the controller's commands "
-                        "(see README)")
+                        "(see the coupling page of the documentation)")
     parser.add_argument("--params", type=Path, default=None, metavar="FILE.ssv",
                         help="parameter set applied over the scenario's")
     parser.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",

@@ -11,9 +11,10 @@ A page's blocks run in order in a fresh temporary folder holding copies of ``ssp
 - a block after the line ``<!-- not executed: REASON -->`` is counted, not run;
 - ``text``, ``toml``, ``xml``, ``c``, ``json`` blocks are data.
 
-To keep the runs short every ``quadsim run`` and ``quadsim truth`` gets ``--stop-time 2`` (or
-``QUADSIM_DOCS_STOP_TIME``) in place of a longer or missing stop time, and every ``quadsim sweep``
-``--max-runs 2`` (docs/contributing.md says so to the writers of the pages).
+To keep the runs short every ``quadsim run`` and ``quadsim truth`` that gives no stop time gets
+``--stop-time 2`` (or ``QUADSIM_DOCS_STOP_TIME``; a stop time the page gives is kept, so that its
+``--at`` times stay inside the run), and every ``quadsim sweep`` ``--max-runs 2``
+(docs/contributing.md says so to the writers of the pages).
 """
 
 from __future__ import annotations
@@ -104,14 +105,13 @@ def commands(body: str) -> list[tuple[str, list[str]]]:
 
 
 def shorten(command: str, stop: float = STOP_TIME) -> str:
-    """``command`` with its flights cut to ``stop`` seconds and its sweeps to two runs."""
+    """``command`` with its flights of no given stop time cut to ``stop`` seconds and its sweeps
+    to two runs."""
     def flight(m: re.Match) -> str:
         segment = m.group(0)
-        given = re.search(r"--stop-time[ =](\S+)", segment)
-        if given and float(given.group(1)) <= stop:
+        if re.search(r"--stop-time[ =]\S+", segment) or re.search(r"--help\b", segment):
             return segment
-        segment = re.sub(r"\s*--stop-time[ =]\S+", "", segment).rstrip()
-        return f"{segment} --stop-time {stop:g} "
+        return f"{segment.rstrip()} --stop-time {stop:g} "
 
     command = re.sub(r"quadsim (?:run|truth)\b[^;&|#\n\\]*", flight, command)
     return re.sub(r"(quadsim sweep\b[^;&|#\n\\]*)",
@@ -149,9 +149,9 @@ def test_every_command_block_is_run_or_marked() -> None:
 
 def test_shorten_cuts_flights_and_sweeps() -> None:
     assert shorten("quadsim run") == "quadsim run --stop-time 2 "
-    assert shorten("quadsim run circle --stop-time 60  # a") == \
-        "quadsim run circle --stop-time 2 # a"
-    assert shorten("quadsim run x --stop-time 1") == "quadsim run x --stop-time 1"
+    assert shorten("quadsim run circle --no-plots  # a") == \
+        "quadsim run circle --no-plots --stop-time 2 # a"
+    assert shorten("quadsim run x --stop-time 60") == "quadsim run x --stop-time 60"
     assert shorten("quadsim sweep s.toml --workers 2") == "quadsim sweep s.toml --workers 2 " \
         "--max-runs 2 "
     assert matches("...tracking.png...", "a\ntracking.png\nb") and not matches("x...y", "yx")
@@ -210,6 +210,7 @@ PAGES_WITH_RUNS = [p for p in pages() if any(runnable(b) for b in blocks(p))]
 
 @pytest.mark.integration
 @pytest.mark.native
+@pytest.mark.cluster  # the studies page's sweeps start Dask workers
 @pytest.mark.parametrize("page", PAGES_WITH_RUNS, ids=[str(p.relative_to(ROOT))
                                                        for p in PAGES_WITH_RUNS])
 def test_page_examples_run(page: Path, built_fmus: Path, tmp_path: Path) -> None:
