@@ -34,6 +34,9 @@ def package_tree(root: Path = ROOT) -> Path:
     for package, folder in sorted(mapping.items()):
         target = base.joinpath(*package.split("."))
         target.mkdir(parents=True, exist_ok=True)
+        for link in target.iterdir():  # a file removed since the last build
+            if link.is_symlink() and not link.exists():
+                link.unlink()
         for item in (root / folder).iterdir():
             link = target / item.name
             if item.name == "__pycache__" or link.exists() and not link.is_symlink():

@@ -181,18 +181,23 @@ def definition(scenario: Any) -> str:
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
 
 
-#: the panels a picture may have: title, unit, columns (a leading "-" negates: NED altitude)
+#: the panels a picture may have: title, unit, the column a run must have for the panel, the
+#: columns drawn (a leading "-" negates: the NED altitude is drawn up)
 PANELS = (
-    ("altitude", "m", ("-pilot.z_ref", "-plant.z")),
-    ("attitude", "rad", ("plant.phi", "plant.theta", "plant.psi")),
-    ("position", "m", ("plant.x", "plant.y")),
-    ("rotor speed", "rad/s", ("motor1.omega", "motor2.omega", "motor3.omega", "motor4.omega",
-                              "motor.omega")),
-    ("battery", "V", ("battery.v_batt",)),
-    ("gyro", "rad/s", ("imu.gyro_phi_dot", "imu.gyro_theta_dot", "imu.phi_cf")),
-    ("accelerometer", "m/s2", ("imu.accel_x", "imu.accel_z")),
-    ("command", "rad/s", ("controller.omega_cmd_1", "controller.omega_cmd_3")),
-    ("wind", "m/s", ("wind.wind_x", "wind.wind_y", "wind.wind_z")),
+    ("altitude", "m", "plant.z", ("-pilot.z_ref", "-plant.z")),
+    ("attitude", "rad", "plant.phi", ("plant.phi", "plant.theta", "plant.psi")),
+    ("position", "m", "plant.x", ("plant.x", "plant.y")),
+    ("rotor speed", "rad/s", "", ("motor1.omega", "motor2.omega", "motor3.omega",
+                                  "motor4.omega", "motor.omega")),
+    ("motor current", "A", "", ("motor1.current", "motor.current")),
+    ("battery", "V", "battery.v_batt", ("battery.v_batt",)),
+    ("gyro", "rad/s", "imu.gyro_phi_dot", ("imu.gyro_phi_dot", "imu.gyro_theta_dot")),
+    ("accelerometer", "m/s2", "imu.accel_x", ("imu.accel_x", "imu.accel_z")),
+    ("filter attitude", "rad", "imu.phi_cf", ("imu.phi_cf", "imu.theta_cf")),
+    ("speed command", "rad/s", "controller.omega_cmd_1", ("controller.omega_cmd_1",
+                                                          "controller.omega_cmd_3")),
+    ("pilot", "1", "pilot.throttle", ("pilot.throttle", "pilot.stick_yaw")),
+    ("wind", "m/s", "wind.wind_x", ("wind.wind_x", "wind.wind_y", "wind.wind_z")),
 )
 
 
@@ -205,9 +210,9 @@ def panels(res: Any) -> list[tuple[str, str, list[str]]]:
     """The (at most four) panels of a run's picture: those whose columns the run has."""
     names = set(res.dtype.names)
     out = []
-    for title, unit, columns in PANELS:
+    for title, unit, needs, columns in PANELS:
         present = [c for c in columns if c.lstrip("-") in names]
-        if present:
+        if present and (not needs or needs in names):
             out.append((title, unit, present))
     return out[:4]
 
@@ -239,18 +244,18 @@ def draw(name: str, res: Any, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     chosen = panels(res)
-    fig, axes = plt.subplots(2, 2, figsize=(8, 4.4), dpi=72, sharex=True)
+    rows, cols = (1, len(chosen)) if len(chosen) <= 2 else (2, 2)
+    fig, axes = plt.subplots(rows, cols, figsize=(8, 2.4 * rows + 0.4), dpi=72, squeeze=False)
     for ax, (title, unit, columns) in zip(axes.flat, chosen):
         for c in columns:
             ax.plot(res["time"], _trace(res, c), lw=1.0, label=c)
         ax.set_ylabel(f"{title} [{unit}]", fontsize=8)
+        ax.set_xlabel("time [s]", fontsize=8)
         ax.legend(fontsize=6, loc="best")
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(chosen):]:
         ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]", fontsize=8)
     fig.suptitle(f"{name} (compiled twins)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
