@@ -2,8 +2,8 @@
 
 The tables are generated from the model descriptions: from the built ``.fmu`` files when a
 folder is given (``python -m quadsim.fmus.docs fmus/``), else from the adapters' ``to_xml()`` in-process
-(no build needed). Columns: name, unit, start, description. The output goes to stdout, for the
-README.
+(no build needed). Columns: name, unit, start, description. The output goes to stdout; the
+component pages of the documentation take them (``python -m quadsim.orchestrator.cli.docs``).
 """
 
 from __future__ import annotations

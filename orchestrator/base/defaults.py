@@ -27,8 +27,8 @@ ALGORITHMS = ("jacobi", "gauss-seidel")
 ALGORITHM = "gauss-seidel"
 """The default exchange: Gauss-Seidel in the system's causal order. The thesis's dead-reckoned
 altitude estimator then integrates the plant's acceleration of the same step, with no exchange
-delay: ten times more accurate in the altitude than Jacobi at 1 ms (README, "How the
-co-simulation is coupled")."""
+delay: ten times more accurate in the altitude than Jacobi at 1 ms (docs/coupling.md,
+"How the co-simulation is coupled")."""
 
 COUPLINGS = ("zoh", "ramp")
 """How inputs behave over a macro step (:mod:`quadsim.orchestrator.application.coupling`): held (``zoh``),
@@ -42,8 +42,8 @@ RAMP_SUBSTEPS = 4
 smallest number that keeps the default flight's V_batt and charge within 0.5 % of the ground
 truth over 30 s (2 leaves the charge 4.2 % off at 1 s; 8 costs 1.6 times as much and is closer
 in V_batt, 0.15 %, and after 5 s, but 0.8 % off in the charge at 1 s, where the controller's
-1 ms timing of the spin-up's current burst dominates: README, "How the co-simulation is
-coupled")."""
+1 ms timing of the spin-up's current burst dominates: docs/coupling.md, "How the
+co-simulation is coupled")."""
 
 START_TIME = 0.0
 """s, when a system's DefaultExperiment has no startTime."""

@@ -56,7 +56,7 @@ def test_xml_causality_variability_units(name):
             "output", "calculated", port.unit)
     n_local = sum(sv.get("causality") == "local" for sv in rows.values())
     assert n_local == len(model_cls.state_names) + len(model_cls.discrete_names)
-    text = markdown(name, root)  # the README tables list every port and parameter
+    text = markdown(name, root)  # the component pages' tables list every port and parameter
     for n in [p.name for p in model_cls.inputs + model_cls.outputs] + [
             f.name for f in dataclasses.fields(model_cls.Params)]:
         assert f"| `{n}` |" in text

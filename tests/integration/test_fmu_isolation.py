@@ -13,7 +13,8 @@ from it (the same code on the same doubles).
 
 The host is a fresh virtual environment without this project; the script ends with
 ``os._exit`` after flushing its output, which skips pythonfmu 0.7's faulty exit-time
-destructors (see README: a non-Python or plain Python host is exposed to that upstream bug).
+destructors (see docs/contributing.md, "Known upstream bugs": a non-Python or plain Python
+host is exposed to that upstream bug).
 """
 
 from __future__ import annotations

@@ -71,7 +71,7 @@ def test_libcosim_matches_jacobi(fmu_dir: Path, tmp_path: Path) -> None:
 @pytest.mark.native
 def test_libcosim_runs_the_native_fmus_as_our_master_does(native_fmus: dict,
                                                           tmp_path: Path) -> None:
-    """The worked example of the README: libcosim on a copy of ssp/quadcopter.ssd whose
+    """The worked example of docs/flavours.md: libcosim on a copy of ssp/quadcopter.ssd whose
     fmus/ folder holds the native FMUs (no Python in them), against our Jacobi run of the same
     native FMUs (same 1e-9 relative bound and reason as above)."""
     native_fmu_dir = next(iter(native_fmus.values()))[0].parent

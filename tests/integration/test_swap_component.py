@@ -2,7 +2,7 @@
 
 ``examples/ideal_battery`` is built with the C compiler (no Python inside, nothing of
 pythonfmu), put into a copy of ``ssp/quadcopter.ssd`` in place of ``Battery.fmu``, and flown
-through the closed loop, as the README's "Swapping a component" tells a user to do. Checked:
+through the closed loop, as docs/own-system.md, "Swapping a component", tells a user to do. Checked:
 the battery's closed-form relations hold on every row of the co-simulation, the loop still
 flies, the thesis parameter set's battery values are skipped with a warning (they name
 variables the new FMU does not have) while an explicit ``--set`` of one stays an error, and
