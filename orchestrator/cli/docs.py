@@ -56,8 +56,8 @@ def scenario_table() -> str:
                     f"{s.stop_time:g} s | {s.description.replace('|', '/')} | {s.figures} |")
     rows.append("")
     for name, s in SCENARIOS.items():
-        rows += [f"### {name}", "", f"{s.description} ({s.figures}; `quadsim run {name}`, "
-                 f"{s.stop_time:g} s).", "",
+        rows += [f"### {name}", "", f"`quadsim run {name}`: {s.stop_time:g} s of "
+                 f"`ssp/{s.system}.ssd`; {s.figures}.", "",
                  f"![{name}](images/scenarios/{name}.png)", ""]
     return "\n".join(rows).rstrip()
 
