@@ -41,7 +41,7 @@ from quadsim.orchestrator.base.errors import SspError
 from quadsim.orchestrator.application.scenarios import DEFAULT, SCENARIOS, Scenario
 from quadsim.orchestrator.ssp import System, Variable, check, read_ssd
 from quadsim.orchestrator.ssp.read import read_ssv_units
-from quadsim.orchestrator.ssp.units import convert_units
+from quadsim.orchestrator.ssp.units import check_types, convert_units
 from quadsim.ssp import SSP_DIR
 from quadsim.orchestrator.base.errors import ScenarioError
 from quadsim.orchestrator.base.flavour import Flavour, resolve_flavour
@@ -355,7 +355,8 @@ def prepare_fmus(scenario_name: str | None = None, fmu_dir: str | Path | None = 
 def collect_values(sc: Scenario | None, params: str | Path | None = None,
                    overrides: Mapping[str, Any] | None = None,
                    ssd: str | Path | None = None, *,
-                   units: dict[str, tuple[str, str]] | None = None
+                   units: dict[str, tuple[str, str]] | None = None,
+                   origins: dict[str, str] | None = None
                    ) -> tuple[System, dict[str, Any]]:
     """The system and its parameter/start values, in the order of the module docstring
     (later wins). ``sc`` None: the system ``ssd`` as it stands (its bindings, then ``params``,
@@ -363,36 +364,43 @@ def collect_values(sc: Scenario | None, params: str | Path | None = None,
 
     ``units``, when given, receives ``"instance.variable" -> (unit, file)`` for the values
     (as they stand after precedence) that a parameter set wrote with a unit; pass it to
-    :func:`quadsim.orchestrator.ssp.units.convert_units` once the variables are known."""
+    :func:`quadsim.orchestrator.ssp.units.convert_units` once the variables are known.
+    ``origins``, when given, receives ``"instance.variable" -> the file (or option) that wrote
+    the value``, for the messages of :func:`quadsim.orchestrator.ssp.units.check_types`."""
     if sc is None and ssd is None:
         raise ScenarioError("a run needs a scenario or a system file (--ssd)")
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
     system = read_ssd(ssd_path)
     values: dict[str, Any] = dict(system.parameters)
     found: dict[str, tuple[str, str]] = dict(system.parameter_units)
+    wrote = {key: system.parameter_units.get(key, ("", system.filename))[1] for key in values}
 
     def apply(path: Path) -> None:
         for key, (value, unit) in read_ssv_units(path).items():
             values[key] = value
+            wrote[key] = Path(path).name
             if unit is not None:
                 found[key] = (unit, Path(path).name)
             else:
                 found.pop(key, None)
 
-    def plain(items: Mapping[str, Any]) -> None:  # values without a unit (--set, scenario)
+    def plain(items: Mapping[str, Any], label: str) -> None:  # values without a unit
         values.update(items)
         for key in items:
             found.pop(key, None)
+            wrote[key] = label
 
     if sc is not None:
         for name in sc.parameter_sets:
             apply(SSP_DIR / name)
-        plain(sc.overrides)
+        plain(sc.overrides, f"scenario {sc.name}")
     if params is not None:
         apply(Path(params))
-    plain(overrides or {})
+    plain(overrides or {}, "--set")
     if units is not None:
         units.update(found)
+    if origins is not None:
+        origins.update(wrote)
     return system, values
 
 
@@ -645,14 +653,16 @@ class Wiring:
 
 def read_values(sc: Scenario | None, ssd: str | Path | None, params: str | Path | None,
                 overrides: Mapping[str, Any] | None
-                ) -> tuple[System, dict[str, Any], dict[str, tuple[str, str]]]:
+                ) -> tuple[System, dict[str, Any], dict[str, tuple[str, str]], dict[str, str]]:
     """The system and its files: the parsed system, its values in precedence order (module
-    docstring) and the units the parameter sets wrote them in (converted once the variables
-    are known: :func:`check_values`)."""
+    docstring), the units the parameter sets wrote them in (converted once the variables
+    are known: :func:`check_values`) and the file or option that wrote each value."""
     ssd_path = Path(ssd) if ssd is not None else SSP_DIR / f"{sc.system}.ssd"
     units: dict[str, tuple[str, str]] = {}
-    system, values = collect_values(sc, params, overrides, ssd_path, units=units)
-    return system, values, units
+    origins: dict[str, str] = {}
+    system, values = collect_values(sc, params, overrides, ssd_path, units=units,
+                                    origins=origins)
+    return system, values, units, origins
 
 
 def plan_timing(sc: Scenario | None, system: System, *, stop_time: float | None,
@@ -743,14 +753,16 @@ def _adapter_models(system: System, flavour: Flavour) -> Models:
 
 def check_values(values: Mapping[str, Any], units: Mapping[str, tuple[str, str]],
                  models: Models, overrides: Mapping[str, Any] | None,
-                 where: str) -> dict[str, Any]:
+                 where: str, origins: Mapping[str, str] | None = None) -> dict[str, Any]:
     """The values checked against the models' variables and in their units: a swapped-in FMU's
     missing parameter-set values dropped (with a warning), every name a settable variable,
+    every value of a type its variable takes (``origins``: who wrote it, for the message),
     the values a parameter set wrote with a unit converted."""
     if models.descriptions:
         values = _drop_foreign_set_values(values, models.descriptions, set(overrides or {}),
                                           models.fmus)
     check_keys(values, models.variables, where)
+    check_types(values, models.variables, origins or {}, where)
     return convert_units(values, dict(units), models.variables)
 
 
@@ -840,7 +852,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     them does not apply). ``fmi_version`` ``3`` (or ``"3.0"``) with the native flavour runs the
     FMI 3.0 native FMUs (default ``2``)."""
     sc = None if (scenario_name is None and ssd is not None) else scenario(scenario_name)
-    system, values, units = read_values(sc, ssd, params, overrides)
+    system, values, units, origins = read_values(sc, ssd, params, overrides)
     label = sc.name if sc is not None else system.name
     where = f"{system.filename} (scenario {sc.name})" if sc is not None else system.filename
     timing = plan_timing(sc, system, stop_time=stop_time, step_size=step_size,
@@ -849,7 +861,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     flavour = resolve_flavour(flavour, in_process=in_process, native=native, compiled=compiled)
     version = check_fmi_version(fmi_version, flavour)
     models = load_models(system, flavour, fmu_dir, version)
-    values = check_values(values, units, models, overrides, where)
+    values = check_values(values, units, models, overrides, where, origins)
     wiring = wire(sc, system, models.variables, label)
     columns = plan_recording(record, models.variables, wiring, values, timing, record_every,
                              rows_in_memory)

@@ -1,7 +1,9 @@
-"""Parameter values written in a unit, converted to their FMU variable's unit.
+"""Parameter values checked against their FMU variable: type, then unit.
 
-An ``ssv:Real`` may carry a ``unit``; before a run the value becomes the FMU variable's unit
-through the FMI 2.0 base units (:mod:`quadsim.fmus._units`, the project's one unit table).
+:func:`check_types` refuses a value whose type the variable cannot take (a ``String`` for a
+``Real``, as a connection between them is refused). An ``ssv:Real`` may carry a ``unit``;
+before a run the value becomes the FMU variable's unit through the FMI 2.0 base units
+(:mod:`quadsim.fmus._units`, the project's one unit table): :func:`convert_units`.
 """
 
 from __future__ import annotations
@@ -12,8 +14,77 @@ from typing import Any, Mapping
 from quadsim.fmus._units import UnitSyntaxError, base_unit
 from quadsim.fmus.variables import Variable
 from quadsim.orchestrator.base.errors import SspError
+from quadsim.orchestrator.ssp.check import ssp_type
 
-__all__ = ["convert_units"]
+__all__ = ["convert_units", "check_types", "value_type"]
+
+#: the SSP value type of a Python value (a parameter set's ``ssv:Real``, ``ssv:Integer``,
+#: ``ssv:Boolean``, ``ssv:String`` are read as float, int, bool, str)
+_VALUE_TYPES = ((bool, "Boolean"), (int, "Integer"), (float, "Real"), (str, "String"))
+#: variable type (SSP 1.0, :func:`quadsim.orchestrator.ssp.check.ssp_type`) -> the value types
+#: it takes without loss: an Integer is a Real; an integral Real an Integer; 0 and 1 Booleans
+_ACCEPTS = {"Real": {"Real", "Integer"}, "Integer": {"Integer", "integral Real"},
+            "Enumeration": {"Integer", "integral Real"}, "Boolean": {"Boolean", "0 or 1"},
+            "String": {"String"}}
+
+
+def value_type(value: Any) -> str:
+    """``Real``, ``Integer``, ``Boolean`` or ``String`` (the SSP type of a Python value), else
+    the Python type's name."""
+    return next((name for kind, name in _VALUE_TYPES if isinstance(value, kind)),
+                type(value).__name__)
+
+
+def _fits(value: Any, var_type: str) -> bool:
+    kind = value_type(value)
+    accepts = _ACCEPTS.get(var_type)
+    if accepts is None:  # a type this project does not exchange: the FMU decides
+        return True
+    if kind in accepts:
+        return True
+    if kind == "Real" and "integral Real" in accepts:
+        return float(value).is_integer()
+    if kind == "Integer" and "0 or 1" in accepts:
+        return value in (0, 1)
+    return False
+
+
+def check_types(values: Mapping[str, Any], variables: Mapping[str, Mapping[str, Variable]],
+                origins: Mapping[str, str], where: str) -> None:
+    """Refuse a value of a type its variable cannot take, before anything runs.
+
+    Parameters
+    ----------
+    values : mapping
+        ``"instance.variable"`` -> value (names already checked)
+    variables : mapping
+        instance -> {variable name: :class:`Variable`}
+    origins : mapping
+        ``"instance.variable"`` -> the file or option that wrote the value (default ``where``)
+    where : str
+        the run (system file and scenario)
+
+    Raises
+    ------
+    SspError
+        ``<file>: Parameter 'plant.m': value 'abc' is a String, the variable is a Real``
+    """
+    for key, value in values.items():
+        inst, _, name = key.partition(".")
+        var = variables.get(inst, {}).get(name)
+        if var is None:
+            continue
+        wanted = ssp_type(var.type) or "Real"
+        if not _fits(value, wanted):
+            raise SspError(f"{origins.get(key, where)}: Parameter '{key}': value {value!r} is "
+                           f"{_article(value_type(value))} {value_type(value)}, the variable "
+                           f"is {_article(wanted)} {wanted}"
+                           f"{'' if var.type == wanted else f' ({var.type})'}; types must match, "
+                           "as along a connection")
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1].lower() in "aeiou" else "a"
 
 logger = logging.getLogger(__name__)
 

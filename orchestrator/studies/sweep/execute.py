@@ -44,7 +44,7 @@ from quadsim.orchestrator.base.flavour import Flavour
 from quadsim.orchestrator.studies import metrics as _metrics
 from quadsim.orchestrator.studies.sweep.expansion import Expansion, Run, expand
 from quadsim.orchestrator.studies.sweep.plots import SUMMARY_PNG, plot_summary
-from quadsim.orchestrator.studies.sweep.spec import SpecError, SweepSpec
+from quadsim.orchestrator.studies.sweep.spec import Linspace, SpecError, SweepSpec
 from quadsim.orchestrator.studies.sweep.tables import (FIXED_COLUMNS, TAIL_COLUMNS, frame,
                                                        nan_metrics, read_table, write_table)
 from quadsim.orchestrator.base.errors import SweepInterrupted
@@ -122,14 +122,27 @@ class SimulateRun(RunFunction):
 
     def check(self, spec: SweepSpec, run: Run) -> None:
         """Assemble ``run`` as a worker would (scenario, names, values, step, algorithm checked
-        against the model descriptions; no FMU loaded); a :class:`SpecError` naming the spec
-        file if it cannot be."""
+        against the model descriptions; no FMU loaded), then the type of every value the spec
+        lists against its variable's (:func:`~quadsim.orchestrator.ssp.units.check_types`: a
+        text for a Real is refused here, not in a worker); a :class:`SpecError` naming the
+        spec file if it cannot be."""
         from quadsim.orchestrator.application.assemble import ScenarioError, assemble
+        from quadsim.orchestrator.base.errors import SspError
+        from quadsim.orchestrator.ssp.units import check_types
 
         try:
-            assemble(spec.scenario, stop_time=spec.stop_time, step_size=self.step_size,
-                     algorithm=self.algorithm, overrides=dict(run.values),
-                     fmu_dir=self.fmu_dir, **self._flavour(spec.scenario, spec.in_process))
+            assembly = assemble(spec.scenario, stop_time=spec.stop_time,
+                                step_size=self.step_size, algorithm=self.algorithm,
+                                overrides=dict(run.values), fmu_dir=self.fmu_dir,
+                                **self._flavour(spec.scenario, spec.in_process))
+            for name, axis in [*spec.grid.items(), *((k, (v,)) for k, v in
+                                                     spec.constants.items())]:
+                if not isinstance(axis, Linspace):  # a linspace holds floats only
+                    for value in axis:
+                        check_types({name: value}, assembly.variables, {}, "[parameters]")
+        except SspError as exc:
+            text = str(exc).replace("--set: ", "[parameters]: ", 1)
+            raise SpecError(f"{spec.source}: {text}") from None
         except ScenarioError as exc:
             raise SpecError(f"{spec.source}: {exc}") from None
 
@@ -564,23 +577,34 @@ def _execute(spec: SweepSpec, fn: RunFn, queue: Iterator[Run], rows: list[dict[s
         interrupted = signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
     finally:
         # the table first (a second signal is ignored until the cluster is closed)
-        with _signals_ignored():
-            write_table(frame(rows, columns), out)
-            for fut in in_flight:
-                fut.cancel()
-            if own_client and client is not None:
-                levels = {name: logging.getLogger(name).level for name in _DASK_LOGGERS}
-                if interrupted is not None:
-                    for name in _DASK_LOGGERS:  # the workers' farewells of a stopped sweep
-                        logging.getLogger(name).setLevel(logging.CRITICAL)
-                try:
-                    close_client(client)
+        try:
+            with _signals_ignored():
+                try:  # a table that cannot be written still closes the cluster (its scratch)
+                    write_table(frame(rows, columns), out)
                 finally:
-                    for name, level in levels.items():
-                        logging.getLogger(name).setLevel(level)
-        stack.close()  # the handlers of before the sweep
+                    _close(client if own_client else None, in_flight, interrupted is not None)
+        finally:
+            stack.close()  # the handlers of before the sweep
     if interrupted is None and stop.pending is not None:  # arrived in the last moments
         interrupted = stop.pending
     if interrupted is not None:
         raise SweepInterrupted(spec.name, out, len(rows), n_total, interrupted)
     return n_new, n_failed, elapsed
+
+
+def _close(client, in_flight: set[Any], interrupted: bool) -> None:
+    """Cancel the runs in flight; close ``client`` (None: not ours) and its cluster, quietly
+    after an interrupt."""
+    for fut in in_flight:
+        fut.cancel()
+    if client is not None:
+        levels = {name: logging.getLogger(name).level for name in _DASK_LOGGERS}
+        if interrupted:
+            for name in _DASK_LOGGERS:  # the workers' farewells of a stopped sweep
+                logging.getLogger(name).setLevel(logging.CRITICAL)
+        try:
+            close_client(client)
+        finally:
+            for name, level in levels.items():
+                logging.getLogger(name).setLevel(level)
+

@@ -16,6 +16,7 @@ from typing import Any, Iterable, Sequence
 
 from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.base.atomic import atomic_write
+from quadsim.orchestrator.base.errors import ResultsWriteError
 
 __all__ = ["TABLE_CSV", "TABLE_PARQUET", "DEFAULT_OUT", "FIXED_COLUMNS", "TAIL_COLUMNS",
            "FLAG_METRICS", "frame", "write_table", "read_table", "nan_metrics"]
@@ -51,19 +52,34 @@ def frame(rows: list[dict[str, Any]], columns: Sequence[str]):
 
 
 def write_table(df, out_dir: Path) -> None:
-    """Write ``df`` as ``results.parquet`` then ``results.csv`` in ``out_dir``, each atomically."""
+    """Write ``df`` as ``results.csv`` then ``results.parquet`` in ``out_dir``, each atomically.
+
+    The CSV first: it takes any value, so the finished runs are on disk before the Parquet
+    file, which refuses a column of mixed types, is tried. If the Parquet file cannot be
+    written, the older one is removed (a resume then reads the CSV) and
+    :class:`~quadsim.orchestrator.base.errors.ResultsWriteError` names it and the CSV that
+    keeps the rows."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write(out_dir / TABLE_PARQUET, lambda p: df.to_parquet(p, index=False))
     atomic_write(out_dir / TABLE_CSV, lambda p: df.to_csv(p, index=False))
+    try:
+        atomic_write(out_dir / TABLE_PARQUET, lambda p: df.to_parquet(p, index=False))
+    except Exception as exc:  # pyarrow raises its own types (ArrowTypeError, ArrowInvalid)
+        (out_dir / TABLE_PARQUET).unlink(missing_ok=True)
+        reason = " ".join(str(exc).split())
+        raise ResultsWriteError(f"{out_dir / TABLE_PARQUET}: cannot be written "
+                                f"({type(exc).__name__}: {reason}); the {len(df)} rows are "
+                                f"kept in {out_dir / TABLE_CSV}") from None
 
 
 def read_table(out_dir: str | os.PathLike):
-    """The results table in ``out_dir`` (Parquet, else CSV), or None if there is none."""
+    """The results table in ``out_dir`` (Parquet, else CSV; the CSV when it is the newer,
+    as after a Parquet write that did not finish), or None if there is none."""
     import pandas as pd
     out_dir = Path(out_dir)
-    if (out_dir / TABLE_PARQUET).exists():
-        return pd.read_parquet(out_dir / TABLE_PARQUET)
+    parquet, csv = out_dir / TABLE_PARQUET, out_dir / TABLE_CSV
+    if parquet.exists() and not (csv.exists() and csv.stat().st_mtime > parquet.stat().st_mtime):
+        return pd.read_parquet(parquet)
     if (out_dir / TABLE_CSV).exists():
         return pd.read_csv(out_dir / TABLE_CSV, keep_default_na=True,
                            dtype={"run_id": str, "error": str}).fillna({"error": ""})
