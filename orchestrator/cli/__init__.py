@@ -32,8 +32,8 @@ from typing import Sequence
 
 from quadsim.orchestrator.base import interrupts
 from quadsim.orchestrator.cli.options import (EXIT_FAILURE, EXIT_OK, EXIT_SIGINT,
-                                              EXIT_SIGTERM, EXIT_USAGE, UsageError, parse_set,
-                                              parse_value)
+                                              EXIT_SIGTERM, EXIT_USAGE, Parser, UsageError,
+                                              parse_set, parse_value)
 
 __all__ = ["main", "build_parser", "parse_set", "parse_value", "UsageError"]
 
@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     from quadsim import __version__
 
-    parser = argparse.ArgumentParser(prog=PROG, description="Quadcopter co-simulation (FMI 2.0 "
+    parser = Parser(prog=PROG, description="Quadcopter co-simulation (FMI 2.0 "
                                      "FMUs, SSP system, fmpy master)", epilog=EXIT_CODES_HELP,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import math
+import re
 from typing import Any, Sequence
 
 from quadsim.orchestrator.base.errors import UsageError
 
-__all__ = ["parse_at", "EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_SIGINT", "EXIT_SIGTERM",
+__all__ = ["Parser", "parse_at", "EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_SIGINT", "EXIT_SIGTERM",
            "MAX_EXIT_STATUS", "UsageError", "parse_value", "parse_set"]
 
 EXIT_OK = 0
@@ -89,3 +91,15 @@ def parse_at(items: Sequence[str] | None) -> list[tuple[float, str, Any]]:
             raise UsageError(str(exc).replace("--set", "--at", 1)) from None
         out.append((t, name, value))
     return out
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, except that an argument starting with ``-`` and a digit (``-1e-3``,
+    ``-.5``, ``-1:motor1.health=0``) is a value, not an unknown option: ``--step-size -1e-3``
+    then reaches the option's own check and its message, as ``--step-size=-1e-3`` does.
+    (argparse takes only ``-1`` and ``-1.5`` so; no quadsim option is spelled ``-<digit>``.)
+    The subcommands' parsers are of this class too (``add_subparsers`` uses the parent's)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
