@@ -34,7 +34,7 @@ from quadsim.orchestrator.application.assemble import (Assembly, ScenarioError, 
                                            prepare_fmus, scenario)
 from quadsim.orchestrator.cosim.observers import ProgressDisplay, rows_recorded
 from quadsim.orchestrator.cosim.recorders import (read_array, read_results, recorder_for,
-                                                  results_format, run_metadata)
+                                                  results_format, run_metadata, sidecar_path)
 from quadsim.orchestrator.cosim.signals import SignalSource
 from quadsim.orchestrator.base import interrupts
 from quadsim.orchestrator.base.errors import RunInterrupted
@@ -201,9 +201,15 @@ def simulate(scenario_name: str | None = None, *, stop_time: float | None = None
                     rows_in_memory=keep_rows or plots is not None)  # (plots read the file)
     if output is not None:  # an unwritable or too small output is found now, not after the run
         check_writable(output)
+        sidecar = sidecar_path(output)
+        if Path(output).suffix.lower() == ".csv" and sidecar.is_dir():  # written beside it
+            raise ScenarioError(f"--output {output}: its sidecar {sidecar} (the run's "
+                                "metadata) is a folder; move it or choose another --output")
         check_space(output, rows_recorded(plan.n_steps, plan.record_every), len(plan.record),
                     plan.record_every)
     if plots is not None and plan.scenario is not None and plan.scenario.plots:
+        if Path(plots).exists() and not Path(plots).is_dir():
+            raise ScenarioError(f"--plots {plots} is a file; the plots need a folder")
         check_writable(Path(plots) / ".plots", "--plots")
     label = f"{plan.label} ({plan.flavour})"
     reporter = ProgressDisplay(label, span=plan.stop_time - plan.t0) if progress is True \

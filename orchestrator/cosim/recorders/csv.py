@@ -12,6 +12,7 @@ import io
 import shutil
 from pathlib import Path
 
+from quadsim.orchestrator.base.errors import ResultsWriteError
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders import base
 from quadsim.orchestrator.cosim.recorders.base import ResultsRecorder, sidecar_path
@@ -63,8 +64,14 @@ class CsvRecorder(ResultsRecorder):
 
     def _complete(self) -> Path:
         self._close_handles()
-        base.write_json(sidecar_path(self.path), self.full_metadata(None))
-        base.publish(self._tmp, self.path)
+        base.publish(self._tmp, self.path)  # the rows first: a sidecar that fails keeps them
+        sidecar = sidecar_path(self.path)
+        try:
+            base.write_json(sidecar, self.full_metadata(None))
+        except OSError as exc:
+            raise ResultsWriteError(exc.errno, f"sidecar {sidecar}: cannot write: "
+                                    f"{exc.strerror or exc} (the rows are in {self.path})"
+                                    ) from exc
         self._remove_stale_incomplete()
         return self.path
 
