@@ -136,7 +136,33 @@ def _report_error(message: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``quadsim`` console script; returns the exit status."""
+    """Entry point of the ``quadsim`` console script; returns the exit status.
+
+    Whatever a command is doing when SIGINT or SIGTERM arrives (loading a library, reading a
+    file, cleaning up after an earlier signal), the command ends with one line and 130 or
+    143: a signal that escapes the handlers of :func:`_main` is reported here, and after the
+    first report further signals are ignored until the command has returned."""
+    said: list[int] = []
+    try:
+        with interrupts.installed():  # from the start: a signal while the parser is built too
+            return _main(argv, said)
+    except KeyboardInterrupt as exc:
+        signum = signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
+        if said:  # already reported: a second signal during the clean-up changes nothing
+            return interrupts.exit_status(said[0])
+        return _signalled(signum)
+
+
+def _ignore_signals() -> None:
+    """After the one report of an interrupt: further SIGINT/SIGTERM do nothing (the handlers
+    of before the command come back when :func:`interrupts.installed` ends)."""
+    if interrupts._main_thread():
+        for s in interrupts.EXIT_STATUS:
+            signal.signal(s, signal.SIG_IGN)
+
+
+def _main(argv: Sequence[str] | None, said: list[int]) -> int:
+    """:func:`main`'s body; ``said`` receives the signal once its line is printed."""
     from quadsim.components.units import ParameterError
     from quadsim.orchestrator.base import interrupts
     from quadsim.orchestrator.base.errors import (RunInterrupted, SimulationError, SlaveError,
@@ -162,28 +188,31 @@ def main(argv: Sequence[str] | None = None) -> int:
             held.release(handler)
             return status
         except RunInterrupted as exc:  # the run stopped at the end of a macro step
+            _ignore_signals()
+            said.append(signal.SIGTERM if exc.exit_status == EXIT_SIGTERM else signal.SIGINT)
             _interrupted(str(exc))
             return exc.exit_status
-        except interrupts.Terminated:  # (a KeyboardInterrupt: caught first)
-            _interrupted("terminated by SIGTERM")
-            return EXIT_SIGTERM
-        except KeyboardInterrupt:
-            if signals.received == signal.SIGTERM:  # e.g. a sweep's own interrupt report
-                return _signalled(signal.SIGTERM)
-            _interrupted("interrupted by SIGINT")
-            return EXIT_SIGINT
+        except KeyboardInterrupt as exc:  # Terminated (SIGTERM) is one
+            _ignore_signals()
+            term = isinstance(exc, interrupts.Terminated) or signals.received == signal.SIGTERM
+            said.append(signal.SIGTERM if term else signal.SIGINT)  # (a sweep's own report)
+            return _signalled(said[-1])
         except UsageError as exc:
             _error(str(exc))
             return EXIT_USAGE
         except (SspError, SimulationError, SlaveError, ParameterError, ValueError, KeyError,
                 OSError) as exc:
             if signals.received is not None:  # a signal that an FMU or a library turned
-                return _signalled(signals.received)  # into an error: still an interrupt
+                _ignore_signals()  # into an error: still an interrupt
+                said.append(signals.received)
+                return _signalled(signals.received)
             text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
             _error(text)
             return EXIT_FAILURE
         except Exception:
             if signals.received is not None:
+                _ignore_signals()
+                said.append(signals.received)
                 return _signalled(signals.received)
             raise
         finally:

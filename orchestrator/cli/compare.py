@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from quadsim.orchestrator.studies.compare import (TIME_TOL, aligned, differences, metrics_table,
+from quadsim.orchestrator.studies.compare import (MAX_COLUMNS, TIME_TOL, Headers, aligned,
+                                                 differences, headers, metrics_table,
                                                  plot_compare, report_lines, span)
 
 logger = logging.getLogger("quadsim")
@@ -33,9 +34,61 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(execute=_execute)
 
 
+def _names(items: list[str], most: int = 10) -> str:
+    shown = ", ".join(items[:most])
+    return shown + (f" and {len(items) - most} more" if len(items) > most else "")
+
+
+def _check_headers(args: argparse.Namespace) -> tuple[Headers | None, int | None]:
+    """Judge the two files by their headers alone, before loading either: -> (what the
+    headers share, None to go on) or (None, the exit status) after the one error line."""
+    from quadsim.orchestrator.cosim.recorders import read_columns
+
+    names = []
+    for path in (args.a, args.b):
+        try:
+            cols = read_columns(path)
+        except Exception as exc:  # noqa: BLE001 -- pyarrow and the OS raise their own types
+            logger.error("compare: %s is not a results file (%s)", path, exc)
+            return None, 1
+        if cols is not None and len(cols) > MAX_COLUMNS:
+            logger.error("compare: %s has %d columns; compare reads at most %d (a results "
+                         "file of this project has a few hundred)", path, len(cols),
+                         MAX_COLUMNS)
+            return None, 1
+        names.append(cols)
+    if names[0] is None or names[1] is None:  # a MAT-file: judged once loaded
+        return None, None
+    h = headers(*names)
+    if not h.common:
+        logger.error("compare: %s and %s have no column in common besides time", args.a.name,
+                     args.b.name)
+        return None, 1
+    return h, None
+
+
+def _header_report(h: Headers, args: argparse.Namespace) -> list[str]:
+    """One warning per problem of the headers: a file that lacks columns, a column twice."""
+    lines = []
+    for path, missing in ((args.b, h.only_a), (args.a, h.only_b)):
+        if missing:
+            lines.append(f"{path.name} lacks {len(missing)} column(s) of the other file: "
+                         f"{_names(missing)}")
+    for path, twice in ((args.a, h.duplicates_a), (args.b, h.duplicates_b)):
+        if twice:
+            lines.append(f"{path.name} has {len(twice)} column name(s) written more than once "
+                         f"in its header: {_names(twice)}")
+    for line in lines:
+        logger.warning("compare: %s", line)
+    return lines
+
+
 def _execute(args: argparse.Namespace) -> int:
     from quadsim.orchestrator.cosim.recorders import read_results
 
+    h, status = _check_headers(args)
+    if status is not None:
+        return status
     runs, units, incomplete, scenarios = [], {}, [], []
     for path in (args.a, args.b):
         try:
@@ -51,6 +104,9 @@ def _execute(args: argparse.Namespace) -> int:
             incomplete.append(path.name)
         scenarios.append(df.attrs.get("metadata", {}).get("scenario"))
     a, b = runs
+    if h is None:  # MAT-files: their loaded columns (a MAT-file holds each name once)
+        h = headers(a.dtype.names, b.dtype.names)
+    problems = _header_report(h, args)
     labels = tuple(args.labels.split(",", 1)) if args.labels else (args.a.stem, args.b.stem)
     if len(labels) != 2 or labels[0] == labels[1]:
         labels = (f"A ({args.a.name})", f"B ({args.b.name})")
@@ -81,6 +137,10 @@ def _execute(args: argparse.Namespace) -> int:
         if partial or incomplete:
             logger.error("compare: a regression check needs two complete runs over the same "
                          "span")
+            return 1
+        if problems:
+            logger.error("compare: a regression check needs the same columns in both files, "
+                         "each once: %s", "; ".join(problems))
             return 1
         worst = max(diffs, key=lambda d: d.max_abs, default=None)
         if worst is not None and not worst.max_abs <= args.tolerance:

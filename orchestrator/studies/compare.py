@@ -21,8 +21,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["Aligned", "Difference", "Metric", "aligned", "align", "span", "differences",
-           "metrics_table", "plot_compare"]
+__all__ = ["Aligned", "Difference", "Metric", "Headers", "MAX_COLUMNS", "aligned", "align",
+           "span", "differences", "headers", "metrics_table", "plot_compare"]
+
+#: the most columns a compared file may have: the project's widest recording (every variable
+#: of every component of the largest system) has a few hundred; 10 000 read, align and report
+#: in seconds, while a million-column CSV took pandas over 10 minutes to load
+MAX_COLUMNS = 10_000
 
 #: the flight variables shown first in the report and drawn in the plots, when present
 KEY_COLUMNS = ("plant.z", "plant.x", "plant.y", "plant.phi", "plant.theta", "plant.psi",
@@ -55,6 +60,46 @@ class Aligned:
     keep: np.ndarray             # bool mask of those instants in A
     b_on: dict[str, np.ndarray]  # B's common columns at ``t``
     how: str                     # "same grid" or "B interpolated"
+
+
+@dataclass(frozen=True)
+class Headers:
+    """What two results headers share and do not (``time`` aside).
+
+    Attributes
+    ----------
+    common : list of str
+        columns of both, in A's order
+    only_a, only_b : list of str
+        columns one file lacks (B lacks ``only_a``)
+    duplicates_a, duplicates_b : list of str
+        names written more than once in a header (a reader would rename or drop the copies)
+    """
+
+    common: list[str]
+    only_a: list[str]
+    only_b: list[str]
+    duplicates_a: list[str]
+    duplicates_b: list[str]
+
+    @property
+    def sound(self) -> bool:
+        """Same columns, none twice: the condition of a regression check."""
+        return not (self.only_a or self.only_b or self.duplicates_a or self.duplicates_b)
+
+
+def _duplicates(names: Sequence[str]) -> list[str]:
+    seen: set[str] = set()
+    return list(dict.fromkeys(n for n in names if n in seen or seen.add(n)))
+
+
+def headers(names_a: Sequence[str], names_b: Sequence[str]) -> Headers:
+    """Compare two headers (:func:`quadsim.orchestrator.cosim.recorders.read_columns`)."""
+    set_a, set_b = set(names_a) - {"time"}, set(names_b) - {"time"}
+    return Headers(common=[n for n in dict.fromkeys(names_a) if n in set_b],
+                   only_a=[n for n in dict.fromkeys(names_a) if n in set_a - set_b],
+                   only_b=[n for n in dict.fromkeys(names_b) if n in set_b - set_a],
+                   duplicates_a=_duplicates(names_a), duplicates_b=_duplicates(names_b))
 
 
 def aligned(a: np.ndarray, b: np.ndarray) -> Aligned:

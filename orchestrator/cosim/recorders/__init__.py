@@ -34,15 +34,15 @@ from quadsim.orchestrator.cosim.recorders.metadata import (METADATA_VERSION, col
                                                            metadata_flavour, run_metadata)
 from quadsim.orchestrator.cosim.recorders.parquet import (PARQUET_KEY, PARQUET_STATUS_KEY,
                                                           ParquetRecorder)
-from quadsim.orchestrator.cosim.recorders.readers import (is_incomplete, read_array, read_results,
-                                                          units_of)
+from quadsim.orchestrator.cosim.recorders.readers import (is_incomplete, read_array, read_columns,
+                                                          read_results, units_of)
 from quadsim.orchestrator.cosim.recorders.write import (FORMATS, RECORDERS, recorder_for,
                                                         write_results)
 from quadsim.orchestrator.cosim.results import CSV_DIGITS, INCOMPLETE_MARK, incomplete_path
 
 __all__ = ["FORMATS", "ResultsFormatError", "results_format", "recorder_for", "CsvRecorder",
            "ParquetRecorder", "MatRecorder", "incomplete_path", "sidecar_path", "run_metadata", "metadata_flavour",
-           "write_results", "read_results", "read_array", "is_incomplete", "units_of",
+           "write_results", "read_results", "read_array", "read_columns", "is_incomplete", "units_of",
            "INCOMPLETE_MARK", "ResultsRecorder", "RECORDERS", "BLOCK_BYTES", "MIN_BLOCK_ROWS",
            "CSV_CHUNK_ROWS", "CSV_DIGITS", "PARQUET_KEY", "PARQUET_STATUS_KEY",
            "METADATA_VERSION", "MAT_NAME_MAX", "MAT_RESERVED", "mat_layout", "jsonable",

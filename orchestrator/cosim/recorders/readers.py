@@ -22,7 +22,28 @@ from quadsim.orchestrator.cosim.recorders.metadata import columns_meta, metadata
 from quadsim.orchestrator.cosim.recorders.parquet import PARQUET_KEY, PARQUET_STATUS_KEY
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
 
-__all__ = ["read_results", "read_array", "units_of", "is_incomplete"]
+__all__ = ["read_results", "read_array", "read_columns", "units_of", "is_incomplete"]
+
+
+def read_columns(path: str | os.PathLike) -> list[str] | None:
+    """The column names of a results file as written, duplicates kept, read from its header
+    alone (a CSV's first line after the ``#`` lines, a Parquet file's schema), so a file too
+    wide to load is judged in a moment; None for a MAT-file (its names are in its body)."""
+    import csv
+
+    path = Path(path)
+    fmt = results_format(path)
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        return list(pq.read_schema(path).names)
+    if fmt != "csv":
+        return None
+    with open(path, encoding="utf-8", errors="replace", newline="") as fh:
+        for line in fh:
+            if not line.startswith("#"):
+                return next(csv.reader([line]), [])
+    return []
 
 
 def _read_csv_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
