@@ -14,6 +14,8 @@ in one line naming the archive and the member:
   truncated ``.ssp`` whose tail holds a stored FMU would otherwise be read as that FMU);
 * a member whose name is absolute, has a drive letter, a backslash or a ``..`` part (it would
   be written outside the folder: "zip slip");
+* more than :data:`MAX_MEMBERS` members (a ZIP64 archive's own end records are read: an
+  archive of many members is refused as too many, not as damaged);
 * more than :data:`MAX_UNPACKED_BYTES` unpacked in all, or a member larger than
   :data:`RATIO_FLOOR_BYTES` that expands more than :data:`MAX_RATIO` times (a ZIP bomb).
   The sizes are the ones the directory declares; :mod:`zipfile` never writes more than the
@@ -34,7 +36,7 @@ from typing import Callable
 
 from quadsim.orchestrator.base.errors import ArchiveError
 
-__all__ = ["ExtractionCache", "check_archive", "safe_extract", "MAX_UNPACKED_BYTES",
+__all__ = ["ExtractionCache", "check_archive", "safe_extract", "MAX_MEMBERS", "MAX_UNPACKED_BYTES",
            "MAX_RATIO", "RATIO_FLOOR_BYTES"]
 
 MAX_UNPACKED_BYTES = 1 << 30
@@ -47,9 +49,18 @@ RATIO_FLOOR_BYTES = 1 << 20
 """bytes; members that unpack to less are not held to :data:`MAX_RATIO` (a small file of
 repeated text may deflate far beyond it and harms nothing)."""
 
+MAX_MEMBERS = 10_000
+"""the most members (files) an FMU or an SSP archive may hold: every member becomes a file on
+disk when unpacked, and the project's largest archive (the quadcopter's, six FMUs inside) has
+about a hundred; 100 000 small members would be as many files written before the run."""
+
 _EOCD = b"PK\x05\x06"
 _EOCD_SIZE = 22
 _ZIP64 = 0xFFFFFFFF
+_LOCATOR = b"PK\x06\x07"       # ZIP64 end-of-central-directory locator (20 bytes)
+_LOCATOR_SIZE = 20
+_ZIP64_RECORD = b"PK\x06\x06"  # ZIP64 end-of-central-directory record (56 bytes and more)
+_ZIP64_RECORD_SIZE = 56
 
 
 def _mib(n: int) -> str:
@@ -77,10 +88,38 @@ def _check_end_record(path: Path, label: str) -> None:
                            f"directory record at the end of its {size} bytes)")
     cd_size, cd_offset = fields[5], fields[6]
     position = size - tail_len + at
+    if position >= _LOCATOR_SIZE:  # a ZIP64 archive: its own end records come first
+        with open(path, "rb") as fh:
+            fh.seek(position - _LOCATOR_SIZE)
+            locator = fh.read(_LOCATOR_SIZE)
+        if locator[:4] == _LOCATOR:
+            cd_size, cd_offset, position = _zip64_directory(path, locator,
+                                                             position - _LOCATOR_SIZE, label)
     if cd_offset != _ZIP64 and cd_size != _ZIP64 and cd_offset + cd_size != position:
         raise ArchiveError(f"{label}: truncated or damaged ZIP archive (its central directory "
                            f"should end at byte {cd_offset + cd_size}, the end record is at "
                            f"byte {position})")
+
+
+def _zip64_directory(path: Path, locator: bytes, locator_at: int, label: str
+                     ) -> tuple[int, int, int]:
+    """(size, offset of the central directory, offset of the ZIP64 end record) of a ZIP64
+    archive, read through the locator that precedes its end record; the ZIP64 end record must
+    end where the locator begins."""
+    record_at = struct.unpack("<4sLQL", locator)[2]
+    with open(path, "rb") as fh:
+        fh.seek(record_at)
+        head = fh.read(_ZIP64_RECORD_SIZE)
+    if len(head) < _ZIP64_RECORD_SIZE or head[:4] != _ZIP64_RECORD:
+        raise ArchiveError(f"{label}: truncated or damaged ZIP64 archive (no ZIP64 end record "
+                           f"at byte {record_at}, where its locator points)")
+    record_size = struct.unpack("<Q", head[4:12])[0] + 12
+    cd_size, cd_offset = struct.unpack("<QQ", head[40:56])
+    if record_at + record_size != locator_at:
+        raise ArchiveError(f"{label}: truncated or damaged ZIP64 archive (its ZIP64 end record "
+                           f"should end at byte {record_at + record_size}, its locator is at "
+                           f"byte {locator_at})")
+    return cd_size, cd_offset, record_at
 
 
 def _member_problem(name: str) -> str | None:
@@ -102,6 +141,10 @@ def _checked(path: str, mtime: float, size: int, label: str) -> int:
             infos = zf.infolist()
     except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError) as exc:
         raise ArchiveError(f"{label}: not a readable ZIP archive: {exc}") from exc
+    if len(infos) > MAX_MEMBERS:
+        raise ArchiveError(f"{label}: {len(infos)} members, more than the {MAX_MEMBERS} an "
+                           "archive may hold (each is a file written to disk when unpacked; "
+                           "an FMU holds tens): refused")
     total = 0
     for info in infos:
         problem = _member_problem(info.filename)
