@@ -7,7 +7,7 @@
     quadsim run [SCENARIO] [options]     run a scenario (default: closed_loop)
     quadsim validate [DIR]               check the FMUs and the SSDs; exit status = problems
 
-and ``export-ssp``, ``compare``, ``truth``, ``sweep`` and the analysis commands. One module per
+and ``export-ssp``, ``compare``, ``truth``, ``sweep``, ``info`` and the analysis commands. One module per
 command group (:data:`COMMAND_MODULES`), each with ``register(subparsers)``; shared pieces in
 :mod:`.options` (exit statuses, the one ``--set`` parser) and the progress display in
 :mod:`quadsim.orchestrator.cosim.observers`.
@@ -49,6 +49,7 @@ COMMAND_MODULES = (
     "quadsim.orchestrator.cli.compare",    # compare
     "quadsim.orchestrator.cli.truth",      # truth
     "quadsim.orchestrator.cli.sweep",      # sweep
+    "quadsim.orchestrator.cli.info",       # info
     "quadsim.analysis.cli",                # identify, motor-analysis, tune, inertia, ...
 )
 
