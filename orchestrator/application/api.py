@@ -266,6 +266,10 @@ def _interrupt_names(during: str) -> Iterator[None]:
 def _report_stopped(recorder: Any) -> None:
     """Say what a run that stopped early left on disk."""
     status = recorder.final_status
+    if recorder.written is not None and status is not None and status.get("complete"):
+        logger.error("every row (%d) is in %s; what failed came after them", recorder.rows,
+                     recorder.written)  # (the CSV's sidecar)
+        return
     if recorder.written is not None and status is not None:
         logger.error("partial results (%d rows, up to t = %.6g s) written to %s", recorder.rows,
                      status["end_time"] if status["end_time"] is not None else math.nan,

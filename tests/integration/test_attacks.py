@@ -644,3 +644,302 @@ def test_a_disk_that_fills_during_the_run_is_one_line(fmu_dir: Path, tmp_path: P
     assert status == EXIT_FAILURE and m, line
     assert 1.0 < float(m[1]) < 3.0  # mid-run, when the first block was written
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+# --------------------------------------------------------------------------------------------
+# issue 20: a text in a sweep, a wide or lacking results file, negative option values, an
+# unwritable sidecar, a ZIP64 archive, a type mismatch in a parameter set
+# --------------------------------------------------------------------------------------------
+def _quadsim(args: list[str], tmp: Path, cwd: Path, timeout: float = 120
+             ) -> tuple[int, list[str], str]:
+    """``quadsim ARGS`` as a real process (``TMPDIR`` = ``tmp``): (exit status, the lines
+    that report a failure, all of stderr)."""
+    env = {**os.environ, "TMPDIR": str(tmp), "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-m", "quadsim", *args], capture_output=True,
+                          text=True, env=env, cwd=cwd, timeout=timeout)
+    said = [line for line in proc.stderr.splitlines()
+            if line.startswith((ERROR, "ERROR quadsim", "quadsim: "))]
+    return proc.returncode, said, proc.stderr
+
+
+def _folders(tmp: Path) -> list[Path]:
+    return sorted(p for p in tmp.iterdir()) if tmp.exists() else []
+
+
+@pytest.mark.parametrize("grid", ['["abc", 0.03]', '[0.03, "abc"]'])
+def test_a_text_in_a_sweep_grid_is_refused_before_any_worker(grid: str, tmp_path: Path) -> None:
+    """The value's type is checked against the variable's (Real, from the model description)
+    for every value of the grid, first or not, before the cluster starts: no table, no
+    scratch folder; a rerun says the same."""
+    spec = tmp_path / "typo.toml"
+    spec.write_text(f'name = "typo"\nstop_time = 0.01\n[parameters]\n"plant.m" = {grid}\n')
+    tmp, out = tmp_path / "tmp", tmp_path / "out"
+    tmp.mkdir()
+    for _ in range(2):
+        status, said, err = _quadsim(["sweep", str(spec), "--out", str(out), "--workers", "1"],
+                                     tmp, tmp_path)
+        assert status == 2, err
+        assert said == [f"ERROR quadsim: {spec}: [parameters]: Parameter 'plant.m': value 'abc' "
+                        "is a String, the variable is a Real; types must match, as along a "
+                        "connection"], err
+        assert not out.exists() and _folders(tmp) == []
+
+
+def text_or_number_run(scenario: str, overrides: dict, stop_time: float,
+                       in_process: bool) -> np.ndarray:
+    """A run function without a check (a plain callable): ``plant.tau`` as the time constant
+    of a first-order altitude step; a text fails the run (its row is recorded with the
+    error)."""
+    tau = float(overrides["plant.tau"])
+    t = np.arange(0.0, stop_time + 5e-4, 1e-3)
+    arr = np.zeros(t.size, dtype=[(c, "f8") for c in ("time", "plant.z", "pilot.z_ref",
+                                                       "plant.phi", "plant.theta")])
+    arr["time"], arr["plant.z"], arr["pilot.z_ref"] = t, -(1 - np.exp(-t / tau)), -1.0
+    return arr
+
+
+@pytest.mark.cluster
+def test_a_table_that_cannot_be_written_keeps_the_finished_runs(tmp_path: Path,
+                                                                private_tmp: Path) -> None:
+    """A column of a text and numbers cannot be a Parquet column: the CSV (written first)
+    keeps every finished run, the error names both files, the cluster's scratch folder goes."""
+    from quadsim.orchestrator.base.errors import ResultsWriteError
+    from quadsim.orchestrator.studies.sweep import parse_spec, read_table, run_sweep
+
+    spec = parse_spec({"name": "mixed", "stop_time": 1.0, "metrics": ["altitude_rise_time"],
+                       "windows": {"altitude": [0.0, 1.0]},
+                       "parameters": {"plant.tau": ["abc", 0.2, 0.3]}}, "mixed.toml")
+    out = tmp_path / "out"
+    with pytest.raises(ResultsWriteError) as caught:
+        run_sweep(spec, out, run_fn=text_or_number_run, n_workers=1, plot=False)
+    assert str(caught.value).startswith(f"{out / 'results.parquet'}: cannot be written ")
+    assert str(caught.value).endswith(f"the 3 rows are kept in {out / 'results.csv'}")
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
+    table = read_table(out)
+    assert list(table["plant.tau"].astype(str)) == ["abc", "0.2", "0.3"]
+    assert table["error"][0].startswith("ValueError") and list(table["error"][1:]) == ["", ""]
+    # rise time (10 % -> 90 %) of 1 - exp(-t/tau) is tau ln 9, to the 1 ms grid
+    assert np.allclose(table["altitude_rise_time"][1:], [0.2 * np.log(9), 0.3 * np.log(9)],
+                       atol=2e-3)
+    assert [p.name for p in private_tmp.iterdir() if p.name.startswith("quadsim-sweep-")] == []
+
+
+def _results_csv(path: Path, columns: list[str], rows: int = 11) -> Path:
+    """A results CSV: ``time`` 0..1 s and each column a line through the rows."""
+    t = np.linspace(0.0, 1.0, rows)
+    lines = [",".join(["time", *columns])]
+    lines += [",".join([repr(float(x)), *(repr(float(x) * (k + 1)) for k in range(len(columns)))])
+              for x in t]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_compare_refuses_a_million_columns_from_the_header(tmp_path: Path) -> None:
+    """7 MB of header: refused on its width before pandas loads it (the load took over 10
+    minutes); the limit is in the message."""
+    from quadsim.orchestrator.studies.compare import MAX_COLUMNS
+
+    ref = _results_csv(tmp_path / "ref.csv", ["plant.z"])
+    wide = tmp_path / "wide.csv"
+    n = 1_000_000
+    wide.write_text("time," + ",".join(f"c{i}" for i in range(n)) + "\n0" + ",0" * n + "\n")
+    status, said, err = _quadsim(["compare", str(ref), str(wide)], tmp_path, tmp_path,
+                                 timeout=60)
+    assert status == EXIT_FAILURE, err
+    assert said == [f"ERROR quadsim: compare: {wide} has {n + 1} columns; compare reads at "
+                    f"most {MAX_COLUMNS} (a results file of this project has a few hundred)"]
+
+
+def test_compare_refuses_files_with_no_common_column(tmp_path: Path) -> None:
+    a = _results_csv(tmp_path / "a.csv", ["plant.z"])
+    b = _results_csv(tmp_path / "b.csv", ["battery.soc"])
+    status, said, err = _quadsim(["compare", str(a), str(b)], tmp_path, tmp_path)
+    assert (status, said) == (EXIT_FAILURE, ["ERROR quadsim: compare: a.csv and b.csv have no "
+                                             "column in common besides time"]), err
+
+
+@pytest.mark.parametrize(("signum", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_compare_interrupted_while_reading_is_one_line(signum: int, status: int,
+                                                       tmp_path: Path) -> None:
+    """``compare`` blocked reading A (a FIFO that the test holds open and never writes): the
+    signal ends it with one line and the conventional status, not a traceback."""
+    fifo = tmp_path / "a.csv"
+    os.mkfifo(fifo)
+    b = _results_csv(tmp_path / "b.csv", ["plant.z"])
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "compare", str(fifo), str(b)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    writer = None
+    try:
+        for _ in range(1200):  # opening the write end succeeds once compare opened the read end
+            try:
+                writer = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+                break
+            except OSError:
+                assert proc.poll() is None, proc.stderr.read()
+                select.select([], [], [], 0.05)
+        assert writer is not None, "compare never opened A"
+        proc.send_signal(signum)
+        err = proc.communicate(timeout=60)[1]
+    finally:
+        if writer is not None:
+            os.close(writer)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    name = "interrupted by SIGINT" if signum == signal.SIGINT else "terminated by SIGTERM"
+    assert (proc.returncode, err) == (status, f"quadsim: {name}\n")
+
+
+def test_compare_names_missing_and_duplicated_columns_and_fails_the_check(
+        tmp_path: Path) -> None:
+    """B lacks plant.z and battery.soc; C writes plant.z twice (pandas would read the second
+    as 'plant.z.1'). Both are named; --tolerance fails on them, however close the rest."""
+    a = _results_csv(tmp_path / "a.csv", ["plant.x", "plant.z", "battery.soc"])
+    b = _results_csv(tmp_path / "b.csv", ["plant.x"])
+    lacks = ("WARNING quadsim: compare: b.csv lacks 2 column(s) of the other file: plant.z, "
+             "battery.soc")
+    status, said, err = _quadsim(["compare", str(a), str(b)], tmp_path, tmp_path)
+    assert status == 0 and lacks in err.splitlines(), err
+    status, said, err = _quadsim(["compare", str(a), str(b), "--tolerance", "1e9"], tmp_path,
+                                 tmp_path)
+    assert status == EXIT_FAILURE, err
+    assert said == ["ERROR quadsim: compare: a regression check needs the same columns in "
+                    "both files, each once: " + lacks.split("compare: ", 1)[1]], err
+    c = _results_csv(tmp_path / "c.csv", ["plant.x", "plant.z", "plant.z", "battery.soc"])
+    status, said, err = _quadsim(["compare", str(a), str(c), "--tolerance", "1e9"], tmp_path,
+                                 tmp_path)
+    assert status == EXIT_FAILURE, err
+    assert ("WARNING quadsim: compare: c.csv has 1 column name(s) written more than once in "
+            "its header: plant.z") in err.splitlines()
+    assert len(said) == 1 and said[0].startswith("ERROR quadsim: compare: a regression check")
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--step-size", "-1e-3"],
+     "the step size (--step-size) must be a positive number of seconds, got -0.001"),
+    (["--at", "-1:motor1.health=0"],
+     "quadcopter.ssd (scenario closed_loop): --at -1.0:motor1.health: the time is outside the "
+     "run (0 .. 0.01 s)"),
+])
+def test_a_negative_option_value_reaches_its_check(args: list[str], message: str, fmu_dir: Path,
+                                                    tmp_path: Path) -> None:
+    """``--opt -1e-3`` is the value -1e-3 (as ``--opt=-1e-3``), not an unknown option."""
+    for form in (args, [f"{args[0]}={args[1]}"]):
+        status, said, err = _quadsim(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "0.01",
+                                      "--no-plots", "--output", str(tmp_path / "x.csv"),
+                                      "--quiet", *form], tmp_path, tmp_path)
+        assert (status, said) == (EXIT_FAILURE, [ERROR + message]), err
+    assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize("case", ["sidecar", "plots"])
+def test_every_file_a_run_writes_is_checked_before_it(case: str, fmu_dir: Path,
+                                                      tmp_path: Path) -> None:
+    out = tmp_path / "run.csv"
+    if case == "sidecar":
+        (tmp_path / "run.json").mkdir()
+        extra = ["--no-plots"]
+        message = (f"--output {out}: its sidecar {tmp_path / 'run.json'} (the run's metadata) "
+                   "is a folder; move it or choose another --output")
+    else:
+        plots = tmp_path / "plots"
+        plots.write_text("a file")
+        extra = ["--plots", str(plots)]
+        message = f"--plots {plots} is a file; the plots need a folder"
+    status, said, err = _quadsim(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "0.01",
+                                  "--output", str(out), "--quiet", *extra], tmp_path, tmp_path)
+    assert (status, said) == (EXIT_FAILURE, [ERROR + message]), err
+    assert not out.exists() and not (tmp_path / "run.incomplete.csv").exists()
+
+
+def test_a_sidecar_that_fails_at_the_end_keeps_the_rows(fmu_dir: Path, tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture) -> None:
+    """The sidecar fails after the flight (the disk refuses it): the CSV is there with every
+    row, and the message names the sidecar, not the CSV."""
+    from quadsim.orchestrator.cosim.recorders import base, read_results
+
+    write_json = base.write_json
+
+    def refuse(path: Path, data) -> None:
+        if path.name == "run.json":
+            raise PermissionError(13, "Permission denied")
+        write_json(path, data)
+    monkeypatch.setattr(base, "write_json", refuse)
+    out = tmp_path / "run.csv"
+    status, line = _run(["run", "--fmu-dir", str(fmu_dir), "--stop-time", "0.01", "--no-plots",
+                         "--output", str(out)], capsys)
+    # (the run had ended: the master reports a failure of its last step, t = 9 ms)
+    assert (status, line) == (EXIT_FAILURE, f"the run stopped at t=0.009 s: sidecar "
+                              f"{tmp_path / 'run.json'}: cannot write: Permission denied (the "
+                              f"rows are in {out})")
+    # 0.01 s at the 1 ms macro step: 11 rows, t = 0 included
+    assert len(read_results(out)) == 11
+
+
+def _zip64_copy(src: Path, dst: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """``src`` rewritten with ZIP64 end records (zipfile writes them past 65 535 members;
+    the limit lowered to 1 makes it write them for a handful)."""
+    monkeypatch.setattr(zipfile, "ZIP_FILECOUNT_LIMIT", 1)
+    _copy_zip(src, dst)
+    monkeypatch.undo()
+    assert b"PK\x06\x06" in dst.read_bytes()[-200:]
+    return dst
+
+
+def test_a_zip64_archive_is_read(archive: Path, tmp_path: Path,
+                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    copy = _zip64_copy(archive, tmp_path / "zip64.ssp", monkeypatch)
+    assert list(read_ssd(copy).components) == list(read_ssd(archive).components)
+
+
+@pytest.mark.slow
+def test_an_archive_of_100008_members_is_refused_as_too_many(tmp_path: Path) -> None:
+    """A valid ZIP64 archive (100 008 empty members): refused on its member count, with the
+    limit, not called damaged; nothing unpacked."""
+    from quadsim.orchestrator.ssp.extraction import MAX_MEMBERS
+
+    many = tmp_path / "many.ssp"
+    with zipfile.ZipFile(many, "w") as zf:
+        for i in range(100_008):
+            zf.writestr(f"resources/f{i}", b"")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    status, said, err = _quadsim(["run", "--ssd", str(many), "--stop-time", "0.01",
+                                  "--no-plots", "--output", str(tmp_path / "x.csv")],
+                                 tmp, tmp_path)
+    assert (status, said) == (EXIT_FAILURE, [
+        f"{ERROR}many.ssp: 100008 members, more than the {MAX_MEMBERS} an archive may hold "
+        "(each is a file written to disk when unpacked; an FMU holds tens): refused"]), err
+    assert _files_under(tmp) == []
+
+
+SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+                  version="1.0" name="typed">
+  <ssv:Parameters><ssv:Parameter name="{name}"><ssv:{kind} value="{value}"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+
+
+@pytest.mark.parametrize(("name", "kind", "value", "said"), [
+    ("plant.m", "String", "0.5", "value '0.5' is a String, the variable is a Real"),
+    ("imu.noise", "Real", "0.5", "value 0.5 is a Real, the variable is a Boolean"),
+    ("pilot.profile", "String", "circle",
+     "value 'circle' is a String, the variable is an Enumeration"),
+])
+def test_a_parameter_set_value_of_the_wrong_type_is_refused(name: str, kind: str, value: str,
+                                                            said: str, fmu_dir: Path,
+                                                            tmp_path: Path) -> None:
+    ssv = tmp_path / "typed.ssv"
+    ssv.write_text(SSV.format(name=name, kind=kind, value=value))
+    out = tmp_path / "x.csv"
+    status, lines, err = _quadsim(["run", "--fmu-dir", str(fmu_dir), "--params", str(ssv),
+                                   "--stop-time", "0.01", "--no-plots", "--output", str(out)],
+                                  tmp_path, tmp_path)
+    assert (status, lines) == (EXIT_FAILURE, [f"{ERROR}typed.ssv: Parameter '{name}': {said}; "
+                                              "types must match, as along a connection"]), err
+    assert not out.exists()

@@ -69,6 +69,7 @@ class CsvRecorder(ResultsRecorder):
         try:
             base.write_json(sidecar, self.full_metadata(None))
         except OSError as exc:
+            self.written = self.path  # every row is there; only the sidecar is missing
             raise ResultsWriteError(exc.errno, f"sidecar {sidecar}: cannot write: "
                                     f"{exc.strerror or exc} (the rows are in {self.path})"
                                     ) from exc
