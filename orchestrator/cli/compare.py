@@ -154,8 +154,11 @@ def _array(df: Any) -> Any:
     """A DataFrame of :func:`read_results` as the structured array the studies take."""
     import numpy as np
 
-    fields = [(str(c), np.float64 if df[c].dtype.kind in "fiub" else object) for c in df.columns]
-    data = np.empty(len(df), dtype=np.dtype(fields))
+    plain = df.copy(deep=False)
+    plain.attrs = {}  # pandas deep-copies attrs at every df[c]: quadratic in the columns
+    fields = [(str(c), np.float64 if plain[c].dtype.kind in "fiub" else object)
+              for c in plain.columns]
+    data = np.empty(len(plain), dtype=np.dtype(fields))
     for c, kind in fields:
-        data[c] = df[c].to_numpy(dtype=kind)
+        data[c] = plain[c].to_numpy(dtype=kind)
     return data

@@ -96,9 +96,11 @@ def _duplicates(names: Sequence[str]) -> list[str]:
 def headers(names_a: Sequence[str], names_b: Sequence[str]) -> Headers:
     """Compare two headers (:func:`quadsim.orchestrator.cosim.recorders.read_columns`)."""
     set_a, set_b = set(names_a) - {"time"}, set(names_b) - {"time"}
-    return Headers(common=[n for n in dict.fromkeys(names_a) if n in set_b],
-                   only_a=[n for n in dict.fromkeys(names_a) if n in set_a - set_b],
-                   only_b=[n for n in dict.fromkeys(names_b) if n in set_b - set_a],
+    once_a, once_b = [n for n in dict.fromkeys(names_a) if n != "time"], \
+        [n for n in dict.fromkeys(names_b) if n != "time"]
+    return Headers(common=[n for n in once_a if n in set_b],
+                   only_a=[n for n in once_a if n not in set_b],
+                   only_b=[n for n in once_b if n not in set_a],
                    duplicates_a=_duplicates(names_a), duplicates_b=_duplicates(names_b))
 
 
@@ -114,7 +116,8 @@ def aligned(a: np.ndarray, b: np.ndarray) -> Aligned:
         if run.size == 0:
             raise ValueError(f"{name} has no rows")
     ta, tb = np.asarray(a["time"], float), np.asarray(b["time"], float)
-    common = [n for n in a.dtype.names if n != "time" and n in b.dtype.names]
+    in_b = set(b.dtype.names)  # (a tuple's `in` made this quadratic in the columns)
+    common = [n for n in a.dtype.names if n != "time" and n in in_b]
     lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
     if not hi >= lo:
         raise ValueError(f"the runs share no time span (A: {ta[0]:g}..{ta[-1]:g} s, "

@@ -164,6 +164,7 @@ def read_array(path: str | os.PathLike) -> np.ndarray:
     """A results file of any format as the structured array of a run (``time`` first,
     float64 columns, String columns as ``object``)."""
     df = read_results(path)
+    df.attrs = {}  # pandas deep-copies attrs at every df[c]: quadratic in the columns
     fields = [(str(c), np.float64 if df[c].dtype.kind in "fiub" else object)
               for c in df.columns]
     data = np.empty(len(df), dtype=np.dtype(fields))
