@@ -29,8 +29,12 @@ _ACCEPTS = {"Real": {"Real", "Integer"}, "Integer": {"Integer", "integral Real"}
 
 
 def value_type(value: Any) -> str:
-    """``Real``, ``Integer``, ``Boolean`` or ``String`` (the SSP type of a Python value), else
-    the Python type's name."""
+    """``Real``, ``Integer``, ``Boolean`` or ``String`` (the SSP type of a Python or numpy
+    value), else the Python type's name."""
+    kind = getattr(getattr(value, "dtype", None), "kind", None)  # a numpy scalar
+    if kind is not None and getattr(value, "ndim", 1) == 0:
+        return {"b": "Boolean", "i": "Integer", "u": "Integer", "f": "Real",
+                "U": "String"}.get(kind, type(value).__name__)
     return next((name for kind, name in _VALUE_TYPES if isinstance(value, kind)),
                 type(value).__name__)
 
