@@ -49,6 +49,7 @@ COMMAND_MODULES = (
     "quadsim.orchestrator.cli.compare",    # compare
     "quadsim.orchestrator.cli.truth",      # truth
     "quadsim.orchestrator.cli.sweep",      # sweep
+    "quadsim.orchestrator.cli.app",        # app (the browser app; imports quadsim.app lazily)
     "quadsim.analysis.cli",                # identify, motor-analysis, tune, inertia, ...
 )
 
