@@ -100,6 +100,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep every N-th macro step in the results (default 1: every 1 ms;"
                         " the 150 s flight is then about 165 MB of CSV)")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
+    from quadsim.orchestrator.cli.live import add_live_arguments
+
+    add_live_arguments(parser)  # --live, --realtime: how the run is watched, not its numbers
     parser.set_defaults(execute=run_run)
 
 
@@ -135,7 +138,7 @@ VARIANT_OPTIONS: tuple[tuple[str, Any, Callable[[Any], list[str]]], ...] = (
 BASE_OPTIONS = ("scenario", "ssd")
 
 #: the options that change only where and how the results are written or shown
-OUTPUT_OPTIONS = ("output", "label", "plots", "no_plots", "quiet", "help")
+OUTPUT_OPTIONS = ("output", "label", "plots", "no_plots", "quiet", "help", "live", "realtime")
 
 
 def variant_parts(args: argparse.Namespace) -> list[str]:
@@ -202,8 +205,13 @@ def run_run(args: argparse.Namespace) -> int:
         kwargs["coupling"] = args.coupling
     if args.fmi_version is not None:
         kwargs["fmi_version"] = args.fmi_version
+    from quadsim.orchestrator.cli.live import watching
+
     try:
-        results = run_scenario(None if generic else name, **kwargs)
+        with watching(args, name) as observers:
+            if observers:
+                kwargs["observers"] = observers
+            results = run_scenario(None if generic else name, **kwargs)
     finally:  # a run stopped part-way ends the progress line before the message
         if kwargs["progress"]:
             kwargs["progress"].close()

@@ -119,7 +119,8 @@ NUMBERS_OPTIONS = {
 }
 #: the options that change only where or how the results are written
 OUTPUT_ONLY = {"quiet": ("--quiet",), "no_plots": ("--no-plots",),
-               "plots": ("--plots", "elsewhere"), "output": ("--output", "x/closed_loop.csv")}
+               "plots": ("--plots", "elsewhere"), "output": ("--output", "x/closed_loop.csv"),
+               "realtime": ("--realtime", "1000"), "live": ("--live",)}
 
 
 def _run_parser() -> Any:
