@@ -13,11 +13,12 @@ import argparse
 import contextlib
 import logging
 import math
-from typing import Any, Iterator
+from collections.abc import Iterator
+from typing import Any
 
 from quadsim.orchestrator.cli.options import UsageError
 
-__all__ = ["add_live_arguments", "watching", "CONNECT_WAIT", "LINGER", "LIVE_OPTIONS"]
+__all__ = ["CONNECT_WAIT", "LINGER", "LIVE_OPTIONS", "add_live_arguments", "watching"]
 
 logger = logging.getLogger("quadsim")
 

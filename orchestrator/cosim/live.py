@@ -21,15 +21,22 @@ from __future__ import annotations
 import math
 import threading
 import time as _time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
-
 from quadsim.orchestrator.cosim.observers import RunInfo
 
-__all__ = ["LiveFeed", "LiveObserver", "RealtimePacer", "PacingReport", "LIVE_POINTS",
-           "LIVE_RATE", "PACE_SPAN"]
+__all__ = [
+    "LIVE_POINTS",
+    "LIVE_RATE",
+    "PACE_SPAN",
+    "LiveFeed",
+    "LiveObserver",
+    "PacingReport",
+    "RealtimePacer",
+]
 
 #: a live view keeps at most about this many rows of a run (one in ``n_rows // LIVE_POINTS``)
 LIVE_POINTS = 3000

@@ -15,7 +15,7 @@ import threading
 import webbrowser
 from typing import Any
 
-__all__ = ["serve", "LiveServer", "DEFAULT_HOST", "DEFAULT_PORT"]
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "LiveServer", "serve"]
 
 logger = logging.getLogger("quadsim.app")
 
@@ -71,7 +71,7 @@ class LiveServer:
         """Open the live tab in the browser; False if no browser could be started."""
         try:
             return bool(webbrowser.open(self.url))
-        except Exception:  # no browser here: the URL is in the log
+        except webbrowser.Error:  # no browser here: the URL is in the log
             return False
 
     def close(self) -> None:

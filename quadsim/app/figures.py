@@ -11,14 +11,23 @@ the project's static plots (:mod:`quadsim.orchestrator.application.plots`): heig
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-__all__ = ["tracking_figure", "motors_figure", "battery_figure", "trajectory_figure",
-           "signals_figure", "figures_for", "has_flight", "FLIGHT_COLUMNS"]
+__all__ = [
+    "FLIGHT_COLUMNS",
+    "battery_figure",
+    "figures_for",
+    "has_flight",
+    "motors_figure",
+    "signals_figure",
+    "tracking_figure",
+    "trajectory_figure",
+]
 
 Runs = Sequence[tuple[str, Any]]
 

@@ -26,18 +26,26 @@ import dash
 from dash import ALL, Input, Output, State, dcc, html, no_update
 
 from quadsim.app import figures as F
-from quadsim.app.session import (APP_DIR, DOWNLOAD_FORMATS, FieldErrors, RunRequest, Session,
-                                 metrics_rows, parameter_groups, scenario_list)
+from quadsim.app.session import (
+    APP_DIR,
+    DOWNLOAD_FORMATS,
+    FieldErrors,
+    RunRequest,
+    Session,
+    metrics_rows,
+    parameter_groups,
+    scenario_list,
+)
 from quadsim.orchestrator.cosim.live import LiveFeed, LiveObserver
 
-__all__ = ["create_app", "LIVE_COLUMNS", "POLL_MS", "LIVE_POLL_MS"]
+__all__ = ["LIVE_COLUMNS", "LIVE_POLL_MS", "POLL_MS", "create_app"]
 
 logger = logging.getLogger("quadsim.app")
 
 #: the tune tab checks a running flight this often, ms
 POLL_MS = 500
-#: the live tab asks for new samples this often, ms (12 updates a second)
-LIVE_POLL_MS = 80
+#: the live tab asks for new samples this often, ms (at most about 16 updates a second)
+LIVE_POLL_MS = 60
 #: what the live tab streams: (column, panel row, scale, label)
 LIVE_TRACES = (("plant.z", 1, -1.0, "height"), ("pilot.z_ref", 1, -1.0, "height ref"),
                ("plant.phi", 2, 1.0, "roll"), ("plant.theta", 2, 1.0, "pitch"),
@@ -180,8 +188,14 @@ def _register(app: dash.Dash, session: Session, feed: LiveFeed, job: _Job,
 
     @app.server.route("/live/feed")
     def live_feed() -> Any:
-        return jsonify(feed.since(int(request.args.get("since", 0)),
-                                  int(request.args["run"]) if "run" in request.args else None))
+        got = feed.since(int(request.args.get("since", 0)),
+                         int(request.args["run"]) if "run" in request.args else None)
+        wanted = request.args.get("columns")
+        if wanted:  # only these columns (the live tab's)
+            keep = set(wanted.split(","))
+            got["batches"] = [dict(b, values={c: v for c, v in b["values"].items()
+                                              if c in keep}) for b in got["batches"]]
+        return jsonify(got)
 
     @app.callback(Output("tabs", "value"), Input("url", "pathname"))
     def tab_of_path(path: str | None) -> str:
@@ -254,7 +268,7 @@ def _launch(session: Session, feed: LiveFeed, job: _Job, req: RunRequest) -> Non
                                      progress=progress)
         except FieldErrors as exc:
             job.failure = str(exc)
-        except Exception as exc:  # shown on the page; the previous plots stay
+        except Exception as exc:  # noqa: BLE001 (any failure is shown; the plots stay)
             logger.error("app run failed: %s", traceback.format_exc())
             job.failure = " ".join(str(exc).split()) or type(exc).__name__
 
@@ -321,50 +335,62 @@ def _current(session: Session) -> Any:
 
 
 def _metrics_table(runs: list[tuple[str, Any]]) -> list[Any]:
-    if len(runs) < 2:
-        a = b = runs[0][1]
-    else:
-        a, b = runs[1][1], runs[0][1]  # baseline, then the run
-    rows = metrics_rows(a, b)
+    """The flight metrics of the run and its baseline, as ``quadsim compare`` gives them
+    (baseline first, as compare's A)."""
+    pair = runs[::-1] if len(runs) > 1 else runs
+    rows = metrics_rows(pair[0][1], pair[-1][1])
     if not rows:
         return []
-    heads = ["metric", "unit", runs[1][0] if len(runs) > 1 else "", runs[0][0]]
-    body = [html.Tr([html.Td(r["metric"]), html.Td(r["unit"]),
-                     html.Td(r["a"] if len(runs) > 1 else ""), html.Td(r["b"])])
-            for r in rows]
+    heads = ["metric", "unit", *[label for label, _ in pair]]
+    body = [html.Tr([html.Td(r["metric"]), html.Td(r["unit"]), html.Td(r["a"]),
+                     *([html.Td(r["b"])] if len(pair) > 1 else [])]) for r in rows]
     return [html.Thead(html.Tr([html.Th(h) for h in heads])), html.Tbody(body)]
 
 
-def _register_live(app: dash.Dash, feed: LiveFeed) -> None:
-    index = {c: i for i, c in enumerate(LIVE_COLUMNS)}
-    scale = {c: s for c, _, s, _ in LIVE_TRACES}
+#: the live tab's poll, in the browser: one synchronous request at a time to /live/feed (a
+#: server callback overtaken by the next poll would be dropped by the page on a busy machine)
+LIVE_JS = """
+function(n, store, tab) {
+    const none = window.dash_clientside.no_update;
+    if (tab !== "live") { return [none, none, none, none]; }
+    const spec = %(spec)s;
+    const xhr = new XMLHttpRequest();
+    xhr.open("GET", "/live/feed?since=" + store.seq + "&run=" + store.run + "&columns="
+             + encodeURIComponent(spec.columns.join(",")), false);
+    try { xhr.send(null); } catch (e) { return [none, none, none, "the run has ended"]; }
+    if (xhr.status !== 200) { return [none, none, none, none]; }
+    const got = JSON.parse(xhr.responseText);
+    let status = (got.label || "no run yet") + ": " + Math.round(100 * got.fraction) + " %%";
+    if (got.done && !got.error) { status += " (done)"; }
+    if (got.error) { status += " stopped: " + got.error; }
+    const fresh = got.run !== store.run;
+    const next = {run: got.run, seq: got.seq};
+    const xs = spec.columns.map(() => []), ys = spec.columns.map(() => []);
+    for (const b of got.batches) {
+        spec.columns.forEach((c, i) => {
+            const v = b.values[c];
+            if (v === undefined) { return; }
+            for (let k = 0; k < v.length; k++) { xs[i].push(b.time[k]); ys[i].push(spec.scale[i] * v[k]); }
+        });
+    }
+    if (fresh) {
+        const fig = JSON.parse(JSON.stringify(spec.figure));
+        fig.data.forEach((t, i) => { t.x = xs[i]; t.y = ys[i]; });
+        return [none, fig, next, status];
+    }
+    if (!got.batches.length) { return [none, none, next, status]; }
+    return [[{x: xs, y: ys}, spec.columns.map((c, i) => i), %(keep)d], none, next, status];
+}
+"""
 
-    @app.callback(Output("live-graph", "extendData"), Output("live-graph", "figure"),
-                  Output("live-store", "data"), Output("live-status", "children"),
-                  Input("live-poll", "n_intervals"), State("live-store", "data"),
-                  State("tabs", "value"), prevent_initial_call=True)
-    def live(_: int, store: dict[str, int], tab: str) -> tuple[Any, ...]:
-        if tab != "live":
-            return no_update, no_update, no_update, no_update
-        got = feed.since(store["seq"], store["run"])
-        status = (f"{got['label'] or 'no run yet'}: {100 * got['fraction']:.0f} %"
-                  + (" (done)" if got["done"] and not got["error"] else "")
-                  + (f" stopped: {got['error']}" if got["error"] else ""))
-        fresh = got["run"] != store["run"]
-        new_store = {"run": got["run"], "seq": got["seq"]}
-        cols = [c for c in got["columns"] if c in index]
-        if not got["batches"]:
-            return no_update, _live_figure() if fresh else no_update, new_store, status
-        xs: list[list[float]] = [[] for _ in LIVE_COLUMNS]
-        ys: list[list[float]] = [[] for _ in LIVE_COLUMNS]
-        for b in got["batches"]:
-            for c in cols:
-                xs[index[c]] += b["time"]
-                ys[index[c]] += [scale[c] * v for v in b["values"][c]]
-        if fresh:  # a new run: a new figure with its samples so far
-            fig = _live_figure()
-            for trace, x, y in zip(fig["data"], xs, ys):
-                trace["x"], trace["y"] = x, y
-            return no_update, fig, new_store, status
-        extend = ({"x": xs, "y": ys}, list(range(len(LIVE_COLUMNS))), 20000)
-        return extend, no_update, new_store, status
+
+def _register_live(app: dash.Dash, feed: LiveFeed) -> None:
+    import json
+
+    spec = {"columns": list(LIVE_COLUMNS), "scale": [s for _, _, s, _ in LIVE_TRACES],
+            "figure": _live_figure()}
+    app.clientside_callback(LIVE_JS % {"spec": json.dumps(spec), "keep": 20000},
+                            Output("live-graph", "extendData"), Output("live-graph", "figure"),
+                            Output("live-store", "data"), Output("live-status", "children"),
+                            Input("live-poll", "n_intervals"), State("live-store", "data"),
+                            State("tabs", "value"), prevent_initial_call=True)

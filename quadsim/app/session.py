@@ -21,18 +21,33 @@ import os
 import shlex
 import threading
 import time as _time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from quadsim.orchestrator.base import defaults
 from quadsim.orchestrator.base.flavour import Flavour
 
-__all__ = ["APP_DIR", "Param", "Group", "RunRequest", "RunRecord", "Session", "FieldErrors",
-           "scenario_list", "parameter_groups", "check_request", "command_line", "flavour_for",
-           "metrics_rows", "DOWNLOAD_FORMATS", "SEED_NAME"]
+__all__ = [
+    "APP_DIR",
+    "DOWNLOAD_FORMATS",
+    "SEED_NAME",
+    "FieldErrors",
+    "Group",
+    "Param",
+    "RunRecord",
+    "RunRequest",
+    "Session",
+    "check_request",
+    "command_line",
+    "flavour_for",
+    "metrics_rows",
+    "parameter_groups",
+    "scenario_list",
+]
 
 #: the app's own folder: the compiled twins' cache and the downloads (relative to the cwd)
 APP_DIR = defaults.RESULTS_DIR / "app"
@@ -306,7 +321,7 @@ class Session:
                 data = quadsim.simulate(req.scenario, observers=observers,
                                         progress=progress or False, **kwargs)
                 error = None
-            except Exception as exc:  # SimulationError, ParameterError, a build failure...
+            except Exception as exc:  # noqa: BLE001 (a run, a check or a build: shown)
                 data, error = getattr(getattr(exc, "results", None), "data", None), \
                     " ".join(str(exc).split()) or type(exc).__name__
             record = RunRecord(number, req, kwargs["flavour"], data, meta,

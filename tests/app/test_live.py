@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from quadsim.orchestrator.cosim.live import LIVE_RATE, LiveFeed, LiveObserver
 
 import quadsim
-from quadsim.orchestrator.cosim.live import LIVE_RATE, LiveFeed, LiveObserver
 
 
 def _samples(feed: LiveFeed) -> tuple[np.ndarray, dict[str, np.ndarray]]:

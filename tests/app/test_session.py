@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from quadsim.app import session as S
 from quadsim.orchestrator.base.flavour import Flavour
 from quadsim.orchestrator.cli.options import UsageError, parse_at, parse_set
+
+from quadsim.app import session as S
 
 
 def _param(name: str) -> S.Param:
