@@ -67,6 +67,7 @@ def watching(args: argparse.Namespace, label: str) -> Iterator[list[Any]]:
         return
     try:
         from quadsim.app import LiveServer
+        from quadsim.app.server import LIVE_COLUMNS
     except ImportError:
         raise UsageError(APP_EXTRA) from None
     feed = LiveFeed()
@@ -75,7 +76,7 @@ def watching(args: argparse.Namespace, label: str) -> Iterator[list[Any]]:
         logger.warning("live view: %s", server.url)
         if server.open():
             feed.wait_client(CONNECT_WAIT)
-        observers.append(LiveObserver(feed, label=label))
+        observers.append(LiveObserver(feed, LIVE_COLUMNS, label=label))
         yield observers
         if feed.done and not feed.wait_delivered(LINGER):
             logger.info("live view: no page fetched the end of the run within %g s", LINGER)

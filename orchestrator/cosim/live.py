@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from quadsim.orchestrator.cosim.algorithms import KERNEL_CHUNKS
 from quadsim.orchestrator.cosim.observers import RunInfo
 
 __all__ = [
@@ -42,6 +43,8 @@ __all__ = [
 LIVE_POINTS = 3000
 #: updates a second of wall time the live observer hands to its feed (at most)
 LIVE_RATE = 20.0
+#: columns a live view streams when none of those it asked for is recorded
+FALLBACK_COLUMNS = 8
 #: simulated time between two checks of the real-time pacer, s (the kernel's longest chunk)
 PACE_SPAN = 0.01
 
@@ -171,20 +174,28 @@ class LiveObserver:
         self._every = 1
         self._step_span = 1
         self._n_steps = 0
+        self._block_index: np.ndarray = np.zeros(1, dtype=np.intp)
+        self._kept: np.ndarray = np.empty((0, 1))
+        self._n_kept = 0
 
     def start(self, info: RunInfo) -> None:
         names = info.columns if self.wanted is None else \
             tuple(c for c in self.wanted if c in info.columns)
-        self._index = np.array([info.columns.index(c) + 1 for c in names], dtype=np.intp)
+        if not names:  # none of the wanted columns (another system): its first few
+            names = info.columns[:FALLBACK_COLUMNS]
+        self._index = np.array([info.columns.index(c) for c in names], dtype=np.intp)
+        self._block_index = np.concatenate([[0], self._index + 1])
         self._n_rows = info.n_rows
         self._stride = max(1, info.n_rows // max(1, self.points))
         self._every = info.record_every
         self._count = 0
         self._rows = []
+        self._kept = np.empty((0, len(names) + 1))
+        self._n_kept = 0
         self._due = _time.perf_counter() + self.period
-        # the C kernel records in chunks: a chunk boundary about every hundredth of the run
-        # keeps the batches coming (the Python algorithms never wait for this)
-        self._step_span = max(1, info.n_steps // 200)
+        # the C kernel records in chunks (KERNEL_CHUNKS a run): asking for the same span
+        # keeps the batches coming and adds no chunk (the Python algorithms ignore it)
+        self._step_span = max(1, -(-info.n_steps // KERNEL_CHUNKS))
         self._n_steps = info.n_steps
         self.next_step = min(self._step_span, info.n_steps)
         self.feed.start(names, self.label, info.t0 + info.n_steps * info.step_size)
@@ -193,24 +204,36 @@ class LiveObserver:
         count = self._count
         self._count = count + 1
         if count % self._stride == 0 or self._count == self._n_rows:
-            full = np.empty(len(self._index) + 1)
-            full[0] = t
-            full[1:] = row[self._index - 1]
-            self._rows.append(full)
+            kept = self._kept
+            if self._n_kept == len(kept):  # room for a second of rows at the rate
+                self._flush_kept()
+                kept = self._kept = np.empty((64, len(self._index) + 1))
+            out = kept[self._n_kept]
+            out[0] = t
+            row.take(self._index, out=out[1:])
+            self._n_kept += 1
             now = _time.perf_counter()
             if now >= self._due:
                 self._flush(now)
 
+    def _flush_kept(self) -> None:
+        if self._n_kept:
+            self._rows.append(self._kept[:self._n_kept])
+            self._kept = self._kept[self._n_kept:]
+            self._n_kept = 0
+
     def sample_block(self, rows: np.ndarray, strings: Sequence[tuple[str, ...]] = ()) -> None:
+        self._flush_kept()  # (the t0 row came alone, through sample)
         n = len(rows)
         first = self._count
         self._count = first + n
-        keep = np.arange(first, first + n) % self._stride == 0
-        if self._count == self._n_rows and n:
-            keep[-1] = True  # the last row of the run
-        picked = rows[keep]
+        offset = (-first) % self._stride  # the first row of the block on the stride
+        picked = rows[offset::self._stride, self._block_index]
+        if self._count == self._n_rows and n and (n - 1 < offset
+                                                  or (n - 1 - offset) % self._stride):
+            picked = np.vstack([picked, rows[-1:, self._block_index]])  # the run's last row
         if len(picked):
-            self._rows.append(picked[:, np.concatenate([[0], self._index])])
+            self._rows.append(picked)
         now = _time.perf_counter()
         if now >= self._due:
             self._flush(now)
@@ -220,6 +243,7 @@ class LiveObserver:
 
     def _flush(self, now: float) -> None:
         self._due = now + self.period
+        self._flush_kept()
         if not self._rows:
             return
         block = np.vstack(self._rows)

@@ -263,7 +263,7 @@ def _launch(session: Session, feed: LiveFeed, job: _Job, req: RunRequest) -> Non
             def progress(x: float) -> None:
                 job.fraction = x
 
-            job.record = session.run(req, observers=[LiveObserver(feed, F.FLIGHT_COLUMNS,
+            job.record = session.run(req, observers=[LiveObserver(feed, LIVE_COLUMNS,
                                                                   label=req.scenario)],
                                      progress=progress)
         except FieldErrors as exc:
@@ -370,7 +370,10 @@ function(n, store, tab) {
         spec.columns.forEach((c, i) => {
             const v = b.values[c];
             if (v === undefined) { return; }
-            for (let k = 0; k < v.length; k++) { xs[i].push(b.time[k]); ys[i].push(spec.scale[i] * v[k]); }
+            for (let k = 0; k < v.length; k++) {
+                xs[i].push(b.time[k]);
+                ys[i].push(spec.scale[i] * v[k]);
+            }
         });
     }
     if (fresh) {
