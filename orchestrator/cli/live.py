@@ -52,6 +52,11 @@ def add_live_arguments(parser: argparse.ArgumentParser) -> None:
                         "overrun (put it after the scenario name)")
 
 
+def _report(report: Any) -> None:
+    """The pacing's one line: a warning when a step overran its real-time budget."""
+    logger.log(logging.WARNING if report.overruns else logging.INFO, "%s", report.text())
+
+
 @contextlib.contextmanager
 def watching(args: argparse.Namespace, label: str) -> Iterator[list[Any]]:
     """The observers ``--live`` and ``--realtime`` add to a run (none without them); the live
@@ -61,7 +66,7 @@ def watching(args: argparse.Namespace, label: str) -> Iterator[list[Any]]:
     observers: list[Any] = []
     factor = getattr(args, "realtime", None)
     if factor is not None:
-        observers.append(RealtimePacer(factor, on_report=lambda r: logger.info("%s", r.text())))
+        observers.append(RealtimePacer(factor, on_report=_report))
     if not getattr(args, "live", False):
         yield observers
         return
