@@ -27,8 +27,9 @@ FOLDERS = {"quadsim": "quadsim", "quadsim.components": "components", "quadsim.fm
 DATA_PACKAGES = {"quadsim.components.native", "quadsim.orchestrator.application.data"}
 #: layer -> the layers it must not import (components <- fmus <- orchestrator <- analysis)
 FORBIDDEN = {
-    "quadsim.components": ("quadsim.fmus", "quadsim.orchestrator", "quadsim.analysis"),
-    "quadsim.fmus": ("quadsim.orchestrator", "quadsim.analysis"),
+    "quadsim.components": ("quadsim.fmus", "quadsim.orchestrator", "quadsim.analysis",
+                           "quadsim.app"),
+    "quadsim.fmus": ("quadsim.orchestrator", "quadsim.analysis", "quadsim.app"),
     "quadsim.orchestrator": ("quadsim.analysis",),
 }
 
