@@ -52,6 +52,7 @@ COMMAND_MODULES = (
     "quadsim.orchestrator.cli.truth",      # truth
     "quadsim.orchestrator.cli.sweep",      # sweep
     "quadsim.orchestrator.cli.info",       # info
+    "quadsim.orchestrator.cli.app",        # app (the browser app; imports quadsim.app lazily)
     "quadsim.analysis.cli",                # identify, motor-analysis, tune, inertia, ...
 )
 
