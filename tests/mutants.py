@@ -3,7 +3,8 @@
 Not a test module (pytest does not collect it): a tool for the component tests' authors. For each
 ``+``/``-`` between two terms and each unary minus inside a function of a model in
 ``components/``, it writes the model with that one sign flipped (or the minus dropped), runs the
-model's component tests with ``-x`` and reports the mutants no test killed. The file is restored
+model's component tests with ``-x`` and reports the mutants no test killed. Index arithmetic and
+the joining of message text are no terms and are left alone. The file is restored
 after every mutant, also when interrupted.
 
     python tests/mutants.py controller plant        # the models to mutate (default: all)
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -32,7 +34,7 @@ TESTS = {
     "noise": ["test_noise.py"],
     "pilot": ["test_pilot.py"],
     "plant": ["test_plant.py", "test_plant_terms.py"],
-    "sensor": ["test_sensor.py"],
+    "sensor": ["test_sensor.py", "test_sensor_faults.py", "test_sensor_terms.py"],
     "wind": ["test_wind.py"],
 }
 
@@ -42,10 +44,14 @@ def mutants(source: str) -> list[tuple[int, int, str, str]]:
     binary ``+``/``-`` swapped, a unary minus dropped."""
     out = []
     lines = source.splitlines()
-    for fn in ast.walk(ast.parse(source)):
+    tree = ast.parse(source)
+    skip = _not_terms(tree)
+    for fn in ast.walk(tree):
         if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
             continue
         for node in ast.walk(fn):
+            if id(node) in skip:
+                continue
             if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub)):
                 op = "+" if isinstance(node.op, ast.Add) else "-"
                 where = _operator_position(lines, node, op)
@@ -54,6 +60,21 @@ def mutants(source: str) -> list[tuple[int, int, str, str]]:
             elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
                 out.append((node.lineno, node.col_offset, "-", ""))
     return sorted(set(out))
+
+
+def _not_terms(tree: ast.AST) -> set[int]:
+    """Nodes that are no term of an equation: index arithmetic (``u[IWX + 1]``, slices) and
+    the joining of message text (``f"{name}: " + text``)."""
+    skip = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript):
+            skip.update(id(n) for n in ast.walk(node.slice))
+        elif isinstance(node, ast.BinOp) and any(
+                isinstance(o, ast.JoinedStr) or (isinstance(o, ast.Constant)
+                                                 and isinstance(o.value, str))
+                for o in (node.left, node.right)):
+            skip.add(id(node))
+    return skip
 
 
 def _operator_position(lines, node, op):
@@ -93,6 +114,8 @@ def main(argv=None) -> int:
     ap.add_argument("models", nargs="*", default=sorted(TESTS))
     ap.add_argument("--lines", help="only mutants on these lines, e.g. 380-400")
     args = ap.parse_args(argv)
+    # SIGTERM unwinds like Ctrl-C, so the finally below puts the model back
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     lo, hi = map(int, args.lines.split("-")) if args.lines else (0, 10**9)
     survivors = 0
     for model in args.models:

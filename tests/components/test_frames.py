@@ -92,3 +92,14 @@ def test_quaternion_of_known_rotation() -> None:
     np.testing.assert_allclose(q, (math.cos(0.4), 0.0, 0.0, math.sin(0.4)), atol=1e-16)
     with pytest.raises(ValueError):
         frames.quaternion_to_rotation((0.0, 0.0, 0.0, 0.0))
+
+
+def test_world_to_body_scalar_form_equals_the_matrix(angles: np.ndarray) -> None:
+    """world_to_body_zyx (the IMU's scalar arithmetic) is R_WB.T @ v: every entry of the
+    written-out matrix, on seeded random attitudes and vectors (1e-14 absolute: |v| <= 20,
+    entries of a rotation <= 1, a few roundings)."""
+    rng = np.random.default_rng(SEED + 1)
+    for (phi, theta, psi), v in zip(angles, rng.uniform(-10.0, 10.0, (N_SAMPLES, 3))):
+        want = frames.R_WB(phi, theta, psi).T @ v
+        got = frames.world_to_body_zyx(float(phi), float(theta), float(psi), list(v))
+        assert got == pytest.approx(want, abs=1e-14)

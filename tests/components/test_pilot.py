@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from quadsim.components import pilot
-from quadsim.components.pilot import PROFILE_NAMES, Pilot, PilotParams, reference
+from quadsim.components.pilot import PROFILE_NAMES, Pilot, PilotParams, evaluate, reference
 
 # Interpolation of the stored points is a single affine formula in float64: 1e-12 covers rounding.
 TOL = 1e-12
@@ -97,3 +97,23 @@ def test_model_outputs_follow_time() -> None:
     assert len(y) == len(Pilot.outputs)
     assert pilot.profile_names()[:2] == ("input_signals", "circle")
     assert set(PROFILE_NAMES.values()) == set(pilot.profile_names())
+
+
+def test_signal_builder_semantics_of_evaluate() -> None:
+    """evaluate() on a small table: the first value held before the start, the segments
+    interpolated, a jump right-continuous, a final jump held after the end (no extrapolation of a
+    zero-length segment), a final slope extrapolated (exact binary fractions: equality)."""
+    times, values = (0.0, 1.0, 2.0, 2.0), (1.0, 3.0, 3.0, -4.0)
+    assert evaluate(times, values, -1.0) == 1.0
+    assert evaluate(times, values, 0.5) == 2.0
+    assert evaluate(times, values, 2.0) == -4.0
+    assert evaluate(times, values, 5.0) == -4.0
+    assert evaluate((0.0, 2.0), (1.0, 2.0), 4.0) == 3.0
+
+
+def test_model_outputs_of_a_formula_profile() -> None:
+    """The step profile (no table) through the Model: its references then the stick constants."""
+    p = PilotParams(profile=8, z_const=-2.0, phi_const=0.1, theta_const=-0.1, psi_dot_const=0.3,
+                    t_step=0.0, throttle_const=0.5, stick_roll_const=-0.25)
+    y = Pilot(p).current_output()
+    assert y == (-2.0, 0.1, -0.1, 0.3, 0.5, -0.25, 0.0, 0.0)
