@@ -98,6 +98,7 @@ from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 from ..components.base import Model
 from ..components.units import ParameterError, check_params, fields_of, is_tunable
 
+from ._carried import check_carried
 from ._state import Omitted, StateFormatError, decode_state, encode_state
 from ._units import base_unit, display_units
 
@@ -316,6 +317,8 @@ class ComponentSlave(Fmi2Slave):
         return str(uuid.uuid5(GUID_NAMESPACE, f"{cls.__name__}/{_code_digest()}"))
 
     def __init__(self, **kwargs: Any) -> None:
+        if "logger" in kwargs:  # under pythonfmu's C wrapper: is this the FMU's own code?
+            check_carried(kwargs.get("resources"), kwargs.get("instance_name", "?"))
         super().__init__(**kwargs)
         self._wrapped = "logger" in kwargs  # created by pythonfmu's C wrapper (not in-process)
         if self._wrapped:

@@ -33,7 +33,7 @@ from ..components import catalogue as _catalogue
 from ..components.catalogue import CATALOGUE
 
 __all__ = ["FMUS", "FMU_DIR", "PROJECT_DIRS", "build_one", "build_all", "validate_all",
-           "stale_sources", "main"]
+           "install_shim", "stale_sources", "main"]
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +50,10 @@ FMU_DIR = _catalogue.FMU_DIR
 """Default output folder, relative to the working directory (never the installed package)."""
 EXCLUDE = ("__pycache__", "*.pyc", "*.fmu", "built", "native", "*.so", "*.o")
 PACKAGE_PREFIX = "_quadsim_"
+SHIM_SOURCE = SOURCE_DIR / "pythonfmu_shim.c"
+"""The FMI layer that becomes the linux64 binary of every FMU (see :func:`install_shim`)."""
+PYTHONFMU_LIBRARY = "libpythonfmu-export.so"
+"""The name pythonfmu's own linux64 binary gets beside that layer."""
 
 FMUS: dict[str, str] = {name: name for name in CATALOGUE}
 """The FMU names of the catalogue (kept for callers that test membership)."""
@@ -96,7 +100,7 @@ def source_digest(name: str, project_dirs: Sequence[Path] = PROJECT_DIRS) -> str
 
 
 def _packed_files(d: Path) -> list[Path]:
-    return [f for f in d.rglob("*.py") if "__pycache__" not in f.parts
+    return [f for f in d.rglob("*") if f.suffix in (".py", ".c") and "__pycache__" not in f.parts
             and not any(p in ("native", "built") for p in f.relative_to(d).parts[:-1])]
 
 
@@ -157,6 +161,7 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
         finally:
             if added and str(script.parent) in sys.path:
                 sys.path.remove(str(script.parent))
+        install_shim(built, Path(tmp))
         path = out_dir / built.name
         fd, partial = tempfile.mkstemp(prefix=f".{built.name}.", suffix=".partial", dir=out_dir)
         os.close(fd)
@@ -168,6 +173,55 @@ def build_script(script: Path, out_dir: Path, project_dirs: Sequence[Path] = PRO
             Path(partial).unlink(missing_ok=True)
             raise
     return path
+
+
+def install_shim(fmu: Path, workdir: Path) -> bool:
+    """Make the FMI layer of ``fmus/pythonfmu_shim.c`` the linux64 binary of the built ``fmu``
+    (rewritten in place), with pythonfmu's own binary beside it as :data:`PYTHONFMU_LIBRARY`.
+
+    The layer passes every call on and mends what pythonfmu 0.7's binary gets wrong for every
+    host, Python or not: ``fmi2DeSerializeFMUstate`` of refused bytes returns ``fmi2Error``
+    (the instance stays usable), and the exit-time use of a freed pointer is defused (the
+    file's comment says how). Returns False, with a warning, where it cannot be built here
+    (not Linux, no C compiler): the FMU then keeps pythonfmu's binary alone."""
+    import subprocess
+    import zipfile
+
+    from .native import NativeBuildError, find_compiler, fmi_headers
+
+    with zipfile.ZipFile(fmu) as z:
+        binaries = [i for i in z.infolist() if i.filename.startswith("binaries/linux64/")
+                    and i.filename.endswith(".so")]
+    if len(binaries) != 1 or not sys.platform.startswith("linux"):
+        return False
+    try:
+        cc, headers = find_compiler(), fmi_headers()
+    except NativeBuildError as exc:
+        logger.warning("%s: its linux64 binary is pythonfmu's alone (a refused FMU state is "
+                       "fmi2Fatal there, and C hosts may abort at exit): %s", fmu.name, exc)
+        return False
+    shim = workdir / "pythonfmu_shim.so"
+    cmd = [*cc.split(), "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
+           "-Wl,-z,nodelete", "-I", str(headers), str(SHIM_SOURCE), "-o", str(shim), "-ldl"]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"{fmu.name}: compiling {SHIM_SOURCE} failed ({' '.join(cmd)}):\n"
+                         f"{proc.stderr.strip()}")
+    original = binaries[0]
+    rewritten = workdir / f"{fmu.name}.shim"
+    with zipfile.ZipFile(fmu) as z, zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as out:
+        for info in z.infolist():
+            if info.filename == original.filename:
+                real = zipfile.ZipInfo(f"binaries/linux64/{PYTHONFMU_LIBRARY}", info.date_time)
+                real.compress_type = zipfile.ZIP_DEFLATED
+                out.writestr(real, z.read(info))
+                layer = zipfile.ZipInfo(info.filename, info.date_time)
+                layer.compress_type = zipfile.ZIP_DEFLATED
+                out.writestr(layer, shim.read_bytes())
+            else:
+                out.writestr(info, z.read(info))
+    os.replace(rewritten, fmu)
+    return True
 
 
 def build_one(name: str, out_dir: Path | str | None = None,
@@ -233,7 +287,7 @@ def stale_sources(fmu_path: Path | str, project_dirs: Sequence[Path] = PROJECT_D
         packed: dict[str, str] = {}
         for n in z.namelist():
             parts = n.split("/")
-            if len(parts) > 3 and parts[0] == "resources" and n.endswith(".py") \
+            if len(parts) > 3 and parts[0] == "resources" and n.endswith((".py", ".c")) \
                     and (parts[1].startswith(PACKAGE_PREFIX) or parts[1] == "quadsim"):
                 packed["/".join(parts[2:])] = n
         return [name for name, data in current.items()
