@@ -18,6 +18,7 @@
  *   when pythonfmu's own destructor would have run, and not when a host unloads the FMU. */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -81,8 +82,8 @@ static struct {
 } real;
 #undef POINTER
 
-static void *library;               /* pythonfmu's binary */
-static char load_error[8192] = "";  /* why it could not be loaded */
+static void *library;              /* pythonfmu's binary */
+static char load_error[8192] = ""; /* why it could not be loaded */
 
 /* What the host knows as the instance: pythonfmu's, with what this layer needs to log. */
 typedef struct {
@@ -143,9 +144,9 @@ EXPORT void finalizePythonInterpreter(void) { release_guard(); }
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
-fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
-                              fmi2String resources, const fmi2CallbackFunctions *functions,
-                              fmi2Boolean visible, fmi2Boolean logging)
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean logging)
 {
     if (load_error[0] || !real.Instantiate) {
         if (functions && functions->logger)
@@ -184,6 +185,28 @@ void fmi2FreeInstance(fmi2Component c)
     free(instance);
 }
 
+/* A message to the instance's logger, formatted here and passed as the format with every '%'
+ * doubled (as pythonfmu's own messages come: whole, and right whether the host formats). */
+static void report(const Instance *instance, fmi2Status status, const char *format, ...)
+{
+    char text[4096], escaped[8192];
+    size_t i, n = 0;
+    va_list ap;
+    if (!instance->callbacks.logger)
+        return;
+    va_start(ap, format);
+    vsnprintf(text, sizeof text, format, ap);
+    va_end(ap);
+    for (i = 0; text[i] && n + 2 < sizeof escaped; ++i) {
+        escaped[n++] = text[i];
+        if (text[i] == '%')
+            escaped[n++] = '%';
+    }
+    escaped[n] = '\0';
+    instance->callbacks.logger(instance->callbacks.componentEnvironment, instance->name, status,
+                               "error", escaped);
+}
+
 /* The reason of a refused state (a marker object with a `reason` string), copied into
  * `reason`; 0 for a real state (a dict, which has no such attribute). */
 static int refused(fmi2FMUstate state, char *reason, size_t size)
@@ -214,12 +237,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
         return status;
     real.FreeFMUstate(instance->inner, state);
     *state = NULL;
-    if (instance->callbacks.logger)
-        instance->callbacks.logger(instance->callbacks.componentEnvironment, instance->name,
-                                   fmi2Error, "error",
-                                   "%s: fmi2DeSerializeFMUstate refused %lu bytes: %s",
-                                   instance->name ? instance->name : "(unnamed)",
-                                   (unsigned long)size, reason);
+    report(instance, fmi2Error, "%s: fmi2DeSerializeFMUstate refused %lu bytes: %s",
+           instance->name ? instance->name : "(unnamed)", (unsigned long)size, reason);
     return fmi2Error;
 }
 
@@ -230,12 +249,10 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
     return real.SetDebugLogging(INNER(c), on, n, categories);
 }
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined,
-                               fmi2Real tolerance, fmi2Real start, fmi2Boolean stop_defined,
-                               fmi2Real stop)
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, fmi2Real tolerance,
+                               fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop)
 {
-    return real.SetupExperiment(INNER(c), tolerance_defined, tolerance, start, stop_defined,
-                                stop);
+    return real.SetupExperiment(INNER(c), tolerance_defined, tolerance, start, stop_defined, stop);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
@@ -250,12 +267,12 @@ fmi2Status fmi2Terminate(fmi2Component c) { return real.Terminate(INNER(c)); }
 fmi2Status fmi2Reset(fmi2Component c) { return real.Reset(INNER(c)); }
 
 #define GET_SET(kind, type)                                                                        \
-    fmi2Status fmi2Get##kind(fmi2Component c, const fmi2ValueReference vr[], size_t n,           \
+    fmi2Status fmi2Get##kind(fmi2Component c, const fmi2ValueReference vr[], size_t n,             \
                              type values[])                                                        \
     {                                                                                              \
         return real.Get##kind(INNER(c), vr, n, values);                                            \
     }                                                                                              \
-    fmi2Status fmi2Set##kind(fmi2Component c, const fmi2ValueReference vr[], size_t n,           \
+    fmi2Status fmi2Set##kind(fmi2Component c, const fmi2ValueReference vr[], size_t n,             \
                              const type values[])                                                  \
     {                                                                                              \
         return real.Set##kind(INNER(c), vr, n, values);                                            \
@@ -282,8 +299,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
 {
     return real.SerializedFMUstateSize(INNER(c), state, size);
 }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
-                                 size_t size)
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
     return real.SerializeFMUstate(INNER(c), state, bytes, size);
 }
@@ -303,8 +319,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     return real.SetRealInputDerivatives(INNER(c), vr, n, order, values);
 }
 
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                        size_t n, const fmi2Integer order[], fmi2Real values[])
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real values[])
 {
     return real.GetRealOutputDerivatives(INNER(c), vr, n, order, values);
 }

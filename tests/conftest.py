@@ -171,6 +171,23 @@ def _watch(module: str, path: str, needs: tuple[str, ...], what: str) -> None:
     setattr(owner, name, watched)
 
 
+_building_pythonfmu = [0]  # > 0 while fmus/build.py compiles a pythonfmu FMU's binary layer
+
+
+def _watch_shim() -> None:
+    from quadsim.fmus import build
+
+    original = build.install_shim
+
+    def install_shim(*args, **kwargs):
+        _building_pythonfmu[0] += 1
+        try:
+            return original(*args, **kwargs)
+        finally:
+            _building_pythonfmu[0] -= 1
+    build.install_shim = install_shim
+
+
 def _watch_popen() -> None:
     import os
     import subprocess
@@ -181,7 +198,11 @@ def _watch_popen() -> None:
         argv = [args] if isinstance(args, (str, bytes, os.PathLike)) else list(args)
         words = os.fsdecode(argv[0]).split() if argv else []
         prog = os.path.basename(words[0]) if words else ""
-        if prog in COMPILERS or prog.endswith(("-gcc", "-cc")):
+        if (prog in COMPILERS or prog.endswith(("-gcc", "-cc"))) and _building_pythonfmu[0]:
+            # the binary layer of a pythonfmu FMU (fmus/build.py install_shim): part of
+            # building that FMU, which is what the mark says
+            _note(("integration",), "builds a pythonfmu FMU")
+        elif prog in COMPILERS or prog.endswith(("-gcc", "-cc")):
             _note(("native",), f"runs the C compiler {prog}")
         else:
             _note(ANY, f"runs a subprocess ({prog})")
@@ -196,6 +217,7 @@ def pytest_configure(config: pytest.Config) -> None:
     any FMU loaded through fmpy (``integration``; ``native`` for the C twins'). A test that does
     one without the mark fails at its teardown."""
     _watch_popen()
+    _watch_shim()
     for watched in WATCHED:
         _watch(*watched)
 

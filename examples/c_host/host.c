@@ -6,7 +6,9 @@
  * experiment at t = 0, initialises, takes N_STEPS steps of STEP_SIZE, reads the Real variables
  * VR... after every step (each must be finite), terminates, frees the instance, closes the
  * library and exits 0. Prints the last values, one "vr value" line each. Any failure: a
- * message on stderr and exit status 1.
+ * message on stderr and exit status 1. The environment variable FMU_RESOURCES, if set, is the
+ * fmuResourceLocation passed to fmi2Instantiate (a file:// URI of the FMU's resources folder,
+ * which a pythonfmu FMU needs; the native FMUs need none).
  */
 #include <dlfcn.h>
 #include <math.h>
@@ -62,6 +64,7 @@ int main(int argc, char **argv)
     fmi2FreeInstanceTYPE *free_instance;
     fmi2GetVersionTYPE *version;
     fmi2ValueReference *vr;
+    const char *resources;
     double *values, t = 0.0, h;
     long n_steps, k;
     int i, nvr;
@@ -94,7 +97,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "host: fmi2GetVersion says %s\n", version());
         return 1;
     }
-    c = instantiate("host", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2True);
+    resources = getenv("FMU_RESOURCES");
+    c = instantiate("host", fmi2CoSimulation, argv[2], resources ? resources : "", &cb, fmi2False,
+                    fmi2True);
     if (c == NULL) {
         fprintf(stderr, "host: fmi2Instantiate failed\n");
         return 1;

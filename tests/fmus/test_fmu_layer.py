@@ -2,8 +2,9 @@
 parameter ranges, what the model descriptions declare, and the Motor's numpy-only runtime.
 
 Built FMUs are driven through fmpy (the session fixture of conftest.py builds them); pythonfmu
-0.7 returns fmi2Fatal for every refused call (fmus/_interface.py explains why), so the fmpy
-tests assert that status, the message logged with status fmi2Error, and that nothing ran.
+0.7 returns fmi2Fatal for every refused call (fmus/_interface.py explains why) but
+``fmi2DeSerializeFMUstate``, which the FMU's own binary layer refuses with fmi2Error, so the
+fmpy tests assert that status, the message logged with status fmi2Error, and that nothing ran.
 """
 
 from __future__ import annotations
@@ -225,14 +226,25 @@ def test_state_of_another_shape_refused_and_nothing_changed():
         s._set_fmu_state(cls._fmu_state_from_bytes(cls._fmu_state_to_bytes(state)))
 
 
+def motor_run(fmu, n=20):
+    """``n`` steps of a Motor instance with a moving speed command; the speed after each."""
+    ys = []
+    for k in range(n):
+        fmu.set("omega_cmd", 400.0 + 10.0 * k)
+        fmu.step(k * H, H)
+        ys.append(fmu.get(["omega"])[0])
+    return ys
+
+
 @pytest.mark.integration
 def test_hostile_states_through_fmpy(pythonfmu_fmus, tmp_path):
-    """Each hostile state given to the built Motor.fmu: refused (fmi2Fatal: pythonfmu 0.7 cannot
-    return fmi2Error) with the reason logged with status fmi2Error and the instance named, and
-    the shell command of the pickle never runs. fmi2DeSerializeFMUstate returns a marker (the
-    class-level call cannot tell which instance asked, fmus/_interface.py) and the
-    fmi2SetFMUstate that would apply it is the call that fails; with one and with two Motor
-    instances alive."""
+    """Each hostile state given to the built Motor.fmu: ``fmi2DeSerializeFMUstate`` refuses it
+    with fmi2Error (the FMU's linux64 binary, fmus/pythonfmu_shim.c, turns the adapter's
+    refusal into that status for the calling instance), the reason is logged once with status
+    fmi2Error and the instance named, and the shell command of the pickle never runs. The
+    instance is still usable: it then steps exactly as a fresh instance does (tolerance 0: the
+    same code on the same inputs from the same initial state, so the same floating-point
+    operations). With one and with two Motor instances alive."""
     md = fmpy.read_model_description(str(fmu_path(pythonfmu_fmus, "Motor")))
     blobs = []
     for name in ("Motor", "Plant"):
@@ -240,6 +252,11 @@ def test_hostile_states_through_fmpy(pythonfmu_fmus, tmp_path):
         fmu.exit_init()
         blobs.append(fmu.slave.serializeFMUstate(fmu.slave.getFMUstate()))
         fmu.close()
+    reference = FmpyRunner(fmu_path(pythonfmu_fmus, "Motor"), "motor0")
+    reference.exit_init()
+    expected = motor_run(reference)
+    reference.close()
+    assert expected[-1] > expected[0] > 0.0  # the rotor speeds up: the comparison has teeth
     other = None
     states = hostile_states(tmp_path, blobs[0], md.guid, blobs[1])
     for n, (label, blob, words) in enumerate(states):
@@ -248,16 +265,17 @@ def test_hostile_states_through_fmpy(pythonfmu_fmus, tmp_path):
             other.exit_init()
         fmu = FmpyRunner(fmu_path(pythonfmu_fmus, "Motor"), "motor1")
         fmu.exit_init()
-        state = fmu.slave.deSerializeFMUstate(blob)  # the marker
-        assert fmu.slave.serializeFMUstate(state) == b""  # a refused state stays refused
         with pytest.raises(FMICallException) as info:
-            fmu.slave.setFMUstate(state)
-        assert info.value.status == FMI2_FATAL, label
+            fmu.slave.deSerializeFMUstate(blob)
+        assert info.value.status == FMI2_ERROR, label
         errors = [m for s, c, m in fmu.messages if s == FMI2_ERROR]
         assert len(errors) == 1 and words in errors[0], (label, fmu.messages)
-        assert errors[0].startswith("motor1: fmi2SetFMUstate refused the state: "), errors[0]
-        fmu.slave.freeInstance()
+        assert errors[0].startswith(
+            f"motor1: fmi2DeSerializeFMUstate refused {len(blob)} bytes: "), errors[0]
+        assert motor_run(fmu) == expected, label  # untouched and usable
+        fmu.close()
     if other is not None:
+        assert motor_run(other) == expected  # the other instance was not disturbed either
         other.close()
     assert not (tmp_path / "marker").exists()
 

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 
+from quadsim.fmus.build import PYTHONFMU_LIBRARY
 from quadsim.orchestrator.cosim import pythonfmu_exit
 from quadsim.fmus.adapters import Battery
 from quadsim.orchestrator.cosim.slaves import FmuSlave, LocalSlave
@@ -56,14 +57,19 @@ def elf_symbols(path: Path, names: set[str]) -> dict[str, int]:
     return found
 
 
+def pythonfmu_binary(unzipped: Path) -> Path:
+    """pythonfmu's own linux64 binary in an unpacked FMU (beside the FMU's binary layer,
+    fmus/pythonfmu_shim.c): the library that holds the guard."""
+    return unzipped / "binaries" / "linux64" / PYTHONFMU_LIBRARY
+
+
 class Guard:
     """The two pointers of a loaded FMU library's ``pyState`` shared_ptr (object, control
     block). The library is pinned (one more dlopen reference), so reading stays valid after
     fmpy's ``freeLibrary`` would otherwise unload it."""
 
     def __init__(self, slave: FmuSlave) -> None:
-        so = Path(slave._fmu.unzipDirectory) / "binaries" / "linux64" / (
-            slave.model_description.coSimulation.modelIdentifier + ".so")
+        so = pythonfmu_binary(Path(slave._fmu.unzipDirectory))
         self.pin = ctypes.CDLL(str(so), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
         symbols = elf_symbols(so, {GUARD, pythonfmu_exit.SYMBOL})
         assert set(symbols) == {GUARD, pythonfmu_exit.SYMBOL}, "pythonfmu binary changed"
@@ -142,3 +148,63 @@ def test_a_process_that_loaded_fmus_exits_cleanly(fmu_dir: Path, tmp_path: Path)
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                           timeout=120, cwd=tmp_path)
     assert (proc.returncode, proc.stderr) == (0, "")
+
+
+def libpython() -> Path:
+    """The shared libpython of this interpreter (what a C host preloads to run pythonfmu FMUs)."""
+    import sysconfig
+
+    path = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    assert path.is_file() and path.suffix != ".a", f"no shared libpython here ({path})"
+    return path
+
+
+@pytest.mark.native
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 FMU binaries")
+def test_a_c_host_exits_with_the_guard_empty(fmu_dir: Path, tmp_path: Path) -> None:
+    """A host that is not Python (tests/integration/pythonfmu_exit_host.c, libpython
+    preloaded) runs Battery.fmu, frees it, unloads it and returns from main. Its last exit
+    handler runs after pythonfmu's C++ static destructors and before the ELF destructor that
+    writes to the guard; it prints the guard's two words there. Through the FMU's binary
+    (pythonfmu's behind the binary layer of fmus/pythonfmu_shim.c) the guard is empty: nothing
+    is freed twice, and the host exits 0. Through pythonfmu's binary alone the guard still
+    holds the block its static destructor has just freed (the words it had while the instance
+    was alive), which the ELF destructor then writes through: the bug this guards against."""
+    import site
+    import zipfile
+
+    import fmpy
+
+    from quadsim.fmus.native import find_compiler, fmi_headers
+
+    exe = tmp_path / "pythonfmu_exit_host"
+    cmd = [find_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I",
+           str(fmi_headers()), str(ROOT / "tests" / "integration" / "pythonfmu_exit_host.c"),
+           "-o", str(exe), "-ldl"]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    unzipped = tmp_path / "Battery"
+    with zipfile.ZipFile(fmu_dir / "Battery.fmu") as z:
+        z.extractall(unzipped)
+    guid = fmpy.read_model_description(str(unzipped / "modelDescription.xml")).guid
+    real = pythonfmu_binary(unzipped)
+    symbols = elf_symbols(real, {GUARD, pythonfmu_exit.SYMBOL})
+    offset = symbols[GUARD] - symbols[pythonfmu_exit.SYMBOL]
+    env = dict(os.environ, LD_PRELOAD=str(libpython()), PYTHONHOME=sys.base_prefix,
+               PYTHONPATH=os.pathsep.join(site.getsitepackages()))
+    words = {}
+    for label, library in (("layer", unzipped / "binaries" / "linux64" / "Battery.so"),
+                           ("pythonfmu alone", real)):
+        proc = subprocess.run([str(exe), str(library), guid, (unzipped / "resources").as_uri(),
+                               str(real), str(offset), "20"], env=env, capture_output=True,
+                              text=True, timeout=120)
+        lines = proc.stdout.splitlines()
+        assert len(lines) == 2 and lines[0].startswith("guard while alive "), (label, proc)
+        alive = lines[0].split()[-2:]
+        assert alive != ["0", "0"], label  # the instance had a guard
+        words[label] = (alive, lines[1].split()[1:], proc)
+    alive, at_exit, proc = words["layer"]
+    assert at_exit == ["0", "0"], proc
+    assert (proc.returncode, proc.stderr) == (0, ""), proc
+    alive, at_exit, proc = words["pythonfmu alone"]
+    assert at_exit == alive, proc  # dangling: freed, still pointed to (exit status at random)

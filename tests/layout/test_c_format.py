@@ -16,7 +16,7 @@ pytestmark = pytest.mark.integration  # runs clang-format in a subprocess
 ROOT = Path(__file__).resolve().parents[2]
 #: the folders that hold the project's own C (built FMUs, their unpacked copies and
 #: generated headers are not committed and not looked at)
-C_FOLDERS = ("components", "orchestrator", "examples", "tests")
+C_FOLDERS = ("components", "orchestrator", "examples", "tests", "fmus")
 
 
 def _c_files() -> list[Path]:
