@@ -15,6 +15,7 @@ message naming both folders.
 from __future__ import annotations
 
 import hashlib
+import logging
 from pathlib import Path
 
 __all__ = ["FmuCodeConflict", "PACKAGE_ROOT", "LOADED_DIGEST", "carried_digest", "check_carried"]
@@ -81,10 +82,13 @@ def check_carried(resources: str | None, instance_name: str) -> None:
     if _checked[key] == LOADED_DIGEST:
         return
     script = _script(folder)
-    raise FmuCodeConflict(
+    conflict = FmuCodeConflict(
         f"{instance_name}: this FMU ({folder / PACKAGE_ROOT.name}, script {script}) carries "
         f"other code than the FMU this process loaded first under the same module names "
         f"({PACKAGE_ROOT}); a process can run only one of them (a copy whose carried files "
         f"were edited by hand keeps the original's module names). Rebuild the edited FMU with "
         f"`quadsim build` so that its modules are named for its code, or run it in another "
         f"process")
+    # pythonfmu passes the message to the importer's logger only with loggingOn: say it here too
+    logging.getLogger(__name__).error("%s", conflict)
+    raise conflict

@@ -41,8 +41,11 @@ Call sequence (FMI 2.0, section 4.2.4) and what each call does here:
   and the call phase; ``fmi2SerializeFMUstate``/``fmi2DeSerializeFMUstate``: that state in the
   data-only format of :mod:`._state` (GUID, JSON payload, SHA-256). A state of another FMU, a
   corrupt one or one that does not fit the model is refused and changes nothing; since
-  pythonfmu reads it on the class, ``fmi2DeSerializeFMUstate`` returns a marker and the
-  ``fmi2SetFMUstate`` that would apply it fails, naming the instance and the reason.
+  pythonfmu reads it on the class, the class returns a marker (:class:`RefusedState`), which
+  the FMU's linux64 binary layer (``fmus/pythonfmu_shim.c``) turns into ``fmi2Error`` from
+  ``fmi2DeSerializeFMUstate``, with the reason logged for the calling instance, which stays
+  usable; without that layer (the win64 binary, FMUs built without a C compiler) the
+  ``fmi2SetFMUstate`` that would apply the marker fails, naming the instance and the reason.
 
 Refused (the FMI 2.0 co-simulation state machine; phases *instantiated*, *initialisation*,
 *stepping*, *terminated*), with a message naming the instance, the call and what is wrong:
@@ -57,8 +60,8 @@ Refused (the FMI 2.0 co-simulation state machine; phases *instantiated*, *initia
 - a value reference the FMU does not have, or of the wrong type.
 
 A refused call changes nothing and the instance stays usable. Through pythonfmu 0.7's C wrapper
-every refusal returns ``fmi2Fatal`` (the wrapper maps any Python exception to it; no refused
-call can return ``fmi2Error``), after the message was sent to the FMI logger with status
+every refusal but that of ``fmi2DeSerializeFMUstate`` (above) returns ``fmi2Fatal`` (the
+wrapper maps any Python exception to it; no refused call can return ``fmi2Error``), after the message was sent to the FMI logger with status
 ``fmi2Error``; in-process (:class:`quadsim.orchestrator.cosim.slaves.LocalSlave`) the exception
 itself is the error. The native twins return ``fmi2Error`` for the same calls. A step that makes
 an output non-finite is not refused here: the master names the component, and the receiving FMU
@@ -237,8 +240,10 @@ def _item_name(text: str, value: int) -> str:
 
 class RefusedState:
     """What ``fmi2DeSerializeFMUstate`` returns for bytes it refused when it cannot tell which
-    instance asked (see :meth:`ComponentSlave._fmu_state_from_bytes`): ``fmi2SetFMUstate``
-    with it is refused with ``reason``, and nothing is applied."""
+    instance asked (see :meth:`ComponentSlave._fmu_state_from_bytes`). The FMU's linux64
+    binary layer (``fmus/pythonfmu_shim.c``, which reads ``reason``) frees it and returns
+    ``fmi2Error``; where there is no such layer, ``fmi2SetFMUstate`` with it is refused with
+    ``reason``. Either way nothing is applied."""
 
     __slots__ = ("reason",)
 
@@ -895,9 +900,10 @@ class ComponentSlave(Fmi2Slave):
         # class's instances, and the log queue the wrapper flushes, need not be the caller's).
         # A message queued on the wrong instance would reach another importer's log, and the
         # wrapper's error path would release another instance's references. So under the C
-        # wrapper the refusal is returned as a marker that fmi2SetFMUstate, which comes
-        # through the instance, refuses with this reason (:meth:`_check_state`). In-process
-        # there is no wrapper: the call raises.
+        # wrapper the refusal is returned as a marker: the FMU's binary layer, which knows the
+        # calling instance, refuses it with fmi2Error and logs this reason for that instance;
+        # without the layer, fmi2SetFMUstate, which comes through the instance, refuses it
+        # (:meth:`_check_state`). In-process there is no wrapper: the call raises.
         if cls.__dict__.get("_wrapped_instances"):
             logger.error("fmi2DeSerializeFMUstate: refused state: %s", reason)
             return RefusedState(reason)

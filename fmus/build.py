@@ -12,6 +12,17 @@ code it carries whatever the host has installed or imported, FMUs of different b
 share modules, and freeing one FMU (whose folder its importer then removes) does not break the
 next. Instances never share state (each ``fmi2Instantiate`` creates a new Python object).
 
+A hand-edited copy of an FMU keeps the original's module names; a process that loaded one of
+the two refuses to instantiate the other (``fmus/_carried.py``: the carried files are compared,
+and the message names both folders) rather than run the first one's code for it.
+
+The linux64 binary is a thin FMI layer (``fmus/pythonfmu_shim.c``, compiled here with the
+system's C compiler; :func:`install_shim`) with pythonfmu's own binary beside it
+(:data:`PYTHONFMU_LIBRARY`): it returns ``fmi2Error`` from ``fmi2DeSerializeFMUstate`` for bytes
+the FMU refuses (the instance stays usable) and empties pythonfmu's interpreter guard before
+the exit-time destructors that would free it twice, in every host. Without a C compiler the FMU
+keeps pythonfmu's binary alone (with a warning).
+
 Building is idempotent: the packed files are copied from a staging folder that is rebuilt
 every time, and an FMU is replaced in one rename.
 """

@@ -13,6 +13,12 @@ had finished and written its results. The libraries are never really unloaded be
 (they hold unique C++ symbols), so every process that instantiated a pythonfmu FMU (through
 fmpy or libcosim) is exposed.
 
+FMUs built by this project's ``quadsim build`` on Linux carry the cure for every host: their
+linux64 binary is a thin layer (``fmus/pythonfmu_shim.c``) that empties the guard from an exit
+handler that runs before pythonfmu's static destructor. This module stays for FMUs without
+that layer (built elsewhere, by older versions, or without a C compiler); for those, it is
+the only protection, and only in a Python host that imported it.
+
 The cure is to call ``finalizePythonInterpreter`` once more while the process is still alive:
 it releases the guard (when the host already runs Python, as here, that only joins the guard's
 helper thread, which has already returned), so the exit-time destructors find an empty

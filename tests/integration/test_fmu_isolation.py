@@ -154,3 +154,85 @@ def _climb(g: float, n: int) -> float:
     for k in range(n):
         s.do_step(k * 1e-3, 1e-3)
     return s.get_outputs(["z"])[0]
+
+
+EDITED = r'''
+import json, os, sys
+from fmpy import read_model_description, extract, calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+                       fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
+
+messages = []
+def log(env, name, status, category, message):
+    messages.append((message or b"").decode())
+callbacks = fmi2CallbackFunctions()
+callbacks.logger = fmi2CallbackLoggerTYPE(log)
+callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+W = ("omega_1", "omega_2", "omega_3", "omega_4")
+out = []
+for i, path in enumerate(sys.argv[1:]):
+    md = read_model_description(path)
+    folder = str(extract(path))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"p{i}")
+    try:
+        s.instantiate(callbacks=callbacks, loggingOn=True)  # pythonfmu logs it only so
+    except Exception as exc:
+        out.append([folder, "refused", [m for m in messages if "other code" in m]])
+        continue
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([vr[n] for n in W], [3000.0] * 4)
+    s.exitInitializationMode()
+    for k in range(%(n)d):
+        s.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+    out.append([folder, "ran", s.getReal([vr["z"]])[0]])
+    s.terminate()
+    s.freeInstance()
+print(json.dumps(out), flush=True)
+os._exit(0)
+'''
+
+
+def test_a_hand_edited_copy_is_refused_beside_its_original(fmu_dir: Path,
+                                                           tmp_path: Path) -> None:
+    """A copy of Plant.fmu whose carried parameters.py was edited by hand (the Moon's gravity)
+    keeps the original's module names. In one process (through fmpy), whichever of the two is
+    loaded first runs its own code (its altitude equals, to the bit, this project's model with
+    its gravity: the same code on the same doubles), and the other is refused at
+    fmi2Instantiate with a message naming both folders, instead of silently running the first
+    one's code. In either order."""
+    import sys
+    import zipfile
+
+    original = fmu_dir / "Plant.fmu"
+    edited = tmp_path / "edited" / "Plant.fmu"
+    edited.parent.mkdir()
+    with zipfile.ZipFile(original) as z, zipfile.ZipFile(edited, "w") as out:
+        changed = 0
+        for info in z.infolist():
+            data = z.read(info)
+            if info.filename.endswith("/components/parameters.py"):
+                text = data.decode()
+                assert f"G = {THESIS_G}" in text
+                data = text.replace(f"G = {THESIS_G}", f"G = {MOON}", 1).encode()
+                changed += 1
+            out.writestr(info, data)
+        assert changed == 1
+    n = int(round(T / 1e-3))
+    script = tmp_path / "host.py"
+    script.write_text(EDITED % {"n": n})
+    climbs = {str(original): _climb(THESIS_G, n), str(edited): _climb(MOON, n)}
+    for first, second in ((original, edited), (edited, original)):
+        proc = subprocess.run([sys.executable, str(script), str(first), str(second)],
+                              capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("[")]
+        assert proc.returncode == 0 and lines, proc.stderr[-3000:]
+        (folder1, what1, z1), (folder2, what2, messages) = json.loads(lines[-1])
+        assert (what1, what2) == ("ran", "refused"), lines[-1]
+        assert z1 == climbs[str(first)]
+        assert len(messages) == 1, messages
+        assert f"{folder2}/resources/_quadsim_plant_" in messages[0], messages[0]
+        assert f"{folder1}/resources/_quadsim_plant_" in messages[0], messages[0]
