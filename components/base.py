@@ -27,6 +27,12 @@ the ground-truth solver (quadsim.orchestrator.studies.truth) integrates the conc
 
 Time inside a step is handled with integers: sample instants are ``k * sample_period`` with
 integer ``k``, found with a tolerance of 1e-9 of the period so that 0.001*3 counts as a sample.
+
+One communication step takes at most :data:`MAX_INNER_STEPS` inner intervals (RK4 sub-steps or
+sample instants, counted as ``ceil(h/inner_period - 1e-9)``): :meth:`Model.step_refusal` words
+the refusal of a longer step, which the FMUs (pythonfmu and the C twins, whose data header
+carries the bound and the words) and the run's up-front checks give before any work is done.
+A step of 1e6 s at the 1 ms samples would otherwise be 1e9 samples inside one call.
 """
 
 from __future__ import annotations
@@ -39,7 +45,18 @@ from typing import Any, ClassVar, Sequence
 
 from .units import check_params
 
-__all__ = ["Port", "Model", "rk4"]
+__all__ = ["Port", "Model", "rk4", "MAX_INNER_STEPS", "STEP_REFUSAL"]
+
+#: the most inner intervals (RK4 sub-steps or sample instants) one communication step may take:
+#: 1e6 of the C twins' cheapest-to-dearest intervals take from about 10 ms to 0.3 s on one core,
+#: so every accepted step returns within a second; the default 1 ms step takes 1 to 10
+MAX_INNER_STEPS = 1_000_000
+
+#: the words of a refused step (``str.format`` fields; the C twins get its printf form, fields in
+#: this order: h, n, period, bound, largest)
+STEP_REFUSAL = ("a step of {h:.6g} s needs {n:.6g} inner sub-steps or samples of {period:.6g} s, "
+                "more than the {bound:.0f} one step may take: the largest step that fits is "
+                "{largest:.6g} s")
 
 Vector = list  # list[float]
 
@@ -184,6 +201,23 @@ class Model:
     def substep_for(self, p: Any) -> float:
         """Longest RK4 sub-step for these parameters (override to make it a parameter)."""
         return self.max_substep
+
+    def inner_period(self) -> float:
+        """The shortest inner interval of a step, s: the RK4 sub-step (models with continuous
+        states) or the sample period, whichever is shorter (inf: no inner loop)."""
+        sub = self.substep_for(self.p) if self.state_names else math.inf
+        Ts = self.sample_period
+        return min(sub, Ts) if Ts is not None else sub
+
+    def step_refusal(self, h: float) -> str | None:
+        """None if a step of ``h`` seconds takes at most :data:`MAX_INNER_STEPS` inner
+        intervals, else the words of its refusal (:data:`STEP_REFUSAL`)."""
+        period = self.inner_period()
+        n = math.ceil(h / period - 1e-9) if math.isfinite(h / period) else math.inf
+        if not n > MAX_INNER_STEPS:
+            return None
+        return STEP_REFUSAL.format(h=h, n=n, period=period, bound=MAX_INNER_STEPS,
+                                   largest=MAX_INNER_STEPS * period)
 
     # ---- shared machinery -------------------------------------------------------------
     def reset(self, t0: float = 0.0) -> None:

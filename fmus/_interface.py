@@ -769,6 +769,8 @@ class ComponentSlave(Fmi2Slave):
             if not (step_size > 0.0 and step_size < math.inf) or current_time - current_time:
                 self._refuse_step(current_time, step_size)
             m = self.model
+            if self._step_checked != (step_size, m.p) and self._too_long(current_time, step_size):
+                return False
             m.set_inputs(self._u)
             try:
                 m.step(current_time, step_size)
@@ -782,6 +784,18 @@ class ComponentSlave(Fmi2Slave):
         except BaseException as exc:  # the entry-point guard (_entry_point), inline
             self._before_fatal("do_step", exc)
             raise
+
+    _step_checked: tuple[float, Any] | None = None  # (h, parameters) last found short enough
+
+    def _too_long(self, t: float, h: float) -> bool:
+        """A step of more inner intervals than the model allows (base.MAX_INNER_STEPS) is
+        refused with fmi2Error and logged, the instance staying usable; else remembered."""
+        refusal = self.model.step_refusal(h)
+        if refusal is None:
+            self._step_checked = (h, self.model.p)
+            return False
+        self._report(f"{self.instance_name}: fmi2DoStep(t={t!r}, h={h!r}) refused: {refusal}")
+        return True
 
     def _refuse_step(self, t: float, h: float) -> None:
         if not math.isfinite(t):

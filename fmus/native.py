@@ -68,6 +68,7 @@ from pathlib import Path
 from typing import Sequence
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from ..components.base import MAX_INNER_STEPS, STEP_REFUSAL
 from ..components import catalogue as _catalogue
 from ..components.catalogue import CATALOGUE
 from .variables import Variable, by_value_reference, start_number
@@ -270,7 +271,8 @@ def data_header_text(fmu: str) -> str:
              "", "#include <math.h> /* INFINITY */", "#include <stddef.h>", "",
              f'#include "{native}_vr.h"', '#include "qs_params.h"', "",
              f"/* {module.__name__} */"]
-    consts = {"MAX_SUBSTEP": cls.max_substep, "N_STATES": len(cls.state_names),
+    consts = {"MAX_SUBSTEP": cls.max_substep, "MAX_INNER_STEPS": MAX_INNER_STEPS,
+              "N_STATES": len(cls.state_names),
               "N_DISCRETE": len(cls.discrete_names), "N_INPUTS": len(cls.inputs)}
     for name in TWIN_CONSTANTS.get(fmu, ()):
         consts[name] = getattr(module, name)
@@ -292,6 +294,10 @@ def data_header_text(fmu: str) -> str:
               f"static const qs_param_table {up}_PARAMS = {{",
               f"    {up}_N_VARS, {up}_TYPE, {up}_CAUSALITY, {up}_NAMES, {up}_CONSTRAINT,",
               f"    {up}_OPTIONS, {up}_OPTION_TEXT, {up}_MINIMUM, {up}_MAXIMUM, {up}_RANGE_TEXT}};"]
+    fmt, fields = printf_format(STEP_REFUSAL)
+    lines += ["", "/* the refusal of a step of too many inner intervals (base.STEP_REFUSAL, "
+              "qs_check_inner) */", f"/* arguments: {', '.join(fields)} */",
+              f"#define {up}_REFUSE_STEP {_c_string(fmt)}"]
     refusals = getattr(module, "REFUSALS", {})
     if refusals:
         lines += ["", (f"/* the refusals of {cls.__name__}.validate_params (printf forms of "

@@ -245,7 +245,14 @@ static int battery_step(double *v, void *extra, double t, double h, char *msg, s
     return 0;
 }
 
+/* Model.step_refusal: the RK4 sub-steps and the counter's samples */
+static int battery_check_step(const double *v, double h, char *msg, size_t len)
+{
+    const double period = qs_pymin(BATTERY_MAX_SUBSTEP, v[BATTERY_counter_period]);
+    return qs_check_inner(h, period, BATTERY_MAX_INNER_STEPS, BATTERY_REFUSE_STEP, msg, len);
+}
+
 const qs_model QS_MODEL_BATTERY = {
-    "Battery",          BATTERY_N_VARS, sizeof(battery_extra),
-    battery_initialize, battery_step,   battery_outputs,
+    "Battery",    BATTERY_N_VARS,  sizeof(battery_extra), battery_initialize,
+    battery_step, battery_outputs, battery_check_step,
 };

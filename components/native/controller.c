@@ -366,5 +366,13 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
            qs_check_results(v, X0, X0 + NX - 1, CONTROLLER_NAMES, t_end, msg, len);
 }
 
+/* Model.step_refusal: the RK4 sub-steps and the samples of period Ts */
+static int check_step(const double *v, double h, char *msg, size_t len)
+{
+    const double period = qs_pymin(CONTROLLER_MAX_SUBSTEP, v[CONTROLLER_Ts]);
+    return qs_check_inner(h, period, CONTROLLER_MAX_INNER_STEPS, CONTROLLER_REFUSE_STEP, msg, len);
+}
+
 const qs_model QS_MODEL_CONTROLLER = {
-    "Controller", CONTROLLER_N_VARS, sizeof(controller_extra), initialize, step, outputs};
+    "Controller", CONTROLLER_N_VARS, sizeof(controller_extra), initialize, step,
+    outputs,      check_step};

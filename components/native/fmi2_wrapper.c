@@ -169,7 +169,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     return qs_new_instance(&tmp, instanceName, loggingOn, call);
 }
 
-void fmi2FreeInstance(fmi2Component c) { qs_release(qs_get(c)); }
+void fmi2FreeInstance(fmi2Component c) { qs_release(qs_take(c)); }
 
 /* ---- FMI 2.0: initialisation, termination, reset ----------------------------------------- */
 

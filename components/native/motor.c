@@ -995,5 +995,11 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
            qs_check_results(v, X0, X0 + NX - 1, MOTOR_NAMES, t_end, msg, len);
 }
 
-const qs_model QS_MODEL_MOTOR = {"Motor",    MOTOR_N_VARS, sizeof(motor_extra),
-                                 initialize, step,         outputs};
+/* Model.step_refusal: the RK4 sub-steps of h_int (Motor.substep_for) */
+static int check_step(const double *v, double h, char *msg, size_t len)
+{
+    return qs_check_inner(h, v[MOTOR_h_int], MOTOR_MAX_INNER_STEPS, MOTOR_REFUSE_STEP, msg, len);
+}
+
+const qs_model QS_MODEL_MOTOR = {"Motor", MOTOR_N_VARS, sizeof(motor_extra), initialize,
+                                 step,    outputs,      check_step};

@@ -124,5 +124,5 @@ static int pilot_step(double *v, void *extra, double t, double h, char *msg, siz
 }
 
 const qs_model QS_MODEL_PILOT = {
-    "Pilot", PILOT_N_VARS, 0, pilot_initialize, pilot_step, NULL,
+    "Pilot", PILOT_N_VARS, 0, pilot_initialize, pilot_step, NULL, NULL, /* no inner loop */
 };

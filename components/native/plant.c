@@ -293,6 +293,14 @@ static int plant_step(double *v, void *extra, double t, double h, char *msg, siz
     return 0;
 }
 
+/* Model.step_refusal: the RK4 sub-steps */
+static int plant_check_step(const double *v, double h, char *msg, size_t len)
+{
+    (void)v;
+    return qs_check_inner(h, PLANT_MAX_SUBSTEP, PLANT_MAX_INNER_STEPS, PLANT_REFUSE_STEP, msg, len);
+}
+
 const qs_model QS_MODEL_PLANT = {
-    "Plant", PLANT_N_VARS, sizeof(plant_extra), plant_initialize, plant_step, plant_outputs,
+    "Plant",    PLANT_N_VARS,  sizeof(plant_extra), plant_initialize,
+    plant_step, plant_outputs, plant_check_step,
 };

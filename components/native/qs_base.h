@@ -17,6 +17,7 @@
  *   qs_step_sampled          Model.step: sample instants k*Ts with integer k, update before
  *                            integrating from there, zero-order hold of the inputs
  *   qs_format_double         a double as Python's repr() writes it (for messages)
+ *   qs_check_inner           Model.step_refusal: a step of too many inner intervals
  */
 #ifndef QS_BASE_H
 #define QS_BASE_H
@@ -66,6 +67,19 @@ static inline double qs_pymax(double a, double b) { return (b > a) ? b : a; }
 
 /* int(math.ceil(a / b - 1e-9)) (components.base: sub-step counts, first sample index). */
 static inline int64_t qs_ceil_index(double a, double b) { return (int64_t)ceil(a / b - 1e-9); }
+
+/* Model.step_refusal: 0 when a step of h takes at most `bound` inner intervals of `period`
+ * (ceil(h/period - 1e-9) of them), else 1 with the refusal in msg; fmt is the printf form of
+ * base.STEP_REFUSAL (<NAME>_REFUSE_STEP of the data header: h, n, period, bound, largest). */
+static inline int qs_check_inner(double h, double period, double bound, const char *fmt, char *msg,
+                                 size_t len)
+{
+    const double n = ceil(h / period - 1e-9);
+    if (!(n > bound))
+        return 0;
+    snprintf(msg, len, fmt, h, n, period, bound, bound * period);
+    return 1;
+}
 
 /* x' = f(ctx, t, x) -> dx, and the projection after a step (limits, wrapping; may be NULL). */
 typedef void (*qs_deriv_fn)(void *ctx, double t, const double *x, double *dx);

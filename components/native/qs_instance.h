@@ -49,6 +49,12 @@
  * warnings only with logging on and their category (logStatusWarning or logAll) enabled by
  * SetDebugLogging (no category named: all).
  *
+ * Live pointers. Every instance and every FMU state this FMU made is listed in a registry (a
+ * growable array of pointers, guarded by a lock: instances may live in several threads) until
+ * it is freed, and a pointer an importer passes in is used only when listed: a freed, foreign
+ * or made-up pointer (a double free included) is refused without reading the memory behind
+ * it. The magic numbers inside stay as a second check.
+ *
  * Memory comes from calloc/free. */
 #ifndef QS_INSTANCE_H
 #define QS_INSTANCE_H
@@ -63,6 +69,73 @@
 #include "qs_fmu.h"
 #include "qs_base.h"
 #include "qs_params.h"
+
+#ifdef _WIN32
+#include <windows.h>
+static SRWLOCK qs_lock = SRWLOCK_INIT;
+#define QS_LOCK() AcquireSRWLockExclusive(&qs_lock)
+#define QS_UNLOCK() ReleaseSRWLockExclusive(&qs_lock)
+#else
+#include <pthread.h>
+static pthread_mutex_t qs_lock = PTHREAD_MUTEX_INITIALIZER;
+#define QS_LOCK() pthread_mutex_lock(&qs_lock)
+#define QS_UNLOCK() pthread_mutex_unlock(&qs_lock)
+#endif
+
+/* ---- the registry of live pointers (instances, FMU states) -------------------------------- */
+
+typedef struct qs_registry {
+    void **p;
+    size_t n, cap;
+} qs_registry;
+
+static qs_registry qs_live_instances, qs_live_states;
+
+/* Add p to r: 0, or 1 when out of memory. */
+static int qs_register(qs_registry *r, void *p)
+{
+    int failed = 0;
+    QS_LOCK();
+    if (r->n == r->cap) {
+        size_t cap = r->cap ? 2 * r->cap : 16;
+        void **grown = (void **)realloc(r->p, cap * sizeof *grown);
+        if (grown == NULL)
+            failed = 1;
+        else {
+            r->p = grown;
+            r->cap = cap;
+        }
+    }
+    if (!failed)
+        r->p[r->n++] = p;
+    QS_UNLOCK();
+    return failed;
+}
+
+/* Is p listed in r? With take: also remove it (so two frees of p cannot both find it). */
+static int qs_listed(qs_registry *r, const void *p, int take)
+{
+    size_t i;
+    int found = 0;
+    if (p == NULL)
+        return 0;
+    QS_LOCK();
+    for (i = r->n; i-- > 0;) {
+        if (r->p[i] == p) {
+            found = 1;
+            if (take)
+                r->p[i] = r->p[--r->n];
+            break;
+        }
+    }
+    if (take && r->n == 0) {
+        free(r->p);
+        r->p = NULL;
+        r->cap = 0;
+    }
+    QS_UNLOCK();
+    return found;
+}
 
 #define QS_MSG_LEN 1024
 #define QS_GUID_FIELD 48
@@ -154,11 +227,21 @@ static qs_status qs_fail(qs_instance *in, const char *fmt, ...)
     return QS_ERR;
 }
 
-/* The instance, or NULL when c is not a live instance of this FMU. */
+/* The instance, or NULL when c is not a live instance of this FMU (the registry is read first:
+ * a freed pointer's memory is never touched). */
 static qs_instance *qs_get(void *c)
 {
     qs_instance *in = (qs_instance *)c;
-    if (in == NULL || in->magic != QS_INSTANCE_MAGIC)
+    if (!qs_listed(&qs_live_instances, c, 0) || in->magic != QS_INSTANCE_MAGIC)
+        return NULL;
+    return in;
+}
+
+/* FreeInstance: the instance taken off the registry (NULL when c is not a live one). */
+static qs_instance *qs_take(void *c)
+{
+    qs_instance *in = (qs_instance *)c;
+    if (!qs_listed(&qs_live_instances, c, 1) || in->magic != QS_INSTANCE_MAGIC)
         return NULL;
     return in;
 }
@@ -413,6 +496,10 @@ static qs_instance *qs_new_instance(qs_instance *tmp, const char *name, int logg
 {
     int k;
     qs_instance *in = qs_allocate(name);
+    if (in != NULL && qs_register(&qs_live_instances, in)) {
+        qs_release(in);
+        in = NULL;
+    }
     if (in == NULL) {
         qs_log(tmp, QS_ERR, "%s: %s: out of memory", name, call);
         return NULL;
@@ -461,8 +548,46 @@ static qs_status qs_exit_initialization(qs_instance *in)
     return QS_OK;
 }
 
-/* DoStep(t, h): step(v, extra, t, h) with t the importer's communication point; h <= 0 or a
- * non-finite t or h is an error. The instance's time becomes t + h. */
+/* How far (relative to the larger of |t| and the instance's time) a communication point may lie
+ * from where the last step ended: a master computing t_k = t0 + k*h and an FMU adding h to
+ * t_(k-1) differ by a few units in the last place (2.2e-16 relative each), never by 1e-9; a
+ * point off by more is a step back in time or a jump ahead. */
+#define QS_TIME_RTOL 1e-9
+
+/* A communication point that is not where the last step ended (or the start time): an error. */
+static qs_status qs_check_time(qs_instance *in, double t, double h, const char *call)
+{
+    char nt[64], nh[64], now[64];
+    const double scale = fabs(t) > fabs(in->time) ? fabs(t) : fabs(in->time);
+    if (fabs(t - in->time) <= QS_TIME_RTOL * scale)
+        return QS_OK;
+    qs_format_double(nt, sizeof nt, t);
+    qs_format_double(nh, sizeof nh, h);
+    qs_format_double(now, sizeof now, in->time);
+    return qs_fail(in,
+                   "%s(t=%s, h=%s): the communication point is not where the last step ended "
+                   "(t = %s): %s",
+                   call, nt, nh, now, t < in->time ? "a step back in time" : "a jump ahead");
+}
+
+/* A step of too many inner intervals (the model's check_step): refused with an error status
+ * and logged, the instance left as it was (still usable with a shorter step). */
+static qs_status qs_check_inner_steps(qs_instance *in, double t, double h, const char *call)
+{
+    char nt[64], nh[64];
+    if (QS_FMU.model->check_step == NULL ||
+        !QS_FMU.model->check_step(in->v, h, in->msg, sizeof in->msg))
+        return QS_OK;
+    qs_format_double(nt, sizeof nt, t);
+    qs_format_double(nh, sizeof nh, h);
+    qs_log(in, QS_ERR, "%s: %s(t=%s, h=%s) refused: %s", in->name, call, nt, nh, in->msg);
+    return QS_ERR;
+}
+
+/* DoStep(t, h): step(v, extra, t, h) with t the importer's communication point; h <= 0, a
+ * non-finite t or h, or a t other than where the last step ended is an error; a step of too
+ * many inner intervals is refused (the instance stays usable). The instance's time becomes
+ * t + h. */
 static qs_status qs_do_step(qs_instance *in, double t, double h, const char *call)
 {
     char nt[64], nh[64];
@@ -474,6 +599,8 @@ static qs_status qs_do_step(qs_instance *in, double t, double h, const char *cal
                        "> 0 at a finite time",
                        call, nt, nh);
     }
+    if (qs_check_time(in, t, h, call) != QS_OK || qs_check_inner_steps(in, t, h, call) != QS_OK)
+        return QS_ERR;
     in->msg[0] = '\0';
     if (QS_FMU.model->step(in->v, in->extra, t, h, in->msg, sizeof in->msg)) {
         qs_format_double(nt, sizeof nt, t);
@@ -614,10 +741,11 @@ static int qs_check_state(qs_instance *in, const unsigned char *p, size_t size, 
     return 0;
 }
 
+/* The state, or NULL when s is not a live state of this FMU (registry first, as qs_get). */
 static qs_state *qs_state_of(void *s)
 {
     qs_state *st = (qs_state *)s;
-    if (st == NULL || st->tag != QS_STATE_TAG)
+    if (!qs_listed(&qs_live_states, s, 0) || st->tag != QS_STATE_TAG)
         return NULL;
     return st;
 }
@@ -625,6 +753,10 @@ static qs_state *qs_state_of(void *s)
 static qs_state *qs_new_state(size_t size)
 {
     qs_state *st = (qs_state *)calloc(1, sizeof(qs_state) + size);
+    if (st != NULL && qs_register(&qs_live_states, st)) {
+        free(st);
+        st = NULL;
+    }
     if (st != NULL) {
         st->tag = QS_STATE_TAG;
         st->size = size;
@@ -686,8 +818,8 @@ static qs_status qs_free_state(qs_instance *in, void **s, const char *call)
     qs_state *st;
     if (s == NULL || *s == NULL)
         return QS_OK;
-    st = qs_state_of(*s);
-    if (st == NULL)
+    st = (qs_state *)*s;
+    if (!qs_listed(&qs_live_states, st, 1) || st->tag != QS_STATE_TAG)
         return qs_fail(in, "%s: not a state of this FMU", call);
     st->tag = 0;
     free(st);

@@ -33,6 +33,11 @@ typedef struct qs_model {
     /* Outputs that depend directly on the inputs (feedthrough), recomputed when an input is set
      * after a step or during initialisation; may be NULL when no output depends on an input. */
     void (*outputs)(double *v, void *extra, double t);
+    /* base.Model.step_refusal: 0 when a step of h seconds takes at most MAX_INNER_STEPS inner
+     * intervals (RK4 sub-steps or samples) with the parameters in v, else nonzero with the
+     * refusal in msg (qs_check_inner); called before step, which it leaves untouched. NULL:
+     * the model has no inner loop. */
+    int (*check_step)(const double *v, double h, char *msg, size_t msg_len);
 } qs_model;
 
 #endif

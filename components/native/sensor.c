@@ -376,5 +376,12 @@ static int step(double *v, void *extra, double t, double h, char *msg, size_t le
            qs_check_results(v, X0, X0 + NX - 1, SENSOR_NAMES, t_end, msg, len);
 }
 
-const qs_model QS_MODEL_SENSOR = {"Sensor",   SENSOR_N_VARS, sizeof(sensor_extra),
-                                  initialize, step,          outputs};
+/* Model.step_refusal: the RK4 sub-steps and, with the noise on, its samples */
+static int check_step(const double *v, double h, char *msg, size_t len)
+{
+    const double period = ON(noise) ? qs_pymin(substep(v), P(noise_period)) : substep(v);
+    return qs_check_inner(h, period, SENSOR_MAX_INNER_STEPS, SENSOR_REFUSE_STEP, msg, len);
+}
+
+const qs_model QS_MODEL_SENSOR = {"Sensor", SENSOR_N_VARS, sizeof(sensor_extra), initialize, step,
+                                  outputs,  check_step};

@@ -350,6 +350,16 @@ static int wind_step(double *v, void *extra, double t, double h, char *msg, size
     return 0;
 }
 
+/* Model.step_refusal: with the turbulence on, its samples (no continuous state) */
+static int wind_check_step(const double *v, double h, char *msg, size_t len)
+{
+    if (!ON(turbulence))
+        return 0;
+    return qs_check_inner(h, P(turbulence_period), WIND_MAX_INNER_STEPS, WIND_REFUSE_STEP, msg,
+                          len);
+}
+
 const qs_model QS_MODEL_WIND = {
-    "Wind", WIND_N_VARS, sizeof(wind_extra), wind_initialize, wind_step, wind_outputs,
+    "Wind",    WIND_N_VARS,  sizeof(wind_extra), wind_initialize,
+    wind_step, wind_outputs, wind_check_step,
 };

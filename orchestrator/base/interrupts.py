@@ -38,7 +38,7 @@ from typing import Any
 from quadsim.orchestrator.base.errors import Terminated
 
 __all__ = ["EXIT_STATUS", "State", "Terminated", "check_pending", "deferred", "exit_status",
-           "installed", "raise_for", "signal_name", "state"]
+           "handling", "installed", "raise_for", "signal_name", "state"]
 
 
 #: the signals handled, with the exit status of a command they stop
@@ -155,6 +155,12 @@ def deferred() -> Iterator[State]:
         if state.depth == 0 and state.pending is not None:
             signum, state.pending = state.pending, None
             raise_for(signum)
+
+
+def handling() -> bool:
+    """True in the main thread while this module's handlers are installed (a C call that
+    installs its own stop handlers, the kernel's, chains to them then)."""
+    return _main_thread() and _ours()
 
 
 def check_pending() -> None:

@@ -368,8 +368,9 @@ class Kernel(Algorithm):
     same order as :class:`Jacobi` and :class:`GaussSeidel`, hence the same numbers.
 
     :meth:`step` runs a chunk of macro steps per call: up to ``limit`` (the next manipulation
-    or observer call), at most :data:`KERNEL_CHUNKS` chunks a run (a signal is acted on at the
-    end of a chunk). The rows recorded in C go to the ``sink`` in blocks.
+    or observer call), at most :data:`KERNEL_CHUNKS` chunks a run; a SIGINT or SIGTERM stops a
+    chunk before its next macro step (``KernelRun``). The rows recorded in C go to the
+    ``sink`` in blocks.
     """
 
     name = "kernel"
@@ -399,7 +400,7 @@ class Kernel(Algorithm):
             self._sink(rows)
         if error is not None:
             raise error
-        return end
+        return reached  # end, or fewer when a signal stopped the chunk (loop.c)
 
     def suspend(self) -> None:
         self._run.sync_back()

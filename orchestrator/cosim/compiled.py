@@ -39,6 +39,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from quadsim.fmus.variables import Variable, start_number
+from quadsim.orchestrator.base import interrupts
 from quadsim.orchestrator.base.errors import CompileError, SlaveError
 
 __all__ = ["library", "CompiledSlave", "kernel_eligible", "kernel_units", "KernelRun",
@@ -49,6 +50,8 @@ logger = logging.getLogger(__name__)
 
 LOOP_SRC = Path(__file__).resolve().with_name("loop.c")
 MESSAGE_BYTES = 1024
+#: qs_run's status when it stopped on a signal or qs_request_stop (loop.c)
+STOPPED = 2
 #: extra compiler flags on top of the native FMUs' (C99: no contraction into fused
 #: multiply-adds, IEEE semantics kept, so the numbers stay those of the FMUs): optimise harder
 #: for this machine
@@ -60,7 +63,8 @@ class QsModel(ctypes.Structure):
 
     _fields_ = [("name", ctypes.c_char_p), ("n_vars", ctypes.c_size_t),
                 ("extra_size", ctypes.c_size_t), ("initialize", ctypes.c_void_p),
-                ("step", ctypes.c_void_p), ("outputs", ctypes.c_void_p)]
+                ("step", ctypes.c_void_p), ("outputs", ctypes.c_void_p),
+                ("check_step", ctypes.c_void_p)]
 
 
 class Unit(ctypes.Structure):
@@ -201,6 +205,9 @@ def library(with_models: bool = True) -> ctypes.CDLL:
     lib.qs_refresh.argtypes = [P]
     lib.qs_refresh.restype = None
     lib.qs_step.argtypes = [P, D, D, ctypes.c_char_p, ctypes.c_size_t]
+    lib.qs_catch_signals.restype = ctypes.c_int
+    for name in ("qs_request_stop", "qs_clear_stop", "qs_release_signals"):
+        getattr(lib, name).restype = None
     _LIBS[with_models] = lib
     return lib
 
@@ -463,8 +470,10 @@ class KernelRun:
         unit)."""
         a = self._args
         a.k0, a.k1, a.rows, a.failed = k0, k1, 0, -1
-        status = self._lib.qs_run(ctypes.byref(a))
+        status = self._run(a)
         rows = self.rows[:a.rows]
+        if status == STOPPED:  # a signal: the steps before a.last_step are done
+            return rows, a.last_step, None
         if status:
             p = self.plans[a.failed]
             text = self._msg.value.decode("utf-8", "replace")
@@ -472,6 +481,19 @@ class KernelRun:
             return rows, a.last_step, SlaveError(p.name, f"{_label(p.slave)}: {text}",
                                                  messages)
         return rows, k1, None
+
+    def _run(self, a: RunArgs) -> int:
+        """``qs_run``, with the C stop handlers installed around it in the main thread while
+        the run's handlers (:mod:`~quadsim.orchestrator.base.interrupts`) are: a SIGINT or
+        SIGTERM then stops the call before its next macro step (the Python handler sees the
+        signal as usual once the call returns)."""
+        if not interrupts.handling():
+            return int(self._lib.qs_run(ctypes.byref(a)))
+        self._lib.qs_catch_signals()
+        try:
+            return int(self._lib.qs_run(ctypes.byref(a)))
+        finally:
+            self._lib.qs_release_signals()
 
     def sync_back(self) -> None:
         """Copy the compiled units' stale-output flag and time back to their slaves."""

@@ -11,9 +11,19 @@
  * The structs Python mirrors with ctypes (qs_model, qs_unit, qs_run_args) are described in
  * qs_layout (sizes and field offsets); the loader refuses the library when a mirror disagrees.
  *
- * C99, libm only. Built on first use by quadsim.orchestrator.cosim.compiled.
+ * Stopping. A run may be asked to stop (qs_request_stop, or SIGINT/SIGTERM while the handlers of
+ * qs_catch_signals are installed: they set a flag and then call the handlers they replaced,
+ * Python's). run_steps looks at the flag before every macro step and returns 2 with the step
+ * it did not run in last_step; each step is bounded (no unit takes more than the inner
+ * intervals its check_step allows), so a signal stops a long call within one macro step.
+ *
+ * C99 with POSIX sigaction, libm only. Built on first use by quadsim.orchestrator.cosim.compiled.
  */
+#if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
+#define _POSIX_C_SOURCE 200809L
+#endif
 #include <math.h>
+#include <signal.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
@@ -97,6 +107,7 @@ const qs_field qs_layout[] = {QS_SIZE(qs_model),
                               QS_FIELD(qs_model, initialize),
                               QS_FIELD(qs_model, step),
                               QS_FIELD(qs_model, outputs),
+                              QS_FIELD(qs_model, check_step),
                               QS_SIZE(qs_unit),
                               QS_FIELD(qs_unit, model),
                               QS_FIELD(qs_unit, v),
@@ -140,6 +151,79 @@ const qs_field qs_layout[] = {QS_SIZE(qs_model),
                               QS_FIELD(qs_run_args, failed_vehicle),
                               QS_FIELD(qs_run_args, last_step),
                               {NULL, NULL, 0, 0}};
+
+/* ---- stopping ---------------------------------------------------------------------------- */
+
+static volatile sig_atomic_t qs_stop;
+
+/* Ask the running (or next) qs_run to stop before its next macro step. */
+void qs_request_stop(void) { qs_stop = 1; }
+
+/* Forget a stop request. */
+void qs_clear_stop(void) { qs_stop = 0; }
+
+#ifndef _WIN32
+static const int QS_SIGNALS[2] = {SIGINT, SIGTERM};
+static struct sigaction qs_previous[2];
+static int qs_caught;
+
+/* The flag, then the handler this one replaced (Python's records the signal for its own). */
+static void qs_on_signal(int sig, siginfo_t *info, void *context)
+{
+    int i;
+    qs_stop = 1;
+    for (i = 0; i < 2; ++i) {
+        const struct sigaction *p = &qs_previous[i];
+        if (QS_SIGNALS[i] != sig)
+            continue;
+        if (p->sa_flags & SA_SIGINFO)
+            p->sa_sigaction(sig, info, context);
+        else if (p->sa_handler != SIG_DFL && p->sa_handler != SIG_IGN)
+            p->sa_handler(sig);
+    }
+}
+#endif
+
+/* Install the stop handlers for SIGINT and SIGTERM (the flag cleared); 0, or -1 if they could
+ * not be installed (Windows: none, qs_request_stop only). */
+int qs_catch_signals(void)
+{
+#ifndef _WIN32
+    int i;
+    struct sigaction sa;
+    qs_stop = 0;
+    if (qs_caught)
+        return 0;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_sigaction = qs_on_signal;
+    sa.sa_flags = SA_SIGINFO;
+    sigemptyset(&sa.sa_mask);
+    for (i = 0; i < 2; ++i)
+        if (sigaction(QS_SIGNALS[i], &sa, &qs_previous[i]) != 0)
+            return -1;
+    qs_caught = 1;
+    return 0;
+#else
+    qs_stop = 0;
+    return -1;
+#endif
+}
+
+/* Put back the handlers qs_catch_signals replaced; the stop request is forgotten. */
+void qs_release_signals(void)
+{
+#ifndef _WIN32
+    int i;
+    if (!qs_caught)
+        return;
+    for (i = 0; i < 2; ++i)
+        sigaction(QS_SIGNALS[i], &qs_previous[i], NULL);
+    qs_caught = 0;
+#endif
+    qs_stop = 0;
+}
+
+/* ---- the exchange ------------------------------------------------------------------------- */
 
 static int set_inputs(qs_unit *u, const double *buf, char *msg, size_t len)
 {
@@ -191,6 +275,8 @@ static int get_outputs(qs_unit *u, double *buf, char *msg, size_t len)
 static int do_step(qs_unit *u, double t, double h, char *msg, size_t len)
 {
     if (u->model != NULL) {
+        if (u->model->check_step != NULL && u->model->check_step(u->v, h, msg, len))
+            return 1;
         if (u->model->step(u->v, u->extra, t, h, msg, len))
             return 1;
         u->time = t + h;
@@ -249,7 +335,8 @@ int qs_initial_exchange(qs_unit *units, long n_units, const long *order, double 
 /* Steps of one vehicle: units us, buffer buf, k = k0 .. k1 - 1 from t_k = t0 + k*h. A row
  * (time, then buf[rec_idx[..]]) is written to rec after every `every`-th step and after step
  * n_total - 1; *rows counts them. Returns 0, or 1 with the failing unit in a->failed and its
- * message in a->msg; a->last_step holds the step being run (the failing one). */
+ * message in a->msg; a->last_step holds the step being run (the failing one); or 2 when asked
+ * to stop (qs_request_stop, a caught signal) before step a->last_step. */
 static int run_steps(qs_run_args *a, qs_unit *us, double *buf, long k0, long k1, double *rec,
                      long *rows)
 {
@@ -258,6 +345,8 @@ static int run_steps(qs_run_args *a, qs_unit *us, double *buf, long k0, long k1,
     const size_t len = a->msg_len;
     for (k = k0; k < k1; ++k) {
         a->last_step = k;
+        if (qs_stop)
+            return 2;
         const double t = a->t0 + (double)k * a->h;
         const long k1s = k + 1;
         if (a->jacobi) {
@@ -357,8 +446,9 @@ int qs_run_many(qs_run_args *a)
                 r[k + 1] = b[a->rec_idx[k]];
             rows = 1;
         }
-        if (run_steps(a, us, b, 0, a->n_total, r, &rows))
-            return 1;
+        const int status = run_steps(a, us, b, 0, a->n_total, r, &rows);
+        if (status)
+            return status;
     }
     return 0;
 }

@@ -273,7 +273,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance c) { qs_release(qs_get(c)); }
+void fmi3FreeInstance(fmi3Instance c) { qs_release(qs_take(c)); }
 
 /* ---- FMI 3.0: initialisation, termination, reset ----------------------------------------- */
 
