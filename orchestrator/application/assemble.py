@@ -754,6 +754,48 @@ def check_values(values: Mapping[str, Any], units: Mapping[str, tuple[str, str]]
     return convert_units(values, dict(units), models.variables)
 
 
+def check_steps(system: System, models: Models, values: Mapping[str, Any], step_size: float,
+                where: str) -> None:
+    """Each project component's step (the macro step times its decimation) within the inner
+    intervals one step may take (``components.base.MAX_INNER_STEPS``: sub-steps or samples),
+    checked with the run's parameter values before any FMU loads; the refusal names the
+    component, the bound and the largest step that fits. Swapped-in FMUs are not checked."""
+    from quadsim.components.catalogue import CATALOGUE
+
+    names = models.adapters or models.model_names
+    decimation = system.decimation(step_size)
+    for inst, fmu in names.items():
+        if fmu not in CATALOGUE:
+            continue
+        factor = decimation.get(inst, 1)
+        refusal = _step_refusal(CATALOGUE[fmu].model_class(), inst, values, step_size * factor)
+        if refusal is not None:
+            every = f" (every {factor} macro steps)" if factor != 1 else ""
+            raise ScenarioError(f"{where}: component {inst} ({fmu}){every}: {refusal}; "
+                                "shorten the step (--step-size)")
+
+
+def _step_refusal(cls: Any, inst: str, values: Mapping[str, Any], h: float) -> str | None:
+    """The model's refusal of a step of ``h`` with ``inst``'s parameter values, or None (also
+    when the values are refused: the FMU then refuses them itself, in its own words)."""
+    import dataclasses
+
+    from quadsim.components.units import ParameterError
+
+    default = cls.Params()
+    fields = {f.name for f in dataclasses.fields(default)}
+    changes = {}
+    try:
+        for key, value in values.items():
+            owner, _, var = key.partition(".")
+            if owner == inst and var in fields:
+                changes[var] = type(getattr(default, var))(value)
+        model = cls(dataclasses.replace(default, **changes), name=inst)
+    except (ParameterError, TypeError, ValueError):
+        return None
+    return model.step_refusal(h)
+
+
 def wire(sc: Scenario | None, system: System, variables: Mapping[str, Mapping[str, Variable]],
          label: str) -> Wiring:
     """The system's connections, plus one from the signal source to each scheduled input of
@@ -850,6 +892,7 @@ def assemble(scenario_name: str | None = None, *, ssd: str | Path | None = None,
     version = check_fmi_version(fmi_version, flavour)
     models = load_models(system, flavour, fmu_dir, version)
     values = check_values(values, units, models, overrides, where)
+    check_steps(system, models, values, timing.step_size, where)
     wiring = wire(sc, system, models.variables, label)
     columns = plan_recording(record, models.variables, wiring, values, timing, record_every,
                              rows_in_memory)
