@@ -17,6 +17,11 @@ raise while FMUs are in use:
   carrying the rows recorded so far; terminate/free run on every FMU as after any failure. A
   second signal raises at once (an FMU stuck in one call can still be stopped); whatever it
   breaks, the run is still reported as interrupted, because :attr:`State.received` says so.
+* A SIGTERM asks for an end within a second: when the master has not acted on it after
+  :data:`TERM_GRACE` seconds (a long step of a pythonfmu FMU, whose Python code runs the
+  handlers), it is raised as a second signal would be. The C kernel stops before its next
+  macro step on any signal (``cosim/loop.c``'s handlers, chained to these), and no FMU step
+  takes more than ``components.base.MAX_INNER_STEPS`` inner intervals.
 
 The process then exits normally (status 130 for SIGINT, 143 for SIGTERM: 128 + the signal
 number, as a shell reports a process killed by it), so ``atexit`` removes the temporary folders
@@ -28,6 +33,7 @@ threads) these functions do nothing.
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import signal
 import threading
@@ -37,12 +43,16 @@ from typing import Any
 
 from quadsim.orchestrator.base.errors import Terminated
 
-__all__ = ["EXIT_STATUS", "State", "Terminated", "check_pending", "deferred", "exit_status",
-           "handling", "installed", "raise_for", "signal_name", "state"]
+__all__ = ["EXIT_STATUS", "State", "TERM_GRACE", "Terminated", "acknowledge", "check_pending",
+           "deferred", "exit_status", "handling", "installed", "raise_for", "signal_name", "state"]
 
 
 #: the signals handled, with the exit status of a command they stop
 EXIT_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+#: seconds a deferred SIGTERM waits for the master before it is raised where the run is
+TERM_GRACE = 0.5
+
+_escalation: threading.Timer | None = None
 
 
 @dataclass
@@ -98,8 +108,27 @@ def _handler(signum: int, frame: Any) -> None:
             state.at = state.where() if state.where is not None else (None, None)
         except Exception:  # noqa: BLE001 -- a signal handler must not raise its own error
             state.at = (None, None)
+        if signum == signal.SIGTERM:
+            _escalate_later(signum)
         return
     raise_for(signum)
+
+
+def _escalate_later(signum: int) -> None:
+    """Deliver ``signum`` again (it then raises) unless :func:`acknowledge` comes first."""
+    global _escalation
+    acknowledge()
+    _escalation = threading.Timer(TERM_GRACE, _thread.interrupt_main, args=(signum,))
+    _escalation.daemon = True
+    _escalation.start()
+
+
+def acknowledge() -> None:
+    """The master acts on the pending signal (or the run is over): no escalation."""
+    global _escalation
+    timer, _escalation = _escalation, None
+    if timer is not None:
+        timer.cancel()
 
 
 def _main_thread() -> bool:
@@ -149,9 +178,12 @@ def deferred() -> Iterator[State]:
         except BaseException:
             state.depth -= 1
             if state.depth == 0:
+                acknowledge()
                 state.pending = None
             raise
         state.depth -= 1
+        if state.depth == 0:
+            acknowledge()
         if state.depth == 0 and state.pending is not None:
             signum, state.pending = state.pending, None
             raise_for(signum)
@@ -168,4 +200,5 @@ def check_pending() -> None:
     the slaves one after the other)."""
     if state.pending is not None:
         signum, state.pending = state.pending, None
+        acknowledge()
         raise_for(signum)

@@ -314,6 +314,7 @@ class Execution:
         """(what the observers are told, the component to blame, the message)."""
         if not isinstance(exc, (Exception, KeyboardInterrupt)):
             return exc, None, ""
+        interrupts.acknowledge()  # the run ends here: a pending SIGTERM needs no escalation
         signals = interrupts.state
         signum = signals.pending if signals.pending is not None else signals.received
         if isinstance(exc, interrupts.Terminated):
@@ -325,9 +326,10 @@ class Execution:
             # an interrupt, wherever it landed (an FMU may have turned it into an error)
             at_component, at_time = signals.at if signals.pending is not None \
                 else (self._who(), t)
-            if isinstance(exc, _Stop) and self._made and not self.algorithm.records_rows:
-                # stopped at the check after a completed step: that step is the one reported,
-                # wherever between the last check and this one the signal landed
+            if isinstance(exc, _Stop) and self._made:
+                # stopped at the check after a completed step (the kernel: after the step it
+                # was running, loop.c): that step is the one reported, wherever between the
+                # last check and this one the signal landed
                 at_time = self.t0 + (self._made - 1) * self.step_size
             signals.pending = None
             error = RunInterrupted(interrupts.signal_name(signum),

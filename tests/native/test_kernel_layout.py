@@ -39,7 +39,7 @@ def test_a_field_of_the_wrong_size_and_a_missing_field_are_refused() -> None:
     wrong = [(n, ctypes.c_int) if n == "n_units" else (n, t) for n, t in RunArgs._fields_]
     with pytest.raises(CompileError, match="qs_run_args .* on field n_units"):
         check_layout(library(False), {"qs_run_args": _with_fields(RunArgs, wrong)})
-    with pytest.raises(CompileError, match="qs_model .* disagree on field outputs"):
+    with pytest.raises(CompileError, match="qs_model .* disagree on field check_step"):
         check_layout(library(False), {"qs_model": _with_fields(QsModel, QsModel._fields_[:-1])})
 
 
