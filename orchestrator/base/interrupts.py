@@ -71,6 +71,9 @@ class State:
         nesting depth of :func:`deferred`
     where : callable or None
         set by the running master: ``where() -> (component, time)``
+    ending : bool
+        a run is being reported as interrupted (its partial results written): a further
+        signal is only recorded, so it cannot break that write
     """
 
     received: int | None = None
@@ -78,6 +81,7 @@ class State:
     at: tuple[str | None, float | None] = (None, None)
     depth: int = 0
     where: Callable[[], tuple[str | None, float | None]] | None = None
+    ending: bool = False
 
 
 state = State()
@@ -102,6 +106,8 @@ def raise_for(signum: int) -> None:
 
 def _handler(signum: int, frame: Any) -> None:
     state.received = signum
+    if state.ending:
+        return
     if state.depth > 0 and state.pending is None:
         state.pending = signum
         try:
@@ -149,6 +155,7 @@ def installed() -> Iterator[State]:
     previous = {s: signal.getsignal(s) for s in EXIT_STATUS}
     state.received = state.pending = None
     state.at = (None, None)
+    state.ending = False
     try:
         for s in EXIT_STATUS:
             signal.signal(s, _handler)
@@ -172,6 +179,8 @@ def deferred() -> Iterator[State]:
     with contextlib.ExitStack() as stack:
         if not _ours():
             stack.enter_context(installed())
+        if state.depth == 0:
+            state.ending = False
         state.depth += 1
         try:
             yield state

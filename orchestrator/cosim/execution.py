@@ -332,6 +332,7 @@ class Execution:
                 # last check and this one the signal landed
                 at_time = self.t0 + (self._made - 1) * self.step_size
             signals.pending = None
+            signals.ending = True  # a further signal must not break the partial results
             error = RunInterrupted(interrupts.signal_name(signum),
                                    interrupts.exit_status(signum), at_component,
                                    at_time if at_time is not None else t)
