@@ -51,7 +51,7 @@ static int toy_step(double *v, void *extra, double t, double h, char *msg, size_
     return 0;
 }
 
-const qs_model QS_MODEL_TOY = {"Toy", 7, sizeof(int), toy_initialize, toy_step, toy_outputs};
+const qs_model QS_MODEL_TOY = {"Toy", 7, sizeof(int), toy_initialize, toy_step, toy_outputs, NULL};
 
 static const double START[7] = {2.0, 1.0, 0.0, NAN, NAN, 0.0, 0.0};
 static const char *const NAMES[7] = {"k", "c", "u", "y", "x", "mode", "flag"};
