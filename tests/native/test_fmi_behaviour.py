@@ -335,3 +335,62 @@ def test_initialisation_mode_reads(plant):
     assert fmu.getReal([plant.vr("m")]) == [-1.0]
     _refused(plant, fmu.getReal, [plant.vr("z")],
              expect=["plant: fmi2GetReal: parameter m = -1.0 must be > 0"])
+
+
+@pytest.mark.parametrize(("t", "what"), [(0.0, "a step back in time"),
+                                         (0.5, "a jump ahead"),
+                                         (2e-3 * (1 + 1e-8), "a jump ahead")])
+def test_a_step_not_where_the_last_one_ended_is_refused(plant, t, what):
+    """After steps to t = 2 ms, a communication point other than 2 ms (relative tolerance
+    1e-9: masters computing t0 + k*h differ from the FMU's t + h by a few units in the last
+    place, 2.2e-16 relative each) is refused, as other calls out of order are."""
+    plant.start({})
+    plant.step(0.0, 1e-3)
+    plant.step(1e-3, 1e-3)
+    _refused(plant, plant.step, t, 1e-3,
+             expect=[f"fmi2DoStep(t={t!r}, h=0.001)", "not where the last step ended",
+                     "(t = 0.002)", what])
+
+
+def test_a_step_within_the_time_tolerance_is_accepted(plant):
+    """A master stepping at t_k = k*h: after the step from 5*0.1 the FMU's time is
+    5*0.1 + 0.1, one unit in the last place from 6*0.1, the next point: accepted."""
+    plant.start({})
+    for k in range(7):
+        plant.step(k * 0.1, 0.1)
+    assert 5 * 0.1 + 0.1 != 6 * 0.1
+    assert plant.errors() == []
+
+
+def test_a_huge_step_is_refused_and_the_instance_stays_usable(plant):
+    plant.start({})
+    _refused(plant, plant.step, 0.0, 1e300,
+             expect=["plant: fmi2DoStep(t=0.0, h=1e+300) refused: a step of 1e+300 s needs "
+                     "1e+303 inner sub-steps or samples of 0.001 s, more than the 1000000 one "
+                     "step may take: the largest step that fits is 1000 s"])
+    plant.step(0.0, 1e-3)  # not the error state: a step that fits goes on
+    assert plant.fmu.getReal([plant.vr("z")])[0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_freed_instance_and_state_are_refused_without_reading_them(native_fmus):
+    """The registry of live pointers (qs_instance.h): freeing an instance or an FMU state a
+    second time, or calling a freed instance, is refused without touching its memory (the
+    sanitizer test, test_fuzz_sanitizers.py, would report a read of freed memory)."""
+    import ctypes
+
+    fmu, unzipped = native_fmus["Battery"]
+    inst = NativeInstance(fmu, unzipped, "twice")
+    inst.start({})
+    state = inst.fmu.getFMUstate()
+    address = state.value
+    inst.fmu.freeFMUstate(state)  # (fmpy sets its copy to NULL)
+    dll, c = inst.fmu.dll, inst.fmu.component
+    again = ctypes.c_void_p(address)
+    assert dll.fmi2FreeFMUstate(c, ctypes.byref(again)) == FMI2_ERROR
+    assert "not a state of this FMU" in inst.errors()[-1]
+    dll.fmi2FreeInstance(c)
+    assert dll.fmi2DoStep(c, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1) == FMI2_ERROR
+    dll.fmi2FreeInstance(c)  # a second free: ignored
+    from native_helpers import _LOGS
+    _LOGS.pop("twice", None)
+    inst.fmu.freeLibrary()
