@@ -1,6 +1,7 @@
-/* fuzz_driver.c: random FMI 2.0 call sequences against one native FMU compiled into this program
+/* fuzz_driver.c: random FMI call sequences against one native FMU compiled into this program
  * (the wrapper, the twin and its generated glue, with -fsanitize=address,undefined), for
- * tests/native/test_fuzz_sanitizers.py. Usage: fuzz_driver SEED ITERATIONS.
+ * tests/native/test_fuzz_sanitizers.py. Usage: fuzz_driver SEED ITERATIONS. The calls are
+ * FMI 2.0's (fuzz_fmi2.h), or FMI 3.0's when built with -DFUZZ_FMI3 (fuzz_fmi3.h).
  *
  * Each iteration draws one call from a seeded xorshift generator (the same seed gives the same
  * sequence): the calls in and out of order, values NaN, infinite, huge, tiny or negative, value
@@ -17,7 +18,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2Functions.h"
+#ifdef FUZZ_FMI3
+#include "fuzz_fmi3.h"
+#else
+#include "fuzz_fmi2.h"
+#endif
 #include "qs_fmu.h"
 
 #define N_SLOTS 4
@@ -61,44 +66,28 @@ static double any_step(void)
     }
 }
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    char text[2048];
-    va_list ap;
-    (void)env;
-    (void)name;
-    (void)status;
-    (void)category;
-    va_start(ap, message);
-    vsnprintf(text, sizeof text, message, ap);
-    va_end(ap);
-}
-
-static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
-
 typedef struct fuzz {
-    fmi2Component c;     /* the live instance, or NULL */
-    fmi2Component freed; /* a freed instance (its address), or NULL */
-    double time;         /* where the last accepted step ended */
-    fmi2FMUstate slot[N_SLOTS];
-    fmi2FMUstate stale[N_SLOTS]; /* states freed through a slot (their addresses) */
+    api_instance c;     /* the live instance, or NULL */
+    api_instance freed; /* a freed instance (its address), or NULL */
+    double time;        /* where the last accepted step ended */
+    api_state slot[N_SLOTS];
+    api_state stale[N_SLOTS]; /* states freed through a slot (their addresses) */
     unsigned char blob[MAX_BLOB];
     size_t blob_size;
 } fuzz;
 
-static fmi2Component target(fuzz *f)
+static api_instance target(fuzz *f)
 {
     static int junk[64];
     switch (pick(40)) {
     case 0: return f->freed;
-    case 1: return (fmi2Component)junk; /* made up: never an instance */
+    case 1: return (api_instance)junk; /* made up: never an instance */
     case 2: return NULL;
     default: return f->c;
     }
 }
 
-static void fill_vr(fmi2ValueReference *vr, size_t n)
+static void fill_vr(api_vr *vr, size_t n)
 {
     size_t i;
     for (i = 0; i < n; ++i)
@@ -107,29 +96,29 @@ static void fill_vr(fmi2ValueReference *vr, size_t n)
 
 static void call_values(fuzz *f)
 {
-    fmi2ValueReference vr[MAX_VR];
+    api_vr vr[MAX_VR];
     double r[MAX_VR];
-    fmi2Integer ii[MAX_VR];
-    fmi2Boolean bb[MAX_VR];
-    fmi2String ss[MAX_VR];
+    api_int ii[MAX_VR];
+    api_bool bb[MAX_VR];
+    api_string ss[MAX_VR];
     size_t i, n = pick(MAX_VR + 1);
     const int null_arrays = pick(20) == 0;
     fill_vr(vr, n);
     for (i = 0; i < n; ++i) {
         r[i] = any_value();
-        ii[i] = (fmi2Integer)(next_u64() % 7) - 2;
-        bb[i] = (fmi2Boolean)(next_u64() % 3);
+        ii[i] = (api_int)(next_u64() % 7) - 2;
+        bb[i] = (api_bool)(next_u64() % 3);
         ss[i] = pick(2) ? "x" : NULL;
     }
     switch (pick(8)) {
-    case 0: fmi2SetReal(target(f), null_arrays ? NULL : vr, n, null_arrays ? NULL : r); break;
-    case 1: fmi2GetReal(target(f), null_arrays ? NULL : vr, n, null_arrays ? NULL : r); break;
-    case 2: fmi2SetInteger(target(f), vr, n, ii); break;
-    case 3: fmi2GetInteger(target(f), vr, n, ii); break;
-    case 4: fmi2SetBoolean(target(f), vr, n, bb); break;
-    case 5: fmi2GetBoolean(target(f), vr, n, bb); break;
-    case 6: fmi2SetString(target(f), vr, n, ss); break;
-    default: fmi2GetString(target(f), vr, n, ss); break;
+    case 0: api_set_real(target(f), null_arrays ? NULL : vr, n, null_arrays ? NULL : r); break;
+    case 1: api_get_real(target(f), null_arrays ? NULL : vr, n, null_arrays ? NULL : r); break;
+    case 2: api_set_int(target(f), vr, n, ii); break;
+    case 3: api_get_int(target(f), vr, n, ii); break;
+    case 4: api_set_bool(target(f), vr, n, bb); break;
+    case 5: api_get_bool(target(f), vr, n, bb); break;
+    case 6: api_set_string(target(f), vr, n, ss); break;
+    default: api_get_string(target(f), vr, n, ss); break;
     }
 }
 
@@ -138,33 +127,33 @@ static void call_step(fuzz *f)
     double t = f->time, h = any_step();
     if (pick(10) == 0)
         t = pick(2) ? any_value() : t + any_step();
-    const fmi2Status s = fmi2DoStep(target(f), t, h, fmi2True);
-    if (s == fmi2OK)
+    const int s = api_step(target(f), t, h);
+    if (s == API_OK)
         ++steps_ok;
     else
         ++refusals;
-    if (s == fmi2OK && t == f->time)
+    if (s == API_OK && t == f->time)
         f->time = t + h;
 }
 
 static void call_machine(fuzz *f)
 {
-    fmi2Status s;
+    int s;
     switch (pick(6)) {
     case 0:
-        s = fmi2SetupExperiment(target(f), pick(2), any_value(), pick(4) ? 0.0 : any_value(),
-                                pick(2), any_value());
+        s = api_setup(target(f), pick(2), any_value(), pick(4) ? 0.0 : any_value(), pick(2),
+                      any_value());
         (void)s;
         f->time = 0.0;
         break;
-    case 1: fmi2EnterInitializationMode(target(f)); break;
-    case 2: fmi2ExitInitializationMode(target(f)); break;
-    case 3: fmi2Terminate(target(f)); break;
+    case 1: api_enter(target(f)); break;
+    case 2: api_exit(target(f)); break;
+    case 3: api_terminate(target(f)); break;
     case 4:
-        fmi2Reset(target(f));
+        api_reset(target(f));
         f->time = 0.0;
         break;
-    default: fmi2CancelStep(target(f)); break;
+    default: api_other(target(f)); break;
     }
 }
 
@@ -172,7 +161,7 @@ static void call_machine(fuzz *f)
 static void call_blob(fuzz *f)
 {
     size_t size = f->blob_size, i;
-    fmi2FMUstate *s = &f->slot[pick(N_SLOTS)];
+    api_state *s = &f->slot[pick(N_SLOTS)];
     if (pick(3) == 0 && size > 0)
         size = pick((unsigned)size);
     else if (pick(3) == 0 && size < MAX_BLOB)
@@ -182,7 +171,7 @@ static void call_blob(fuzz *f)
     if (pick(8) == 0)
         for (i = 0; i < size; ++i)
             f->blob[i] = (unsigned char)next_u64();
-    if (fmi2DeSerializeFMUstate(target(f), (const fmi2Byte *)f->blob, size, s) == fmi2OK)
+    if (api_deserialize(target(f), f->blob, size, s) == API_OK)
         ++restores_ok;
 }
 
@@ -191,21 +180,20 @@ static void call_state(fuzz *f)
     const unsigned j = pick(N_SLOTS);
     size_t size = 0;
     switch (pick(6)) {
-    case 0: fmi2GetFMUstate(target(f), &f->slot[j]); break;
+    case 0: api_get_state(target(f), &f->slot[j]); break;
     case 1:
-        if (fmi2SetFMUstate(target(f), pick(4) ? f->slot[j] : f->stale[j]) == fmi2OK)
+        if (api_set_state(target(f), pick(4) ? f->slot[j] : f->stale[j]) == API_OK)
             ++restores_ok;
         break;
     case 2:
         if (f->slot[j] != NULL)
             f->stale[j] = f->slot[j];
-        fmi2FreeFMUstate(target(f), &f->slot[j]);
+        api_free_state(target(f), &f->slot[j]);
         break;
-    case 3: fmi2FreeFMUstate(target(f), &f->stale[j]); break; /* a double free */
+    case 3: api_free_state(target(f), &f->stale[j]); break; /* a double free */
     case 4:
-        if (fmi2SerializedFMUstateSize(target(f), f->slot[j], &size) == fmi2OK &&
-            size <= MAX_BLOB &&
-            fmi2SerializeFMUstate(target(f), f->slot[j], (fmi2Byte *)f->blob, size) == fmi2OK)
+        if (api_state_size(target(f), f->slot[j], &size) == API_OK && size <= MAX_BLOB &&
+            api_serialize(target(f), f->slot[j], f->blob, size) == API_OK)
             f->blob_size = size;
         break;
     default: call_blob(f); break;
@@ -216,17 +204,16 @@ static void call_instance(fuzz *f)
 {
     const char *names[] = {"fuzz", "", NULL};
     if (f->c == NULL || pick(4) == 0) {
-        fmi2Component c = fmi2Instantiate(names[pick(3)], pick(8) ? fmi2CoSimulation : 0,
-                                          pick(8) ? QS_FMU.guid : "{wrong}", NULL, &CALLBACKS,
-                                          fmi2False, pick(2));
+        api_instance c = api_instantiate(names[pick(3)], pick(8) != 0,
+                                         pick(8) ? QS_FMU.guid : "{wrong}", pick(2));
         if (c == NULL)
             return;
         if (f->c != NULL)
-            fmi2FreeInstance(f->c);
+            api_free(f->c);
         f->c = c;
         f->time = 0.0;
     } else {
-        fmi2FreeInstance(f->c);
+        api_free(f->c);
         f->freed = f->c;
         f->c = NULL;
     }
@@ -239,15 +226,14 @@ static void call_recover(fuzz *f)
     unsigned n;
     if (f->c == NULL)
         return;
-    fmi2Reset(f->c);
-    fmi2SetupExperiment(f->c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
-    fmi2EnterInitializationMode(f->c);
+    api_reset(f->c);
+    api_start(f->c);
     if (pick(2))
         call_values(f);
-    fmi2ExitInitializationMode(f->c);
+    api_exit(f->c);
     f->time = 0.0;
     for (n = pick(50); n > 0; --n) {
-        if (fmi2DoStep(f->c, f->time, 1e-3, fmi2True) != fmi2OK)
+        if (api_step(f->c, f->time, 1e-3) != API_OK)
             break;
         ++steps_ok;
         f->time += 1e-3;
@@ -288,14 +274,13 @@ int main(int argc, char **argv)
     for (i = 0; i < n; ++i)
         one_call(&f);
     if (f.c == NULL) /* the states are the FMU's: any live instance frees them */
-        f.c = fmi2Instantiate("fuzz", fmi2CoSimulation, QS_FMU.guid, NULL, &CALLBACKS, fmi2False,
-                              fmi2False);
+        f.c = api_instantiate("fuzz", 1, QS_FMU.guid, 0);
     for (j = 0; j < N_SLOTS; ++j) {
-        fmi2FreeFMUstate(f.c, &f.slot[j]);
-        fmi2FreeFMUstate(f.c, &f.stale[j]);
+        api_free_state(f.c, &f.slot[j]);
+        api_free_state(f.c, &f.stale[j]);
     }
     if (f.c != NULL)
-        fmi2FreeInstance(f.c);
+        api_free(f.c);
     printf("steps_ok=%ld restores_ok=%ld step_refusals=%ld\n", steps_ok, restores_ok, refusals);
     return 0;
 }
