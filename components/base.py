@@ -48,8 +48,9 @@ from .units import check_params
 __all__ = ["Port", "Model", "rk4", "MAX_INNER_STEPS", "STEP_REFUSAL"]
 
 #: the most inner intervals (RK4 sub-steps or sample instants) one communication step may take:
-#: 1e6 of the C twins' cheapest-to-dearest intervals take from about 10 ms to 0.3 s on one core,
-#: so every accepted step returns within a second; the default 1 ms step takes 1 to 10
+#: a step of 1e6 of them takes 0.07 s of CPU in the C twins' battery and controller (samples)
+#: and 0.18 s in the plant (RK4 sub-steps), so an accepted step returns well within a second;
+#: the default 1 ms step takes 1 to 20
 MAX_INNER_STEPS = 1_000_000
 
 #: the words of a refused step (``str.format`` fields; the C twins get its printf form, fields in
