@@ -146,9 +146,12 @@ def _ours() -> bool:
 
 
 @contextlib.contextmanager
-def installed() -> Iterator[State]:
+def installed(final: bool = False) -> Iterator[State]:
     """Install the SIGINT and SIGTERM handlers for the body (the previous ones are restored
-    after it); resets :data:`state`."""
+    after it); resets :data:`state`. ``final`` (the console script, whose process ends after
+    the body): when a run was reported interrupted (:attr:`State.ending`), the signals are
+    ignored from then on instead, so a late second Ctrl-C cannot turn the reported interrupt
+    into a traceback or a kill."""
     if not _main_thread() or _ours():
         yield state
         return
@@ -162,7 +165,7 @@ def installed() -> Iterator[State]:
         yield state
     finally:
         for s, handler in previous.items():
-            signal.signal(s, handler)
+            signal.signal(s, signal.SIG_IGN if final and state.ending else handler)
 
 
 @contextlib.contextmanager

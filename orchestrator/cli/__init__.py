@@ -156,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         held.release(handler, str(message))
         _report_error(message)
 
-    with interrupts.installed() as signals:
+    with interrupts.installed(final=argv is None) as signals:  # None: the console script
         try:
             status = int(args.execute(args) or EXIT_OK)
             held.release(handler)
