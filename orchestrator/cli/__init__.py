@@ -186,7 +186,7 @@ def _main(argv: Sequence[str] | None, said: list[int]) -> int:
         held.release(handler, str(message))
         _report_error(message)
 
-    with interrupts.installed() as signals:
+    with interrupts.installed(final=argv is None) as signals:  # None: the console script
         try:
             status = int(args.execute(args) or EXIT_OK)
             held.release(handler)

@@ -169,6 +169,8 @@ class Vehicles:
             count = self._lib.qs_step_many(*self._call, n)
         finally:
             a.rec = None
+        if count < 0:  # the kernel's stop flag: a signal arrived during the call
+            raise KeyboardInterrupt
         if count:
             i = a.failed_vehicle
             return i, int(self.failed[i]), self._msg.value.decode("utf-8", "replace")
