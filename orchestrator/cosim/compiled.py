@@ -1,7 +1,7 @@
 """The master's exchange in C, and the compiled slaves of the C twins.
 
-Two pieces, both on ``loop.c`` (beside this file), compiled on first use with the system's C
-compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim``, else
+Three pieces, on ``loop.c`` and ``rows.c`` (beside this file), compiled on first use with the
+system's C compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim``, else
 ``~/.cache/quadsim``; one library per source digest, replaced atomically):
 
 - :class:`KernelRun` (the C side of :class:`~.algorithms.Kernel`, the master's fast
@@ -11,6 +11,8 @@ compiler into a cache folder (``$QUADSIM_CACHE``, else ``$XDG_CACHE_HOME/quadsim
   (``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal``) in the same order as the Python
   algorithms. Same numbers, no Python per step. :func:`run_many` steps many independent
   vehicles in one ``qs_run_many`` call (:func:`quadsim.orchestrator.application.batch.run_batch`).
+- ``qs_format_rows`` (``rows.c``, in the same library): the text of CSV results rows
+  (:mod:`.recorders.csv`, :func:`rows_library`).
 - :class:`CompiledSlave`: a C twin (``components/native/<name>.c``) linked into the library
   with no FMI layer: its variables in a numpy array indexed by value reference, the same
   ``initialize``/``step``/``outputs`` calls the FMI wrapper makes. ``quadsim run --compiled``
@@ -41,13 +43,15 @@ import numpy as np
 from quadsim.fmus.variables import Variable, start_number
 from quadsim.orchestrator.base.errors import CompileError, SlaveError
 
-__all__ = ["library", "CompiledSlave", "kernel_eligible", "kernel_units", "KernelRun",
+__all__ = ["library", "rows_library", "CompiledSlave", "kernel_eligible", "kernel_units", "KernelRun",
            "run_many", "check_layout", "CompileError", "Unit", "RunArgs", "QsModel", "MIRRORS",
            "MESSAGE_BYTES"]
 
 logger = logging.getLogger(__name__)
 
 LOOP_SRC = Path(__file__).resolve().with_name("loop.c")
+#: the CSV rows' text (``qs_format_rows``), built into the same library
+ROWS_SRC = LOOP_SRC.with_name("rows.c")
 MESSAGE_BYTES = 1024
 #: extra compiler flags on top of the native FMUs' (C99: no contraction into fused
 #: multiply-adds, IEEE semantics kept, so the numbers stay those of the FMUs): optimise harder
@@ -156,7 +160,7 @@ def library(with_models: bool = True) -> ctypes.CDLL:
     cc = native.find_compiler()  # NativeBuildError (an OSError) names what to install
     with tempfile.TemporaryDirectory(prefix="quadsim_loop_") as tmp:
         gen = Path(tmp) / "gen"
-        files = [LOOP_SRC]
+        files = [LOOP_SRC, ROWS_SRC]
         if with_models:
             names = [n for n, e in CATALOGUE.items()
                      if (native.NATIVE_SRC / f"{e.native}.c").is_file()]
@@ -201,8 +205,23 @@ def library(with_models: bool = True) -> ctypes.CDLL:
     lib.qs_refresh.argtypes = [P]
     lib.qs_refresh.restype = None
     lib.qs_step.argtypes = [P, D, D, ctypes.c_char_p, ctypes.c_size_t]
+    lib.qs_format_rows.argtypes = [P, L, L, L, P]
+    lib.qs_format_rows.restype = L
     _LIBS[with_models] = lib
     return lib
+
+
+def rows_library() -> ctypes.CDLL | None:
+    """A loaded library with ``qs_format_rows`` (the CSV rows' text, ``rows.c``): the one a
+    run already loaded, else the kernel alone (compiled once); None without a C compiler."""
+    for with_models in (True, False):
+        if with_models in _LIBS:
+            return _LIBS[with_models]
+    try:
+        return library(False)
+    except (CompileError, OSError) as exc:
+        logger.info("CSV rows formatted in Python (no C library: %s)", exc)
+        return None
 
 
 # --------------------------------------------------------------------------------------------

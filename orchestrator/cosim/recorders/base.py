@@ -27,7 +27,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -180,6 +180,27 @@ class ResultsRecorder:
         if self._fill == block.shape[1]:
             with self._writing():
                 self._flush()
+
+    def sample_block(self, rows: np.ndarray, strings: Sequence[tuple[str, ...]] = ()) -> None:
+        """Many rows at once (``n x width``, time first), as the C kernel records them: copied
+        into the block a slice at a time, each full block written (no Python per row)."""
+        n = len(rows)
+        if strings:
+            for i in range(n):
+                self.sample(float(rows[i, 0]), rows[i, 1:], tuple(strings[i]))
+            return
+        done = 0
+        block = self._block
+        while done < n:
+            k = min(n - done, block.shape[1] - self._fill)
+            block[:, self._fill:self._fill + k] = rows[done:done + k].T
+            self._fill += k
+            done += k
+            self.rows += k
+            self.last_time = float(rows[done - 1, 0])
+            if self._fill == block.shape[1]:
+                with self._writing():
+                    self._flush()
 
     def stopped(self, t: float) -> None:
         """The master says where a run that stops early got to (s)."""

@@ -1,7 +1,15 @@
-"""``.csv`` results: a header line ``time,plant.x,...`` and 17 significant digits a value.
+"""``.csv`` results: a header ``time,plant.x,...``, then every value as C's ``%.17g`` writes
+it, a float always with a ``.`` or an exponent.
 
-Every float64 reads back exactly; an incomplete file starts with
-``# INCOMPLETE: stopped at t=<time> : <reason>``. The sidecar ``<stem>.json`` holds the run's
+17 significant digits, correctly rounded: every float64 reads back to the same bits. A value
+with neither a ``.`` nor an exponent gets ``.0`` (``0.0``, ``1.0``), so plain
+``pandas.read_csv`` reads every numeric column as float64; NaN is ``nan``, infinities ``inf``.
+The text of a block of rows is made outside Python's loop, by ``qs_format_rows`` (``rows.c``,
+built into the C kernel's library: :func:`~quadsim.orchestrator.cosim.compiled.rows_library`)
+into one buffer reused for every block; without a C compiler, by Python (:func:`text_rows`,
+the same text, some ten times slower). The file has no comment line: an incomplete run's file
+is ``<stem>.incomplete.csv``, its sidecar ``<stem>.incomplete.json`` says ``"complete":
+false``, the time reached and the reason. The sidecar ``<stem>.json`` holds the run's
 metadata (:mod:`.metadata`) and the completion status.
 """
 
@@ -9,20 +17,51 @@ from __future__ import annotations
 
 import csv
 import io
-import shutil
 from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
 
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders import base
 from quadsim.orchestrator.cosim.recorders.base import ResultsRecorder, sidecar_path
 from quadsim.orchestrator.cosim.results import CSV_DIGITS, incomplete_path
 
-__all__ = ["CsvRecorder", "CSV_CHUNK_ROWS"]
+__all__ = ["CsvRecorder", "CSV_CHUNK_ROWS", "value_text", "text_rows", "format_rows"]
 
-#: rows of CSV text formatted at once (their Python floats and text, about 60 B a value, are
-#: the transient memory of a flush; at 128 rows the allocator's heap settled some 5 MiB higher
-#: over a long run at every row, at 32 about 1 MiB, at the same speed: bench_memory.py)
-CSV_CHUNK_ROWS = 32
+#: rows of CSV text formatted at once (their text, about 1 kB a row in the default flight, is
+#: the buffer of a flush, reused)
+CSV_CHUNK_ROWS = 256
+#: the longest text of one value and its comma ("-2.2250738585072014e-308,")
+VALUE_BYTES = 32
+
+
+def value_text(v: float) -> str:
+    """One value's text (``%.17g``, with ``.0`` where it has neither ``.`` nor exponent)."""
+    s = f"{v:.{CSV_DIGITS}g}"
+    return s if any(c in s for c in ".eni") else s + ".0"
+
+
+def text_rows(block: np.ndarray) -> bytes:
+    """The CSV lines of a column-major ``block`` (width x n) in Python (no C library)."""
+    return "".join(",".join(map(value_text, r)) + "\n"
+                   for r in block.T.tolist()).encode("ascii")
+
+
+def format_rows(block: np.ndarray, lib: Any = None, out: np.ndarray | None = None) -> Any:
+    """The CSV lines of a column-major ``block`` (width x n float64, ``block[:, i]`` row
+    ``i``, rows contiguous in each column) by ``lib.qs_format_rows`` into ``out`` (returns
+    a view of it), or by :func:`text_rows` when ``lib`` is None."""
+    if lib is None:
+        return text_rows(block)
+    width, n = block.shape
+    if block.dtype != np.float64 or block.strides[1] != 8:
+        block = np.array(block, dtype=np.float64)  # (a copy with contiguous rows)
+    stride = block.strides[0] // 8
+    if out is None or out.nbytes < VALUE_BYTES * max(width, 1) * n:
+        out = np.empty(VALUE_BYTES * max(width, 1) * n, dtype=np.uint8)
+    m = lib.qs_format_rows(block.ctypes.data, width, n, stride, out.ctypes.data)
+    return out[:m]
 
 
 class CsvRecorder(ResultsRecorder):
@@ -32,26 +71,28 @@ class CsvRecorder(ResultsRecorder):
 
     def _open(self, info: RunInfo) -> None:
         self._tmp = self._new_temp(self.path)
-        self._fh: io.TextIOWrapper | None = open(self._tmp, "w", encoding="utf-8",
-                                                 newline="\n")
-        self._fh.write(",".join(self.names) + "\n")
+        self._fh: BinaryIO | None = open(self._tmp, "wb")
+        self._fh.write((",".join(self.names) + "\n").encode("utf-8"))
         self._strings = bool(info.string_columns)
-        width = 1 + len(info.columns)
-        self._fmt = ",".join([f"%.{CSV_DIGITS}g"] * width) + "\n"
+        from quadsim.orchestrator.cosim.compiled import rows_library
+
+        self._lib = rows_library()
+        self._out = np.empty(VALUE_BYTES * (1 + len(info.columns)) * CSV_CHUNK_ROWS,
+                             dtype=np.uint8)
 
     def _flush(self) -> None:
         m = self._fill
         block = self._block[:, :m]
+        fh = self._fh
         if self._strings:
-            w = csv.writer(self._fh, lineterminator="\n")
+            out = io.StringIO()
+            w = csv.writer(out, lineterminator="\n")
             for i, texts in enumerate(self._block_strings[:m]):
-                w.writerow([f"{v:.{CSV_DIGITS}g}" for v in block[:, i].tolist()]
-                           + list(texts))
+                w.writerow(list(map(value_text, block[:, i].tolist())) + list(texts))
+            fh.write(out.getvalue().encode("utf-8"))
         else:  # formatted a slice at a time: the text of a slice is all that is held
-            fmt, fh = self._fmt, self._fh
             for i in range(0, m, CSV_CHUNK_ROWS):
-                part = block[:, i:i + CSV_CHUNK_ROWS]
-                fh.write((fmt * part.shape[1]) % tuple(part.T.ravel().tolist()))
+                fh.write(format_rows(block[:, i:i + CSV_CHUNK_ROWS], self._lib, self._out))
         self._block_strings.clear()
         self._fill = 0
 
@@ -69,14 +110,10 @@ class CsvRecorder(ResultsRecorder):
         return self.path
 
     def _incomplete(self, error: BaseException) -> Path:
+        """The rows so far as ``<stem>.incomplete.csv`` (the same text: one rename), the
+        status in its sidecar (the sidecar first, so a file never lacks its status)."""
         self._close_handles()
         target = incomplete_path(self.path)
-        meta = self.full_metadata(error)
-        out = self._new_temp(target)
-        with open(out, "w", encoding="utf-8", newline="\n") as dst, \
-                open(self._tmp, encoding="utf-8", newline="\n") as src:
-            dst.write(meta["status"]["mark"] + "\n")
-            shutil.copyfileobj(src, dst, 1 << 20)
-        base.write_json(sidecar_path(target), meta)
-        base.publish(out, target)
+        base.write_json(sidecar_path(target), self.full_metadata(error))
+        base.publish(self._tmp, target)
         return target

@@ -3,8 +3,11 @@
 The file holds ``time`` (n x 1), one struct per instance (``plant.z``, ``motor1.omega``: n x 1
 doubles, String columns as n x 1 cell arrays of char), ``units`` (``units.plant.z = 'm'``),
 ``status`` (``complete`` or the INCOMPLETE line) and ``metadata`` (the metadata JSON as char;
-``jsondecode`` in MATLAB). Names that are not MATLAB identifiers are mapped
-(``metadata.mat_names``). The encoding is :mod:`.mat5`.
+``jsondecode`` in MATLAB or GNU Octave). In that JSON the maps keyed ``instance.variable``
+(``parameters``, ``columns``, ``mat_names``, ``options.overrides``) are nested per instance
+(``meta.parameters.controller.Kp_z``: ``jsondecode`` would rename a dotted key), marked
+``"instance_keys": "nested"`` (:func:`~.metadata.nest_instances`). Names that are not MATLAB
+identifiers are mapped (``metadata.mat_names``). The encoding is :mod:`.mat5`.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any, Mapping, Sequence
 from quadsim.orchestrator.cosim.observers import RunInfo
 from quadsim.orchestrator.cosim.recorders import base
 from quadsim.orchestrator.cosim.recorders.base import ResultsRecorder
+from quadsim.orchestrator.cosim.recorders.metadata import nest_instances
 from quadsim.orchestrator.cosim.recorders.mat5 import (MI_INT8, MI_MATRIX, MX_CELL, MX_STRUCT,
                                                        U32_MAX, char_array, double_head, element,
                                                        field_name_length, mat_layout, matrix,
@@ -129,7 +133,8 @@ class MatRecorder(ResultsRecorder):
                                    col_index, cells, n)
             dst.write(_units(layout, numeric[1:] + strings, meta["columns"]))
             dst.write(char_array(status_text, "status"))
-            dst.write(char_array(json.dumps(meta, allow_nan=False), "metadata"))
+            dst.write(char_array(json.dumps(nest_instances(meta), allow_nan=False),
+                                 "metadata"))
 
     def _copy_column(self, dst: Any, j: int, n: int) -> None:
         """The ``n`` doubles of scratch column ``j`` to ``dst``, :attr:`COPY_CHUNK` rows at a

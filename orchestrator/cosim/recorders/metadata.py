@@ -15,7 +15,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["run_metadata", "columns_meta", "jsonable", "metadata_flavour", "METADATA_VERSION"]
+__all__ = ["run_metadata", "columns_meta", "jsonable", "metadata_flavour", "METADATA_VERSION",
+           "nest_instances", "flatten_instances", "NESTED_KEYS"]
 
 #: version of the metadata layout
 METADATA_VERSION = 1
@@ -112,4 +113,62 @@ def metadata_flavour(meta: Mapping[str, Any]) -> dict[str, Any]:
         if "in_process" in meta or transports - {None}:
             meta["flavour"] = "in-process" if meta.get("in_process") or \
                 transports == {"in-process"} else "pythonfmu"
+    return meta
+
+
+#: the mappings of the metadata keyed ``instance.variable`` (``columns`` holds ``time`` too):
+#: nested per instance in a MAT-file, whose readers (Octave's and MATLAB's ``jsondecode``)
+#: rename a dotted key (``controller.Kp_z`` becomes ``controller_Kp_z``)
+NESTED_KEYS = ("parameters", "columns", "mat_names")
+
+
+def _nest(mapping: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        inst, dot, var = key.partition(".")
+        if dot:
+            out.setdefault(inst, {})[var] = value
+        else:
+            out[key] = value
+    return out
+
+
+def _flatten(mapping: Mapping[str, Any], column_info: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        leaf = not isinstance(value, Mapping) or (column_info and "unit" in value)
+        if leaf:
+            out[key] = value
+        else:
+            out.update({f"{key}.{var}": v for var, v in value.items()})
+    return out
+
+
+def nest_instances(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """``meta`` with its ``instance.variable`` keys (:data:`NESTED_KEYS` and the
+    ``options.overrides``) nested per instance: ``parameters.controller.Kp_z`` (marked
+    ``"instance_keys": "nested"``)."""
+    meta = dict(meta)
+    for key in NESTED_KEYS:
+        if isinstance(meta.get(key), Mapping):
+            meta[key] = _nest(meta[key])
+    if isinstance(meta.get("options"), Mapping) and \
+            isinstance(meta["options"].get("overrides"), Mapping):
+        meta["options"] = {**meta["options"], "overrides": _nest(meta["options"]["overrides"])}
+    meta["instance_keys"] = "nested"
+    return meta
+
+
+def flatten_instances(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The inverse of :func:`nest_instances` (``meta`` as it is when it is not nested)."""
+    meta = dict(meta)
+    if meta.pop("instance_keys", None) != "nested":
+        return meta
+    for key in NESTED_KEYS:
+        if isinstance(meta.get(key), Mapping):
+            meta[key] = _flatten(meta[key], key == "columns")
+    if isinstance(meta.get("options"), Mapping) and \
+            isinstance(meta["options"].get("overrides"), Mapping):
+        meta["options"] = {**meta["options"],
+                           "overrides": _flatten(meta["options"]["overrides"], False)}
     return meta

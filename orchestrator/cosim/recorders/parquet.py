@@ -1,8 +1,12 @@
 """``.parquet`` results (pyarrow): one row group per block.
 
 Each field carries ``unit`` and ``description`` in its field metadata; the file's key-value
-metadata holds the run's metadata JSON under ``quadsim`` and the completion status under
-``quadsim.status``.
+metadata holds the run's metadata JSON under ``quadsim``, the completion status under
+``quadsim.status``, and under ``pandas`` (the key pyarrow writes for a DataFrame) the units
+and descriptions as the DataFrame's ``attrs``, so plain ``pandas.read_parquet(f).attrs["units"]``
+finds them. The columns are written without dictionary encoding (a float column of a flight
+has few repeated values: dictionary pages only cost time, about half the writing) and with
+snappy compression and statistics (pyarrow's defaults).
 """
 
 from __future__ import annotations
@@ -38,7 +42,25 @@ def _arrow_schema(names: Sequence[str], n_numeric: int, columns: Mapping[str, Ma
               b"description": str(c.get("description", "")).encode()}
         fields.append(pa.field(n, pa.float64() if j < n_numeric else pa.string(),
                                metadata=fm))
-    return pa.schema(fields, metadata={PARQUET_KEY: json.dumps(metadata).encode()})
+    attrs = {"units": {n: str(columns.get(n, {}).get("unit", "")) for n in names},
+             "descriptions": {n: str(columns.get(n, {}).get("description", ""))
+                              for n in names}}
+    return pa.schema(fields, metadata={PARQUET_KEY: json.dumps(metadata).encode(),
+                                       **_pandas_metadata(names, n_numeric, attrs)})
+
+
+def _pandas_metadata(names: Sequence[str], n_numeric: int,
+                     attrs: Mapping[str, Any]) -> dict[bytes, bytes]:
+    """pyarrow's ``pandas`` schema metadata of a DataFrame with these columns (float64, then
+    text) and these ``attrs`` (:meth:`pyarrow.Table.to_pandas` restores them)."""
+    import pandas as pd
+    import pyarrow as pa
+
+    frame = pd.DataFrame({n: pd.Series([], dtype="float64" if j < n_numeric else object)
+                          for j, n in enumerate(names)})
+    frame.attrs = dict(attrs)
+    meta = pa.Schema.from_pandas(frame, preserve_index=False).metadata or {}
+    return {k: v for k, v in meta.items() if k == b"pandas"}
 
 
 class ParquetRecorder(ResultsRecorder):
@@ -54,7 +76,7 @@ class ParquetRecorder(ResultsRecorder):
         meta["columns"] = columns_meta(self.metadata, self.names)
         self._n_numeric = 1 + len(info.columns)
         self._schema = _arrow_schema(self.names, self._n_numeric, meta["columns"], meta)
-        self._writer: Any = pq.ParquetWriter(str(self._tmp), self._schema)
+        self._writer: Any = pq.ParquetWriter(str(self._tmp), self._schema, use_dictionary=False)
 
     def _flush(self) -> None:
         import pyarrow as pa

@@ -3,12 +3,14 @@
 :func:`read_results` reads a ``.csv`` (with its JSON sidecar), ``.parquet`` or ``.mat`` file,
 complete or incomplete, into a DataFrame with the units in ``df.attrs["units"]``;
 :func:`read_array` gives the structured numpy array the studies use; :func:`is_incomplete`
-tells a stopped run's file cheaply. A MAT-file from elsewhere reads as its top-level vectors
-and struct fields.
+tells a stopped run's file cheaply. A CSV is incomplete when its sidecar says so (or, in older
+files, its first line is ``# INCOMPLETE: ...``) and when its last line is cut. A MAT-file from
+elsewhere reads as its top-level vectors and struct fields.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from pathlib import Path
@@ -18,11 +20,47 @@ import numpy as np
 
 from quadsim.orchestrator.cosim.recorders.base import results_format, sidecar_path
 from quadsim.orchestrator.cosim.recorders.mat5 import MAT_RESERVED
-from quadsim.orchestrator.cosim.recorders.metadata import columns_meta, metadata_flavour
+from quadsim.orchestrator.cosim.recorders.metadata import (columns_meta, flatten_instances,
+                                                           metadata_flavour)
 from quadsim.orchestrator.cosim.recorders.parquet import PARQUET_KEY, PARQUET_STATUS_KEY
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
 
 __all__ = ["read_results", "read_array", "units_of", "is_incomplete"]
+
+
+def _torn(path: Path) -> int | None:
+    """The byte offset just after the last complete line of a CSV whose last line is cut (a
+    copy or a write stopped mid-row), or None when the file ends with a newline."""
+    with open(path, "rb") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        if size == 0:
+            return None
+        fh.seek(size - 1)
+        if fh.read(1) == b"\n":
+            return None
+        pos = size
+        while pos > 0:
+            start = max(0, pos - (1 << 16))
+            fh.seek(start)
+            chunk = fh.read(pos - start)
+            k = chunk.rfind(b"\n")
+            if k >= 0:
+                return start + k + 1
+            pos = start
+        return 0
+
+
+def _csv_source(path: Path) -> tuple[Any, str | None]:
+    """What pandas reads (the path, or the complete lines of a torn file) and the reason a
+    torn file is incomplete."""
+    cut = _torn(path)
+    if cut is None:
+        return path, None
+    with open(path, "rb") as fh:
+        kept = fh.read(cut)
+    reason = (f"{INCOMPLETE_MARK} torn: the last line of {path.name} is cut mid-row (byte "
+              f"{cut} onwards dropped; a copy or a write that stopped)")
+    return io.BytesIO(kept), reason
 
 
 def _read_csv_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
@@ -30,16 +68,17 @@ def _read_csv_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
 
     comments, mark = 0, None
     with open(path, encoding="utf-8", errors="replace") as fh:
-        for line in fh:
+        for line in fh:  # older files marked an incomplete run on a # line
             if not line.startswith("#"):
                 break
             if line.startswith(INCOMPLETE_MARK):
                 mark = line.rstrip("\n")
             comments += 1
-    # 17 digits read back to the same float64: pandas 3 parses exactly by default, pandas 2
-    # needs the round-trip parser
+    source, torn = _csv_source(path)
+    # the shortest round-trip digits read back to the same float64: pandas 3 parses exactly
+    # by default, pandas 2 needs the round-trip parser
     exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
-    df = pd.read_csv(path, skiprows=comments, **exact)
+    df = pd.read_csv(source, skiprows=comments, **exact)
     side = sidecar_path(path)
     meta: dict[str, Any] = {}
     if side.is_file():
@@ -48,7 +87,11 @@ def _read_csv_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
     for c, info in meta.get("columns", {}).items():
         if info.get("type") == "String" and c in df.columns:  # "" is read as a missing value
             df[c] = df[c].fillna("").astype(object)
-    return df, meta, mark
+    rows = meta.get("status", {}).get("rows")
+    if torn is None and isinstance(rows, int) and rows != len(df):
+        torn = (f"{INCOMPLETE_MARK} {path.name} has {len(df)} rows, its sidecar "
+                f"{side.name} says {rows} (a file cut or changed after the run)")
+    return df, meta, torn or mark
 
 
 def _read_parquet_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
@@ -85,7 +128,7 @@ def _read_mat_frame(path: Path) -> tuple[Any, dict[str, Any], str | None]:
     from scipy.io import loadmat
 
     mat = loadmat(str(path), simplify_cells=True)
-    meta = json.loads(str(mat["metadata"])) if "metadata" in mat else {}
+    meta = flatten_instances(json.loads(str(mat["metadata"]))) if "metadata" in mat else {}
     names = meta.get("mat_names") or {}
     if not names:  # a MAT-file from elsewhere: top-level vectors and struct fields
         for key, value in mat.items():
@@ -118,8 +161,10 @@ def read_results(path: str | os.PathLike) -> Any:
     ``df.attrs`` holds ``units`` (column -> unit string, ``""`` when unknown),
     ``descriptions`` (column -> text), ``metadata`` (the run's metadata: scenario, step,
     algorithm, parameters, events, FMU GUIDs, status), ``complete`` (False for a run that
-    stopped early), ``stopped`` (the INCOMPLETE line, or None) and ``path``. A CSV without its
-    JSON sidecar (an older file) reads with empty units.
+    stopped early, or a CSV whose last line is cut or whose row count its sidecar contradicts),
+    ``stopped`` (``# INCOMPLETE: stopped at t=<time> : <reason>``, or None) and ``path``. A
+    CSV without its JSON sidecar (an older file) reads with empty units; one whose first line
+    is the ``# INCOMPLETE`` comment (older files) reads as incomplete.
     """
     path = Path(path)
     fmt = results_format(path)
@@ -163,8 +208,15 @@ def is_incomplete(path: str | os.PathLike) -> bool:
     path = Path(path)
     fmt = results_format(path)
     if fmt == "csv":
+        side = sidecar_path(path)
+        if side.is_file():
+            with open(side, encoding="utf-8") as fh:
+                if json.load(fh).get("status", {}).get("complete") is False:
+                    return True
         with open(path, encoding="utf-8", errors="replace") as fh:
-            return fh.readline().startswith(INCOMPLETE_MARK)
+            if fh.readline().startswith(INCOMPLETE_MARK):  # older files
+                return True
+        return _torn(path) is not None
     if fmt == "parquet":
         import pyarrow.parquet as pq
 
