@@ -213,15 +213,11 @@ def library(with_models: bool = True) -> ctypes.CDLL:
 
 def rows_library() -> ctypes.CDLL | None:
     """A loaded library with ``qs_format_rows`` (the CSV rows' text, ``rows.c``): the one a
-    run already loaded, else the kernel alone (compiled once); None without a C compiler."""
+    native or compiled run loaded; None when none is (nothing is compiled for it)."""
     for with_models in (True, False):
         if with_models in _LIBS:
             return _LIBS[with_models]
-    try:
-        return library(False)
-    except (CompileError, OSError) as exc:
-        logger.info("CSV rows formatted in Python (no C library: %s)", exc)
-        return None
+    return None
 
 
 # --------------------------------------------------------------------------------------------

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
+from quadsim.orchestrator.cosim.recorders import read_results
 from quadsim.orchestrator.base.errors import SlaveError, SspError
 from quadsim.orchestrator.ssp import extraction, read_ssd
 from quadsim.orchestrator.ssp.archive import ARCHIVE_SSD, extract_ssp, write_ssp
@@ -575,7 +576,8 @@ def test_a_signal_mid_run_is_reported_as_an_interrupt(signum: int, status: int, 
     assert float(m[3]) == pytest.approx(float(m[1]) + 1e-3, abs=1e-9)  # that step completed
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     with open(partial) as fh:
-        first = fh.readline()
+        assert fh.readline().startswith("time,")  # plain CSV: the status is in the sidecar
+    first = read_results(partial).attrs["stopped"]
     assert first.startswith(INCOMPLETE_MARK) and f"interrupted by {name}" in first
     assert not (tmp_path / "out" / "flight.csv").exists()
     assert list(tmp.iterdir()) == [], "temporary folders left behind"

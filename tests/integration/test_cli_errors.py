@@ -3,8 +3,8 @@
 Every failure must give a non-zero exit status, exactly one ``quadsim: error: ...`` line on
 stderr naming the file and element (or component, variable and time), and leave no result file
 that looks complete: no new ``<out>.csv`` (an earlier one is left as it was); a run that fails
-part-way leaves ``<out>.incomplete.csv`` whose first line starts ``# INCOMPLETE`` and whose rows
-end at the failure time.
+part-way leaves ``<out>.incomplete.csv`` whose sidecar's status (``read_results(...).attrs
+["stopped"]``) starts ``# INCOMPLETE`` and whose rows end at the failure time.
 
 Broken systems are small edits of ``ssp/quadcopter.ssd`` written into ``tmp_path``, with
 absolute FMU paths into the session's ``fmu_dir`` and an absolute parameter binding, run with
@@ -27,6 +27,7 @@ import pytest
 
 from quadsim.orchestrator.cli import main
 from quadsim.orchestrator.cosim.results import read_csv
+from quadsim.orchestrator.cosim.recorders import read_results
 
 pytestmark = pytest.mark.integration
 
@@ -216,7 +217,7 @@ def test_malformed_set(item: str, fmu_dir: Path, tmp_path: Path,
     assert not out.exists()
     incomplete = out.with_name("out.incomplete.csv")
     if incomplete.exists():  # a value the FMU refused at t = 0: nothing was simulated
-        assert incomplete.read_text().startswith("# INCOMPLETE")
+        assert read_results(incomplete).attrs["stopped"].startswith("# INCOMPLETE")
         assert len(read_csv(incomplete)["time"]) <= 1
 
 
@@ -235,8 +236,8 @@ def test_set_non_boolean_number_into_boolean(fmu_dir: Path, tmp_path: Path,
 def _incomplete(out: Path) -> tuple[str, np.ndarray]:
     path = out.with_name(out.stem + ".incomplete.csv")
     assert path.is_file()
-    first = path.read_text().splitlines()[0]
-    return first, read_csv(path)["time"]
+    assert path.read_text().startswith("time,")  # a plain CSV, the status in its sidecar
+    return read_results(path).attrs["stopped"], read_csv(path)["time"]
 
 
 def test_non_finite_input_stops_the_run(fmu_dir: Path, tmp_path: Path,

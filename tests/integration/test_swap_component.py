@@ -24,6 +24,7 @@ from fmpy.validation import validate_fmu
 from quadsim.orchestrator.application.api import ScenarioError, simulate
 from quadsim.orchestrator.cli import EXIT_FAILURE, main
 from quadsim.orchestrator.base.errors import SimulationError
+from quadsim.orchestrator.cosim.recorders import read_results
 from quadsim.orchestrator.application.systems import SSP_DIR
 
 pytestmark = [pytest.mark.integration, pytest.mark.native]
@@ -108,7 +109,8 @@ def test_the_fmus_own_error_reaches_the_user(swapped_ssd: Path, tmp_path: Path,
     assert "exceeds i_max = 50 A" in line
     assert not out.exists()
     incomplete = tmp_path / "run.incomplete.csv"
-    first = incomplete.read_text().splitlines()[0]
+    assert incomplete.read_text().startswith("time,")  # a plain CSV
+    first = read_results(incomplete).attrs["stopped"]
     assert first.startswith("# INCOMPLETE")
 
 

@@ -1,15 +1,16 @@
 """Results files, written while the run goes: CSV (with a JSON sidecar), Parquet and MAT.
 
 A recorder is an observer of the master: it streams the rows of a run into a temporary file
-beside the target in blocks of 1 MiB and publishes it with one rename when the run completes,
-or as ``<stem>.incomplete.<ext>`` marked with the time reached and the reason when it stops
-early (:mod:`.base`). The extension of the target chooses the format (:func:`recorder_for`):
+beside the target in blocks of 1 MiB (Parquet: 4 MiB) and publishes it with one rename when the
+run completes, or as ``<stem>.incomplete.<ext>`` with the time reached and the reason (in the
+CSV's sidecar, the Parquet footer, the MAT ``status``) when it stops early (:mod:`.base`). The extension of the target chooses the format (:func:`recorder_for`):
 
 ``.csv``
-    :mod:`.csv`: 17 significant digits (exact float64 round trip) and a ``<stem>.json``
-    sidecar with the metadata
+    :mod:`.csv`: 17 significant digits (exact float64 round trip; formatted in C, ``rows.c``),
+    floats always with a ``.`` or an exponent, and a ``<stem>.json`` sidecar with the metadata
 ``.parquet``
     :mod:`.parquet`: one row group per block, units and descriptions in the field metadata
+    and in the pandas ``attrs``
 ``.mat``
     :mod:`.mat`: a MATLAB 5.0 MAT-file (encoder: :mod:`.mat5`), one struct per instance
 

@@ -3,14 +3,16 @@
 A recorder is an observer of the master (:mod:`quadsim.orchestrator.cosim.observers`):
 ``start`` opens a temporary file beside the target (``.<name>.<random>.partial``, same folder,
 so the last step is one rename on one file system), ``sample`` copies each row into a block of
-1 MiB, and every full block goes to the temporary file. Memory is the block, whatever the
+1 MiB (:attr:`ResultsRecorder.default_block_bytes`; the C kernel's rows arrive many at a time,
+``sample_block``), and every full block goes to the temporary file. Memory is the block, whatever the
 length of the run. ``finish``:
 
 - complete run: the temporary file becomes the target with one :func:`os.replace` (the sidecar
   of a CSV first); a stale ``<stem>.incomplete.<ext>`` (and its sidecar) from an earlier failed
   run at the same path is removed;
 - failed or interrupted run: the rows recorded so far become ``<stem>.incomplete.<ext>``,
-  marked with the time the run reached and the reason; an earlier complete result at the
+  its status (``complete: false``, the time the run reached, the reason) beside the rows
+  (the CSV's sidecar, the Parquet footer, the MAT-file's ``status``); an earlier complete result at the
   target is never touched.
 
 Whatever stops the writing (an error, Ctrl-C, a SIGTERM turned into an exception), the
@@ -128,17 +130,20 @@ class ResultsRecorder:
         the results file (its extension is the format's)
     metadata : mapping, optional
         :func:`~.metadata.run_metadata` of the run (units and descriptions under ``columns``)
-    block_bytes : int
-        rows are written in blocks of about this many bytes
+    block_bytes : int, optional
+        rows are written in blocks of about this many bytes (default: the format's
+        :attr:`default_block_bytes`)
     """
 
     extension = ""
+    #: the block of a format (Parquet's are larger: a row group is a block)
+    default_block_bytes = BLOCK_BYTES
 
     def __init__(self, path: str | os.PathLike, metadata: Mapping[str, Any] | None = None,
-                 block_bytes: int = BLOCK_BYTES) -> None:
+                 block_bytes: int | None = None) -> None:
         self.path = Path(path)
         self.metadata = dict(metadata or {})
-        self.block_bytes = int(block_bytes)
+        self.block_bytes = int(self.default_block_bytes if block_bytes is None else block_bytes)
         self.info: RunInfo | None = None
         self.written: Path | None = None
         self.rows = 0

@@ -6,8 +6,9 @@ with neither a ``.`` nor an exponent gets ``.0`` (``0.0``, ``1.0``), so plain
 ``pandas.read_csv`` reads every numeric column as float64; NaN is ``nan``, infinities ``inf``.
 The text of a block of rows is made outside Python's loop, by ``qs_format_rows`` (``rows.c``,
 built into the C kernel's library: :func:`~quadsim.orchestrator.cosim.compiled.rows_library`)
-into one buffer reused for every block; without a C compiler, by Python (:func:`text_rows`,
-the same text, some ten times slower). The file has no comment line: an incomplete run's file
+into one buffer reused for every block, whenever the run loaded that library (native and
+compiled runs); otherwise by Python (:func:`text_rows`: the same text, some ten times slower,
+beside a loop that is slower still). The file has no comment line: an incomplete run's file
 is ``<stem>.incomplete.csv``, its sidecar ``<stem>.incomplete.json`` says ``"complete":
 false``, the time reached and the reason. The sidecar ``<stem>.json`` holds the run's
 metadata (:mod:`.metadata`) and the completion status.
@@ -43,9 +44,23 @@ def value_text(v: float) -> str:
 
 
 def text_rows(block: np.ndarray) -> bytes:
-    """The CSV lines of a column-major ``block`` (width x n) in Python (no C library)."""
-    return "".join(",".join(map(value_text, r)) + "\n"
-                   for r in block.T.tolist()).encode("ascii")
+    """The CSV lines of a column-major ``block`` (width x n) in Python (no C library loaded):
+    ``%.17g``, and ``%.1f`` for a whole number below 1e17 (the same digits, then ``.0``)."""
+    rows = np.asarray(block, dtype=np.float64).T
+    if rows.shape[1] == 0:
+        return b"\n" * rows.shape[0]
+    with np.errstate(invalid="ignore"):
+        whole = (rows == np.floor(rows)) & (np.abs(rows) < 1e17)
+    keys = np.packbits(whole, axis=1)
+    formats: dict[bytes, str] = {}
+    lines = []
+    for key, flags in zip(map(bytes, keys), whole):
+        f = formats.get(key)
+        if f is None:
+            f = formats[key] = ",".join("%.1f" if w else f"%.{CSV_DIGITS}g"
+                                        for w in flags.tolist()) + "\n"
+        lines.append(f)
+    return ("".join(lines) % tuple(rows.ravel().tolist())).encode("ascii")
 
 
 def format_rows(block: np.ndarray, lib: Any = None, out: np.ndarray | None = None) -> Any:
@@ -74,9 +89,6 @@ class CsvRecorder(ResultsRecorder):
         self._fh: BinaryIO | None = open(self._tmp, "wb")
         self._fh.write((",".join(self.names) + "\n").encode("utf-8"))
         self._strings = bool(info.string_columns)
-        from quadsim.orchestrator.cosim.compiled import rows_library
-
-        self._lib = rows_library()
         self._out = np.empty(VALUE_BYTES * (1 + len(info.columns)) * CSV_CHUNK_ROWS,
                              dtype=np.uint8)
 
@@ -91,8 +103,11 @@ class CsvRecorder(ResultsRecorder):
                 w.writerow(list(map(value_text, block[:, i].tolist())) + list(texts))
             fh.write(out.getvalue().encode("utf-8"))
         else:  # formatted a slice at a time: the text of a slice is all that is held
+            from quadsim.orchestrator.cosim.compiled import rows_library
+
+            lib = rows_library()  # loaded by native and compiled runs, else None
             for i in range(0, m, CSV_CHUNK_ROWS):
-                fh.write(format_rows(block[:, i:i + CSV_CHUNK_ROWS], self._lib, self._out))
+                fh.write(format_rows(block[:, i:i + CSV_CHUNK_ROWS], lib, self._out))
         self._block_strings.clear()
         self._fill = 0
 

@@ -4,10 +4,10 @@ The file holds ``time`` (n x 1), one struct per instance (``plant.z``, ``motor1.
 doubles, String columns as n x 1 cell arrays of char), ``units`` (``units.plant.z = 'm'``),
 ``status`` (``complete`` or the INCOMPLETE line) and ``metadata`` (the metadata JSON as char;
 ``jsondecode`` in MATLAB or GNU Octave). In that JSON the maps keyed ``instance.variable``
-(``parameters``, ``columns``, ``mat_names``, ``options.overrides``) are nested per instance
+(``parameters``, ``columns``, ``options.overrides``) are nested per instance
 (``meta.parameters.controller.Kp_z``: ``jsondecode`` would rename a dotted key), marked
 ``"instance_keys": "nested"`` (:func:`~.metadata.nest_instances`). Names that are not MATLAB
-identifiers are mapped (``metadata.mat_names``). The encoding is :mod:`.mat5`.
+identifiers are mapped: ``meta.mat_names.<struct>.<field>`` is the column's own name. The encoding is :mod:`.mat5`.
 """
 
 from __future__ import annotations

@@ -118,8 +118,10 @@ def metadata_flavour(meta: Mapping[str, Any]) -> dict[str, Any]:
 
 #: the mappings of the metadata keyed ``instance.variable`` (``columns`` holds ``time`` too):
 #: nested per instance in a MAT-file, whose readers (Octave's and MATLAB's ``jsondecode``)
-#: rename a dotted key (``controller.Kp_z`` becomes ``controller_Kp_z``)
-NESTED_KEYS = ("parameters", "columns", "mat_names")
+#: rename a dotted key (``controller.Kp_z`` becomes ``controller_Kp_z``); ``mat_names``
+#: (column -> struct.field) is stored the other way round there, struct -> field -> column,
+#: since a column's name need not be an identifier but the struct's and field's are
+NESTED_KEYS = ("parameters", "columns")
 
 
 def _nest(mapping: Mapping[str, Any]) -> dict[str, Any]:
@@ -146,8 +148,8 @@ def _flatten(mapping: Mapping[str, Any], column_info: bool) -> dict[str, Any]:
 
 def nest_instances(meta: Mapping[str, Any]) -> dict[str, Any]:
     """``meta`` with its ``instance.variable`` keys (:data:`NESTED_KEYS` and the
-    ``options.overrides``) nested per instance: ``parameters.controller.Kp_z`` (marked
-    ``"instance_keys": "nested"``)."""
+    ``options.overrides``) nested per instance: ``parameters.controller.Kp_z``, and
+    ``mat_names`` as struct -> field -> column (marked ``"instance_keys": "nested"``)."""
     meta = dict(meta)
     for key in NESTED_KEYS:
         if isinstance(meta.get(key), Mapping):
@@ -155,6 +157,8 @@ def nest_instances(meta: Mapping[str, Any]) -> dict[str, Any]:
     if isinstance(meta.get("options"), Mapping) and \
             isinstance(meta["options"].get("overrides"), Mapping):
         meta["options"] = {**meta["options"], "overrides": _nest(meta["options"]["overrides"])}
+    if isinstance(meta.get("mat_names"), Mapping):
+        meta["mat_names"] = _nest({v: k for k, v in meta["mat_names"].items()})
     meta["instance_keys"] = "nested"
     return meta
 
@@ -167,6 +171,8 @@ def flatten_instances(meta: Mapping[str, Any]) -> dict[str, Any]:
     for key in NESTED_KEYS:
         if isinstance(meta.get(key), Mapping):
             meta[key] = _flatten(meta[key], key == "columns")
+    if isinstance(meta.get("mat_names"), Mapping):
+        meta["mat_names"] = {v: k for k, v in _flatten(meta["mat_names"], False).items()}
     if isinstance(meta.get("options"), Mapping) and \
             isinstance(meta["options"].get("overrides"), Mapping):
         meta["options"] = {**meta["options"],

@@ -1,4 +1,4 @@
-"""``.parquet`` results (pyarrow): one row group per block.
+"""``.parquet`` results (pyarrow): one row group per block of 4 MiB.
 
 Each field carries ``unit`` and ``description`` in its field metadata; the file's key-value
 metadata holds the run's metadata JSON under ``quadsim``, the completion status under
@@ -67,6 +67,9 @@ class ParquetRecorder(ResultsRecorder):
     """``.parquet`` (pyarrow), one row group per block (module docstring)."""
 
     extension = ".parquet"
+    #: 4 MiB blocks, row groups of some 8000 rows of the default flight: half the time of
+    #: 1 MiB ones (each row group has its own column chunks, pages and statistics)
+    default_block_bytes = 4 * base.BLOCK_BYTES
 
     def _open(self, info: RunInfo) -> None:
         import pyarrow.parquet as pq

@@ -95,7 +95,7 @@ def test_mat_file_reads_in_scipy_with_one_struct_per_instance(tmp_path: Path) ->
     assert str(units["time"][0, 0][0]) == "s"
     assert str(mat["status"][0]) == "complete"
     meta = json.loads(str(mat["metadata"][0]))
-    assert meta["mat_names"]["plant.z"] == "plant.z"
+    assert meta["mat_names"]["plant"]["z"] == "plant.z"  # struct -> field -> column
     df = quadsim.read_results(path)
     assert df.attrs["units"]["motor1.omega"] == "rad/s"
     assert np.array_equal(df["motor1.omega"].to_numpy(), r["motor1.omega"])
@@ -110,8 +110,8 @@ def test_mat_names_that_are_not_identifiers_are_mapped(tmp_path: Path) -> None:
     path = R.write_results(data, tmp_path / "odd.mat")
     mat = loadmat(str(path))
     meta = json.loads(str(mat["metadata"][0]))
-    assert meta["mat_names"]["fmu-1.der(x)"] == "fmu_1.der_x_"
-    assert meta["mat_names"]["units.a"] == "units_2.a"  # 'units' is the units struct
+    assert meta["mat_names"]["fmu_1"]["der_x_"] == "fmu-1.der(x)"  # struct, field -> column
+    assert meta["mat_names"]["units_2"]["a"] == "units.a"  # 'units' is the units struct
     back = quadsim.read_results(path)
     for name in data.dtype.names:
         assert np.array_equal(back[name].to_numpy(), data[name])
@@ -127,11 +127,16 @@ def test_string_columns_in_every_format(tmp_path: Path) -> None:
         assert np.array_equal(df["c.n"].to_numpy(), t * 2), fmt
 
 
+def _text(v: float) -> str:
+    s = f"{float(v):.17g}"
+    return s if any(c in s for c in ".en") else s + ".0"  # 0 -> 0.0 (nan, inf as they are)
+
+
 def _csv_lines(r: Results) -> list[str]:
     """The CSV layout written out independently: the header of names, then each row's
-    values with 17 significant digits (``%.17g``: float64 exactly), comma separated."""
-    return [",".join(r.names)] + [",".join(f"{float(v):.17g}" for v in row)
-                                  for row in r.data.tolist()]
+    values with 17 significant digits (``%.17g``: float64 exactly; a whole number with
+    ``.0``), comma separated."""
+    return [",".join(r.names)] + [",".join(_text(v) for v in row) for row in r.data.tolist()]
 
 
 def test_csv_is_the_documented_text_and_has_a_sidecar(tmp_path: Path) -> None:
@@ -166,7 +171,7 @@ def test_incomplete_csv_is_marked_with_the_time_reached_and_keeps_the_good_one(
     assert rec.written == partial
     mark = f"{R.INCOMPLETE_MARK} stopped at t=0.047 : RuntimeError: plant: z is NaN at step 47"
     kept = Results(rows)
-    assert partial.read_text() == "\n".join([mark] + _csv_lines(kept)) + "\n"
+    assert partial.read_text() == "\n".join(_csv_lines(kept)) + "\n"  # no comment line
     side = json.loads((tmp_path / "run.incomplete.json").read_text())
     assert side["status"] == {"complete": False, "rows": 5, "end_time": 0.047,
                               "reason": "RuntimeError: plant: z is NaN at step 47",

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadsim.orchestrator.cli import main, parse_set
-from quadsim.orchestrator.cosim.recorders import write_results
+from quadsim.orchestrator.cosim.recorders import read_results, write_results
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK, Results, read_csv
 from quadsim.orchestrator.base.errors import SimulationError
 
@@ -35,9 +35,11 @@ def test_incomplete_file_is_marked_and_keeps_the_complete_one(tmp_path):
     path = write_results(r, tmp_path / "run.csv",
                          error=SimulationError("plant", 0.003, "z is NaN\nat step 3"))
     assert path.name == "run.incomplete.csv"
-    first = path.read_text().splitlines()[0]
+    assert path.read_text().splitlines()[0] == "time,plant.z,motor1.omega"  # no comment line
+    first = read_results(path).attrs["stopped"]  # the status, from the sidecar
     assert first.startswith(f"{INCOMPLETE_MARK} stopped at t=0.003 : ")
     assert "\n" not in first and first.endswith("z is NaN at step 3")  # one line
+    assert read_results(path).attrs["complete"] is False
     assert (tmp_path / "run.csv").read_bytes() == good  # an earlier result is never touched
     assert np.array_equal(read_csv(path)["plant.z"], r["plant.z"])
     write_results(r, tmp_path / "run.csv")  # a later complete run removes the stale marker file
