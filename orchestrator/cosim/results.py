@@ -5,9 +5,9 @@ The columns are ``time`` (s) then one ``"instance.variable"`` column per recorde
 
 Files are written by one writer, :mod:`.recorders` (a run streams its rows into it; in-memory
 results go through :func:`~.recorders.write_results`): atomic, 17 significant digits, a run
-that stopped early in ``<stem>.incomplete.csv`` whose first line is
-``# INCOMPLETE: stopped at t=<time> : <reason>``, an earlier complete ``<stem>.csv`` left as
-it was. This module holds what that layout shares with readers (:data:`INCOMPLETE_MARK`,
+that stopped early in ``<stem>.incomplete.csv`` whose sidecar's status says
+``# INCOMPLETE: stopped at t=<time> : <reason>`` (files written before had that as their first
+line), an earlier complete ``<stem>.csv`` left as it was. This module holds what that layout shares with readers (:data:`INCOMPLETE_MARK`,
 :data:`CSV_DIGITS`, :func:`incomplete_path`) and :func:`read_csv`.
 """
 
@@ -22,7 +22,8 @@ import numpy.typing as npt
 
 __all__ = ["Results", "read_csv", "INCOMPLETE_MARK", "CSV_DIGITS", "incomplete_path"]
 
-#: first characters of the comment line that marks an incomplete results file
+#: first characters of the status line of an incomplete results file (and of the comment line
+#: that began an incomplete CSV of older versions)
 INCOMPLETE_MARK = "# INCOMPLETE:"
 #: significant digits written for every value (float64 round trip needs 17)
 CSV_DIGITS = 17
