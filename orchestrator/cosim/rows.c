@@ -6,11 +6,14 @@
  * "0.0"), so that readers infer a float column; NaN is "nan", infinities "inf" and "-inf" (the
  * text Python's "%.17g" gives).
  *
- * The 17 digits come from the value times a power of ten in long double (64-bit significand
- * on x86-64: a relative error below 3 * 2^-64, under 0.03 in the 17th digit); a value whose
- * rounding that error could change (the fraction within 0.025 of one half, or the digits at a
- * power of ten's edge) is written by snprintf instead, so the text is always that of "%.17g".
- * Where long double is not wider than double, every value goes to snprintf.
+ * The 17 digits of a value between 1e-12 and 1e17 in magnitude are exact: the value times
+ * 10^p (p <= 27) is its 53-bit significand times 5^p, in 128-bit integers, times a power of
+ * two, rounded to nearest with ties to even as printf rounds. Other values are scaled in long
+ * double (64-bit significand on x86-64: a relative error below 3 * 2^-64, under 0.02 in the
+ * 17th digit); one whose rounding that error could change (the fraction within 0.025 of one
+ * half, or the digits at a power of ten's edge) is written by snprintf instead, so the text is
+ * always that of "%.17g". Where neither 128-bit integers nor a long double wider than double
+ * exist, every value goes to snprintf.
  *
  * C99, libm only. Built with loop.c by quadsim.orchestrator.cosim.compiled.
  */
@@ -49,6 +52,103 @@ static int slow_value(double x, char *out)
     return n;
 }
 
+/* the 17 digits of n (10^16 <= n < 10^17) into d */
+static void put_digits(unsigned long long n, char *d)
+{
+    unsigned hi = (unsigned)(n / 100000000u), lo = (unsigned)(n % 100000000u);
+    for (int i = QS_DIGITS - 2; i >= 9; i -= 2) { /* 8 digits, two at a time */
+        memcpy(d + i, pairs + 2 * (lo % 100u), 2);
+        lo /= 100u;
+    }
+    for (int i = 7; i >= 1; i -= 2) { /* 9 digits */
+        memcpy(d + i, pairs + 2 * (hi % 100u), 2);
+        hi /= 100u;
+    }
+    d[0] = (char)('0' + hi);
+}
+
+#if defined(__SIZEOF_INT128__)
+/* The 17 digits of |x| (normal, 1e-12 < |x| < 1e17) exactly: |x| = m 2^q and
+ * |x| 10^p = m 5^p 2^(q+p), with m 5^p in 128 bits for p <= 27; rounded to nearest, ties to
+ * even (as printf rounds). 0 when p is out of that range. */
+static int digits17_exact(unsigned long long m, int q, int k, char *d, int *exponent)
+{
+    static const unsigned long long pow5[28] = {1ull,
+                                                5ull,
+                                                25ull,
+                                                125ull,
+                                                625ull,
+                                                3125ull,
+                                                15625ull,
+                                                78125ull,
+                                                390625ull,
+                                                1953125ull,
+                                                9765625ull,
+                                                48828125ull,
+                                                244140625ull,
+                                                1220703125ull,
+                                                6103515625ull,
+                                                30517578125ull,
+                                                152587890625ull,
+                                                762939453125ull,
+                                                3814697265625ull,
+                                                19073486328125ull,
+                                                95367431640625ull,
+                                                476837158203125ull,
+                                                2384185791015625ull,
+                                                11920928955078125ull,
+                                                59604644775390625ull,
+                                                298023223876953125ull,
+                                                1490116119384765625ull,
+                                                7450580596923828125ull};
+    const unsigned long long lo17 = 10000000000000000ull, hi17 = 100000000000000000ull;
+    for (int tries = 0; tries < 4; tries++) {
+        int p = QS_DIGITS - 1 - k;
+        if (p < 0 || p > 27) {
+            return 0;
+        }
+        unsigned __int128 prod = (unsigned __int128)m * pow5[p];
+        int s = q + p;
+        unsigned long long n;
+        int up = 0;
+        if (s >= 0) {
+            if (s > 8 || (prod << s) >= hi17) {
+                k++;
+                continue;
+            }
+            n = (unsigned long long)(prod << s);
+        } else {
+            int sh = -s;
+            if (sh >= 120 || (prod >> sh) < lo17) {
+                k--;
+                continue;
+            }
+            unsigned __int128 whole = prod >> sh;
+            if (whole >= hi17) {
+                k++;
+                continue;
+            }
+            unsigned __int128 rem = prod - (whole << sh), half = (unsigned __int128)1 << (sh - 1);
+            n = (unsigned long long)whole;
+            up = rem > half || (rem == half && (n & 1u));
+        }
+        if (n < lo17) {
+            k--;
+            continue;
+        }
+        n += (unsigned long long)up;
+        if (n == hi17) {
+            n = lo17;
+            k++;
+        }
+        put_digits(n, d);
+        *exponent = k;
+        return 1;
+    }
+    return 0;
+}
+#endif
+
 /* the 17 digits of |x| (finite, nonzero) into d, and the decimal exponent; 0 when the fast
  * path cannot be sure of the rounding */
 static int digits17(double ax, char *d, int *exponent)
@@ -65,6 +165,15 @@ static int digits17(double ax, char *d, int *exponent)
     if (e2 - 1 < 0) {
         k = -((-(e2 - 1) * 78913 + 262143) / 262144);
     }
+#if defined(__SIZEOF_INT128__)
+    if (((bits.u >> 52) & 0x7ff) != 0) { /* normal: m 2^q, m of 53 bits */
+        unsigned long long m = (bits.u & 0xfffffffffffffull) | (1ull << 52);
+        int q = (int)((bits.u >> 52) & 0x7ff) - 1075;
+        if (digits17_exact(m, q, k, d, exponent)) {
+            return 1;
+        }
+    }
+#endif
     for (int tries = 0; tries < 3; tries++) {
         int p = QS_DIGITS - 1 - k;
         if (p < QS_POW_MIN || p > QS_POW_MAX) {
@@ -88,16 +197,7 @@ static int digits17(double ax, char *d, int *exponent)
             return 0;
         }
         n += frac > 0.5L ? 1u : 0u;
-        unsigned hi = (unsigned)(n / 100000000u), lo = (unsigned)(n % 100000000u);
-        for (int i = QS_DIGITS - 2; i >= 9; i -= 2) { /* 8 digits, two at a time */
-            memcpy(d + i, pairs + 2 * (lo % 100u), 2);
-            lo /= 100u;
-        }
-        for (int i = 7; i >= 1; i -= 2) { /* 9 digits */
-            memcpy(d + i, pairs + 2 * (hi % 100u), 2);
-            hi /= 100u;
-        }
-        d[0] = (char)('0' + hi);
+        put_digits(n, d);
         *exponent = k;
         return 1;
     }
