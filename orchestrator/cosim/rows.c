@@ -6,7 +6,7 @@
  * "0.0"), so that readers infer a float column; NaN is "nan", infinities "inf" and "-inf" (the
  * text Python's "%.17g" gives).
  *
- * The 17 digits of a value between 1e-12 and 1e17 in magnitude are exact: the value times
+ * The 17 digits of a value between 1e-11 and 1e17 in magnitude are exact: the value times
  * 10^p (p <= 27) is its 53-bit significand times 5^p, in 128-bit integers, times a power of
  * two, rounded to nearest with ties to even as printf rounds. Other values are scaled in long
  * double (64-bit significand on x86-64: a relative error below 3 * 2^-64, under 0.02 in the
@@ -68,7 +68,7 @@ static void put_digits(unsigned long long n, char *d)
 }
 
 #if defined(__SIZEOF_INT128__)
-/* The 17 digits of |x| (normal, 1e-12 < |x| < 1e17) exactly: |x| = m 2^q and
+/* The 17 digits of |x| (normal, 1e-11 < |x| < 1e17) exactly: |x| = m 2^q and
  * |x| 10^p = m 5^p 2^(q+p), with m 5^p in 128 bits for p <= 27; rounded to nearest, ties to
  * even (as printf rounds). 0 when p is out of that range. */
 static int digits17_exact(unsigned long long m, int q, int k, char *d, int *exponent)
