@@ -91,6 +91,7 @@ class Fleet:
         self.where = (f"{plan.system.filename} (scenario {plan.label})"
                       if plan.scenario is not None else plan.system.filename)
         self._found: dict[str, tuple[int, int, Any]] = {}
+        self._columns: dict[tuple[str, ...], list[tuple[int, int]]] = {}
         self._template(plan)
         self._listings(plan)
         self._stored: dict[tuple[int, int], np.ndarray] = {}
@@ -227,9 +228,13 @@ class Fleet:
             raise SimulationError(self.vehicles.plans[unit].name, float(self.time[i]),
                                   f"{self.where}: vehicle {i}: {message}")
 
-    def set(self, name: str, values: Any) -> None:
+    def set(self, name: str | Sequence[str], values: Any) -> None:
         """Set the free input or tunable parameter ``name`` of every vehicle: an array of
-        :attr:`n` values, or one value for all."""
+        :attr:`n` values, or one value for all; for a list of names, an array of :attr:`n`
+        rows, one column a name (Real variables)."""
+        if not isinstance(name, str):
+            self._set_columns(list(name), values)
+            return
         if name not in self._settable:
             self._locate(name)
             raise ScenarioError(f"{self.where}: {name!r} is not a free input or a tunable "
@@ -239,15 +244,31 @@ class Fleet:
         j, vr, enc = self._encode(name, values, self.n)
         self.vehicles.set(j, vr, enc)
 
+    def _set_columns(self, names: list[str], values: Any) -> None:
+        """Fleet.set of a list of names: the columns of ``values`` (n, len(names))."""
+        found = self._columns.get(tuple(names))
+        if found is None:
+            for one in names:
+                if one not in self._settable:
+                    self.set(one, 0.0)  # the refusal of the one name
+                if self._locate(one)[2].variable_type(one.partition(".")[2]) != "Real":
+                    raise ScenarioError(f"{self.where}: set: {one} is not a Real (set it alone)")
+            found = self._columns[tuple(names)] = [self._locate(one)[:2] for one in names]
+        arr = np.asarray(values, dtype=np.float64)
+        if arr.shape != (self.n, len(names)):
+            raise ScenarioError(f"{self.where}: set: values of shape {arr.shape} for "
+                                f"{self.n} vehicles and {len(names)} names")
+        if not np.isfinite(arr).all():
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            self.set(names[bad[1]], arr[:, bad[1]])  # the refusal of that name
+        for c, (j, vr) in enumerate(found):
+            self.vehicles.set(j, vr, arr[:, c])
+
     def get(self, name: str | Sequence[str]) -> np.ndarray:
         """The variable ``name`` (an output, an input, a parameter) of every vehicle: an array
         of :attr:`n`; for a list of names, an array of :attr:`n` rows, one column a name."""
         if not isinstance(name, str):
-            names = list(name)
-            out = np.empty((self.n, len(names)))
-            for c, one in enumerate(names):
-                out[:, c] = self.get(one)
-            return out
+            return self.vehicles.get_many([self._locate(one)[:2] for one in name])
         j, vr, _ = self._locate(name)
         return self.vehicles.get(j, vr)
 

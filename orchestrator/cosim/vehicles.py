@@ -184,6 +184,16 @@ class Vehicles:
         self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
         return self.v[j][:, vr].copy()
 
+    def get_many(self, pairs: list[tuple[int, int]]) -> np.ndarray:
+        """Variables (component j, ``vr``) of every vehicle, one column a pair: each component's
+        stale outputs recomputed once (in the order the pairs first name it), then read."""
+        out = np.empty((self.n, len(pairs)))
+        for j in dict.fromkeys(j for j, _ in pairs):
+            self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
+        for c, (j, vr) in enumerate(pairs):
+            out[:, c] = self.v[j][:, vr]
+        return out
+
     @property
     def time(self) -> np.ndarray:
         """Each vehicle's time, s (``t0 + k*h``)."""

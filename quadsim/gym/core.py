@@ -29,6 +29,7 @@ OMEGA_MID, OMEGA_HALF = 2500.0, 2500.0
 ATTITUDE_SCALE = np.array([1.0, 0.35, 0.35, 1.0])
 ATTITUDE_INPUTS = ("controller.z_ref", "controller.phi_ref", "controller.theta_ref",
                    "controller.psi_dot_ref")
+MOTOR_INPUTS = tuple(f"motor{i}.omega_cmd" for i in range(1, 5))
 TILT_LIMIT = 1.0      # rad: beyond it in roll or pitch the episode ends
 FLY_AWAY = 10.0       # m from the target: the episode ends
 GROUND_GRACE = 1.0    # s: touching the ground after this is a crash
@@ -45,6 +46,7 @@ IMU = ("imu.accel_x", "imu.accel_y", "imu.accel_z", "imu.gyro_phi_dot", "imu.gyr
 ESTIMATES = ("controller.state_z_s", "controller.state_vz_s", "controller.state_phi_s",
              "controller.state_theta_s")
 BATTERY = ("battery.v_batt", "battery.soc")
+EVAL = ("plant.x", "plant.y", "plant.z", "plant.psi", "plant.phi", "plant.theta", "battery.soc")
 
 
 def wrap(a: np.ndarray) -> np.ndarray:
@@ -78,6 +80,9 @@ class Engine:
             IMU + (ESTIMATES if self.attitude else ()) + BATTERY)
         self.obs_names = list(names)
         self.obs_dim = len(names) + 4 + (4 if self.attitude else 0)
+        #: one read a step: the observed channels, then those the reward needs
+        self._names = self.obs_names + list(EVAL)
+        self._raw = np.zeros((n, len(self._names)))
 
     # ---- reset ------------------------------------------------------------------------
     def reset(self, idx: Sequence[int], seeds: Sequence[int | None]) -> None:
@@ -96,6 +101,11 @@ class Engine:
             self.target[idx, :3] = self.waypoints[0]
         self.fleet.reset(idx, values=values)
         self.last_action = np.zeros((self.n, 4))
+        self.read()
+
+    def read(self) -> None:
+        """Read every channel of every vehicle (one Fleet.get)."""
+        self._raw = self.fleet.get(self._names)
 
     # ---- step -------------------------------------------------------------------------
     def apply(self, action: np.ndarray) -> None:
@@ -105,12 +115,9 @@ class Engine:
         if self.attitude:
             refs = a * ATTITUDE_SCALE
             refs[:, 0] = self.target[:, 2] - refs[:, 0]
-            for k, name in enumerate(ATTITUDE_INPUTS):
-                self.fleet.set(name, refs[:, k])
+            self.fleet.set(ATTITUDE_INPUTS, refs)
         else:
-            omega = OMEGA_MID + OMEGA_HALF * a
-            for k in range(4):
-                self.fleet.set(f"motor{k + 1}.omega_cmd", omega[:, k])
+            self.fleet.set(MOTOR_INPUTS, OMEGA_MID + OMEGA_HALF * a)
 
     def advance(self) -> np.ndarray:
         """``frame_skip`` macro steps of every vehicle; the vehicles that failed (mask)."""
@@ -118,22 +125,24 @@ class Engine:
             self.fleet.step(self.frame_skip)
         except SimulationError:
             pass  # the failed vehicles are frozen; they end their episodes below
+        self.read()
         return self.fleet.failed.copy()
 
     def observe(self) -> np.ndarray:
         """The observations (n, obs_dim): the chosen channels, the target (x, y, z, yaw) and,
         in attitude mode, the last action."""
-        raw = self.fleet.get(self.obs_names)
-        parts = [raw, self.target]
+        parts = [self._raw[:, :len(self.obs_names)], self.target]
         if self.attitude:
             parts.append(self.last_action)
-        return np.nan_to_num(np.concatenate(parts, axis=1), nan=0.0, posinf=0.0, neginf=0.0)
+        obs = np.concatenate(parts, axis=1)
+        if not np.isfinite(obs).all():  # a failed vehicle
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        return obs
 
     def evaluate(self, failed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """(reward, terminated, truncated, info arrays) after a step (module docstring of
         :mod:`quadsim.gym.envs` for the definitions)."""
-        s = self.fleet.get(["plant.x", "plant.y", "plant.z", "plant.psi", "plant.phi",
-                            "plant.theta", "battery.soc"])
+        s = self._raw[:, len(self.obs_names):]
         t = self.fleet.time
         err = np.sqrt(((s[:, :3] - self.target[:, :3]) ** 2).sum(axis=1))
         yaw_err = np.abs(wrap(s[:, 3] - self.target[:, 3]))
@@ -151,7 +160,8 @@ class Engine:
         done = self.waypoints is not None and self.wp_index >= len(self.waypoints)
         terminated = bad | done
         reward = np.where(bad, reward - CRASH_PENALTY, reward)
-        reward = np.nan_to_num(reward, nan=-CRASH_PENALTY)
+        if not np.isfinite(reward).all():
+            reward = np.nan_to_num(reward, nan=-CRASH_PENALTY)
         truncated = ~terminated & (t >= self.task.episode_time - 1e-9)
         info = {"position_error": err, "yaw_error": yaw_err, "crashed": crashed,
                 "tilted": tilted, "flew_away": away, "battery_empty": empty,

@@ -229,3 +229,28 @@ def test_the_docs_examples_print_what_the_page_says(capsys) -> None:
     for code, printed in pairs:
         exec(compile(code, "docs/fleet.md", "exec"), {})
         assert capsys.readouterr().out == printed
+
+
+def test_set_and_get_of_a_list_equal_one_name_at_a_time() -> None:
+    """Fleet.set(names, (n, k) array) and Fleet.get(names) do what k one-name calls do, bit for
+    bit (the same stores, the same refresh of stale outputs); a wrong shape, a non-finite
+    value or a name that is not settable is refused by name."""
+    from quadsim.orchestrator.application.systems import learning_system
+
+    names = [f"motor{i}.omega_cmd" for i in range(1, 5)]
+    cmds = np.array([[2400.0, 2500.0, 2600.0, 2700.0], [2700.0, 2600.0, 2500.0, 2400.0]])
+    a = Fleet(system=learning_system(), n=2, seeds=[1, 2])
+    b = Fleet(system=learning_system(), n=2, seeds=[1, 2])
+    a.set(names, cmds)
+    for c, name in enumerate(names):
+        b.set(name, cmds[:, c])
+    a.step(300)
+    b.step(300)
+    out = ["plant.z", "plant.phi", "imu.accel_z", "motor3.omega", "battery.soc"]
+    np.testing.assert_array_equal(a.get(out), np.column_stack([b.get(n) for n in out]))
+    with pytest.raises(ScenarioError, match="shape"):
+        a.set(names, cmds[:, :3])
+    with pytest.raises(ScenarioError, match="motor2.omega_cmd = nan"):
+        a.set(names, np.where(np.arange(4) == 1, np.nan, cmds))
+    with pytest.raises(ScenarioError, match="'plant.z' is not a free input"):
+        a.set(["motor1.omega_cmd", "plant.z"], cmds[:, :2])
