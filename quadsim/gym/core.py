@@ -32,7 +32,7 @@ ATTITUDE_INPUTS = ("controller.z_ref", "controller.phi_ref", "controller.theta_r
 MOTOR_INPUTS = tuple(f"motor{i}.omega_cmd" for i in range(1, 5))
 TILT_LIMIT = 1.0      # rad: beyond it in roll or pitch the episode ends
 FLY_AWAY = 10.0       # m from the target: the episode ends
-GROUND_GRACE = 1.0    # s: touching the ground after this is a crash
+AIRBORNE = 0.1        # m: above it a vehicle has taken off; touching the ground then is a crash
 CRASH_PENALTY = 1.0   # reward lost on a crash, tilt, fly-away or empty battery
 POS_SCALE, YAW_SCALE = 0.5, 0.5  # m, rad: the reward's length scales
 WAYPOINT_RADIUS = 0.5  # m: a waypoint is reached within it
@@ -75,6 +75,7 @@ class Engine:
         self.waypoints = circle_waypoints() if task == "waypoints" else None
         self.target = np.zeros((n, 4))
         self.wp_index = np.zeros(n, dtype=np.int64)
+        self.airborne = np.zeros(n, dtype=bool)
         self.rngs = [np.random.default_rng() for _ in range(n)]
         names = STATE if obs_mode == "state" else (
             IMU + (ESTIMATES if self.attitude else ()) + BATTERY)
@@ -96,6 +97,7 @@ class Engine:
             self.target[i] = target
             values.append(vals)
         idx = np.asarray(idx, dtype=np.int64)
+        self.airborne[idx] = False
         if self.waypoints is not None:
             self.wp_index[idx] = 0
             self.target[idx, :3] = self.waypoints[0]
@@ -147,7 +149,8 @@ class Engine:
         err = np.sqrt(((s[:, :3] - self.target[:, :3]) ** 2).sum(axis=1))
         yaw_err = np.abs(wrap(s[:, 3] - self.target[:, 3]))
         reward = self.dt * (np.exp(-err / POS_SCALE) + 0.1 * np.exp(-yaw_err / YAW_SCALE))
-        crashed = (s[:, 2] >= 0.0) & (t > GROUND_GRACE + 1e-9)
+        self.airborne |= s[:, 2] < -AIRBORNE
+        crashed = self.airborne & (s[:, 2] >= 0.0)
         tilted = np.maximum(np.abs(s[:, 4]), np.abs(s[:, 5])) > TILT_LIMIT
         away = err > FLY_AWAY
         empty = s[:, 6] <= 0.0

@@ -24,7 +24,7 @@ Reward per step: ``dt * (exp(-e/0.5 m) + 0.1*exp(-|yaw error|/0.5 rad))`` with `
 distance to the target and ``dt`` the step (s), so a perfect second earns 1.1; Waypoints adds
 1 per waypoint reached (within 0.5 m). A termination by failure costs 1.
 
-Terminated: back on the ground after the first second (crash), roll or pitch beyond 1 rad,
+Terminated: back on the ground after having been 0.1 m above it (crash), roll or pitch beyond 1 rad,
 more than 10 m from the target, the battery's state of charge at 0, a non-finite state;
 Waypoints also when the last waypoint is reached. Truncated: the episode time (Hover 5 s,
 Waypoints 30 s, GustRejection 8 s).
