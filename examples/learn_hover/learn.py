@@ -10,7 +10,7 @@ holds altitude and attitude but has no horizontal position loop. The search (ant
 Gaussian perturbations of W, rank-shaped returns, plain gradient steps) evaluates every
 candidate of a generation in one vector environment: one Fleet, one C call a step.
 
-    python examples/learn_hover/learn.py            # train (about 1 min here) and compare
+    python examples/learn_hover/learn.py            # train (60 generations, about 40 s CPU here) and compare
 """
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ def compare(w: np.ndarray, seeds: list[int]) -> dict[str, np.ndarray]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=30)
+    parser.add_argument("--iterations", type=int, default=60)
     parser.add_argument("--output", default="learned_hover.npy", help="the learned W (.npy)")
     args = parser.parse_args()
     t0 = time.process_time()
