@@ -92,6 +92,7 @@ class Fleet:
                       if plan.scenario is not None else plan.system.filename)
         self._found: dict[str, tuple[int, int, Any]] = {}
         self._columns: dict[tuple[str, ...], list[tuple[int, int]]] = {}
+        self._reads: dict[tuple[str, ...], list[tuple[int, np.ndarray, np.ndarray]]] = {}
         self._template(plan)
         self._listings(plan)
         self._stored: dict[tuple[int, int], np.ndarray] = {}
@@ -268,7 +269,17 @@ class Fleet:
         """The variable ``name`` (an output, an input, a parameter) of every vehicle: an array
         of :attr:`n`; for a list of names, an array of :attr:`n` rows, one column a name."""
         if not isinstance(name, str):
-            return self.vehicles.get_many([self._locate(one)[:2] for one in name])
+            key = tuple(name)
+            groups = self._reads.get(key)
+            if groups is None:
+                found: dict[int, tuple[list[int], list[int]]] = {}
+                for c, one in enumerate(key):
+                    j, vr, _ = self._locate(one)
+                    found.setdefault(j, ([], []))[0].append(c)
+                    found[j][1].append(vr)
+                groups = self._reads[key] = [(j, np.array(c), np.array(v))
+                                             for j, (c, v) in found.items()]
+            return self.vehicles.get_many(groups, len(key))
         j, vr, _ = self._locate(name)
         return self.vehicles.get(j, vr)
 

@@ -184,14 +184,15 @@ class Vehicles:
         self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
         return self.v[j][:, vr].copy()
 
-    def get_many(self, pairs: list[tuple[int, int]]) -> np.ndarray:
-        """Variables (component j, ``vr``) of every vehicle, one column a pair: each component's
-        stale outputs recomputed once (in the order the pairs first name it), then read."""
-        out = np.empty((self.n, len(pairs)))
-        for j in dict.fromkeys(j for j, _ in pairs):
+    def get_many(self, groups: list[tuple[int, np.ndarray, np.ndarray]], k: int) -> np.ndarray:
+        """``k`` variables of every vehicle, one column each: ``groups`` are (component j, its
+        columns, their value references); each component's stale outputs are recomputed once
+        (all of them before any is read), then read."""
+        out = np.empty((self.n, k))
+        for j, _, _ in groups:
             self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
-        for c, (j, vr) in enumerate(pairs):
-            out[:, c] = self.v[j][:, vr]
+        for j, cols, vrs in groups:
+            out[:, cols] = self.v[j][:, vrs]
         return out
 
     @property

@@ -151,10 +151,12 @@ class Engine:
         reward = self.dt * (np.exp(-err / POS_SCALE) + 0.1 * np.exp(-yaw_err / YAW_SCALE))
         self.airborne |= s[:, 2] < -AIRBORNE
         crashed = self.airborne & (s[:, 2] >= 0.0)
-        tilted = np.maximum(np.abs(s[:, 4]), np.abs(s[:, 5])) > TILT_LIMIT
+        tilted = np.abs(s[:, 4:6]).max(axis=1) > TILT_LIMIT
         away = err > FLY_AWAY
         empty = s[:, 6] <= 0.0
-        bad = failed | ~np.isfinite(err) | crashed | tilted | away | empty
+        bad = failed | crashed | tilted | away | empty
+        if not np.isfinite(err).all():
+            bad |= ~np.isfinite(err)
         reached = np.zeros(self.n, dtype=bool)
         if self.waypoints is not None:
             reached = err < WAYPOINT_RADIUS
