@@ -146,31 +146,34 @@ class Engine:
         :mod:`quadsim.gym.envs` for the definitions)."""
         s = self._raw[:, len(self.obs_names):]
         t = self.fleet.time
-        err = np.sqrt(((s[:, :3] - self.target[:, :3]) ** 2).sum(axis=1))
+        d = s[:, :3] - self.target[:, :3]
+        err = np.sqrt((d * d).sum(axis=1))
         yaw_err = np.abs(wrap(s[:, 3] - self.target[:, 3]))
-        reward = self.dt * (np.exp(-err / POS_SCALE) + 0.1 * np.exp(-yaw_err / YAW_SCALE))
-        self.airborne |= s[:, 2] < -AIRBORNE
-        crashed = self.airborne & (s[:, 2] >= 0.0)
+        reward = self.dt * (np.exp(err * (-1.0 / POS_SCALE))
+                            + 0.1 * np.exp(yaw_err * (-1.0 / YAW_SCALE)))
+        z = s[:, 2]
+        self.airborne |= z < -AIRBORNE
+        crashed = self.airborne & (z >= 0.0)
         tilted = np.abs(s[:, 4:6]).max(axis=1) > TILT_LIMIT
         away = err > FLY_AWAY
         empty = s[:, 6] <= 0.0
         bad = failed | crashed | tilted | away | empty
         if not np.isfinite(err).all():
             bad |= ~np.isfinite(err)
-        reached = np.zeros(self.n, dtype=bool)
         if self.waypoints is not None:
             reached = err < WAYPOINT_RADIUS
             reward = reward + reached.astype(np.float64)
             self._advance_waypoints(reached)
         done = self.waypoints is not None and self.wp_index >= len(self.waypoints)
         terminated = bad | done
-        reward = np.where(bad, reward - CRASH_PENALTY, reward)
+        if bad.any():
+            reward = np.where(bad, reward - CRASH_PENALTY, reward)
         if not np.isfinite(reward).all():
             reward = np.nan_to_num(reward, nan=-CRASH_PENALTY)
         truncated = ~terminated & (t >= self.task.episode_time - 1e-9)
         info = {"position_error": err, "yaw_error": yaw_err, "crashed": crashed,
                 "tilted": tilted, "flew_away": away, "battery_empty": empty,
-                "failed": failed, "time": t.copy()}
+                "failed": failed, "time": t}
         if self.waypoints is not None:
             info["waypoint"] = self.wp_index.copy()
         return reward, terminated, truncated, info
