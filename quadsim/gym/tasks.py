@@ -19,8 +19,11 @@ __all__ = ["Task", "TASKS", "circle_waypoints"]
 #: episode), and the plant's ground-contact correction (a vehicle resting on the ground builds
 #: up no downward velocity, so a policy's take-off does not depend on how long it waited)
 COMMON_VALUES = {"imu.noise": True, "plant.limit_z_dot": True}
-#: the air drag of the wind scenarios (kg/s, the SI set's): without drag the wind moves nothing
-DRAG_VALUES = {"plant.Ax": 0.1, "plant.Ay": 0.1, "plant.Az": 0.1, "plant.drag_z_uses_Az": True,
+#: linear air drag, kg/s: without drag the wind moves nothing. 0.01 kg/s on the thesis's
+#: as-wired mass (0.0290 kg) gives the time constant m/k = 2.9 s of the wind scenarios (0.1 kg/s
+#: on the SI set's 0.284 kg: 2.84 s)
+DRAG = 0.01
+DRAG_VALUES = {"plant.Ax": DRAG, "plant.Ay": DRAG, "plant.Az": DRAG, "plant.drag_z_uses_Az": True,
                "wind.gust": True, "wind.gust_shape": 0, "wind.turbulence": True}
 SEED_MAX = 2**31 - 1
 
