@@ -148,7 +148,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     first report further signals are ignored until the command has returned."""
     said: list[int] = []
     try:
-        with interrupts.installed():  # from the start: a signal while the parser is built too
+        # from the start (a signal while the parser is built too); the console script (argv
+        # None) keeps ignoring the signals after a reported interrupt, until its process ends
+        with interrupts.installed(final=argv is None):
             return _main(argv, said)
     except KeyboardInterrupt as exc:
         signum = signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
@@ -160,6 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _ignore_signals() -> None:
     """After the one report of an interrupt: further SIGINT/SIGTERM do nothing (the handlers
     of before the command come back when :func:`interrupts.installed` ends)."""
+    interrupts.state.ending = True  # and the console script's handlers are not put back
     if interrupts._main_thread():
         for s in interrupts.EXIT_STATUS:
             signal.signal(s, signal.SIG_IGN)

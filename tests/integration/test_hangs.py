@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import pty
+import json
 import re
 import select
 import signal
@@ -231,10 +232,10 @@ def test_a_signal_ends_a_long_kernel_run_within_a_second(flavour: list[str], sig
     partial = out.parent / "flight.incomplete.csv"
     assert re.search(rf"quadsim: interrupted by {name} at t=[\d.e+-]+ s .*partial results up "
                      rf"to t=[\d.e+-]+ s in {re.escape(str(partial))}", err), err[-2000:]
-    with open(partial) as fh:
-        first = fh.readline()
-        assert first.startswith(INCOMPLETE_MARK) and f"interrupted by {name}" in first
+    with open(partial) as fh:  # a plain CSV: the mark is in its name and its sidecar
         assert fh.readline().startswith("time,")
         assert len(fh.readlines()) >= 1  # the rows before the signal are kept
+    mark = json.loads(partial.with_suffix(".json").read_text())["status"]["mark"]
+    assert mark.startswith(INCOMPLETE_MARK) and f"interrupted by {name}" in mark
     assert sorted(p.name for p in out.parent.iterdir()) == ["flight.incomplete.csv",
                                                             "flight.incomplete.json"]

@@ -167,8 +167,10 @@ def test_the_cli_draws_the_bar_on_a_real_terminal(tmp_path: Path) -> None:
     import sys
 
     main, sub = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", "closed_loop", "--compiled",
-                             "--stop-time", "3", "--no-plots", "--output",
+    # in-process (about 5x real time): a run of about a second, long enough for the bar to be
+    # redrawn on its way (the compiled twins fly 5 s in a few milliseconds)
+    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", "closed_loop", "--in-process",
+                             "--stop-time", "5", "--no-plots", "--output",
                              str(tmp_path / "run.csv")], stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=sub, cwd=tmp_path)
     os.close(sub)
@@ -187,10 +189,10 @@ def test_the_cli_draws_the_bar_on_a_real_terminal(tmp_path: Path) -> None:
         os.close(main)
     text = seen.decode(errors="replace")
     draws = [d for d in re.split(r"[\r\n]+", text) if d.startswith("closed_loop:")]
-    assert draws[0].startswith("closed_loop:   0.0 % [....................]  t = 0.000 / 3.000 s")
-    assert any(re.search(r" % \[#+\.*\]  t = \d\.\d{3} / 3\.000 s  \S+x real time  ETA \d+:\d\d",
+    assert draws[0].startswith("closed_loop:   0.0 % [....................]  t = 0.000 / 5.000 s")
+    assert any(re.search(r" % \[#+\.*\]  t = \d\.\d{3} / 5\.000 s  \S+x real time  ETA \d+:\d\d",
                          d) for d in draws), draws
-    assert re.search(r"closed_loop: 100\.0 % \[#{20}\]  t = 3\.000 / 3\.000 s  \S+x real time  "
+    assert re.search(r"closed_loop: 100\.0 % \[#{20}\]  t = 5\.000 / 5\.000 s  \S+x real time  "
                      r"in \d+:\d\d *\r?\n", text), text
 
 
