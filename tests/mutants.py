@@ -38,6 +38,15 @@ TESTS = {
     "wind": ["test_wind.py"],
 }
 
+#: lines whose sign mutants cannot change what the model computes, and why
+EQUIVALENT = {
+    "r = (a + math.pi) % TWO_PI - math.pi":
+        "wrap: a - pi and a + pi differ by one turn, which the modulo removes; and a result "
+        "shifted by 2 pi is brought back by the r >= pi branch",
+    "d[D_K] = -1.0":
+        "controller.initial_discrete: reset() overwrites the sample count before any use",
+}
+
 
 def mutants(source: str) -> list[tuple[int, int, str, str]]:
     """(line, column, old, new) of every sign mutant inside a function body: the operator of a
@@ -121,7 +130,9 @@ def main(argv=None) -> int:
     for model in args.models:
         path = ROOT / "components" / f"{model}.py"
         source = path.read_text()
-        todo = [m for m in mutants(source) if lo <= m[0] <= hi]
+        lines = source.splitlines()
+        todo = [m for m in mutants(source) if lo <= m[0] <= hi
+                and lines[m[0] - 1].strip() not in EQUIVALENT]
         print(f"{model}: {len(todo)} mutants", flush=True)
         try:
             for m in todo:
