@@ -30,7 +30,7 @@ TESTS = {
     "controller": ["test_controller.py", "test_controller_terms.py"],
     "frames": ["test_frames.py"],
     "mixer": ["test_mixer.py"],
-    "motor": ["test_motor.py", "test_motor_exact.py"],
+    "motor": ["test_motor.py", "test_motor_exact.py", "test_motor_terms.py"],
     "noise": ["test_noise.py"],
     "pilot": ["test_pilot.py"],
     "plant": ["test_plant.py", "test_plant_terms.py"],
@@ -45,6 +45,11 @@ EQUIVALENT = {
         "shifted by 2 pi is brought back by the r >= pi branch",
     "d[D_K] = -1.0":
         "controller.initial_discrete: reset() overwrites the sample count before any use",
+    # motor._Linear.whole: in each regime one of the two products is 0 (interior: the held
+    # voltage vf is 0; fixed voltage: the command's coefficients s00, s10, s20 are 0)
+    "iss = s00 * wc + s01 * vf": "motor: one of the two terms is 0 in either regime",
+    "wss = s10 * wc + s11 * vf": "motor: one of the two terms is 0 in either regime",
+    "ess = s20 * wc + s21 * vf": "motor: one of the two terms is 0 in either regime",
 }
 
 
