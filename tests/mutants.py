@@ -30,12 +30,26 @@ TESTS = {
     "controller": ["test_controller.py", "test_controller_terms.py"],
     "frames": ["test_frames.py"],
     "mixer": ["test_mixer.py"],
-    "motor": ["test_motor.py", "test_motor_exact.py"],
+    "motor": ["test_motor.py", "test_motor_exact.py", "test_motor_terms.py"],
     "noise": ["test_noise.py"],
     "pilot": ["test_pilot.py"],
     "plant": ["test_plant.py", "test_plant_terms.py"],
     "sensor": ["test_sensor.py", "test_sensor_faults.py", "test_sensor_terms.py"],
     "wind": ["test_wind.py"],
+}
+
+#: lines whose sign mutants cannot change what the model computes, and why
+EQUIVALENT = {
+    "r = (a + math.pi) % TWO_PI - math.pi":
+        "wrap: a - pi and a + pi differ by one turn, which the modulo removes; and a result "
+        "shifted by 2 pi is brought back by the r >= pi branch",
+    "d[D_K] = -1.0":
+        "controller.initial_discrete: reset() overwrites the sample count before any use",
+    # motor._Linear.whole: in each regime one of the two products is 0 (interior: the held
+    # voltage vf is 0; fixed voltage: the command's coefficients s00, s10, s20 are 0)
+    "iss = s00 * wc + s01 * vf": "motor: one of the two terms is 0 in either regime",
+    "wss = s10 * wc + s11 * vf": "motor: one of the two terms is 0 in either regime",
+    "ess = s20 * wc + s21 * vf": "motor: one of the two terms is 0 in either regime",
 }
 
 
@@ -121,7 +135,9 @@ def main(argv=None) -> int:
     for model in args.models:
         path = ROOT / "components" / f"{model}.py"
         source = path.read_text()
-        todo = [m for m in mutants(source) if lo <= m[0] <= hi]
+        lines = source.splitlines()
+        todo = [m for m in mutants(source) if lo <= m[0] <= hi
+                and lines[m[0] - 1].strip() not in EQUIVALENT]
         print(f"{model}: {len(todo)} mutants", flush=True)
         try:
             for m in todo:
