@@ -31,14 +31,15 @@ TESTS = {
     "frames": ["test_frames.py"],
     "mixer": ["test_mixer.py"],
     "motor": ["test_motor.py", "test_motor_exact.py", "test_motor_terms.py"],
-    "noise": ["test_noise.py"],
+    "noise": ["test_noise.py", "test_noise_terms.py"],
     "pilot": ["test_pilot.py"],
     "plant": ["test_plant.py", "test_plant_terms.py"],
     "sensor": ["test_sensor.py", "test_sensor_faults.py", "test_sensor_terms.py"],
     "wind": ["test_wind.py"],
 }
 
-#: lines whose sign mutants cannot change what the model computes, and why
+#: lines (or a line and the column of one sign) whose sign mutants cannot change what the
+#: model computes, and why
 EQUIVALENT = {
     "r = (a + math.pi) % TWO_PI - math.pi":
         "wrap: a - pi and a + pi differ by one turn, which the modulo removes; and a result "
@@ -50,6 +51,12 @@ EQUIVALENT = {
     "iss = s00 * wc + s01 * vf": "motor: one of the two terms is 0 in either regime",
     "wss = s10 * wc + s11 * vf": "motor: one of the two terms is 0 in either regime",
     "ess = s20 * wc + s21 * vf": "motor: one of the two terms is 0 in either regime",
+    # noise.qs_log's series: the last two signs move log(m) by at most 0.3 ulp (|z| < 0.172):
+    # below the 2 ulp the function states, not a term a test can tell
+    ("_C15 + w * (_C17 + w * (_C19 + w * (_C21 + w * _C23))))))))))", 37):
+        "noise: the z^21 term, below the stated accuracy",
+    ("_C15 + w * (_C17 + w * (_C19 + w * (_C21 + w * _C23))))))))))", 49):
+        "noise: the z^23 term, below the stated accuracy",
 }
 
 
@@ -137,7 +144,8 @@ def main(argv=None) -> int:
         source = path.read_text()
         lines = source.splitlines()
         todo = [m for m in mutants(source) if lo <= m[0] <= hi
-                and lines[m[0] - 1].strip() not in EQUIVALENT]
+                and lines[m[0] - 1].strip() not in EQUIVALENT
+                and (lines[m[0] - 1].strip(), m[1]) not in EQUIVALENT]
         print(f"{model}: {len(todo)} mutants", flush=True)
         try:
             for m in todo:
