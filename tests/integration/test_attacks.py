@@ -12,7 +12,6 @@ slaves) in ``tests/orchestrator/cosim/test_master_failures.py``.
 from __future__ import annotations
 
 import os
-import pty
 import re
 import select
 import shutil
@@ -33,6 +32,8 @@ from quadsim.orchestrator.base.errors import SlaveError, SspError
 from quadsim.orchestrator.ssp import extraction, read_ssd
 from quadsim.orchestrator.ssp.archive import ARCHIVE_SSD, extract_ssp, write_ssp
 from quadsim.orchestrator.application.systems import SSP_DIR
+
+from pty_runs import run_on_a_terminal
 
 pytestmark = pytest.mark.integration
 
@@ -504,9 +505,6 @@ def test_a_non_finite_output_is_blamed_on_its_producer(in_process: bool, fmu_dir
 # --------------------------------------------------------------------------------------------
 # signals, with real processes
 # --------------------------------------------------------------------------------------------
-PROGRESS = re.compile(rb"closed_loop: +\d+\.\d %")
-
-
 def _signalled_run(signum: int, fmu_dir: Path, folder: Path, extra: list[str]
                    ) -> tuple[int, str, Path]:
     """Start ``quadsim run`` with its stderr on a pseudo-terminal (the progress display then
@@ -515,37 +513,12 @@ def _signalled_run(signum: int, fmu_dir: Path, folder: Path, extra: list[str]
     tmp = folder / "tmp"
     tmp.mkdir(parents=True)
     out = folder / "out" / "flight.csv"
-    master, slave = pty.openpty()
     env = {**os.environ, "TMPDIR": str(tmp), "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", "--fmu-dir", str(fmu_dir),
-                             "--output", str(out), "--no-plots", *extra],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave,
-                            env=env, cwd=folder)
-    os.close(slave)
-    seen = b""
-    sent = False
-    try:
-        while True:
-            ready, _, _ = select.select([master], [], [], 120)
-            assert ready, f"no output for 120 s: {seen[-500:]!r}"
-            try:
-                chunk = os.read(master, 4096)
-            except OSError:  # EIO: the process closed the terminal (it exited)
-                break
-            if not chunk:
-                break
-            seen += chunk
-            if not sent and PROGRESS.search(seen):
-                proc.send_signal(signum)
-                sent = True
-        status = proc.wait(timeout=120)
-    finally:
-        os.close(master)
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert sent, seen.decode(errors="replace")
-    return status, seen.decode(errors="replace").replace("\r\n", "\n"), tmp
+    status, text, sent = run_on_a_terminal(
+        [sys.executable, "-m", "quadsim", "run", "--fmu-dir", str(fmu_dir), "--output", str(out),
+         "--no-plots", *extra], env, folder, lambda proc: proc.send_signal(signum))
+    assert sent is not None, text
+    return status, text, tmp
 
 
 SIGNAL_RUNS = [  # (signal, exit status, extra options, how many times): the same every time

@@ -10,11 +10,9 @@ data headers.
 
 from __future__ import annotations
 
-import os
-import pty
 import json
+import os
 import re
-import select
 import signal
 import subprocess
 import sys
@@ -25,6 +23,8 @@ from pathlib import Path
 import pytest
 from quadsim.components.base import MAX_INNER_STEPS
 from quadsim.orchestrator.cosim.results import INCOMPLETE_MARK
+
+from pty_runs import run_on_a_terminal
 
 pytestmark = pytest.mark.integration
 
@@ -163,46 +163,21 @@ def test_a_pythonfmu_fmu_refuses_a_step_of_1e300(name: str, fmu_dir: Path,
 # --------------------------------------------------------------------------------------------
 # signals inside a long C call
 # --------------------------------------------------------------------------------------------
-PROGRESS = re.compile(rb"closed_loop: +\d+\.\d %")
-
-
 def _signal_long_run(signals: list[int], args: list[str], folder: Path
                      ) -> tuple[int, float, str]:
     """Start a long ``quadsim run`` (stderr on a pseudo-terminal, for the progress line), send
     ``signals`` 1 s after its first progress line (inside the C kernel's call by then) and
     return (exit status, seconds from the last signal to the exit, stderr)."""
-    master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "quadsim", "run", "closed_loop", *args],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave,
-                            env=ENV, cwd=folder)
-    os.close(slave)
-    seen, sent = b"", None
-    try:
-        while True:
-            ready, _, _ = select.select([master], [], [], 120)
-            assert ready, f"no output for 120 s: {seen[-500:]!r}"
-            try:
-                chunk = os.read(master, 4096)
-            except OSError:  # EIO: the process closed the terminal (it exited)
-                break
-            if not chunk:
-                break
-            seen += chunk
-            if sent is None and PROGRESS.search(seen):
-                time.sleep(1.0)
-                for s in signals:
-                    proc.send_signal(s)
-                    time.sleep(0.05)
-                sent = time.monotonic()
-        status = proc.wait(timeout=120)
-        elapsed = time.monotonic() - sent if sent is not None else float("nan")
-    finally:
-        os.close(master)
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert sent is not None, seen.decode(errors="replace")
-    return status, elapsed, seen.decode(errors="replace").replace("\r\n", "\n")
+    def send(proc: subprocess.Popen) -> None:
+        time.sleep(1.0)
+        for s in signals:
+            proc.send_signal(s)
+            time.sleep(0.05)
+
+    status, text, sent = run_on_a_terminal(
+        [sys.executable, "-m", "quadsim", "run", "closed_loop", *args], ENV, folder, send)
+    assert sent is not None, text
+    return status, time.monotonic() - sent, text
 
 
 LONG_RUNS = [  # (flavour options, signals, exit status)
