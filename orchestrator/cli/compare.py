@@ -85,7 +85,7 @@ def _header_report(h: Headers, args: argparse.Namespace) -> list[str]:
 
 def _execute(args: argparse.Namespace) -> int:
     from quadsim.orchestrator.cosim.recorders import read_results
-    from quadsim.orchestrator.studies.compare import (TIME_TOL, aligned, differences,
+    from quadsim.orchestrator.studies.compare import (TIME_TOL, aligned, differences, headers,
                                                      metrics_table, plot_compare, report_lines,
                                                      span)
 

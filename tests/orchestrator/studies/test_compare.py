@@ -176,3 +176,16 @@ def test_unreadable_files_are_named(tmp_path: Path, caplog: pytest.LogCaptureFix
     caplog.clear()
     assert main(["compare", str(pa), str(header_only)]) == 1
     assert "empty.csv" in caplog.text
+
+
+def test_cli_compares_a_mat_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A MAT-file has no header to read first: it is judged once loaded, against a CSV of the
+    same run (the same numbers: 0 differences at tolerance 0)."""
+    import quadsim
+
+    for name in ("run.mat", "run.csv"):
+        quadsim.simulate("basic_thrust", flavour="in-process", stop_time=0.05,
+                         output=str(tmp_path / name))
+    assert main(["compare", str(tmp_path / "run.mat"), str(tmp_path / "run.csv"),
+                 "--tolerance", "0"]) == 0
+    assert "identical" in capsys.readouterr().out
