@@ -111,3 +111,17 @@ def test_step_average_acceleration_from_a_moving_state() -> None:
     # the same subtraction and division: equal to rounding of the inputs (1e-12 relative)
     assert acc == pytest.approx([(b - a) / h for a, b in zip(v0, v1)], rel=1e-12)
     assert all(abs(a) > 1e-2 for a in acc)  # the three axes do accelerate
+
+
+@pytest.mark.parametrize("z_up", [False, True])
+def test_ground_holds_only_what_pushes_into_it(z_up: bool) -> None:
+    """On the ground (z = 0) the height's rate is 0 while the vertical velocity points into the
+    ground (down: +z in NED, -z with Z up) and is the velocity when it points away (thesis
+    section 2.3, Simulink's limited integrator), in both frames."""
+    m = Plant(params(z_up=z_up))
+    m.set_inputs(SPEEDS + WIND)
+    down = 1.0 if not z_up else -1.0
+    for vz, rate in ((0.5 * down, 0.0), (-0.5 * down, -0.5 * down)):
+        x = [0.0] * 12
+        x[5] = vz
+        assert m.derivatives(0.0, x, [], m.u)[2] == rate, (vz, rate)
