@@ -7,7 +7,8 @@ from typing import Any
 
 from quadsim.orchestrator.cli.options import EXIT_OK, UsageError
 
-APP_EXTRA = "the browser app needs the app extra: pip install -e \".[app]\" (dash, plotly)"
+APP_EXTRA = ("the browser app needs the app extra: pip install \"quadsim[app]\" (in a checkout: "
+             "pip install -e \".[app]\"; dash, plotly)")
 
 
 def add_app_arguments(parser: argparse.ArgumentParser) -> None:

@@ -28,7 +28,8 @@ CONNECT_WAIT = 15.0
 LINGER = 15.0
 #: the options of this module (they change how a run is shown, never its numbers)
 LIVE_OPTIONS = ("live", "realtime")
-APP_EXTRA = "--live needs the app extra: pip install -e \".[app]\" (dash, plotly)"
+APP_EXTRA = ("--live needs the app extra: pip install \"quadsim[app]\" (in a checkout: "
+             "pip install -e \".[app]\"; dash, plotly)")
 
 
 def _factor(text: str) -> float:

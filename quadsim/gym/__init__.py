@@ -6,7 +6,11 @@
 
 from __future__ import annotations
 
-import gymnasium as gym
+try:
+    import gymnasium as gym
+except ImportError as exc:  # the gym extra is not installed
+    raise ImportError("quadsim.gym needs Gymnasium, the gym extra: pip install \"quadsim[gym]\" "
+                      "(in a checkout: pip install -e \".[gym]\")") from exc
 
 from .envs import QuadsimEnv, QuadsimVectorEnv
 
