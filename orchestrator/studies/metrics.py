@@ -76,10 +76,12 @@ LOOPS: dict[str, tuple[str, str]] = {
 }
 
 #: loop name -> (t_start, t_end) s: the first step or ramp-and-hold of each channel of the
-#: X_config "Input Signals" profile: climb to 1 m from 0 s (held until the 60 s step),
-#: roll ramp 2-3 s held to 5 s, pitch ramp 16-17 s held to 19 s, yaw-rate ramp 65-66 s held to 70 s
+#: X_config "Input Signals" profile: climb to 1 m from 0 s, held until just before the 60 s step
+#: (the reference is already 2 m at t = 60 s: a window ending there would measure the climb
+#: against the next step), roll ramp 2-3 s held to 5 s, pitch ramp 16-17 s held to 19 s,
+#: yaw-rate ramp 65-66 s held to 70 s
 DEFAULT_WINDOWS: dict[str, tuple[float, float]] = {
-    "altitude": (0.0, 60.0),
+    "altitude": (0.0, 59.9),
     "roll": (2.0, 5.0),
     "pitch": (16.0, 19.0),
     "yaw_rate": (65.0, 70.0),

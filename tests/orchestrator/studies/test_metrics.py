@@ -135,3 +135,26 @@ def test_metric_names_match_flight_metrics():
     assert list(metrics.flight_metrics(_record(t))) == metrics.metric_names()
     with pytest.raises(KeyError, match="unknown loop"):
         metrics.flight_metrics(_record(t), {"altitud": (0, 1)})
+
+
+def test_default_windows_hold_one_step_of_the_default_profile():
+    """Each default window holds one step of the "Input Signals" profile: the reference does not
+    move again inside it (the altitude's ends before the 60 s step, where the reference is
+    already 2 m), so the climb to 1 m is measured against 1 m: on a first-order climb of time
+    constant TAU the closed forms hold (rise TAU*ln 9, settling TAU*ln 50)."""
+    from quadsim.components.pilot import reference
+
+    for loop, (lo, hi) in metrics.DEFAULT_WINDOWS.items():
+        channel = ["altitude", "roll", "pitch", "yaw_rate"].index(loop)
+        t = np.arange(lo, hi + DT / 2, DT)
+        refs = np.array([reference("input_signals", float(x))[channel] for x in t])
+        held = refs[np.flatnonzero(t >= lo + 1.5)]  # after the ramp of the window's step
+        # constant but for the interpolation's rounding (1e-12); the next step is 0.2 or more
+        assert np.ptp(held) < 1e-9, loop
+    t = np.arange(0.0, 61.0, DT)
+    z_ref = np.array([reference("input_signals", float(x))[0] for x in t])
+    z = -(1.0 - np.exp(-t / TAU))
+    z[t >= 60.0] = -2.0  # whatever comes after the window
+    m = metrics.flight_metrics(_record(t, **{"plant.z": z, "pilot.z_ref": z_ref}))
+    assert m["altitude_rise_time"] == pytest.approx(TAU * math.log(9), abs=1e-5)
+    assert m["altitude_settling_time"] == pytest.approx(TAU * math.log(50), abs=1e-5)
