@@ -91,8 +91,9 @@ class Fleet:
         self.where = (f"{plan.system.filename} (scenario {plan.label})"
                       if plan.scenario is not None else plan.system.filename)
         self._found: dict[str, tuple[int, int, Any]] = {}
-        self._columns: dict[tuple[str, ...], list[tuple[int, int]]] = {}
-        self._reads: dict[tuple[str, ...], list[tuple[int, np.ndarray, np.ndarray]]] = {}
+        #: Fleet.set and Fleet.get of a list of names: (columns, components) of the names
+        self._columns: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._reads: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
         self._template(plan)
         self._listings(plan)
         self._stored: dict[tuple[int, int], np.ndarray] = {}
@@ -254,7 +255,8 @@ class Fleet:
                     self.set(one, 0.0)  # the refusal of the one name
                 if self._locate(one)[2].variable_type(one.partition(".")[2]) != "Real":
                     raise ScenarioError(f"{self.where}: set: {one} is not a Real (set it alone)")
-            found = self._columns[tuple(names)] = [self._locate(one)[:2] for one in names]
+            found = self._columns[tuple(names)] = self.vehicles.columns(
+                [self._locate(one)[:2] for one in names])
         arr = np.asarray(values, dtype=np.float64)
         if arr.shape != (self.n, len(names)):
             raise ScenarioError(f"{self.where}: set: values of shape {arr.shape} for "
@@ -262,24 +264,18 @@ class Fleet:
         if not np.isfinite(arr).all():
             bad = np.argwhere(~np.isfinite(arr))[0]
             self.set(names[bad[1]], arr[:, bad[1]])  # the refusal of that name
-        for c, (j, vr) in enumerate(found):
-            self.vehicles.set(j, vr, arr[:, c])
+        self.vehicles.write(*found, arr)
 
     def get(self, name: str | Sequence[str]) -> np.ndarray:
         """The variable ``name`` (an output, an input, a parameter) of every vehicle: an array
         of :attr:`n`; for a list of names, an array of :attr:`n` rows, one column a name."""
         if not isinstance(name, str):
             key = tuple(name)
-            groups = self._reads.get(key)
-            if groups is None:
-                found: dict[int, tuple[list[int], list[int]]] = {}
-                for c, one in enumerate(key):
-                    j, vr, _ = self._locate(one)
-                    found.setdefault(j, ([], []))[0].append(c)
-                    found[j][1].append(vr)
-                groups = self._reads[key] = [(j, np.array(c), np.array(v))
-                                             for j, (c, v) in found.items()]
-            return self.vehicles.get_many(groups, len(key))
+            found = self._reads.get(key)
+            if found is None:
+                found = self._reads[key] = self.vehicles.columns(
+                    [self._locate(one)[:2] for one in key])
+            return self.vehicles.read(*found)
         j, vr, _ = self._locate(name)
         return self.vehicles.get(j, vr)
 

@@ -58,7 +58,13 @@ class Vehicles:
         self.pre = [np.array(p, dtype=np.float64) for p in pre]
         self.post = [s.v.copy() for s in self.slaves]
         self.post_extra = [s.extra.copy() for s in self.slaves]
-        self.v = [np.empty((self.n, len(s.v))) for s in self.slaves]
+        widths = [len(s.v) for s in self.slaves]
+        #: where component j's variables start in a row of :attr:`values`
+        self.offsets = np.concatenate([[0], np.cumsum(widths)[:-1]]).astype(np.int64)
+        #: every component's variables of a vehicle in one row (v[j] are column blocks of it,
+        #: so a read of variables of several components is one gather)
+        self.values = np.empty((self.n, int(sum(widths))))
+        self.v = [self.values[:, o:o + w] for o, w in zip(self.offsets, widths)]
         width = [-(-len(s.extra) // 16) * 16 for s in self.slaves]  # rows 16-byte aligned
         self.extra = [np.zeros((self.n, w), dtype=np.uint8) for w in width]
         self._template, self._keep = kernel_units(self.plans)
@@ -186,16 +192,25 @@ class Vehicles:
         self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
         return self.v[j][:, vr].copy()
 
-    def get_many(self, groups: list[tuple[int, np.ndarray, np.ndarray]], k: int) -> np.ndarray:
-        """``k`` variables of every vehicle, one column each: ``groups`` are (component j, its
-        columns, their value references); each component's stale outputs are recomputed once
-        (all of them before any is read), then read."""
-        out = np.empty((self.n, k))
-        for j, _, _ in groups:
-            self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
-        for j, cols, vrs in groups:
-            out[:, cols] = self.v[j][:, vrs]
-        return out
+    def columns(self, pairs: Sequence[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+        """The columns of :attr:`values` of the (component j, value reference) ``pairs`` and
+        the components they belong to: the arguments of :meth:`read` and :meth:`write`."""
+        flat = np.array([self.offsets[j] + vr for j, vr in pairs], dtype=np.int64)
+        return flat, np.array(sorted({j for j, _ in pairs}), dtype=np.int64)
+
+    def read(self, flat: np.ndarray, units: np.ndarray) -> np.ndarray:
+        """The columns ``flat`` of :attr:`values` of every vehicle (n rows); the components
+        ``units`` with stale outputs (a value set since their last step) recomputed first."""
+        if self._dirty[:, units].any():
+            for j in units:
+                self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
+        return self.values[:, flat]
+
+    def write(self, flat: np.ndarray, units: np.ndarray, values: np.ndarray) -> None:
+        """The columns ``flat`` of every vehicle set to ``values`` (n rows); the outputs of the
+        components ``units`` become stale."""
+        self.values[:, flat] = values
+        self._dirty[:, units] = 1
 
     @property
     def time(self) -> np.ndarray:

@@ -112,7 +112,9 @@ class Engine:
     # ---- step -------------------------------------------------------------------------
     def apply(self, action: np.ndarray) -> None:
         """Write the actions (n, 4), clipped to [-1, 1], to the fleet's free inputs."""
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.n, 4), -1.0, 1.0)
+        a = np.asarray(action, dtype=np.float64).reshape(self.n, 4)
+        # np.clip's numbers (NaN stays NaN: Fleet.set refuses it) at a third of its cost
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         self.last_action = a
         if self.attitude:
             refs = a * ATTITUDE_SCALE
@@ -154,12 +156,11 @@ class Engine:
         z = s[:, 2]
         self.airborne |= z < -AIRBORNE
         crashed = self.airborne & (z >= 0.0)
-        tilted = np.abs(s[:, 4:6]).max(axis=1) > TILT_LIMIT
+        tilted = np.maximum(np.abs(s[:, 4]), np.abs(s[:, 5])) > TILT_LIMIT
         away = err > FLY_AWAY
         empty = s[:, 6] <= 0.0
-        bad = failed | crashed | tilted | away | empty
-        if not np.isfinite(err).all():
-            bad |= ~np.isfinite(err)
+        # not (err <= FLY_AWAY): flown away or a position that is not finite
+        bad = failed | crashed | tilted | ~(err <= FLY_AWAY) | empty
         if self.waypoints is not None:
             reached = err < WAYPOINT_RADIUS
             reward = reward + reached.astype(np.float64)
