@@ -266,18 +266,22 @@ class Fleet:
             self.set(names[bad[1]], arr[:, bad[1]])  # the refusal of that name
         self.vehicles.write(*found, arr)
 
-    def get(self, name: str | Sequence[str]) -> np.ndarray:
+    def get(self, name: str | Sequence[str], out: np.ndarray | None = None) -> np.ndarray:
         """The variable ``name`` (an output, an input, a parameter) of every vehicle: an array
-        of :attr:`n`; for a list of names, an array of :attr:`n` rows, one column a name."""
+        of :attr:`n`; for a list of names, an array of :attr:`n` rows, one column a name
+        (written into ``out``, a float64 array of that shape, if given)."""
         if not isinstance(name, str):
             key = tuple(name)
             found = self._reads.get(key)
             if found is None:
                 found = self._reads[key] = self.vehicles.columns(
                     [self._locate(one)[:2] for one in key])
-            return self.vehicles.read(*found)
+            return self.vehicles.read(*found, out=out)
         j, vr, _ = self._locate(name)
-        return self.vehicles.get(j, vr)
+        if out is None:
+            return self.vehicles.get(j, vr)
+        out[:] = self.vehicles.get(j, vr)
+        return out
 
     def reset(self, indices: Any, values: Values = None, seeds: Sequence[int] | None = None
               ) -> None:

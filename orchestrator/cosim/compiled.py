@@ -47,7 +47,7 @@ from quadsim.orchestrator.base.errors import CompileError, SlaveError
 
 __all__ = ["library", "rows_library", "CompiledSlave", "kernel_eligible", "kernel_units",
            "KernelRun", "check_layout", "CompileError", "Unit", "RunArgs", "QsModel", "MIRRORS",
-           "MESSAGE_BYTES"]
+           "MESSAGE_BYTES", "build_shared"]
 
 logger = logging.getLogger(__name__)
 
@@ -109,9 +109,11 @@ class _Field(ctypes.Structure):
                 ("offset", ctypes.c_size_t), ("size", ctypes.c_size_t)]
 
 
-def check_layout(lib: ctypes.CDLL, mirrors: Mapping[str, type[ctypes.Structure]]) -> None:
-    """Compare each ctypes mirror with the sizes and offsets ``lib`` exports (``qs_layout``);
-    raises :class:`CompileError` naming the struct and the field that disagree."""
+def check_layout(lib: ctypes.CDLL, mirrors: Mapping[str, type[ctypes.Structure]],
+                 source: str = "loop.c") -> None:
+    """Compare each ctypes mirror with the sizes and offsets ``lib`` exports (``qs_layout``,
+    written in ``source``); raises :class:`CompileError` naming the struct and the field that
+    disagree."""
     exported: dict[str, dict[str, tuple[int, int]]] = {}
     table = ctypes.cast(ctypes.addressof(_Field.in_dll(lib, "qs_layout")),
                         ctypes.POINTER(_Field))
@@ -123,21 +125,21 @@ def check_layout(lib: ctypes.CDLL, mirrors: Mapping[str, type[ctypes.Structure]]
     for name, mirror in mirrors.items():
         c = exported.get(name)
         if c is None:
-            raise CompileError(f"loop.c exports no layout of struct {name}")
+            raise CompileError(f"{source} exports no layout of struct {name}")
         fields = [f[0] for f in mirror._fields_]
         missing = sorted(set(c) - {""} - set(fields)) + sorted(set(fields) - set(c))
         if missing:
             raise CompileError(f"the ctypes mirror of struct {name} ({mirror.__name__}) and "
-                               f"loop.c disagree on field {missing[0]} (in one, not the other)")
+                               f"{source} disagree on field {missing[0]} (in one, not the other)")
         for f in fields:
             got = (getattr(mirror, f).offset, getattr(mirror, f).size)
             if got != c[f]:
                 raise CompileError(f"the ctypes mirror of struct {name} ({mirror.__name__}) "
-                                   f"disagrees with loop.c on field {f}: offset {got[0]}, size "
+                                   f"disagrees with {source} on field {f}: offset {got[0]}, size "
                                    f"{got[1]} in Python, offset {c[f][0]}, size {c[f][1]} in C")
         if ctypes.sizeof(mirror) != c[""][1]:
             raise CompileError(f"the ctypes mirror of struct {name} ({mirror.__name__}) is "
-                               f"{ctypes.sizeof(mirror)} bytes, loop.c's {c[''][1]}")
+                               f"{ctypes.sizeof(mirror)} bytes, {source}'s {c[''][1]}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -148,6 +150,46 @@ def _cache_dir() -> Path:
         return Path(os.environ["QUADSIM_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "quadsim"
+
+
+def build_shared(stem: str, files: Sequence[Path], headers: Sequence[Path] = (),
+                 include: Sequence[Path] = (), what: str = "C code") -> Path:
+    """The shared library of the C ``files`` (with ``headers`` in the ``include`` folders),
+    compiled with the native FMUs' flags (C99, -O2: IEEE arithmetic as Python's, no fused
+    multiply-add) and :data:`KERNEL_CFLAGS`, cached as ``<stem><hash>.so`` by the compiler,
+    the flags and every file's content; written atomically (a concurrent build or an
+    interrupted one leaves no half-written library). :class:`CompileError` with the
+    compiler's message names ``what`` failed."""
+    from quadsim.fmus import native
+
+    cc = native.find_compiler()  # NativeBuildError (an OSError) names what to install
+    flags = [*native.CFLAGS, *KERNEL_CFLAGS]
+    h = hashlib.sha256(" ".join([cc, *flags]).encode())
+    for f in [*files, *headers]:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    target = _cache_dir() / f"{stem}{h.hexdigest()[:16]}.so"
+    if target.is_file():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="quadsim_build_") as tmp:
+        partial = Path(tmp) / target.name
+        cmd = [*cc.split(), *flags, "-fPIC", "-shared",
+               *[a for d in include for a in ("-I", str(d))], *map(str, files),
+               "-o", str(partial), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise CompileError(f"compiling {what} failed ({' '.join(cmd)}):\n"
+                               f"{proc.stderr.strip()}")
+        fd, staged = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+        os.close(fd)
+        try:
+            Path(staged).write_bytes(partial.read_bytes())
+            os.chmod(staged, 0o755)
+            os.replace(staged, target)
+        except BaseException:
+            Path(staged).unlink(missing_ok=True)
+            raise
+    return target
 
 
 _LIBS: dict[bool, ctypes.CDLL] = {}
@@ -162,7 +204,6 @@ def library(with_models: bool = True) -> ctypes.CDLL:
     from quadsim.components.catalogue import CATALOGUE
     from quadsim.fmus import native
 
-    cc = native.find_compiler()  # NativeBuildError (an OSError) names what to install
     with tempfile.TemporaryDirectory(prefix="quadsim_loop_") as tmp:
         gen = Path(tmp) / "gen"
         files = [LOOP_SRC, ROWS_SRC]
@@ -174,30 +215,8 @@ def library(with_models: bool = True) -> ctypes.CDLL:
         else:
             gen.mkdir()
         headers = sorted(native.NATIVE_SRC.glob("*.h")) + sorted(gen.glob("*.h"))
-        flags = [*native.CFLAGS, *KERNEL_CFLAGS]
-        h = hashlib.sha256(" ".join([cc, *flags]).encode())
-        for f in [*files, *headers]:
-            h.update(f.name.encode() + b"\0" + f.read_bytes())
-        digest = h.hexdigest()[:16]
-        target = _cache_dir() / f"libquadsim_loop_{'models_' if with_models else ''}{digest}.so"
-        if not target.is_file():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            partial = Path(tmp) / target.name
-            cmd = [*cc.split(), *flags, "-fPIC", "-shared", "-I", str(gen), "-I",
-                   str(native.NATIVE_SRC), *map(str, files), "-o", str(partial), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise CompileError(f"compiling the C kernel failed ({' '.join(cmd)}):\n"
-                                   f"{proc.stderr.strip()}")
-            fd, staged = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-            os.close(fd)
-            try:
-                Path(staged).write_bytes(partial.read_bytes())
-                os.chmod(staged, 0o755)
-                os.replace(staged, target)
-            except BaseException:
-                Path(staged).unlink(missing_ok=True)
-                raise
+        target = build_shared(f"libquadsim_loop_{'models_' if with_models else ''}", files,
+                              headers, [gen, native.NATIVE_SRC], what="the C kernel")
     lib = ctypes.CDLL(str(target))
     check_layout(lib, MIRRORS)
     P, L, D = ctypes.c_void_p, ctypes.c_long, ctypes.c_double

@@ -198,13 +198,15 @@ class Vehicles:
         flat = np.array([self.offsets[j] + vr for j, vr in pairs], dtype=np.int64)
         return flat, np.array(sorted({j for j, _ in pairs}), dtype=np.int64)
 
-    def read(self, flat: np.ndarray, units: np.ndarray) -> np.ndarray:
-        """The columns ``flat`` of :attr:`values` of every vehicle (n rows); the components
-        ``units`` with stale outputs (a value set since their last step) recomputed first."""
+    def read(self, flat: np.ndarray, units: np.ndarray,
+             out: np.ndarray | None = None) -> np.ndarray:
+        """The columns ``flat`` of :attr:`values` of every vehicle (n rows; into ``out`` if
+        given); the components ``units`` with stale outputs (a value set since their last
+        step) recomputed first."""
         if self._dirty[:, units].any():
             for j in units:
                 self._lib.qs_refresh_many(self._bases[j], self.n, self.n_units)
-        return self.values[:, flat]
+        return np.take(self.values, flat, axis=1, out=out)
 
     def write(self, flat: np.ndarray, units: np.ndarray, values: np.ndarray) -> None:
         """The columns ``flat`` of every vehicle set to ``values`` (n rows); the outputs of the

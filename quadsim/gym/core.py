@@ -7,6 +7,9 @@ vehicle i of the vector environment computes exactly what a single environment c
 
 from __future__ import annotations
 
+import ctypes
+import functools
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -14,8 +17,14 @@ import numpy as np
 from quadsim.orchestrator.application.systems import learning_system
 from quadsim.orchestrator.base.errors import SimulationError
 from quadsim.orchestrator.batch import Fleet
+from quadsim.orchestrator.cosim.compiled import build_shared, check_layout
 
 from .tasks import COMMON_VALUES, TASKS, Task, circle_waypoints
+
+#: evaluate.c's outputs, one value a vehicle, and their types
+_OUT = {"reward": np.float64, "time": np.float64, "err": np.float64, "yaw_err": np.float64,
+        **{k: np.bool_ for k in ("terminated", "truncated", "crashed", "tilted", "away",
+                                 "empty", "failed_flag")}}
 
 __all__ = ["Engine", "ACTION_MODES", "OBS_MODES", "OMEGA_MID", "OMEGA_HALF", "ATTITUDE_SCALE"]
 
@@ -49,9 +58,34 @@ BATTERY = ("battery.v_batt", "battery.soc")
 EVAL = ("plant.x", "plant.y", "plant.z", "plant.psi", "plant.phi", "plant.theta", "battery.soc")
 
 
-def wrap(a: np.ndarray) -> np.ndarray:
-    """Angles to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
+_P, _L, _D = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
+
+
+class GymArgs(ctypes.Structure):
+    """``qs_gym`` of evaluate.c: the engine's arrays and constants (checked against the C
+    layout when the library loads)."""
+
+    _fields_ = [*[(f, _L) for f in ("n", "n_raw", "n_obs", "obs_dim", "with_action",
+                                    "n_waypoints")],
+                *[(f, _D) for f in ("dt", "t0", "h", "t_end", "pos_scale", "yaw_scale",
+                                    "airborne_z", "tilt_limit", "fly_away", "waypoint_radius",
+                                    "crash_penalty")],
+                *[(f, _P) for f in ("raw", "waypoints", "action", "k", "failed", "target",
+                                    "wp_index", "airborne", "obs", "reward", "time", "err",
+                                    "yaw_err", "terminated", "truncated", "crashed", "tilted",
+                                    "away", "empty", "failed_flag")]]
+
+
+@functools.lru_cache(maxsize=1)
+def _library() -> ctypes.CDLL:
+    """evaluate.c, compiled once per source version (cached beside the kernel's library)."""
+    src = Path(__file__).with_name("evaluate.c")
+    lib = ctypes.CDLL(str(build_shared("libquadsim_gym_", [src], what="quadsim/gym/evaluate.c")))
+    check_layout(lib, {"qs_gym": GymArgs}, source="evaluate.c")
+    for name in ("qs_gym_evaluate", "qs_gym_observe"):
+        getattr(lib, name).argtypes = [ctypes.POINTER(GymArgs)]
+        getattr(lib, name).restype = None
+    return lib
 
 
 class Engine:
@@ -76,6 +110,7 @@ class Engine:
         self.target = np.zeros((n, 4))
         self.wp_index = np.zeros(n, dtype=np.int64)
         self.airborne = np.zeros(n, dtype=bool)
+        self.last_action = np.zeros((n, 4))
         self.rngs = [np.random.default_rng() for _ in range(n)]
         names = STATE if obs_mode == "state" else (
             IMU + (ESTIMATES if self.attitude else ()) + BATTERY)
@@ -84,6 +119,31 @@ class Engine:
         #: one read a step: the observed channels, then those the reward needs
         self._names = self.obs_names + list(EVAL)
         self._raw = np.zeros((n, len(self._names)))
+        self._out = {k: np.zeros(n, dtype=d) for k, d in _OUT.items()}
+        self._obs = np.zeros((n, self.obs_dim))
+        self._args = self._arguments()
+        self._lib = _library()
+
+    def _arguments(self) -> GymArgs:
+        """The C evaluation's arguments: the engine's arrays (kept for its lifetime) and the
+        task's constants."""
+        vehicles, wp = self.fleet.vehicles, self.waypoints
+        self._wp = np.ascontiguousarray(wp if wp is not None else np.zeros((1, 3)))
+        a = GymArgs(n=self.n, n_raw=len(self._names), n_obs=len(self.obs_names),
+                    obs_dim=self.obs_dim, with_action=int(self.attitude),
+                    n_waypoints=0 if wp is None else len(wp), dt=self.dt, t0=vehicles.t0,
+                    h=vehicles.h, t_end=self.task.episode_time - 1e-9, pos_scale=POS_SCALE,
+                    yaw_scale=YAW_SCALE, airborne_z=AIRBORNE, tilt_limit=TILT_LIMIT,
+                    fly_away=FLY_AWAY, waypoint_radius=WAYPOINT_RADIUS,
+                    crash_penalty=CRASH_PENALTY)
+        arrays = {"raw": self._raw, "waypoints": self._wp, "action": self.last_action,
+                  "k": vehicles.k, "failed": vehicles.failed, "target": self.target,
+                  "wp_index": self.wp_index, "airborne": self.airborne, "obs": self._obs,
+                  **self._out}
+        for name, arr in arrays.items():
+            assert arr.flags.c_contiguous  # rows of vehicles, as evaluate.c reads them
+            setattr(a, name, arr.ctypes.data)
+        return a
 
     # ---- reset ------------------------------------------------------------------------
     def reset(self, idx: Sequence[int], seeds: Sequence[int | None]) -> None:
@@ -102,12 +162,12 @@ class Engine:
             self.wp_index[idx] = 0
             self.target[idx, :3] = self.waypoints[0]
         self.fleet.reset(idx, values=values)
-        self.last_action = np.zeros((self.n, 4))
+        self.last_action[idx] = 0.0
         self.read()
 
     def read(self) -> None:
-        """Read every channel of every vehicle (one Fleet.get)."""
-        self._raw = self.fleet.get(self._names)
+        """Read every channel of every vehicle (one Fleet.get) into the engine's array."""
+        self.fleet.get(self._names, out=self._raw)
 
     # ---- step -------------------------------------------------------------------------
     def apply(self, action: np.ndarray) -> None:
@@ -115,7 +175,7 @@ class Engine:
         a = np.asarray(action, dtype=np.float64).reshape(self.n, 4)
         # np.clip's numbers (NaN stays NaN: Fleet.set refuses it) at a third of its cost
         a = np.minimum(np.maximum(a, -1.0), 1.0)
-        self.last_action = a
+        self.last_action[:] = a
         if self.attitude:
             refs = a * ATTITUDE_SCALE
             refs[:, 0] = self.target[:, 2] - refs[:, 0]
@@ -123,66 +183,37 @@ class Engine:
         else:
             self.fleet.set(MOTOR_INPUTS, OMEGA_MID + OMEGA_HALF * a)
 
-    def advance(self) -> np.ndarray:
-        """``frame_skip`` macro steps of every vehicle; the vehicles that failed (mask)."""
+    def advance(self) -> None:
+        """``frame_skip`` macro steps of every vehicle (a failed one stays where it stopped:
+        :attr:`Fleet.failed`, which :meth:`evaluate` reads), then the read."""
         try:
             self.fleet.step(self.frame_skip)
         except SimulationError:
-            pass  # the failed vehicles are frozen; they end their episodes below
+            pass  # the failed vehicles are frozen; they end their episodes in evaluate
         self.read()
-        return self.fleet.failed.copy()
 
     def observe(self) -> np.ndarray:
-        """The observations (n, obs_dim): the chosen channels, the target (x, y, z, yaw) and,
-        in attitude mode, the last action."""
-        parts = [self._raw[:, :len(self.obs_names)], self.target]
-        if self.attitude:
-            parts.append(self.last_action)
-        obs = np.concatenate(parts, axis=1)
-        if not np.isfinite(obs).all():  # a failed vehicle
-            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-        return obs
+        """The observations (n, obs_dim), a new array: the chosen channels, the target (x, y,
+        z, yaw) and, in attitude mode, the last action; a value that is not finite (a failed
+        vehicle) reads 0."""
+        self._lib.qs_gym_observe(self._args)
+        return self._obs.copy()
 
-    def evaluate(self, failed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-        """(reward, terminated, truncated, info arrays) after a step (module docstring of
-        :mod:`quadsim.gym.envs` for the definitions)."""
-        s = self._raw[:, len(self.obs_names):]
-        t = self.fleet.time
-        d = s[:, :3] - self.target[:, :3]
-        err = np.sqrt((d * d).sum(axis=1))
-        yaw_err = np.abs(wrap(s[:, 3] - self.target[:, 3]))
-        reward = self.dt * (np.exp(err * (-1.0 / POS_SCALE))
-                            + 0.1 * np.exp(yaw_err * (-1.0 / YAW_SCALE)))
-        z = s[:, 2]
-        self.airborne |= z < -AIRBORNE
-        crashed = self.airborne & (z >= 0.0)
-        tilted = np.maximum(np.abs(s[:, 4]), np.abs(s[:, 5])) > TILT_LIMIT
-        away = err > FLY_AWAY
-        empty = s[:, 6] <= 0.0
-        # not (err <= FLY_AWAY): flown away or a position that is not finite
-        bad = failed | crashed | tilted | ~(err <= FLY_AWAY) | empty
+    def evaluate(self, copy: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """(observations, reward, terminated, truncated, info arrays) after a step (module
+        docstring of :mod:`quadsim.gym.envs` for the definitions; evaluate.c computes them);
+        a vehicle within reach of its waypoint goes on to the next one. New arrays, or with
+        ``copy=False`` the engine's own, valid until its next evaluation."""
+        self._lib.qs_gym_evaluate(self._args)
+        out = self._out
+        info = {"position_error": out["err"], "yaw_error": out["yaw_err"],
+                "crashed": out["crashed"], "tilted": out["tilted"], "flew_away": out["away"],
+                "battery_empty": out["empty"], "failed": out["failed_flag"],
+                "time": out["time"]}
         if self.waypoints is not None:
-            reached = err < WAYPOINT_RADIUS
-            reward = reward + reached.astype(np.float64)
-            self._advance_waypoints(reached)
-        done = self.waypoints is not None and self.wp_index >= len(self.waypoints)
-        terminated = bad | done
-        if bad.any():
-            reward = np.where(bad, reward - CRASH_PENALTY, reward)
-        if not np.isfinite(reward).all():
-            reward = np.nan_to_num(reward, nan=-CRASH_PENALTY)
-        truncated = ~terminated & (t >= self.task.episode_time - 1e-9)
-        info = {"position_error": err, "yaw_error": yaw_err, "crashed": crashed,
-                "tilted": tilted, "flew_away": away, "battery_empty": empty,
-                "failed": failed, "time": t}
-        if self.waypoints is not None:
-            info["waypoint"] = self.wp_index.copy()
-        return reward, terminated, truncated, info
-
-    def _advance_waypoints(self, reached: np.ndarray) -> None:
-        """The vehicles within reach of their waypoint go on to the next one."""
-        self.wp_index = self.wp_index + reached
-        last = len(self.waypoints) - 1
-        nxt = np.minimum(self.wp_index, last)
-        self.target[:, :3] = np.where(reached[:, None], self.waypoints[nxt],
-                                      self.target[:, :3])
+            info["waypoint"] = self.wp_index
+        result = (self._obs, out["reward"], out["terminated"], out["truncated"])
+        if copy:
+            return (*(a.copy() for a in result), {k: v.copy() for k, v in info.items()})
+        return (*result, info)

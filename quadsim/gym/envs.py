@@ -82,13 +82,13 @@ class QuadsimEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         self.engine.apply(np.asarray(action, dtype=np.float64)[None, :])
-        failed = self.engine.advance()
-        reward, terminated, truncated, info = self.engine.evaluate(failed)
+        self.engine.advance()
+        # the engine's arrays of one vehicle, read into new Python values here
+        obs, reward, terminated, truncated, info = self.engine.evaluate(copy=False)
         if self.render_mode is not None:
             self._trail.append(self.engine.fleet.get(["plant.x", "plant.y", "plant.z"])[0])
-        info = {k: v[0].item() for k, v in info.items()}
-        return (self.engine.observe()[0], float(reward[0]), bool(terminated[0]),
-                bool(truncated[0]), info)
+        return (obs[0].copy(), reward.item(), bool(terminated.item()), bool(truncated.item()),
+                {k: v.item() for k, v in info.items()})
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -132,9 +132,8 @@ class QuadsimVectorEnv(gym.vector.VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         self.engine.apply(actions)
-        failed = self.engine.advance()
-        reward, terminated, truncated, info = self.engine.evaluate(failed)
-        obs = self.engine.observe()
+        self.engine.advance()
+        obs, reward, terminated, truncated, info = self.engine.evaluate()
         done = terminated | truncated
         if done.any():
             idx = np.flatnonzero(done)
