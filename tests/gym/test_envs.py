@@ -125,7 +125,45 @@ def test_motor_actions_equal_the_compiled_run(tmp_path) -> None:
     cols = ("x", "y", "z", "x_dot", "y_dot", "z_dot", "phi", "theta", "psi", "phi_dot",
             "theta_dot", "psi_dot")
     ref = np.array([[float(run[f"plant.{c}"][k + 1]) for c in cols] for k in range(steps)])
+    assert (np.array(states)[-1] != 0.0).all()  # off the ground and moving in every state
     np.testing.assert_array_equal(np.array(states), ref)
+
+
+@pytest.mark.integration  # quadsim in a subprocess
+def test_motor_actions_equal_quadsim_run(tmp_path) -> None:
+    """The same through the command line: the recorded motor commands as --at actions of
+    `quadsim run --ssd <the environment's system> --compiled`, its CSV's plant states equal
+    the environment's bit for bit (the CSV's 17 digits read back to the same doubles)."""
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    from quadsim.orchestrator.application.systems import learning_system, write_system
+    from quadsim.gym.tasks import COMMON_VALUES
+
+    steps = 150  # the rotors spin up from rest; the vehicle leaves the ground after ~60 ms
+    actions = _actions(8, steps)
+    env = gym.make("quadsim/Hover-v0", action_mode="motors", obs_mode="state")
+    env.reset(seed=6)
+    imu_seed = int(env.unwrapped.engine.fleet.get("imu.seed")[0])
+    states = np.array([env.step(a)[0][:16] for a in actions])  # the plant, the rotor speeds
+    assert (states[-1, :12] != 0.0).all()  # airborne and moving in every state
+    ssd = write_system(learning_system(), tmp_path)
+    sets = [f"{k}={str(v).lower()}" for k, v in {**COMMON_VALUES, "imu.seed": imu_seed}.items()]
+    ats = [f"{k * 1e-3!r}:motor{i + 1}.omega_cmd={OMEGA_MID + OMEGA_HALF * float(a[i])!r}"
+           for k, a in enumerate(actions) for i in range(4)]
+    out = tmp_path / "run.csv"
+    cmd = [sys.executable, "-m", "quadsim", "run", "--ssd", str(ssd), "--compiled",
+           "--stop-time", repr(steps * 1e-3), "--output", str(out), "--no-plots", "--quiet",
+           *[a for s in sets for a in ("--set", s)], *[a for x in ats for a in ("--at", x)]]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    run = pd.read_csv(out)
+    cols = ("x", "y", "z", "x_dot", "y_dot", "z_dot", "phi", "theta", "psi", "phi_dot",
+            "theta_dot", "psi_dot")
+    names = [f"plant.{c}" for c in cols] + [f"motor{i}.omega" for i in range(1, 5)]
+    np.testing.assert_array_equal(states, run[names].to_numpy()[1:steps + 1])
 
 
 def test_render_rgb_array() -> None:
