@@ -62,3 +62,18 @@ def test_complementary_filter_specific_force_while_accelerating() -> None:
     want_phi = (math.atan2(gy - ay, gz - az) + T * RATES[0]) / T
     want_th = (math.atan2(-(gx - ax), gz - az) + T * RATES[1]) / T
     assert dx[9:11] == pytest.approx([want_phi, want_th], rel=1e-13)
+
+
+def test_noise_sample_held_between_instants() -> None:
+    """Noise drawn every noise_period and held (Simulink's Random Number): with a 4 ms period
+    and 1 ms steps the six channels at rest are constant on [4m, 4m + 4) ms and change at each
+    instant, where the output already holds the instant's sample (exact: the same drawn
+    numbers are returned, nothing is computed between the instants)."""
+    from quadsim.components.sensor import record_at_rest
+
+    out = record_at_rest(Sensor(SensorParams(noise=True, noise_period=4e-3, seed=3)), 0.02)
+    for m in range(5):
+        block = out[4 * m:4 * m + 4]
+        np.testing.assert_array_equal(block, np.repeat(block[:1], 4, axis=0))
+        if m:
+            assert (block[0] != out[4 * m - 1]).all()  # a new sample at t = 4m ms
