@@ -1,8 +1,9 @@
 """The engine every quadsim environment runs on: ``n`` vehicles of one learning system in one
 :class:`~quadsim.orchestrator.batch.Fleet`, the actions written to its free inputs, the
-observations, rewards and terminations computed for all of them at once (numpy, one row a
-vehicle). A single environment is an engine of one vehicle; a vector environment one of N, so
-vehicle i of the vector environment computes exactly what a single environment computes.
+observations, rewards and terminations computed for all of them in one C call (evaluate.c,
+over arrays of one row a vehicle). A single environment is an engine of one vehicle; a vector
+environment one of N, so vehicle i of the vector environment computes exactly what a single
+environment computes.
 """
 
 from __future__ import annotations
