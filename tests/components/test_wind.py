@@ -315,7 +315,34 @@ def test_turbulence_draws_come_from_the_projects_generator() -> None:
     n = ref[N_Z:]
     assert w.d[D_NEXT] == a_u * z0[0] + b_u * n[0]
     assert w.d[D_NEXT + 1] == fv[0] * z0[1] + fv[1] * z0[2] + fv[4] * n[1]
+    assert w.d[D_NEXT + 2] == fv[2] * z0[1] + fv[3] * z0[2] + (fv[5] * n[1] + fv[6] * n[2])
+    assert w.d[D_NEXT + 3] == fw[0] * z0[3] + fw[1] * z0[4] + fw[4] * n[3]
     assert w.d[D_NEXT + 4] == fw[2] * z0[3] + fw[3] * z0[4] + (fw[5] * n[3] + fw[6] * n[4])
+
+
+def test_lateral_and_vertical_filters_are_the_dryden_forms() -> None:
+    """v and w come out of MIL-F-8785C's (1 + sqrt(3) tau s)/(1 + tau s)^2, not of the
+    all-pass twin (1 - sqrt(3) tau s)/(1 + tau s)^2, which has the same spectrum (so the
+    statistical tests cannot tell them apart): from the unit state z = (1, 0) with no
+    innovations, z1 = x/sd(x), z2 = x'/sd(x') of the companion form (x(0) = sd(x), x'(0) = 0),
+    the free response is x = sd(x) e^(-t/tau) (1 + t/tau), x' = -sd(x) t/tau^2 e^(-t/tau), and
+    the output sigma (0.5 z1 + (sqrt(3)/2) z2) = sigma e^(-t/tau) (0.5 (1 + t/tau) - (sqrt(3)/2)
+    t/tau). Tolerance 1e-13 relative to sigma: 60 exact sampled steps of about 1e-16 each."""
+    w = Wind(WindParams(**TURB))
+    w._draw = lambda: [0.0] * 5  # no innovations: the filters' own dynamics
+    T = w.p.turbulence_period
+    for axis, first in (("v", 1), ("w", 3)):
+        j = "uvw".index(axis)
+        sigma, tau = w.sigmas[j], w.taus[j]
+        z = [0.0] * 5
+        z[first] = 1.0
+        for k in range(1, 61):
+            z = w._advance(z)
+            t = k * T
+            want = sigma * math.exp(-t / tau) * (0.5 * (1.0 + t / tau)
+                                                 - 0.5 * math.sqrt(3.0) * t / tau)
+            assert w.turbulence_uvw(z)[j] == pytest.approx(want, rel=0, abs=1e-13 * sigma), (
+                axis, k)
 
 
 # ---- impossible turbulence parameters ------------------------------------------------------
