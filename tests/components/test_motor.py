@@ -278,7 +278,7 @@ def test_drained_battery_clamp_is_exact_closed_form(motor_rk4_counter) -> None:
     #                                                          pinned as the rotor slows
     (2500.0, dict(w_cmd=900.0, i_avail=0.0)),   # drained, V = 0: i falls to its limit 0
 ])
-def test_clamped_exact_equals_rk4_reference(w0: float, inputs: dict) -> None:
+def test_clamped_exact_equals_rk4_reference(w0: float, inputs: dict, exact_steps) -> None:
     """The exact steps on the current clamp against the all-RK4 reference path
     (exact_linear = False, 5e-5 s sub-steps) over 1 s from a spun-up motor, through the
     regime's every case (V pinned at v_batt, V_c between the limits, V = 0, the current's
@@ -287,11 +287,15 @@ def test_clamped_exact_equals_rk4_reference(w0: float, inputs: dict) -> None:
     below 1e-16 per step, so the two agree to rounding: measured 2e-14 relative, asserted
     1e-12 on states that wind up to 2e5 A."""
     runs = []
+    used = exact_steps(("clamped",))
     for exact in (True, False):
         m = Motor(MotorParams(exact_linear=exact))
         m.x = [4.0, w0, 0.0]
         m.set_inputs(_inputs(**inputs))
         _advance(m, 0.0, 1.0, H)
         runs.append(list(m.x))
+    # the exact clamp step made most of the 1000 steps (measured 749-1018 calls that returned a
+    # state): an exact path that fell back to RK4 would agree with the reference too
+    assert used["clamped"] >= 700
     assert runs[0][1] == pytest.approx(runs[1][1], rel=1e-12)
     assert runs[0][0] == pytest.approx(runs[1][0], rel=1e-12)

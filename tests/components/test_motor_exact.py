@@ -63,7 +63,7 @@ def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(exact_steps) -> None:
 
 
 @pytest.mark.parametrize("regime", [REGIME_INTERIOR, REGIME_FIXED_V])
-def test_exact_step_is_the_linear_solution(regime: int) -> None:
+def test_exact_step_is_the_linear_solution(regime: int, exact_steps) -> None:
     # one whole 1 ms step inside a linear region equals expm of the thesis section 2.4.3 matrices
     import scipy.linalg
 
@@ -78,7 +78,9 @@ def test_exact_step_is_the_linear_solution(regime: int) -> None:
     x0 = x_ss + np.array([0.05, -1.0, 0.0])  # a small step away: stays in the region
     m.x = list(x0)
     m.set_inputs(u)
+    used = exact_steps(("whole",))
     m.step(0.0, H)
+    assert used["whole"] == 1  # the one whole step, not sub-steps or RK4
     M = np.zeros((5, 5))
     M[:3, :3], M[:3, 3:] = A, B
     E = scipy.linalg.expm(M * H)
@@ -110,3 +112,63 @@ def test_weak_drive_exact_agrees_with_rk4(health: float, exact_steps) -> None:
     # or far closer to the reference (where the linear stretches dominate)
     assert np.all(d_fine[:2] <= 1.01 * d_rk4[:2])
     assert np.all(np.minimum(d_exact, d_fine)[:2] < 0.1 * d_rk4[:2])
+
+
+@pytest.mark.parametrize("ki", [0.0, 0.1])
+def test_whole_step_is_taken_only_where_the_regime_holds(ki: float) -> None:
+    """The contract of the exact whole step (_Linear.whole): when it returns a state, that is
+    the linear solution x_ss + expm(A t)(x0 - x_ss) at the step's end (to 1e-9 relative: one
+    expm against another), and along the whole step the regime it assumed holds (sampled at
+    200 instants of the exact solution): current above 0 and below the clamp, speed above 0,
+    the loop voltage between 0 and the battery's. 3000 seeded states around the steady state
+    of random commands, some far enough out to cross a limit within the step; with Ki_w = 0.1
+    V/rad (the thesis's PI) the integral state moves too; the deviations span 1e-6 to 1e-2 of
+    the steady state (the check's ellipsoid is tight: the closed loop's 1 ms command changes are
+    a few rad/s). Both outcomes must occur: a check that never accepted, or accepted
+    everything, would not be tested."""
+    import scipy.linalg
+
+    from quadsim.components.motor import _linear_of
+
+    p = MotorParams(Ki_w=ki)
+    lin = _linear_of(p)
+    rng = np.random.default_rng(11)
+    accepted = rejected = 0
+    A, B = lti_matrices(p, REGIME_INTERIOR)
+    M = np.zeros((5, 5))
+    M[:3, :3], M[:3, 3:] = A, B
+    E = scipy.linalg.expm(M * (H / 200))  # the exact solution 200 times along the step
+    for _ in range(3000):
+        wc = rng.uniform(800.0, 2600.0)
+        u = (wc, V_BATT, rng.uniform(5.0, 40.0), 0.0)
+        v = np.array([wc, 0.0])
+        if ki:
+            x_ss = -np.linalg.solve(A, B @ v)  # w = w_cmd, the integral holds the voltage
+        else:
+            x_ss = np.zeros(3)
+            x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ v)
+        scale = rng.choice([1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
+        x0 = x_ss * (1.0 + scale * rng.uniform(-1.0, 1.0, 3))
+        if ki == 0.0:
+            x0[2] = 0.0
+        if x0[0] <= 0.0 or x0[1] <= 0.0:
+            continue
+        if lin.regime(x0, u)[0] != REGIME_INTERIOR:
+            continue
+        got = lin.whole(list(x0), u, H)
+        if got is None:
+            rejected += 1
+            continue
+        accepted += 1
+        z = np.concatenate([x0, v])
+        path = []
+        for _ in range(200):
+            z = E @ z
+            path.append(z[:3])
+        path = np.array(path)
+        np.testing.assert_allclose(got, path[-1], rtol=1e-9, atol=1e-9)
+        i, w, e = path.T
+        vc = p.Kp_w * (wc - w) + ki * e
+        assert (i > 0.0).all() and (i < u[2]).all() and (w > 0.0).all()
+        assert (vc > 0.0).all() and (vc < V_BATT).all()
+    assert accepted > 200 and rejected > 200, (accepted, rejected)
