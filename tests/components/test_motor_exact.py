@@ -117,15 +117,16 @@ def test_weak_drive_exact_agrees_with_rk4(health: float, exact_steps) -> None:
 @pytest.mark.parametrize("ki", [0.0, 0.1])
 def test_whole_step_is_taken_only_where_the_regime_holds(ki: float) -> None:
     """The contract of the exact whole step (_Linear.whole): when it returns a state, that is
-    the linear solution x_ss + expm(A t)(x0 - x_ss) at the step's end (to 1e-9 relative: one
-    expm against another), and along the whole step the regime it assumed holds (sampled at
-    200 instants of the exact solution): current above 0 and below the clamp, speed above 0,
-    the loop voltage between 0 and the battery's. 3000 seeded states around the steady state
-    of random commands, some far enough out to cross a limit within the step; with Ki_w = 0.1
-    V/rad (the thesis's PI) the integral state moves too; the deviations span 1e-6 to 1e-2 of
-    the steady state (the check's ellipsoid is tight: the closed loop's 1 ms command changes are
-    a few rad/s). Both outcomes must occur: a check that never accepted, or accepted
-    everything, would not be tested."""
+    the linear solution of its regime at the step's end (to 1e-9 relative: one expm against
+    another), and along the whole step that regime holds (sampled at 200 instants of the exact
+    solution): current above 0 and below the clamp, speed above 0, and the loop voltage
+    between 0 and the battery's (interior) or at or above the battery's (the voltage pinned
+    there). 4000 seeded states around the steady state of random commands (800 to 6000 rad/s:
+    both regimes), the current limit between 1 and 3 times the steady current (the clamp
+    within reach), deviations of 1e-6 to 1e-2 of the steady state (the check's ellipsoid is
+    tight: the closed loop's 1 ms command changes are a few rad/s); with Ki_w = 0.1 V/rad (the
+    thesis's PI) the integral state moves too. Both outcomes must occur in each regime that
+    has a whole step: a check that never accepted, or accepted everything, is not tested."""
     import scipy.linalg
 
     from quadsim.components.motor import _linear_of
@@ -133,42 +134,51 @@ def test_whole_step_is_taken_only_where_the_regime_holds(ki: float) -> None:
     p = MotorParams(Ki_w=ki)
     lin = _linear_of(p)
     rng = np.random.default_rng(11)
-    accepted = rejected = 0
-    A, B = lti_matrices(p, REGIME_INTERIOR)
-    M = np.zeros((5, 5))
-    M[:3, :3], M[:3, 3:] = A, B
-    E = scipy.linalg.expm(M * (H / 200))  # the exact solution 200 times along the step
-    for _ in range(3000):
-        wc = rng.uniform(800.0, 2600.0)
-        u = (wc, V_BATT, rng.uniform(5.0, 40.0), 0.0)
-        v = np.array([wc, 0.0])
+    counts = {r: [0, 0] for r in (REGIME_INTERIOR, REGIME_FIXED_V)}  # accepted, rejected
+    AB = {r: lti_matrices(p, r) for r in counts}
+    E = {}
+    for r, (A, B) in AB.items():
+        M = np.zeros((5, 5))
+        M[:3, :3], M[:3, 3:] = A, B
+        E[r] = scipy.linalg.expm(M * (H / 200))  # the exact solution 200 times along the step
+    for _ in range(4000):
+        wc = rng.uniform(800.0, 6000.0)
+        A, B = AB[REGIME_INTERIOR]
+        v_int = np.array([wc, 0.0])
         if ki:
-            x_ss = -np.linalg.solve(A, B @ v)  # w = w_cmd, the integral holds the voltage
+            x_ss = -np.linalg.solve(A, B @ v_int)  # w = w_cmd, the integral holds the voltage
         else:
             x_ss = np.zeros(3)
-            x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ v)
+            x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ v_int)
+        if p.Kp_w * (wc - x_ss[1]) + ki * x_ss[2] >= V_BATT:  # the voltage pinned at V_batt
+            A, B = AB[REGIME_FIXED_V]
+            x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ np.array([wc, V_BATT]))
         scale = rng.choice([1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
         x0 = x_ss * (1.0 + scale * rng.uniform(-1.0, 1.0, 3))
         if ki == 0.0:
             x0[2] = 0.0
-        if x0[0] <= 0.0 or x0[1] <= 0.0:
-            continue
-        if lin.regime(x0, u)[0] != REGIME_INTERIOR:
+        u = (wc, V_BATT, x_ss[0] * rng.uniform(1.0, 3.0), 0.0)
+        regime, vf, _ = lin.regime(x0, u)
+        if x0[0] <= 0.0 or x0[1] <= 0.0 or regime < 0 or lin.ellipsoids[regime] is None:
             continue
         got = lin.whole(list(x0), u, H)
+        counts[regime][got is None] += 1
         if got is None:
-            rejected += 1
             continue
-        accepted += 1
-        z = np.concatenate([x0, v])
+        z = np.concatenate([x0, [wc, vf]])
         path = []
         for _ in range(200):
-            z = E @ z
+            z = E[regime] @ z
             path.append(z[:3])
         path = np.array(path)
         np.testing.assert_allclose(got, path[-1], rtol=1e-9, atol=1e-9)
         i, w, e = path.T
         vc = p.Kp_w * (wc - w) + ki * e
         assert (i > 0.0).all() and (i < u[2]).all() and (w > 0.0).all()
-        assert (vc > 0.0).all() and (vc < V_BATT).all()
-    assert accepted > 200 and rejected > 200, (accepted, rejected)
+        if regime == REGIME_INTERIOR:
+            assert (vc > 0.0).all() and (vc < V_BATT).all()
+        else:
+            assert (vc >= V_BATT).all()
+    for regime, (accepted, rejected) in counts.items():
+        if lin.ellipsoids[regime] is not None:
+            assert accepted > 100 and rejected > 100, (regime, counts)
