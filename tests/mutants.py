@@ -57,6 +57,8 @@ EQUIVALENT = {
         "noise: the z^21 term, below the stated accuracy",
     ("_C15 + w * (_C17 + w * (_C19 + w * (_C21 + w * _C23))))))))))", 49):
         "noise: the z^23 term, below the stated accuracy",
+    ("x = xn if xn is not None else self.rk4_substeps(t + j * hs, x, d, u, 1, hs)", 62):
+        "motor: the sub-step's start time, which the motor's equations (autonomous) never read",
 }
 
 
