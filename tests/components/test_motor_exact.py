@@ -182,3 +182,132 @@ def test_whole_step_is_taken_only_where_the_regime_holds(ki: float) -> None:
     for regime, (accepted, rejected) in counts.items():
         if lin.ellipsoids[regime] is not None:
             assert accepted > 100 and rejected > 100, (regime, counts)
+
+
+def test_exact_substep_with_the_integral_at_the_pinned_voltage() -> None:
+    """With Ki_w = 0.1 V/rad (the thesis's PI) and the voltage pinned at the battery's, the
+    exact sub-step (_Linear.substep) is the linear solution of that regime, the integral state
+    included (e_int' = w_cmd - w while the speed lags the command), to 1e-9 relative against
+    expm; and a state well inside the regime (the loop voltage tens of volts above the
+    battery's, the integral adding to it) is accepted, one that leaves it within the sub-step
+    is not."""
+    import scipy.linalg
+
+    from quadsim.components.motor import _linear_of
+
+    p = MotorParams(Ki_w=0.1)
+    lin = _linear_of(p)
+    A, B = lti_matrices(p, REGIME_FIXED_V)
+    hs = 1e-4
+    M = np.zeros((5, 5))
+    M[:3, :3], M[:3, 3:] = A, B
+    E = scipy.linalg.expm(M * hs)
+    wc = 4500.0
+    x_ss = np.zeros(3)
+    x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ np.array([wc, V_BATT]))
+    u = (wc, V_BATT, I_AVAIL, 0.0)
+    for e0 in (50.0, 200.0):  # the integral's share of the loop voltage: 5 V, 20 V
+        x0 = x_ss + np.array([0.01, -2.0, e0])
+        assert lin.regime(list(x0), u)[0] == REGIME_FIXED_V
+        got = lin.substep(list(x0), u, hs)
+        assert got is not None
+        ref = E[:3] @ np.concatenate([x0, [wc, V_BATT]])
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=0.0)
+        assert got[2] > x0[2]  # the integral grows: the speed is below the command
+    # the integral holding the voltage at its limit: Kp_w (w_cmd - w) is 3 V below the
+    # battery's and Ki_w e_int = 5 V lifts it 2 V above: pinned, and accepted
+    x2 = np.array([x_ss[0], x_ss[1], 50.0])
+    u2 = (x_ss[1] + (V_BATT - 3.0) / p.Kp_w, V_BATT, I_AVAIL, 0.0)
+    assert lin.regime(list(x2), u2)[0] == REGIME_FIXED_V
+    got = lin.substep(list(x2), u2, hs)
+    assert got is not None
+    np.testing.assert_allclose(got, E[:3] @ np.concatenate([x2, [u2[0], V_BATT]]), rtol=1e-9)
+    # a command 5 rad/s above the pinned steady speed: the loop voltage starts 1 mV above the
+    # battery's and falls as the rotor speeds up towards that speed, so the voltage comes off
+    # its limit within the sub-step and the pinned regime's exact step is refused
+    wc1 = x_ss[1] + 5.0
+    x1 = np.array([x_ss[0], wc1 - V_BATT / p.Kp_w - 1e-3, 0.0])
+    u1 = (wc1, V_BATT, I_AVAIL, 0.0)
+    assert lin.regime(list(x1), u1)[0] == REGIME_FIXED_V
+    z = E[:3] @ np.concatenate([x1, [wc1, V_BATT]])
+    assert p.Kp_w * (wc1 - z[1]) + 0.1 * z[2] < V_BATT  # it does leave the regime
+    assert lin.substep(list(x1), u1, hs) is None
+
+
+def test_clamp_step_is_taken_only_where_the_clamp_holds() -> None:
+    """The contract of the exact step on the current clamp (_Linear.clamped, the regime of a
+    drained battery): when it returns a state, that is the closed form at the step's end (the
+    rotor under the constant current i_avail: w = w_ss + (w0 - w_ss) exp(-b_m t/Jr); i the
+    integral of (V - Kemf w - R i_avail)/L, V = Kp_w (w_cmd - w) between the limits or pinned at
+    0 or at the battery's), to 1e-9 relative, and the state current stays above i_avail all
+    along the step (evaluated at 2000 instants). 6000 seeded states, many just above the
+    clamp with the current falling, so that it dips under i_avail within the step and comes
+    back: those steps must be refused. Both outcomes must occur. Then 400 steps built to dip:
+    the current falls under i_avail and comes back above it within the step, with the voltage
+    pinned or between its limits: each must be refused; and beside each, one where the current
+    falls all along but stays above i_avail: each must be taken."""
+    from quadsim.components.motor import _linear_of
+
+    p = MotorParams()
+    lin = _linear_of(p)
+    rng = np.random.default_rng(5)
+    a = p.b_m / p.Jr
+    ts = np.linspace(0.0, H, 2001)
+    accepted = rejected = 0
+    for _ in range(6000):
+        ia = rng.uniform(0.0, 5.0)
+        w0 = rng.uniform(0.0, 5000.0)
+        wc = rng.uniform(0.0, 5000.0)
+        v_batt = rng.choice([V_BATT, 30.0])
+        i0 = ia + 10.0 ** rng.uniform(-7.0, 0.0)
+        u = (wc, v_batt, ia, 0.0, 1.0)  # health 1
+        got = lin.clamped([i0, w0, 0.0], u, H)
+        if got is None:
+            rejected += 1
+            continue
+        accepted += 1
+        w_ss = p.Kt * ia / p.b_m
+        w = w_ss + (w0 - w_ss) * np.exp(-a * ts)
+        v = np.clip(p.Kp_w * (wc - w), 0.0, v_batt)
+        di = (v - p.Kemf * w - p.R * ia) / p.L
+        i = i0 + np.concatenate([[0.0], np.cumsum(0.5 * (di[1:] + di[:-1]) * np.diff(ts))])
+        assert got[1] == pytest.approx(w[-1], rel=1e-9)
+        # the trapezoid's error: (h^3/12) max|d3i/dt3| per interval, far below 1e-6 A here
+        assert got[0] == pytest.approx(i[-1], rel=1e-9, abs=1e-6)
+        assert (i[1:] > ia - 1e-9).all(), (ia, i.min(), i0, w0, wc)
+    assert accepted > 1000 and rejected > 1000, (accepted, rejected)
+    # the steps where the current falls and comes back: di/dt = (V - Kemf w - R i_avail)/L
+    # rises as the rotor slows (w0 above w_ss), by D over the step; with di/dt(0) = -f*D
+    # (0 < f < 1/2) the current dips under i_avail (it starts 1e-9 A above) and ends above it
+    n_dips = n_falls = 0
+    for _ in range(400):
+        ia = rng.uniform(0.5, 5.0)
+        w_ss = p.Kt * ia / p.b_m
+        w0 = w_ss + rng.uniform(100.0, 3000.0)
+        w1 = w_ss + (w0 - w_ss) * math.exp(-a * H)
+        pinned = rng.random() < 0.5
+        k = p.Kemf if pinned else p.Kemf + p.Kp_w  # the drop of di/dt * L per rad/s of w
+        di0 = -rng.uniform(0.05, 0.45) * k * (w0 - w1) / p.L
+        if pinned:  # V pinned at the battery's, the command far above
+            v_batt = di0 * p.L + p.Kemf * w0 + p.R * ia
+            u = (w0 + 10.0 * v_batt / p.Kp_w, v_batt, ia, 0.0, 1.0)
+        else:  # V = Kp_w (w_cmd - w) between the limits
+            wc = (di0 * p.L + k * w0 + p.R * ia) / p.Kp_w
+            u = (wc, 1e4, ia, 0.0, 1.0)
+        assert lin.clamped([ia + 1e-9, w0, 0.0], u, H) is None, (pinned, ia, w0, u)
+        n_dips += 1
+        # the same with di/dt(0) = -(1 + f) D: the current falls all along the step; started
+        # far enough above i_avail (twice the fall) it stays above: that step is exact
+        di0 = di0 / 0.25 - k * (w0 - w1) / p.L  # below -D: di/dt < 0 at both ends
+        fall = -H * di0
+        if pinned:
+            v_batt = di0 * p.L + p.Kemf * w0 + p.R * ia
+            u = (w0 + 10.0 * v_batt / p.Kp_w, v_batt, ia, 0.0, 1.0)
+        else:
+            u = ((di0 * p.L + k * w0 + p.R * ia) / p.Kp_w, 1e4, ia, 0.0, 1.0)
+        if u[1] <= 0.0 or u[0] <= w0:
+            continue
+        got = lin.clamped([ia + 2.0 * fall, w0, 0.0], u, H)
+        assert got is not None and ia < got[0] < ia + 2.0 * fall, (pinned, ia, w0, u, got)
+        n_falls += 1
+    assert n_dips == 400 and n_falls > 200, (n_dips, n_falls)
