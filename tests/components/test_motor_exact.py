@@ -311,3 +311,72 @@ def test_clamp_step_is_taken_only_where_the_clamp_holds() -> None:
         assert got is not None and ia < got[0] < ia + 2.0 * fall, (pinned, ia, w0, u, got)
         n_falls += 1
     assert n_dips == 400 and n_falls > 200, (n_dips, n_falls)
+
+
+@pytest.mark.parametrize("ki", [0.0, 0.1])
+def test_whole_step_check_is_the_ellipsoid_bound(ki: float) -> None:
+    """The whole step's check is the documented bound (components/motor.py, item 1): with d
+    the deviation from the regime's equilibrium and r = sqrt(d'Pd), the state stays in the
+    ellipsoid d'Pd <= r^2 (A'P + PA <= 0), over which a linear function c.d ranges within
+    +-r sqrt(c'P^-1 c) (the support function of an ellipsoid); the step is taken iff current,
+    speed and loop voltage stay within their limits over it: i_ss -+ r g_i in (0, i_avail),
+    w_ss - r g_w > 0, V_ss -+ r g_v in (0, V_batt) (interior) or V_ss - r g_v >= V_batt
+    (pinned), with c = (0, -Kp_w, Ki_w) for V_c = Kp_w (w_cmd - w) + Ki_w e_int. Here P^-1 and
+    the gains are computed anew from P; the decision must agree on 4000 seeded states, a third
+    of them with the current limit and a third with the battery's voltage placed within 20 %
+    of the bound (so that the terms of r and of the gains decide), except within 1e-9
+    (relative) of a limit, where rounding may decide."""
+    from quadsim.components.motor import _linear_of
+
+    p = MotorParams(Ki_w=ki)
+    lin = _linear_of(p)
+    rng = np.random.default_rng(23)
+    agreed = {True: 0, False: 0}
+    for _ in range(4000):
+        wc = rng.uniform(800.0, 6000.0)
+        A, B = lti_matrices(p, REGIME_INTERIOR)
+        v = np.array([wc, 0.0])
+        x_ss = -np.linalg.solve(A, B @ v) if ki else np.concatenate(
+            [-np.linalg.solve(A[:2, :2], B[:2, :] @ v), [0.0]])
+        x0 = x_ss * (1.0 + rng.choice([1e-6, 1e-5, 1e-4, 1e-3]) * rng.uniform(-1.0, 1.0, 3))
+        if ki == 0.0:
+            x0[2] = 0.0
+        u = (wc, V_BATT, x_ss[0] * rng.uniform(1.0, 3.0), 0.0, 1.0)
+        regime, vf, v_up = lin.regime(x0, u)
+        if regime < 0 or lin.ellipsoids[regime] is None:
+            continue
+        ell = lin.ellipsoids[regime]
+        tight = rng.integers(3)  # 1: the current limit, 2: the battery's voltage near its bound
+        S = np.array(ell[:6]).reshape(3, 2)
+        e_dyn = bool(ell[6])
+        p00, p01, p02, p11, p12, p22 = ell[7:13]
+        m = 3 if e_dyn else 2
+        P = np.array([[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]])[:m, :m]
+        eq = S @ np.array([wc, vf])
+        if not e_dyn:
+            eq[2] = x0[2]
+        d = (np.array(x0) - eq)[:m]
+        r = math.sqrt(max(float(d @ P @ d), 0.0))
+        Pinv = np.linalg.inv(P)
+        gain = lambda c: math.sqrt(float(np.array(c)[:m] @ Pinv @ np.array(c)[:m]))  # noqa: E731
+        g_i, g_w, g_v = gain([1.0, 0.0, 0.0]), gain([0.0, 1.0, 0.0]), gain([0.0, -p.Kp_w, ki])
+        v_ss = p.Kp_w * (wc - eq[1]) + ki * eq[2]
+        if tight == 1:  # i_avail within 20 % of r g_i of the bound: the clamp term decides
+            u = (wc, V_BATT, eq[0] + r * g_i * rng.uniform(0.8, 1.2), 0.0, 1.0)
+        elif tight == 2 and regime == REGIME_INTERIOR:  # the battery's voltage, likewise
+            u = (wc, v_ss + r * g_v * rng.uniform(0.8, 1.2), u[2], 0.0, 1.0)
+            v_up = u[1]
+            if lin.regime(x0, u)[0] != REGIME_INTERIOR:
+                continue
+        margins = [eq[0] - r * g_i, u[2] - (eq[0] + r * g_i), eq[1] - r * g_w]
+        if regime == REGIME_INTERIOR:
+            margins += [v_ss - r * g_v, v_up - (v_ss + r * g_v)]
+        else:
+            margins += [v_ss - r * g_v - v_up + 1e-300]  # >= v_up: a margin of 0 passes
+        scale = max(abs(eq[0]), abs(eq[1]), abs(v_ss), v_up)
+        if min(abs(x) for x in margins) < 1e-9 * scale:
+            continue
+        expected = min(margins) > 0.0
+        assert (lin.whole(list(x0), u, H) is not None) == expected, (regime, margins)
+        agreed[expected] += 1
+    assert agreed[True] > 100 and agreed[False] > 100, agreed
