@@ -80,6 +80,8 @@ class Vehicles:
         self._time = self._field("time", np.float64)
         self._bases = [ctypes.addressof(self.units) + j * ctypes.sizeof(Unit)
                        for j in range(self.n_units)]
+        # k and failed are only ever updated in place: the kernel and the gym's evaluation
+        # (quadsim/gym/evaluate.c) hold pointers to them for the fleet's lifetime
         self.k = np.zeros(self.n, dtype=np.int64)
         self.failed = np.full(self.n, -1, dtype=np.int64)
         self._lib = library(True)

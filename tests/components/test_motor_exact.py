@@ -45,6 +45,26 @@ def _run(p: MotorParams, inputs) -> np.ndarray:
     return np.array(rows)
 
 
+def _equilibrium(p: MotorParams, regime: int, v: np.ndarray) -> np.ndarray:
+    """x_ss of ``regime`` under the inputs v = (w_cmd, V): with the integral (Ki_w > 0, speed
+    loop) the 3x3 solve (w = w_cmd, the integral holding the voltage); else the (i, w) block's,
+    e_int = 0."""
+    A, B = lti_matrices(p, regime)
+    if p.Ki_w and regime == REGIME_INTERIOR:
+        return -np.linalg.solve(A, B @ v)
+    return np.concatenate([-np.linalg.solve(A[:2, :2], B[:2, :] @ v), [0.0]])
+
+
+def _transition(p: MotorParams, regime: int, t: float) -> np.ndarray:
+    """expm of the regime's augmented system over t: (x, u) -> (x(t), u), inputs held."""
+    import scipy.linalg
+
+    A, B = lti_matrices(p, regime)
+    M = np.zeros((5, 5))
+    M[:3, :3], M[:3, 3:] = A, B
+    return scipy.linalg.expm(M * t)
+
+
 def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(exact_steps) -> None:
     inputs = _sequence(np.random.default_rng(SEED))
     used = exact_steps(("whole", "substep", "coast"))
@@ -65,25 +85,19 @@ def test_exact_agrees_with_rk4_on_closed_loop_like_inputs(exact_steps) -> None:
 @pytest.mark.parametrize("regime", [REGIME_INTERIOR, REGIME_FIXED_V])
 def test_exact_step_is_the_linear_solution(regime: int, exact_steps) -> None:
     # one whole 1 ms step inside a linear region equals expm of the thesis section 2.4.3 matrices
-    import scipy.linalg
-
     p = MotorParams(loop=LOOP_OPEN, supply=SUPPLY_FIXED) if regime == REGIME_FIXED_V \
         else MotorParams()
     m = Motor(p)
     u = (HOVER, V_BATT, I_AVAIL, 6.0)
-    A, B = lti_matrices(p, regime)
     v = np.array([HOVER, 6.0])
-    x_ss = np.zeros(3)
-    x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ v)  # Ki_w = 0: e_int stays 0
+    x_ss = _equilibrium(p, regime, v)  # Ki_w = 0: e_int stays 0
     x0 = x_ss + np.array([0.05, -1.0, 0.0])  # a small step away: stays in the region
     m.x = list(x0)
     m.set_inputs(u)
     used = exact_steps(("whole",))
     m.step(0.0, H)
     assert used["whole"] == 1  # the one whole step, not sub-steps or RK4
-    M = np.zeros((5, 5))
-    M[:3, :3], M[:3, 3:] = A, B
-    E = scipy.linalg.expm(M * H)
+    E = _transition(p, regime, H)
     ref = E[:3, :3] @ x0 + E[:3, 3:] @ v
     # the same expm, applied as x_ss + Phi (x - x_ss): rounding level
     assert m.x == pytest.approx(list(ref), rel=1e-12, abs=1e-12)
@@ -127,32 +141,19 @@ def test_whole_step_is_taken_only_where_the_regime_holds(ki: float) -> None:
     tight: the closed loop's 1 ms command changes are a few rad/s); with Ki_w = 0.1 V/rad (the
     thesis's PI) the integral state moves too. Both outcomes must occur in each regime that
     has a whole step: a check that never accepted, or accepted everything, is not tested."""
-    import scipy.linalg
-
     from quadsim.components.motor import _linear_of
 
     p = MotorParams(Ki_w=ki)
     lin = _linear_of(p)
     rng = np.random.default_rng(11)
     counts = {r: [0, 0] for r in (REGIME_INTERIOR, REGIME_FIXED_V)}  # accepted, rejected
-    AB = {r: lti_matrices(p, r) for r in counts}
-    E = {}
-    for r, (A, B) in AB.items():
-        M = np.zeros((5, 5))
-        M[:3, :3], M[:3, 3:] = A, B
-        E[r] = scipy.linalg.expm(M * (H / 200))  # the exact solution 200 times along the step
+    # the exact solution 200 times along the step
+    E = {r: _transition(p, r, H / 200) for r in counts}
     for _ in range(4000):
         wc = rng.uniform(800.0, 6000.0)
-        A, B = AB[REGIME_INTERIOR]
-        v_int = np.array([wc, 0.0])
-        if ki:
-            x_ss = -np.linalg.solve(A, B @ v_int)  # w = w_cmd, the integral holds the voltage
-        else:
-            x_ss = np.zeros(3)
-            x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ v_int)
+        x_ss = _equilibrium(p, REGIME_INTERIOR, np.array([wc, 0.0]))
         if p.Kp_w * (wc - x_ss[1]) + ki * x_ss[2] >= V_BATT:  # the voltage pinned at V_batt
-            A, B = AB[REGIME_FIXED_V]
-            x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ np.array([wc, V_BATT]))
+            x_ss[:2] = _equilibrium(p, REGIME_FIXED_V, np.array([wc, V_BATT]))[:2]
         scale = rng.choice([1e-6, 1e-5, 1e-4, 1e-3, 1e-2])
         x0 = x_ss * (1.0 + scale * rng.uniform(-1.0, 1.0, 3))
         if ki == 0.0:
@@ -191,20 +192,14 @@ def test_exact_substep_with_the_integral_at_the_pinned_voltage() -> None:
     expm; and a state well inside the regime (the loop voltage tens of volts above the
     battery's, the integral adding to it) is accepted, one that leaves it within the sub-step
     is not."""
-    import scipy.linalg
-
     from quadsim.components.motor import _linear_of
 
     p = MotorParams(Ki_w=0.1)
     lin = _linear_of(p)
-    A, B = lti_matrices(p, REGIME_FIXED_V)
     hs = 1e-4
-    M = np.zeros((5, 5))
-    M[:3, :3], M[:3, 3:] = A, B
-    E = scipy.linalg.expm(M * hs)
+    E = _transition(p, REGIME_FIXED_V, hs)
     wc = 4500.0
-    x_ss = np.zeros(3)
-    x_ss[:2] = -np.linalg.solve(A[:2, :2], B[:2, :] @ np.array([wc, V_BATT]))
+    x_ss = _equilibrium(p, REGIME_FIXED_V, np.array([wc, V_BATT]))
     u = (wc, V_BATT, I_AVAIL, 0.0)
     for e0 in (50.0, 200.0):  # the integral's share of the loop voltage: 5 V, 20 V
         x0 = x_ss + np.array([0.01, -2.0, e0])
@@ -334,10 +329,7 @@ def test_whole_step_check_is_the_ellipsoid_bound(ki: float) -> None:
     agreed = {True: 0, False: 0}
     for _ in range(4000):
         wc = rng.uniform(800.0, 6000.0)
-        A, B = lti_matrices(p, REGIME_INTERIOR)
-        v = np.array([wc, 0.0])
-        x_ss = -np.linalg.solve(A, B @ v) if ki else np.concatenate(
-            [-np.linalg.solve(A[:2, :2], B[:2, :] @ v), [0.0]])
+        x_ss = _equilibrium(p, REGIME_INTERIOR, np.array([wc, 0.0]))
         x0 = x_ss * (1.0 + rng.choice([1e-6, 1e-5, 1e-4, 1e-3]) * rng.uniform(-1.0, 1.0, 3))
         if ki == 0.0:
             x0[2] = 0.0
